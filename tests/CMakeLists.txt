@@ -1,0 +1,10 @@
+# Unit tests (GoogleTest, CTest label `unit`): one binary, one CTest entry per test case.
+include(GoogleTest)
+file(GLOB CELLSPREAD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(cellspread_unit_tests ${CELLSPREAD_UNIT_TESTS})
+target_link_libraries(cellspread_unit_tests PRIVATE cellspread_core GSL::gsl GTest::gtest_main cellspread_warnings)
+target_compile_definitions(cellspread_unit_tests PRIVATE
+  CELLSPREAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CELLSPREAD_EXE="$<TARGET_FILE:cellspread>")
+add_dependencies(cellspread_unit_tests cellspread)
+gtest_discover_tests(cellspread_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,8 @@
+# Google Benchmark programs (not tests): figures go to BENCHMARKS.md.
+file(GLOB CELLSPREAD_BENCHMARKS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(bench_source ${CELLSPREAD_BENCHMARKS})
+  get_filename_component(bench_name ${bench_source} NAME_WE)
+  add_executable(${bench_name} ${bench_source})
+  target_link_libraries(${bench_name} PRIVATE cellspread_core benchmark::benchmark cellspread_warnings)
+  set_target_properties(${bench_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/benchmarks)
+endforeach()
