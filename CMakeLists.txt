@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(cellspread VERSION 0.1.0 LANGUAGES CXX)
+project(cellspread VERSION 0.1.0 LANGUAGES C CXX)
 
 # cellspread: explicit Lagrangian FE model of cell spreading on elastic substrates
 # (Fan & Li). Every dependency is a Debian 12 package (tools/install-deps.sh).
