@@ -1,2 +1,117 @@
-// Placeholder until the CLI lands (being written now).
-int main() { return 0; }
+// cellspread: the command line of the toolkit.
+//   cellspread --version
+//   cellspread params [STUDY] [--set section.key=value]... [--json] [--describe] [--list]
+//   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--quiet]
+// Exit codes: 0 success, 2 bad input (one line on stderr naming file, line and key),
+// 3 a capability this build does not have, 1 an internal error.
+
+#include "io/report.hpp"
+#include "params/derived.hpp"
+#include "params/study.hpp"
+#include "scene/run.hpp"
+#include "util/errors.hpp"
+#include "util/version.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+
+namespace {
+
+struct StudyArguments {
+  std::string study;
+  std::vector<std::string> overrides;
+};
+
+void add_study_arguments(CLI::App& command, StudyArguments& arguments) {
+  command.add_option("study", arguments.study,
+                     "study file (TOML); default: the embedded default study")
+      ->type_name("STUDY");
+  command.add_option("--set,-s", arguments.overrides,
+                     "override one parameter, section.key=value (repeatable)")
+      ->type_name("KEY=VALUE")
+      ->take_all();
+}
+
+cellspread::Study load(const StudyArguments& arguments) {
+  return cellspread::load_study(arguments.study.empty() ? cellspread::default_study_name()
+                                                        : arguments.study,
+                                arguments.overrides);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cellspread: explicit Lagrangian finite elements for cell spreading on elastic "
+               "substrates (Fan & Li model). Units are SI."};
+  app.set_version_flag("--version", cellspread::version_string());
+  app.require_subcommand(1);
+
+  StudyArguments params_arguments;
+  bool as_json = false;
+  bool describe = false;
+  bool list = false;
+  CLI::App* params = app.add_subcommand(
+      "params", "print a study's resolved parameters and what they imply (angles, gaps, time steps, warnings)");
+  add_study_arguments(*params, params_arguments);
+  params->add_flag("--json", as_json, "machine-readable report");
+  params->add_flag("--describe", describe, "list every parameter with unit, default, range and equation");
+  params->add_flag("--list", list, "list the studies compiled into the program");
+
+  StudyArguments run_arguments;
+  cellspread::RunOptions run_options;
+  CLI::App* run = app.add_subcommand("run", "run a study and write results.h5 + results.xdmf");
+  add_study_arguments(*run, run_arguments);
+  run->add_option("--out,-o", run_options.output_folder, "output folder (default runs/<study name>)")
+      ->type_name("DIR");
+  run->add_flag("--quiet,-q", run_options.quiet, "no progress output");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "cellspread: error: %s (see cellspread --help)\n", e.what());
+    return 2;
+  }
+
+  try {
+    if (params->parsed()) {
+      if (describe) {
+        std::cout << cellspread::io::describe_parameters();
+        return 0;
+      }
+      if (list) {
+        for (const std::string& name : cellspread::embedded_study_names()) std::cout << "embedded:" << name << "\n";
+        return 0;
+      }
+      const cellspread::Study study = load(params_arguments);
+      const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
+      if (as_json) {
+        std::cout << cellspread::io::study_report_json(study, derived).dump();
+      } else {
+        std::cout << cellspread::io::study_report_text(study, derived);
+      }
+      return 0;
+    }
+    if (run->parsed()) {
+      const cellspread::Study study = load(run_arguments);
+      return cellspread::run_study(study, run_options);
+    }
+  } catch (const cellspread::InputError& e) {
+    std::fprintf(stderr, "cellspread: error: %s\n", e.what());
+    return 2;
+  } catch (const cellspread::UnsupportedError& e) {
+    std::fprintf(stderr, "cellspread: not available: %s\n", e.what());
+    return 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "cellspread: internal error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,23 @@
+#pragma once
+// Reports of a study: its resolved parameters and what they imply (params/derived.hpp), as
+// JSON (`cellspread params --json`, stored in every output) and as text for a terminal.
+
+#include "io/json.hpp"
+#include "params/derived.hpp"
+#include "params/study.hpp"
+
+#include <string>
+
+namespace cellspread::io {
+
+/// {"study": {...}, "parameters": {section: {key: value}}, "units": {...}, "derived": {...},
+///  "mesh": {"cell": {...}, "substrate": {...}}, "warnings": [...]}
+Json study_report_json(const Study& study, const DerivedPhysics& derived);
+
+/// The same report for a person: parameters with units and origin, then derived physics.
+std::string study_report_text(const Study& study, const DerivedPhysics& derived);
+
+/// Every parameter: name, unit, default, range, equation, help (`params --describe`).
+std::string describe_parameters();
+
+}  // namespace cellspread::io

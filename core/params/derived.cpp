@@ -1,0 +1,176 @@
+#include "params/derived.hpp"
+
+#include "adhesion/lennard_jones.hpp"
+#include "scene/initial_geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+namespace cellspread {
+
+namespace {
+
+ContactAngle contact_angle(double cosine) {
+  ContactAngle angle;
+  angle.cosine = cosine;
+  if (cosine >= -1.0 && cosine <= 1.0) angle.degrees = std::acos(cosine) * 180.0 / std::numbers::pi;
+  return angle;
+}
+
+std::string format(const char* pattern, double value) {
+  char text[160];
+  std::snprintf(text, sizeof text, pattern, value);
+  return text;
+}
+
+std::string no_angle_message(const std::string& which, const std::string& formula,
+                             const ContactAngle& angle) {
+  const bool wets = angle.cosine > 1.0;
+  return which + " has no angle: cos = " + formula + " = " + format("%.4g", angle.cosine) +
+         (wets ? " > 1 (complete wetting: the cell would spread without bound)"
+               : " < -1 (non-wetting: the cell would not stay attached)");
+}
+
+template <int dim>
+void summarise_meshes(const Parameters& p, DerivedPhysics& d) {
+  const InitialBodies<dim> bodies = build_initial_bodies<dim>(p);
+  d.cell_mesh = {bodies.cell.element_count(), bodies.cell.node_count(), mesh_quality(bodies.cell)};
+  if (bodies.substrate) {
+    d.substrate_mesh = BodySummary{bodies.substrate->element_count(), bodies.substrate->node_count(),
+                                   mesh_quality(*bodies.substrate)};
+  }
+}
+
+}  // namespace
+
+DerivedPhysics derive_physics(const Parameters& p) {
+  DerivedPhysics d;
+  const InterfaceParams& tension = p.interface;
+  const bool actin = tension.gamma_actin > 0.0;
+  const int dim = p.mesh.dim;
+
+  // Adhesion between flat surfaces (Eq. 9-11).
+  const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
+                       LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}};
+  d.flat_gap_m = flat_equilibrium_gap(law);
+  d.adhesion_work_J_per_m2 = flat_adhesion_work(law);
+  d.peak_traction_Pa = flat_peak_traction(law);
+  d.adhesion_stiffness_Pa_per_m = flat_stiffness_at_equilibrium(law);
+  const double w = p.substrate.enabled ? d.adhesion_work_J_per_m2 : 0.0;
+
+  // Contact angles (Eq. 1-3; the effective ones count the adhesion's work, see the audit).
+  d.young = contact_angle((tension.gamma_ms - tension.gamma_cs) / tension.gamma_cm);
+  d.modified = contact_angle((tension.gamma_ms + tension.gamma_actin - tension.gamma_cs) / tension.gamma_cm);
+  d.effective = contact_angle((tension.gamma_ms - tension.gamma_cs + w) / tension.gamma_cm);
+  d.effective_modified =
+      contact_angle((tension.gamma_ms + tension.gamma_actin - tension.gamma_cs + w) / tension.gamma_cm);
+
+  // Scales of the cell.
+  const CellParams& cell = p.cell;
+  d.laplace_pressure_Pa = (dim - 1) * tension.gamma_cm / cell.radius;
+  d.volumetric_strain = d.laplace_pressure_Pa / cell.bulk_modulus;
+  d.ohnesorge = cell.viscosity / std::sqrt(cell.density * tension.gamma_cm * cell.radius);
+  d.capillary_viscous_time_s = cell.radius * cell.viscosity / tension.gamma_cm;
+  d.inertial_time_s = std::sqrt(cell.density * std::pow(cell.radius, 3) / tension.gamma_cm);
+  d.sound_speed_cell_m_per_s = std::sqrt(cell.bulk_modulus / cell.density);
+  d.active_over_capillary = std::fabs(p.nematic.xi) / d.laplace_pressure_Pa;
+  d.area_unit_A0_m2 = std::numbers::pi * cell.radius * cell.radius;
+
+  // The substrate's Lame constants (Eq. 47-48) and wave speeds.
+  const SubstrateParams& sub = p.substrate;
+  d.lame_lambda_Pa = sub.poisson_ratio * sub.youngs_modulus /
+                     ((1.0 + sub.poisson_ratio) * (1.0 - 2.0 * sub.poisson_ratio));
+  d.lame_mu_Pa = sub.youngs_modulus / (2.0 * (1.0 + sub.poisson_ratio));
+  d.substrate_p_wave_m_per_s = std::sqrt((d.lame_lambda_Pa + 2.0 * d.lame_mu_Pa) / sub.density);
+  d.substrate_s_wave_m_per_s = std::sqrt(d.lame_mu_Pa / sub.density);
+
+  // Meshes.
+  if (dim == 2) {
+    summarise_meshes<2>(p, d);
+  } else {
+    summarise_meshes<3>(p, d);
+  }
+
+  // Critical explicit steps on the smallest element h of each body.
+  const double h_cell = d.cell_mesh.quality.min_characteristic_length;
+  const double nu_cell = cell.viscosity / cell.density;
+  auto& steps = d.critical_steps;
+  steps.push_back({"cell_acoustic", h_cell / d.sound_speed_cell_m_per_s,
+                   "h / sqrt(kappa / rho_c)"});
+  steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell),
+                   "h^2 / (2 d mu / rho_c)"});
+  steps.push_back({"capillary_wave",
+                   std::sqrt(cell.density * std::pow(h_cell, 3) / (2.0 * std::numbers::pi * tension.gamma_cm)),
+                   "sqrt(rho_c h^3 / (2 pi gamma_cm))"});
+  if (p.nematic.enabled) {
+    steps.push_back({"director_diffusion", h_cell * h_cell / (2.0 * dim * p.nematic.gamma),
+                     "h^2 / (2 d gamma)"});
+    // Linearised about |h| = 1 the Landau-Ginzburg force relaxes |h| at rate 2 gamma / eps^2;
+    // forward Euler is stable up to twice the inverse rate.
+    steps.push_back({"landau_ginzburg", p.nematic.epsilon * p.nematic.epsilon / p.nematic.gamma,
+                     "eps^2 / gamma"});
+  }
+  if (d.substrate_mesh) {
+    const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
+    steps.push_back({"substrate_acoustic", h_sub / d.substrate_p_wave_m_per_s,
+                     "h / sqrt((lambda + 2 mu) / rho_s)"});
+    // Two surface nodes held by the adhesion's stiffness k per unit area at g*: each carries
+    // the lumped mass of half its element layer per unit area, m = rho h / 2; the relative
+    // mode has omega^2 = k (1/m_c + 1/m_s) and the central-difference limit is 2 / omega.
+    const double areal_mass_cell = cell.density * h_cell / 2.0;
+    const double areal_mass_sub = sub.density * h_sub / 2.0;
+    const double omega = std::sqrt(d.adhesion_stiffness_Pa_per_m * (1.0 / areal_mass_cell + 1.0 / areal_mass_sub));
+    steps.push_back({"adhesion", 2.0 / omega, "2 / sqrt(k (2/(rho_c h_c) + 2/(rho_s h_s)))"});
+  }
+  const auto smallest = std::min_element(steps.begin(), steps.end(),
+                                         [](const CriticalStep& a, const CriticalStep& b) { return a.dt < b.dt; });
+  d.binding_mechanism = smallest->mechanism;
+  d.dt_used_s = p.time.dt > 0.0 ? p.time.dt : p.time.safety * smallest->dt;
+  d.steps_to_end = p.time.t_end / d.dt_used_s;
+
+  // Every way the set cannot hold.
+  auto& warnings = d.warnings;
+  if (!d.young.degrees) {
+    warnings.push_back(no_angle_message("Young's equation (Eq. 1)", "(gamma_ms - gamma_cs) / gamma_cm", d.young));
+  }
+  if (actin && !d.modified.degrees) {
+    warnings.push_back(no_angle_message("the modified Young equation (Eq. 2)",
+                                        "(gamma_ms + gamma_actin - gamma_cs) / gamma_cm", d.modified));
+  }
+  if (p.substrate.enabled) {
+    if (!d.effective.degrees) {
+      warnings.push_back(no_angle_message("the effective balance (adhesion work counted)",
+                                          "(gamma_ms - gamma_cs + w) / gamma_cm", d.effective));
+    }
+    if (actin && !d.effective_modified.degrees) {
+      warnings.push_back(no_angle_message("the effective late-stage balance",
+                                          "(gamma_ms + gamma_actin - gamma_cs + w) / gamma_cm",
+                                          d.effective_modified));
+    }
+    const double largest_tension = std::max({tension.gamma_cm, tension.gamma_cs, tension.gamma_ms});
+    // Beyond ten times the largest tension the adhesion, not Eq. 1-3, decides the angle.
+    if (d.adhesion_work_J_per_m2 > 10.0 * largest_tension) {
+      warnings.push_back("adhesion work per unit area w = " + format("%.3g", d.adhesion_work_J_per_m2) +
+                         " J/m^2 is " + format("%.2g", d.adhesion_work_J_per_m2 / largest_tension) +
+                         " times the largest tension: the adhesion swamps the surface tensions");
+    }
+  }
+  if (p.time.dt > 0.0) {
+    for (const CriticalStep& step : steps) {
+      if (p.time.dt > step.dt) {
+        warnings.push_back("time.dt = " + format("%.3g", p.time.dt) + " s exceeds the critical step of " +
+                           step.mechanism + " (" + format("%.3g", step.dt) + " s, " + step.formula +
+                           "): an explicit run is unstable");
+      }
+    }
+  }
+  if (p.time.t_end > 0.0 && tension.gamma_actin > 0.0 && tension.actin_on_time >= p.time.t_end) {
+    warnings.push_back("interface.actin_on_time = " + format("%.3g", tension.actin_on_time) +
+                       " s is not before time.t_end: the actin tension never acts");
+  }
+  return d;
+}
+
+}  // namespace cellspread

@@ -1,0 +1,102 @@
+#pragma once
+// The model's parameters, one struct per concern, SI units throughout. Defaults are the
+// values printed in Fan & Li, Sec. 3.1 (see studies/presets/paper-as-printed.toml); where the
+// paper prints none, the default says so. Every field is bound to the study file and to
+// `--set section.key=value` in exactly one place: params/schema.cpp, which also holds the
+// unit, range and equation number shown by `cellspread params --describe`.
+
+#include <vector>
+
+namespace cellspread {
+
+/// [cell] The cell: an active nematic droplet (Eq. 25-29), initially a sphere (Sec. 3.1).
+struct CellParams {
+  double density = 1.0e3;            ///< rho_c, kg/m^3 (Eq. 4, 16)
+  double viscosity = 1.0e-2;         ///< mu, Pa s (Eq. 25, 2 mu d)
+  double bulk_modulus = 2.2e8;       ///< kappa, Pa (Eq. 25, kappa ln J)
+  double radius = 5.0e-6;            ///< r, m (Sec. 3.1); A0 = pi r^2 is the paper's area unit
+  double initial_gap = 1.0e-6;       ///< gap between the cell's lowest point and the substrate top, m
+  double initial_aspect_ratio = 1.0; ///< vertical over horizontal semi-axis of the initial shape
+};
+
+/// [nematic] The director field h of the cell (Eq. 25-29). The paper prints these without
+/// units; they are read as SI with h dimensionless (see reference/calibration.md).
+struct NematicParams {
+  bool enabled = true;       ///< evolve the director field (Eq. 26) and its stresses (Eq. 25)
+  double eta = 5.0e-8;       ///< eta, N: molecular field s = -eta lap(h) (Eq. 25)
+  double nu1 = 2.0;          ///< nu_1, -: coupling to the rate of deformation (Eq. 26)
+  double nu2 = 2.0;          ///< nu_2, -: coupling to the volume rate tr(l) (Eq. 26)
+  double epsilon = 1.0e-4;   ///< epsilon, m: Landau-Ginzburg length (Eq. 28)
+  double gamma = 1.0e-4;     ///< gamma, m^2/s: director elastic constant (Eq. 26)
+  double xi = 1.0e-5;        ///< xi, Pa: active stress -xi h(x)h (Eq. 25)
+  double lambda = 1.0;       ///< lambda, -: flow-alignment coupling (Eq. 25); not printed
+};
+
+/// [substrate] The extracellular matrix: a St. Venant-Kirchhoff cylinder, bottom fixed.
+struct SubstrateParams {
+  bool enabled = true;            ///< false: a free drop with no substrate
+  double density = 1.0e3;         ///< rho_s, kg/m^3 (Eq. 4, 16)
+  double youngs_modulus = 2.2e5;  ///< E, Pa (Eq. 47-48)
+  double poisson_ratio = 0.493;   ///< nu, - (Eq. 47-48)
+  double radius = 20.0e-6;        ///< R, m (Sec. 3.1)
+  double thickness = 4.75e-6;     ///< H, m (Sec. 3.1)
+};
+
+/// [interface] Surface and interface tensions (Eq. 1-3, 13, 24, 32-42).
+struct InterfaceParams {
+  double gamma_cm = 7.28e-2;     ///< cell / medium tension, N/m
+  double gamma_cs = 1.35e-2;     ///< cell / substrate tension, N/m
+  double gamma_ms = 9.85e-1;     ///< medium / substrate tension, N/m (as printed)
+  double gamma_actin = 6.3e-2;   ///< actin tension at the moving contact line, N/m (Eq. 2-3)
+  double actin_on_time = 8.0e-6; ///< time the actin tension turns on, s (0.40 t0, Fig. 9)
+};
+
+/// [adhesion] Coarse-grained Lennard-Jones adhesion in surface-surface form (Eq. 6-12).
+struct AdhesionParams {
+  double beta_cell = 3.3e28;       ///< beta_c, particle density of the cell, 1/m^3 (Eq. 7-12)
+  double beta_substrate = 3.3e28;  ///< beta_s, particle density of the substrate, 1/m^3
+  double epsilon = 5.0e-16;        ///< epsilon, potential well, J (Eq. 6, 11)
+  double sigma0 = 1.0e-6;          ///< sigma_0, steady-state distance, m (Eq. 6, 11)
+};
+
+/// [time] Explicit time integration.
+struct TimeParams {
+  double dt = 1.25e-10;          ///< fixed step, s; 0 = automatic (safety x smallest critical step)
+  double t_end = 2.0e-5;         ///< end time, s (t0 = 20 us as printed); 0 = write the initial state only
+  double safety = 0.5;           ///< fraction of the smallest critical step used when dt = 0
+  bool allow_unstable = false;   ///< accept a fixed dt above a critical step (stability studies)
+};
+
+/// [output] What a run writes.
+struct OutputParams {
+  double snapshot_interval = 1.6e-6;  ///< time between snapshots, s
+  std::vector<double> snapshot_times; ///< extra snapshot instants, s (e.g. the Fig. 7 instants)
+};
+
+/// [mesh] The paper's meshes (Sec. 3.1): a cube-sphere cell and an O-grid cylinder substrate.
+struct MeshParams {
+  int dim = 3;                        ///< 2 (quad4 plane strain) or 3 (hex8)
+  int cell_core_cells = 10;           ///< n: the cell's inner block is n^dim elements
+  int cell_shell_layers = 5;          ///< L: shell layers from the inner block to the sphere
+  double cell_core_fraction = 0.358;  ///< inner block half-width over the cell radius (0.358 maximises the smallest element)
+  double cell_shell_grading = 1.0;    ///< outermost over innermost shell layer thickness
+  int substrate_core_cells = 18;      ///< m: the substrate's core square is m x m per layer
+  int substrate_ring_layers = 9;      ///< K: ring layers from the core square to the rim
+  int substrate_layers = 3;           ///< T: element layers through the thickness
+  double substrate_core_fraction = 0.428;  ///< core square half-width over the substrate radius (0.428 maximises the smallest element)
+  double substrate_ring_grading = 1.0;   ///< outermost over innermost ring thickness
+};
+
+/// Every parameter of a study.
+struct Parameters {
+  CellParams cell;
+  NematicParams nematic;
+  SubstrateParams substrate;
+  InterfaceParams interface;
+  AdhesionParams adhesion;
+  TimeParams time;
+  OutputParams output;
+  MeshParams mesh;
+};
+
+}  // namespace cellspread

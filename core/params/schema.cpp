@@ -1,0 +1,288 @@
+#include "params/schema.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace cellspread {
+
+bool Range::contains(double value) const {
+  if (std::isnan(value)) return false;
+  const bool above = lower_open ? value > lower : value >= lower;
+  const bool below = upper_open ? value < upper : value <= upper;
+  return above && below;
+}
+
+namespace {
+
+std::string format_number(double value) {
+  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.10g", value);
+  return buffer;
+}
+
+// Binders: one per value kind, each taking the section member and the field member, so the
+// table below names every parameter once and cannot get its storage wrong.
+template <class Section, class Field>
+ParameterInfo bind_parameter(std::string name, ValueKind kind, Section Parameters::*section,
+                   Field Section::*field, std::string unit, std::string equation,
+                   Range range, std::string help) {
+  ParameterInfo info;
+  info.name = std::move(name);
+  info.kind = kind;
+  info.unit = std::move(unit);
+  info.equation = std::move(equation);
+  info.help = std::move(help);
+  info.range = range;
+  info.get = [section, field](const Parameters& p) -> ParameterValue {
+    if constexpr (std::is_same_v<Field, int>) {
+      return static_cast<long long>(p.*section.*field);
+    } else {
+      return p.*section.*field;
+    }
+  };
+  info.set = [section, field](Parameters& p, const ParameterValue& value) {
+    if constexpr (std::is_same_v<Field, int>) {
+      p.*section.*field = static_cast<int>(std::get<long long>(value));
+    } else {
+      p.*section.*field = std::get<Field>(value);
+    }
+  };
+  return info;
+}
+
+template <class Section>
+ParameterInfo real(std::string name, double Section::*field, Section Parameters::*section,
+                   std::string unit, std::string equation, Range range, std::string help) {
+  return bind_parameter(std::move(name), ValueKind::Real, section, field, std::move(unit),
+              std::move(equation), range, std::move(help));
+}
+
+template <class Section>
+ParameterInfo integer(std::string name, int Section::*field, Section Parameters::*section,
+                      Range range, std::string help) {
+  return bind_parameter(std::move(name), ValueKind::Integer, section, field, "-", "", range,
+              std::move(help));
+}
+
+template <class Section>
+ParameterInfo boolean(std::string name, bool Section::*field, Section Parameters::*section,
+                      std::string help) {
+  return bind_parameter(std::move(name), ValueKind::Boolean, section, field, "-", "", Range::any(),
+              std::move(help));
+}
+
+std::vector<ParameterInfo> build_schema() {
+  using P = Parameters;
+  const Range positive = Range::positive();
+  const Range non_negative = Range::non_negative();
+  std::vector<ParameterInfo> s;
+
+  // [cell]
+  s.push_back(real("cell.density", &CellParams::density, &P::cell, "kg/m^3", "Eq. 4, 16", positive,
+                   "cell mass density rho_c"));
+  s.push_back(real("cell.viscosity", &CellParams::viscosity, &P::cell, "Pa s", "Eq. 25", positive,
+                   "cell shear viscosity mu (stress 2 mu d)"));
+  s.push_back(real("cell.bulk_modulus", &CellParams::bulk_modulus, &P::cell, "Pa", "Eq. 25",
+                   positive, "cell bulk modulus kappa (stress kappa ln J)"));
+  s.push_back(real("cell.radius", &CellParams::radius, &P::cell, "m", "Sec. 3.1", positive,
+                   "initial cell radius r; the paper's area unit is A0 = pi r^2"));
+  s.push_back(real("cell.initial_gap", &CellParams::initial_gap, &P::cell, "m", "", non_negative,
+                   "initial gap between the cell's lowest point and the substrate top"));
+  s.push_back(real("cell.initial_aspect_ratio", &CellParams::initial_aspect_ratio, &P::cell, "-",
+                   "", Range::closed(0.2, 5.0),
+                   "initial vertical over horizontal semi-axis (1 = sphere or circle)"));
+
+  // [nematic]
+  s.push_back(boolean("nematic.enabled", &NematicParams::enabled, &P::nematic,
+                      "evolve the director field and its stresses (Eq. 25-29)"));
+  s.push_back(real("nematic.eta", &NematicParams::eta, &P::nematic, "N", "Eq. 25", non_negative,
+                   "molecular-field constant eta, s = -eta lap(h)"));
+  s.push_back(real("nematic.nu1", &NematicParams::nu1, &P::nematic, "-", "Eq. 26", non_negative,
+                   "director coupling to the rate of deformation, -nu1 d h"));
+  s.push_back(real("nematic.nu2", &NematicParams::nu2, &P::nematic, "-", "Eq. 26", non_negative,
+                   "director coupling to the volume rate, -nu2 tr(l) h"));
+  s.push_back(real("nematic.epsilon", &NematicParams::epsilon, &P::nematic, "m", "Eq. 28",
+                   positive, "Landau-Ginzburg length epsilon of R(h) = (|h|^2 - 1)^2 / (4 eps^2)"));
+  s.push_back(real("nematic.gamma", &NematicParams::gamma, &P::nematic, "m^2/s", "Eq. 26",
+                   positive, "director elastic constant gamma (a diffusivity in SI)"));
+  s.push_back(real("nematic.xi", &NematicParams::xi, &P::nematic, "Pa", "Eq. 25", Range::any(),
+                   "active stress -xi h(x)h (positive: contractile sign as printed)"));
+  s.push_back(real("nematic.lambda", &NematicParams::lambda, &P::nematic, "-", "Eq. 25",
+                   non_negative, "flow-alignment coupling lambda/2 (h(x)s + s(x)h); not printed"));
+
+  // [substrate]
+  s.push_back(boolean("substrate.enabled", &SubstrateParams::enabled, &P::substrate,
+                      "include the elastic substrate (false: a free drop)"));
+  s.push_back(real("substrate.density", &SubstrateParams::density, &P::substrate, "kg/m^3",
+                   "Eq. 4, 16", positive, "substrate mass density rho_s"));
+  s.push_back(real("substrate.youngs_modulus", &SubstrateParams::youngs_modulus, &P::substrate,
+                   "Pa", "Eq. 47-48", positive, "substrate Young's modulus E"));
+  s.push_back(real("substrate.poisson_ratio", &SubstrateParams::poisson_ratio, &P::substrate, "-",
+                   "Eq. 47-48", Range::open(-1.0, 0.5), "substrate Poisson's ratio nu"));
+  s.push_back(real("substrate.radius", &SubstrateParams::radius, &P::substrate, "m", "Sec. 3.1",
+                   positive, "substrate cylinder radius R (2D: half-width)"));
+  s.push_back(real("substrate.thickness", &SubstrateParams::thickness, &P::substrate, "m",
+                   "Sec. 3.1", positive, "substrate thickness H; its bottom is fixed"));
+
+  // [interface]
+  s.push_back(real("interface.gamma_cm", &InterfaceParams::gamma_cm, &P::interface, "N/m",
+                   "Eq. 1-3, 24", positive, "cell / extracellular medium tension"));
+  s.push_back(real("interface.gamma_cs", &InterfaceParams::gamma_cs, &P::interface, "N/m",
+                   "Eq. 1-3, 24", positive, "cell / substrate tension"));
+  s.push_back(real("interface.gamma_ms", &InterfaceParams::gamma_ms, &P::interface, "N/m",
+                   "Eq. 1-3, 24, 37", positive, "medium / substrate tension"));
+  s.push_back(real("interface.gamma_actin", &InterfaceParams::gamma_actin, &P::interface, "N/m",
+                   "Eq. 2-3", non_negative, "actin tension at the moving contact line"));
+  s.push_back(real("interface.actin_on_time", &InterfaceParams::actin_on_time, &P::interface,
+                   "s", "Sec. 3.1", non_negative, "time the actin tension turns on (0.40 t0)"));
+
+  // [adhesion]
+  s.push_back(real("adhesion.beta_cell", &AdhesionParams::beta_cell, &P::adhesion, "1/m^3",
+                   "Eq. 7-12", positive, "particle density beta_c of the cell"));
+  s.push_back(real("adhesion.beta_substrate", &AdhesionParams::beta_substrate, &P::adhesion,
+                   "1/m^3", "Eq. 7-12", positive, "particle density beta_s of the substrate"));
+  s.push_back(real("adhesion.epsilon", &AdhesionParams::epsilon, &P::adhesion, "J", "Eq. 6, 11",
+                   positive, "Lennard-Jones potential well epsilon"));
+  s.push_back(real("adhesion.sigma0", &AdhesionParams::sigma0, &P::adhesion, "m", "Eq. 6, 11",
+                   positive, "Lennard-Jones steady-state distance sigma_0"));
+
+  // [time]
+  s.push_back(real("time.dt", &TimeParams::dt, &P::time, "s", "Sec. 3.1", non_negative,
+                   "fixed time step; 0 = safety x smallest critical step"));
+  s.push_back(real("time.t_end", &TimeParams::t_end, &P::time, "s", "Sec. 3.1", non_negative,
+                   "end time (the paper runs t0 = 20 us); 0 = write the initial state only"));
+  s.push_back(real("time.safety", &TimeParams::safety, &P::time, "-", "", Range{0.0, 1.0, true, false},
+                   "fraction of the smallest critical step used when time.dt = 0"));
+  s.push_back(boolean("time.allow_unstable", &TimeParams::allow_unstable, &P::time,
+                      "accept a fixed dt above a critical step (for stability studies)"));
+
+  // [output]
+  s.push_back(real("output.snapshot_interval", &OutputParams::snapshot_interval, &P::output, "s",
+                   "", positive, "time between snapshots"));
+  {
+    ParameterInfo times = bind_parameter("output.snapshot_times", ValueKind::RealList, &P::output,
+                               &OutputParams::snapshot_times, "s", "Fig. 7", non_negative,
+                               "extra snapshot instants, e.g. [0.8e-6, 1.6e-6]");
+    s.push_back(std::move(times));
+  }
+
+  // [mesh]
+  s.push_back(integer("mesh.dim", &MeshParams::dim, &P::mesh, Range::closed(2, 3),
+                      "2 = quad4 plane strain, 3 = hex8"));
+  s.push_back(integer("mesh.cell_core_cells", &MeshParams::cell_core_cells, &P::mesh,
+                      Range::closed(1, 200), "n: the cell's inner block is n^dim elements (paper: 10)"));
+  s.push_back(integer("mesh.cell_shell_layers", &MeshParams::cell_shell_layers, &P::mesh,
+                      Range::closed(1, 100), "L: shell layers around the inner block (paper: 5)"));
+  s.push_back(real("mesh.cell_core_fraction", &MeshParams::cell_core_fraction, &P::mesh, "-", "",
+                   Range::open(0.05, 0.57),
+                   "inner block half-width over the cell radius (sets the smallest element)"));
+  s.push_back(real("mesh.cell_shell_grading", &MeshParams::cell_shell_grading, &P::mesh, "-", "",
+                   Range::closed(0.1, 10.0), "outermost over innermost shell layer thickness"));
+  s.push_back(integer("mesh.substrate_core_cells", &MeshParams::substrate_core_cells, &P::mesh,
+                      Range::closed(1, 400), "m: substrate core square m x m per layer (paper: 18)"));
+  s.push_back(integer("mesh.substrate_ring_layers", &MeshParams::substrate_ring_layers, &P::mesh,
+                      Range::closed(1, 200), "K: substrate ring layers (paper: 9)"));
+  s.push_back(integer("mesh.substrate_layers", &MeshParams::substrate_layers, &P::mesh,
+                      Range::closed(1, 100), "T: substrate element layers through the thickness (paper: 3)"));
+  s.push_back(real("mesh.substrate_core_fraction", &MeshParams::substrate_core_fraction, &P::mesh,
+                   "-", "", Range::open(0.05, 0.7), "substrate core square half-width over its radius"));
+  s.push_back(real("mesh.substrate_ring_grading", &MeshParams::substrate_ring_grading, &P::mesh,
+                   "-", "", Range::closed(0.1, 10.0), "outermost over innermost ring thickness"));
+  return s;
+}
+
+// Levenshtein distance: small strings, so the plain two-row dynamic programme is enough.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> previous(b.size() + 1), current(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) previous[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    current[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t substitution = previous[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      current[j] = std::min({previous[j] + 1, current[j - 1] + 1, substitution});
+    }
+    std::swap(previous, current);
+  }
+  return previous[b.size()];
+}
+
+}  // namespace
+
+std::string Range::describe() const {
+  std::string text(1, lower_open ? '(' : '[');
+  text.append(format_number(lower)).append(", ").append(format_number(upper));
+  text.push_back(upper_open ? ')' : ']');
+  return text;
+}
+
+const std::vector<ParameterInfo>& parameter_schema() {
+  static const std::vector<ParameterInfo> schema = build_schema();
+  return schema;
+}
+
+const ParameterInfo* find_parameter(const std::string& name) {
+  for (const ParameterInfo& info : parameter_schema()) {
+    if (info.name == name) return &info;
+  }
+  return nullptr;
+}
+
+const std::vector<std::string>& parameter_sections() {
+  static const std::vector<std::string> sections = [] {
+    std::vector<std::string> names;
+    for (const ParameterInfo& info : parameter_schema()) {
+      if (std::find(names.begin(), names.end(), info.section()) == names.end()) {
+        names.push_back(info.section());
+      }
+    }
+    return names;
+  }();
+  return sections;
+}
+
+std::optional<std::string> nearest_name(const std::string& name,
+                                        const std::vector<std::string>& candidates) {
+  std::optional<std::string> best;
+  std::size_t best_distance = 0;
+  for (const std::string& candidate : candidates) {
+    const std::size_t distance = edit_distance(name, candidate);
+    if (!best || distance < best_distance) {
+      best = candidate;
+      best_distance = distance;
+    }
+  }
+  // A typo changes a few characters; beyond a third of the name it is another word.
+  if (best && best_distance <= std::max<std::size_t>(2, name.size() / 3)) return best;
+  return std::nullopt;
+}
+
+std::string format_value(const ParameterValue& value) {
+  struct Formatter {
+    std::string operator()(double v) const { return format_number(v); }
+    std::string operator()(long long v) const { return std::to_string(v); }
+    std::string operator()(bool v) const { return v ? "true" : "false"; }
+    std::string operator()(const std::string& v) const { return "\"" + v + "\""; }
+    std::string operator()(const std::vector<double>& v) const {
+      std::string text = "[";
+      for (std::size_t i = 0; i < v.size(); ++i) text += (i ? ", " : "") + format_number(v[i]);
+      return text + "]";
+    }
+  };
+  return std::visit(Formatter{}, value);
+}
+
+std::string kind_name(ValueKind kind) {
+  switch (kind) {
+    case ValueKind::Real: return "a real number";
+    case ValueKind::Integer: return "an integer";
+    case ValueKind::Boolean: return "true or false";
+    case ValueKind::Text: return "a string";
+    case ValueKind::RealList: return "a list of real numbers";
+  }
+  return "a value";
+}
+
+}  // namespace cellspread

@@ -1,0 +1,364 @@
+#include "params/study.hpp"
+
+#include "params/embedded.hpp"
+#include "params/schema.hpp"
+#include "util/errors.hpp"
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace cellspread {
+
+namespace {
+
+constexpr const char* kEmbeddedPrefix = "embedded:";
+constexpr int kMaximumPresetDepth = 8;
+
+std::uint64_t fnv1a(std::uint64_t hash, std::string_view bytes) {
+  for (const char c : bytes) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= 1099511628211ull;
+  }
+  return hash;
+}
+
+/// A study file's text and where it came from.
+struct StudyText {
+  std::string name;   // as shown in messages
+  std::string text;
+  std::filesystem::path folder;  // presets resolve relative to this
+  bool embedded = false;
+};
+
+StudyText read_study_text(const std::string& path) {
+  StudyText study;
+  study.name = path;
+  if (path.rfind(kEmbeddedPrefix, 0) == 0) {
+    const std::string name = path.substr(std::string(kEmbeddedPrefix).size());
+    const auto& embedded = embedded_studies();
+    const auto found = embedded.find(name);
+    if (found == embedded.end()) {
+      throw InputError(path + ": no such embedded study (cellspread params --list shows them)");
+    }
+    study.text = std::string(found->second);
+    study.folder = std::filesystem::path(name).parent_path();
+    study.embedded = true;
+    return study;
+  }
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) {
+    throw InputError(path + ": study file not found");
+  }
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path + ": is a folder, not a study file");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open study file");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  study.text = buffer.str();
+  study.folder = std::filesystem::path(path).parent_path();
+  if (study.text.find_first_not_of(" \t\r\n") == std::string::npos) {
+    throw InputError(path + ": study file is empty");
+  }
+  const std::size_t nul = study.text.find('\0');
+  if (nul != std::string::npos) {
+    throw InputError(path + ": not a text file (NUL byte at offset " + std::to_string(nul) + ")");
+  }
+  return study;
+}
+
+/// The first comment line of a study: its title.
+std::string header_comment(const std::string& text) {
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line)) {
+    const std::size_t start = line.find_first_not_of(" \t");
+    if (start == std::string::npos) continue;
+    if (line[start] != '#') return "";
+    std::string title = line.substr(start + 1);
+    const std::size_t first = title.find_first_not_of(" \t");
+    return first == std::string::npos ? "" : title.substr(first);
+  }
+  return "";
+}
+
+std::vector<std::string> all_parameter_names() {
+  std::vector<std::string> names;
+  for (const ParameterInfo& info : parameter_schema()) names.push_back(info.name);
+  return names;
+}
+
+std::string unknown_key_message(const std::string& name) {
+  std::string message = name + ": unknown parameter";
+  if (const auto nearest = nearest_name(name, all_parameter_names())) {
+    message += " (did you mean " + *nearest + "?)";
+  } else {
+    message += " (cellspread params --describe lists them all)";
+  }
+  return message;
+}
+
+std::string unknown_section_message(const std::string& section) {
+  std::string message = "[" + section + "]: unknown section";
+  if (const auto nearest = nearest_name(section, parameter_sections())) {
+    message += " (did you mean [" + *nearest + "]?)";
+  } else {
+    message += " (sections: cell nematic substrate interface adhesion time output mesh)";
+  }
+  return message;
+}
+
+/// For a key written outside any section: " (did you mean cell.density?)" when some section
+/// has a key of that name or one close to it.
+std::string bare_key_suggestion(const std::string& key) {
+  std::vector<std::string> keys;
+  for (const ParameterInfo& info : parameter_schema()) keys.push_back(info.key());
+  const auto nearest = nearest_name(key, keys);
+  if (!nearest) return "";
+  for (const ParameterInfo& info : parameter_schema()) {
+    if (info.key() == *nearest) return " (did you mean " + info.name + "?)";
+  }
+  return "";
+}
+
+std::string describe_toml_type(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "a list";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a real number";
+    case toml::node_type::boolean: return "a boolean";
+    default: return "a date or time";
+  }
+}
+
+/// Converts a TOML value to the parameter's kind, or explains why it cannot (no prefix).
+ParameterValue convert(const ParameterInfo& info, const toml::node& node) {
+  const auto real_of = [&](const toml::node& item) -> double {
+    if (item.is_integer()) return static_cast<double>(item.as_integer()->get());
+    if (item.is_floating_point()) {
+      const double value = item.as_floating_point()->get();
+      if (!std::isfinite(value)) throw InputError("value is not a finite number");
+      return value;
+    }
+    throw InputError("expected " + kind_name(ValueKind::Real) + ", got " + describe_toml_type(item));
+  };
+  switch (info.kind) {
+    case ValueKind::Real: return real_of(node);
+    case ValueKind::Integer: {
+      if (node.is_integer()) return static_cast<long long>(node.as_integer()->get());
+      if (node.is_floating_point()) {
+        const double value = node.as_floating_point()->get();
+        if (std::isfinite(value) && value == std::floor(value) && std::fabs(value) < 1e15) {
+          return static_cast<long long>(value);
+        }
+      }
+      throw InputError("expected an integer, got " + describe_toml_type(node));
+    }
+    case ValueKind::Boolean:
+      if (node.is_boolean()) return node.as_boolean()->get();
+      throw InputError("expected true or false, got " + describe_toml_type(node));
+    case ValueKind::Text:
+      if (node.is_string()) return std::string(node.as_string()->get());
+      throw InputError("expected a string, got " + describe_toml_type(node));
+    case ValueKind::RealList: {
+      if (!node.is_array()) {
+        throw InputError("expected a list of real numbers, got " + describe_toml_type(node));
+      }
+      std::vector<double> values;
+      for (const toml::node& item : *node.as_array()) values.push_back(real_of(item));
+      return values;
+    }
+  }
+  throw InputError("unsupported value");
+}
+
+/// Range check: an explanation of the violation, or "" when the value is allowed.
+std::string range_violation(const ParameterInfo& info, const ParameterValue& value) {
+  const auto check = [&](double number) -> std::string {
+    if (info.range.contains(number)) return "";
+    std::string unit = info.unit == "-" ? "" : " " + info.unit;
+    char text[64];
+    std::snprintf(text, sizeof text, "%.6g", number);
+    return std::string(text) + " is outside the allowed range " + info.range.describe() + unit;
+  };
+  if (const double* real = std::get_if<double>(&value)) return check(*real);
+  if (const long long* integer = std::get_if<long long>(&value)) return check(static_cast<double>(*integer));
+  if (const auto* list = std::get_if<std::vector<double>>(&value)) {
+    for (const double item : *list) {
+      if (std::string problem = check(item); !problem.empty()) return "list element " + problem;
+    }
+  }
+  return "";
+}
+
+class StudyLoader {
+ public:
+  explicit StudyLoader(Study& study) : study_(study) {}
+
+  void load_file(const std::string& path, int depth) {
+    if (depth > kMaximumPresetDepth) {
+      throw InputError(path + ": presets nested more than " + std::to_string(kMaximumPresetDepth) +
+                       " deep (a preset that includes itself?)");
+    }
+    StudyText text = read_study_text(path);
+    study_.files.push_back(text.name);
+    study_.content_hash = fnv1a(study_.content_hash, text.text);
+    if (depth == 0) study_.title = header_comment(text.text);
+
+    toml::table document;
+    try {
+      document = toml::parse(std::string_view(text.text), std::string_view(text.name));
+    } catch (const toml::parse_error& error) {
+      throw InputError(text.name + ":" + std::to_string(error.source().begin.line) +
+                       ": malformed TOML: " + std::string(error.description()));
+    }
+
+    // The preset comes first so that the study's own values override it.
+    if (const toml::node* preset = document.get("preset")) {
+      if (!preset->is_string()) {
+        throw InputError(location(text.name, *preset) + ": preset: expected a string path");
+      }
+      const std::string preset_path = resolve_preset(text, std::string(preset->as_string()->get()),
+                                                     location(text.name, *preset));
+      load_file(preset_path, depth + 1);
+    }
+
+    for (auto&& [section_key, section_node] : document) {
+      const std::string section(section_key.str());
+      if (section == "preset") continue;
+      if (!section_node.is_table()) {
+        // A top-level key: either a misplaced parameter or something unknown.
+        throw InputError(location(text.name, section_node) + ": " + section +
+                         ": keys belong in a section such as [cell]" + bare_key_suggestion(section));
+      }
+      const auto& sections = parameter_sections();
+      if (std::find(sections.begin(), sections.end(), section) == sections.end()) {
+        throw InputError(location(text.name, section_node) + ": " + unknown_section_message(section));
+      }
+      for (auto&& [key, node] : *section_node.as_table()) {
+        const std::string name = section + "." + std::string(key.str());
+        assign(name, node, location(text.name, node));
+      }
+    }
+  }
+
+  void apply_override(const std::string& assignment) {
+    const std::string where = "--set " + assignment;
+    const std::size_t equals = assignment.find('=');
+    if (equals == std::string::npos || equals == 0 || equals + 1 == assignment.size()) {
+      throw InputError(where + ": expected section.key=value");
+    }
+    std::string name = assignment.substr(0, equals);
+    std::string value_text = assignment.substr(equals + 1);
+    const auto trim = [](std::string& s) {
+      const std::size_t first = s.find_first_not_of(" \t");
+      const std::size_t last = s.find_last_not_of(" \t");
+      s = first == std::string::npos ? "" : s.substr(first, last - first + 1);
+    };
+    trim(name);
+    trim(value_text);
+    if (name.find('.') == std::string::npos) {
+      throw InputError(where + ": " + name + ": expected section.key, e.g. cell.density");
+    }
+    const ParameterInfo* info = find_parameter(name);
+    if (!info) throw InputError(where + ": " + unknown_key_message(name));
+    if (value_text.empty()) throw InputError(where + ": " + name + ": empty value");
+    if (value_text.find('\n') != std::string::npos) {
+      throw InputError(where + ": " + name + ": value spans several lines");
+    }
+    toml::table parsed;
+    try {
+      const std::string line = "value = " + value_text;
+      parsed = toml::parse(std::string_view(line), std::string_view("--set"));
+    } catch (const toml::parse_error& error) {
+      if (info->kind == ValueKind::Text) {
+        parsed = toml::table{{"value", value_text}};
+      } else {
+        throw InputError(where + ": " + name + ": cannot read '" + value_text + "' as " +
+                         kind_name(info->kind));
+      }
+    }
+    assign(name, *parsed.get("value"), where);
+    study_.origin[name] = "--set";
+    study_.content_hash = fnv1a(study_.content_hash, assignment);
+  }
+
+ private:
+  static std::string location(const std::string& file, const toml::node& node) {
+    return file + ":" + std::to_string(node.source().begin.line);
+  }
+
+  static std::string resolve_preset(const StudyText& from, const std::string& preset,
+                                    const std::string& where) {
+    if (from.embedded) {
+      const std::string name = (from.folder / preset).lexically_normal().generic_string();
+      if (!embedded_studies().count(name)) {
+        throw InputError(where + ": preset: no embedded study named " + name);
+      }
+      return kEmbeddedPrefix + name;
+    }
+    const std::filesystem::path resolved = (from.folder / preset).lexically_normal();
+    std::error_code error;
+    if (!std::filesystem::is_regular_file(resolved, error)) {
+      throw InputError(where + ": preset: " + resolved.string() + " not found");
+    }
+    return resolved.string();
+  }
+
+  void assign(const std::string& name, const toml::node& node, const std::string& where) {
+    const ParameterInfo* info = find_parameter(name);
+    if (!info) throw InputError(where + ": " + unknown_key_message(name));
+    ParameterValue value;
+    try {
+      value = convert(*info, node);
+    } catch (const InputError& error) {
+      throw InputError(where + ": " + name + ": " + error.what());
+    }
+    if (const std::string problem = range_violation(*info, value); !problem.empty()) {
+      throw InputError(where + ": " + name + " = " + format_value(value) + ": " + problem);
+    }
+    info->set(study_.parameters, value);
+    study_.origin[name] = where;
+  }
+
+  Study& study_;
+};
+
+}  // namespace
+
+Study load_study(const std::string& path, const std::vector<std::string>& overrides) {
+  Study study;
+  study.source = path;
+  study.content_hash = 14695981039346656037ull;
+  for (const ParameterInfo& info : parameter_schema()) study.origin[info.name] = "default";
+  StudyLoader loader(study);
+  loader.load_file(path, 0);
+  for (const std::string& assignment : overrides) {
+    loader.apply_override(assignment);
+    study.overrides.push_back(assignment);
+  }
+  return study;
+}
+
+std::string default_study_name() { return std::string(kEmbeddedPrefix) + "default.toml"; }
+
+std::vector<std::string> embedded_study_names() {
+  std::vector<std::string> names;
+  for (const auto& [name, text] : embedded_studies()) names.push_back(name);
+  return names;
+}
+
+std::string hash_hex(std::uint64_t hash) {
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(hash));
+  return text;
+}
+
+}  // namespace cellspread

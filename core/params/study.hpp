@@ -1,0 +1,41 @@
+#pragma once
+// Study files: declarative TOML with the sections of params/schema.hpp. A study may start
+// from a preset (`preset = "presets/paper-calibrated.toml"`, relative to the study's folder)
+// and override any of its keys; `--set section.key=value` overrides come last. Every problem
+// with the input is an InputError whose one-line message names the file, the line and the key.
+
+#include "params/parameters.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+struct Study {
+  Parameters parameters;
+  std::string source;                  ///< the study file as given, or "embedded:<name>"
+  std::string title;                   ///< the study's header comment, first line
+  std::vector<std::string> files;      ///< every file read, the study first, then its presets
+  std::vector<std::string> overrides;  ///< the --set strings applied, in order
+  std::uint64_t content_hash = 0;      ///< FNV-1a over every file's bytes and the overrides
+  /// Where each parameter's value came from: "default", "file.toml:12" or "--set".
+  std::map<std::string, std::string> origin;
+};
+
+/// Reads a study file (or "embedded:<name>" for a study compiled into the program), applies
+/// the overrides in order, and checks every value. Throws InputError.
+Study load_study(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// The study `cellspread run` uses when given none.
+std::string default_study_name();
+
+/// Names of the studies compiled into the program ("default.toml", "presets/...").
+std::vector<std::string> embedded_study_names();
+
+/// Hex text of a 64-bit hash, 16 digits.
+std::string hash_hex(std::uint64_t hash);
+
+}  // namespace cellspread

@@ -1,0 +1,122 @@
+// Bad input: each case must exit with code 2 and one line on stderr that names the problem
+// (file, line and key where known), and leave no output behind.
+
+#include "cli_runner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+namespace {
+
+using cli_test::run_cli;
+using cli_test::ScratchFolder;
+
+struct BadInput {
+  std::string name;
+  std::string study_text;  // written to <scratch>/study.toml unless empty
+  std::string arguments;   // after `cellspread`; {study} and {scratch} are substituted
+  std::vector<std::string> expected;  // substrings the one-line message must contain
+};
+
+std::string substitute(std::string text, const std::string& key, const std::string& value) {
+  for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + value.size())) {
+    text.replace(at, key.size(), value);
+  }
+  return text;
+}
+
+const std::vector<BadInput>& bad_inputs() {
+  static const std::vector<BadInput> cases = {
+      {"misspelt_key", "[cell]\ndensty = 1000\n", "params {study}",
+       {"study.toml:2", "cell.densty", "unknown parameter", "did you mean cell.density?"}},
+      {"unknown_section", "[cel]\ndensity = 1000\n", "params {study}",
+       {"study.toml:1", "[cel]", "unknown section", "did you mean [cell]?"}},
+      {"wrong_type", "[cell]\ndensity = \"heavy\"\n", "params {study}",
+       {"study.toml:2", "cell.density", "expected a real number, got a string"}},
+      {"negative_density", "[cell]\ndensity = -1.0\n", "params {study}",
+       {"study.toml:2", "cell.density", "outside the allowed range (0, inf)"}},
+      {"zero_modulus", "[substrate]\nyoungs_modulus = 0\n", "params {study}",
+       {"study.toml:2", "substrate.youngs_modulus", "outside the allowed range (0, inf) Pa"}},
+      {"poisson_half", "[substrate]\npoisson_ratio = 0.5\n", "params {study}",
+       {"study.toml:2", "substrate.poisson_ratio", "outside the allowed range (-1, 0.5)"}},
+      {"poisson_below_minus_one", "[substrate]\npoisson_ratio = -1.2\n", "params {study}",
+       {"substrate.poisson_ratio", "(-1, 0.5)"}},
+      {"nan_viscosity", "[cell]\nviscosity = nan\n", "params {study}",
+       {"study.toml:2", "cell.viscosity", "not a finite number"}},
+      {"infinite_tension", "\n[interface]\ngamma_cm = inf\n", "params {study}",
+       {"study.toml:3", "interface.gamma_cm", "not a finite number"}},
+      {"negative_time", "[time]\nt_end = -1e-6\n", "params {study}",
+       {"time.t_end", "outside the allowed range [0, inf) s"}},
+      {"dim_out_of_range", "[mesh]\ndim = 4\n", "params {study}",
+       {"mesh.dim", "outside the allowed range [2, 3]"}},
+      {"integer_expected", "[mesh]\ncell_core_cells = 2.5\n", "params {study}",
+       {"mesh.cell_core_cells", "expected an integer"}},
+      {"boolean_expected", "[nematic]\nenabled = 1\n", "params {study}",
+       {"nematic.enabled", "expected true or false, got an integer"}},
+      {"key_outside_section", "density = 1000\n", "params {study}",
+       {"study.toml:1", "keys belong in a section", "did you mean cell.density?"}},
+      {"malformed_toml", "[cell\ndensity = 1000\n", "params {study}",
+       {"study.toml:1", "malformed TOML"}},
+      {"truncated_study", "[cell]\ndensity = 1.0e\n", "params {study}",
+       {"study.toml:2", "malformed TOML"}},
+      {"missing_study", "", "params {scratch}/nowhere.toml", {"nowhere.toml", "study file not found"}},
+      {"empty_study", "\n  \n", "params {study}", {"study.toml", "study file is empty"}},
+      {"binary_study", std::string("[cell]\n\0\x01\x02garbage", 17), "params {study}",
+       {"study.toml", "not a text file"}},
+      {"missing_preset", "preset = \"nope.toml\"\n", "params {study}",
+       {"study.toml:1", "preset", "nope.toml not found"}},
+      {"set_without_equals", "", "params --set cell.density", {"--set cell.density", "expected section.key=value"}},
+      {"set_unknown_key", "", "params --set cell.radus=1e-6",
+       {"--set cell.radus=1e-6", "unknown parameter", "did you mean cell.radius?"}},
+      {"set_unreadable_value", "", "params --set mesh.dim=two", {"--set mesh.dim=two", "cannot read 'two' as an integer"}},
+      {"set_out_of_range", "", "params --set substrate.poisson_ratio=0.7",
+       {"--set substrate.poisson_ratio=0.7", "outside the allowed range (-1, 0.5)"}},
+      {"set_without_section", "", "params --set density=1", {"--set density=1", "expected section.key"}},
+      {"output_under_a_file", "", "run --set time.t_end=0 --out {scratch}/a_file/out",
+       {"a_file/out", "cannot create output folder", "is not a folder"}},
+      {"unknown_option", "", "params --frobnicate", {"frobnicate"}},
+  };
+  return cases;
+}
+
+class BadInputTest : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(BadInputTest, ExitsWithTwoAndNamesTheProblem) {
+  const BadInput& bad = GetParam();
+  const ScratchFolder scratch("bad-" + bad.name);
+  scratch.write("a_file", "not a folder\n");
+  const auto study = scratch.path() / "study.toml";
+  if (!bad.study_text.empty()) scratch.write("study.toml", bad.study_text);
+  std::string quoted_study(1, '\'');
+  quoted_study.append(study.string()).push_back('\'');
+  std::string arguments = substitute(bad.arguments, "{study}", quoted_study);
+  arguments = substitute(arguments, "{scratch}", scratch.path().string());
+
+  const auto before = std::distance(std::filesystem::directory_iterator(scratch.path()),
+                                    std::filesystem::directory_iterator());
+  const cli_test::CliResult result = run_cli(arguments, scratch.path());
+  EXPECT_EQ(result.exit_code, 2) << "stderr: " << result.err;
+  // One line: the message, its newline, nothing else (no stack trace, no usage dump).
+  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1) << result.err;
+  for (const std::string& expected : bad.expected) {
+    EXPECT_NE(result.err.find(expected), std::string::npos)
+        << "message lacks '" << expected << "': " << result.err;
+  }
+  EXPECT_TRUE(result.out.empty()) << "stdout: " << result.out;
+  // Nothing left behind: only the inputs and the two captured streams.
+  const auto after = std::distance(std::filesystem::directory_iterator(scratch.path()),
+                                   std::filesystem::directory_iterator());
+  EXPECT_EQ(after, before + 2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Corpus, BadInputTest, ::testing::ValuesIn(bad_inputs()),
+                         [](const ::testing::TestParamInfo<BadInput>& case_info) { return case_info.param.name; });
+
+TEST(BadInputCorpus, HoldsAtLeastTwentyCases) { EXPECT_GE(bad_inputs().size(), 20u); }
+
+}  // namespace

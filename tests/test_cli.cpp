@@ -1,0 +1,89 @@
+// The command line as a user meets it: --version, params (text and JSON), --describe, run.
+
+#include "cli_runner.hpp"
+#include "io/hdf5.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+namespace {
+
+using cli_test::run_cli;
+using cli_test::ScratchFolder;
+
+const std::string kPresets = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/presets/";
+
+TEST(Cli, VersionNamesTheGitHash) {
+  const ScratchFolder scratch("cli-version");
+  const auto result = run_cli("--version", scratch.path());
+  EXPECT_EQ(result.exit_code, 0);
+  EXPECT_NE(result.out.find("git "), std::string::npos) << result.out;
+}
+
+TEST(Cli, ParamsJsonOfThePrintedSetHasTheAuditsNumbers) {
+  const ScratchFolder scratch("cli-json");
+  const auto result = run_cli("params '" + kPresets + "paper-as-printed.toml' --json", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const std::string& json = result.out;
+  for (const char* expected :
+       {"\"cos_theta_young\": 13.3447802", "\"theta_young_deg\": null", "\"flat_gap_m\": 6.3677",
+        "\"adhesion_work_J_per_m2\": 5.27", "\"dt_critical_s\": {", "\"adhesion\": ", "\"elements\": 4000",
+        "\"nodes\": 4341", "\"elements\": 2916", "\"nodes\": 4036", "\"warnings\": [",
+        "exceeds the critical step of adhesion"}) {
+    EXPECT_NE(json.find(expected), std::string::npos) << "missing " << expected;
+  }
+}
+
+TEST(Cli, ParamsJsonOfTheCalibratedSetHasNoWarnings) {
+  const ScratchFolder scratch("cli-json-calibrated");
+  const auto result = run_cli("params '" + kPresets + "paper-calibrated.toml' --json", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const std::string key = "\"theta_effective_deg\": ";
+  const std::size_t at = result.out.find(key);
+  ASSERT_NE(at, std::string::npos);
+  // beta is written to 9 digits in the preset: the angle carries a relative error near 1e-9.
+  EXPECT_NEAR(std::strtod(result.out.c_str() + at + key.size(), nullptr), 60.0, 1e-5);
+  EXPECT_EQ(result.out.find("\"theta_effective_modified_deg\": null"), std::string::npos);
+  EXPECT_NE(result.out.find("\"warnings\": []"), std::string::npos);
+}
+
+TEST(Cli, DescribeListsEveryParameterWithUnitAndEquation) {
+  const ScratchFolder scratch("cli-describe");
+  const auto result = run_cli("params --describe", scratch.path());
+  ASSERT_EQ(result.exit_code, 0);
+  EXPECT_NE(result.out.find("cell.bulk_modulus"), std::string::npos);
+  EXPECT_NE(result.out.find("Eq. 25"), std::string::npos);
+  EXPECT_NE(result.out.find("(-1, 0.5)"), std::string::npos);
+}
+
+TEST(Cli, RunWithZeroEndTimeWritesTheInitialMeshes) {
+  const ScratchFolder scratch("cli-run");
+  const auto out = scratch.path() / "out";
+  const auto result = run_cli("run --quiet --set time.t_end=0 --out '" + out.string() + "'", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  ASSERT_TRUE(std::filesystem::exists(out / "results.h5"));
+  ASSERT_TRUE(std::filesystem::exists(out / "results.xdmf"));
+  const auto file = cellspread::io::H5File::open_read_only(out / "results.h5");
+  EXPECT_EQ(file.dataset_dims("/mesh/cell/coordinates"), (cellspread::io::Dims{4341, 3}));
+  EXPECT_EQ(file.dataset_dims("/mesh/substrate/topology"), (cellspread::io::Dims{2916, 8}));
+  EXPECT_DOUBLE_EQ(file.read_attribute<double>("/parameters/cell", "density"), 1.0e3);
+  EXPECT_EQ(file.read_attribute<std::string>("/units/cell", "density"), "kg/m^3");
+  EXPECT_TRUE(file.has_attribute("/provenance", "git_hash"));
+  // Only the finished files: no temporary left at any name.
+  int entries = 0;
+  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(out)) ++entries;
+  EXPECT_EQ(entries, 2);
+}
+
+TEST(Cli, RunOfATwoDimensionalSceneWritesQuadMeshes) {
+  const ScratchFolder scratch("cli-run-2d");
+  const auto out = scratch.path() / "out2d";
+  const auto result = run_cli("run --quiet --set time.t_end=0 --set mesh.dim=2 --out '" + out.string() + "'",
+                              scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const auto file = cellspread::io::H5File::open_read_only(out / "results.h5");
+  EXPECT_EQ(file.dataset_dims("/mesh/cell/topology"), (cellspread::io::Dims{100 + 4 * 10 * 5, 4}));
+}
+
+}  // namespace

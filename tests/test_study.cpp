@@ -1,0 +1,99 @@
+// Study files and overrides: values land in the right field, presets chain, origins are kept.
+
+#include "params/schema.hpp"
+#include "params/study.hpp"
+#include "util/errors.hpp"
+
+#include "cli_runner.hpp"
+
+#include <gtest/gtest.h>
+
+namespace {
+
+using cellspread::InputError;
+using cellspread::load_study;
+using cli_test::ScratchFolder;
+
+TEST(Study, ValuesLandInTheirFields) {
+  const ScratchFolder scratch("study-values");
+  const auto file = scratch.write("s.toml",
+                                  "# A test study\n[cell]\ndensity = 1200\nradius = 4e-6\n"
+                                  "[mesh]\ndim = 2\n[nematic]\nenabled = false\n"
+                                  "[output]\nsnapshot_times = [1e-6, 2e-6]\n");
+  const auto study = load_study(file.string());
+  EXPECT_EQ(study.parameters.cell.density, 1200.0);
+  EXPECT_EQ(study.parameters.cell.radius, 4e-6);
+  EXPECT_EQ(study.parameters.mesh.dim, 2);
+  EXPECT_FALSE(study.parameters.nematic.enabled);
+  EXPECT_EQ(study.parameters.output.snapshot_times, (std::vector<double>{1e-6, 2e-6}));
+  EXPECT_EQ(study.title, "A test study");
+  EXPECT_EQ(study.origin.at("cell.density"), file.string() + ":3");
+  EXPECT_EQ(study.origin.at("cell.viscosity"), "default");
+}
+
+TEST(Study, PresetThenStudyThenOverride) {
+  const ScratchFolder scratch("study-chain");
+  scratch.write("presets/base.toml", "[cell]\ndensity = 900\nviscosity = 0.5\n");
+  const auto file = scratch.write("s.toml", "preset = \"presets/base.toml\"\n[cell]\ndensity = 950\n");
+  const auto study = load_study(file.string(), {"cell.viscosity=0.25"});
+  EXPECT_EQ(study.parameters.cell.density, 950.0);
+  EXPECT_EQ(study.parameters.cell.viscosity, 0.25);
+  EXPECT_EQ(study.files.size(), 2u);
+}
+
+TEST(Study, HashChangesWithContentAndOverrides) {
+  const ScratchFolder scratch("study-hash");
+  const auto a = scratch.write("a.toml", "[cell]\ndensity = 900\n");
+  const auto b = scratch.write("b.toml", "[cell]\ndensity = 901\n");
+  EXPECT_NE(load_study(a.string()).content_hash, load_study(b.string()).content_hash);
+  EXPECT_NE(load_study(a.string()).content_hash, load_study(a.string(), {"cell.radius=1e-6"}).content_hash);
+  EXPECT_EQ(load_study(a.string()).content_hash, load_study(a.string()).content_hash);
+}
+
+TEST(Study, EmbeddedDefaultLoadsWithItsPreset) {
+  const auto study = load_study(cellspread::default_study_name());
+  EXPECT_GE(study.files.size(), 2u);
+  EXPECT_EQ(study.parameters.time.t_end, 0.0);
+}
+
+TEST(Study, PresetThatIncludesItselfIsRefused) {
+  const ScratchFolder scratch("study-loop");
+  const auto file = scratch.write("loop.toml", "preset = \"loop.toml\"\n");
+  EXPECT_THROW(load_study(file.string()), InputError);
+}
+
+TEST(Schema, EveryParameterHasUnitHelpAndAValidDefault) {
+  const cellspread::Parameters defaults;
+  for (const auto& info : cellspread::parameter_schema()) {
+    EXPECT_FALSE(info.unit.empty()) << info.name;
+    EXPECT_FALSE(info.help.empty()) << info.name;
+    const auto value = info.get(defaults);
+    if (const double* real = std::get_if<double>(&value)) {
+      EXPECT_TRUE(info.range.contains(*real)) << info.name;
+    }
+    if (const long long* integer = std::get_if<long long>(&value)) {
+      EXPECT_TRUE(info.range.contains(static_cast<double>(*integer))) << info.name;
+    }
+  }
+}
+
+TEST(Schema, KeepsThePapersNames) {
+  for (const char* name :
+       {"cell.density", "cell.viscosity", "cell.bulk_modulus", "cell.radius", "nematic.eta", "nematic.nu1",
+        "nematic.nu2", "nematic.epsilon", "nematic.gamma", "nematic.xi", "nematic.lambda", "substrate.density",
+        "substrate.youngs_modulus", "substrate.poisson_ratio", "substrate.radius", "substrate.thickness",
+        "interface.gamma_cm", "interface.gamma_cs", "interface.gamma_ms", "interface.gamma_actin",
+        "interface.actin_on_time", "adhesion.beta_cell", "adhesion.beta_substrate", "adhesion.epsilon",
+        "adhesion.sigma0", "time.dt", "time.t_end"}) {
+    EXPECT_NE(cellspread::find_parameter(name), nullptr) << name;
+  }
+}
+
+TEST(Schema, NearestNameCatchesTyposOnly) {
+  const std::vector<std::string> names{"cell.density", "cell.radius", "cell.viscosity"};
+  EXPECT_EQ(cellspread::nearest_name("cell.densty", names), "cell.density");
+  EXPECT_EQ(cellspread::nearest_name("cell.raduis", names), "cell.radius");
+  EXPECT_FALSE(cellspread::nearest_name("substrate.youngs_modulus", names).has_value());
+}
+
+}  // namespace
