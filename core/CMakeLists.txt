@@ -30,6 +30,8 @@ string(APPEND embedded_text "  static const std::map<std::string, std::string_vi
 foreach(study_file ${CELLSPREAD_STUDY_FILES})
   file(RELATIVE_PATH study_name ${PROJECT_SOURCE_DIR}/studies ${study_file})
   file(READ ${study_file} study_text)
+  # Re-embed when a study's content changes, not only when files are added or removed.
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${study_file})
   string(APPEND embedded_text "    {\"${study_name}\", R\"cellspread_study(${study_text})cellspread_study\"},\n")
 endforeach()
 string(APPEND embedded_text "  };\n  return studies;\n}\n}  // namespace cellspread\n")

@@ -2,9 +2,13 @@
 include(GoogleTest)
 file(GLOB CELLSPREAD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(cellspread_unit_tests ${CELLSPREAD_UNIT_TESTS})
+# A second process for the tests that read an HDF5 file while it is being written.
+add_executable(series_reader helpers/series_reader.cpp)
+target_link_libraries(series_reader PRIVATE cellspread_core cellspread_warnings)
 target_link_libraries(cellspread_unit_tests PRIVATE cellspread_core GSL::gsl GTest::gtest_main cellspread_warnings)
 target_compile_definitions(cellspread_unit_tests PRIVATE
   CELLSPREAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CELLSPREAD_EXE="$<TARGET_FILE:cellspread>")
-add_dependencies(cellspread_unit_tests cellspread)
+  CELLSPREAD_EXE="$<TARGET_FILE:cellspread>"
+  CELLSPREAD_SERIES_READER="$<TARGET_FILE:series_reader>")
+add_dependencies(cellspread_unit_tests cellspread series_reader)
 gtest_discover_tests(cellspread_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)

@@ -381,45 +381,28 @@ TEST(Hdf5Series, AppendsThousandValuesAndRowsThenResumes) {
   EXPECT_EQ(time.data[601], -2.0);
 }
 
-// Runs this test binary again, as another process, to read /series/time while we write it.
+// Runs tests/helpers/series_reader as another process to read /series/time while we write it.
 int read_series_in_child(const fs::path& path, std::uint64_t expected_rows, bool swmr) {
   std::vector<std::string> variables;
   for (char** entry = environ; *entry != nullptr; ++entry) {
     const std::string variable = *entry;
-    if (variable.rfind("GTEST_", 0) == 0 || variable.rfind("HDF5_USE_FILE_LOCKING=", 0) == 0 ||
-        variable.rfind("CELLSPREAD_CHILD_", 0) == 0) {
-      continue;  // keep the child from touching the parent's gtest output
-    }
+    if (variable.rfind("HDF5_USE_FILE_LOCKING=", 0) == 0) continue;
     variables.push_back(variable);
   }
-  variables.push_back("CELLSPREAD_CHILD_SERIES_FILE=" + path.string());
-  variables.push_back("CELLSPREAD_CHILD_SERIES_ROWS=" + std::to_string(expected_rows));
-  variables.push_back(std::string("CELLSPREAD_CHILD_SERIES_SWMR=") + (swmr ? "1" : "0"));
   if (!swmr) variables.push_back("HDF5_USE_FILE_LOCKING=FALSE");
   std::vector<char*> envp;
   for (auto& variable : variables) envp.push_back(variable.data());
   envp.push_back(nullptr);
-  std::string exe = fs::read_symlink("/proc/self/exe").string();
-  std::string filter = "--gtest_filter=Hdf5ChildProcess.ReadsSeries";
-  std::string quiet = "--gtest_brief=1";
-  std::array<char*, 4> argv{exe.data(), filter.data(), quiet.data(), nullptr};
+  std::string exe = CELLSPREAD_SERIES_READER;
+  std::string file = path.string();
+  std::string rows = std::to_string(expected_rows);
+  std::string mode = swmr ? "swmr" : "lock-free";
+  std::array<char*, 5> argv{exe.data(), file.data(), rows.data(), mode.data(), nullptr};
   pid_t pid = 0;
   if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), envp.data()) != 0) return -1;
   int status = 0;
   if (waitpid(pid, &status, 0) != pid) return -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-// The child side of the two tests below; skipped when run on its own.
-TEST(Hdf5ChildProcess, ReadsSeries) {
-  const char* file_name = std::getenv("CELLSPREAD_CHILD_SERIES_FILE");
-  if (file_name == nullptr) GTEST_SKIP() << "only runs as the reader process of Hdf5Series tests";
-  const std::uint64_t rows = std::stoull(std::getenv("CELLSPREAD_CHILD_SERIES_ROWS"));
-  const bool swmr = std::string(std::getenv("CELLSPREAD_CHILD_SERIES_SWMR")) == "1";
-  const auto file = H5File::open_read_only(file_name, swmr ? ReadMode::swmr : ReadMode::normal);
-  const auto time = file.read_dataset<double>("/series/time");
-  ASSERT_EQ(time.dims, (Dims{rows}));
-  for (std::uint64_t i = 0; i < rows; ++i) EXPECT_EQ(time.data[i], 0.5 * static_cast<double>(i));
 }
 
 TEST(Hdf5Series, FlushedRowsAreReadableByAnotherProcess) {
