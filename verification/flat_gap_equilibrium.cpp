@@ -16,6 +16,7 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "check.hpp"
+#include "gsl_quadrature.hpp"
 
 #include <Eigen/Core>
 #include <gsl/gsl_errno.h>
@@ -24,52 +25,18 @@
 
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <numbers>
 
 namespace {
 
+using verification::gsl_trampoline;
+using verification::integrate_interval;
+using verification::integrate_to_infinity;
+using verification::Quadrature;
+using verification::Solver;
+using verification::Workspace;
+
 constexpr double pi = std::numbers::pi;
-
-template <class F>
-double gsl_trampoline(double x, void* params) {
-  return (*static_cast<F*>(params))(x);
-}
-
-struct WorkspaceFree {
-  void operator()(gsl_integration_workspace* w) const { gsl_integration_workspace_free(w); }
-};
-using Workspace = std::unique_ptr<gsl_integration_workspace, WorkspaceFree>;
-
-struct SolverFree {
-  void operator()(gsl_root_fsolver* s) const { gsl_root_fsolver_free(s); }
-};
-using Solver = std::unique_ptr<gsl_root_fsolver, SolverFree>;
-
-struct Quadrature {
-  double value;
-  double abserr;
-  int status;
-};
-
-template <class F>
-Quadrature integrate_to_infinity(F& f, double a, double epsabs, double epsrel,
-                                 gsl_integration_workspace* w) {
-  gsl_function fn{&gsl_trampoline<F>, &f};
-  Quadrature q{0.0, 0.0, 0};
-  q.status = gsl_integration_qagiu(&fn, a, epsabs, epsrel, w->limit, w, &q.value, &q.abserr);
-  return q;
-}
-
-template <class F>
-Quadrature integrate_interval(F& f, double a, double b, double epsabs, double epsrel,
-                              gsl_integration_workspace* w) {
-  gsl_function fn{&gsl_trampoline<F>, &f};
-  Quadrature q{0.0, 0.0, 0};
-  q.status = gsl_integration_qag(&fn, a, b, epsabs, epsrel, w->limit, GSL_INTEG_GAUSS61, w,
-                                 &q.value, &q.abserr);
-  return q;
-}
 
 // Magnitude of the two terms of the closed-form traction, Pa.
 double traction_scale(const cellspread::FlatGapLaw& law, double g) {

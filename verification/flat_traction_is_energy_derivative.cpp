@@ -17,43 +17,22 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "check.hpp"
+#include "gsl_quadrature.hpp"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_integration.h>
 
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <numbers>
 
 namespace {
 
+using verification::integrate_to_infinity;
+using verification::Quadrature;
+using verification::Workspace;
+
 constexpr double pi = std::numbers::pi;
-
-template <class F>
-double gsl_trampoline(double x, void* params) {
-  return (*static_cast<F*>(params))(x);
-}
-
-struct WorkspaceFree {
-  void operator()(gsl_integration_workspace* w) const { gsl_integration_workspace_free(w); }
-};
-using Workspace = std::unique_ptr<gsl_integration_workspace, WorkspaceFree>;
-
-struct Quadrature {
-  double value;
-  double abserr;
-  int status;
-};
-
-template <class F>
-Quadrature integrate_to_infinity(F& f, double a, double epsabs, double epsrel,
-                                 gsl_integration_workspace* w) {
-  gsl_function fn{&gsl_trampoline<F>, &f};
-  Quadrature q{0.0, 0.0, 0};
-  q.status = gsl_integration_qagiu(&fn, a, epsabs, epsrel, w->limit, w, &q.value, &q.abserr);
-  return q;
-}
 
 double prefactor(const cellspread::FlatGapLaw& law) {
   return 4.0 * pi / 3.0 * law.beta_1 * law.beta_2 * law.lj.epsilon;  // J/m^6

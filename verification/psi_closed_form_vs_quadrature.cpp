@@ -9,42 +9,20 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "check.hpp"
+#include "gsl_quadrature.hpp"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_integration.h>
 
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <string>
 
 namespace {
 
-template <class F>
-double gsl_trampoline(double x, void* params) {
-  return (*static_cast<F*>(params))(x);
-}
-
-struct WorkspaceFree {
-  void operator()(gsl_integration_workspace* w) const { gsl_integration_workspace_free(w); }
-};
-using Workspace = std::unique_ptr<gsl_integration_workspace, WorkspaceFree>;
-
-struct Quadrature {
-  double value;
-  double abserr;
-  int status;
-};
-
-// Int_a^inf f(x) dx by QAGIU (21-point Gauss-Kronrod on the map x = a + (1 - t)/t).
-template <class F>
-Quadrature integrate_to_infinity(F& f, double a, double epsabs, double epsrel,
-                                 gsl_integration_workspace* w) {
-  gsl_function fn{&gsl_trampoline<F>, &f};
-  Quadrature q{0.0, 0.0, 0};
-  q.status = gsl_integration_qagiu(&fn, a, epsabs, epsrel, w->limit, w, &q.value, &q.abserr);
-  return q;
-}
+using verification::integrate_to_infinity;
+using verification::Quadrature;
+using verification::Workspace;
 
 }  // namespace
 
