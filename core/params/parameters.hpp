@@ -17,6 +17,8 @@ struct CellParams {
   double radius = 5.0e-6;            ///< r, m (Sec. 3.1); A0 = pi r^2 is the paper's area unit
   double initial_gap = 1.0e-6;       ///< gap between the cell's lowest point and the substrate top, m
   double initial_aspect_ratio = 1.0; ///< vertical over horizontal semi-axis of the initial shape
+  double initial_shear_velocity = 0.0; ///< amplitude U of v_x = U sin(pi (z - z_c) / c), m/s
+  double hourglass_coefficient = 0.1;  ///< viscous hourglass control c_hg of the one-point cell element, -
 };
 
 /// [nematic] The director field h of the cell (Eq. 25-29). The paper prints these without
@@ -40,6 +42,7 @@ struct SubstrateParams {
   double poisson_ratio = 0.493;   ///< nu, - (Eq. 47-48)
   double radius = 20.0e-6;        ///< R, m (Sec. 3.1)
   double thickness = 4.75e-6;     ///< H, m (Sec. 3.1)
+  double initial_compression = 0.0;  ///< initial vertical displacement -c z (released at t = 0), -
 };
 
 /// [interface] Surface and interface tensions (Eq. 1-3, 13, 24, 32-42).
@@ -71,6 +74,7 @@ struct TimeParams {
 struct OutputParams {
   double snapshot_interval = 1.6e-6;  ///< time between snapshots, s
   std::vector<double> snapshot_times; ///< extra snapshot instants, s (e.g. the Fig. 7 instants)
+  int series_every_steps = 100;       ///< steps between rows of the time series
 };
 
 /// [mesh] The paper's meshes (Sec. 3.1): a cube-sphere cell and an O-grid cylinder substrate.

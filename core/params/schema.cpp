@@ -94,6 +94,10 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("cell.initial_aspect_ratio", &CellParams::initial_aspect_ratio, &P::cell, "-",
                    "", Range::closed(0.2, 5.0),
                    "initial vertical over horizontal semi-axis (1 = sphere or circle)"));
+  s.push_back(real("cell.initial_shear_velocity", &CellParams::initial_shear_velocity, &P::cell, "m/s", "",
+                   Range::any(), "initial shear flow v_x = U sin(pi (z - z_c) / c) that viscosity damps"));
+  s.push_back(real("cell.hourglass_coefficient", &CellParams::hourglass_coefficient, &P::cell, "-", "",
+                   Range::closed(0.0, 10.0), "viscous hourglass control of the one-point cell element"));
 
   // [nematic]
   s.push_back(boolean("nematic.enabled", &NematicParams::enabled, &P::nematic,
@@ -126,6 +130,9 @@ std::vector<ParameterInfo> build_schema() {
                    positive, "substrate cylinder radius R (2D: half-width)"));
   s.push_back(real("substrate.thickness", &SubstrateParams::thickness, &P::substrate, "m",
                    "Sec. 3.1", positive, "substrate thickness H; its bottom is fixed"));
+  s.push_back(real("substrate.initial_compression", &SubstrateParams::initial_compression, &P::substrate,
+                   "-", "", Range{-0.5, 0.5, false, false},
+                   "initial vertical displacement -c z, released at t = 0 (a vibration demo)"));
 
   // [interface]
   s.push_back(real("interface.gamma_cm", &InterfaceParams::gamma_cm, &P::interface, "N/m",
@@ -168,6 +175,8 @@ std::vector<ParameterInfo> build_schema() {
                                "extra snapshot instants, e.g. [0.8e-6, 1.6e-6]");
     s.push_back(std::move(times));
   }
+  s.push_back(integer("output.series_every_steps", &OutputParams::series_every_steps, &P::output,
+                      Range::closed(1, 1e9), "steps between rows of the time series"));
 
   // [mesh]
   s.push_back(integer("mesh.dim", &MeshParams::dim, &P::mesh, Range::closed(2, 3),

@@ -5,6 +5,7 @@
 #include "io/results.hpp"
 #include "io/xdmf.hpp"
 #include "params/derived.hpp"
+#include "scene/dynamics.hpp"
 #include "scene/initial_geometry.hpp"
 #include "util/errors.hpp"
 
@@ -83,19 +84,23 @@ std::string default_output_folder(const Study& study) {
 
 int run_study(const Study& study, const RunOptions& options) {
   const Parameters& p = study.parameters;
-  if (p.time.t_end > 0.0) {
-    throw UnsupportedError(
-        "time.t_end = " + std::to_string(p.time.t_end) +
-        " s needs the time integrator, which this build does not have yet; "
-        "--set time.t_end=0 writes the initial state");
-  }
   const fs::path folder = options.output_folder.empty() ? default_output_folder(study) : options.output_folder;
   check_output_folder(folder);
   const DerivedPhysics derived = derive_physics(p);
 
   std::error_code error;
+  const bool folder_existed = fs::exists(folder, error);
   fs::create_directories(folder, error);
   if (error) throw InputError(folder.string() + ": cannot create output folder (" + error.message() + ")");
+  if (p.time.t_end > 0.0) {
+    try {
+      return run_dynamics(study, derived, folder, DynamicsOptions{options.quiet});
+    } catch (const InputError&) {
+      // Refused before any output: leave no folder behind that this run created.
+      if (!folder_existed) fs::remove(folder, error);
+      throw;
+    }
+  }
   if (p.mesh.dim == 2) {
     write_initial_state<2>(study, derived, folder);
   } else {

@@ -1,0 +1,47 @@
+#pragma once
+// The results of a time-dependent run, written as the run goes: DIR/results.h5 holds the
+// metadata (io/results.hpp), the reference meshes, the time series under /series (appended
+// and flushed at every output, so a killed run leaves a readable file), and snapshots under
+// /snapshots/NNNNNN/<body>/{coordinates,velocity}; DIR/results.xdmf indexes the snapshots
+// written so far and is replaced atomically each time. /provenance/status says "running",
+// "complete" or "failed: <message>".
+
+#include "io/hdf5.hpp"
+#include "io/xdmf.hpp"
+#include "params/derived.hpp"
+#include "params/study.hpp"
+#include "solver/explicit_integrator.hpp"
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cellspread::io {
+
+template <int dim>
+class RunOutput {
+ public:
+  RunOutput(const std::filesystem::path& folder, const Study& study, const DerivedPhysics& derived,
+            const SystemState<dim>& state, const std::vector<std::string>& term_names);
+
+  /// One row of every series: time, step, dt, energies, the binding limit.
+  void append_series(const SystemState<dim>& state, const EnergyLedger& energies, const StepLimit& binding);
+  /// Coordinates and velocities of every body now; rewrites the XDMF index.
+  void write_snapshot(const SystemState<dim>& state);
+  /// Marks the file complete (or failed, with the message), flushes and closes it.
+  void finish(const std::string& status);
+
+  int snapshot_count() const { return static_cast<int>(snapshots_.size()); }
+  const std::filesystem::path& results_path() const { return results_path_; }
+
+ private:
+  std::filesystem::path folder_;
+  std::filesystem::path results_path_;
+  H5File file_;
+  std::vector<SeriesAppender> scalar_series_;
+  std::unique_ptr<SeriesAppender> stored_by_term_;
+  std::vector<XdmfSnapshot> snapshots_;
+};
+
+}  // namespace cellspread::io

@@ -1,0 +1,35 @@
+#pragma once
+// The time loop of `cellspread run`: bodies of the scene as a SystemState, the force terms the
+// study asks for, the explicit integrator, output at the series and snapshot instants, a
+// progress bar, and failure handling (the last good state is written, the status says why).
+
+#include "params/derived.hpp"
+#include "params/study.hpp"
+#include "solver/system.hpp"
+
+#include <filesystem>
+
+namespace cellspread {
+
+struct DynamicsOptions {
+  bool quiet = false;
+};
+
+/// The scene's bodies at t = 0 with masses, Dirichlet nodes (the substrate's bottom) and the
+/// initial velocity and deformation the study prescribes, and the bulk force terms.
+template <int dim>
+struct Scene {
+  SystemState<dim> state;
+  ForceTerms<dim> terms;
+};
+
+template <int dim>
+Scene<dim> build_scene(const Parameters& parameters);
+
+/// Runs the study's time loop into `folder` (which must exist). Returns the exit code: 0 when
+/// the run reached t_end, 4 when it failed (message on stderr, last good state written).
+/// Throws InputError for a fixed dt above a critical step before any output exists.
+int run_dynamics(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
+                 const DynamicsOptions& options);
+
+}  // namespace cellspread

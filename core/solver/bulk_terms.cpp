@@ -1,0 +1,86 @@
+#include "solver/bulk_terms.hpp"
+
+namespace cellspread {
+
+namespace {
+
+template <int dim>
+void add_into(std::vector<Vec<dim>>& total, const std::vector<Vec<dim>>& part) {
+#pragma omp parallel for schedule(static) if (total.size() > kParallelThreshold)
+  for (std::size_t i = 0; i < total.size(); ++i) total[i] += part[i];
+}
+
+}  // namespace
+
+template <int dim>
+SubstrateElasticTerm<dim>::SubstrateElasticTerm(int body, const Mesh<dim>& reference,
+                                                const SvkMaterial& material, double density)
+    : body_(body), density_(density), kernel_(reference, material), scratch_(reference.nodes.size()) {}
+
+template <int dim>
+void SubstrateElasticTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  kernel_.internal_forces(state.bodies[body_].x, scratch_);
+  add_into(forces[body_], scratch_);
+}
+
+template <int dim>
+std::vector<StepLimit> SubstrateElasticTerm<dim>::step_limits(const SystemState<dim>& state) const {
+  const CriticalTimeStep limit = kernel_.critical_time_step(state.bodies[body_].x, density_);
+  return {StepLimit{"substrate_acoustic", limit.time_step, body_, limit.element}};
+}
+
+template <int dim>
+TermEnergy SubstrateElasticTerm<dim>::energy(const SystemState<dim>& state) const {
+  return {kernel_.stored_energy(state.bodies[body_].x), 0.0};
+}
+
+template <int dim>
+std::optional<ElementFailure> SubstrateElasticTerm<dim>::inverted_element(const SystemState<dim>&) const {
+  // St. Venant-Kirchhoff has no barrier at J = 0: inversion shows as energy growth, which the
+  // integrator's energy check catches.
+  return std::nullopt;
+}
+
+template <int dim>
+CellFluidTerm<dim>::CellFluidTerm(int body, const Mesh<dim>& reference, const CellFluid& fluid,
+                                  double density, double hourglass_coefficient)
+    : body_(body),
+      density_(density),
+      kernel_(reference, fluid, hourglass_coefficient),
+      scratch_(reference.nodes.size()) {}
+
+template <int dim>
+void CellFluidTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  const BodyState<dim>& body = state.bodies[body_];
+  kernel_.internal_forces(body.x, body.v, scratch_);
+  add_into(forces[body_], scratch_);
+}
+
+template <int dim>
+std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& state) const {
+  const BodyState<dim>& body = state.bodies[body_];
+  const FluidTimeSteps limits = kernel_.critical_time_step(body.x, body.v, density_);
+  return {StepLimit{"cell_acoustic", limits.acoustic.time_step, body_, limits.acoustic.element},
+          StepLimit{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element}};
+}
+
+template <int dim>
+TermEnergy CellFluidTerm<dim>::energy(const SystemState<dim>& state) const {
+  const BodyState<dim>& body = state.bodies[body_];
+  return {kernel_.volumetric_energy(body.x), kernel_.dissipation_rate(body.x, body.v)};
+}
+
+template <int dim>
+std::optional<ElementFailure> CellFluidTerm<dim>::inverted_element(const SystemState<dim>& state) const {
+  const JacobianCheck check = kernel_.min_jacobian(state.bodies[body_].x);
+  if (check.min_corner_jacobian <= 0.0) return ElementFailure{body_, check.corner_element, check.min_corner_jacobian};
+  if (check.min_mean_jacobian <= 0.0) return ElementFailure{body_, check.mean_element, check.min_mean_jacobian};
+  return std::nullopt;
+}
+
+template class SubstrateElasticTerm<2>;
+template class SubstrateElasticTerm<3>;
+template class CellFluidTerm<2>;
+template class CellFluidTerm<3>;
+
+}  // namespace cellspread

@@ -1,0 +1,52 @@
+#pragma once
+// The bulk laws as force terms of the integrator: the substrate's St. Venant-Kirchhoff solid
+// (Eq. 30-31) and the cell's fluid, sigma = kappa ln J 1 + 2 mu d (Eq. 25, first two terms).
+// The quadrature-point physics and assembly live in fem/bulk_kernels.hpp; these adapters only
+// connect a kernel to one body of the SystemState.
+
+#include "fem/bulk_kernels.hpp"
+#include "solver/system.hpp"
+
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+template <int dim>
+class SubstrateElasticTerm final : public ForceTerm<dim> {
+ public:
+  SubstrateElasticTerm(int body, const Mesh<dim>& reference, const SvkMaterial& material, double density);
+  std::string name() const override { return "substrate_elastic"; }
+  void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
+  std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
+  TermEnergy energy(const SystemState<dim>& state) const override;
+  std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
+  std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
+
+ private:
+  int body_;
+  double density_;
+  mutable SvkKernel<dim> kernel_;  // holds work buffers only; its results depend on x alone
+  std::vector<Vec<dim>> scratch_;
+};
+
+template <int dim>
+class CellFluidTerm final : public ForceTerm<dim> {
+ public:
+  CellFluidTerm(int body, const Mesh<dim>& reference, const CellFluid& fluid, double density,
+                double hourglass_coefficient);
+  std::string name() const override { return "cell_fluid"; }
+  void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
+  std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
+  TermEnergy energy(const SystemState<dim>& state) const override;
+  std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
+  std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
+
+ private:
+  int body_;
+  double density_;
+  mutable CellFluidKernel<dim> kernel_;  // work buffers only
+  std::vector<Vec<dim>> scratch_;
+};
+
+}  // namespace cellspread

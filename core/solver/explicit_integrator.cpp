@@ -1,0 +1,236 @@
+#include "solver/explicit_integrator.hpp"
+
+#include "solver/deterministic_sum.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+namespace cellspread {
+
+namespace {
+
+std::string format_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", value);
+  return text;
+}
+
+}  // namespace
+
+template <int dim>
+ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<dim>& terms,
+                                            IntegratorOptions options)
+    : state_(state), terms_(terms), options_(options) {
+  for (const auto& term : terms_) term_names_.push_back(term->name());
+  const std::size_t bodies = state_.bodies.size();
+  forces_.resize(bodies);
+  spare_x_.resize(bodies);
+  spare_v_.resize(bodies);
+  for (std::size_t b = 0; b < bodies; ++b) {
+    const std::size_t nodes = state_.bodies[b].x.size();
+    forces_[b].assign(nodes, Vec<dim>::Zero());
+    spare_x_[b].assign(nodes, Vec<dim>::Zero());
+    spare_v_[b].assign(nodes, Vec<dim>::Zero());
+  }
+  ledger_.stored_by_term.assign(terms_.size(), 0.0);
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::compute_forces() {
+  for (auto& body_forces : forces_) {
+    std::fill(body_forces.begin(), body_forces.end(), Vec<dim>::Zero());
+  }
+  for (auto& term : terms_) term->add_forces(state_, forces_);
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::evaluate_limits() {
+  limits_.clear();
+  for (const auto& term : terms_) {
+    for (const StepLimit& limit : term->step_limits(state_)) limits_.push_back(limit);
+  }
+  binding_ = StepLimit{};
+  for (const StepLimit& limit : limits_) {
+    if (limit.dt < binding_.dt) binding_ = limit;
+  }
+  steps_since_limits_ = 0;
+}
+
+template <int dim>
+double ExplicitIntegrator<dim>::choose_dt() const {
+  if (options_.fixed_dt > 0.0) return options_.fixed_dt;
+  return options_.safety * binding_.dt;
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::prepare() {
+  for (BodyState<dim>& body : state_.bodies) {
+    for (std::size_t i = 0; i < body.x.size(); ++i) {
+      if (body.fixed[i]) body.v[i].setZero();
+    }
+  }
+  evaluate_limits();
+  if (!std::isfinite(binding_.dt) && options_.fixed_dt <= 0.0) {
+    throw UnstableStepError("no term limits the time step: set time.dt");
+  }
+  if (options_.fixed_dt > 0.0 && !options_.allow_unstable) {
+    for (const StepLimit& limit : limits_) {
+      if (options_.fixed_dt > limit.dt) {
+        throw UnstableStepError("time.dt = " + format_number(options_.fixed_dt) +
+                                " s exceeds the critical step of " + limit.mechanism + " (" +
+                                format_number(limit.dt) + " s" +
+                                (limit.body >= 0 ? ", body " + state_.bodies[limit.body].name : std::string()) +
+                                (limit.element >= 0 ? ", element " + std::to_string(limit.element) : std::string()) +
+                                "); lower it, set time.dt = 0, or set time.allow_unstable = true");
+      }
+    }
+  }
+  state_.dt = choose_dt();
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::start() {
+  compute_forces();
+
+  // Energies at t = 0 use v^0 on both sides of the kinetic form.
+  double stored = 0.0;
+  for (std::size_t t = 0; t < terms_.size(); ++t) {
+    ledger_.stored_by_term[t] = terms_[t]->energy(state_).stored;
+    stored += ledger_.stored_by_term[t];
+  }
+  double kinetic = 0.0;
+  for (const BodyState<dim>& body : state_.bodies) {
+    kinetic += 0.5 * deterministic_sum(body.x.size(), [&](std::size_t i) {
+      return body.mass[i] * body.v[i].squaredNorm();
+    });
+  }
+  ledger_.kinetic = kinetic;
+  ledger_.stored = stored;
+  ledger_.initial_total = kinetic + stored;
+  initial_scale_ = std::fabs(kinetic) + std::fabs(stored);
+  ledger_.scale = initial_scale_;
+
+  // Half kick v^0 -> v^(1/2).
+  const double half = 0.5 * state_.dt;
+  for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+    BodyState<dim>& body = state_.bodies[b];
+#pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
+    for (std::size_t i = 0; i < body.x.size(); ++i) {
+      if (!body.fixed[i]) body.v[i] += half / body.mass[i] * forces_[b][i];
+    }
+  }
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::fail(const std::string& what, int body, int element) {
+  // Restore x^n and v^(n+1/2): the buffers swapped in this step still hold them.
+  for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+    std::swap(state_.bodies[b].x, spare_x_[b]);
+    std::swap(state_.bodies[b].v, spare_v_[b]);
+  }
+  const double failed_dt = state_.dt;
+  const long long failed_step = state_.step;
+  const double failed_time = state_.time;
+  state_.step -= 1;
+  state_.time -= failed_dt;
+  std::string message = "step " + std::to_string(failed_step) + " (t = " + format_number(failed_time) +
+                        " s, dt = " + format_number(failed_dt) + " s)";
+  if (body >= 0) message += ", body " + state_.bodies[body].name;
+  if (element >= 0) message += ", element " + std::to_string(element);
+  message += ": " + what;
+  throw SimulationFailure(message, failed_step, failed_time);
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::step() {
+  const double dt = state_.dt;
+  // Drift: x^(n+1) = x^n + dt v^(n+1/2), into the spare buffer, then swapped in.
+  for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+    BodyState<dim>& body = state_.bodies[b];
+    std::vector<Vec<dim>>& next = spare_x_[b];
+#pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
+    for (std::size_t i = 0; i < body.x.size(); ++i) {
+      next[i] = body.fixed[i] ? body.x[i] : Vec<dim>(body.x[i] + dt * body.v[i]);
+    }
+    std::swap(body.x, next);
+  }
+  state_.time += dt;
+  state_.step += 1;
+
+  compute_forces();
+  if (++steps_since_limits_ >= options_.limit_check_interval) evaluate_limits();
+  const double next_dt = choose_dt();
+
+  // Energies at x^(n+1); dissipation over the step with v^(n+1/2).
+  double stored = 0.0;
+  double dissipation_rate = 0.0;
+  for (std::size_t t = 0; t < terms_.size(); ++t) {
+    const TermEnergy energy = terms_[t]->energy(state_);
+    ledger_.stored_by_term[t] = energy.stored;
+    stored += energy.stored;
+    dissipation_rate += energy.dissipation_rate;
+  }
+
+  // Kick: v^(n+3/2) = v^(n+1/2) + (dt + next_dt)/2 f / m, into the spare buffer, swapped in.
+  const double kick = 0.5 * (dt + next_dt);
+  double kinetic = 0.0;
+  bool finite = std::isfinite(stored) && std::isfinite(dissipation_rate);
+  int bad_body = -1;
+  for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+    BodyState<dim>& body = state_.bodies[b];
+    const std::vector<Vec<dim>>& force = forces_[b];
+    std::vector<Vec<dim>>& next = spare_v_[b];
+#pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
+    for (std::size_t i = 0; i < body.x.size(); ++i) {
+      next[i] = body.fixed[i] ? Vec<dim>::Zero() : Vec<dim>(body.v[i] + kick / body.mass[i] * force[i]);
+    }
+    std::swap(body.v, next);
+    // next now holds v^(n+1/2): the kinetic form 1/2 m v^(n+1/2) . v^(n+3/2).
+    const double body_kinetic = 0.5 * deterministic_sum(body.x.size(), [&](std::size_t i) {
+      return body.mass[i] * next[i].dot(body.v[i]);
+    });
+    if (!std::isfinite(body_kinetic) && bad_body < 0) bad_body = static_cast<int>(b);
+    kinetic += body_kinetic;
+  }
+  finite = finite && std::isfinite(kinetic);
+  if (!finite) {
+    // Find the first non-finite node to name it.
+    for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+      const BodyState<dim>& body = state_.bodies[b];
+      for (std::size_t i = 0; i < body.x.size(); ++i) {
+        if (!body.x[i].allFinite() || !body.v[i].allFinite() || !forces_[b][i].allFinite()) {
+          fail("non-finite position, velocity or force at node " + std::to_string(i), static_cast<int>(b), -1);
+        }
+      }
+    }
+    fail("non-finite energy", bad_body, -1);
+  }
+  for (const auto& term : terms_) {
+    if (const auto inverted = term->inverted_element(state_)) {
+      fail("inverted element (det J = " + format_number(inverted->jacobian) + ")", inverted->body,
+           inverted->element);
+    }
+  }
+
+  ledger_.kinetic = kinetic;
+  ledger_.stored = stored;
+  ledger_.dissipated += dt * dissipation_rate;
+  ledger_.residual = kinetic + stored + ledger_.dissipated - ledger_.external_work - ledger_.initial_total;
+  // Energy can only enter as external work and leave as dissipation, so the scale a stable
+  // run's residual is measured against is the initial energy plus both.
+  ledger_.scale = initial_scale_ + ledger_.dissipated + std::fabs(ledger_.external_work);
+  if (ledger_.scale > 0.0 && std::fabs(ledger_.residual) > options_.energy_growth_bound * ledger_.scale) {
+    fail("energy grew past its bound (balance residual " + format_number(ledger_.residual) + " J against " +
+             format_number(ledger_.scale) + " J): the step is unstable, binding limit " + binding_.mechanism +
+             " at " + format_number(binding_.dt) + " s",
+         binding_.body, binding_.element);
+  }
+  state_.dt = next_dt;
+}
+
+template class ExplicitIntegrator<2>;
+template class ExplicitIntegrator<3>;
+
+}  // namespace cellspread

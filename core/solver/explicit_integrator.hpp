@@ -1,0 +1,106 @@
+#pragma once
+// Explicit central-difference (leapfrog) integration of several bodies with lumped masses:
+//   x^(n+1)     = x^n + dt_n v^(n+1/2)
+//   f^(n+1)     = sum of the terms at (x^(n+1), v^(n+1/2))
+//   v^(n+3/2)   = v^(n+1/2) + (dt_n + dt_(n+1))/2 * f^(n+1) / m
+// started by the half kick v^(1/2) = v^0 + dt_0/2 * f^0 / m. Dirichlet nodes keep x and v = 0.
+// The step is fixed or safety x the smallest critical step of all terms; every step is checked
+// for non-finite values, inverted elements and energy growth, and a failure names the step,
+// time, dt, body and element while the last good state is kept for output.
+
+#include "solver/system.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+struct IntegratorOptions {
+  double fixed_dt = 0.0;          ///< s; 0: automatic, safety x the smallest critical step
+  double safety = 0.5;            ///< fraction of the smallest critical step (automatic dt)
+  bool allow_unstable = false;    ///< accept a fixed dt above a critical step
+  /// A run fails when |energy balance residual| exceeds this fraction of the energy scale
+  /// (initial kinetic + stored, plus what was dissipated or worked in since); a stable run
+  /// stays orders of magnitude below.
+  double energy_growth_bound = 0.5;
+  int limit_check_interval = 50;  ///< steps between re-evaluations of the critical steps
+};
+
+/// The energy ledger after the current step, J (J per metre of depth in 2D).
+struct EnergyLedger {
+  double kinetic = 0.0;         ///< 1/2 sum m v^(n-1/2) . v^(n+1/2): conserved form of leapfrog
+  double stored = 0.0;          ///< sum of the terms' stored energies at x^n
+  std::vector<double> stored_by_term;
+  double dissipated = 0.0;      ///< time integral of the terms' dissipation rates
+  double external_work = 0.0;   ///< work of prescribed external forces (none yet)
+  double initial_total = 0.0;   ///< kinetic + stored at t = 0
+  double residual = 0.0;        ///< kinetic + stored + dissipated - external_work - initial_total
+  double scale = 0.0;           ///< |initial kinetic| + |initial stored| + dissipated + |external work|
+};
+
+/// A run that cannot go on. what() is the one-line message for the user.
+class SimulationFailure : public std::runtime_error {
+ public:
+  SimulationFailure(const std::string& message, long long step, double time)
+      : std::runtime_error(message), step_(step), time_(time) {}
+  long long step() const { return step_; }
+  double time() const { return time_; }
+
+ private:
+  long long step_;
+  double time_;
+};
+
+/// A fixed dt above a critical step without `allow_unstable`: bad input (exit code 2).
+class UnstableStepError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+template <int dim>
+class ExplicitIntegrator {
+ public:
+  ExplicitIntegrator(SystemState<dim>& state, ForceTerms<dim>& terms, IntegratorOptions options);
+
+  /// Evaluates every term's critical step and chooses dt; changes nothing else. Throws
+  /// UnstableStepError for a fixed dt above a critical step (unless allowed).
+  void prepare();
+  /// Forces and energies at t = 0 from x^0, v^0, then the starting half kick. Call after prepare().
+  void start();
+  void initialize() {
+    prepare();
+    start();
+  }
+  /// One step. Throws SimulationFailure; the state is then the last good one.
+  void step();
+
+  const EnergyLedger& energies() const { return ledger_; }
+  /// Every term's limits at the last evaluation, and the smallest of them.
+  const std::vector<StepLimit>& limits() const { return limits_; }
+  const StepLimit& binding_limit() const { return binding_; }
+  const std::vector<std::string>& term_names() const { return term_names_; }
+  const BodyForces<dim>& forces() const { return forces_; }
+
+ private:
+  void compute_forces();
+  void evaluate_limits();
+  double choose_dt() const;
+  void update_energies(double dt_taken);
+  [[noreturn]] void fail(const std::string& what, int body, int element);
+
+  SystemState<dim>& state_;
+  ForceTerms<dim>& terms_;
+  IntegratorOptions options_;
+  BodyForces<dim> forces_;
+  // Spare buffers swapped with the bodies' x and v: the last good state survives a failure.
+  std::vector<std::vector<Vec<dim>>> spare_x_, spare_v_;
+  std::vector<StepLimit> limits_;
+  StepLimit binding_;
+  std::vector<std::string> term_names_;
+  EnergyLedger ledger_;
+  double initial_scale_ = 0.0;
+  long long steps_since_limits_ = 0;
+};
+
+}  // namespace cellspread

@@ -1,0 +1,90 @@
+#pragma once
+// The state an explicit Lagrangian step advances, and the interface every force term plugs
+// into. Several bodies (cell, substrate) live in one SystemState; each term adds nodal forces
+// to any of them, reports its own critical time step, its stored energy and its dissipation.
+
+#include "mesh/mesh.hpp"
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+/// Loops over fewer items than this run on one thread: forking a team costs microseconds,
+/// more than a few thousand node updates.
+inline constexpr std::size_t kParallelThreshold = 4096;
+
+/// One deforming body. Velocities live at half steps (central difference): after step n the
+/// positions are x^n and the velocities v^(n+1/2).
+template <int dim>
+struct BodyState {
+  std::string name;                  ///< "cell", "substrate"
+  Mesh<dim> reference;               ///< reference configuration (t = 0), m
+  std::vector<Vec<dim>> x;           ///< current positions x^n, m
+  std::vector<Vec<dim>> v;           ///< velocities v^(n+1/2), m/s
+  std::vector<double> mass;          ///< lumped nodal masses, kg (per metre of depth in 2D)
+  std::vector<std::uint8_t> fixed;   ///< 1: a Dirichlet node (zero displacement and velocity)
+};
+
+template <int dim>
+struct SystemState {
+  std::vector<BodyState<dim>> bodies;
+  long long step = 0;  ///< steps taken
+  double time = 0.0;   ///< s
+  double dt = 0.0;     ///< the step that will be taken next, s
+
+  int body_index(const std::string& name) const {
+    for (std::size_t b = 0; b < bodies.size(); ++b) {
+      if (bodies[b].name == name) return static_cast<int>(b);
+    }
+    return -1;
+  }
+};
+
+/// Nodal forces, one array per body, N (N per metre of depth in 2D).
+template <int dim>
+using BodyForces = std::vector<std::vector<Vec<dim>>>;
+
+/// A term's explicit stability limit and where it is reached.
+struct StepLimit {
+  std::string mechanism;  ///< "cell_acoustic", "cell_viscous", "substrate_acoustic", ...
+  double dt = std::numeric_limits<double>::infinity();  ///< s
+  int body = -1;
+  int element = -1;
+};
+
+/// Energy of one term: what it stores (J) and the rate at which it dissipates (W).
+struct TermEnergy {
+  double stored = 0.0;
+  double dissipation_rate = 0.0;
+};
+
+/// An element that can no longer be integrated (inverted or degenerate).
+struct ElementFailure {
+  int body = -1;
+  int element = -1;
+  double jacobian = 0.0;  ///< the offending det J (or J_bar)
+};
+
+template <int dim>
+class ForceTerm {
+ public:
+  virtual ~ForceTerm() = default;
+  virtual std::string name() const = 0;
+  /// Adds this term's nodal forces at (x^n, v^(n-1/2)) to `forces` (sized like the bodies).
+  virtual void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) = 0;
+  /// Every stability limit this term imposes on the current configuration.
+  virtual std::vector<StepLimit> step_limits(const SystemState<dim>& state) const = 0;
+  virtual TermEnergy energy(const SystemState<dim>& state) const = 0;
+  /// The worst element, if any is inverted (det J <= 0).
+  virtual std::optional<ElementFailure> inverted_element(const SystemState<dim>&) const { return std::nullopt; }
+};
+
+template <int dim>
+using ForceTerms = std::vector<std::unique_ptr<ForceTerm<dim>>>;
+
+}  // namespace cellspread
