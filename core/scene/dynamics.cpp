@@ -146,7 +146,7 @@ Scene<dim> build_scene(const Parameters& p) {
   if (bodies.substrate) {
     scene.state.bodies.push_back(make_body<dim>("substrate", std::move(*bodies.substrate)));
     BodyState<dim>& substrate = scene.state.bodies.back();
-    for (const int node : substrate.reference.node_sets.at("bottom")) substrate.fixed[node] = 1;
+    for (const int node : substrate.reference.node_sets.at("bottom")) substrate.fixed[node] = kAllComponents;
     for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
     const int body = static_cast<int>(scene.state.bodies.size()) - 1;
     auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(

@@ -68,7 +68,9 @@ template <int dim>
 void ExplicitIntegrator<dim>::prepare() {
   for (BodyState<dim>& body : state_.bodies) {
     for (std::size_t i = 0; i < body.x.size(); ++i) {
-      if (body.fixed[i]) body.v[i].setZero();
+      for (int d = 0; d < dim; ++d) {
+        if (body.fixed[i] & (1u << d)) body.v[i][d] = 0.0;
+      }
     }
   }
   evaluate_limits();
@@ -118,7 +120,10 @@ void ExplicitIntegrator<dim>::start() {
     BodyState<dim>& body = state_.bodies[b];
 #pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
     for (std::size_t i = 0; i < body.x.size(); ++i) {
-      if (!body.fixed[i]) body.v[i] += half / body.mass[i] * forces_[b][i];
+      const Vec<dim> dv = half / body.mass[i] * forces_[b][i];
+      for (int d = 0; d < dim; ++d) {
+        if (!(body.fixed[i] & (1u << d))) body.v[i][d] += dv[d];
+      }
     }
   }
 }
@@ -152,7 +157,8 @@ void ExplicitIntegrator<dim>::step() {
     std::vector<Vec<dim>>& next = spare_x_[b];
 #pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
     for (std::size_t i = 0; i < body.x.size(); ++i) {
-      next[i] = body.fixed[i] ? body.x[i] : Vec<dim>(body.x[i] + dt * body.v[i]);
+      // Constrained components have v_d = 0 at all times, so x_d stays where it is.
+      next[i] = body.x[i] + dt * body.v[i];
     }
     std::swap(body.x, next);
   }
@@ -184,7 +190,10 @@ void ExplicitIntegrator<dim>::step() {
     std::vector<Vec<dim>>& next = spare_v_[b];
 #pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
     for (std::size_t i = 0; i < body.x.size(); ++i) {
-      next[i] = body.fixed[i] ? Vec<dim>::Zero() : Vec<dim>(body.v[i] + kick / body.mass[i] * force[i]);
+      next[i] = body.v[i] + kick / body.mass[i] * force[i];
+      for (int d = 0; d < dim; ++d) {
+        if (body.fixed[i] & (1u << d)) next[i][d] = 0.0;
+      }
     }
     std::swap(body.v, next);
     // next now holds v^(n+1/2): the kinetic form 1/2 m v^(n+1/2) . v^(n+3/2).

@@ -18,6 +18,9 @@ namespace cellspread {
 /// more than a few thousand node updates.
 inline constexpr std::size_t kParallelThreshold = 4096;
 
+/// The `fixed` mask of a node held in every component.
+inline constexpr std::uint8_t kAllComponents = 0x7;
+
 /// One deforming body. Velocities live at half steps (central difference): after step n the
 /// positions are x^n and the velocities v^(n+1/2).
 template <int dim>
@@ -27,7 +30,9 @@ struct BodyState {
   std::vector<Vec<dim>> x;           ///< current positions x^n, m
   std::vector<Vec<dim>> v;           ///< velocities v^(n+1/2), m/s
   std::vector<double> mass;          ///< lumped nodal masses, kg (per metre of depth in 2D)
-  std::vector<std::uint8_t> fixed;   ///< 1: a Dirichlet node (zero displacement and velocity)
+  /// Dirichlet constraints per node, a bit per component: bit d set keeps x_d at its value
+  /// and v_d = 0 (kAllComponents: a fixed node; one bit: a roller).
+  std::vector<std::uint8_t> fixed;
 };
 
 template <int dim>

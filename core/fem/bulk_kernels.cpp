@@ -1,0 +1,727 @@
+#include "fem/bulk_kernels.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace cellspread {
+namespace {
+
+template <int dim>
+constexpr int nodes_per_element = Q1<dim>::node_count;
+
+template <int dim>
+using CornerVectors = std::array<Vec<dim>, nodes_per_element<dim>>;
+
+/// Index of VTK corner a in binary (tensor-product) order, i = sum_d offset_d 2^d. The monomial
+/// transforms below work in binary order so each axis is one butterfly pass.
+template <int dim>
+constexpr int binary_index(int corner) {
+  const auto offset = reference_corner<dim>(corner);
+  int index = 0;
+  for (int d = 0; d < dim; ++d) index |= offset[d] << d;
+  return index;
+}
+
+/// In place, binary order: nodal values u_a -> unnormalised monomial coefficients
+/// sum_a psi_k(a) u_a (fem/q1.hpp). One butterfly per axis: (u(-1), u(+1)) -> (sum, difference).
+/// Value is any fixed-size Eigen vector (a position, or a position and velocity stacked so
+/// that both transforms share SIMD registers).
+template <int dim, typename Value>
+void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
+#pragma GCC unroll 3
+  for (int d = 0; d < dim; ++d) {
+    const int bit = 1 << d;
+#pragma GCC unroll 8
+    for (int i = 0; i < nodes_per_element<dim>; ++i) {
+      if (i & bit) continue;
+      const Value minus_side = values[i];
+      const Value plus_side = values[i | bit];
+      values[i] = plus_side + minus_side;
+      values[i | bit] = plus_side - minus_side;
+    }
+  }
+}
+
+/// In place, binary order: coefficients r_k -> nodal values sum_k psi_k(a) r_k (the inverse of
+/// monomial_analysis up to the factor 2^dim).
+template <int dim>
+void monomial_synthesis(CornerVectors<dim>& values) {
+#pragma GCC unroll 3
+  for (int d = 0; d < dim; ++d) {
+    const int bit = 1 << d;
+#pragma GCC unroll 8
+    for (int i = 0; i < nodes_per_element<dim>; ++i) {
+      if (i & bit) continue;
+      const Vec<dim> even = values[i];
+      const Vec<dim> odd = values[i | bit];
+      values[i] = even - odd;
+      values[i | bit] = even + odd;
+    }
+  }
+}
+
+/// Element volume V and its gradient with respect to the monomial coefficients of x.
+/// Input: A_k = sum_a psi_k(a) x_a (unnormalised), binary order. Output: g_k = dV/da_k with
+/// a_k = A_k / 2^dim, so that b_a = dV/dx_a = 2^-dim sum_k psi_k(a) g_k. Returns V.
+/// Derivation: with x(xi) = sum_k a_k psi_k(xi), V = int det(dx/dxi) dxi over [-1, 1]^dim.
+///   2D: dx/dxi = a1 + a12 eta, dx/deta = a2 + a12 xi, so V = 4 (a1 ^ a2) (the a12 terms are
+///       odd in xi or eta and integrate to zero).
+///   3D: expanding the triple product of dx/dxi = a1 + a12 eta + a13 zeta + a123 eta zeta and
+///       its two cyclic partners, only even monomials survive (int xi^2 = 2/3, int 1 = 2):
+///         V = 8 [a1, a2, a3] + 8/3 ([a1, a12, a13] + [a12, a2, a23] + [a13, a23, a3]),
+///       [p, q, r] = p . (q x r); a123 drops out. g_k follows term by term.
+/// Both are homogeneous of degree dim in the a_k, so V = (1/dim) sum_k a_k . g_k (Euler).
+template <int dim>
+double volume_gradient_modes(const CornerVectors<dim>& A, CornerVectors<dim>& g) {
+  if constexpr (dim == 2) {
+    g[0].setZero();
+    g[1] = Vec<2>(A[2].y(), -A[2].x());
+    g[2] = Vec<2>(-A[1].y(), A[1].x());
+    g[3].setZero();
+  } else {
+    constexpr double third = 1.0 / 3.0;
+    g[0].setZero();
+    g[1] = 0.125 * (A[2].cross(A[4]) + third * A[3].cross(A[5]));
+    g[2] = 0.125 * (A[4].cross(A[1]) + third * A[6].cross(A[3]));
+    g[4] = 0.125 * (A[1].cross(A[2]) + third * A[5].cross(A[6]));
+    g[3] = (1.0 / 24.0) * (A[5].cross(A[1]) + A[2].cross(A[6]));
+    g[5] = (1.0 / 24.0) * (A[1].cross(A[3]) + A[6].cross(A[4]));
+    g[6] = (1.0 / 24.0) * (A[3].cross(A[2]) + A[4].cross(A[5]));
+    g[7].setZero();
+  }
+  double sum = 0.0;
+#pragma GCC unroll 8
+  for (int k = 1; k < nodes_per_element<dim> - 1; ++k) sum += A[k].dot(g[k]);  // g_0 = g_last = 0
+  return sum / (dim * nodes_per_element<dim>);
+}
+
+/// Corner a of the hex face normal to axis d on side `side`, cyclic order around the face.
+constexpr std::array<std::array<int, 4>, 6> hex_faces() {
+  std::array<std::array<int, 4>, 6> faces{};
+  for (int d = 0; d < 3; ++d) {
+    for (int side = 0; side < 2; ++side) {
+      for (int c = 0; c < 4; ++c) {
+        const auto in_face = reference_corner<2>(c);
+        std::array<int, 3> offset{};
+        offset[d] = side;
+        offset[(d + 1) % 3] = in_face[0];
+        offset[(d + 2) % 3] = in_face[1];
+        faces[2 * d + side][c] = vtk_corner<3>(offset);
+      }
+    }
+  }
+  return faces;
+}
+
+/// Area of the bilinear quad p0 p1 p2 p3 (cyclic) by 2x2 Gauss of |x_u x x_v| on [0, 1]^2:
+/// x_u = a + v w, x_v = b + u w with a = p1 - p0, b = p3 - p0, w = p2 - p3 - p1 + p0 (zero for
+/// a parallelogram). Exact for a planar face, as mesh/quality.cpp.
+double bilinear_face_area(const Vec<3>& p0, const Vec<3>& p1, const Vec<3>& p2, const Vec<3>& p3) {
+  const Vec<3> a = p1 - p0;
+  const Vec<3> b = p3 - p0;
+  const Vec<3> w = (p2 - p3) - (p1 - p0);
+  const double low = 0.5 - 0.5 / std::sqrt(3.0);
+  const double high = 0.5 + 0.5 / std::sqrt(3.0);
+  double area = 0.0;
+  for (double u : {low, high}) {
+    for (double v : {low, high}) area += 0.25 * (a + v * w).cross(b + u * w).norm();
+  }
+  return area;
+}
+
+/// Characteristic length of an element from its corners (VTK order), the definition of
+/// mesh/quality.hpp on positions instead of a Mesh: hex8 V / max face area, quad4 A / longest
+/// edge, m. Non-positive for an inverted element.
+template <int dim>
+double characteristic_length_of(const CornerVectors<dim>& corners_vtk) {
+  CornerVectors<dim> modes;
+  for (int a = 0; a < nodes_per_element<dim>; ++a) modes[binary_index<dim>(a)] = corners_vtk[a] - corners_vtk[0];
+  monomial_analysis<dim>(modes);
+  CornerVectors<dim> unused_gradient;
+  const double volume = volume_gradient_modes<dim>(modes, unused_gradient);
+  double largest = 0.0;
+  if constexpr (dim == 2) {
+    for (int a = 0; a < 4; ++a) largest = std::max(largest, (corners_vtk[(a + 1) % 4] - corners_vtk[a]).norm());
+  } else {
+    constexpr auto faces = hex_faces();
+    for (const auto& face : faces) {
+      largest = std::max(largest, bilinear_face_area(corners_vtk[face[0]], corners_vtk[face[1]],
+                                                     corners_vtk[face[2]], corners_vtk[face[3]]));
+    }
+  }
+  return volume / largest;
+}
+
+template <int dim>
+CornerVectors<dim> gather_vtk(std::span<const Vec<dim>> nodal, const typename Mesh<dim>::Element& element) {
+  CornerVectors<dim> corners;
+  for (int a = 0; a < nodes_per_element<dim>; ++a) corners[a] = nodal[element[a]];
+  return corners;
+}
+
+/// A per-element minimum under a total order (NaN first, then value, then lowest element), so
+/// the parallel result is the same whatever the thread count and merge order.
+struct ElementMinimum {
+  double value = std::numeric_limits<double>::infinity();
+  int element = INT_MAX;
+
+  bool is_beaten_by(double candidate, int candidate_element) const {
+    if (std::isnan(candidate)) return !std::isnan(value) || candidate_element < element;
+    if (std::isnan(value)) return false;
+    if (candidate != value) return candidate < value;
+    return candidate_element < element;
+  }
+  void offer(double candidate, int candidate_element) {
+    if (is_beaten_by(candidate, candidate_element)) {
+      value = candidate;
+      element = candidate_element;
+    }
+  }
+};
+
+/// Minimum of value_of(e) over all elements, in parallel and deterministic.
+template <typename ValueOf>
+ElementMinimum parallel_element_minimum(int element_count, const ValueOf& value_of) {
+  ElementMinimum overall;
+#pragma omp parallel
+  {
+    ElementMinimum local;
+#pragma omp for schedule(static) nowait
+    for (int e = 0; e < element_count; ++e) local.offer(value_of(e), e);
+#pragma omp critical(cellspread_element_minimum)
+    overall.offer(local.value, local.element);
+  }
+  return overall;
+}
+
+std::string describe_size_mismatch(const char* who, const char* what, std::size_t got, std::size_t expected) {
+  std::string message(who);
+  message.append(": ").append(what).append(" has ").append(std::to_string(got));
+  message.append(" entries, expected one per node (").append(std::to_string(expected)).append(")");
+  return message;
+}
+
+template <int dim>
+void check_connectivity(const Mesh<dim>& mesh, const char* who) {
+  if (mesh.elements.empty()) {
+    throw std::invalid_argument(std::string(who).append(": the reference mesh has no elements"));
+  }
+  for (int e = 0; e < mesh.element_count(); ++e) {
+    for (int node : mesh.elements[e]) {
+      if (node < 0 || node >= mesh.node_count()) {
+        std::string message(who);
+        message.append(": element ").append(std::to_string(e)).append(" refers to node ");
+        message.append(std::to_string(node)).append(", outside the mesh");
+        throw std::invalid_argument(message);
+      }
+    }
+  }
+}
+
+template <int dim>
+NodeElementAdjacency build_adjacency(const Mesh<dim>& mesh) {
+  NodeElementAdjacency adjacency;
+  adjacency.offsets.assign(mesh.node_count() + 1, 0);
+  for (const auto& element : mesh.elements) {
+    for (int node : element) ++adjacency.offsets[node + 1];
+  }
+  for (int n = 0; n < mesh.node_count(); ++n) adjacency.offsets[n + 1] += adjacency.offsets[n];
+  adjacency.slots.resize(adjacency.offsets.back());
+  std::vector<int> filled(adjacency.offsets.begin(), adjacency.offsets.end() - 1);
+  // Elements in increasing order, so each node's slots are sorted by element: the fixed
+  // summation order that makes the gather deterministic.
+  for (int e = 0; e < mesh.element_count(); ++e) {
+    for (int a = 0; a < nodes_per_element<dim>; ++a) {
+      adjacency.slots[filled[mesh.elements[e][a]]++] = e * nodes_per_element<dim> + a;
+    }
+  }
+  return adjacency;
+}
+
+/// f_n = sum over node n's slots of the element forces, in slot (element) order; overwrites f.
+template <int dim>
+void gather_nodal_forces(const NodeElementAdjacency& adjacency, const std::vector<Vec<dim>>& element_forces,
+                         std::span<Vec<dim>> f) {
+  const int node_count = static_cast<int>(f.size());
+#pragma omp parallel for schedule(static)
+  for (int n = 0; n < node_count; ++n) {
+    Vec<dim> sum = Vec<dim>::Zero();
+    for (int i = adjacency.offsets[n]; i < adjacency.offsets[n + 1]; ++i) sum += element_forces[adjacency.slots[i]];
+    f[n] = sum;
+  }
+}
+
+/// Sum in element order (serial, so the last bit does not depend on the thread count).
+double ordered_sum(const std::vector<double>& values) {
+  double sum = 0.0;
+  for (double value : values) sum += value;
+  return sum;
+}
+
+/// Reference geometry at one Gauss point: J0 and w det J0.
+template <int dim>
+struct ReferenceGaussPoint {
+  typename Q1<dim>::Tensor jacobian;
+  double weighted_volume;
+};
+
+template <int dim>
+ReferenceGaussPoint<dim> reference_gauss_point(const Mesh<dim>& mesh, int e, int q, const char* who) {
+  typename Q1<dim>::NodalVectors corners;
+  for (int a = 0; a < nodes_per_element<dim>; ++a) corners.col(a) = mesh.nodes[mesh.elements[e][a]];
+  const auto jacobian = Q1<dim>::jacobian(corners, Q1<dim>::reference_gradients(Q1<dim>::gauss_point(q)));
+  const double determinant = jacobian.determinant();
+  if (!(determinant > 0.0)) {
+    std::string message(who);
+    message.append(": reference element ").append(std::to_string(e));
+    message.append(" has det J0 <= 0 at a Gauss point (inverted or degenerate)");
+    throw std::invalid_argument(message);
+  }
+  return {jacobian, Q1<dim>::gauss_weight * determinant};
+}
+
+/// int N_a dV0 per node by the 2^dim-point rule (exact for Q1), m^3; the row sums of the
+/// consistent mass matrix per unit density.
+template <int dim>
+std::vector<double> nodal_reference_volumes(const Mesh<dim>& mesh, const char* who) {
+  std::vector<double> volumes(mesh.node_count(), 0.0);
+  for (int e = 0; e < mesh.element_count(); ++e) {
+    for (int q = 0; q < Q1<dim>::gauss_point_count; ++q) {
+      const double weighted_volume = reference_gauss_point(mesh, e, q, who).weighted_volume;
+      const auto shape = Q1<dim>::shape_functions(Q1<dim>::gauss_point(q));
+      for (int a = 0; a < nodes_per_element<dim>; ++a) volumes[mesh.elements[e][a]] += shape[a] * weighted_volume;
+    }
+  }
+  return volumes;
+}
+
+std::vector<double> scaled(const std::vector<double>& values, double factor, const char* who) {
+  if (!(factor > 0.0) || !std::isfinite(factor)) {
+    throw std::invalid_argument(std::string(who).append(": density must be finite and > 0"));
+  }
+  std::vector<double> result(values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) result[i] = factor * values[i];
+  return result;
+}
+
+/// Corner c's neighbour along axis d (the corner with that offset flipped).
+template <int dim>
+constexpr int corner_neighbour(int corner, int d) {
+  auto offset = reference_corner<dim>(corner);
+  offset[d] = 1 - offset[d];
+  return vtk_corner<dim>(offset);
+}
+
+/// det[x_{n_1} - x_c, ..., x_{n_dim} - x_c] with n_d the neighbour of corner c along d. It is
+/// det(dx/dxi) at the corner times 2^dim times +-1 (the sign fixed by the corner), so the
+/// ratio current / reference is the corner's Jacobian ratio.
+template <int dim>
+double corner_edge_determinant(const CornerVectors<dim>& corners_vtk, int corner) {
+  typename Q1<dim>::Tensor edges;
+  for (int d = 0; d < dim; ++d) edges.col(d) = corners_vtk[corner_neighbour<dim>(corner, d)] - corners_vtk[corner];
+  return edges.determinant();
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+// SvkKernel
+
+template <int dim>
+SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material)
+    : material_(material), elements_(reference.elements), reference_positions_(reference.nodes) {
+  constexpr const char* who = "SvkKernel";
+  check_connectivity(reference, who);
+  if (!(material.mu > 0.0) || !(material.lambda + 2.0 * material.mu > 0.0)) {
+    throw std::invalid_argument("SvkKernel: need mu > 0 and lambda + 2 mu > 0");
+  }
+  for (int q = 0; q < Element::gauss_point_count; ++q) {
+    gauss_gradients_[q] = Element::reference_gradients(Element::gauss_point(q));
+  }
+  const int element_count = reference.element_count();
+  gauss_geometry_.resize(static_cast<std::size_t>(element_count) * Element::gauss_point_count);
+  reference_volumes_.assign(element_count, 0.0);
+  for (int e = 0; e < element_count; ++e) {
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      const auto point = reference_gauss_point(reference, e, q, who);
+      gauss_geometry_[e * Element::gauss_point_count + q] = {point.jacobian.inverse(), point.weighted_volume};
+      reference_volumes_[e] += point.weighted_volume;
+    }
+  }
+  nodal_reference_volumes_ = nodal_reference_volumes(reference, who);
+  adjacency_ = build_adjacency(reference);
+  element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
+  element_values_.assign(element_count, 0.0);
+}
+
+template <int dim>
+void SvkKernel<dim>::check_positions(std::span<const Vec<dim>> x) const {
+  if (x.size() != reference_positions_.size()) {
+    throw std::invalid_argument(describe_size_mismatch("SvkKernel", "x", x.size(), reference_positions_.size()));
+  }
+}
+
+template <int dim>
+typename SvkKernel<dim>::Tensor SvkKernel<dim>::displacement_gradient(std::span<const Vec<dim>> x, int element,
+                                                                       int gauss_point) const {
+  typename Element::NodalVectors displacement;
+  for (int a = 0; a < Element::node_count; ++a) {
+    const int node = elements_[element][a];
+    displacement.col(a) = x[node] - reference_positions_[node];
+  }
+  const auto& geometry = gauss_geometry_[element * Element::gauss_point_count + gauss_point];
+  return (displacement * gauss_gradients_[gauss_point].transpose()) * geometry.inverse_jacobian;
+}
+
+template <int dim>
+typename SvkKernel<dim>::Tensor SvkKernel<dim>::deformation_gradient(std::span<const Vec<dim>> x, int element,
+                                                                      int gauss_point) const {
+  check_positions(x);
+  return Tensor::Identity() + displacement_gradient(x, element, gauss_point);
+}
+
+template <int dim>
+typename SvkKernel<dim>::Tensor SvkKernel<dim>::second_piola_kirchhoff_stress(std::span<const Vec<dim>> x,
+                                                                               int element, int gauss_point) const {
+  check_positions(x);
+  return second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(displacement_gradient(x, element, gauss_point)));
+}
+
+template <int dim>
+void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  check_positions(x);
+  if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
+  const int element_count = this->element_count();
+#pragma omp parallel for schedule(static)
+  for (int e = 0; e < element_count; ++e) {
+    typename Element::NodalVectors displacement;
+    for (int a = 0; a < Element::node_count; ++a) {
+      const int node = elements_[e][a];
+      displacement.col(a) = x[node] - reference_positions_[node];
+    }
+    typename Element::NodalVectors forces = Element::NodalVectors::Zero();
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
+      const auto& reference_gradient = gauss_gradients_[q];
+      const Tensor H = (displacement * reference_gradient.transpose()) * geometry.inverse_jacobian;
+      const Tensor S = second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
+      const Tensor P = S + H * S;  // F S with F = I + H
+      // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
+      const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
+      forces.noalias() -= weighted * reference_gradient;
+    }
+    for (int a = 0; a < Element::node_count; ++a) element_forces_[e * Element::node_count + a] = forces.col(a);
+  }
+  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+}
+
+template <int dim>
+double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
+  check_positions(x);
+  const int element_count = this->element_count();
+#pragma omp parallel for schedule(static)
+  for (int e = 0; e < element_count; ++e) {
+    double energy = 0.0;
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      const Tensor E = green_lagrange_strain<dim>(displacement_gradient(x, e, q));
+      energy += svk_energy_density<dim>(material_, E) * gauss_geometry_[e * Element::gauss_point_count + q].weighted_volume;
+    }
+    element_values_[e] = energy;
+  }
+  return ordered_sum(element_values_);
+}
+
+template <int dim>
+std::vector<double> SvkKernel<dim>::lumped_masses(double density) const {
+  return scaled(nodal_reference_volumes_, density, "SvkKernel::lumped_masses");
+}
+
+template <int dim>
+CriticalTimeStep SvkKernel<dim>::critical_time_step(std::span<const Vec<dim>> x, double density) const {
+  check_positions(x);
+  if (!(density > 0.0)) throw std::invalid_argument("SvkKernel::critical_time_step: density must be > 0");
+  const double wave_speed = svk_wave_speed(material_, density);
+  const auto minimum = parallel_element_minimum(element_count(), [&](int e) {
+    return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / wave_speed;
+  });
+  return {minimum.value, minimum.element};
+}
+
+// ------------------------------------------------------------------------------------------
+// CellFluidKernel
+
+template <int dim>
+CellFluidKernel<dim>::CellFluidKernel(const Mesh<dim>& reference, const CellFluid& fluid, double hourglass_coefficient)
+    : fluid_(fluid),
+      hourglass_coefficient_(hourglass_coefficient),
+      node_count_(reference.node_count()),
+      elements_(reference.elements) {
+  constexpr const char* who = "CellFluidKernel";
+  check_connectivity(reference, who);
+  if (!(fluid.bulk_modulus >= 0.0) || !(fluid.viscosity >= 0.0) || !(hourglass_coefficient >= 0.0)) {
+    throw std::invalid_argument("CellFluidKernel: kappa, mu and c_hg must be >= 0");
+  }
+  const int element_count = reference.element_count();
+  reference_volumes_.resize(element_count);
+  hourglass_viscosity_.resize(element_count);
+  reference_corner_jacobians_.resize(element_count);
+  for (int e = 0; e < element_count; ++e) {
+    double volume = 0.0;
+    for (int q = 0; q < Element::gauss_point_count; ++q) volume += reference_gauss_point(reference, e, q, who).weighted_volume;
+    reference_volumes_[e] = volume;
+    // The length that turns mu q (N/m) into a force: l = V0^(1/3) in 3D, none in 2D.
+    const double length = dim == 3 ? std::cbrt(volume) : 1.0;
+    hourglass_viscosity_[e] = hourglass_coefficient * fluid.viscosity * length;
+    const auto corners = gather_vtk<dim>(std::span<const Vec<dim>>(reference.nodes), reference.elements[e]);
+    for (int a = 0; a < Element::node_count; ++a) {
+      const double determinant = corner_edge_determinant<dim>(corners, a);
+      if (!(determinant != 0.0)) {
+        throw std::invalid_argument(std::string(who).append(": a reference element has a degenerate corner"));
+      }
+      reference_corner_jacobians_[e][a] = determinant;
+    }
+  }
+  nodal_reference_volumes_ = nodal_reference_volumes(reference, who);
+  adjacency_ = build_adjacency(reference);
+  element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
+  element_values_.assign(element_count, 0.0);
+}
+
+template <int dim>
+void CellFluidKernel<dim>::check_positions(std::span<const Vec<dim>> x) const {
+  const auto expected = static_cast<std::size_t>(node_count_);
+  if (x.size() != expected) throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "x", x.size(), expected));
+}
+
+template <int dim>
+void CellFluidKernel<dim>::check_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) const {
+  check_positions(x);
+  const auto expected = static_cast<std::size_t>(node_count_);
+  if (v.size() != expected) throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "v", v.size(), expected));
+}
+
+namespace {
+
+/// Everything one-point integration needs of an element at (x, v), in monomial form (binary
+/// order, unnormalised coefficients A_k = sum_a psi_k(a) x_a and C_k = sum_a psi_k(a) v_a).
+/// g_k vanishes for the constant mode k = 0 and the full product k = n - 1 (volume_gradient_
+/// modes), so the loops below skip them; only hourglass k carry a q_k.
+template <int dim>
+struct FluidElementState {
+  CornerVectors<dim> position_modes;         ///< A_k, m
+  CornerVectors<dim> velocity_modes;         ///< C_k, m/s
+  CornerVectors<dim> volume_gradient_modes;  ///< g_k = dV/da_k, m^(dim-1)
+  double volume;                             ///< V, m^3
+  typename Q1<dim>::Tensor velocity_gradient;  ///< L_bar = (1/V) sum_a v_a (x) b_a, 1/s
+  /// Hourglass velocities q_k = sum_a gamma_a^k v_a = C_k - L_bar A_k (m/s), set for the
+  /// hourglass modes k only.
+  CornerVectors<dim> hourglass_velocities;
+};
+
+template <int dim>
+FluidElementState<dim> fluid_element_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                           const typename Mesh<dim>::Element& element) {
+  constexpr int n = nodes_per_element<dim>;
+  FluidElementState<dim> state;
+  // Positions relative to corner 0: the transforms then subtract numbers of the element's
+  // size, not of the distance from the origin.
+  using Stacked = Eigen::Matrix<double, 2 * dim, 1>;  // (x - x_0, v) of one corner
+  std::array<Stacked, n> stacked;
+  const Vec<dim> origin = x[element[0]];
+#pragma GCC unroll 8
+  for (int a = 0; a < n; ++a) {
+    stacked[binary_index<dim>(a)] << x[element[a]] - origin, v[element[a]];
+  }
+  monomial_analysis<dim>(stacked);
+#pragma GCC unroll 8
+  for (int k = 0; k < n; ++k) {
+    state.position_modes[k] = stacked[k].template head<dim>();
+    state.velocity_modes[k] = stacked[k].template tail<dim>();
+  }
+  state.volume = volume_gradient_modes<dim>(state.position_modes, state.volume_gradient_modes);
+  // sum_a v_a (x) b_a = sum_k c_k (x) g_k (orthogonality of psi), c_k = C_k / n.
+  typename Q1<dim>::Tensor moment = Q1<dim>::Tensor::Zero();
+#pragma GCC unroll 8
+  for (int k = 1; k < n - 1; ++k) moment.noalias() += state.velocity_modes[k] * state.volume_gradient_modes[k].transpose();
+  state.velocity_gradient = moment / (n * state.volume);
+  // gamma^k . v = h.v - L_bar (h.x) with h = psi_k, h.v = C_k, h.x = A_k.
+#pragma GCC unroll 8
+  for (int k = 3; k < n; ++k) {
+    if (Q1<dim>::is_hourglass_mode(k)) {
+      state.hourglass_velocities[k] = state.velocity_modes[k] - state.velocity_gradient * state.position_modes[k];
+    }
+  }
+  return state;
+}
+
+/// Nodal forces of one element (binary order) from its state, see bulk_kernels.hpp:
+///   f_a = -sigma b_a - C sum_k gamma_a^k q_k,  gamma_a^k = psi_k(a) - (A_k . b_a) / V,
+/// which regroups as f_a = sum_k psi_k(a) r_k with
+///   r_k = -(1/n) (sigma - C M / V) g_k - C q_k,  M = sum_k q_k (x) A_k,
+/// so one synthesis pass gives all corners. sigma = 0 gives the hourglass part alone.
+template <int dim>
+CornerVectors<dim> fluid_element_forces(const FluidElementState<dim>& state, const typename Q1<dim>::Tensor& sigma,
+                                        double hourglass_viscosity) {
+  constexpr int n = nodes_per_element<dim>;
+  typename Q1<dim>::Tensor hourglass_moment = Q1<dim>::Tensor::Zero();
+#pragma GCC unroll 8
+  for (int k = 3; k < n; ++k) {
+    if (Q1<dim>::is_hourglass_mode(k)) {
+      hourglass_moment.noalias() += state.hourglass_velocities[k] * state.position_modes[k].transpose();
+    }
+  }
+  const typename Q1<dim>::Tensor effective_stress =
+      (sigma - (hourglass_viscosity / state.volume) * hourglass_moment) * (-1.0 / n);
+  CornerVectors<dim> forces;
+  forces[0].setZero();
+#pragma GCC unroll 8
+  for (int k = 1; k < n - 1; ++k) {
+    forces[k] = effective_stress * state.volume_gradient_modes[k];
+    if (Q1<dim>::is_hourglass_mode(k)) forces[k] -= hourglass_viscosity * state.hourglass_velocities[k];
+  }
+  forces[n - 1] = -hourglass_viscosity * state.hourglass_velocities[n - 1];
+  monomial_synthesis<dim>(forces);
+  return forces;
+}
+
+template <int dim>
+double hourglass_velocity_squared(const FluidElementState<dim>& state) {
+  double sum = 0.0;
+  for (int k = 3; k < nodes_per_element<dim>; ++k) {
+    if (Q1<dim>::is_hourglass_mode(k)) sum += state.hourglass_velocities[k].squaredNorm();
+  }
+  return sum;
+}
+
+}  // namespace
+
+template <int dim>
+template <bool hourglass_only>
+void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                          std::span<Vec<dim>> f) {
+  check_state(x, v);
+  if (f.size() != x.size()) {
+    throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "f", f.size(), x.size()));
+  }
+  const int element_count = this->element_count();
+#pragma omp parallel for schedule(static)
+  for (int e = 0; e < element_count; ++e) {
+    const auto state = fluid_element_state<dim>(x, v, elements_[e]);
+    Tensor sigma = Tensor::Zero();
+    if constexpr (!hourglass_only) {
+      const Tensor d = 0.5 * (state.velocity_gradient + state.velocity_gradient.transpose());
+      sigma = cell_fluid_cauchy<dim>(fluid_, state.volume / reference_volumes_[e], d);
+    }
+    const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
+    for (int a = 0; a < Element::node_count; ++a) {
+      element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)];
+    }
+  }
+  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+}
+
+template <int dim>
+void CellFluidKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                           std::span<Vec<dim>> f) {
+  compute_forces<false>(x, v, f);
+}
+
+template <int dim>
+void CellFluidKernel<dim>::hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                            std::span<Vec<dim>> f) {
+  compute_forces<true>(x, v, f);
+}
+
+template <int dim>
+double CellFluidKernel<dim>::volumetric_energy(std::span<const Vec<dim>> x) {
+  check_positions(x);
+  const int element_count = this->element_count();
+#pragma omp parallel for schedule(static)
+  for (int e = 0; e < element_count; ++e) {
+    CornerVectors<dim> modes;
+    const Vec<dim> origin = x[elements_[e][0]];
+    for (int a = 0; a < Element::node_count; ++a) modes[binary_index<dim>(a)] = x[elements_[e][a]] - origin;
+    monomial_analysis<dim>(modes);
+    CornerVectors<dim> unused_gradient;
+    const double volume = volume_gradient_modes<dim>(modes, unused_gradient);
+    element_values_[e] = volumetric_energy_density(fluid_.bulk_modulus, volume / reference_volumes_[e]) * reference_volumes_[e];
+  }
+  return ordered_sum(element_values_);
+}
+
+template <int dim>
+double CellFluidKernel<dim>::dissipation_rate(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) {
+  check_state(x, v);
+  const int element_count = this->element_count();
+#pragma omp parallel for schedule(static)
+  for (int e = 0; e < element_count; ++e) {
+    const auto state = fluid_element_state<dim>(x, v, elements_[e]);
+    const Tensor d = 0.5 * (state.velocity_gradient + state.velocity_gradient.transpose());
+    element_values_[e] = viscous_dissipation_density<dim>(fluid_.viscosity, d) * state.volume +
+                         hourglass_viscosity_[e] * hourglass_velocity_squared(state);
+  }
+  return ordered_sum(element_values_);
+}
+
+template <int dim>
+std::vector<double> CellFluidKernel<dim>::lumped_masses(double density) const {
+  return scaled(nodal_reference_volumes_, density, "CellFluidKernel::lumped_masses");
+}
+
+template <int dim>
+FluidTimeSteps CellFluidKernel<dim>::critical_time_step(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                                        double density) const {
+  check_state(x, v);
+  if (!(density > 0.0)) throw std::invalid_argument("CellFluidKernel::critical_time_step: density must be > 0");
+  constexpr double infinity = std::numeric_limits<double>::infinity();
+  const double sound_speed = cell_fluid_sound_speed(fluid_, density);
+  const double kinematic_viscosity = fluid_.viscosity / density;  // m^2/s
+  const double acoustic_factor = sound_speed > 0.0 ? 1.0 / sound_speed : infinity;
+  const double viscous_factor = kinematic_viscosity > 0.0 ? 1.0 / (2.0 * dim * kinematic_viscosity) : infinity;
+  // dt_acoustic = l / c and dt_viscous = l^2 / (2 dim nu) are both increasing in l for l > 0,
+  // so the smallest l sets both; an inverted element (l <= 0) sets both too.
+  const auto smallest = parallel_element_minimum(element_count(), [&](int e) {
+    return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e]));
+  });
+  const double length = smallest.value;
+  const double acoustic = length > 0.0 ? length * acoustic_factor : length;
+  const double viscous = length > 0.0 ? length * length * viscous_factor : length;
+  return {{acoustic, smallest.element}, {viscous, smallest.element}};
+}
+
+template <int dim>
+JacobianCheck CellFluidKernel<dim>::min_jacobian(std::span<const Vec<dim>> x) const {
+  check_positions(x);
+  const auto mean = parallel_element_minimum(element_count(), [&](int e) {
+    CornerVectors<dim> modes;
+    const Vec<dim> origin = x[elements_[e][0]];
+    for (int a = 0; a < Element::node_count; ++a) modes[binary_index<dim>(a)] = x[elements_[e][a]] - origin;
+    monomial_analysis<dim>(modes);
+    CornerVectors<dim> unused_gradient;
+    return volume_gradient_modes<dim>(modes, unused_gradient) / reference_volumes_[e];
+  });
+  const auto corner = parallel_element_minimum(element_count(), [&](int e) {
+    const auto corners = gather_vtk<dim>(x, elements_[e]);
+    double worst = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < Element::node_count; ++a) {
+      const double ratio = corner_edge_determinant<dim>(corners, a) / reference_corner_jacobians_[e][a];
+      worst = std::isnan(ratio) ? ratio : std::min(worst, ratio);
+      if (std::isnan(worst)) break;
+    }
+    return worst;
+  });
+  return {mean.value, mean.element, corner.value, corner.element};
+}
+
+template class SvkKernel<2>;
+template class SvkKernel<3>;
+template class CellFluidKernel<2>;
+template class CellFluidKernel<3>;
+
+}  // namespace cellspread

@@ -1,0 +1,216 @@
+#pragma once
+// Bulk internal-force kernels of the two bodies on Q1 meshes (quad4 / hex8), for an explicit
+// Lagrangian step whose state is the nodal positions x (m) and velocities v (m/s):
+//   SvkKernel       the substrate, St. Venant-Kirchhoff (Eq. 30-31), total Lagrangian, full
+//                   2^dim-point Gauss integration (no hourglass modes);
+//   CellFluidKernel the cell, kappa ln(J) 1 + 2 mu d (Eq. 25, first two terms; d from Eq. 27),
+//                   one-point mean-dilatation integration plus viscous hourglass control.
+// Both are built once from the reference mesh and then called every step. internal_forces
+// OVERWRITES the caller's span with the nodal internal forces f_a = -dPi/dx_a (N; N per metre
+// of depth in 2D, plane strain, see fem/q1.hpp).
+//
+// Determinism: each call first computes every element's nodal forces into a buffer owned by
+// the kernel (parallel over elements), then sums per node over its adjacent elements in
+// increasing element order (parallel over nodes). The result does not depend on the number
+// of OpenMP threads, bit for bit; no atomics and no allocation per call. The buffers make the
+// force and energy methods non-const: one kernel object must not be called from two threads
+// at once (each call is itself parallel).
+//
+// The kernels know nothing of time integration: no boundary conditions, no gravity, no
+// solver state.
+
+#include "fem/q1.hpp"
+#include "materials/cell_fluid.hpp"
+#include "materials/st_venant_kirchhoff.hpp"
+#include "mesh/mesh.hpp"
+
+#include <Eigen/Core>
+
+#include <array>
+#include <span>
+#include <vector>
+
+namespace cellspread {
+
+/// A term's explicit stability limit and the element that sets it.
+struct CriticalTimeStep {
+  double time_step;  ///< s
+  int element;       ///< index of the limiting element
+};
+
+/// For every node, the (element, corner) slots of the elements around it, as flat indices
+/// element * nodes_per_element + corner, sorted by element (CSR layout).
+struct NodeElementAdjacency {
+  std::vector<int> offsets;  ///< node n owns slots[offsets[n] .. offsets[n + 1])
+  std::vector<int> slots;
+};
+
+/// Substrate kernel: St. Venant-Kirchhoff, total Lagrangian, 2^dim-point Gauss rule.
+///   H = du/dX = sum_a u_a (x) grad_X N_a,  F = I + H,  E = (H + H^T + H^T H) / 2,
+///   S = lambda tr(E) I + 2 mu E (Eq. 31),  P = F S,
+///   f_a = -sum_q P grad_X N_a(X_q) w_q det J0_q,   Pi = sum_q W(E_q) w_q det J0_q (Eq. 30).
+/// The displacement u = x - X is formed first so that small strains keep their digits.
+template <int dim>
+class SvkKernel {
+ public:
+  using Element = Q1<dim>;
+  using Tensor = typename Element::Tensor;
+
+  /// Precomputes the inverse reference Jacobian and w det J0 of every Gauss point, the nodal
+  /// reference volumes and the node-to-element adjacency. Throws std::invalid_argument for
+  /// a node index out of range or a Gauss point with det J0 <= 0 (inverted reference element).
+  SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material);
+
+  /// Nodal internal forces at positions x, N (N/m in 2D), written over f. x and f have one
+  /// entry per node; throws std::invalid_argument otherwise.
+  void internal_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
+
+  /// Stored energy Pi = sum_e sum_q W(E_q) w_q det J0_q, J (J/m in 2D). f = -dPi/dx exactly.
+  double stored_energy(std::span<const Vec<dim>> x);
+
+  /// Lumped (row-sum) masses m_a = rho int N_a dV0, kg (kg/m in 2D); density rho in kg/m^3.
+  std::vector<double> lumped_masses(double density) const;
+
+  /// min_e l_e / c_p with l_e the characteristic length of element e in the current
+  /// configuration (volume / largest face area in 3D, area / longest edge in 2D, as
+  /// mesh/quality.hpp) and c_p = sqrt((lambda + 2 mu) / rho) (svk_wave_speed).
+  CriticalTimeStep critical_time_step(std::span<const Vec<dim>> x, double density) const;
+
+  /// Deformation gradient F at Gauss point q of element e, exactly as the force loop forms it.
+  Tensor deformation_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
+  /// Second Piola-Kirchhoff stress S at Gauss point q of element e, Pa, as the force loop.
+  Tensor second_piola_kirchhoff_stress(std::span<const Vec<dim>> x, int element, int gauss_point) const;
+
+  const SvkMaterial& material() const { return material_; }
+  int node_count() const { return static_cast<int>(reference_positions_.size()); }
+  int element_count() const { return static_cast<int>(elements_.size()); }
+  /// Reference volume of element e, m^3 (m^2 in 2D).
+  double reference_volume(int element) const { return reference_volumes_[element]; }
+
+ private:
+  /// What the force loop needs of one Gauss point of the reference mesh.
+  struct GaussPointGeometry {
+    Tensor inverse_jacobian;  ///< J0^-1 = dxi/dX, 1/m; grad_X N_a = J0^-T grad_xi N_a
+    double weighted_volume;   ///< w_q det J0_q, m^3 (m^2 in 2D)
+  };
+
+  void check_positions(std::span<const Vec<dim>> x) const;
+  Tensor displacement_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
+
+  SvkMaterial material_;
+  std::vector<typename Mesh<dim>::Element> elements_;
+  std::vector<Vec<dim>> reference_positions_;          ///< X, m
+  std::vector<GaussPointGeometry> gauss_geometry_;     ///< element * gauss_point_count + q
+  std::array<typename Element::NodalGradients, Element::gauss_point_count> gauss_gradients_;
+  std::vector<double> reference_volumes_;              ///< per element, m^3
+  std::vector<double> nodal_reference_volumes_;        ///< int N_a dV0 per node, m^3
+  NodeElementAdjacency adjacency_;
+  std::vector<Vec<dim>> element_forces_;               ///< work buffer, per element slot
+  std::vector<double> element_values_;                 ///< work buffer, per element
+};
+
+/// CellFluidKernel's stability limits (each with its element).
+struct FluidTimeSteps {
+  CriticalTimeStep acoustic;  ///< l / sqrt(kappa / rho)
+  CriticalTimeStep viscous;   ///< l^2 / (2 dim mu / rho)
+};
+
+/// Element inversion check of the cell.
+struct JacobianCheck {
+  double min_mean_jacobian;    ///< smallest J_bar = V / V0 (what the stress uses)
+  int mean_element;            ///< element of min_mean_jacobian
+  double min_corner_jacobian;  ///< smallest det J(corner) / det J0(corner): catches a corner
+                               ///< folding inside an element whose J_bar is still positive
+  int corner_element;          ///< element of min_corner_jacobian
+};
+
+/// Cell kernel: one-point (mean-dilatation) integration with viscous hourglass control.
+/// With V the current element volume and b_a = dV/dx_a = int grad_x N_a dV (exact, closed form),
+///   B_bar_a = b_a / V,  J_bar = V / V0,  L_bar = sum_a v_a (x) B_bar_a,  d = sym(L_bar),
+///   sigma = kappa ln(J_bar) 1 + 2 mu d                                    (Eq. 25, 27),
+///   f_a = -sigma b_a - f_a^hg.
+/// Hourglass control (Flanagan-Belytschko, viscous): for each hourglass pattern h (the
+/// monomials of degree >= 2 at the corners, fem/q1.hpp),
+///   gamma_a = h_a - ((sum_b h_b x_b) . B_bar_a),   q = sum_a gamma_a v_a (m/s),
+///   f_a^hg = c_hg mu l sum_modes gamma_a q,        l = V0^(1/3) in 3D, l = 1 in 2D.
+/// gamma is orthogonal to every linear field on any element shape (sum_a gamma_a = 0,
+/// sum_a gamma_a x_a = 0), so f^hg vanishes for linear velocities. Units: gamma is
+/// dimensionless and q a velocity, so mu q is N/m; a force needs one more length in 3D
+/// (stress mu q / l times area l^2 = mu q l) and none in 2D (force per metre of depth). l uses
+/// the reference volume because the fluid is nearly incompressible (|J_bar - 1| ~ p / kappa),
+/// which saves a cube root per element and step. Hourglass dissipation c_hg mu l sum |q|^2.
+/// Calibration: for the pure xi-eta mode v = U e_x xi eta on a square/cube of side h, full
+/// 2^dim-point integration of 2 mu d : d dissipates 4 mu U^2 h^(dim-2); this control
+/// dissipates c_hg mu l |q|^2 = 16 c_hg mu U^2 (2D) or 64 c_hg mu U^2 h (3D). The default
+/// c_hg = 0.1 is therefore 0.4 (2D) and 1.6 (3D) times the fully integrated resistance.
+template <int dim>
+class CellFluidKernel {
+ public:
+  using Element = Q1<dim>;
+  using Tensor = typename Element::Tensor;
+
+  /// Precomputes V0, the hourglass viscosity c_hg mu l per element, the reference corner
+  /// Jacobians, the nodal reference volumes and the adjacency. hourglass_coefficient c_hg is
+  /// dimensionless, >= 0. Throws std::invalid_argument for negative constants, a node index
+  /// out of range or an inverted reference element.
+  CellFluidKernel(const Mesh<dim>& reference, const CellFluid& fluid, double hourglass_coefficient = 0.1);
+
+  /// Nodal internal forces (volumetric + viscous + hourglass) at (x, v), N (N/m in 2D),
+  /// written over f.
+  void internal_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
+
+  /// Only the hourglass part -f^hg of internal_forces, N, written over f (diagnostics, tests).
+  void hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
+
+  /// sum_e U(J_bar_e) V0_e with U = volumetric_energy_density, J (J/m in 2D). With mu = 0
+  /// the internal forces are exactly minus its gradient.
+  double volumetric_energy(std::span<const Vec<dim>> x);
+
+  /// sum_e (2 mu d:d V + c_hg mu l sum_modes |q|^2), W (W/m in 2D); equals -sum_a f_a . v_a
+  /// minus the rate of volumetric_energy.
+  double dissipation_rate(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v);
+
+  /// Lumped (row-sum) masses m_a = rho int N_a dV0, kg (kg/m in 2D); density in kg/m^3.
+  std::vector<double> lumped_masses(double density) const;
+
+  /// Acoustic limit l / sqrt(kappa / rho) and viscous limit l^2 / (2 dim mu / rho), each the
+  /// minimum over elements of the current characteristic length l (as SvkKernel). Neither
+  /// depends on v; it is taken (and size-checked) so every term is called alike. A zero
+  /// constant gives an infinite limit.
+  FluidTimeSteps critical_time_step(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                    double density) const;
+
+  /// Smallest J_bar and smallest corner Jacobian ratio; <= 0 means an inverted element.
+  JacobianCheck min_jacobian(std::span<const Vec<dim>> x) const;
+
+  const CellFluid& fluid() const { return fluid_; }
+  double hourglass_coefficient() const { return hourglass_coefficient_; }
+  int node_count() const { return node_count_; }
+  int element_count() const { return static_cast<int>(elements_.size()); }
+  double reference_volume(int element) const { return reference_volumes_[element]; }
+
+ private:
+  void check_positions(std::span<const Vec<dim>> x) const;
+  void check_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) const;
+  template <bool hourglass_only>
+  void compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
+
+  CellFluid fluid_;
+  double hourglass_coefficient_;
+  int node_count_;
+  std::vector<typename Mesh<dim>::Element> elements_;
+  std::vector<double> reference_volumes_;     ///< V0 per element, m^3
+  std::vector<double> hourglass_viscosity_;   ///< c_hg mu l per element, N s/m (N s/m^2 in 2D)
+  std::vector<std::array<double, Element::node_count>> reference_corner_jacobians_;
+  std::vector<double> nodal_reference_volumes_;
+  NodeElementAdjacency adjacency_;
+  std::vector<Vec<dim>> element_forces_;
+  std::vector<double> element_values_;
+};
+
+extern template class SvkKernel<2>;
+extern template class SvkKernel<3>;
+extern template class CellFluidKernel<2>;
+extern template class CellFluidKernel<3>;
+
+}  // namespace cellspread

@@ -1,0 +1,67 @@
+#pragma once
+// St. Venant-Kirchhoff hyperelasticity of the extracellular matrix (Fan & Li, Sec. 2.3.2,
+// Eq. 30-31; Lame constants from Young's modulus and Poisson's ratio by Eq. 47-48).
+// Pure functions on fixed-size Eigen tensors, dim = 3 or dim = 2 (plane strain: the in-plane
+// 2x2 block with E_33 = 0, so the same formulas hold with 2x2 traces; the out-of-plane stress
+// S_33 = lambda tr(E) is carried by the 1 m thickness and does no work). SI units: Pa for
+// stresses and moduli, J per reference m^3 for energy densities, strains dimensionless.
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace cellspread {
+
+/// Lame constants of the substrate (Eq. 30-31).
+struct SvkMaterial {
+  double lambda;  ///< first Lame constant lambda, Pa (Eq. 47)
+  double mu;      ///< shear modulus mu, Pa (Eq. 48)
+};
+
+/// Eq. 47-48: lambda = nu E / ((1 + nu)(1 - 2 nu)), mu = E / (2 (1 + nu)). These are the
+/// three-dimensional constants, which is also what plane strain needs (plane stress would
+/// not). youngs_modulus E in Pa, > 0; poisson_ratio nu in (-1, 1/2). Throws
+/// std::invalid_argument outside those ranges.
+inline SvkMaterial svk_from_young_poisson(double youngs_modulus, double poisson_ratio) {
+  if (!(youngs_modulus > 0.0)) throw std::invalid_argument("svk_from_young_poisson: E must be > 0");
+  if (!(poisson_ratio > -1.0 && poisson_ratio < 0.5)) {
+    throw std::invalid_argument("svk_from_young_poisson: nu must lie in (-1, 0.5)");
+  }
+  const double E = youngs_modulus;
+  const double nu = poisson_ratio;
+  return {nu * E / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))};
+}
+
+/// Green-Lagrange strain E = (F^T F - I) / 2 from the displacement gradient H = F - I,
+/// written E = (H + H^T + H^T H) / 2 so small strains keep their digits.
+template <int dim>
+Eigen::Matrix<double, dim, dim> green_lagrange_strain(const Eigen::Matrix<double, dim, dim>& H) {
+  return 0.5 * (H + H.transpose() + H.transpose() * H);
+}
+
+/// Eq. 31: second Piola-Kirchhoff stress S = dW/dE = lambda tr(E) I + 2 mu E, Pa.
+template <int dim>
+Eigen::Matrix<double, dim, dim> second_piola_kirchhoff(const SvkMaterial& material,
+                                                       const Eigen::Matrix<double, dim, dim>& E) {
+  Eigen::Matrix<double, dim, dim> S = (2.0 * material.mu) * E;
+  S.diagonal().array() += material.lambda * E.trace();
+  return S;
+}
+
+/// Eq. 30: W(E) = lambda/2 (tr E)^2 + mu tr(E^2), J per reference m^3 (per m^2 and metre of
+/// depth in 2D). tr(E^2) = E : E since E is symmetric.
+template <int dim>
+double svk_energy_density(const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& E) {
+  const double trace = E.trace();
+  return 0.5 * material.lambda * trace * trace + material.mu * (E * E).trace();
+}
+
+/// P-wave speed c_p = sqrt((lambda + 2 mu) / rho), m/s, at the reference state: the speed the
+/// explicit critical time step of the substrate is set by (plane strain has the same c_p).
+/// density rho in kg/m^3.
+inline double svk_wave_speed(const SvkMaterial& material, double density) {
+  return std::sqrt((material.lambda + 2.0 * material.mu) / density);
+}
+
+}  // namespace cellspread

@@ -1,0 +1,97 @@
+// Cost per element and step of the bulk force kernels on the paper-size meshes (Fan & Li,
+// Sec. 3.1): SvkKernel on the substrate (m = 18, K = 9, T = 3, R = 20 um, H = 4.75 um,
+// core_fraction 0.428; 2916 hex8) and CellFluidKernel with hourglass control on the cell
+// (n = 10, L = 5, r = 5 um, core_fraction 0.358; 4000 hex8), and their 2D analogues, for 1 and
+// 2 OpenMP threads. One iteration is one internal_forces call (element pass plus nodal
+// gather); items = elements, so items_per_second is element-steps per second and the
+// ns_per_element counter is its inverse in ns. Wall-clock time, since the work is threaded.
+#include "fem/bulk_kernels.hpp"
+#include "mesh/generators.hpp"
+
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <random>
+#include <vector>
+
+namespace cellspread {
+namespace {
+
+template <int dim>
+Mesh<dim> paper_substrate_mesh() {
+  return make_substrate<dim>({20e-6, 4.75e-6, 18, 9, 3, 0.428, 1.0});
+}
+
+template <int dim>
+Mesh<dim> paper_cell_mesh() {
+  Vec<dim> center = Vec<dim>::Zero();
+  center[dim - 1] = 10e-6;
+  return make_ball<dim>({5e-6, 10, 5, 0.358, 1.0}, center);
+}
+
+/// A deformed, moving state: every node displaced and given a velocity at random, so no
+/// branch or cancellation makes the kernels cheaper than in a run.
+template <int dim>
+std::vector<Vec<dim>> jittered(const std::vector<Vec<dim>>& base, double amplitude, unsigned seed) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> jitter(-amplitude, amplitude);
+  std::vector<Vec<dim>> values = base;
+  for (auto& value : values) {
+    for (int d = 0; d < dim; ++d) value[d] += jitter(random);
+  }
+  return values;
+}
+
+/// Sets items = elements per iteration and ns_per_element: an iteration-invariant rate of
+/// elements * 1e-9 per iteration, inverted, reads as seconds / (1e-9 element) = ns per element.
+void report_per_element(benchmark::State& state, int element_count) {
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) * element_count);
+  state.counters["elements"] = element_count;
+  state.counters["ns_per_element"] = benchmark::Counter(
+      element_count * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+template <int dim>
+void SvkKernelForces(benchmark::State& state) {
+  const int previous_threads = omp_get_max_threads();
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const Mesh<dim> mesh = paper_substrate_mesh<dim>();
+  SvkKernel<dim> kernel(mesh, svk_from_young_poisson(220e3, 0.493));
+  const auto x = jittered<dim>(mesh.nodes, 0.05e-6, 1u);
+  std::vector<Vec<dim>> f(x.size());
+  for (auto _ : state) {
+    kernel.internal_forces(x, f);
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  report_per_element(state, mesh.element_count());
+  omp_set_num_threads(previous_threads);
+}
+
+template <int dim>
+void CellFluidKernelForces(benchmark::State& state) {
+  const int previous_threads = omp_get_max_threads();
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const Mesh<dim> mesh = paper_cell_mesh<dim>();
+  CellFluidKernel<dim> kernel(mesh, CellFluid{2.2e8, 1.0e-2}, 0.1);
+  const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 2u);
+  const auto v = jittered<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 3u);
+  std::vector<Vec<dim>> f(x.size());
+  for (auto _ : state) {
+    kernel.internal_forces(x, v, f);
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  report_per_element(state, mesh.element_count());
+  omp_set_num_threads(previous_threads);
+}
+
+BENCHMARK_TEMPLATE(SvkKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
+BENCHMARK_TEMPLATE(SvkKernelForces, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
+BENCHMARK_TEMPLATE(CellFluidKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
+BENCHMARK_TEMPLATE(CellFluidKernelForces, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
+
+}  // namespace
+}  // namespace cellspread
+
+BENCHMARK_MAIN();
