@@ -6,6 +6,7 @@
 #include <climits>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -50,16 +51,16 @@ void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
 
 /// In place, binary order: coefficients r_k -> nodal values sum_k psi_k(a) r_k (the inverse of
 /// monomial_analysis up to the factor 2^dim).
-template <int dim>
-void monomial_synthesis(CornerVectors<dim>& values) {
+template <int dim, typename Value>
+void monomial_synthesis(std::array<Value, nodes_per_element<dim>>& values) {
 #pragma GCC unroll 3
   for (int d = 0; d < dim; ++d) {
     const int bit = 1 << d;
 #pragma GCC unroll 8
     for (int i = 0; i < nodes_per_element<dim>; ++i) {
       if (i & bit) continue;
-      const Vec<dim> even = values[i];
-      const Vec<dim> odd = values[i | bit];
+      const Value even = values[i];
+      const Value odd = values[i | bit];
       values[i] = even - odd;
       values[i | bit] = even + odd;
     }
@@ -77,22 +78,32 @@ void monomial_synthesis(CornerVectors<dim>& values) {
 ///         V = 8 [a1, a2, a3] + 8/3 ([a1, a12, a13] + [a12, a2, a23] + [a13, a23, a3]),
 ///       [p, q, r] = p . (q x r); a123 drops out. g_k follows term by term.
 /// Both are homogeneous of degree dim in the a_k, so V = (1/dim) sum_k a_k . g_k (Euler).
-template <int dim>
-double volume_gradient_modes(const CornerVectors<dim>& A, CornerVectors<dim>& g) {
+/// Value is Vec<dim>, or in 3D also a Vector4d whose 4th entry is zero (the SIMD lane layout
+/// of the cell kernel; cross3 keeps the 4th entry zero).
+template <int dim, typename Value>
+[[gnu::always_inline]] inline double volume_gradient_modes(const std::array<Value, nodes_per_element<dim>>& A,
+                             std::array<Value, nodes_per_element<dim>>& g) {
   if constexpr (dim == 2) {
     g[0].setZero();
-    g[1] = Vec<2>(A[2].y(), -A[2].x());
-    g[2] = Vec<2>(-A[1].y(), A[1].x());
+    g[1] = Value(A[2].y(), -A[2].x());
+    g[2] = Value(-A[1].y(), A[1].x());
     g[3].setZero();
   } else {
+    const auto cross = [](const Value& p, const Value& q) -> Value {
+      if constexpr (Value::RowsAtCompileTime == 4) {
+        return p.cross3(q);
+      } else {
+        return p.cross(q);
+      }
+    };
     constexpr double third = 1.0 / 3.0;
     g[0].setZero();
-    g[1] = 0.125 * (A[2].cross(A[4]) + third * A[3].cross(A[5]));
-    g[2] = 0.125 * (A[4].cross(A[1]) + third * A[6].cross(A[3]));
-    g[4] = 0.125 * (A[1].cross(A[2]) + third * A[5].cross(A[6]));
-    g[3] = (1.0 / 24.0) * (A[5].cross(A[1]) + A[2].cross(A[6]));
-    g[5] = (1.0 / 24.0) * (A[1].cross(A[3]) + A[6].cross(A[4]));
-    g[6] = (1.0 / 24.0) * (A[3].cross(A[2]) + A[4].cross(A[5]));
+    g[1] = 0.125 * (cross(A[2], A[4]) + third * cross(A[3], A[5]));
+    g[2] = 0.125 * (cross(A[4], A[1]) + third * cross(A[6], A[3]));
+    g[4] = 0.125 * (cross(A[1], A[2]) + third * cross(A[5], A[6]));
+    g[3] = (1.0 / 24.0) * (cross(A[5], A[1]) + cross(A[2], A[6]));
+    g[5] = (1.0 / 24.0) * (cross(A[1], A[3]) + cross(A[6], A[4]));
+    g[6] = (1.0 / 24.0) * (cross(A[3], A[2]) + cross(A[4], A[5]));
     g[7].setZero();
   }
   double sum = 0.0;
@@ -328,6 +339,76 @@ double corner_edge_determinant(const CornerVectors<dim>& corners_vtk, int corner
   return edges.determinant();
 }
 
+/// dpsi_k/dxi_d at Gauss point q (xi_q = xi_corner(q) / sqrt(3)), divided by 2^dim:
+/// prod over the other axes e of mask k of xi_{q,e}, zero when k does not contain d. With
+/// U_k = sum_a psi_k(a) u_a this gives du/dxi_d (xi_q) = sum_k slope(q, d, k) U_k, since
+/// N_a = 2^-dim sum_k psi_k(a) psi_k(xi) (fem/q1.hpp).
+template <int dim>
+constexpr std::array<std::array<std::array<double, nodes_per_element<dim>>, dim>, nodes_per_element<dim>>
+make_mode_slopes() {
+  std::array<std::array<std::array<double, nodes_per_element<dim>>, dim>, nodes_per_element<dim>> slopes{};
+  for (int q = 0; q < nodes_per_element<dim>; ++q) {
+    for (int d = 0; d < dim; ++d) {
+      for (int k = 0; k < nodes_per_element<dim>; ++k) {
+        double slope = 0.0;
+        if (k & (1 << d)) {
+          slope = 1.0 / nodes_per_element<dim>;
+          for (int e = 0; e < dim; ++e) {
+            if (e != d && (k & (1 << e))) slope *= Q1<dim>::corner_sign(q, e) * std::numbers::inv_sqrt3;
+          }
+        }
+        slopes[q][d][k] = slope;
+      }
+    }
+  }
+  return slopes;
+}
+
+template <int dim>
+constexpr auto mode_slopes = make_mode_slopes<dim>();
+
+/// Monomial coefficients U_k = sum_a psi_k(a) u_a (binary order) of the displacement
+/// u = x - X of one element.
+template <int dim>
+CornerVectors<dim> displacement_modes(std::span<const Vec<dim>> x, const std::vector<Vec<dim>>& X,
+                                      const typename Mesh<dim>::Element& element) {
+  CornerVectors<dim> modes;
+#pragma GCC unroll 8
+  for (int a = 0; a < nodes_per_element<dim>; ++a) {
+    modes[binary_index<dim>(a)] = x[element[a]] - X[element[a]];
+  }
+  monomial_analysis<dim>(modes);
+  return modes;
+}
+
+/// du/dxi at Gauss point q from the displacement modes: column d = sum_{k contains d} slope U_k.
+template <int dim>
+[[gnu::always_inline]] inline typename Q1<dim>::Tensor modal_reference_gradient(const CornerVectors<dim>& modes, int q) {
+  typename Q1<dim>::Tensor gradient = Q1<dim>::Tensor::Zero();
+#pragma GCC unroll 3
+  for (int d = 0; d < dim; ++d) {
+#pragma GCC unroll 8
+    for (int k = 1; k < nodes_per_element<dim>; ++k) {
+      if (k & (1 << d)) gradient.col(d) += mode_slopes<dim>[q][d][k] * modes[k];
+    }
+  }
+  return gradient;
+}
+
+/// The transpose of modal_reference_gradient: adds the mode coefficients of
+/// sum_a psi_k(a) (G grad_xi N_a(xi_q)) to `reactions`, i.e. the nodal vectors G grad_xi N_a
+/// in monomial form (before the synthesis).
+template <int dim>
+[[gnu::always_inline]] inline void accumulate_modal_reactions(const typename Q1<dim>::Tensor& G, int q, CornerVectors<dim>& reactions) {
+#pragma GCC unroll 3
+  for (int d = 0; d < dim; ++d) {
+#pragma GCC unroll 8
+    for (int k = 1; k < nodes_per_element<dim>; ++k) {
+      if (k & (1 << d)) reactions[k] += mode_slopes<dim>[q][d][k] * G.col(d);
+    }
+  }
+}
+
 }  // namespace
 
 // ------------------------------------------------------------------------------------------
@@ -340,9 +421,6 @@ SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& materia
   check_connectivity(reference, who);
   if (!(material.mu > 0.0) || !(material.lambda + 2.0 * material.mu > 0.0)) {
     throw std::invalid_argument("SvkKernel: need mu > 0 and lambda + 2 mu > 0");
-  }
-  for (int q = 0; q < Element::gauss_point_count; ++q) {
-    gauss_gradients_[q] = Element::reference_gradients(Element::gauss_point(q));
   }
   const int element_count = reference.element_count();
   gauss_geometry_.resize(static_cast<std::size_t>(element_count) * Element::gauss_point_count);
@@ -370,13 +448,9 @@ void SvkKernel<dim>::check_positions(std::span<const Vec<dim>> x) const {
 template <int dim>
 typename SvkKernel<dim>::Tensor SvkKernel<dim>::displacement_gradient(std::span<const Vec<dim>> x, int element,
                                                                        int gauss_point) const {
-  typename Element::NodalVectors displacement;
-  for (int a = 0; a < Element::node_count; ++a) {
-    const int node = elements_[element][a];
-    displacement.col(a) = x[node] - reference_positions_[node];
-  }
+  const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[element]);
   const auto& geometry = gauss_geometry_[element * Element::gauss_point_count + gauss_point];
-  return (displacement * gauss_gradients_[gauss_point].transpose()) * geometry.inverse_jacobian;
+  return modal_reference_gradient<dim>(modes, gauss_point) * geometry.inverse_jacobian;
 }
 
 template <int dim>
@@ -400,23 +474,27 @@ void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<
   const int element_count = this->element_count();
 #pragma omp parallel for schedule(static)
   for (int e = 0; e < element_count; ++e) {
-    typename Element::NodalVectors displacement;
-    for (int a = 0; a < Element::node_count; ++a) {
-      const int node = elements_[e][a];
-      displacement.col(a) = x[node] - reference_positions_[node];
-    }
-    typename Element::NodalVectors forces = Element::NodalVectors::Zero();
+    // Displacement and forces in monomial form (fem/q1.hpp): du/dxi at a Gauss point is a
+    // combination of 2^(dim-1) mode vectors per axis instead of all 2^dim nodes, and one
+    // synthesis at the end returns the nodal forces.
+    const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
+    CornerVectors<dim> reactions;
+    for (auto& reaction : reactions) reaction.setZero();
+#pragma GCC unroll 8
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
-      const auto& reference_gradient = gauss_gradients_[q];
-      const Tensor H = (displacement * reference_gradient.transpose()) * geometry.inverse_jacobian;
+      const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
       const Tensor S = second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
       const Tensor P = S + H * S;  // F S with F = I + H
       // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
       const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
-      forces.noalias() -= weighted * reference_gradient;
+      accumulate_modal_reactions<dim>(weighted, q, reactions);
     }
-    for (int a = 0; a < Element::node_count; ++a) element_forces_[e * Element::node_count + a] = forces.col(a);
+    monomial_synthesis<dim>(reactions);
+#pragma GCC unroll 8
+    for (int a = 0; a < Element::node_count; ++a) {
+      element_forces_[e * Element::node_count + a] = -reactions[binary_index<dim>(a)];
+    }
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
 }
@@ -428,9 +506,11 @@ double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
 #pragma omp parallel for schedule(static)
   for (int e = 0; e < element_count; ++e) {
     double energy = 0.0;
+    const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
     for (int q = 0; q < Element::gauss_point_count; ++q) {
-      const Tensor E = green_lagrange_strain<dim>(displacement_gradient(x, e, q));
-      energy += svk_energy_density<dim>(material_, E) * gauss_geometry_[e * Element::gauss_point_count + q].weighted_volume;
+      const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
+      const Tensor E = green_lagrange_strain<dim>(modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian);
+      energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
     }
     element_values_[e] = energy;
   }
@@ -508,48 +588,67 @@ void CellFluidKernel<dim>::check_state(std::span<const Vec<dim>> x, std::span<co
 
 namespace {
 
+/// Register layout of the cell kernel: 2D vectors as they are; 3D vectors padded to four
+/// entries (the 4th zero) so every vector and tensor operation runs on SSE2 pairs.
+template <int dim>
+struct FluidLanes {
+  static constexpr int size = dim == 3 ? 4 : 2;
+  using Vector = Eigen::Matrix<double, size, 1>;
+  using Tensor = Eigen::Matrix<double, size, size>;
+  using Modes = std::array<Vector, nodes_per_element<dim>>;
+};
+
 /// Everything one-point integration needs of an element at (x, v), in monomial form (binary
 /// order, unnormalised coefficients A_k = sum_a psi_k(a) x_a and C_k = sum_a psi_k(a) v_a).
 /// g_k vanishes for the constant mode k = 0 and the full product k = n - 1 (volume_gradient_
 /// modes), so the loops below skip them; only hourglass k carry a q_k.
 template <int dim>
 struct FluidElementState {
-  CornerVectors<dim> position_modes;         ///< A_k, m
-  CornerVectors<dim> velocity_modes;         ///< C_k, m/s
-  CornerVectors<dim> volume_gradient_modes;  ///< g_k = dV/da_k, m^(dim-1)
-  double volume;                             ///< V, m^3
-  typename Q1<dim>::Tensor velocity_gradient;  ///< L_bar = (1/V) sum_a v_a (x) b_a, 1/s
+  using Lanes = FluidLanes<dim>;
+  typename Lanes::Modes position_modes;         ///< A_k, m
+  typename Lanes::Modes velocity_modes;         ///< C_k, m/s
+  typename Lanes::Modes volume_gradient_modes;  ///< g_k = dV/da_k, m^(dim-1)
+  double volume;                                ///< V, m^3
+  typename Lanes::Tensor velocity_gradient;     ///< L_bar = (1/V) sum_a v_a (x) b_a, 1/s
   /// Hourglass velocities q_k = sum_a gamma_a^k v_a = C_k - L_bar A_k (m/s), set for the
   /// hourglass modes k only.
-  CornerVectors<dim> hourglass_velocities;
+  typename Lanes::Modes hourglass_velocities;
+
+  /// d = sym(L_bar), 1/s (Eq. 27).
+  typename Q1<dim>::Tensor rate_of_deformation() const {
+    const typename Q1<dim>::Tensor L = velocity_gradient.template topLeftCorner<dim, dim>();
+    return 0.5 * (L + L.transpose());
+  }
 };
 
 template <int dim>
-FluidElementState<dim> fluid_element_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+typename FluidLanes<dim>::Vector to_lanes(const Vec<dim>& value) {
+  typename FluidLanes<dim>::Vector lanes = FluidLanes<dim>::Vector::Zero();
+  lanes.template head<dim>() = value;
+  return lanes;
+}
+
+template <int dim>
+[[gnu::always_inline]] inline FluidElementState<dim> fluid_element_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                            const typename Mesh<dim>::Element& element) {
   constexpr int n = nodes_per_element<dim>;
   FluidElementState<dim> state;
   // Positions relative to corner 0: the transforms then subtract numbers of the element's
   // size, not of the distance from the origin.
-  using Stacked = Eigen::Matrix<double, 2 * dim, 1>;  // (x - x_0, v) of one corner
-  std::array<Stacked, n> stacked;
   const Vec<dim> origin = x[element[0]];
 #pragma GCC unroll 8
   for (int a = 0; a < n; ++a) {
-    stacked[binary_index<dim>(a)] << x[element[a]] - origin, v[element[a]];
+    state.position_modes[binary_index<dim>(a)] = to_lanes<dim>(x[element[a]] - origin);
+    state.velocity_modes[binary_index<dim>(a)] = to_lanes<dim>(v[element[a]]);
   }
-  monomial_analysis<dim>(stacked);
-#pragma GCC unroll 8
-  for (int k = 0; k < n; ++k) {
-    state.position_modes[k] = stacked[k].template head<dim>();
-    state.velocity_modes[k] = stacked[k].template tail<dim>();
-  }
+  monomial_analysis<dim>(state.position_modes);
+  monomial_analysis<dim>(state.velocity_modes);
   state.volume = volume_gradient_modes<dim>(state.position_modes, state.volume_gradient_modes);
   // sum_a v_a (x) b_a = sum_k c_k (x) g_k (orthogonality of psi), c_k = C_k / n.
-  typename Q1<dim>::Tensor moment = Q1<dim>::Tensor::Zero();
+  typename FluidLanes<dim>::Tensor moment = FluidLanes<dim>::Tensor::Zero();
 #pragma GCC unroll 8
   for (int k = 1; k < n - 1; ++k) moment.noalias() += state.velocity_modes[k] * state.volume_gradient_modes[k].transpose();
-  state.velocity_gradient = moment / (n * state.volume);
+  state.velocity_gradient = moment * (1.0 / (n * state.volume));
   // gamma^k . v = h.v - L_bar (h.x) with h = psi_k, h.v = C_k, h.x = A_k.
 #pragma GCC unroll 8
   for (int k = 3; k < n; ++k) {
@@ -566,23 +665,26 @@ FluidElementState<dim> fluid_element_state(std::span<const Vec<dim>> x, std::spa
 ///   r_k = -(1/n) (sigma - C M / V) g_k - C q_k,  M = sum_k q_k (x) A_k,
 /// so one synthesis pass gives all corners. sigma = 0 gives the hourglass part alone.
 template <int dim>
-CornerVectors<dim> fluid_element_forces(const FluidElementState<dim>& state, const typename Q1<dim>::Tensor& sigma,
-                                        double hourglass_viscosity) {
+[[gnu::always_inline]] inline typename FluidLanes<dim>::Modes fluid_element_forces(const FluidElementState<dim>& state,
+                                                     const typename Q1<dim>::Tensor& sigma,
+                                                     double hourglass_viscosity) {
   constexpr int n = nodes_per_element<dim>;
-  typename Q1<dim>::Tensor hourglass_moment = Q1<dim>::Tensor::Zero();
+  using Tensor = typename FluidLanes<dim>::Tensor;
+  Tensor hourglass_moment = Tensor::Zero();
 #pragma GCC unroll 8
   for (int k = 3; k < n; ++k) {
     if (Q1<dim>::is_hourglass_mode(k)) {
       hourglass_moment.noalias() += state.hourglass_velocities[k] * state.position_modes[k].transpose();
     }
   }
-  const typename Q1<dim>::Tensor effective_stress =
-      (sigma - (hourglass_viscosity / state.volume) * hourglass_moment) * (-1.0 / n);
-  CornerVectors<dim> forces;
+  Tensor effective_stress = (-hourglass_viscosity / state.volume) * hourglass_moment;
+  effective_stress.template topLeftCorner<dim, dim>() += sigma;
+  effective_stress *= -1.0 / n;
+  typename FluidLanes<dim>::Modes forces;
   forces[0].setZero();
 #pragma GCC unroll 8
   for (int k = 1; k < n - 1; ++k) {
-    forces[k] = effective_stress * state.volume_gradient_modes[k];
+    forces[k].noalias() = effective_stress * state.volume_gradient_modes[k];
     if (Q1<dim>::is_hourglass_mode(k)) forces[k] -= hourglass_viscosity * state.hourglass_velocities[k];
   }
   forces[n - 1] = -hourglass_viscosity * state.hourglass_velocities[n - 1];
@@ -615,12 +717,12 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
     const auto state = fluid_element_state<dim>(x, v, elements_[e]);
     Tensor sigma = Tensor::Zero();
     if constexpr (!hourglass_only) {
-      const Tensor d = 0.5 * (state.velocity_gradient + state.velocity_gradient.transpose());
-      sigma = cell_fluid_cauchy<dim>(fluid_, state.volume / reference_volumes_[e], d);
+      sigma = cell_fluid_cauchy<dim>(fluid_, state.volume / reference_volumes_[e], state.rate_of_deformation());
     }
     const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
+#pragma GCC unroll 8
     for (int a = 0; a < Element::node_count; ++a) {
-      element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)];
+      element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
     }
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
@@ -662,8 +764,7 @@ double CellFluidKernel<dim>::dissipation_rate(std::span<const Vec<dim>> x, std::
 #pragma omp parallel for schedule(static)
   for (int e = 0; e < element_count; ++e) {
     const auto state = fluid_element_state<dim>(x, v, elements_[e]);
-    const Tensor d = 0.5 * (state.velocity_gradient + state.velocity_gradient.transpose());
-    element_values_[e] = viscous_dissipation_density<dim>(fluid_.viscosity, d) * state.volume +
+    element_values_[e] = viscous_dissipation_density<dim>(fluid_.viscosity, state.rate_of_deformation()) * state.volume +
                          hourglass_viscosity_[e] * hourglass_velocity_squared(state);
   }
   return ordered_sum(element_values_);

@@ -101,7 +101,6 @@ class SvkKernel {
   std::vector<typename Mesh<dim>::Element> elements_;
   std::vector<Vec<dim>> reference_positions_;          ///< X, m
   std::vector<GaussPointGeometry> gauss_geometry_;     ///< element * gauss_point_count + q
-  std::array<typename Element::NodalGradients, Element::gauss_point_count> gauss_gradients_;
   std::vector<double> reference_volumes_;              ///< per element, m^3
   std::vector<double> nodal_reference_volumes_;        ///< int N_a dV0 per node, m^3
   NodeElementAdjacency adjacency_;

@@ -17,8 +17,8 @@ struct RunOptions {
 /// The folder a run writes to when none is given: runs/<study file stem>.
 std::string default_output_folder(const Study& study);
 
-/// Runs the study; returns the process exit code. Throws InputError for bad input (before any
-/// output exists) and UnsupportedError for what this build cannot do yet.
+/// Runs the study; returns the process exit code (0, or 4 for a failed run). Throws InputError
+/// for bad input before any output exists.
 int run_study(const Study& study, const RunOptions& options);
 
 }  // namespace cellspread

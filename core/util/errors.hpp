@@ -14,12 +14,3 @@ class InputError : public std::runtime_error {
 
 }  // namespace cellspread
 
-namespace cellspread {
-
-/// A request this build cannot carry out yet (a capability still to come); exit code 3.
-class UnsupportedError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-}  // namespace cellspread

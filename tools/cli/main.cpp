@@ -3,7 +3,7 @@
 //   cellspread params [STUDY] [--set section.key=value]... [--json] [--describe] [--list]
 //   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--quiet]
 // Exit codes: 0 success, 2 bad input (one line on stderr naming file, line and key),
-// 3 a capability this build does not have, 1 an internal error.
+// 4 a run that failed (its last good state written), 1 an internal error.
 
 #include "io/report.hpp"
 #include "params/derived.hpp"
@@ -106,9 +106,6 @@ int main(int argc, char** argv) {
   } catch (const cellspread::InputError& e) {
     std::fprintf(stderr, "cellspread: error: %s\n", e.what());
     return 2;
-  } catch (const cellspread::UnsupportedError& e) {
-    std::fprintf(stderr, "cellspread: not available: %s\n", e.what());
-    return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "cellspread: internal error: %s\n", e.what());
     return 1;
