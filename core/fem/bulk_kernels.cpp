@@ -16,6 +16,11 @@ namespace {
 template <int dim>
 constexpr int nodes_per_element = Q1<dim>::node_count;
 
+// Note on [[gnu::always_inline]] below: GCC 12 declines to inline these element routines, and
+// forcing it was measured to cut the hex8 cell kernel from 137 to 117 ns and the substrate
+// kernel from 465 to 333 ns per element-step (tools/bench/bench_bulk_kernels.cpp); it lets
+// the unrolled loops fold the constant monomial tables into the arithmetic.
+
 template <int dim>
 using CornerVectors = std::array<Vec<dim>, nodes_per_element<dim>>;
 
@@ -31,8 +36,7 @@ constexpr int binary_index(int corner) {
 
 /// In place, binary order: nodal values u_a -> unnormalised monomial coefficients
 /// sum_a psi_k(a) u_a (fem/q1.hpp). One butterfly per axis: (u(-1), u(+1)) -> (sum, difference).
-/// Value is any fixed-size Eigen vector (a position, or a position and velocity stacked so
-/// that both transforms share SIMD registers).
+/// Value: Vec<dim>, or the padded SIMD lanes of the cell kernel (FluidLanes).
 template <int dim, typename Value>
 void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
 #pragma GCC unroll 3
@@ -82,7 +86,7 @@ void monomial_synthesis(std::array<Value, nodes_per_element<dim>>& values) {
 /// of the cell kernel; cross3 keeps the 4th entry zero).
 template <int dim, typename Value>
 [[gnu::always_inline]] inline double volume_gradient_modes(const std::array<Value, nodes_per_element<dim>>& A,
-                             std::array<Value, nodes_per_element<dim>>& g) {
+                                                           std::array<Value, nodes_per_element<dim>>& g) {
   if constexpr (dim == 2) {
     g[0].setZero();
     g[1] = Value(A[2].y(), -A[2].x());
@@ -381,9 +385,11 @@ CornerVectors<dim> displacement_modes(std::span<const Vec<dim>> x, const std::ve
   return modes;
 }
 
-/// du/dxi at Gauss point q from the displacement modes: column d = sum_{k contains d} slope U_k.
+/// du/dxi at Gauss point q from the displacement modes: column d = sum_{k contains d} slope U_k,
+/// 2^(dim-1) vector terms per column instead of 2^dim nodal ones.
 template <int dim>
-[[gnu::always_inline]] inline typename Q1<dim>::Tensor modal_reference_gradient(const CornerVectors<dim>& modes, int q) {
+[[gnu::always_inline]] inline typename Q1<dim>::Tensor modal_reference_gradient(const CornerVectors<dim>& modes,
+                                                                               int q) {
   typename Q1<dim>::Tensor gradient = Q1<dim>::Tensor::Zero();
 #pragma GCC unroll 3
   for (int d = 0; d < dim; ++d) {
@@ -395,11 +401,11 @@ template <int dim>
   return gradient;
 }
 
-/// The transpose of modal_reference_gradient: adds the mode coefficients of
-/// sum_a psi_k(a) (G grad_xi N_a(xi_q)) to `reactions`, i.e. the nodal vectors G grad_xi N_a
-/// in monomial form (before the synthesis).
+/// The transpose of modal_reference_gradient: reactions_k += sum_d slope(q, d, k) G e_d, so
+/// that monomial_synthesis of the reactions gives the nodal vectors G grad_xi N_a(xi_q).
 template <int dim>
-[[gnu::always_inline]] inline void accumulate_modal_reactions(const typename Q1<dim>::Tensor& G, int q, CornerVectors<dim>& reactions) {
+[[gnu::always_inline]] inline void accumulate_modal_reactions(const typename Q1<dim>::Tensor& G, int q,
+                                                              CornerVectors<dim>& reactions) {
 #pragma GCC unroll 3
   for (int d = 0; d < dim; ++d) {
 #pragma GCC unroll 8

@@ -56,9 +56,11 @@ class SvkKernel {
   using Element = Q1<dim>;
   using Tensor = typename Element::Tensor;
 
-  /// Precomputes the inverse reference Jacobian and w det J0 of every Gauss point, the nodal
-  /// reference volumes and the node-to-element adjacency. Throws std::invalid_argument for
-  /// a node index out of range or a Gauss point with det J0 <= 0 (inverted reference element).
+  /// Precomputes J0^-1 and w det J0 of every Gauss point (grad_X N_a = J0^-T grad_xi N_a, with
+  /// grad_xi N_a the same for all elements: 10 doubles per point in 3D instead of the 25 of
+  /// w det J0 grad_X N_a, so the substrate's 2916 elements need 1.9 MB, inside L2), element
+  /// reference volumes, nodal reference volumes and the node-to-element adjacency. Throws
+  /// std::invalid_argument for a node index out of range or a Gauss point with det J0 <= 0.
   SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material);
 
   /// Nodal internal forces at positions x, N (N/m in 2D), written over f. x and f have one

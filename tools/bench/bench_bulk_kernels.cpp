@@ -4,13 +4,15 @@
 // (n = 10, L = 5, r = 5 um, core_fraction 0.358; 4000 hex8), and their 2D analogues, for 1 and
 // 2 OpenMP threads. One iteration is one internal_forces call (element pass plus nodal
 // gather); items = elements, so items_per_second is element-steps per second and the
-// ns_per_element counter is its inverse in ns. Wall-clock time, since the work is threaded.
+// ns_per_element counter is its inverse in ns. Wall-clock time, since the work is threaded;
+// on a loaded machine the 2-thread rows suffer most (a descheduled thread stalls the barrier).
 #include "fem/bulk_kernels.hpp"
 #include "mesh/generators.hpp"
 
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
+#include <chrono>
 #include <random>
 #include <vector>
 
@@ -42,13 +44,16 @@ std::vector<Vec<dim>> jittered(const std::vector<Vec<dim>>& base, double amplitu
   return values;
 }
 
-/// Sets items = elements per iteration and ns_per_element: an iteration-invariant rate of
-/// elements * 1e-9 per iteration, inverted, reads as seconds / (1e-9 element) = ns per element.
-void report_per_element(benchmark::State& state, int element_count) {
-  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) * element_count);
+/// Wall-clock time of the timed loop, read by report_per_element.
+using Clock = std::chrono::steady_clock;
+
+/// Sets items = elements per iteration (so items_per_second is element-steps per second) and
+/// ns_per_element = wall time of the loop / (iterations x elements).
+void report_per_element(benchmark::State& state, int element_count, Clock::duration loop_time) {
+  const double element_steps = static_cast<double>(state.iterations()) * element_count;
+  state.SetItemsProcessed(static_cast<int64_t>(element_steps));
   state.counters["elements"] = element_count;
-  state.counters["ns_per_element"] = benchmark::Counter(
-      element_count * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_element"] = std::chrono::duration<double, std::nano>(loop_time).count() / element_steps;
 }
 
 template <int dim>
@@ -59,12 +64,13 @@ void SvkKernelForces(benchmark::State& state) {
   SvkKernel<dim> kernel(mesh, svk_from_young_poisson(220e3, 0.493));
   const auto x = jittered<dim>(mesh.nodes, 0.05e-6, 1u);
   std::vector<Vec<dim>> f(x.size());
+  const auto start = Clock::now();
   for (auto _ : state) {
     kernel.internal_forces(x, f);
     benchmark::DoNotOptimize(f.data());
     benchmark::ClobberMemory();
   }
-  report_per_element(state, mesh.element_count());
+  report_per_element(state, mesh.element_count(), Clock::now() - start);
   omp_set_num_threads(previous_threads);
 }
 
@@ -77,12 +83,13 @@ void CellFluidKernelForces(benchmark::State& state) {
   const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 2u);
   const auto v = jittered<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 3u);
   std::vector<Vec<dim>> f(x.size());
+  const auto start = Clock::now();
   for (auto _ : state) {
     kernel.internal_forces(x, v, f);
     benchmark::DoNotOptimize(f.data());
     benchmark::ClobberMemory();
   }
-  report_per_element(state, mesh.element_count());
+  report_per_element(state, mesh.element_count(), Clock::now() - start);
   omp_set_num_threads(previous_threads);
 }
 
