@@ -1,0 +1,126 @@
+#include "fem/face.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace cellspread {
+
+namespace {
+
+struct GaussRule {
+  std::array<double, 4> points;
+  std::array<double, 4> weights;
+};
+
+const GaussRule& gauss_rule(int order) {
+  static const std::array<GaussRule, 4> rules = {{
+      {{0.0, 0, 0, 0}, {2.0, 0, 0, 0}},
+      {{-0.5773502691896257645, 0.5773502691896257645, 0, 0}, {1.0, 1.0, 0, 0}},
+      {{-0.7745966692414833770, 0.0, 0.7745966692414833770, 0}, {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0, 0}},
+      {{-0.8611363115940525752, -0.3399810435848562648, 0.3399810435848562648, 0.8611363115940525752},
+       {0.3478548451374538574, 0.6521451548625461426, 0.6521451548625461426, 0.3478548451374538574}},
+  }};
+  if (order < 1 || order > 4) throw std::invalid_argument("face quadrature order must be 1 to 4");
+  return rules[order - 1];
+}
+
+/// Reference coordinates, weight, shape functions and their parametric derivatives at q.
+template <int dim>
+struct ReferencePoint {
+  double weight;
+  std::array<double, Mesh<dim>::nodes_per_face> shape;
+  std::array<double, Mesh<dim>::nodes_per_face> d_xi;
+  std::array<double, Mesh<dim>::nodes_per_face> d_eta;  // unused in 2D
+};
+
+template <int dim>
+ReferencePoint<dim> reference_point(int order, int q) {
+  const GaussRule& rule = gauss_rule(order);
+  ReferencePoint<dim> p{};
+  if constexpr (dim == 2) {
+    const double xi = rule.points[q];
+    p.weight = rule.weights[q];
+    p.shape = {0.5 * (1.0 - xi), 0.5 * (1.0 + xi)};
+    p.d_xi = {-0.5, 0.5};
+  } else {
+    const int i = q % order, j = q / order;
+    const double xi = rule.points[i], eta = rule.points[j];
+    p.weight = rule.weights[i] * rule.weights[j];
+    // Corners counter-clockwise: (-1,-1), (1,-1), (1,1), (-1,1).
+    const double sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
+    for (int a = 0; a < 4; ++a) {
+      p.shape[a] = 0.25 * (1 + sx[a] * xi) * (1 + sy[a] * eta);
+      p.d_xi[a] = 0.25 * sx[a] * (1 + sy[a] * eta);
+      p.d_eta[a] = 0.25 * sy[a] * (1 + sx[a] * xi);
+    }
+  }
+  return p;
+}
+
+template <int dim>
+Vec<dim> area_of(const FaceCorners<dim>& corners, const ReferencePoint<dim>& p, Vec<dim>& x_xi, Vec<dim>& x_eta) {
+  x_xi.setZero();
+  x_eta.setZero();
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) {
+    x_xi += p.d_xi[a] * corners[a];
+    if constexpr (dim == 3) x_eta += p.d_eta[a] * corners[a];
+  }
+  if constexpr (dim == 2) {
+    return p.weight * Vec<2>(x_xi[1], -x_xi[0]);
+  } else {
+    return p.weight * x_xi.cross(x_eta);
+  }
+}
+
+}  // namespace
+
+template <int dim>
+FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q) {
+  const ReferencePoint<dim> p = reference_point<dim>(order, q);
+  FacePoint<dim> point;
+  Vec<dim> x_xi, x_eta;
+  point.area = area_of<dim>(corners, p, x_xi, x_eta);
+  point.x.setZero();
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) point.x += p.shape[a] * corners[a];
+  point.shape = p.shape;
+  return point;
+}
+
+template <int dim>
+FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order, int q, const Vec<dim>& c) {
+  const ReferencePoint<dim> p = reference_point<dim>(order, q);
+  Vec<dim> x_xi, x_eta;
+  area_of<dim>(corners, p, x_xi, x_eta);
+  FaceGradient<dim> gradient;
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) {
+    if constexpr (dim == 2) {
+      // c . a = w (c_x t_y - c_y t_x) with t = sum_a d_xi_a x_a.
+      gradient[a] = p.weight * p.d_xi[a] * Vec<2>(-c[1], c[0]);
+    } else {
+      // c . (x_xi x x_eta): d/dx_a = d_xi_a (x_eta x c) + d_eta_a (c x x_xi).
+      gradient[a] = p.weight * (p.d_xi[a] * x_eta.cross(c) + p.d_eta[a] * c.cross(x_xi));
+    }
+  }
+  return gradient;
+}
+
+template <int dim>
+FaceGradient<dim> area_length_gradient(const FaceCorners<dim>& corners, int order, int q) {
+  const ReferencePoint<dim> p = reference_point<dim>(order, q);
+  Vec<dim> x_xi, x_eta;
+  const Vec<dim> area = area_of<dim>(corners, p, x_xi, x_eta);
+  const double length = area.norm();
+  // d|a| = n . da with n = a / |a|: the flux gradient with c = n.
+  return area_flux_gradient<dim>(corners, order, q, length > 0.0 ? Vec<dim>(area / length) : Vec<dim>::Zero());
+}
+
+template FacePoint<2> face_point<2>(const FaceCorners<2>&, int, int);
+template FacePoint<3> face_point<3>(const FaceCorners<3>&, int, int);
+template FaceGradient<2> area_flux_gradient<2>(const FaceCorners<2>&, int, int, const Vec<2>&);
+template FaceGradient<3> area_flux_gradient<3>(const FaceCorners<3>&, int, int, const Vec<3>&);
+template FaceGradient<2> area_length_gradient<2>(const FaceCorners<2>&, int, int);
+template FaceGradient<3> area_length_gradient<3>(const FaceCorners<3>&, int, int);
+
+}  // namespace cellspread
