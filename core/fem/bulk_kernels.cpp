@@ -13,6 +13,11 @@
 namespace cellspread {
 namespace {
 
+// Below these sizes a loop runs on one thread: forking a team costs microseconds, and a
+// descheduled thread stalls the barrier of a loop that would take less.
+constexpr int kParallelElements = 512;
+constexpr int kParallelNodes = 4096;
+
 template <int dim>
 constexpr int nodes_per_element = Q1<dim>::node_count;
 
@@ -204,7 +209,7 @@ struct ElementMinimum {
 template <typename ValueOf>
 ElementMinimum parallel_element_minimum(int element_count, const ValueOf& value_of) {
   ElementMinimum overall;
-#pragma omp parallel
+#pragma omp parallel if (element_count > kParallelElements)
   {
     ElementMinimum local;
 #pragma omp for schedule(static) nowait
@@ -264,7 +269,7 @@ template <int dim>
 void gather_nodal_forces(const NodeElementAdjacency& adjacency, const std::vector<Vec<dim>>& element_forces,
                          std::span<Vec<dim>> f) {
   const int node_count = static_cast<int>(f.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (node_count > kParallelNodes)
   for (int n = 0; n < node_count; ++n) {
     Vec<dim> sum = Vec<dim>::Zero();
     for (int i = adjacency.offsets[n]; i < adjacency.offsets[n + 1]; ++i) sum += element_forces[adjacency.slots[i]];
@@ -478,7 +483,7 @@ void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     // Displacement and forces in monomial form (fem/q1.hpp): du/dxi at a Gauss point is a
     // combination of 2^(dim-1) mode vectors per axis instead of all 2^dim nodes, and one
@@ -509,7 +514,7 @@ template <int dim>
 double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
   check_positions(x);
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     double energy = 0.0;
     const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
@@ -718,7 +723,7 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "f", f.size(), x.size()));
   }
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     const auto state = fluid_element_state<dim>(x, v, elements_[e]);
     Tensor sigma = Tensor::Zero();
@@ -750,7 +755,7 @@ template <int dim>
 double CellFluidKernel<dim>::volumetric_energy(std::span<const Vec<dim>> x) {
   check_positions(x);
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     CornerVectors<dim> modes;
     const Vec<dim> origin = x[elements_[e][0]];
@@ -767,7 +772,7 @@ template <int dim>
 double CellFluidKernel<dim>::dissipation_rate(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) {
   check_state(x, v);
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     const auto state = fluid_element_state<dim>(x, v, elements_[e]);
     element_values_[e] = viscous_dissipation_density<dim>(fluid_.viscosity, state.rate_of_deformation()) * state.volume +

@@ -98,14 +98,26 @@ void ExplicitIntegrator<dim>::start() {
 
   // Energies at t = 0 use v^0 on both sides of the kinetic form.
   double stored = 0.0;
+  previous_dissipation_rate_ = 0.0;
   for (std::size_t t = 0; t < terms_.size(); ++t) {
-    ledger_.stored_by_term[t] = terms_[t]->energy(state_).stored;
-    stored += ledger_.stored_by_term[t];
+    const TermEnergy energy = terms_[t]->energy(state_);
+    ledger_.stored_by_term[t] = energy.stored;
+    stored += energy.stored;
+    previous_dissipation_rate_ += energy.dissipation_rate;
   }
+  // The kinetic form that leapfrog conserves, 1/2 m v^(-1/2) . v^(1/2) with
+  // v^(+-1/2) = v^0 +- dt/2 f^0/m, is 1/2 m |v^0|^2 - dt^2/8 |f^0|^2 / m (free components):
+  // starting from it keeps the balance residual at round-off for an initial displacement too.
   double kinetic = 0.0;
-  for (const BodyState<dim>& body : state_.bodies) {
-    kinetic += 0.5 * deterministic_sum(body.x.size(), [&](std::size_t i) {
-      return body.mass[i] * body.v[i].squaredNorm();
+  const double dt2_8 = state_.dt * state_.dt / 8.0;
+  for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+    const BodyState<dim>& body = state_.bodies[b];
+    kinetic += deterministic_sum(body.x.size(), [&](std::size_t i) {
+      double free_force_squared = 0.0;
+      for (int d = 0; d < dim; ++d) {
+        if (!(body.fixed[i] & (1u << d))) free_force_squared += forces_[b][i][d] * forces_[b][i][d];
+      }
+      return 0.5 * body.mass[i] * body.v[i].squaredNorm() - dt2_8 * free_force_squared / body.mass[i];
     });
   }
   ledger_.kinetic = kinetic;
@@ -182,6 +194,7 @@ void ExplicitIntegrator<dim>::step() {
   // Kick: v^(n+3/2) = v^(n+1/2) + (dt + next_dt)/2 f / m, into the spare buffer, swapped in.
   const double kick = 0.5 * (dt + next_dt);
   double kinetic = 0.0;
+  double plain_kinetic = 0.0;  // 1/2 m |v^(n+3/2)|^2: grows in an unstable linear mode too
   bool finite = std::isfinite(stored) && std::isfinite(dissipation_rate);
   int bad_body = -1;
   for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
@@ -199,6 +212,9 @@ void ExplicitIntegrator<dim>::step() {
     // next now holds v^(n+1/2): the kinetic form 1/2 m v^(n+1/2) . v^(n+3/2).
     const double body_kinetic = 0.5 * deterministic_sum(body.x.size(), [&](std::size_t i) {
       return body.mass[i] * next[i].dot(body.v[i]);
+    });
+    plain_kinetic += 0.5 * deterministic_sum(body.x.size(), [&](std::size_t i) {
+      return body.mass[i] * body.v[i].squaredNorm();
     });
     if (!std::isfinite(body_kinetic) && bad_body < 0) bad_body = static_cast<int>(b);
     kinetic += body_kinetic;
@@ -225,13 +241,25 @@ void ExplicitIntegrator<dim>::step() {
 
   ledger_.kinetic = kinetic;
   ledger_.stored = stored;
-  ledger_.dissipated += dt * dissipation_rate;
+  // Trapezoidal in time: the rate over the step is the mean of its ends, which matches the
+  // half-step velocities the kick uses (the rectangle rule is off by rate' dt / 2).
+  ledger_.dissipated += 0.5 * dt * (dissipation_rate + previous_dissipation_rate_);
+  previous_dissipation_rate_ = dissipation_rate;
   ledger_.residual = kinetic + stored + ledger_.dissipated - ledger_.external_work - ledger_.initial_total;
   // Energy can only enter as external work and leave as dissipation, so the scale a stable
   // run's residual is measured against is the initial energy plus both.
   ledger_.scale = initial_scale_ + ledger_.dissipated + std::fabs(ledger_.external_work);
   if (ledger_.scale > 0.0 && std::fabs(ledger_.residual) > options_.energy_growth_bound * ledger_.scale) {
     fail("energy grew past its bound (balance residual " + format_number(ledger_.residual) + " J against " +
+             format_number(ledger_.scale) + " J): the step is unstable, binding limit " + binding_.mechanism +
+             " at " + format_number(binding_.dt) + " s",
+         binding_.body, binding_.element);
+  }
+  // For a linear system the leapfrog energy stays constant even when the step is unstable (the
+  // unstable mode flips sign each step, so its kinetic form is negative): the plain kinetic
+  // energy catches it (see IntegratorOptions::kinetic_blowup_factor).
+  if (ledger_.scale > 0.0 && plain_kinetic > options_.kinetic_blowup_factor * ledger_.scale) {
+    fail("kinetic energy grew past its bound (" + format_number(plain_kinetic) + " J against an energy scale of " +
              format_number(ledger_.scale) + " J): the step is unstable, binding limit " + binding_.mechanism +
              " at " + format_number(binding_.dt) + " s",
          binding_.body, binding_.element);

@@ -24,6 +24,11 @@ struct IntegratorOptions {
   /// (initial kinetic + stored, plus what was dissipated or worked in since); a stable run
   /// stays orders of magnitude below.
   double energy_growth_bound = 0.5;
+  /// A run fails when the plain kinetic energy 1/2 m |v|^2 exceeds this multiple of the energy
+  /// scale: an unstable linear mode keeps the leapfrog energy constant but not |v|. A stable run
+  /// near its limit holds up to 1 / (1 - (omega dt / 2)^2) times its energy as kinetic (5.3x at
+  /// 0.9 of the limit).
+  double kinetic_blowup_factor = 100.0;
   int limit_check_interval = 50;  ///< steps between re-evaluations of the critical steps
 };
 
@@ -100,6 +105,7 @@ class ExplicitIntegrator {
   std::vector<std::string> term_names_;
   EnergyLedger ledger_;
   double initial_scale_ = 0.0;
+  double previous_dissipation_rate_ = 0.0;  // W, at the end of the previous step
   long long steps_since_limits_ = 0;
 };
 
