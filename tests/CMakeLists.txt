@@ -11,4 +11,9 @@ target_compile_definitions(cellspread_unit_tests PRIVATE
   CELLSPREAD_EXE="$<TARGET_FILE:cellspread>"
   CELLSPREAD_SERIES_READER="$<TARGET_FILE:series_reader>")
 add_dependencies(cellspread_unit_tests cellspread series_reader)
-gtest_discover_tests(cellspread_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+# The patch tests and the homogeneous-stretch check (suite FemPatch) assert analytic values of
+# the element technology: they carry the `verification` label, everything else `unit`.
+gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-FemPatch/*"
+  NO_PRETTY_TYPES PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(cellspread_unit_tests TEST_FILTER "FemPatch/*" TEST_PREFIX "verify."
+  NO_PRETTY_TYPES PROPERTIES LABELS verification DISCOVERY_TIMEOUT 60)

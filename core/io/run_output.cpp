@@ -2,6 +2,7 @@
 
 #include "io/results.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 namespace cellspread::io {
@@ -60,6 +61,7 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
   for (const std::string& term : term_names) names += (names.empty() ? "" : ",") + term;
   file_.write_attribute("/series/energy_stored_by_term_J", "columns", std::string_view(names));
   file_.write_attribute("/series/energy_stored_by_term_J", "units", "J");
+  binding_mechanism_ = std::make_unique<IntSeriesAppender>(file_, "/series/dt_binding_mechanism");
   file_.flush();
 }
 
@@ -70,6 +72,11 @@ void RunOutput<dim>::append_series(const SystemState<dim>& state, const EnergyLe
                         energies.kinetic,    energies.stored,                 energies.dissipated,
                         energies.external_work, energies.residual,            binding.dt};
   for (std::size_t i = 0; i < scalar_series_.size(); ++i) scalar_series_[i].append(row[i]);
+  const auto known = std::find(binding_names_.begin(), binding_names_.end(), binding.mechanism);
+  if (known == binding_names_.end()) binding_names_.push_back(binding.mechanism);
+  binding_mechanism_->append(
+      static_cast<std::int64_t>(std::find(binding_names_.begin(), binding_names_.end(), binding.mechanism) -
+                                binding_names_.begin()));
   std::vector<double> by_term = energies.stored_by_term;
   by_term.resize(stored_by_term_->row_width(), 0.0);
   stored_by_term_->append(std::span<const double>(by_term));
@@ -109,8 +116,13 @@ template <int dim>
 void RunOutput<dim>::finish(const std::string& status) {
   file_.write_attribute("/provenance", "status", std::string_view(status));
   file_.write_attribute("/provenance", "snapshots", static_cast<std::int64_t>(snapshots_.size()));
+  std::string names;
+  for (const std::string& name : binding_names_) names += (names.empty() ? "" : ",") + name;
+  // Which term set the critical step at each row: /series/dt_binding_mechanism indexes this list.
+  file_.write_attribute("/series/dt_binding_mechanism", "mechanisms", std::string_view(names));
   scalar_series_.clear();
   stored_by_term_.reset();
+  binding_mechanism_.reset();
   file_.close();
 }
 

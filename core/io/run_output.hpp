@@ -41,6 +41,8 @@ class RunOutput {
   H5File file_;
   std::vector<SeriesAppender> scalar_series_;
   std::unique_ptr<SeriesAppender> stored_by_term_;
+  std::unique_ptr<IntSeriesAppender> binding_mechanism_;  // index into binding_names_
+  std::vector<std::string> binding_names_;
   std::vector<XdmfSnapshot> snapshots_;
 };
 
