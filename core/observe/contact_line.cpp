@@ -1,0 +1,137 @@
+#include "observe/contact_line.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+
+namespace cellspread {
+
+template <int dim>
+bool fit_sphere(const std::vector<Vec<dim>>& points, Vec<dim>& center, double& radius) {
+  if (static_cast<int>(points.size()) < dim + 1) return false;
+  // |x|^2 = 2 c . x + (r^2 - |c|^2): linear least squares in (c, k), centred for conditioning.
+  Vec<dim> mean = Vec<dim>::Zero();
+  for (const Vec<dim>& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::MatrixXd a(points.size(), dim + 1);
+  Eigen::VectorXd b(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Vec<dim> p = points[i] - mean;
+    for (int d = 0; d < dim; ++d) a(i, d) = 2.0 * p[d];
+    a(i, dim) = 1.0;
+    b[i] = p.squaredNorm();
+  }
+  const Eigen::VectorXd solution = a.colPivHouseholderQr().solve(b);
+  if (!solution.allFinite()) return false;
+  Vec<dim> c;
+  for (int d = 0; d < dim; ++d) c[d] = solution[d];
+  const double r2 = solution[dim] + c.squaredNorm();
+  if (!(r2 > 0.0)) return false;
+  center = c + mean;
+  radius = std::sqrt(r2);
+  return true;
+}
+
+template <int dim>
+ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
+                                              const std::vector<typename Mesh<dim>::Face>& faces,
+                                              const std::vector<double>& contact_weight) {
+  constexpr int up = dim - 1;
+  ContactLineMeasures<dim> m;
+  m.contact_angle_deg = std::numeric_limits<double>::quiet_NaN();
+
+  Vec<dim> lower = x.front(), upper = x.front();
+  for (const Vec<dim>& p : x) {
+    lower = lower.cwiseMin(p);
+    upper = upper.cwiseMax(p);
+  }
+  m.extent_m = upper - lower;
+
+  // Edges (3D) or nodes (2D) with the number of contact and free faces that share them.
+  std::map<std::pair<int, int>, std::pair<int, int>> edge_sides;
+  std::vector<char> node_in_contact(x.size(), 0), node_on_free(x.size(), 0);
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    const bool contact = contact_weight[f] >= 0.5;
+    const auto& face = faces[f];
+    if (contact) {
+      ++m.contact_faces;
+      // Projected (horizontal) area of the face: the flux of the vertical through it.
+      if constexpr (dim == 2) {
+        m.contact_face_area_m2 += std::fabs(x[face[1]][0] - x[face[0]][0]);
+      } else {
+        const Vec<3> area = 0.5 * (x[face[2]] - x[face[0]]).cross(x[face[3]] - x[face[1]]);
+        m.contact_face_area_m2 += std::fabs(area[2]);
+      }
+    }
+    for (const int node : face) (contact ? node_in_contact : node_on_free)[node] = 1;
+    if constexpr (dim == 3) {
+      for (int k = 0; k < 4; ++k) {
+        const int a = face[k], b = face[(k + 1) % 4];
+        auto& sides = edge_sides[{std::min(a, b), std::max(a, b)}];
+        (contact ? sides.first : sides.second) += 1;
+      }
+    }
+  }
+  if constexpr (dim == 2) {
+    for (std::size_t n = 0; n < x.size(); ++n) {
+      if (node_in_contact[n] && node_on_free[n]) m.mcl_nodes.push_back(static_cast<int>(n));
+    }
+  } else {
+    for (const auto& [edge, sides] : edge_sides) {
+      if (sides.first > 0 && sides.second > 0) {
+        m.mcl_nodes.push_back(edge.first);
+        m.mcl_nodes.push_back(edge.second);
+      }
+    }
+    std::sort(m.mcl_nodes.begin(), m.mcl_nodes.end());
+    m.mcl_nodes.erase(std::unique(m.mcl_nodes.begin(), m.mcl_nodes.end()), m.mcl_nodes.end());
+  }
+  if (m.mcl_nodes.empty()) return m;
+
+  // Contact radius: mean horizontal distance of the MCL nodes from their centroid.
+  Vec<dim> centroid = Vec<dim>::Zero();
+  double contact_height = 0.0;
+  for (const int n : m.mcl_nodes) {
+    centroid += x[n];
+    contact_height += x[n][up];
+  }
+  centroid /= static_cast<double>(m.mcl_nodes.size());
+  contact_height /= static_cast<double>(m.mcl_nodes.size());
+  for (const int n : m.mcl_nodes) {
+    Vec<dim> horizontal = x[n] - centroid;
+    horizontal[up] = 0.0;
+    m.contact_radius_m += horizontal.norm();
+  }
+  m.contact_radius_m /= static_cast<double>(m.mcl_nodes.size());
+  m.spreading_area_m2 = dim == 3 ? std::numbers::pi * m.contact_radius_m * m.contact_radius_m
+                                 : 2.0 * m.contact_radius_m;
+
+  // Contact angle: fit the free surface above the contact line's band (the lowest tenth of the
+  // cell's height is left out: there the adhesion's range smears the profile), then the angle
+  // between the fitted sphere and the plane through the MCL: cos theta = (z_mcl - z_c) / R.
+  const double cut = contact_height + 0.1 * (upper[up] - contact_height);
+  std::vector<Vec<dim>> free_points;
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    if (node_on_free[n] && !node_in_contact[n] && x[n][up] > cut) free_points.push_back(x[n]);
+  }
+  Vec<dim> center;
+  double radius = 0.0;
+  if (fit_sphere<dim>(free_points, center, radius)) {
+    const double cosine = std::clamp((contact_height - center[up]) / radius, -1.0, 1.0);
+    m.contact_angle_deg = std::acos(cosine) * 180.0 / std::numbers::pi;
+  }
+  return m;
+}
+
+template bool fit_sphere<2>(const std::vector<Vec<2>>&, Vec<2>&, double&);
+template bool fit_sphere<3>(const std::vector<Vec<3>>&, Vec<3>&, double&);
+template ContactLineMeasures<2> measure_contact_line<2>(const std::vector<Vec<2>>&, const std::vector<Mesh<2>::Face>&,
+                                                        const std::vector<double>&);
+template ContactLineMeasures<3> measure_contact_line<3>(const std::vector<Vec<3>>&, const std::vector<Mesh<3>::Face>&,
+                                                        const std::vector<double>&);
+
+}  // namespace cellspread

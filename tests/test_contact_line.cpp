@@ -1,0 +1,80 @@
+// Contact-line measures on shapes whose answer is known: a circle or sphere cut by a plane.
+
+#include "mesh/generators.hpp"
+#include "observe/contact_line.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace {
+
+using namespace cellspread;
+
+template <int dim>
+void check_cut_ball(double cut_height) {
+  const BallSpec spec{1.0, 8, 4, 0.358, 1.0};
+  const Mesh<dim> ball = make_ball<dim>(spec, Vec<dim>::Zero());
+  const auto& faces = ball.face_sets.at("outer");
+  std::vector<double> weight(faces.size(), 0.0);
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    bool below = true;
+    for (const int node : faces[f]) below = below && ball.nodes[node][dim - 1] < cut_height;
+    weight[f] = below ? 1.0 : 0.0;
+  }
+  const auto m = measure_contact_line<dim>(ball.nodes, faces, weight);
+  ASSERT_FALSE(m.mcl_nodes.empty());
+  double height = 0.0, radius = 0.0;
+  for (const int n : m.mcl_nodes) {
+    height += ball.nodes[n][dim - 1];
+    Vec<dim> horizontal = ball.nodes[n];
+    horizontal[dim - 1] = 0.0;
+    radius += horizontal.norm();
+  }
+  height /= m.mcl_nodes.size();
+  radius /= m.mcl_nodes.size();
+  // Outer nodes lie on the unit sphere to round-off, so the fit recovers it: the angle from
+  // the MCL's mean height follows from cos theta = (z_mcl - z_c) / R with z_c = 0, R = 1.
+  const double expected = std::acos(height) * 180.0 / std::numbers::pi;
+  EXPECT_NEAR(m.contact_angle_deg, expected, 1e-6);
+  EXPECT_NEAR(m.contact_radius_m, radius, 1e-12);
+  EXPECT_NEAR(m.extent_m[0], 2.0, 1e-12);
+  if constexpr (dim == 3) {
+    EXPECT_NEAR(m.spreading_area_m2, std::numbers::pi * radius * radius, 1e-12);
+  }
+}
+
+TEST(ObserveContactLine, CutCircleGivesItsAngle) {
+  check_cut_ball<2>(-0.5);  // about 120 deg
+  check_cut_ball<2>(0.3);   // about 73 deg
+}
+
+TEST(ObserveContactLine, CutSphereGivesItsAngle) {
+  check_cut_ball<3>(-0.5);
+  check_cut_ball<3>(0.2);
+}
+
+TEST(ObserveContactLine, FitSphereRecoversCentreAndRadius) {
+  std::vector<Vec<3>> points;
+  for (int i = 0; i < 50; ++i) {
+    const double t = 0.3 * i, p = 0.17 * i;
+    points.push_back(Vec<3>(1, 2, 3) + 2.5 * Vec<3>(std::cos(t) * std::sin(p), std::sin(t) * std::sin(p), std::cos(p)));
+  }
+  Vec<3> center;
+  double radius = 0;
+  ASSERT_TRUE(fit_sphere<3>(points, center, radius));
+  EXPECT_NEAR(radius, 2.5, 1e-12);  // exact points: round-off only
+  EXPECT_NEAR((center - Vec<3>(1, 2, 3)).norm(), 0.0, 1e-12);
+}
+
+TEST(ObserveContactLine, NoContactGivesNoLine) {
+  const Mesh<2> ball = make_ball<2>(BallSpec{1.0, 4, 2, 0.358, 1.0}, Vec<2>::Zero());
+  const auto& faces = ball.face_sets.at("outer");
+  const auto m = measure_contact_line<2>(ball.nodes, faces, std::vector<double>(faces.size(), 0.0));
+  EXPECT_TRUE(m.mcl_nodes.empty());
+  EXPECT_TRUE(std::isnan(m.contact_angle_deg));
+  EXPECT_EQ(m.spreading_area_m2, 0.0);
+}
+
+}  // namespace
