@@ -58,7 +58,8 @@ DerivedPhysics derive_physics(const Parameters& p) {
   d.adhesion_work_J_per_m2 = flat_adhesion_work(law);
   d.peak_traction_Pa = flat_peak_traction(law);
   d.adhesion_stiffness_Pa_per_m = flat_stiffness_at_equilibrium(law);
-  const double w = p.substrate.enabled ? d.adhesion_work_J_per_m2 : 0.0;
+  const bool adhesion = p.substrate.enabled && p.adhesion.enabled;
+  const double w = adhesion ? d.adhesion_work_J_per_m2 : 0.0;
 
   // Contact angles (Eq. 1-3; the effective ones count the adhesion's work, see the audit).
   d.young = contact_angle((tension.gamma_ms - tension.gamma_cs) / tension.gamma_cm);
@@ -116,6 +117,9 @@ DerivedPhysics derive_physics(const Parameters& p) {
     const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
     steps.push_back({"substrate_acoustic", h_sub / d.substrate_p_wave_m_per_s,
                      "h / sqrt((lambda + 2 mu) / rho_s)"});
+  }
+  if (d.substrate_mesh && adhesion) {
+    const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
     // Two surface nodes held by the adhesion's stiffness k per unit area at g*: each carries
     // the lumped mass of half its element layer per unit area, m = rho h / 2; the relative
     // mode has omega^2 = k (1/m_c + 1/m_s) and the central-difference limit is 2 / omega.
@@ -139,7 +143,7 @@ DerivedPhysics derive_physics(const Parameters& p) {
     warnings.push_back(no_angle_message("the modified Young equation (Eq. 2)",
                                         "(gamma_ms + gamma_actin - gamma_cs) / gamma_cm", d.modified));
   }
-  if (p.substrate.enabled) {
+  if (adhesion) {
     if (!d.effective.degrees) {
       warnings.push_back(no_angle_message("the effective balance (adhesion work counted)",
                                           "(gamma_ms - gamma_cs + w) / gamma_cm", d.effective));

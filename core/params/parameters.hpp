@@ -52,6 +52,12 @@ struct InterfaceParams {
   double gamma_ms = 9.85e-1;     ///< medium / substrate tension, N/m (as printed)
   double gamma_actin = 6.3e-2;   ///< actin tension at the moving contact line, N/m (Eq. 2-3)
   double actin_on_time = 8.0e-6; ///< time the actin tension turns on, s (0.40 t0, Fig. 9)
+  /// If > 0: derive gamma_ms so that the model's effective equilibrium angle (adhesion work
+  /// counted, reference/calibration.md) is this one, deg; 0: take gamma_ms as given.
+  double theta_young_deg = 0.0;
+  double contact_gap_sigma0 = 0.8;        ///< faces closer than this x sigma0 to the substrate are in contact, -
+  double contact_transition_sigma0 = 0.4; ///< width of the smooth contact-to-free transition, x sigma0, -
+  int quadrature_order = 2;               ///< Gauss points per face direction for the tensions
 };
 
 /// [adhesion] Coarse-grained Lennard-Jones adhesion in surface-surface form (Eq. 6-12).
@@ -60,6 +66,10 @@ struct AdhesionParams {
   double beta_substrate = 3.3e28;  ///< beta_s, particle density of the substrate, 1/m^3
   double epsilon = 5.0e-16;        ///< epsilon, potential well, J (Eq. 6, 11)
   double sigma0 = 1.0e-6;          ///< sigma_0, steady-state distance, m (Eq. 6, 11)
+  bool enabled = true;             ///< include the cell-substrate adhesion
+  double cutoff_sigma0 = 5.0;      ///< pair cutoff, x sigma0 (the flat work of adhesion then lacks about 1 percent), -
+  double skin_sigma0 = 0.5;        ///< neighbour-list skin, x sigma0, -
+  int quadrature_order = 2;        ///< Gauss points per face direction for the adhesion
 };
 
 /// [time] Explicit time integration.

@@ -145,6 +145,15 @@ std::vector<ParameterInfo> build_schema() {
                    "Eq. 2-3", non_negative, "actin tension at the moving contact line"));
   s.push_back(real("interface.actin_on_time", &InterfaceParams::actin_on_time, &P::interface,
                    "s", "Sec. 3.1", non_negative, "time the actin tension turns on (0.40 t0)"));
+  s.push_back(real("interface.theta_young_deg", &InterfaceParams::theta_young_deg, &P::interface, "deg",
+                   "Eq. 1", Range{0.0, 180.0, false, true},
+                   "if > 0, derive gamma_ms for this effective angle (adhesion work counted)"));
+  s.push_back(real("interface.contact_gap_sigma0", &InterfaceParams::contact_gap_sigma0, &P::interface, "-", "",
+                   positive, "faces within this many sigma0 of the substrate are in contact"));
+  s.push_back(real("interface.contact_transition_sigma0", &InterfaceParams::contact_transition_sigma0,
+                   &P::interface, "-", "", positive, "width of the smooth contact-to-free transition, x sigma0"));
+  s.push_back(integer("interface.quadrature_order", &InterfaceParams::quadrature_order, &P::interface,
+                      Range::closed(1, 4), "Gauss points per face direction for the tensions"));
 
   // [adhesion]
   s.push_back(real("adhesion.beta_cell", &AdhesionParams::beta_cell, &P::adhesion, "1/m^3",
@@ -155,6 +164,14 @@ std::vector<ParameterInfo> build_schema() {
                    positive, "Lennard-Jones potential well epsilon"));
   s.push_back(real("adhesion.sigma0", &AdhesionParams::sigma0, &P::adhesion, "m", "Eq. 6, 11",
                    positive, "Lennard-Jones steady-state distance sigma_0"));
+  s.push_back(boolean("adhesion.enabled", &AdhesionParams::enabled, &P::adhesion,
+                      "include the cell-substrate adhesion (Eq. 9-12)"));
+  s.push_back(real("adhesion.cutoff_sigma0", &AdhesionParams::cutoff_sigma0, &P::adhesion, "-", "",
+                   Range{1.0, 50.0, false, false}, "pair cutoff in multiples of sigma0"));
+  s.push_back(real("adhesion.skin_sigma0", &AdhesionParams::skin_sigma0, &P::adhesion, "-", "",
+                   Range{0.0, 10.0, true, false}, "neighbour-list skin in multiples of sigma0"));
+  s.push_back(integer("adhesion.quadrature_order", &AdhesionParams::quadrature_order, &P::adhesion,
+                      Range::closed(1, 4), "Gauss points per face direction for the adhesion"));
 
   // [time]
   s.push_back(real("time.dt", &TimeParams::dt, &P::time, "s", "Sec. 3.1", non_negative,

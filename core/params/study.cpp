@@ -1,5 +1,6 @@
 #include "params/study.hpp"
 
+#include "adhesion/lennard_jones.hpp"
 #include "params/embedded.hpp"
 #include "params/schema.hpp"
 #include "util/errors.hpp"
@@ -331,6 +332,27 @@ class StudyLoader {
   Study& study_;
 };
 
+/// Parameters that a study may ask to be derived from others (interface.theta_young_deg).
+void resolve_derived_parameters(Study& study) {
+  Parameters& p = study.parameters;
+  if (p.interface.theta_young_deg <= 0.0) return;
+  const bool adhesion = p.substrate.enabled && p.adhesion.enabled;
+  const double work = adhesion ? flat_adhesion_work(FlatGapLaw{p.adhesion.beta_cell, p.adhesion.beta_substrate,
+                                                               LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}})
+                               : 0.0;
+  const double cosine = std::cos(p.interface.theta_young_deg * 3.14159265358979323846 / 180.0);
+  const double gamma_ms = p.interface.gamma_cs + p.interface.gamma_cm * cosine - work;
+  if (!(gamma_ms > 0.0)) {
+    char text[96];
+    std::snprintf(text, sizeof text, "%.4g", gamma_ms);
+    throw InputError(study.origin.at("interface.theta_young_deg") + ": interface.theta_young_deg needs gamma_ms = " +
+                     text + " N/m, not positive: raise the angle or lower the adhesion work");
+  }
+  p.interface.gamma_ms = gamma_ms;
+  study.origin["interface.gamma_ms"] = adhesion ? "derived from interface.theta_young_deg (adhesion work counted)"
+                                                : "derived from interface.theta_young_deg";
+}
+
 }  // namespace
 
 Study load_study(const std::string& path, const std::vector<std::string>& overrides) {
@@ -344,6 +366,7 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
     loader.apply_override(assignment);
     study.overrides.push_back(assignment);
   }
+  resolve_derived_parameters(study);
   return study;
 }
 
