@@ -1,0 +1,334 @@
+#include "adhesion/adhesion_term.hpp"
+
+#include "fem/face.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace cellspread {
+
+namespace {
+
+/// Point pairs per evaluation below which the pair loop runs on one thread: a thread team costs
+/// a few microseconds, about a thousand pair evaluations.
+constexpr long long kParallelPointPairs = 8192;
+
+template <int dim>
+FaceCorners<dim> corners_of(const typename Mesh<dim>::Face& face, const std::vector<Vec<dim>>& x) {
+  FaceCorners<dim> corners;
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) corners[a] = x[face[a]];
+  return corners;
+}
+
+/// Smallest areal mass (kg/m^2) over the nodes of `faces` that are free in some component:
+/// lumped mass over tributary area (face area by the quadrature of `order`, shared equally by
+/// its corners). Infinite when no such node exists.
+template <int dim>
+double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order) {
+  std::vector<double> area(body.x.size(), 0.0);
+  for (const auto& face : faces) {
+    const FaceCorners<dim> corners = corners_of<dim>(face, body.x);
+    double face_area = 0.0;
+    for (int q = 0; q < face_point_count<dim>(order); ++q) face_area += face_point<dim>(corners, order, q).area.norm();
+    for (const int node : face) area[node] += face_area / Mesh<dim>::nodes_per_face;
+  }
+  constexpr unsigned all = (1u << dim) - 1u;  // every component of this dimension
+  double smallest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < area.size(); ++i) {
+    const bool held = (body.fixed[i] & all) == all;
+    if (area[i] > 0.0 && !held) smallest = std::min(smallest, body.mass[i] / area[i]);
+  }
+  return smallest;
+}
+
+template <int dim>
+std::vector<int> face_nodes(const std::vector<typename Mesh<dim>::Face>& faces) {
+  std::vector<int> nodes;
+  for (const auto& face : faces) nodes.insert(nodes.end(), face.begin(), face.end());
+  std::sort(nodes.begin(), nodes.end());
+  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+  return nodes;
+}
+
+}  // namespace
+
+template <int dim>
+AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
+                                std::vector<Face> substrate_faces, const FlatGapLaw& law, double cutoff,
+                                double skin, int order)
+    : cell_body_(cell_body),
+      substrate_body_(substrate_body),
+      law_(law),
+      kernel_(law.lj, cutoff),
+      order_(order),
+      points_per_face_(face_point_count<dim>(order)),
+      search_(std::move(cell_faces), std::move(substrate_faces), cutoff, skin) {
+  if (cell_body < 0 || substrate_body < 0 || cell_body == substrate_body) {
+    throw std::invalid_argument("AdhesionTerm: the cell and substrate body indices must be distinct and >= 0");
+  }
+  if (order < 1 || order > 4) throw std::invalid_argument("AdhesionTerm: the face quadrature order must be 1 to 4");
+  if (!(law.beta_1 > 0.0) || !(law.beta_2 > 0.0) || !(law.lj.epsilon > 0.0) || !(law.lj.sigma0 > 0.0)) {
+    throw std::invalid_argument("AdhesionTerm: beta_1, beta_2, epsilon and sigma0 must be > 0");
+  }
+  const FaceCorners<dim> any{};
+  for (int q = 0; q < points_per_face_; ++q) shape_[q] = face_point<dim>(any, order_, q).shape;
+  const std::size_t n1 = search_.faces_a().size() * points_per_face_;
+  const std::size_t n2 = search_.faces_b().size() * points_per_face_;
+  x1_.resize(n1);
+  a1_.resize(n1);
+  force1_.resize(n1);
+  flux1_.resize(n1);
+  x2_.resize(n2);
+  a2_.resize(n2);
+  force2_.resize(n2);
+  flux2_.resize(n2);
+  sphere1_.resize(search_.faces_a().size());
+  sphere2_.resize(search_.faces_b().size());
+  face_energy_.resize(search_.faces_a().size());
+  face_point_pairs_.resize(search_.faces_a().size());
+  corner1_.resize(search_.faces_a().size());
+  corner2_.resize(search_.faces_b().size());
+  cell_nodes_ = face_nodes<dim>(search_.faces_a());
+  substrate_nodes_ = face_nodes<dim>(search_.faces_b());
+  remembered_.resize(cell_nodes_.size() + substrate_nodes_.size());
+}
+
+template <int dim>
+bool AdhesionTerm<dim>::positions_unchanged(const SystemState<dim>& state) const {
+  if (!evaluated_) return false;
+  const std::vector<Vec<dim>>& xc = state.bodies[cell_body_].x;
+  const std::vector<Vec<dim>>& xs = state.bodies[substrate_body_].x;
+  std::size_t k = 0;
+  for (const int node : cell_nodes_) {
+    if (xc[node] != remembered_[k++]) return false;
+  }
+  for (const int node : substrate_nodes_) {
+    if (xs[node] != remembered_[k++]) return false;
+  }
+  return true;
+}
+
+template <int dim>
+void AdhesionTerm<dim>::remember_positions(const SystemState<dim>& state) const {
+  const std::vector<Vec<dim>>& xc = state.bodies[cell_body_].x;
+  const std::vector<Vec<dim>>& xs = state.bodies[substrate_body_].x;
+  std::size_t k = 0;
+  for (const int node : cell_nodes_) remembered_[k++] = xc[node];
+  for (const int node : substrate_nodes_) remembered_[k++] = xs[node];
+  evaluated_ = true;
+}
+
+template <int dim>
+void AdhesionTerm<dim>::layout_chunks() const {
+  // Each chunk's copy spans the substrate faces its pairs reach, [lo, hi] (empty: lo > hi).
+  const int count1 = static_cast<int>(search_.faces_a().size());
+  std::size_t offset = 0;
+  for (int c = 0; c < kChunks; ++c) {
+    int lo = std::numeric_limits<int>::max();
+    int hi = -1;
+    for (int p = search_.a_begin(chunk_begin(c, count1)); p < search_.a_begin(chunk_begin(c + 1, count1)); ++p) {
+      lo = std::min(lo, search_.partner(p));
+      hi = std::max(hi, search_.partner(p));
+    }
+    chunk_lo_[c] = hi >= 0 ? lo : 0;
+    chunk_hi_[c] = hi;
+    chunk_offset_[c] = offset;
+    if (hi >= 0) offset += static_cast<std::size_t>(hi - lo + 1) * points_per_face_;
+  }
+  chunk_offset_[kChunks] = offset;
+  if (chunk_force_.size() < offset) {  // only when a rebuilt list reaches farther
+    chunk_force_.resize(offset);
+    chunk_flux_.resize(offset);
+  }
+  chunk_build_ = search_.build_count();
+}
+
+template <int dim>
+double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
+  const std::vector<Vec<dim>>& xc = state.bodies[cell_body_].x;
+  const std::vector<Vec<dim>>& xs = state.bodies[substrate_body_].x;
+  const std::vector<Face>& faces1 = search_.faces_a();
+  const std::vector<Face>& faces2 = search_.faces_b();
+  const int count1 = static_cast<int>(faces1.size());
+  const int count2 = static_cast<int>(faces2.size());
+  const int nq = points_per_face_;
+  search_.update(xc, xs);
+
+  // Face points and bounding spheres at the current positions.
+#pragma omp parallel for schedule(static) if (x1_.size() > kParallelThreshold)
+  for (int f = 0; f < count1; ++f) {
+    sphere1_[f] = face_bounding_sphere<dim>(faces1[f], xc);
+    const FaceCorners<dim> corners = corners_of<dim>(faces1[f], xc);
+    for (int q = 0; q < nq; ++q) {
+      const FacePoint<dim> point = face_point<dim>(corners, order_, q);
+      x1_[f * nq + q] = point.x;
+      a1_[f * nq + q] = point.area;
+    }
+  }
+#pragma omp parallel for schedule(static) if (x2_.size() > kParallelThreshold)
+  for (int f = 0; f < count2; ++f) {
+    sphere2_[f] = face_bounding_sphere<dim>(faces2[f], xs);
+    const FaceCorners<dim> corners = corners_of<dim>(faces2[f], xs);
+    for (int q = 0; q < nq; ++q) {
+      const FacePoint<dim> point = face_point<dim>(corners, order_, q);
+      x2_[f * nq + q] = point.x;
+      a2_[f * nq + q] = point.area;
+    }
+  }
+
+  if (search_.build_count() != chunk_build_) layout_chunks();
+  const double b1b2 = law_.beta_1 * law_.beta_2;
+  const double rc_sq = kernel_.cutoff_squared();
+
+  // Pair loop over the fixed chunks of cell faces (see the header): each chunk owns its cell
+  // faces' point sums f_q1, C_q1 and its own copy of the substrate points it reaches.
+  const long long work = static_cast<long long>(search_.pair_count()) * nq * nq;
+#pragma omp parallel for schedule(dynamic, 1) if (work > kParallelPointPairs)
+  for (int c = 0; c < kChunks; ++c) {
+    const int lo = chunk_lo_[c];
+    Vec<dim>* chunk_force = chunk_force_.data() + chunk_offset_[c];
+    Vec<dim>* chunk_flux = chunk_flux_.data() + chunk_offset_[c];
+    std::fill(chunk_force, chunk_force + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
+    std::fill(chunk_flux, chunk_flux + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
+    for (int f = chunk_begin(c, count1); f < chunk_begin(c + 1, count1); ++f) {
+      double energy = 0.0;
+      long long in_range = 0;
+      Vec<dim>* force = &force1_[static_cast<std::size_t>(f) * nq];
+      Vec<dim>* flux = &flux1_[static_cast<std::size_t>(f) * nq];
+      const Vec<dim>* x1 = &x1_[static_cast<std::size_t>(f) * nq];
+      const Vec<dim>* a1 = &a1_[static_cast<std::size_t>(f) * nq];
+      for (int q = 0; q < nq; ++q) {
+        force[q].setZero();
+        flux[q].setZero();
+      }
+      const int begin = search_.a_begin(f);
+      const int end = search_.a_begin(f + 1);
+      for (int p = begin; p < end; ++p) {
+        const int g = search_.partner(p);
+        // A listed pair whose current spheres are farther apart than rc has no point pair in
+        // range (s >= |c1 - c2| - r1 - r2): skip it. The factor 1 + 1e-9 keeps the test on the
+        // safe side of round-off in the centres and radii, so the result is as without it.
+        const double reach = sphere1_[f].radius + sphere2_[g].radius + kernel_.cutoff();
+        if ((sphere1_[f].centre - sphere2_[g].centre).squaredNorm() >= reach * reach * (1.0 + 1e-9)) continue;
+        const Vec<dim>* x2 = &x2_[static_cast<std::size_t>(g) * nq];
+        const Vec<dim>* a2 = &a2_[static_cast<std::size_t>(g) * nq];
+        Vec<dim>* force2 = chunk_force + static_cast<std::size_t>(g - lo) * nq;
+        Vec<dim>* flux2 = chunk_flux + static_cast<std::size_t>(g - lo) * nq;
+        for (int q1 = 0; q1 < nq; ++q1) {
+          const Vec<dim> x_q1 = x1[q1];
+          const Vec<dim> a_q1 = a1[q1];
+          Vec<dim> force_q1 = Vec<dim>::Zero();
+          Vec<dim> flux_q1 = Vec<dim>::Zero();
+          for (int q2 = 0; q2 < nq; ++q2) {
+            const Vec<dim> d = x2[q2] - x_q1;
+            const double s_sq = d.squaredNorm();
+            if (s_sq >= rc_sq) continue;
+            const KernelValue k = kernel_(s_sq);
+            const double a_dot = a_q1.dot(a2[q2]);
+            energy += k.k * a_dot;
+            ++in_range;
+            const Vec<dim> f12 = (k.dk_over_s * a_dot) * d;  // on q1, / (b1 b2)
+            force_q1 += f12;
+            force2[q2] -= f12;
+            flux_q1 += k.k * a2[q2];
+            flux2[q2] += k.k * a_q1;
+          }
+          force[q1] += force_q1;
+          flux[q1] += flux_q1;
+        }
+      }
+      face_energy_[f] = energy;
+      face_point_pairs_[f] = in_range;
+      // Corner forces: -dPi/dx_i = b1 b2 sum_q [ N_i(q) f_q - d(a_q . C_q)/dx_i ].
+      CornerForces& corner = corner1_[f];
+      for (int a = 0; a < kCorners; ++a) corner[a].setZero();
+      if (end > begin) {
+        const FaceCorners<dim> corners = corners_of<dim>(faces1[f], xc);
+        for (int q = 0; q < nq; ++q) {
+          const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
+          for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);
+        }
+      }
+    }
+  }
+
+  // Substrate points: the chunks' copies summed in chunk order.
+#pragma omp parallel for schedule(static) if (work > kParallelPointPairs)
+  for (int g = 0; g < count2; ++g) {
+    CornerForces& corner = corner2_[g];
+    for (int a = 0; a < kCorners; ++a) corner[a].setZero();
+    if (search_.b_begin(g + 1) == search_.b_begin(g)) continue;
+    Vec<dim>* force = &force2_[static_cast<std::size_t>(g) * nq];
+    Vec<dim>* flux = &flux2_[static_cast<std::size_t>(g) * nq];
+    for (int q = 0; q < nq; ++q) {
+      force[q].setZero();
+      flux[q].setZero();
+    }
+    for (int c = 0; c < kChunks; ++c) {
+      if (g < chunk_lo_[c] || g > chunk_hi_[c]) continue;
+      const std::size_t at = chunk_offset_[c] + static_cast<std::size_t>(g - chunk_lo_[c]) * nq;
+      for (int q = 0; q < nq; ++q) {
+        force[q] += chunk_force_[at + q];
+        flux[q] += chunk_flux_[at + q];
+      }
+    }
+    const FaceCorners<dim> corners = corners_of<dim>(faces2[g], xs);
+    for (int q = 0; q < nq; ++q) {
+      const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
+      for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);
+    }
+  }
+
+  double energy = 0.0;
+  long long in_range = 0;
+  for (int f = 0; f < count1; ++f) {
+    energy += face_energy_[f];
+    in_range += face_point_pairs_[f];
+  }
+  energy_ = b1b2 * energy;
+  point_pairs_ = in_range;
+  remember_positions(state);
+  return energy_;
+}
+
+template <int dim>
+void AdhesionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  evaluate(state);
+  // Serial scatter in face order: a node's sum does not depend on the thread count.
+  const std::vector<Face>& faces1 = search_.faces_a();
+  const std::vector<Face>& faces2 = search_.faces_b();
+  std::vector<Vec<dim>>& cell = forces[cell_body_];
+  std::vector<Vec<dim>>& substrate = forces[substrate_body_];
+  for (std::size_t f = 0; f < faces1.size(); ++f) {
+    for (int a = 0; a < kCorners; ++a) cell[faces1[f][a]] += corner1_[f][a];
+  }
+  for (std::size_t g = 0; g < faces2.size(); ++g) {
+    for (int a = 0; a < kCorners; ++a) substrate[faces2[g][a]] += corner2_[g][a];
+  }
+}
+
+template <int dim>
+TermEnergy AdhesionTerm<dim>::energy(const SystemState<dim>& state) const {
+  if (positions_unchanged(state)) return {energy_, 0.0};
+  return {evaluate(state), 0.0};
+}
+
+template <int dim>
+std::vector<StepLimit> AdhesionTerm<dim>::step_limits(const SystemState<dim>& state) const {
+  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body_], search_.faces_a(), order_);
+  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body_], search_.faces_b(), order_);
+  const double k = flat_stiffness_at_equilibrium(law_);
+  const double inverse_mass = 1.0 / m_cell + 1.0 / m_substrate;
+  StepLimit limit;
+  limit.mechanism = "adhesion";
+  limit.dt = inverse_mass > 0.0 ? 2.0 / std::sqrt(k * inverse_mass) : std::numeric_limits<double>::infinity();
+  limit.body = m_cell <= m_substrate ? cell_body_ : substrate_body_;
+  return {limit};
+}
+
+template class AdhesionTerm<2>;
+template class AdhesionTerm<3>;
+
+}  // namespace cellspread
