@@ -64,8 +64,11 @@ TEST(PresetCalibrated, EffectiveAngleIsSixtyAndLateStageAngleExists) {
   ASSERT_TRUE(d.effective_modified.degrees.has_value());
   // gamma_actin is written to 5 digits: 0.019368 for 0.01936804, about 4e-5 deg.
   EXPECT_NEAR(*d.effective_modified.degrees, 40.0, 1e-3);
-  // w = 0.2 gamma_cm by construction (reference/calibration.md).
-  EXPECT_NEAR(d.adhesion_work_J_per_m2, 0.2 * 7.28e-2, 1e-8);
+  // The work the model holds (pair cutoff 5 sigma0, 3D) is 0.2 gamma_cm by construction
+  // (reference/calibration.md); beta to 9 digits: relative 1e-9.
+  EXPECT_NEAR(d.adhesion_work_cutoff_J_per_m2, 0.2 * 7.28e-2, 1e-10);
+  // The cutoff removes 7.0 percent of the closed-form work (4 digits: 0.9295, calibration.md).
+  EXPECT_NEAR(d.adhesion_work_cutoff_J_per_m2 / d.adhesion_work_J_per_m2, 0.9295, 1e-4);
 }
 
 TEST(PresetCalibrated, HasNoWarnings) {

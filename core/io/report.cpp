@@ -84,6 +84,7 @@ Json study_report_json(const Study& study, const DerivedPhysics& d) {
   derived["theta_effective_modified_deg"] = angle_degrees(d.effective_modified);
   derived["flat_gap_m"] = d.flat_gap_m;
   derived["adhesion_work_J_per_m2"] = d.adhesion_work_J_per_m2;
+  derived["adhesion_work_cutoff_J_per_m2"] = d.adhesion_work_cutoff_J_per_m2;
   derived["peak_traction_Pa"] = d.peak_traction_Pa;
   derived["adhesion_stiffness_Pa_per_m"] = d.adhesion_stiffness_Pa_per_m;
   derived["laplace_pressure_Pa"] = d.laplace_pressure_Pa;
@@ -147,7 +148,8 @@ std::string study_report_text(const Study& study, const DerivedPhysics& d) {
   out << "  effective, adhesion work counted   " << angle_text(d.effective) << "\n";
   out << "  effective, late stage              " << angle_text(d.effective_modified) << "\n";
   out << "  flat-gap equilibrium g*            " << number(d.flat_gap_m) << " m\n";
-  out << "  adhesion work w = -U(g*)           " << number(d.adhesion_work_J_per_m2) << " J/m^2\n";
+  out << "  adhesion work w = -U(g*)           " << number(d.adhesion_work_J_per_m2) << " J/m^2 ("
+      << number(d.adhesion_work_cutoff_J_per_m2) << " with the pair cutoff: the angles use it)\n";
   out << "  peak adhesive traction             " << number(d.peak_traction_Pa) << " Pa\n";
   out << "  adhesion stiffness dT/dg at g*     " << number(d.adhesion_stiffness_Pa_per_m) << " Pa/m\n";
   out << "  Laplace pressure                   " << number(d.laplace_pressure_Pa) << " Pa (volumetric strain "

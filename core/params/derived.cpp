@@ -1,6 +1,7 @@
 #include "params/derived.hpp"
 
 #include "adhesion/lennard_jones.hpp"
+#include "adhesion/surface_energy_kernel.hpp"
 #include "scene/initial_geometry.hpp"
 
 #include <algorithm>
@@ -58,8 +59,10 @@ DerivedPhysics derive_physics(const Parameters& p) {
   d.adhesion_work_J_per_m2 = flat_adhesion_work(law);
   d.peak_traction_Pa = flat_peak_traction(law);
   d.adhesion_stiffness_Pa_per_m = flat_stiffness_at_equilibrium(law);
+  d.adhesion_work_cutoff_J_per_m2 =
+      flat_adhesion_work_with_cutoff(law, p.adhesion.cutoff_sigma0 * p.adhesion.sigma0, p.mesh.dim);
   const bool adhesion = p.substrate.enabled && p.adhesion.enabled;
-  const double w = adhesion ? d.adhesion_work_J_per_m2 : 0.0;
+  const double w = adhesion ? d.adhesion_work_cutoff_J_per_m2 : 0.0;
 
   // Contact angles (Eq. 1-3; the effective ones count the adhesion's work, see the audit).
   d.young = contact_angle((tension.gamma_ms - tension.gamma_cs) / tension.gamma_cm);

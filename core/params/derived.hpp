@@ -43,7 +43,10 @@ struct DerivedPhysics {
 
   // The surface-surface law between flat surfaces (Eq. 9-11).
   double flat_gap_m = 0.0;                   ///< equilibrium gap g* = 15^(-1/6) sigma0
-  double adhesion_work_J_per_m2 = 0.0;       ///< w = -U(g*)
+  double adhesion_work_J_per_m2 = 0.0;       ///< w = -U(g*), the law's closed form (no cutoff)
+  /// The work the discrete model holds: the flat law with the pair cutoff adhesion.cutoff_sigma0
+  /// (7 percent below w at 5 sigma0 in 3D). The effective angles use it.
+  double adhesion_work_cutoff_J_per_m2 = 0.0;
   double peak_traction_Pa = 0.0;             ///< largest attractive traction
   double adhesion_stiffness_Pa_per_m = 0.0;  ///< dT/dg at g*
 

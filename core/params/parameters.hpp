@@ -47,6 +47,7 @@ struct SubstrateParams {
 
 /// [interface] Surface and interface tensions (Eq. 1-3, 13, 24, 32-42).
 struct InterfaceParams {
+  bool enabled = true;           ///< include surface and interface tensions
   double gamma_cm = 7.28e-2;     ///< cell / medium tension, N/m
   double gamma_cs = 1.35e-2;     ///< cell / substrate tension, N/m
   double gamma_ms = 9.85e-1;     ///< medium / substrate tension, N/m (as printed)
@@ -67,7 +68,7 @@ struct AdhesionParams {
   double epsilon = 5.0e-16;        ///< epsilon, potential well, J (Eq. 6, 11)
   double sigma0 = 1.0e-6;          ///< sigma_0, steady-state distance, m (Eq. 6, 11)
   bool enabled = true;             ///< include the cell-substrate adhesion
-  double cutoff_sigma0 = 5.0;      ///< pair cutoff, x sigma0 (the flat work of adhesion then lacks about 1 percent), -
+  double cutoff_sigma0 = 5.0;      ///< pair cutoff, x sigma0 (the flat work of adhesion then lacks 7.0 percent in 3D), -
   double skin_sigma0 = 0.5;        ///< neighbour-list skin, x sigma0, -
   int quadrature_order = 2;        ///< Gauss points per face direction for the adhesion
 };

@@ -135,6 +135,8 @@ std::vector<ParameterInfo> build_schema() {
                    "initial vertical displacement -c z, released at t = 0 (a vibration demo)"));
 
   // [interface]
+  s.push_back(boolean("interface.enabled", &InterfaceParams::enabled, &P::interface,
+                      "include the surface and interface tensions (Eq. 13, 24, 32-42)"));
   s.push_back(real("interface.gamma_cm", &InterfaceParams::gamma_cm, &P::interface, "N/m",
                    "Eq. 1-3, 24", positive, "cell / extracellular medium tension"));
   s.push_back(real("interface.gamma_cs", &InterfaceParams::gamma_cs, &P::interface, "N/m",

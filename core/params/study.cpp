@@ -1,6 +1,7 @@
 #include "params/study.hpp"
 
 #include "adhesion/lennard_jones.hpp"
+#include "adhesion/surface_energy_kernel.hpp"
 #include "params/embedded.hpp"
 #include "params/schema.hpp"
 #include "util/errors.hpp"
@@ -337,9 +338,12 @@ void resolve_derived_parameters(Study& study) {
   Parameters& p = study.parameters;
   if (p.interface.theta_young_deg <= 0.0) return;
   const bool adhesion = p.substrate.enabled && p.adhesion.enabled;
-  const double work = adhesion ? flat_adhesion_work(FlatGapLaw{p.adhesion.beta_cell, p.adhesion.beta_substrate,
-                                                               LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}})
-                               : 0.0;
+  // The work the discrete model holds, with its pair cutoff (params/derived.hpp).
+  const double work =
+      adhesion ? flat_adhesion_work_with_cutoff(FlatGapLaw{p.adhesion.beta_cell, p.adhesion.beta_substrate,
+                                                           LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}},
+                                                p.adhesion.cutoff_sigma0 * p.adhesion.sigma0, p.mesh.dim)
+               : 0.0;
   const double cosine = std::cos(p.interface.theta_young_deg * 3.14159265358979323846 / 180.0);
   const double gamma_ms = p.interface.gamma_cs + p.interface.gamma_cm * cosine - work;
   if (!(gamma_ms > 0.0)) {
