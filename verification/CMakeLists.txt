@@ -8,5 +8,7 @@ foreach(case_source ${CELLSPREAD_VERIFICATION_CASES})
   target_link_libraries(${case_name} PRIVATE cellspread_core GSL::gsl cellspread_warnings)
   set_target_properties(${case_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/verification)
   add_test(NAME verify.${case_name} COMMAND ${case_name})
-  set_tests_properties(verify.${case_name} PROPERTIES LABELS verification TIMEOUT 300)
+  # Passive OpenMP waiting: ctest runs two cases at once on two cores (tests/CMakeLists.txt).
+  set_tests_properties(verify.${case_name} PROPERTIES LABELS verification TIMEOUT 300
+    ENVIRONMENT OMP_WAIT_POLICY=passive)
 endforeach()

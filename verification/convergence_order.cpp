@@ -21,21 +21,15 @@
 // smallest error measured is 1.6e-7. The bands on the orders, the signs of the errors and the
 // agreement with the closed forms are checked.
 
+#include "bar_case.hpp"
 #include "check.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
-#include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
-#include "solver/explicit_integrator.hpp"
 
 #include <omp.h>
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <memory>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -45,149 +39,6 @@ namespace {
 using namespace cellspread;
 
 constexpr double pi = std::numbers::pi;
-
-struct PeriodMeasurement {
-  double omega;  ///< measured angular frequency, rad/s
-  double dt;     ///< time step, s
-  long long steps;
-  int periods;
-};
-
-/// A bar of `cells` cubic (square) elements along x, one across, on rollers, fixed at X = 0.
-template <int dim>
-struct Bar {
-  SystemState<dim> state;
-  ForceTerms<dim> terms;
-};
-
-template <int dim>
-Bar<dim> make_bar(double length, int cells, const SvkMaterial& material, double density) {
-  const double h = length / cells;
-  // Square (cubic) elements: the critical step's characteristic length (area / longest edge,
-  // volume / largest face) is then exactly h, the axial spacing the wave sees.
-  Vec<dim> lower = Vec<dim>::Zero();
-  Vec<dim> upper = Vec<dim>::Constant(h);
-  upper[0] = length;
-  std::array<int, dim> counts;
-  counts.fill(1);
-  counts[0] = cells;
-  Mesh<dim> mesh = make_box<dim>(lower, upper, counts);
-
-  Bar<dim> bar;
-  BodyState<dim> body;
-  body.name = "bar";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  // Rollers: every transverse component of every node is held, so the motion is axial only.
-  constexpr auto transverse = static_cast<std::uint8_t>(((1u << dim) - 1u) & ~1u);
-  body.fixed.assign(mesh.nodes.size(), transverse);
-  for (const int node : mesh.node_sets.at("x-")) body.fixed[node] = kAllComponents;
-  auto term = std::make_unique<SubstrateElasticTerm<dim>>(0, mesh, material, density);
-  body.mass = term->lumped_masses();
-  body.reference = std::move(mesh);
-  bar.state.bodies.push_back(std::move(body));
-  bar.terms.push_back(std::move(term));
-  return bar;
-}
-
-/// Modal amplitude of the fundamental: q = sum m u_x phi / sum m phi^2, phi = sin(pi X / 2L).
-template <int dim>
-double fundamental_amplitude(const BodyState<dim>& body, double length) {
-  double projection = 0.0;
-  double norm = 0.0;
-  for (std::size_t i = 0; i < body.x.size(); ++i) {
-    const double shape = std::sin(pi * body.reference.nodes[i][0] / (2.0 * length));
-    projection += body.mass[i] * (body.x[i][0] - body.reference.nodes[i][0]) * shape;
-    norm += body.mass[i] * shape * shape;
-  }
-  return projection / norm;
-}
-
-/// A signal sampled at the end of every step: the step's time (s) and value.
-struct Samples {
-  std::vector<double> time;
-  std::vector<double> value;
-};
-
-/// Times at which the sampled signal changes sign, each located by the root of the cubic
-/// through the four samples around it (Lagrange form in the sample times), found by
-/// bisection. Linear interpolation would err by up to
-/// ~0.016 (omega dt)^3 / omega per crossing (a sine has no curvature at its zero, but a third
-/// derivative); the cubic leaves an error of order (omega dt)^5 / omega.
-std::vector<double> zero_crossings(const Samples& samples) {
-  const std::vector<double>& t = samples.time;
-  const std::vector<double>& q = samples.value;
-  std::vector<double> crossings;
-  for (std::size_t k = 1; k + 2 < q.size(); ++k) {
-    if ((q[k] > 0.0) == (q[k + 1] > 0.0)) continue;
-    const auto cubic = [&](double time) {
-      double sum = 0.0;
-      for (std::size_t a = k - 1; a <= k + 2; ++a) {
-        double basis = q[a];
-        for (std::size_t b = k - 1; b <= k + 2; ++b) {
-          if (b != a) basis *= (time - t[b]) / (t[a] - t[b]);
-        }
-        sum += basis;
-      }
-      return sum;
-    };
-    double lo = t[k];
-    double hi = t[k + 1];
-    const bool rising = q[k + 1] > q[k];
-    for (int iteration = 0; iteration < 60; ++iteration) {
-      const double mid = 0.5 * (lo + hi);
-      ((cubic(mid) > 0.0) == rising ? hi : lo) = mid;
-    }
-    crossings.push_back(0.5 * (lo + hi));
-  }
-  return crossings;
-}
-
-/// Runs the bar from the fundamental mode shape (tip amplitude `amplitude`, zero velocity)
-/// over at least `periods` full periods and returns the frequency from the zero crossings of
-/// the modal amplitude.
-template <int dim>
-PeriodMeasurement measure_fundamental(Bar<dim>& bar, double length, double amplitude, int periods,
-                                      const IntegratorOptions& options) {
-  BodyState<dim>& body = bar.state.bodies[0];
-  for (std::size_t i = 0; i < body.x.size(); ++i) {
-    body.x[i][0] = body.reference.nodes[i][0] + amplitude * std::sin(pi * body.reference.nodes[i][0] / (2.0 * length));
-  }
-  ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
-  integrator.initialize();
-  const double dt = bar.state.dt;
-  // q(t) = A cos(omega t) crosses zero at T/4 and then every T/2; the run stops once the
-  // wanted number of crossings has the two samples after it that its cubic needs.
-  Samples samples{{bar.state.time}, {fundamental_amplitude(body, length)}};
-  const std::size_t wanted = 2 * static_cast<std::size_t>(periods) + 1;
-  std::size_t sign_changes = 0;
-  std::size_t last_change = 0;  // index k of the sample before the last sign change
-  while (sign_changes < wanted || samples.value.size() < last_change + 3) {
-    integrator.step();
-    samples.time.push_back(bar.state.time);
-    samples.value.push_back(fundamental_amplitude(body, length));
-    const std::size_t n = samples.value.size();
-    if ((samples.value[n - 2] > 0.0) != (samples.value[n - 1] > 0.0)) {
-      ++sign_changes;
-      last_change = n - 2;
-    }
-  }
-  // Half the period is the least-squares slope of the crossing times against their index.
-  // Over an odd number of crossings symmetric about the middle one this is blind to the
-  // alternation of long and short half periods that the SVK quadratic term causes (it shifts
-  // the mean position), and it averages the round-off of all crossings, not just two.
-  const std::vector<double> crossings = zero_crossings(samples);
-  const std::size_t count = std::min(crossings.size(), wanted);
-  const double middle = 0.5 * static_cast<double>(count - 1);
-  double covariance = 0.0;
-  double variance = 0.0;
-  for (std::size_t k = 0; k < count; ++k) {
-    covariance += (static_cast<double>(k) - middle) * crossings[k];
-    variance += (static_cast<double>(k) - middle) * (static_cast<double>(k) - middle);
-  }
-  const double period = 2.0 * covariance / variance;
-  return {2.0 * pi / period, dt, bar.state.step, periods};
-}
 
 /// One row of a refinement table.
 struct Row {
@@ -212,13 +63,13 @@ template <int dim>
 Row run(const Setup& setup, int cells, double courant, bool against_semi_discrete) {
   const double h = setup.length / cells;
   const double wave_speed = svk_wave_speed(setup.material, setup.density);
-  Bar<dim> bar = make_bar<dim>(setup.length, cells, setup.material, setup.density);
+  verification::Bar<dim> bar = verification::make_bar<dim>(setup.length, cells, setup.material, setup.density);
   IntegratorOptions options;
   // A fixed step, C x the reported limit (h / c_p for these square elements), so the step
   // does not follow the deformed mesh and the closed forms hold with one dt.
   options.fixed_dt = courant * bar.terms[0]->step_limits(bar.state)[0].dt;
   // Tip amplitude 1e-6 L: SVK frequency shift ~strain^2 ~ 1e-12, far below the errors.
-  const PeriodMeasurement m = measure_fundamental<dim>(bar, setup.length, 1.0e-6 * setup.length, setup.periods, options);
+  const verification::PeriodMeasurement m = verification::measure_fundamental<dim>(bar, setup.length, 1.0e-6 * setup.length, setup.periods, options);
   const double omega_continuum = pi * wave_speed / (2.0 * setup.length);
   const double omega_semi_discrete = 2.0 * wave_speed / h * std::sin(pi / (4.0 * cells));
   const double omega_leapfrog = 2.0 / m.dt * std::asin(omega_semi_discrete * m.dt / 2.0);

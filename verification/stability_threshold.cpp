@@ -31,22 +31,16 @@
 // linear term would be caught only by overflow, ~800 steps in.)
 // A fixed dt of 1.1 x the limit without allow_unstable must be refused by prepare().
 
+#include "bar_case.hpp"
 #include "check.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
-#include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
-#include "solver/explicit_integrator.hpp"
 
 #include <Eigen/Dense>
 #include <omp.h>
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <memory>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -61,39 +55,7 @@ constexpr int kCells = 40;
 constexpr double kLength = 1.0e-3;  // m
 constexpr double kDensity = 1000.0;  // kg/m^3
 
-template <int dim>
-struct Bar {
-  SystemState<dim> state;
-  ForceTerms<dim> terms;
-};
-
-template <int dim>
-Bar<dim> make_bar(const SvkMaterial& material) {
-  const double h = kLength / kCells;
-  // Square (cubic) elements: the characteristic length of the reported step is h exactly.
-  Vec<dim> upper = Vec<dim>::Constant(h);
-  upper[0] = kLength;
-  std::array<int, dim> counts;
-  counts.fill(1);
-  counts[0] = kCells;
-  Mesh<dim> mesh = make_box<dim>(Vec<dim>::Zero(), upper, counts);
-
-  Bar<dim> bar;
-  BodyState<dim> body;
-  body.name = "bar";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  // Rollers: all transverse components held; the end X = 0 fixed.
-  constexpr auto transverse = static_cast<std::uint8_t>(((1u << dim) - 1u) & ~1u);
-  body.fixed.assign(mesh.nodes.size(), transverse);
-  for (const int node : mesh.node_sets.at("x-")) body.fixed[node] = kAllComponents;
-  auto term = std::make_unique<SubstrateElasticTerm<dim>>(0, mesh, material, kDensity);
-  body.mass = term->lumped_masses();
-  body.reference = std::move(mesh);
-  bar.state.bodies.push_back(std::move(body));
-  bar.terms.push_back(std::move(term));
-  return bar;
-}
+using verification::Bar;
 
 /// The largest angular frequency of the assembled, linearised operator M^-1 K on the free
 /// components, rad/s. K column j = -(f(X + d e_j) - f(X - d e_j)) / (2 d): the central
@@ -175,7 +137,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   std::string what;
 
   // 1. Reported against true critical step.
-  Bar<dim> bar = make_bar<dim>(material);
+  Bar<dim> bar = verification::make_bar<dim>(kLength, kCells, material, kDensity);
   const double reported = bar.terms[0]->step_limits(bar.state)[0].dt;
   std::printf("%s: N = %d, h = %.4g m, c_p = %.9g m/s, reported critical step %.9e s\n", element_name, kCells, h,
               wave_speed, reported);

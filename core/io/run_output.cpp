@@ -25,6 +25,18 @@ const std::vector<std::pair<std::string, std::string>>& scalar_series_names() {
   return names;
 }
 
+// The cell's measures, in the order append_measures writes them.
+const std::vector<std::pair<std::string, std::string>>& measure_series_names() {
+  static const std::vector<std::pair<std::string, std::string>> names = {
+      {"contact_radius_m", "m"},
+      {"spreading_area_m2", "m^2 (m in 2D: the contact width)"},
+      {"contact_face_area_m2", "m^2 (m in 2D)"},
+      {"contact_angle_deg", "deg (NaN: no contact)"},
+      {"min_scaled_jacobian", "-"},
+  };
+  return names;
+}
+
 std::string snapshot_group(int index) {
   char name[32];
   std::snprintf(name, sizeof name, "/snapshots/%06d", index);
@@ -62,6 +74,12 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
   file_.write_attribute("/series/energy_stored_by_term_J", "columns", std::string_view(names));
   file_.write_attribute("/series/energy_stored_by_term_J", "units", "J");
   binding_mechanism_ = std::make_unique<IntSeriesAppender>(file_, "/series/dt_binding_mechanism");
+  for (const auto& [name, unit] : measure_series_names()) {
+    measure_series_.emplace_back(file_, "/series/" + name);
+    file_.write_attribute("/series/" + name, "units", std::string_view(unit));
+  }
+  extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
+  file_.write_attribute("/series/cell_extent_m", "units", "m");
   file_.flush();
 }
 
@@ -81,6 +99,14 @@ void RunOutput<dim>::append_series(const SystemState<dim>& state, const EnergyLe
   by_term.resize(stored_by_term_->row_width(), 0.0);
   stored_by_term_->append(std::span<const double>(by_term));
   file_.flush();
+}
+
+template <int dim>
+void RunOutput<dim>::append_measures(const ContactLineMeasures<dim>& m, double min_scaled_jacobian) {
+  const double row[] = {m.contact_radius_m, m.spreading_area_m2, m.contact_face_area_m2, m.contact_angle_deg,
+                        min_scaled_jacobian};
+  for (std::size_t i = 0; i < measure_series_.size(); ++i) measure_series_[i].append(row[i]);
+  extent_->append(std::span<const double>(m.extent_m.data(), dim));
 }
 
 template <int dim>
@@ -113,6 +139,14 @@ void RunOutput<dim>::write_snapshot(const SystemState<dim>& state) {
 }
 
 template <int dim>
+void RunOutput<dim>::write_contact_line(const ContactLineMeasures<dim>& measures) {
+  if (snapshots_.empty()) return;
+  const std::string group = snapshot_group(static_cast<int>(snapshots_.size()) - 1) + "/cell";
+  std::vector<std::int64_t> nodes(measures.mcl_nodes.begin(), measures.mcl_nodes.end());
+  file_.write_dataset(group + "/mcl_nodes", std::span<const std::int64_t>(nodes), {nodes.size()});
+}
+
+template <int dim>
 void RunOutput<dim>::finish(const std::string& status) {
   file_.write_attribute("/provenance", "status", std::string_view(status));
   file_.write_attribute("/provenance", "snapshots", static_cast<std::int64_t>(snapshots_.size()));
@@ -123,6 +157,8 @@ void RunOutput<dim>::finish(const std::string& status) {
   scalar_series_.clear();
   stored_by_term_.reset();
   binding_mechanism_.reset();
+  measure_series_.clear();
+  extent_.reset();
   file_.close();
 }
 

@@ -8,6 +8,7 @@
 
 #include "io/hdf5.hpp"
 #include "io/xdmf.hpp"
+#include "observe/contact_line.hpp"
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "solver/explicit_integrator.hpp"
@@ -27,8 +28,13 @@ class RunOutput {
 
   /// One row of every series: time, step, dt, energies, the binding limit.
   void append_series(const SystemState<dim>& state, const EnergyLedger& energies, const StepLimit& binding);
+  /// One row of the cell's measures (/series/contact_radius_m, spreading_area_m2,
+  /// contact_face_area_m2, contact_angle_deg, cell_extent_m (N x dim), min_scaled_jacobian).
+  void append_measures(const ContactLineMeasures<dim>& measures, double min_scaled_jacobian);
   /// Coordinates and velocities of every body now; rewrites the XDMF index.
   void write_snapshot(const SystemState<dim>& state);
+  /// The moving-contact-line nodes of the cell into the latest snapshot (/snapshots/N/cell/mcl_nodes).
+  void write_contact_line(const ContactLineMeasures<dim>& measures);
   /// Marks the file complete (or failed, with the message), flushes and closes it.
   void finish(const std::string& status);
 
@@ -43,6 +49,8 @@ class RunOutput {
   std::unique_ptr<SeriesAppender> stored_by_term_;
   std::unique_ptr<IntSeriesAppender> binding_mechanism_;  // index into binding_names_
   std::vector<std::string> binding_names_;
+  std::vector<SeriesAppender> measure_series_;
+  std::unique_ptr<SeriesAppender> extent_;
   std::vector<XdmfSnapshot> snapshots_;
 };
 

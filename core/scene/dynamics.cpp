@@ -1,6 +1,9 @@
 #include "scene/dynamics.hpp"
 
+#include "adhesion/adhesion_term.hpp"
 #include "io/run_output.hpp"
+#include "mesh/quality.hpp"
+#include "observe/contact_line.hpp"
 #include "materials/st_venant_kirchhoff.hpp"
 #include "scene/initial_geometry.hpp"
 #include "solver/bulk_terms.hpp"
@@ -10,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <numbers>
 
@@ -44,6 +48,20 @@ std::vector<double> snapshot_instants(const Parameters& p) {
   return instants;
 }
 
+/// The cell's contact-line measures and its worst element now.
+template <int dim>
+std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene) {
+  const BodyState<dim>& cell = scene.state.bodies[0];
+  const auto& faces = cell.reference.face_sets.at("outer");
+  const std::vector<double> weights = scene.tension ? scene.tension->contact_weights(scene.state)
+                                                    : std::vector<double>(faces.size(), 0.0);
+  Mesh<dim> current = cell.reference;
+  current.nodes = cell.x;
+  double worst = 1.0;
+  for (int e = 0; e < current.element_count(); ++e) worst = std::min(worst, scaled_jacobian(current, e));
+  return {measure_contact_line<dim>(cell.x, faces, weights), worst};
+}
+
 template <int dim>
 int run_scene(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
               const DynamicsOptions& options) {
@@ -61,9 +79,19 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   }
 
   io::RunOutput<dim> output(folder, study, derived, scene.state, integrator.term_names());
+  const auto record = [&](bool snapshot) {
+    const auto [measures, worst] = measure_cell(scene);
+    output.append_series(scene.state, integrator.energies(), integrator.binding_limit());
+    output.append_measures(measures, worst);
+    if (snapshot) {
+      output.write_snapshot(scene.state);
+      output.write_contact_line(measures);
+    }
+  };
   output.write_snapshot(scene.state);
+  output.write_contact_line(measure_cell(scene).first);
   integrator.start();
-  output.append_series(scene.state, integrator.energies(), integrator.binding_limit());
+  record(false);
 
   if (!options.quiet) {
     std::string terms;
@@ -84,14 +112,9 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       const double target = instants[std::min(next_snapshot, instants.size() - 1)];
       if (scene.state.time + scene.state.dt > target) scene.state.dt = target - scene.state.time;
       integrator.step();
-      const bool at_snapshot = scene.state.time >= target - time_tolerance;
-      if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) {
-        output.append_series(scene.state, integrator.energies(), integrator.binding_limit());
-      }
-      if (at_snapshot && next_snapshot < instants.size()) {
-        output.write_snapshot(scene.state);
-        ++next_snapshot;
-      }
+      const bool at_snapshot = scene.state.time >= target - time_tolerance && next_snapshot < instants.size();
+      if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
+      if (at_snapshot) ++next_snapshot;
       progress.update(scene.state.step, scene.state.time);
     }
   } catch (const SimulationFailure& failure) {
@@ -154,6 +177,35 @@ Scene<dim> build_scene(const Parameters& p) {
         svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio), p.substrate.density);
     substrate.mass = elastic->lumped_masses();
     scene.terms.push_back(std::move(elastic));
+  }
+
+  const int substrate_body = scene.state.bodies.size() > 1 ? 1 : -1;
+  const auto& cell_faces = scene.state.bodies[0].reference.face_sets.at("outer");
+  using Faces = std::vector<typename Mesh<dim>::Face>;
+  const Faces top_faces = substrate_body >= 0 ? scene.state.bodies[1].reference.face_sets.at("top") : Faces{};
+  const double sigma0 = p.adhesion.sigma0;
+  if (p.interface.enabled) {
+    TensionParams tension;
+    tension.gamma_cm = p.interface.gamma_cm;
+    tension.gamma_cs = p.interface.gamma_cs;
+    tension.gamma_ms = p.interface.gamma_ms;
+    tension.gamma_actin = p.interface.gamma_actin;
+    tension.actin_on_time = p.interface.gamma_actin > 0.0 ? p.interface.actin_on_time
+                                                          : std::numeric_limits<double>::infinity();
+    tension.contact_gap = p.interface.contact_gap_sigma0 * sigma0;
+    tension.contact_transition = p.interface.contact_transition_sigma0 * sigma0;
+    tension.quadrature_order = p.interface.quadrature_order;
+    auto term = std::make_unique<TensionTerm<dim>>(0, cell_faces, substrate_body, top_faces, tension, p.cell.density);
+    scene.tension = term.get();
+    scene.terms.push_back(std::move(term));
+  }
+  if (substrate_body >= 0 && p.adhesion.enabled) {
+    const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
+                         LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}};
+    scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(0, substrate_body, cell_faces, top_faces, law,
+                                                              p.adhesion.cutoff_sigma0 * sigma0,
+                                                              p.adhesion.skin_sigma0 * sigma0,
+                                                              p.adhesion.quadrature_order));
   }
   return scene;
 }

@@ -5,6 +5,7 @@
 
 #include "params/derived.hpp"
 #include "params/study.hpp"
+#include "interfaces/tension_term.hpp"
 #include "solver/system.hpp"
 
 #include <filesystem>
@@ -21,6 +22,7 @@ template <int dim>
 struct Scene {
   SystemState<dim> state;
   ForceTerms<dim> terms;
+  const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
 };
 
 template <int dim>

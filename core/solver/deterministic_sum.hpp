@@ -4,6 +4,7 @@
 // sums are added in order. Floating-point addition is not associative, so an ordinary
 // `reduction(+:...)` would change the last bits with the thread count.
 
+#include <array>
 #include <cstddef>
 #include <vector>
 
@@ -18,7 +19,12 @@ double deterministic_sum(std::size_t count, Term&& term) {
     for (std::size_t i = 0; i < count; ++i) sum += term(i);
     return sum;
   }
-  std::vector<double> partial(blocks, 0.0);
+  // Up to 64 blocks (16,384 items: every body of the paper's scene) the partial sums live on
+  // the stack, so the per-step energy sums allocate nothing.
+  constexpr std::size_t kStackBlocks = 64;
+  std::array<double, kStackBlocks> stack_partial{};
+  std::vector<double> heap_partial(blocks > kStackBlocks ? blocks : 0, 0.0);
+  double* partial = blocks > kStackBlocks ? heap_partial.data() : stack_partial.data();
 #pragma omp parallel for schedule(static) if (blocks > 16)
   for (std::size_t b = 0; b < blocks; ++b) {
     double sum = 0.0;
@@ -27,7 +33,7 @@ double deterministic_sum(std::size_t count, Term&& term) {
     partial[b] = sum;
   }
   double total = 0.0;
-  for (const double value : partial) total += value;
+  for (std::size_t b = 0; b < blocks; ++b) total += partial[b];
   return total;
 }
 

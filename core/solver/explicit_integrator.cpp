@@ -184,11 +184,13 @@ void ExplicitIntegrator<dim>::step() {
   // Energies at x^(n+1); dissipation over the step with v^(n+1/2).
   double stored = 0.0;
   double dissipation_rate = 0.0;
+  double external_work = 0.0;
   for (std::size_t t = 0; t < terms_.size(); ++t) {
     const TermEnergy energy = terms_[t]->energy(state_);
     ledger_.stored_by_term[t] = energy.stored;
     stored += energy.stored;
     dissipation_rate += energy.dissipation_rate;
+    external_work += energy.external_work;
   }
 
   // Kick: v^(n+3/2) = v^(n+1/2) + (dt + next_dt)/2 f / m, into the spare buffer, swapped in.

@@ -38,7 +38,7 @@ struct EnergyLedger {
   double stored = 0.0;          ///< sum of the terms' stored energies at x^n
   std::vector<double> stored_by_term;
   double dissipated = 0.0;      ///< time integral of the terms' dissipation rates
-  double external_work = 0.0;   ///< work of prescribed external forces (none yet)
+  double external_work = 0.0;   ///< work done by the terms' explicit time dependence (the actin switch)
   double initial_total = 0.0;   ///< kinetic + stored at t = 0
   double residual = 0.0;        ///< kinetic + stored + dissipated - external_work - initial_total
   double scale = 0.0;           ///< |initial kinetic| + |initial stored| + dissipated + |external work|

@@ -62,10 +62,13 @@ struct StepLimit {
   int element = -1;
 };
 
-/// Energy of one term: what it stores (J) and the rate at which it dissipates (W).
+/// Energy of one term: what it stores (J), the rate at which it dissipates (W), and the work
+/// done on the system so far by its explicit time dependence (J), e.g. the actin tension
+/// switching on: the integrator books it as external work so the balance stays closed.
 struct TermEnergy {
   double stored = 0.0;
   double dissipation_rate = 0.0;
+  double external_work = 0.0;
 };
 
 /// An element that can no longer be integrated (inverted or degenerate).

@@ -1,0 +1,571 @@
+#include "interfaces/tension_term.hpp"
+
+#include "solver/deterministic_sum.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <utility>
+
+namespace cellspread {
+
+namespace {
+
+/// Face loops fork a thread team above this many faces: each face costs a few face_point
+/// evaluations and a bin search (microseconds), far more than a node update, so the break-even
+/// is lower than kParallelThreshold.
+constexpr std::size_t kFaceParallelThreshold = 256;
+
+/// A point is inside a face when its parametric coordinates lie within this of [-1, 1]
+/// (2D: [0, 1]): round-off in the inversion of a face of unit parametric size.
+constexpr double kParametricTolerance = 1e-12;
+
+/// Newton on the bilinear horizontal map stops when the parametric step is below this: the
+/// map is smooth and the iteration quadratic, so the next step would be at round-off.
+constexpr double kNewtonTolerance = 1e-14;
+constexpr int kNewtonIterations = 30;
+
+template <int dim>
+Vec<dim> up_vector() {
+  Vec<dim> e = Vec<dim>::Zero();
+  e[dim - 1] = 1.0;
+  return e;
+}
+
+template <int dim>
+FaceCorners<dim> corners_of(const std::vector<Vec<dim>>& x, const typename Mesh<dim>::Face& face) {
+  FaceCorners<dim> corners;
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) corners[a] = x[face[a]];
+  return corners;
+}
+
+/// Takes a literal so that a check on every call allocates nothing unless it fails.
+void require(bool condition, const char* message) {
+  if (!condition) throw std::invalid_argument(message);
+}
+
+}  // namespace
+
+void validate(const TensionParams& p) {
+  require(std::isfinite(p.gamma_cm) && p.gamma_cm > 0.0, "tension: gamma_cm must be finite and > 0 N/m");
+  require(std::isfinite(p.gamma_cs) && p.gamma_cs > 0.0, "tension: gamma_cs must be finite and > 0 N/m");
+  require(std::isfinite(p.gamma_ms) && p.gamma_ms >= 0.0, "tension: gamma_ms must be finite and >= 0 N/m");
+  require(std::isfinite(p.gamma_actin) && p.gamma_actin >= 0.0, "tension: gamma_actin must be finite and >= 0 N/m");
+  require(!std::isnan(p.actin_on_time), "tension: actin_on_time must be a number (s; +inf: never)");
+  require(std::isfinite(p.contact_gap), "tension: contact_gap must be finite (m)");
+  require(std::isfinite(p.contact_transition) && p.contact_transition > 0.0,
+          "tension: contact_transition must be finite and > 0 m");
+  require(p.quadrature_order >= 1 && p.quadrature_order <= 4, "tension: quadrature_order must be 1 to 4");
+}
+
+ContactWeight contact_weight(double gap, double contact_gap, double transition) {
+  const double u = (gap - contact_gap) / transition;
+  if (u <= 0.0) return {1.0, 0.0};
+  if (u >= 1.0) return {0.0, 0.0};
+  return {1.0 - u * u * (3.0 - 2.0 * u), -6.0 * u * (1.0 - u) / transition};
+}
+
+PointTension cell_point_tension(const TensionParams& p, double gamma_line, double area_length, double area_up,
+                                const ContactWeight& contact) {
+  const double excess = p.gamma_cs - p.gamma_cm;
+  PointTension t;
+  t.d_length = p.gamma_cm + excess * contact.w;
+  t.d_up = gamma_line * contact.w;
+  t.energy = t.d_length * area_length + t.d_up * area_up;
+  t.d_gap = (excess * area_length + gamma_line * area_up) * contact.dw_dg;
+  return t;
+}
+
+// ---------------------------------------------------------------------------------------------
+// TopSurfaceLocator
+
+template <int dim>
+TopSurfaceLocator<dim>::TopSurfaceLocator(const std::vector<Face>& faces) {
+  for (const Face& face : faces) {
+    for (const int node : face) {
+      require(node >= 0, "tension: negative node index in a substrate face");
+      nodes_.push_back(node);
+    }
+  }
+  std::sort(nodes_.begin(), nodes_.end());
+  nodes_.erase(std::unique(nodes_.begin(), nodes_.end()), nodes_.end());
+  faces_.reserve(faces.size());
+  for (const Face& face : faces) {
+    std::array<int, nodes_per_face> local;
+    for (int a = 0; a < nodes_per_face; ++a) {
+      local[a] = static_cast<int>(std::lower_bound(nodes_.begin(), nodes_.end(), face[a]) - nodes_.begin());
+    }
+    faces_.push_back(local);
+  }
+  positions_.assign(nodes_.size(), Vec<dim>::Zero());
+  const double count = static_cast<double>(faces_.size());
+  bins_per_axis_ = std::max(1, static_cast<int>(dim == 2 ? count : std::ceil(std::sqrt(count))));
+  int bins = 1;
+  for (int d = 0; d < dim - 1; ++d) bins *= bins_per_axis_;
+  bin_offsets_.assign(static_cast<std::size_t>(bins) + 1, 0);
+  face_bins_.resize(faces_.size());
+  // A face of a regular grid overlaps up to 2^(dim-1) bins: room for that before any growth.
+  bin_faces_.reserve(faces_.size() * (dim == 2 ? 2 : 4));
+}
+
+template <int dim>
+void TopSurfaceLocator<dim>::update(std::span<const Vec<dim>> x) {
+  bool moved = !built_;
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const Vec<dim>& now = x[nodes_[i]];
+    if (now != positions_[i]) {
+      positions_[i] = now;
+      moved = true;
+    }
+  }
+  if (moved && !faces_.empty()) rebuild();
+  built_ = true;
+}
+
+template <int dim>
+int TopSurfaceLocator<dim>::bin_along(int d, double coordinate) const {
+  // Coordinates within the padded bounding box only: the cast cannot overflow.
+  const int i = static_cast<int>(std::floor((coordinate - lower_[d]) / bin_size_[d]));
+  return std::clamp(i, 0, bins_per_axis_ - 1);
+}
+
+template <int dim>
+void TopSurfaceLocator<dim>::rebuild() {
+  constexpr int h = dim - 1;  // horizontal axes 0 .. h-1
+  for (int d = 0; d < h; ++d) {
+    lower_[d] = std::numeric_limits<double>::infinity();
+    upper_[d] = -std::numeric_limits<double>::infinity();
+  }
+  for (const Vec<dim>& p : positions_) {
+    for (int d = 0; d < h; ++d) {
+      lower_[d] = std::min(lower_[d], p[d]);
+      upper_[d] = std::max(upper_[d], p[d]);
+    }
+  }
+  double extent = 0.0;
+  for (int d = 0; d < h; ++d) extent = std::max(extent, upper_[d] - lower_[d]);
+  // Tolerance of the bounding box: round-off on coordinates of size `extent`.
+  padding_ = 1e-12 * std::max(extent, std::numeric_limits<double>::min());
+  for (int d = 0; d < h; ++d) {
+    const double span = std::max(upper_[d] - lower_[d], padding_);
+    bin_size_[d] = span / bins_per_axis_;
+  }
+  std::fill(bin_offsets_.begin(), bin_offsets_.end(), 0);
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    std::array<int, 2 * h> range;
+    for (int d = 0; d < h; ++d) {
+      double lo = std::numeric_limits<double>::infinity();
+      double hi = -lo;
+      for (const int node : faces_[f]) {
+        lo = std::min(lo, positions_[node][d]);
+        hi = std::max(hi, positions_[node][d]);
+      }
+      range[2 * d] = bin_along(d, lo - padding_);
+      range[2 * d + 1] = bin_along(d, hi + padding_);
+    }
+    face_bins_[f] = range;
+    if constexpr (dim == 2) {
+      for (int i = range[0]; i <= range[1]; ++i) ++bin_offsets_[i + 1];
+    } else {
+      for (int j = range[2]; j <= range[3]; ++j) {
+        for (int i = range[0]; i <= range[1]; ++i) ++bin_offsets_[i + bins_per_axis_ * j + 1];
+      }
+    }
+  }
+  for (std::size_t b = 1; b < bin_offsets_.size(); ++b) bin_offsets_[b] += bin_offsets_[b - 1];
+  bin_faces_.resize(static_cast<std::size_t>(bin_offsets_.back()));  // keeps its capacity
+  // Fill in face order, so every bin lists its faces in increasing index. The fill position
+  // of each bin is its offset itself, advanced as it fills and shifted back afterwards.
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    const auto& range = face_bins_[f];
+    if constexpr (dim == 2) {
+      for (int i = range[0]; i <= range[1]; ++i) bin_faces_[bin_offsets_[i]++] = static_cast<int>(f);
+    } else {
+      for (int j = range[2]; j <= range[3]; ++j) {
+        for (int i = range[0]; i <= range[1]; ++i) {
+          bin_faces_[bin_offsets_[i + bins_per_axis_ * j]++] = static_cast<int>(f);
+        }
+      }
+    }
+  }
+  // Each offset now points at the end of its bin, i.e. the start of the next: shift back.
+  for (std::size_t b = bin_offsets_.size() - 1; b > 0; --b) bin_offsets_[b] = bin_offsets_[b - 1];
+  bin_offsets_[0] = 0;
+}
+
+template <int dim>
+bool TopSurfaceLocator<dim>::invert(int face, const Vec<dim>& point, Foot& foot) const {
+  const auto& corner = faces_[face];
+  if constexpr (dim == 2) {
+    const Vec<2>& y0 = positions_[corner[0]];
+    const Vec<2>& y1 = positions_[corner[1]];
+    const double dx = y1[0] - y0[0];
+    if (dx == 0.0) return false;  // a vertical segment has no point directly above it
+    const double t = (point[0] - y0[0]) / dx;
+    if (t < -kParametricTolerance || t > 1.0 + kParametricTolerance) return false;
+    const double slope = (y1[1] - y0[1]) / dx;
+    foot.face = face;
+    foot.shape = {1.0 - t, t};
+    foot.height = y0[1] + t * (y1[1] - y0[1]);
+    foot.gap_gradient = Vec<2>(-slope, 1.0);
+    return true;
+  } else {
+    // Solve P X(xi, eta) = P point by Newton, X = sum_a N_a Y_a with the corners
+    // counter-clockwise at (-1,-1), (1,-1), (1,1), (-1,1) as fem/face.hpp.
+    const double sx[4] = {-1, 1, 1, -1};
+    const double sy[4] = {-1, -1, 1, 1};
+    double xi = 0.0;
+    double eta = 0.0;
+    Eigen::Matrix2d jacobian;  // J_h = P dX/d(xi, eta)
+    Eigen::Vector2d z_gradient;  // dZ/d(xi, eta)
+    std::array<double, 4> shape{};
+    bool converged = false;
+    for (int iteration = 0;; ++iteration) {
+      Eigen::Vector2d residual(-point[0], -point[1]);
+      jacobian.setZero();
+      z_gradient.setZero();
+      for (int a = 0; a < 4; ++a) {
+        const Vec<3>& y = positions_[corner[a]];
+        shape[a] = 0.25 * (1 + sx[a] * xi) * (1 + sy[a] * eta);
+        const double d_xi = 0.25 * sx[a] * (1 + sy[a] * eta);
+        const double d_eta = 0.25 * sy[a] * (1 + sx[a] * xi);
+        residual += shape[a] * y.head<2>();
+        jacobian.col(0) += d_xi * y.head<2>();
+        jacobian.col(1) += d_eta * y.head<2>();
+        z_gradient += Eigen::Vector2d(d_xi, d_eta) * y[2];
+      }
+      const double det = jacobian(0, 0) * jacobian(1, 1) - jacobian(0, 1) * jacobian(1, 0);
+      if (!(std::fabs(det) > 0.0)) return false;
+      if (converged) break;  // shape, jacobian and z_gradient are those of the final (xi, eta)
+      if (iteration == kNewtonIterations) return false;
+      // step = -J_h^-1 r, the 2x2 inverse written out.
+      const Eigen::Vector2d step(-(jacobian(1, 1) * residual[0] - jacobian(0, 1) * residual[1]) / det,
+                                 -(jacobian(0, 0) * residual[1] - jacobian(1, 0) * residual[0]) / det);
+      xi += step[0];
+      eta += step[1];
+      if (!std::isfinite(xi) || !std::isfinite(eta) || std::fabs(xi) > 4.0 || std::fabs(eta) > 4.0) return false;
+      converged = step.cwiseAbs().maxCoeff() < kNewtonTolerance;
+    }
+    const double limit = 1.0 + kParametricTolerance;
+    if (std::fabs(xi) > limit || std::fabs(eta) > limit) return false;
+    // s = grad h = J_h^-T dZ/dxi.
+    const double det = jacobian(0, 0) * jacobian(1, 1) - jacobian(0, 1) * jacobian(1, 0);
+    const Eigen::Vector2d slope((jacobian(1, 1) * z_gradient[0] - jacobian(1, 0) * z_gradient[1]) / det,
+                                (jacobian(0, 0) * z_gradient[1] - jacobian(0, 1) * z_gradient[0]) / det);
+    foot.face = face;
+    foot.shape = shape;
+    foot.height = 0.0;
+    for (int a = 0; a < 4; ++a) foot.height += shape[a] * positions_[corner[a]][2];
+    foot.gap_gradient = Vec<3>(-slope[0], -slope[1], 1.0);
+    return true;
+  }
+}
+
+template <int dim>
+typename TopSurfaceLocator<dim>::Foot TopSurfaceLocator<dim>::locate(const Vec<dim>& point) const {
+  Foot foot;
+  if (faces_.empty()) return foot;
+  int bin = 0;
+  int stride = 1;
+  for (int d = 0; d < dim - 1; ++d) {
+    if (point[d] < lower_[d] - padding_ || point[d] > upper_[d] + padding_) return foot;
+    bin += stride * bin_along(d, point[d]);
+    stride *= bins_per_axis_;
+  }
+  for (int k = bin_offsets_[bin]; k < bin_offsets_[bin + 1]; ++k) {
+    if (invert(bin_faces_[k], point, foot)) return foot;
+  }
+  return Foot{};
+}
+
+// ---------------------------------------------------------------------------------------------
+// TensionTerm
+
+template <int dim>
+typename TensionTerm<dim>::SurfaceAdjacency TensionTerm<dim>::adjacency_of(const std::vector<Face>& faces) {
+  std::vector<std::pair<int, int>> pairs;  // (node, slot)
+  pairs.reserve(faces.size() * nodes_per_face);
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    for (int a = 0; a < nodes_per_face; ++a) {
+      pairs.emplace_back(faces[f][a], static_cast<int>(f) * nodes_per_face + a);
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  SurfaceAdjacency adjacency;
+  adjacency.offsets.push_back(0);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    if (k == 0 || pairs[k].first != pairs[k - 1].first) {
+      if (k > 0) adjacency.offsets.push_back(static_cast<int>(k));
+      adjacency.nodes.push_back(pairs[k].first);
+    }
+    adjacency.slots.push_back(pairs[k].second);
+  }
+  adjacency.offsets.push_back(static_cast<int>(pairs.size()));
+  if (pairs.empty()) adjacency.offsets.assign(1, 0);
+  return adjacency;
+}
+
+template <int dim>
+TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int substrate_body,
+                              std::vector<Face> substrate_faces, const TensionParams& params, double cell_density)
+    : cell_body_(cell_body),
+      substrate_body_(substrate_body),
+      cell_faces_(std::move(cell_faces)),
+      substrate_faces_(std::move(substrate_faces)),
+      params_(params),
+      cell_density_(cell_density),
+      points_per_face_(0),
+      locator_(substrate_faces_) {
+  validate(params_);
+  require(std::isfinite(cell_density_) && cell_density_ > 0.0, "tension: cell density must be finite and > 0 kg/m^3");
+  require(cell_body_ >= 0, "tension: the cell body index must be >= 0");
+  require(!cell_faces_.empty(), "tension: the cell has no outer faces");
+  require(substrate_body_ >= -1, "tension: the substrate body index must be >= 0, or -1 for none");
+  require((substrate_body_ >= 0) == !substrate_faces_.empty(),
+          "tension: give the substrate's top faces exactly when a substrate body is given");
+  require(substrate_body_ != cell_body_, "tension: the cell and the substrate must be different bodies");
+  for (const Face& face : cell_faces_) {
+    for (const int node : face) {
+      require(node >= 0, "tension: negative node index in a cell face");
+      max_cell_node_ = std::max(max_cell_node_, node);
+    }
+  }
+  for (const Face& face : substrate_faces_) {
+    for (const int node : face) max_substrate_node_ = std::max(max_substrate_node_, node);
+  }
+  points_per_face_ = face_point_count<dim>(params_.quadrature_order);
+  cell_adjacency_ = adjacency_of(cell_faces_);
+  substrate_adjacency_ = adjacency_of(substrate_faces_);
+  cell_gradients_.resize(cell_faces_.size());
+  top_gradients_.resize(substrate_faces_.size());
+  links_.resize(cell_faces_.size() * static_cast<std::size_t>(points_per_face_));
+}
+
+template <int dim>
+void TensionTerm<dim>::check_state(const SystemState<dim>& state) const {
+  const int bodies = static_cast<int>(state.bodies.size());
+  require(cell_body_ < bodies, "tension: the state has no body at the cell's index");
+  require(max_cell_node_ < static_cast<int>(state.bodies[cell_body_].x.size()),
+          "tension: a cell face refers to a node beyond the cell body");
+  if (substrate_body_ >= 0) {
+    require(substrate_body_ < bodies, "tension: the state has no body at the substrate's index");
+    require(max_substrate_node_ < static_cast<int>(state.bodies[substrate_body_].x.size()),
+            "tension: a substrate face refers to a node beyond the substrate body");
+  }
+}
+
+template <int dim>
+void TensionTerm<dim>::update_locator(const SystemState<dim>& state) const {
+  if (substrate_body_ >= 0) locator_.update(state.bodies[substrate_body_].x);
+}
+
+template <int dim>
+double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double gamma_line,
+                                   const FaceOutputs& out) const {
+  const FaceCorners<dim> corners = corners_of<dim>(x, cell_faces_[f]);
+  const int order = params_.quadrature_order;
+  const Vec<dim> up = up_vector<dim>();
+  const bool has_substrate = substrate_body_ >= 0;
+  FaceGradient<dim>* const gradient = out.gradient;
+  double energy = 0.0;
+  double weight_sum = 0.0;
+  double covered = 0.0;
+  if (gradient) gradient->fill(Vec<dim>::Zero());
+  for (int q = 0; q < points_per_face_; ++q) {
+    const FacePoint<dim> point = face_point<dim>(corners, order, q);
+    const double length = point.area.norm();
+    ContactWeight contact;
+    typename TopSurfaceLocator<dim>::Foot foot;
+    if (has_substrate) {
+      foot = locator_.locate(point.x);
+      if (foot.face >= 0) contact = contact_weight(point.x[dim - 1] - foot.height, params_.contact_gap,
+                                                   params_.contact_transition);
+    }
+    const PointTension t = cell_point_tension(params_, gamma_line, length, point.area[dim - 1], contact);
+    energy += t.energy;
+    weight_sum += contact.w;
+    covered -= contact.w * point.area[dim - 1];
+    if (gradient) {
+      // d|a| = (a/|a|) . da and d(a . e_up) = e_up . da: one flux gradient with their sum.
+      const Vec<dim> flux = (length > 0.0 ? Vec<dim>((t.d_length / length) * point.area) : Vec<dim>::Zero()) +
+                            t.d_up * up;
+      const FaceGradient<dim> area_gradient = area_flux_gradient<dim>(corners, order, q, flux);
+      const Vec<dim> gap_force = t.d_gap * foot.gap_gradient;  // dE/dg n; zero unless in the band
+      for (int a = 0; a < nodes_per_face; ++a) (*gradient)[a] += area_gradient[a] + point.shape[a] * gap_force;
+      GapLink& link = out.links[q];
+      link.face = t.d_gap != 0.0 ? foot.face : -1;
+      link.shape = foot.shape;
+      link.coefficient = gap_force;
+    }
+  }
+  if (out.weight) *out.weight = weight_sum / points_per_face_;
+  if (out.covered) *out.covered = covered;
+  return energy;
+}
+
+template <int dim>
+void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  check_state(state);
+  update_locator(state);
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  const double gamma_line = params_.gamma_ms + actin_tension(params_, state.time);
+  const int face_count = static_cast<int>(cell_faces_.size());
+  const int points = points_per_face_;
+
+#pragma omp parallel for schedule(static) if (cell_faces_.size() > kFaceParallelThreshold)
+  for (int f = 0; f < face_count; ++f) {
+    cell_face(x, f, gamma_line, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
+  }
+
+  // Gather per node over its faces in increasing face order: f = -dE/dx.
+  {
+    std::vector<Vec<dim>>& out = forces[cell_body_];
+    const SurfaceAdjacency& adjacency = cell_adjacency_;
+    const int nodes = static_cast<int>(adjacency.nodes.size());
+#pragma omp parallel for schedule(static) if (adjacency.nodes.size() > kParallelThreshold)
+    for (int i = 0; i < nodes; ++i) {
+      Vec<dim> sum = Vec<dim>::Zero();
+      for (int k = adjacency.offsets[i]; k < adjacency.offsets[i + 1]; ++k) {
+        const int slot = adjacency.slots[k];
+        sum += cell_gradients_[slot / nodes_per_face][slot % nodes_per_face];
+      }
+      out[adjacency.nodes[i]] -= sum;
+    }
+  }
+  if (substrate_body_ < 0) return;
+
+  // The substrate's own tension, gamma_ms sum_q |a_q| over its top faces.
+  const std::vector<Vec<dim>>& y = state.bodies[substrate_body_].x;
+  const int top_count = static_cast<int>(substrate_faces_.size());
+#pragma omp parallel for schedule(static) if (substrate_faces_.size() > kFaceParallelThreshold)
+  for (int f = 0; f < top_count; ++f) {
+    const FaceCorners<dim> corners = corners_of<dim>(y, substrate_faces_[f]);
+    FaceGradient<dim>& gradient = top_gradients_[f];
+    gradient.fill(Vec<dim>::Zero());
+    for (int q = 0; q < points; ++q) {
+      const FaceGradient<dim> g = area_length_gradient<dim>(corners, params_.quadrature_order, q);
+      for (int a = 0; a < nodes_per_face; ++a) gradient[a] += params_.gamma_ms * g[a];
+    }
+  }
+  std::vector<Vec<dim>>& out = forces[substrate_body_];
+  {
+    const SurfaceAdjacency& adjacency = substrate_adjacency_;
+    const int nodes = static_cast<int>(adjacency.nodes.size());
+#pragma omp parallel for schedule(static) if (adjacency.nodes.size() > kParallelThreshold)
+    for (int i = 0; i < nodes; ++i) {
+      Vec<dim> sum = Vec<dim>::Zero();
+      for (int k = adjacency.offsets[i]; k < adjacency.offsets[i + 1]; ++k) {
+        const int slot = adjacency.slots[k];
+        sum += top_gradients_[slot / nodes_per_face][slot % nodes_per_face];
+      }
+      out[adjacency.nodes[i]] -= sum;
+    }
+  }
+  // The gap's reaction: -dE/dY_a = N_a(xi) dE/dg n, in the fixed order (cell face, point).
+  for (const GapLink& link : links_) {
+    if (link.face < 0) continue;
+    const Face& face = substrate_faces_[link.face];
+    for (int a = 0; a < nodes_per_face; ++a) out[face[a]] += link.shape[a] * link.coefficient;
+  }
+}
+
+template <int dim>
+std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& state) const {
+  check_state(state);
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  double shortest = std::numeric_limits<double>::infinity();
+  for (const Face& face : cell_faces_) {
+    for (int a = 0; a < nodes_per_face; ++a) {
+      const int b = (a + 1) % nodes_per_face;
+      if constexpr (dim == 2) {
+        if (a == 1) break;  // a segment has one edge
+      }
+      shortest = std::min(shortest, (x[face[b]] - x[face[a]]).norm());
+    }
+  }
+  const double gamma_max =
+      std::max({params_.gamma_cm, params_.gamma_cs, params_.gamma_ms + params_.gamma_actin});
+  const double dt = std::sqrt(cell_density_ * shortest * shortest * shortest / (2.0 * std::numbers::pi * gamma_max));
+  return {StepLimit{"capillary_wave", dt, cell_body_, -1}};
+}
+
+template <int dim>
+TermEnergy TensionTerm<dim>::energy(const SystemState<dim>& state) const {
+  check_state(state);
+  update_locator(state);
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  const double gamma_line = params_.gamma_ms + actin_tension(params_, state.time);
+  double stored = deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
+    return cell_face(x, static_cast<int>(f), gamma_line, {});
+  });
+  if (substrate_body_ >= 0) {
+    const std::vector<Vec<dim>>& y = state.bodies[substrate_body_].x;
+    stored += params_.gamma_ms * deterministic_sum(substrate_faces_.size(), [&](std::size_t f) {
+      const FaceCorners<dim> corners = corners_of<dim>(y, substrate_faces_[f]);
+      double area = 0.0;
+      for (int q = 0; q < points_per_face_; ++q) {
+        area += face_point<dim>(corners, params_.quadrature_order, q).area.norm();
+      }
+      return area;
+    });
+  }
+  // The actin tension switching on lowers E by gamma_actin x covered area at fixed positions:
+  // work done on the system by the switch, booked once at the first evaluation after it (the
+  // positions there are the ones E_with - E_without is taken at, so the balance stays exact).
+  if (!switch_seen_) {
+    switch_seen_ = true;
+    actin_was_on_ = actin_tension(params_, state.time) > 0.0;
+  } else if (!actin_was_on_ && actin_tension(params_, state.time) > 0.0) {
+    actin_was_on_ = true;
+    switch_work_ = -params_.gamma_actin * covered_area(state);
+  }
+  return {stored, 0.0, switch_work_};
+}
+
+template <int dim>
+void TensionTerm<dim>::contact_weights(const SystemState<dim>& state, std::span<double> weights) const {
+  require(weights.size() == cell_faces_.size(), "tension: contact_weights needs one entry per cell face");
+  check_state(state);
+  update_locator(state);
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  const int face_count = static_cast<int>(cell_faces_.size());
+#pragma omp parallel for schedule(static) if (cell_faces_.size() > kFaceParallelThreshold)
+  for (int f = 0; f < face_count; ++f) cell_face(x, f, 0.0, {nullptr, nullptr, &weights[f], nullptr});
+}
+
+template <int dim>
+double TensionTerm<dim>::covered_area(const SystemState<dim>& state) const {
+  check_state(state);
+  if (substrate_body_ < 0) return 0.0;
+  update_locator(state);
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  return deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
+    double covered = 0.0;
+    cell_face(x, static_cast<int>(f), 0.0, {nullptr, nullptr, nullptr, &covered});
+    return covered;
+  });
+}
+
+template <int dim>
+std::vector<double> TensionTerm<dim>::contact_weights(const SystemState<dim>& state) const {
+  std::vector<double> weights(cell_faces_.size(), 0.0);
+  contact_weights(state, weights);
+  return weights;
+}
+
+template <int dim>
+double TensionTerm<dim>::gap(const SystemState<dim>& state, const Vec<dim>& point) const {
+  if (substrate_body_ < 0) return std::numeric_limits<double>::infinity();
+  check_state(state);
+  update_locator(state);
+  const auto foot = locator_.locate(point);
+  return foot.face >= 0 ? point[dim - 1] - foot.height : std::numeric_limits<double>::infinity();
+}
+
+template class TopSurfaceLocator<2>;
+template class TopSurfaceLocator<3>;
+template class TensionTerm<2>;
+template class TensionTerm<3>;
+
+}  // namespace cellspread

@@ -1,0 +1,284 @@
+#pragma once
+// Interface tensions of Fan & Li's triple system (Sec. 2.1 Eq. 1-3; Sec. 2.2.2-2.3.3 Eq. 13,
+// 24, 32-42) as one energy-consistent force term: the nodal forces are minus the exact
+// gradient of the discrete energy below, so the term stores energy and dissipates none.
+//
+// Energy (J; J per metre of depth in 2D). With a_q the area vectors of fem/face.hpp (length
+// w_q dA, outward), e_up the vertical unit vector (the last coordinate), g_q the gap of the
+// quadrature point x_q above the substrate's top surface and w(g) the contact weight,
+//   E = sum_{cell outer faces} sum_q { [gamma_cm + (gamma_cs - gamma_cm) w(g_q)] |a_q|
+//                                      + (gamma_ms + gamma_actin(t)) w(g_q) (a_q . e_up) }
+//     + gamma_ms sum_{substrate top faces} sum_q |a_q|.
+// A cell face carries +gamma_cs where it touches the substrate (w = 1) and +gamma_cm where it
+// is free (w = 0): the surface stresses gamma I_S of Eq. 32-33, 38 whose weak form is Eq. 24
+// (the variation of gamma |a| is the integral of dN/dx : gamma P, and its divergence
+// 2 kappa gamma n of Eq. 42 is the Laplace pressure). The substrate's top carries gamma_ms
+// everywhere: the constant part gamma_s I_S of the Gurtin-Murdoch stress, Eq. 34/37. The
+// middle term is minus (gamma_ms + gamma_actin) times the substrate area that the contact
+// faces cover: a downward face has a_q . e_up = -(projected area). It is the audit's stable
+// split ("Which body carries gamma_ms matters for stability", notes/parameter-audit.md):
+// every face tension stays positive, and the covered area changes only when the contact line
+// moves, so the -gamma_ms acts as the outward pull gamma_ms at the line of Eq. 1-3 rather
+// than as a negative tension that would crumple the contact faces.
+//
+// Contact weight: w(g) = 1 for g <= g_c, 0 for g >= g_c + T, and with u = (g - g_c) / T
+//   w = 1 - 3 u^2 + 2 u^3 in between (C1: w' = -6 u (1 - u) / T vanishes at both ends).
+// The gap: g_q = x_q . e_up - h(x_q), h the height of the substrate's top surface directly
+// below (or above) x_q, read from the CURRENT positions of its "top" faces: the face whose
+// horizontal projection contains x_q (TopSurfaceLocator) at the parametric point xi solving
+// P X(xi) = P x_q, P the horizontal projection. Its derivative is exact, including the
+// dependence of xi on x_q and on the face's nodes Y_a: with s = grad h = J_h^-T dZ/dxi
+// (J_h = P dX/dxi) and n = e_up - s,
+//   dg/dx_q = n,   dg/dY_a = -N_a(xi) n,
+// so that E is exactly conservative (and translation invariant: the two sum to zero). h is
+// continuous across the edges between top faces; its slope s is not, which makes E only C0
+// there on a non-flat top (on a flat top s = 0 everywhere). A point beyond the substrate's
+// edge sees no face: w = 0. Without a substrate body (a free drop) w = 0 everywhere and only
+// gamma_cm acts.
+//
+// Young's balance at a straight 2D contact line (Eq. 1, and Eq. 3 with actin). Let the
+// contact face end at the line node R, flat at gap <= g_c (w = 1, w' = 0), and the free face
+// leave R at the contact angle theta (measured inside the cell) with its quadrature points
+// beyond the band (w = 0). Moving R outward by dx lengthens the contact face by dx (energy
+// +gamma_cs dx), covers dx more substrate (energy -(gamma_ms + gamma_actin) dx) and
+// lengthens the free face by cos(theta) dx (the face runs from R along (-cos theta, sin theta),
+// energy +gamma_cm cos(theta) dx). So
+//   dE = (gamma_cs - gamma_ms - gamma_actin + gamma_cm cos theta) dx,
+// and the horizontal force on R is gamma_ms + gamma_actin - gamma_cs - gamma_cm cos theta:
+// zero exactly when Eq. 3 holds (Eq. 1 for gamma_actin = 0). Its vertical force is
+// gamma_cm sin theta, as in the nodal force of Sec. 2.1. (tests/test_tension_term.cpp,
+// TensionContactLine.*, checks both.)
+//
+// E depends on time through gamma_actin(t) alone: at actin_on_time it drops by gamma_actin
+// covered_area() with no work done, which an energy ledger must book (see covered_area).
+//
+// Not implemented (the paper prints no values, so they default to zero):
+//   - surface Lame constants lambda^S, mu^S of Eq. 35-37 (the strain-dependent part of the
+//     substrate's surface stress) would enter as a surface strain energy on the top faces,
+//     Gamma_S(eps^S) |a_q| with eps^S from the faces' reference and current tangents (Eq. 39),
+//     beside the gamma_ms |a_q| of the substrate loop;
+//   - the surface viscosity mu_S of Eq. 33/38 would enter as a dissipative surface stress
+//     (mu_S / 2)(grad_S v + grad_S v^T) on the cell faces, a separate velocity-dependent
+//     force with its own dissipation rate and step limit;
+//   - grad_S gamma (Marangoni) terms of Eq. 33/38 vanish for the uniform tensions here.
+//
+// Critical step: capillary waves on the cell's surface, dt = sqrt(rho h^3 / (2 pi gamma_max))
+// with rho the cell density, h the smallest current edge of the cell's outer faces and
+// gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin) (gamma_actin whether on or
+// not, so the step does not jump when it switches on).
+//
+// Determinism and cost: forces are computed per face into buffers owned by the term
+// (parallel over faces), then gathered per node over its faces in increasing face order
+// (parallel over nodes); the gap's reaction on the substrate is added serially in the fixed
+// order (cell face, quadrature point). No atomics; results are bitwise independent of the
+// number of OpenMP threads. All buffers are sized at construction except the locator's bin
+// list, which keeps its capacity and grows only if the top faces spread over more bins.
+// The buffers make the const methods use mutable work space: one term object must not be
+// called from two threads at once (each call is itself parallel).
+
+#include "fem/face.hpp"
+#include "solver/system.hpp"
+
+#include <array>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+/// Interface tensions and the contact band (Eq. 1-3, 24, 32-38). All tensions are energies per
+/// unit area, N/m = J/m^2.
+struct TensionParams {
+  double gamma_cm = 0.0;     ///< cell-medium tension on the free faces, N/m; > 0 (Eq. 1-3, 33)
+  double gamma_cs = 0.0;     ///< cell-substrate tension on the contact faces, N/m; > 0 (Eq. 1-3, 38)
+  double gamma_ms = 0.0;     ///< medium-substrate tension of the substrate's top, N/m; >= 0 (Eq. 1-3, 32, 37)
+  double gamma_actin = 0.0;  ///< actin tension added to gamma_ms at the line, N/m; >= 0 (Eq. 2-3)
+  /// Time from which gamma_actin acts (the late stage), s; before it gamma_actin(t) = 0 (Eq. 3).
+  double actin_on_time = std::numeric_limits<double>::infinity();
+  double contact_gap = 0.0;         ///< g_c: w = 1 for gaps g <= g_c, m
+  double contact_transition = 0.0;  ///< T: w falls to 0 over g_c < g < g_c + T, m; > 0
+  int quadrature_order = 2;         ///< Gauss points per direction on a face, 1..4
+};
+
+/// Throws std::invalid_argument unless gamma_cm, gamma_cs > 0 (every face tension positive),
+/// gamma_ms, gamma_actin >= 0, contact_transition > 0, every value finite (actin_on_time may be
+/// +inf) and quadrature_order in 1..4.
+void validate(const TensionParams& params);
+
+/// gamma_actin(t) of Eq. 3: gamma_actin for t >= actin_on_time, else 0. N/m.
+inline double actin_tension(const TensionParams& params, double time) {
+  return time >= params.actin_on_time ? params.gamma_actin : 0.0;
+}
+
+/// The contact weight w(g) and its derivative dw/dg (1/m).
+struct ContactWeight {
+  double w = 0.0;
+  double dw_dg = 0.0;
+};
+
+/// C1 smooth step: w = 1 for g <= g_c, 0 for g >= g_c + T, 1 - 3 u^2 + 2 u^3 with
+/// u = (g - g_c) / T between. gap, contact_gap, transition in m (transition > 0).
+ContactWeight contact_weight(double gap, double contact_gap, double transition);
+
+/// One quadrature point of a cell face: its energy and the partial derivatives the force needs.
+struct PointTension {
+  double energy = 0.0;    ///< J (J/m in 2D)
+  double d_length = 0.0;  ///< dE/d|a|, N/m
+  double d_up = 0.0;      ///< dE/d(a . e_up), N/m
+  double d_gap = 0.0;     ///< dE/dg, N (N/m in 2D)
+};
+
+/// e = [gamma_cm + (gamma_cs - gamma_cm) w] |a| + gamma_line w (a . e_up), gamma_line =
+/// gamma_ms + gamma_actin(t) (N/m); area_length = |a| and area_up = a . e_up in m^2 (m in 2D).
+///   de/d|a| = gamma_cm + (gamma_cs - gamma_cm) w,   de/d(a . e_up) = gamma_line w,
+///   de/dg   = [(gamma_cs - gamma_cm) |a| + gamma_line (a . e_up)] dw/dg.
+PointTension cell_point_tension(const TensionParams& params, double gamma_line, double area_length, double area_up,
+                                const ContactWeight& contact);
+
+/// The substrate's top surface at the current positions of its faces, and the face directly
+/// below (or above) a point. Faces are binned by their horizontal bounding boxes on a uniform
+/// grid over the surface's horizontal extent (N bins for N segments in 2D, ceil(sqrt N)^2 for
+/// N quads in 3D); update() rebuilds the bins when any node has moved.
+template <int dim>
+class TopSurfaceLocator {
+ public:
+  using Face = typename Mesh<dim>::Face;
+  static constexpr int nodes_per_face = Mesh<dim>::nodes_per_face;
+
+  /// The foot of a point on the surface.
+  struct Foot {
+    int face = -1;  ///< index into the faces; -1 when no face lies below or above the point
+    std::array<double, nodes_per_face> shape{};  ///< the face's shape functions N_a(xi) at the foot
+    double height = 0.0;                         ///< h = e_up . X(xi), m
+    Vec<dim> gap_gradient = Vec<dim>::Zero();    ///< n = dg/dx = e_up - grad h (dimensionless)
+  };
+
+  /// faces: node indices of the substrate body, outward (upward) oriented.
+  explicit TopSurfaceLocator(const std::vector<Face>& faces);
+
+  /// Takes the current positions of the substrate body (all its nodes) and rebuilds the bins
+  /// if any node of a face has moved since the last call.
+  void update(std::span<const Vec<dim>> x);
+
+  /// The first face, in increasing index order among the candidates of the point's bin, whose
+  /// horizontal projection contains the point (within 1e-12 of its parametric square: a point
+  /// on a shared edge is found in either face, both give the same h). Needs update() first.
+  Foot locate(const Vec<dim>& point) const;
+
+  int face_count() const { return static_cast<int>(faces_.size()); }
+
+ private:
+  bool invert(int face, const Vec<dim>& point, Foot& foot) const;
+  int bin_along(int axis, double coordinate) const;  ///< the bin column of a horizontal coordinate
+  void rebuild();
+
+  std::vector<std::array<int, nodes_per_face>> faces_;  ///< corners as indices into nodes_
+  std::vector<int> nodes_;                              ///< body node of each local node
+  std::vector<Vec<dim>> positions_;                     ///< positions at the last rebuild, m
+  bool built_ = false;
+  int bins_per_axis_ = 1;
+  std::array<double, dim - 1> lower_{};  ///< horizontal bounding box, m
+  std::array<double, dim - 1> upper_{};
+  std::array<double, dim - 1> bin_size_{};
+  double padding_ = 0.0;                 ///< m, the bounding box's tolerance
+  std::vector<int> bin_offsets_;         ///< bin b holds bin_faces_[bin_offsets_[b] .. [b + 1])
+  std::vector<int> bin_faces_;
+  std::vector<std::array<int, 2 * (dim - 1)>> face_bins_;  ///< per face: first and last bin per axis
+};
+
+/// The interface tensions as a force term (see the header comment for E and its gradient).
+template <int dim>
+class TensionTerm final : public ForceTerm<dim> {
+ public:
+  using Face = typename Mesh<dim>::Face;
+  static constexpr int nodes_per_face = Mesh<dim>::nodes_per_face;
+
+  /// cell_faces: the cell's "outer" faces (node indices of body cell_body); substrate_faces:
+  /// the substrate's "top" faces (body substrate_body), empty with substrate_body = -1 (a
+  /// free drop). cell_density rho in kg/m^3 (> 0) sets the capillary step. Throws
+  /// std::invalid_argument for invalid params (validate), a negative cell_body, an empty
+  /// cell face list, or top faces given without a substrate body (or the reverse).
+  TensionTerm(int cell_body, std::vector<Face> cell_faces, int substrate_body, std::vector<Face> substrate_faces,
+              const TensionParams& params, double cell_density);
+
+  std::string name() const override { return "interface_tension"; }
+  /// Adds -dE/dx to the cell's outer nodes and the substrate's top nodes.
+  void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
+  /// {"capillary_wave", sqrt(rho h^3 / (2 pi gamma_max)), cell body, element -1}.
+  std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
+  /// stored = E at state.time (gamma_actin(t)), dissipation 0.
+  TermEnergy energy(const SystemState<dim>& state) const override;
+
+  /// Per cell outer face, the mean of w(g_q) over its quadrature points at the current state
+  /// (0 free, 1 in contact), written into `weights` (size cell_faces().size()).
+  void contact_weights(const SystemState<dim>& state, std::span<double> weights) const;
+  std::vector<double> contact_weights(const SystemState<dim>& state) const;
+  /// The substrate area the contact faces cover, -sum_q w(g_q) (a_q . e_up), m^2 (m in 2D):
+  /// dE/d(gamma_ms + gamma_actin) at fixed positions, so switching gamma_actin on at
+  /// actin_on_time changes E by -gamma_actin covered_area without any work being done.
+  double covered_area(const SystemState<dim>& state) const;
+  /// The gap g of a point above the substrate's current top surface, m; +inf without a
+  /// substrate or when no top face lies below or above the point.
+  double gap(const SystemState<dim>& state, const Vec<dim>& point) const;
+
+  const TensionParams& params() const { return params_; }
+  int cell_body() const { return cell_body_; }
+  int substrate_body() const { return substrate_body_; }
+  const std::vector<Face>& cell_faces() const { return cell_faces_; }
+  const std::vector<Face>& substrate_faces() const { return substrate_faces_; }
+  double cell_density() const { return cell_density_; }
+
+ private:
+  /// The faces around each node: node i = nodes[i] owns slots[offsets[i] .. offsets[i + 1]),
+  /// flat indices face * nodes_per_face + corner in increasing face order.
+  struct SurfaceAdjacency {
+    std::vector<int> nodes;
+    std::vector<int> offsets;
+    std::vector<int> slots;
+  };
+  /// What one cell quadrature point passes to the substrate: force N_a(xi) coefficient on
+  /// node a of top face `face`, coefficient = dE/dg n (N; N/m in 2D).
+  struct GapLink {
+    int face = -1;
+    std::array<double, nodes_per_face> shape{};
+    Vec<dim> coefficient = Vec<dim>::Zero();
+  };
+
+  static SurfaceAdjacency adjacency_of(const std::vector<Face>& faces);
+  void check_state(const SystemState<dim>& state) const;
+  void update_locator(const SystemState<dim>& state) const;
+  /// What cell_face computes beside the energy, each when its pointer is set: dE/dx of the
+  /// face's corners and its gap links (links[q]), the mean contact weight, the covered area.
+  struct FaceOutputs {
+    FaceGradient<dim>* gradient = nullptr;
+    GapLink* links = nullptr;
+    double* weight = nullptr;
+    double* covered = nullptr;
+  };
+  /// Energy of cell face f at gamma_line = gamma_ms + gamma_actin(t).
+  double cell_face(const std::vector<Vec<dim>>& x, int f, double gamma_line, const FaceOutputs& out) const;
+
+  int cell_body_;
+  int substrate_body_;
+  std::vector<Face> cell_faces_;
+  std::vector<Face> substrate_faces_;
+  TensionParams params_;
+  double cell_density_;
+  int points_per_face_;
+  int max_cell_node_ = -1;
+  int max_substrate_node_ = -1;
+  SurfaceAdjacency cell_adjacency_;
+  SurfaceAdjacency substrate_adjacency_;
+  mutable TopSurfaceLocator<dim> locator_;        // work space: its bins follow the positions
+  std::vector<FaceGradient<dim>> cell_gradients_;  // per cell face, work buffer
+  std::vector<FaceGradient<dim>> top_gradients_;   // per top face, work buffer
+  std::vector<GapLink> links_;                     // per cell face and point, work buffer
+  // The actin switch's work (TermEnergy::external_work): whether energy() has been called,
+  // whether actin was on at the last call, and the work booked when it came on, J.
+  mutable bool switch_seen_ = false;
+  mutable bool actin_was_on_ = false;
+  mutable double switch_work_ = 0.0;
+};
+
+}  // namespace cellspread

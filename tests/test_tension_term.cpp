@@ -1,0 +1,429 @@
+// Interface tensions (core/interfaces/tension_term.hpp): forces against finite differences of
+// the energy, translation invariance, the tension energy of a box, Young's balance at a
+// straight contact line (Eq. 1 and 3) and thread-count independence.
+
+#include "interfaces/tension_term.hpp"
+#include "mesh/box.hpp"
+#include "mesh/generators.hpp"
+
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+namespace cellspread {
+namespace {
+
+constexpr double micron = 1e-6;
+constexpr double radius = 5.0 * micron;  // the paper's cell
+
+/// The paper's gamma_cm and gamma_cs, gamma_ms for a 60 degree Young angle (audit), the
+/// printed gamma_actin; a contact band of 0.3 + 1.5 um (wide enough that several faces of the
+/// coarse test meshes fall inside it).
+TensionParams test_params() {
+  TensionParams p;
+  p.gamma_cm = 7.28e-2;
+  p.gamma_cs = 1.35e-2;
+  p.gamma_ms = 4.99e-2;
+  p.gamma_actin = 6.3e-2;
+  p.actin_on_time = 1e-6;
+  p.contact_gap = 0.3 * micron;
+  p.contact_transition = 1.5 * micron;
+  p.quadrature_order = 2;
+  return p;
+}
+
+template <int dim>
+BodyState<dim> body_of(const std::string& name, Mesh<dim> mesh) {
+  BodyState<dim> body;
+  body.name = name;
+  body.x = mesh.nodes;
+  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
+  body.mass.assign(mesh.nodes.size(), 1.0);
+  body.fixed.assign(mesh.nodes.size(), 0);
+  body.reference = std::move(mesh);
+  return body;
+}
+
+template <int dim>
+BodyForces<dim> zero_forces(const SystemState<dim>& state) {
+  BodyForces<dim> forces(state.bodies.size());
+  for (std::size_t b = 0; b < state.bodies.size(); ++b) forces[b].assign(state.bodies[b].x.size(), Vec<dim>::Zero());
+  return forces;
+}
+
+/// A cell resting on a substrate with part of its bottom flattened into contact: a ball of
+/// radius 5 um whose bottom dips 0.6 um below the substrate's top, nodes below the top + 0.1 um
+/// squeezed onto a layer 0.1-0.2 um above it; then every cell node and every top node jittered
+/// randomly by up to `jitter` in each component (the top is no longer flat).
+template <int dim>
+SystemState<dim> resting_cell(int core_cells, int shell_layers, double jitter, unsigned seed, bool with_substrate) {
+  const double thickness = 3.0 * micron;
+  Vec<dim> center = Vec<dim>::Zero();
+  center[0] = 0.37 * micron;  // off the substrate's axis: nothing may rely on symmetry
+  center[dim - 1] = thickness + radius - 0.6 * micron;
+  Mesh<dim> cell = make_ball<dim>(BallSpec{radius, core_cells, shell_layers, 0.4, 1.0}, center);
+  const double floor = thickness + 0.1 * micron;
+  for (Vec<dim>& x : cell.nodes) {
+    if (x[dim - 1] < floor) x[dim - 1] = floor + 0.1 * (floor - x[dim - 1]);
+  }
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> noise(-jitter, jitter);
+  for (Vec<dim>& x : cell.nodes) {
+    for (int d = 0; d < dim; ++d) x[d] += noise(rng);
+  }
+  SystemState<dim> state;
+  state.bodies.push_back(body_of<dim>("cell", cell));
+  if (with_substrate) {
+    Mesh<dim> slab = make_substrate<dim>(SlabSpec{15.0 * micron, thickness, 4, 2, 1, 0.4, 1.0});
+    for (const int node : slab.node_sets.at("top")) {
+      for (int d = 0; d < dim; ++d) slab.nodes[node][d] += noise(rng);
+    }
+    state.bodies.push_back(body_of<dim>("substrate", slab));
+  }
+  return state;
+}
+
+template <int dim>
+TensionTerm<dim> term_for(const SystemState<dim>& state, const TensionParams& params) {
+  const bool with_substrate = state.bodies.size() > 1;
+  return TensionTerm<dim>(0, state.bodies[0].reference.face_sets.at("outer"), with_substrate ? 1 : -1,
+                          with_substrate ? state.bodies[1].reference.face_sets.at("top")
+                                         : std::vector<typename Mesh<dim>::Face>{},
+                          params, 1000.0);
+}
+
+/// Every nodal force component of every body against -dE/dx by central differences.
+template <int dim>
+void expect_forces_match_energy(TensionTerm<dim>& term, SystemState<dim> state) {
+  BodyForces<dim> forces = zero_forces(state);
+  term.add_forces(state, forces);
+  double scale = 0.0;
+  for (const auto& body_forces : forces) {
+    for (const Vec<dim>& f : body_forces) scale = std::max(scale, f.cwiseAbs().maxCoeff());
+  }
+  ASSERT_GT(scale, 0.0);
+  // Step 1e-6 of the cell's face size (~1 um): truncation (eps/l)^2 ~ 1e-12 and round-off
+  // 1e-16 E / eps ~ 1e-16 (faces) l / eps ~ 1e-8 of a nodal force, both far below the
+  // 1e-6 tolerance; a quadrature point would have to lie within eps of a kink of w'' (the
+  // smooth step is only C1) or of a top-face edge (h is C0 there) to spoil it.
+  const double eps = 1e-6 * micron;
+  int checked = 0;
+  for (std::size_t b = 0; b < state.bodies.size(); ++b) {
+    for (std::size_t i = 0; i < state.bodies[b].x.size(); ++i) {
+      for (int d = 0; d < dim; ++d) {
+        const double saved = state.bodies[b].x[i][d];
+        state.bodies[b].x[i][d] = saved + eps;
+        const double plus = term.energy(state).stored;
+        state.bodies[b].x[i][d] = saved - eps;
+        const double minus = term.energy(state).stored;
+        state.bodies[b].x[i][d] = saved;
+        const double fd = -(plus - minus) / (2.0 * eps);
+        EXPECT_NEAR(forces[b][i][d], fd, 1e-6 * scale) << "body " << b << " node " << i << " component " << d;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 0);
+}
+
+/// Faces fully in contact (mean w = 1), in the band (0 < w < 1) and free (w = 0).
+template <int dim>
+std::array<int, 3> contact_census(const TensionTerm<dim>& term, const SystemState<dim>& state) {
+  std::array<int, 3> census{0, 0, 0};
+  for (const double w : term.contact_weights(state)) {
+    if (w == 1.0) {
+      ++census[0];
+    } else if (w > 0.0) {
+      ++census[1];
+    } else {
+      ++census[2];
+    }
+  }
+  return census;
+}
+
+template <int dim>
+void check_gradient(int core_cells, int shell_layers, unsigned seed) {
+  SystemState<dim> state = resting_cell<dim>(core_cells, shell_layers, 0.05 * micron, seed, true);
+  TensionTerm<dim> term = term_for(state, test_params());
+  const auto census = contact_census(term, state);
+  EXPECT_GT(census[0], 0) << "no face in contact";
+  EXPECT_GT(census[1], 0) << "no face in the transition band";
+  EXPECT_GT(census[2], 0) << "no free face";
+  for (const double time : {0.0, 2e-6}) {  // actin off, then on (actin_on_time = 1 us)
+    state.time = time;
+    expect_forces_match_energy(term, state);
+  }
+  // Switching actin on lowers E by gamma_actin times the covered area (dE/dgamma_line).
+  const double covered = term.covered_area(state);
+  EXPECT_GT(covered, 0.0);
+  state.time = 0.0;
+  const double before = term.energy(state).stored;
+  state.time = 2e-6;
+  const double after = term.energy(state).stored;
+  // Round-off on E (~1e-16 x hundreds of faces) against a change of ~5 percent of E.
+  EXPECT_NEAR(after - before, -test_params().gamma_actin * covered, 1e-10 * before);
+}
+
+TEST(TensionContactWeight, SmoothStepIsC1) {
+  const double gc = 0.3, t = 1.5;
+  EXPECT_EQ(contact_weight(0.0, gc, t).w, 1.0);
+  EXPECT_EQ(contact_weight(gc, gc, t).w, 1.0);
+  EXPECT_EQ(contact_weight(gc + t, gc, t).w, 0.0);
+  EXPECT_EQ(contact_weight(10.0, gc, t).w, 0.0);
+  EXPECT_DOUBLE_EQ(contact_weight(gc + 0.5 * t, gc, t).w, 0.5);
+  // Derivative continuous at both ends (-> 0) and equal to finite differences inside:
+  // h = 1e-6 on a cubic of unit scale, truncation ~1e-12, round-off ~1e-10.
+  EXPECT_NEAR(contact_weight(gc + 1e-9, gc, t).dw_dg, 0.0, 1e-8);
+  EXPECT_NEAR(contact_weight(gc + t - 1e-9, gc, t).dw_dg, 0.0, 1e-8);
+  for (const double g : {0.4, 0.9, 1.3, 1.7}) {
+    const double h = 1e-6;
+    const double fd = (contact_weight(g + h, gc, t).w - contact_weight(g - h, gc, t).w) / (2 * h);
+    EXPECT_NEAR(contact_weight(g, gc, t).dw_dg, fd, 1e-8);
+  }
+}
+
+TEST(TensionTerm, ForcesAreMinusEnergyGradient2D) {
+  check_gradient<2>(8, 2, 11);
+  check_gradient<2>(6, 3, 12);
+}
+
+TEST(TensionTerm, ForcesAreMinusEnergyGradient3D) {
+  check_gradient<3>(4, 2, 21);
+  check_gradient<3>(3, 2, 22);
+}
+
+TEST(TensionTerm, ForcesAreMinusEnergyGradientQuadratureOrders) {
+  for (const int order : {1, 3}) {
+    TensionParams params = test_params();
+    params.quadrature_order = order;
+    SystemState<2> state2 = resting_cell<2>(8, 2, 0.05 * micron, 31, true);
+    TensionTerm<2> term2 = term_for(state2, params);
+    expect_forces_match_energy(term2, state2);
+    SystemState<3> state3 = resting_cell<3>(4, 2, 0.05 * micron, 32, true);
+    TensionTerm<3> term3 = term_for(state3, params);
+    expect_forces_match_energy(term3, state3);
+  }
+}
+
+template <int dim>
+void check_translation_invariance(bool with_substrate) {
+  SystemState<dim> state = resting_cell<dim>(6, 2, 0.1 * micron, 41, with_substrate);
+  state.time = 2e-6;  // actin on
+  TensionTerm<dim> term = term_for(state, test_params());
+  BodyForces<dim> forces = zero_forces(state);
+  term.add_forces(state, forces);
+  Vec<dim> total = Vec<dim>::Zero();
+  double scale = 0.0;
+  for (const auto& body_forces : forces) {
+    for (const Vec<dim>& f : body_forces) {
+      total += f;
+      scale = std::max(scale, f.norm());
+    }
+  }
+  // E is invariant under a rigid translation of everything (the gap and every area are), so
+  // the forces sum to zero up to round-off: ~1e-16 per term times a few hundred terms.
+  EXPECT_LT(total.norm(), 1e-12 * scale) << "total " << total.transpose() << " scale " << scale;
+}
+
+TEST(TensionTerm, FreeDropForcesSumToZero) {
+  check_translation_invariance<2>(false);
+  check_translation_invariance<3>(false);
+}
+
+TEST(TensionTerm, CellAndSubstrateForcesSumToZero) {
+  check_translation_invariance<2>(true);
+  check_translation_invariance<3>(true);
+}
+
+TEST(TensionTerm, FreeDropFeelsOnlyGammaCm) {
+  SystemState<3> state = resting_cell<3>(4, 2, 0.05 * micron, 51, false);
+  TensionTerm<3> term = term_for(state, test_params());
+  for (const double w : term.contact_weights(state)) EXPECT_EQ(w, 0.0);
+  EXPECT_TRUE(std::isinf(term.gap(state, Vec<3>::Zero())));
+  state.time = 2e-6;
+  expect_forces_match_energy(term, state);
+}
+
+template <int dim>
+void check_box_energy() {
+  const double side = 3.0 * micron;
+  Mesh<dim> box = make_box<dim>(Vec<dim>::Constant(1.0 * micron), Vec<dim>::Constant(1.0 * micron + side),
+                                [] {
+                                  std::array<int, dim> cells;
+                                  cells.fill(3);
+                                  return cells;
+                                }());
+  std::vector<typename Mesh<dim>::Face> outer;
+  for (const auto& [name, faces] : box.face_sets) outer.insert(outer.end(), faces.begin(), faces.end());
+  box.face_sets["outer"] = outer;
+  SystemState<dim> state;
+  state.bodies.push_back(body_of<dim>("cell", box));
+  const TensionParams params = test_params();
+  TensionTerm<dim> term = term_for(state, params);
+  const double area = dim == 2 ? 4.0 * side : 6.0 * side * side;  // perimeter / surface area
+  // Straight edges and flat faces: the Gauss rule is exact, only round-off remains.
+  EXPECT_NEAR(term.energy(state).stored, params.gamma_cm * area, 1e-14 * params.gamma_cm * area);
+  EXPECT_EQ(term.energy(state).dissipation_rate, 0.0);
+  // Capillary step: every outer edge is side / 3.
+  const double h = side / 3.0;
+  const auto limits = term.step_limits(state);
+  ASSERT_EQ(limits.size(), 1u);
+  EXPECT_EQ(limits[0].mechanism, "capillary_wave");
+  const double gamma_max = params.gamma_ms + params.gamma_actin;  // 0.113 > gamma_cm
+  EXPECT_NEAR(limits[0].dt, std::sqrt(1000.0 * h * h * h / (2.0 * std::numbers::pi * gamma_max)),
+              1e-12 * limits[0].dt);
+}
+
+TEST(TensionTerm, BoxEnergyIsGammaCmTimesArea) {
+  check_box_energy<2>();
+  check_box_energy<3>();
+}
+
+/// A straight 2D contact line: the contact face A -> R lies on the substrate (gap 0 <= g_c:
+/// w = 1, w' = 0) and the free face R -> Q leaves R at the angle theta inside the cell, long
+/// enough that its quadrature points are above the band (w = 0). The horizontal force on R is
+/// then exactly Eq. 3's imbalance gamma_ms + gamma_actin - gamma_cs - gamma_cm cos theta and
+/// the vertical one gamma_cm sin theta (Sec. 2.1).
+struct ContactLine {
+  SystemState<2> state;
+  std::vector<Mesh<2>::Face> cell_faces{{0, 1}, {1, 2}};
+  std::vector<Mesh<2>::Face> top_faces;
+};
+
+ContactLine contact_line(double theta) {
+  ContactLine line;
+  BodyState<2> cell;
+  cell.name = "cell";
+  const double free_length = 2.0 * micron;
+  cell.x = {Vec<2>(-1.0 * micron, 0.0), Vec<2>(1.0 * micron, 0.0),
+            Vec<2>(1.0 * micron - free_length * std::cos(theta), free_length * std::sin(theta))};
+  BodyState<2> substrate;
+  substrate.name = "substrate";
+  for (int i = 0; i <= 8; ++i) substrate.x.emplace_back((i - 4) * micron, 0.0);
+  // Upward normal (t_y, -t_x) = (0, 1) needs t = -e_x: each top segment runs right to left.
+  for (int i = 0; i < 8; ++i) line.top_faces.push_back({i + 1, i});
+  line.state.bodies = {cell, substrate};
+  return line;
+}
+
+TensionParams line_params() {
+  TensionParams p = test_params();
+  // Band 0.05 + 0.1 um: the contact face (gap 0) is inside w = 1, the free face's lowest Gauss
+  // point is at 0.211 x 2 um x sin(theta) >= 0.21 um for 30 <= theta <= 150 deg, above it.
+  p.contact_gap = 0.05 * micron;
+  p.contact_transition = 0.1 * micron;
+  return p;
+}
+
+TEST(TensionContactLine, HorizontalForceIsYoungImbalance) {
+  const TensionParams params = line_params();
+  for (const double degrees : {30.0, 60.0, 90.0, 120.0, 150.0}) {
+    const double theta = degrees * std::numbers::pi / 180.0;
+    for (const double time : {0.0, 2e-6}) {  // Eq. 1, then Eq. 3 with actin on
+      ContactLine line = contact_line(theta);
+      line.state.time = time;
+      TensionTerm<2> term(0, line.cell_faces, 1, line.top_faces, params, 1000.0);
+      const auto weights = term.contact_weights(line.state);
+      ASSERT_EQ(weights[0], 1.0);
+      ASSERT_EQ(weights[1], 0.0);
+      EXPECT_NEAR(term.covered_area(line.state), 2.0 * micron, 1e-15 * micron);  // the contact face A -> R
+      BodyForces<2> forces = zero_forces(line.state);
+      term.add_forces(line.state, forces);
+      const double gamma_line = params.gamma_ms + actin_tension(params, time);
+      const double expected_x = gamma_line - params.gamma_cs - params.gamma_cm * std::cos(theta);
+      const Vec<2> f = forces[0][1];
+      // Straight segments: exact up to round-off on sums of tensions of order 0.1 N/m.
+      EXPECT_NEAR(f[0], expected_x, 1e-14) << degrees << " deg, t = " << time;
+      EXPECT_NEAR(f[1], params.gamma_cm * std::sin(theta), 1e-14) << degrees << " deg";
+      // Advancing the line by dx changes E by (gamma_cs - gamma_ms - gamma_actin + gamma_cm cos theta) dx.
+      // eps = 1e-6 of the 1 um faces: truncation ~1e-12, round-off 1e-16 E / eps ~ 1e-9 N/m.
+      const double eps = 1e-6 * micron;
+      SystemState<2> moved = line.state;
+      moved.bodies[0].x[1][0] += eps;
+      const double plus = term.energy(moved).stored;
+      moved.bodies[0].x[1][0] -= 2.0 * eps;
+      const double minus = term.energy(moved).stored;
+      EXPECT_NEAR((plus - minus) / (2.0 * eps),
+                  params.gamma_cs - gamma_line + params.gamma_cm * std::cos(theta), 1e-8);
+    }
+  }
+}
+
+TEST(TensionContactLine, YoungAngleIsEquilibrium) {
+  // gamma_ms = gamma_cs + gamma_cm cos(theta_Y) (Eq. 1): no horizontal force at theta_Y; with
+  // actin, Eq. 3's theta' with cos(theta') = (gamma_ms + gamma_actin - gamma_cs) / gamma_cm.
+  TensionParams params = line_params();
+  params.gamma_actin = 0.02;  // < gamma_cm (1 - cos 60) = 0.0364: a late-stage angle exists
+  const double theta_young = std::numbers::pi / 3.0;
+  params.gamma_ms = params.gamma_cs + params.gamma_cm * std::cos(theta_young);
+  const double theta_actin = std::acos((params.gamma_ms + params.gamma_actin - params.gamma_cs) / params.gamma_cm);
+  for (const auto& [theta, time] : {std::pair{theta_young, 0.0}, std::pair{theta_actin, 2e-6}}) {
+    ContactLine line = contact_line(theta);
+    line.state.time = time;
+    TensionTerm<2> term(0, line.cell_faces, 1, line.top_faces, params, 1000.0);
+    BodyForces<2> forces = zero_forces(line.state);
+    term.add_forces(line.state, forces);
+    EXPECT_NEAR(forces[0][1][0], 0.0, 1e-14);  // round-off on tensions of 0.1 N/m
+  }
+}
+
+template <int dim>
+void check_thread_independence(int core_cells) {
+  SystemState<dim> state = resting_cell<dim>(core_cells, 2, 0.02 * micron, 61, true);
+  state.time = 2e-6;
+  TensionTerm<dim> term = term_for(state, test_params());
+  ASSERT_GT(term.cell_faces().size(), 256u) << "too few faces to fork a thread team";
+  const int saved = omp_get_max_threads();
+  std::vector<BodyForces<dim>> results;
+  std::vector<double> energies;
+  for (const int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    BodyForces<dim> forces = zero_forces(state);
+    term.add_forces(state, forces);
+    results.push_back(forces);
+    energies.push_back(term.energy(state).stored);
+  }
+  omp_set_num_threads(saved);
+  for (std::size_t b = 0; b < state.bodies.size(); ++b) {
+    ASSERT_EQ(results[0][b].size(), results[1][b].size());
+    EXPECT_EQ(std::memcmp(results[0][b].data(), results[1][b].data(), results[0][b].size() * sizeof(Vec<dim>)), 0)
+        << "body " << b;
+  }
+  EXPECT_EQ(std::memcmp(&energies[0], &energies[1], sizeof(double)), 0);
+}
+
+TEST(TensionTerm, BitwiseEqualForOneAndTwoThreads) {
+  check_thread_independence<2>(66);  // 264 outer segments
+  check_thread_independence<3>(8);   // 384 outer quads
+}
+
+TEST(TensionTerm, RejectsBadInput) {
+  const SystemState<2> state = resting_cell<2>(4, 1, 0.0, 1, true);
+  const auto& outer = state.bodies[0].reference.face_sets.at("outer");
+  const auto& top = state.bodies[1].reference.face_sets.at("top");
+  TensionParams bad = test_params();
+  bad.gamma_cs = 0.0;  // a contact face without tension would crumple
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, bad, 1000.0), std::invalid_argument);
+  bad = test_params();
+  bad.contact_transition = 0.0;
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, bad, 1000.0), std::invalid_argument);
+  bad = test_params();
+  bad.quadrature_order = 5;
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, bad, 1000.0), std::invalid_argument);
+  EXPECT_THROW(TensionTerm<2>(0, outer, -1, top, test_params(), 1000.0), std::invalid_argument);
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, {}, test_params(), 1000.0), std::invalid_argument);
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, test_params(), 0.0), std::invalid_argument);
+  TensionTerm<2> wrong_body(2, outer, 1, top, test_params(), 1000.0);
+  EXPECT_THROW(wrong_body.energy(state), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace cellspread

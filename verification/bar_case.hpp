@@ -1,0 +1,180 @@
+#pragma once
+// Shared case for the bar verification programs (wave_speed_bar, convergence_order,
+// stability_threshold): the fixed-free St. Venant-Kirchhoff bar on rollers, 0 <= X <= L along
+// x, one square (cubic) element of side h = L / N across, every transverse component of every
+// node held and the end X = 0 fully fixed, with the helpers that start it from its fundamental
+// mode sin(pi X / (2 L)) and measure that mode's frequency from the zero crossings of its
+// modal amplitude. Header-only; the programs that include it describe the analysis.
+
+#include "materials/st_venant_kirchhoff.hpp"
+#include "mesh/box.hpp"
+#include "solver/bulk_terms.hpp"
+#include "solver/explicit_integrator.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <numbers>
+#include <utility>
+#include <vector>
+
+namespace verification {
+
+/// A bar of `cells` cubic (square) elements along x, one across, on rollers, fixed at X = 0:
+/// the state (one body) and its force terms (one SubstrateElasticTerm).
+template <int dim>
+struct Bar {
+  cellspread::SystemState<dim> state;
+  cellspread::ForceTerms<dim> terms;
+};
+
+/// Builds the bar of length `length` (m) with `cells` square (cubic) elements of side
+/// h = length / cells along x and one across, at rest in its reference configuration, with
+/// lumped masses from its SubstrateElasticTerm of `material` and `density` (kg/m^3). Rollers:
+/// every transverse component of every node is held, so the motion is axial only; the nodes
+/// at X = 0 are fully fixed.
+template <int dim>
+Bar<dim> make_bar(double length, int cells, const cellspread::SvkMaterial& material, double density) {
+  using namespace cellspread;
+  const double h = length / cells;
+  // Square (cubic) elements: the critical step's characteristic length (area / longest edge,
+  // volume / largest face) is then exactly h, the axial spacing the wave sees.
+  Vec<dim> lower = Vec<dim>::Zero();
+  Vec<dim> upper = Vec<dim>::Constant(h);
+  upper[0] = length;
+  std::array<int, dim> counts;
+  counts.fill(1);
+  counts[0] = cells;
+  Mesh<dim> mesh = make_box<dim>(lower, upper, counts);
+
+  Bar<dim> bar;
+  BodyState<dim> body;
+  body.name = "bar";
+  body.x = mesh.nodes;
+  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
+  // Rollers: every transverse component of every node is held, so the motion is axial only.
+  constexpr auto transverse = static_cast<std::uint8_t>(((1u << dim) - 1u) & ~1u);
+  body.fixed.assign(mesh.nodes.size(), transverse);
+  for (const int node : mesh.node_sets.at("x-")) body.fixed[node] = kAllComponents;
+  auto term = std::make_unique<SubstrateElasticTerm<dim>>(0, mesh, material, density);
+  body.mass = term->lumped_masses();
+  body.reference = std::move(mesh);
+  bar.state.bodies.push_back(std::move(body));
+  bar.terms.push_back(std::move(term));
+  return bar;
+}
+
+/// Modal amplitude of the fundamental: q = sum m u_x phi / sum m phi^2, phi = sin(pi X / 2L).
+template <int dim>
+double fundamental_amplitude(const cellspread::BodyState<dim>& body, double length) {
+  double projection = 0.0;
+  double norm = 0.0;
+  for (std::size_t i = 0; i < body.x.size(); ++i) {
+    const double shape = std::sin(std::numbers::pi * body.reference.nodes[i][0] / (2.0 * length));
+    projection += body.mass[i] * (body.x[i][0] - body.reference.nodes[i][0]) * shape;
+    norm += body.mass[i] * shape * shape;
+  }
+  return projection / norm;
+}
+
+/// The result of measure_fundamental.
+struct PeriodMeasurement {
+  double omega;  ///< measured angular frequency, rad/s
+  double dt;     ///< time step at t = 0, s (an automatic step is re-chosen from the deformed mesh later)
+  long long steps;
+  int periods;
+};
+
+/// A signal sampled at the end of every step: the step's time (s) and value.
+struct Samples {
+  std::vector<double> time;
+  std::vector<double> value;
+};
+
+/// Times at which the sampled signal changes sign, each located by the root of the cubic
+/// through the four samples around it (Lagrange form in the actual sample times: an automatic
+/// step is re-chosen from the deformed mesh every 50 steps, so the samples need not be
+/// exactly uniform), found by bisection. Linear interpolation would err by up to
+/// ~0.016 (omega dt)^3 / omega per crossing (a sine has no curvature at its zero, but a third
+/// derivative); the cubic leaves an error of order (omega dt)^5 / omega.
+inline std::vector<double> zero_crossings(const Samples& samples) {
+  const std::vector<double>& t = samples.time;
+  const std::vector<double>& q = samples.value;
+  std::vector<double> crossings;
+  for (std::size_t k = 1; k + 2 < q.size(); ++k) {
+    if ((q[k] > 0.0) == (q[k + 1] > 0.0)) continue;
+    const auto cubic = [&](double time) {
+      double sum = 0.0;
+      for (std::size_t a = k - 1; a <= k + 2; ++a) {
+        double basis = q[a];
+        for (std::size_t b = k - 1; b <= k + 2; ++b) {
+          if (b != a) basis *= (time - t[b]) / (t[a] - t[b]);
+        }
+        sum += basis;
+      }
+      return sum;
+    };
+    double lo = t[k];
+    double hi = t[k + 1];
+    const bool rising = q[k + 1] > q[k];
+    for (int iteration = 0; iteration < 60; ++iteration) {
+      const double mid = 0.5 * (lo + hi);
+      ((cubic(mid) > 0.0) == rising ? hi : lo) = mid;
+    }
+    crossings.push_back(0.5 * (lo + hi));
+  }
+  return crossings;
+}
+
+/// Runs the bar from the fundamental mode shape (tip amplitude `amplitude`, zero velocity)
+/// over at least `periods` full periods and returns the frequency from the zero crossings of
+/// the modal amplitude.
+template <int dim>
+PeriodMeasurement measure_fundamental(Bar<dim>& bar, double length, double amplitude, int periods,
+                                      const cellspread::IntegratorOptions& options) {
+  using namespace cellspread;
+  constexpr double pi = std::numbers::pi;
+  BodyState<dim>& body = bar.state.bodies[0];
+  for (std::size_t i = 0; i < body.x.size(); ++i) {
+    body.x[i][0] = body.reference.nodes[i][0] + amplitude * std::sin(pi * body.reference.nodes[i][0] / (2.0 * length));
+  }
+  ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  integrator.initialize();
+  const double dt = bar.state.dt;
+  // q(t) = A cos(omega t) crosses zero at T/4 and then every T/2; the run stops once the
+  // wanted number of crossings has the two samples after it that its cubic needs.
+  Samples samples{{bar.state.time}, {fundamental_amplitude(body, length)}};
+  const std::size_t wanted = 2 * static_cast<std::size_t>(periods) + 1;
+  std::size_t sign_changes = 0;
+  std::size_t last_change = 0;  // index k of the sample before the last sign change
+  while (sign_changes < wanted || samples.value.size() < last_change + 3) {
+    integrator.step();
+    samples.time.push_back(bar.state.time);
+    samples.value.push_back(fundamental_amplitude(body, length));
+    const std::size_t n = samples.value.size();
+    if ((samples.value[n - 2] > 0.0) != (samples.value[n - 1] > 0.0)) {
+      ++sign_changes;
+      last_change = n - 2;
+    }
+  }
+  // Half the period is the least-squares slope of the crossing times against their index.
+  // Over an odd number of crossings symmetric about the middle one this is blind to the
+  // alternation of long and short half periods that the SVK quadratic term causes (it shifts
+  // the mean position), and it averages the round-off of all crossings, not just two.
+  const std::vector<double> crossings = zero_crossings(samples);
+  const std::size_t count = std::min(crossings.size(), wanted);
+  const double middle = 0.5 * static_cast<double>(count - 1);
+  double covariance = 0.0;
+  double variance = 0.0;
+  for (std::size_t k = 0; k < count; ++k) {
+    covariance += (static_cast<double>(k) - middle) * crossings[k];
+    variance += (static_cast<double>(k) - middle) * (static_cast<double>(k) - middle);
+  }
+  const double period = 2.0 * covariance / variance;
+  return {2.0 * pi / period, dt, bar.state.step, periods};
+}
+
+}  // namespace verification
