@@ -57,7 +57,9 @@ struct InterfaceParams {
   /// counted, reference/calibration.md) is this one, deg; 0: take gamma_ms as given.
   double theta_young_deg = 0.0;
   double contact_gap_sigma0 = 0.8;        ///< faces closer than this x sigma0 to the substrate are in contact, -
-  double contact_transition_sigma0 = 0.4; ///< width of the smooth contact-to-free transition, x sigma0, -
+  /// Width of the smooth contact-to-free transition, x sigma0, -. 1.5: on the 2D droplet a band
+  /// of 0.4 or 1.0 sigma0 inverts the contact-line element (at 0.5 and 4.9 us), 1.5 does not.
+  double contact_transition_sigma0 = 1.5;
   int quadrature_order = 2;               ///< Gauss points per face direction for the tensions
 };
 
