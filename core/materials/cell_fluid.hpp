@@ -34,8 +34,12 @@ Eigen::Matrix<double, dim, dim> cell_fluid_cauchy(const CellFluid& fluid, double
 /// Its derivative dU/dJ = kappa ln J is the mean Cauchy stress of Eq. 25 (force per CURRENT
 /// area): for U(J) per reference volume, sigma = (1/J) (dU/dF) F^T = (1/J) U'(J) J F^-T F^T
 /// = U'(J) 1, so U is the potential of exactly the kappa ln(J) 1 term.
+/// Evaluated with t = J - 1 as (log1p(t) - t) + t log1p(t): the fluid keeps |t| near 1e-4, where
+/// J ln J - J + 1 written directly cancels to round-off (U ~ t^2 / 2 against terms of order 1).
 inline double volumetric_energy_density(double bulk_modulus, double J) {
-  return bulk_modulus * (J * std::log(J) - J + 1.0);
+  const double t = J - 1.0;
+  const double log_j = std::log1p(t);
+  return bulk_modulus * ((log_j - t) + t * log_j);
 }
 
 /// Viscous dissipation rate density of the 2 mu d term, W per current m^3:
