@@ -1,0 +1,121 @@
+// Regression references of the runs: the headline numbers of each time-dependent study (at
+// reduced length where needed) against reference/run_headlines.txt, so a change that moves a
+// result is seen. The runs are bitwise reproducible on one machine (tested for 1 and 2
+// threads); the tolerance admits last-bit differences of another libm amplified over the run.
+//
+// Regenerate after an intended change (and say why in the commit):
+//   CELLSPREAD_REGENERATE=1 ./build/release/tests/cellspread_unit_tests --gtest_filter='RunRegression*'
+
+#include "cli_runner.hpp"
+#include "io/hdf5.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+using cellspread::io::H5File;
+
+const fs::path kSource = CELLSPREAD_SOURCE_DIR;
+const fs::path kReference = kSource / "reference" / "run_headlines.txt";
+
+struct RunCase {
+  std::string name;
+  std::string study;
+  std::string overrides;
+  double tolerance;     // relative
+  std::string why;      // the tolerance's reason
+};
+
+const std::vector<RunCase>& run_cases() {
+  static const std::vector<RunCase> cases = {
+      {"shear_drop2d", "demo_shear_drop2d.toml", "", 1e-9, "smooth linear decay: last-bit differences stay last-bit"},
+      {"substrate_release2d", "demo_substrate_release2d.toml", "", 1e-9, "undamped linear-elastic ringing"},
+      {"substrate_release3d", "demo_substrate_release3d.toml", "--set time.t_end=2e-7", 1e-9,
+       "undamped linear-elastic ringing, 680 steps"},
+      {"droplet2d", "droplet2d.toml", "", 1e-6,
+       "contact-band switching and 65,000 steps amplify last-bit differences"},
+  };
+  return cases;
+}
+
+std::vector<std::pair<std::string, double>> headline_numbers(const fs::path& results) {
+  const H5File file = H5File::open_read_only(results);
+  const auto last = [&](const std::string& series) { return file.read_dataset<double>("/series/" + series).data.back(); };
+  std::vector<std::pair<std::string, double>> numbers = {{"time_s", last("time")}, {"steps", last("step")}};
+  // Energies that are round-off against the run's energy scale (the dissipation of a cell at
+  // rest, the compression energy of a divergence-free flow) carry no result: left out.
+  const std::pair<std::string, double> energies[] = {{"energy_kinetic_J", last("energy_kinetic_J")},
+                                                     {"energy_stored_J", last("energy_stored_J")},
+                                                     {"energy_dissipated_J", last("energy_dissipated_J")}};
+  double scale = 0.0;
+  for (const auto& [name, value] : energies) scale += std::fabs(value);
+  for (const auto& energy : energies) {
+    if (std::fabs(energy.second) > 1e-6 * scale) numbers.push_back(energy);
+  }
+  const double radius = last("contact_radius_m");
+  if (radius > 0.0) {
+    numbers.emplace_back("contact_radius_m", radius);
+    numbers.emplace_back("contact_angle_deg", last("contact_angle_deg"));
+  }
+  return numbers;
+}
+
+TEST(RunRegression, HeadlineNumbersOfEveryRunMatchReference) {
+  const cli_test::ScratchFolder scratch("run-regression");
+  std::map<std::string, std::vector<std::pair<std::string, double>>> measured;
+  for (const RunCase& run : run_cases()) {
+    const fs::path out = scratch.path() / run.name;
+    const auto result = cli_test::run_cli("run -q '" + (kSource / "studies" / run.study).string() + "' " + run.overrides +
+                                              " --out '" + out.string() + "'",
+                                          scratch.path());
+    ASSERT_EQ(result.exit_code, 0) << run.name << ": " << result.err;
+    measured[run.name] = headline_numbers(out / "results.h5");
+  }
+
+  if (std::getenv("CELLSPREAD_REGENERATE")) {
+    std::ofstream out(kReference);
+    out << "# Headline numbers of the runs (tests/test_run_regression.cpp, which holds each case's\n"
+           "# study, overrides, relative tolerance and its reason).\n"
+           "# Regenerate: CELLSPREAD_REGENERATE=1 ./build/release/tests/cellspread_unit_tests "
+           "--gtest_filter='RunRegression*'\n"
+           "# case quantity value\n";
+    out.precision(15);
+    for (const auto& [name, numbers] : measured) {
+      for (const auto& [quantity, value] : numbers) out << name << " " << quantity << " " << value << "\n";
+    }
+    GTEST_SKIP() << "regenerated " << kReference;
+  }
+
+  std::map<std::string, double> reference;
+  std::ifstream in(kReference);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::string name, quantity;
+    double value = 0.0;
+    if (fields >> name >> quantity >> value) reference[name + " " + quantity] = value;
+  }
+  ASSERT_FALSE(reference.empty()) << "no reference at " << kReference;
+  for (const RunCase& run : run_cases()) {
+    for (const auto& [quantity, value] : measured[run.name]) {
+      const auto found = reference.find(run.name + " " + quantity);
+      if (found == reference.end()) {
+        ADD_FAILURE() << run.name << " " << quantity << " = " << value << " has no reference (regenerate)";
+        continue;
+      }
+      const double scale = std::max(std::fabs(found->second), 1e-300);
+      EXPECT_LE(std::fabs(value - found->second) / scale, run.tolerance)
+          << run.name << " " << quantity << ": " << value << " against " << found->second << " (" << run.why << ")";
+    }
+  }
+}
+
+}  // namespace
