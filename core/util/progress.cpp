@@ -45,7 +45,6 @@ void ProgressBar::draw(long long step, double time, bool final_line) {
                final_line ? elapsed : remaining);
   if (final_line) std::fputc('\n', stderr);
   std::fflush(stderr);
-  drawn_ = true;
 }
 
 }  // namespace cellspread

@@ -14,7 +14,7 @@ class ProgressBar {
   ProgressBar(double end_time, bool quiet);
   /// Redraws at most every 0.2 s.
   void update(long long step, double time);
-  /// Ends the line (if one was drawn) with a summary.
+  /// Draws the final line with the wall time and ends it.
   void finish(long long step, double time);
   /// Wall seconds since construction.
   double elapsed_seconds() const;
@@ -24,7 +24,6 @@ class ProgressBar {
 
   double end_time_;
   bool active_;
-  bool drawn_ = false;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_draw_;
 };
