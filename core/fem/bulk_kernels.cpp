@@ -582,6 +582,7 @@ CellFluidKernel<dim>::CellFluidKernel(const Mesh<dim>& reference, const CellFlui
   adjacency_ = build_adjacency(reference);
   element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
   element_values_.assign(element_count, 0.0);
+  element_slot_values_.assign(static_cast<std::size_t>(element_count) * Element::node_count, 0.0);
 }
 
 template <int dim>
@@ -829,6 +830,87 @@ JacobianCheck CellFluidKernel<dim>::min_jacobian(std::span<const Vec<dim>> x) co
     return worst;
   });
   return {mean.value, mean.element, corner.value, corner.element};
+}
+
+namespace {
+
+/// Signed volume of one element as min_jacobian takes it (monomial modes about corner 0).
+template <int dim>
+double fluid_element_volume(std::span<const Vec<dim>> x, const typename Mesh<dim>::Element& element) {
+  CornerVectors<dim> modes;
+  const Vec<dim> origin = x[element[0]];
+  for (int a = 0; a < nodes_per_element<dim>; ++a) modes[binary_index<dim>(a)] = x[element[a]] - origin;
+  monomial_analysis<dim>(modes);
+  CornerVectors<dim> unused_gradient;
+  return volume_gradient_modes<dim>(modes, unused_gradient);
+}
+
+}  // namespace
+
+template <int dim>
+void CellFluidKernel<dim>::rezone(std::span<const Vec<dim>> x_old, std::span<const Vec<dim>> x_new) {
+  check_positions(x_old);
+  check_positions(x_new);
+  const int element_count = this->element_count();
+  // Pass 1, nothing changed yet: the new V0 into element_values_, and a bad element found.
+  int bad_element = -1;
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements) reduction(max : bad_element)
+  for (int e = 0; e < element_count; ++e) {
+    const double old_volume = fluid_element_volume<dim>(x_old, elements_[e]);
+    const double new_volume = fluid_element_volume<dim>(x_new, elements_[e]);
+    const double mean_jacobian = old_volume / reference_volumes_[e];
+    element_values_[e] = new_volume / mean_jacobian;
+    if (!(old_volume > 0.0) || !(new_volume > 0.0) || !std::isfinite(element_values_[e])) bad_element = e;
+  }
+  if (bad_element >= 0) {
+    throw std::invalid_argument(std::string("CellFluidKernel::rezone: element ")
+                                    .append(std::to_string(bad_element))
+                                    .append(" has V <= 0 before or after the move"));
+  }
+  // Pass 2: V0 and what follows from it, per element.
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
+  for (int e = 0; e < element_count; ++e) {
+    const double new_volume = fluid_element_volume<dim>(x_new, elements_[e]);
+    const double reference_volume = element_values_[e];
+    const double scale = reference_volume / new_volume;  // 1 / J_bar_e
+    reference_volumes_[e] = reference_volume;
+    const double length = dim == 3 ? std::cbrt(reference_volume) : 1.0;
+    hourglass_viscosity_[e] = hourglass_coefficient_ * fluid_.viscosity * length;
+    const auto corners = gather_vtk<dim>(x_new, elements_[e]);
+    typename Q1<dim>::NodalVectors nodal;
+    for (int a = 0; a < Element::node_count; ++a) {
+      reference_corner_jacobians_[e][a] = scale * corner_edge_determinant<dim>(corners, a);
+      nodal.col(a) = x_new[elements_[e][a]];
+    }
+    // int N_a dV0 over the rezoned element, dV0 = dV(x_new) / J_bar, by the 2^dim-point rule.
+    std::array<double, Element::node_count> slot{};
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      const auto jacobian = Q1<dim>::jacobian(nodal, Q1<dim>::reference_gradients(Q1<dim>::gauss_point(q)));
+      const double weighted_volume = scale * Q1<dim>::gauss_weight * jacobian.determinant();
+      const auto shape = Q1<dim>::shape_functions(Q1<dim>::gauss_point(q));
+      for (int a = 0; a < Element::node_count; ++a) slot[a] += shape[a] * weighted_volume;
+    }
+    for (int a = 0; a < Element::node_count; ++a) element_slot_values_[e * Element::node_count + a] = slot[a];
+  }
+  // Gather per node in element order (deterministic).
+#pragma omp parallel for schedule(static) if (node_count_ > kParallelNodes)
+  for (int n = 0; n < node_count_; ++n) {
+    double sum = 0.0;
+    for (int i = adjacency_.offsets[n]; i < adjacency_.offsets[n + 1]; ++i) sum += element_slot_values_[adjacency_.slots[i]];
+    nodal_reference_volumes_[n] = sum;
+  }
+}
+
+template <int dim>
+void CellFluidKernel<dim>::lumped_masses_into(double density, std::span<double> masses) const {
+  if (!(density > 0.0) || !std::isfinite(density)) {
+    throw std::invalid_argument("CellFluidKernel::lumped_masses_into: density must be finite and > 0");
+  }
+  if (masses.size() != nodal_reference_volumes_.size()) {
+    throw std::invalid_argument(describe_size_mismatch("CellFluidKernel::lumped_masses_into", "masses", masses.size(),
+                                                       nodal_reference_volumes_.size()));
+  }
+  for (std::size_t i = 0; i < masses.size(); ++i) masses[i] = density * nodal_reference_volumes_[i];
 }
 
 template class SvkKernel<2>;

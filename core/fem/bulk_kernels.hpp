@@ -184,6 +184,20 @@ class CellFluidKernel {
   /// Smallest J_bar and smallest corner Jacobian ratio; <= 0 means an inverted element.
   JacobianCheck min_jacobian(std::span<const Vec<dim>> x) const;
 
+  /// ALE rezone (solver/mesh_smoothing.hpp): the nodes moved from x_old to x_new with the
+  /// fluid's state unchanged. The state is J_bar_e = V_e / V0_e alone (the stress is
+  /// kappa ln J_bar + 2 mu d, d from v), so each element keeps it: V0_e <- V_e(x_new) / J_bar_e(x_old).
+  /// Everything derived from V0 follows: the hourglass length (3D), the reference corner
+  /// Jacobians (those of x_new divided by J_bar_e, so every corner ratio equals J_bar_e right
+  /// after) and the nodal reference volumes sum_e int N_a dV(x_new) / J_bar_e that
+  /// lumped_masses scales. No allocation; deterministic for any thread count. Throws
+  /// std::invalid_argument for a size mismatch or an element with V <= 0 in x_old or x_new
+  /// (the kernel is then unchanged).
+  void rezone(std::span<const Vec<dim>> x_old, std::span<const Vec<dim>> x_new);
+
+  /// lumped_masses written into `masses` (sized node_count), no allocation.
+  void lumped_masses_into(double density, std::span<double> masses) const;
+
   const CellFluid& fluid() const { return fluid_; }
   double hourglass_coefficient() const { return hourglass_coefficient_; }
   int node_count() const { return node_count_; }
@@ -207,6 +221,7 @@ class CellFluidKernel {
   NodeElementAdjacency adjacency_;
   std::vector<Vec<dim>> element_forces_;
   std::vector<double> element_values_;
+  std::vector<double> element_slot_values_;  ///< rezone work buffer, per element slot
 };
 
 extern template class SvkKernel<2>;

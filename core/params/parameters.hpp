@@ -102,6 +102,11 @@ struct MeshParams {
   int substrate_layers = 3;           ///< T: element layers through the thickness
   double substrate_core_fraction = 0.428;  ///< core square half-width over the substrate radius (0.428 maximises the smallest element)
   double substrate_ring_grading = 1.0;   ///< outermost over innermost ring thickness
+  /// ALE rezone of the cell's interior nodes (solver/mesh_smoothing.hpp): every N steps each
+  /// node off the outer surface moves `cell_smoothing_weight` of the way to the mean of its
+  /// edge neighbours, each element keeping its J_bar. 0 = off (purely Lagrangian).
+  int cell_smoothing_every_steps = 0;
+  double cell_smoothing_weight = 0.5;    ///< fraction of the way to the neighbour mean, 0..1
 };
 
 /// Every parameter of a study.

@@ -219,6 +219,12 @@ std::vector<ParameterInfo> build_schema() {
                    "-", "", Range::open(0.05, 0.7), "substrate core square half-width over its radius"));
   s.push_back(real("mesh.substrate_ring_grading", &MeshParams::substrate_ring_grading, &P::mesh,
                    "-", "", Range::closed(0.1, 10.0), "outermost over innermost ring thickness"));
+  s.push_back(integer("mesh.cell_smoothing_every_steps", &MeshParams::cell_smoothing_every_steps, &P::mesh,
+                      Range::closed(0, 1e9),
+                      "steps between rezones (smoothing) of the cell's interior nodes; 0 = off, Lagrangian"));
+  s.push_back(real("mesh.cell_smoothing_weight", &MeshParams::cell_smoothing_weight, &P::mesh, "-", "",
+                   Range::closed(0.0, 1.0),
+                   "fraction of the way each interior cell node moves to its edge neighbours' mean per rezone"));
   return s;
 }
 

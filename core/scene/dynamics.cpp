@@ -8,6 +8,7 @@
 #include "scene/initial_geometry.hpp"
 #include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
+#include "solver/mesh_smoothing.hpp"
 #include "util/errors.hpp"
 #include "util/progress.hpp"
 
@@ -16,6 +17,7 @@
 #include <limits>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 
 namespace cellspread {
 
@@ -102,6 +104,14 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     std::fflush(stdout);
   }
 
+  // Optional ALE rezone of the cell's interior nodes between steps (off by default).
+  std::optional<CellMeshSmoother<dim>> smoother;
+  const int smoothing_every = p.mesh.cell_smoothing_every_steps;
+  if (smoothing_every > 0) {
+    const BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
+    smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight);
+  }
+
   const std::vector<double> instants = snapshot_instants(p);
   std::size_t next_snapshot = 1;
   ProgressBar progress(p.time.t_end, options.quiet);
@@ -112,6 +122,9 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       const double target = instants[std::min(next_snapshot, instants.size() - 1)];
       if (scene.state.time + scene.state.dt > target) scene.state.dt = target - scene.state.time;
       integrator.step();
+      if (smoother && scene.state.step % smoothing_every == 0) {
+        smoother->rezone(scene.state.bodies[scene.fluid->body()], scene.fluid->kernel(), scene.fluid->density());
+      }
       const bool at_snapshot = scene.state.time >= target - time_tolerance && next_snapshot < instants.size();
       if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
       if (at_snapshot) ++next_snapshot;
@@ -162,6 +175,7 @@ Scene<dim> build_scene(const Parameters& p) {
         0, cell.reference, CellFluid{p.cell.bulk_modulus, p.cell.viscosity}, p.cell.density,
         p.cell.hourglass_coefficient);
     cell.mass = fluid->lumped_masses();
+    scene.fluid = fluid.get();
     scene.terms.push_back(std::move(fluid));
   }
 

@@ -6,6 +6,7 @@
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "interfaces/tension_term.hpp"
+#include "solver/bulk_terms.hpp"
 #include "solver/system.hpp"
 
 #include <filesystem>
@@ -23,6 +24,7 @@ struct Scene {
   SystemState<dim> state;
   ForceTerms<dim> terms;
   const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
+  CellFluidTerm<dim>* fluid = nullptr;         ///< owned by terms: the cell's bulk term
 };
 
 template <int dim>

@@ -41,11 +41,15 @@ class CellFluidTerm final : public ForceTerm<dim> {
   TermEnergy energy(const SystemState<dim>& state) const override;
   std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
   std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
+  /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
+  CellFluidKernel<dim>& kernel() { return kernel_; }
+  double density() const { return density_; }
+  int body() const { return body_; }
 
  private:
   int body_;
   double density_;
-  mutable CellFluidKernel<dim> kernel_;  // work buffers only
+  mutable CellFluidKernel<dim> kernel_;  // work buffers and the (rezoned) reference volumes
   std::vector<Vec<dim>> scratch_;
 };
 
