@@ -25,17 +25,29 @@ void check_cut_ball(double cut_height) {
   }
   const auto m = measure_contact_line<dim>(ball.nodes, faces, weight);
   ASSERT_FALSE(m.mcl_nodes.empty());
-  double height = 0.0, radius = 0.0;
+  double radius = 0.0;
   for (const int n : m.mcl_nodes) {
-    height += ball.nodes[n][dim - 1];
     Vec<dim> horizontal = ball.nodes[n];
     horizontal[dim - 1] = 0.0;
     radius += horizontal.norm();
   }
-  height /= m.mcl_nodes.size();
   radius /= m.mcl_nodes.size();
-  // Outer nodes lie on the unit sphere to round-off, so the fit recovers it: the angle from
-  // the MCL's mean height follows from cos theta = (z_mcl - z_c) / R with z_c = 0, R = 1.
+  // The contact plane: mean height of the contact faces' nodes off the MCL.
+  std::vector<char> on_contact(ball.nodes.size(), 0), on_free(ball.nodes.size(), 0);
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    for (const int node : faces[f]) (weight[f] >= 0.5 ? on_contact : on_free)[node] = 1;
+  }
+  double height = 0.0;
+  int count = 0;
+  for (std::size_t n = 0; n < ball.nodes.size(); ++n) {
+    if (on_contact[n] && !on_free[n]) {
+      height += ball.nodes[n][dim - 1];
+      ++count;
+    }
+  }
+  height /= count;
+  // Outer nodes lie on the unit sphere to round-off, so the fit recovers it: the angle follows
+  // from cos theta = (z_plane - z_c) / R with z_c = 0, R = 1.
   const double expected = std::acos(height) * 180.0 / std::numbers::pi;
   EXPECT_NEAR(m.contact_angle_deg, expected, 1e-6);
   EXPECT_NEAR(m.contact_radius_m, radius, 1e-12);

@@ -112,7 +112,20 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
 
   // Contact angle: fit the free surface above the contact line's band (the lowest tenth of the
   // cell's height is left out: there the adhesion's range smears the profile), then the angle
-  // between the fitted sphere and the plane through the MCL: cos theta = (z_mcl - z_c) / R.
+  // between the fitted sphere and the contact plane: cos theta = (z_plane - z_c) / R. The plane
+  // is the mean height of the nodes of the contact faces off the MCL (the cell's flat bottom),
+  // not the MCL itself: the MCL sits where the contact weight crosses 1/2, inside the transition
+  // band about a sigma0 higher, where the cap's slope is already flatter (on the 2D droplet of
+  // 60 deg: 60.8 deg at the bottom plane, 54.5 deg at the MCL's height).
+  double plane_height = 0.0;
+  int plane_nodes = 0;
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    if (node_in_contact[n] && !node_on_free[n]) {
+      plane_height += x[n][up];
+      ++plane_nodes;
+    }
+  }
+  plane_height = plane_nodes > 0 ? plane_height / plane_nodes : contact_height;
   const double cut = contact_height + 0.1 * (upper[up] - contact_height);
   std::vector<Vec<dim>> free_points;
   for (std::size_t n = 0; n < x.size(); ++n) {
@@ -121,7 +134,7 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
   Vec<dim> center;
   double radius = 0.0;
   if (fit_sphere<dim>(free_points, center, radius)) {
-    const double cosine = std::clamp((contact_height - center[up]) / radius, -1.0, 1.0);
+    const double cosine = std::clamp((plane_height - center[up]) / radius, -1.0, 1.0);
     m.contact_angle_deg = std::acos(cosine) * 180.0 / std::numbers::pi;
   }
   return m;

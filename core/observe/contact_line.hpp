@@ -2,7 +2,8 @@
 // Measures of a spreading cell at one instant (Sec. 3.1, Fig. 8-9): the moving contact line,
 // the contact radius and spreading area from it (as the paper does) and from the contact
 // faces, the contact angle from a circle (2D) or sphere (3D) fitted to the free surface, and
-// the cell's extent. The vertical axis is the last coordinate.
+// the cell's extent. The vertical axis is the last coordinate. The contact plane is the mean
+// height of the contact faces' nodes off the MCL (the cell's flattened bottom).
 //
 // Faces of the cell's outer surface are "in contact" when their contact weight (the mean of
 // the tension term's smooth gap weight w over the face, 1 in contact, 0 free) is at least 1/2.
@@ -21,7 +22,7 @@ struct ContactLineMeasures {
   double contact_radius_m = 0.0;       ///< mean horizontal distance of the MCL nodes from their centroid
   double spreading_area_m2 = 0.0;      ///< pi r^2 (3D); 2 r, the contact width per metre of depth (2D)
   double contact_face_area_m2 = 0.0;   ///< projected area of the contact faces (m in 2D)
-  double contact_angle_deg = 0.0;      ///< from the fitted free surface; NaN if no contact or fit
+  double contact_angle_deg = 0.0;      ///< fitted free surface against the contact plane; NaN if no contact or fit
   Vec<dim> extent_m = Vec<dim>::Zero();  ///< bounding-box size of the cell per axis
 };
 
