@@ -16,6 +16,9 @@ target_compile_definitions(cellspread_core PRIVATE
   CELLSPREAD_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
   CELLSPREAD_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
   CELLSPREAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# util/fpe.cpp: enable_fpe_traps() traps FE_INVALID | FE_DIVBYZERO only with this option on.
+set_property(SOURCE util/fpe.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  CELLSPREAD_TRAP_FPE=$<BOOL:${CELLSPREAD_TRAP_FPE}>)
 set_target_properties(cellspread_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Compile every study of studies/ into the program, so `cellspread run` has its default study

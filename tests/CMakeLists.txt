@@ -1,11 +1,16 @@
 # Unit tests (GoogleTest, CTest label `unit`): one binary, one CTest entry per test case.
 include(GoogleTest)
 file(GLOB CELLSPREAD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+# Every test binary traps floating-point exceptions when CELLSPREAD_TRAP_FPE is on
+# (helpers/fpe_traps.cpp, a static initializer; an object library so that it is always linked).
+add_library(cellspread_fpe_traps OBJECT helpers/fpe_traps.cpp)
+target_link_libraries(cellspread_fpe_traps PRIVATE cellspread_core cellspread_warnings)
 add_executable(cellspread_unit_tests ${CELLSPREAD_UNIT_TESTS})
 # A second process for the tests that read an HDF5 file while it is being written.
 add_executable(series_reader helpers/series_reader.cpp)
-target_link_libraries(series_reader PRIVATE cellspread_core cellspread_warnings)
-target_link_libraries(cellspread_unit_tests PRIVATE cellspread_core GSL::gsl GTest::gtest_main cellspread_warnings)
+target_link_libraries(series_reader PRIVATE cellspread_fpe_traps cellspread_core cellspread_warnings)
+target_link_libraries(cellspread_unit_tests PRIVATE cellspread_fpe_traps cellspread_core GSL::gsl GTest::gtest_main
+  cellspread_warnings)
 target_compile_definitions(cellspread_unit_tests PRIVATE
   CELLSPREAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CELLSPREAD_EXE="$<TARGET_FILE:cellspread>"

@@ -90,7 +90,7 @@ TEST(PresetCalibrated, PrintedTimeStepIsBelowEveryCriticalStep) {
 TEST(PresetCalibrated, OverridesApplyOnTop) {
   const auto study = load_study(kPresets + "paper-calibrated.toml", {"interface.gamma_actin=0"});
   EXPECT_EQ(study.parameters.interface.gamma_actin, 0.0);
-  EXPECT_EQ(study.origin.at("interface.gamma_actin"), "--set");
+  EXPECT_EQ(study.origin.at("interface.gamma_actin"), "--set interface.gamma_actin=0");
   EXPECT_EQ(study.files.size(), 2u);  // the calibrated preset and the as-printed one it builds on
 }
 

@@ -5,7 +5,7 @@ file(GLOB CELLSPREAD_VERIFICATION_CASES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE
 foreach(case_source ${CELLSPREAD_VERIFICATION_CASES})
   get_filename_component(case_name ${case_source} NAME_WE)
   add_executable(${case_name} ${case_source})
-  target_link_libraries(${case_name} PRIVATE cellspread_core GSL::gsl cellspread_warnings)
+  target_link_libraries(${case_name} PRIVATE cellspread_fpe_traps cellspread_core GSL::gsl cellspread_warnings)
   set_target_properties(${case_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/verification)
   add_test(NAME verify.${case_name} COMMAND ${case_name})
   # Passive OpenMP waiting: ctest runs two cases at once on two cores (tests/CMakeLists.txt).

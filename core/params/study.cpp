@@ -36,6 +36,17 @@ struct StudyText {
   bool embedded = false;
 };
 
+/// A study's text must be text: not blank, no NUL bytes.
+void check_study_text(const StudyText& study) {
+  if (study.text.find_first_not_of(" \t\r\n") == std::string::npos) {
+    throw InputError(study.name + ": study file is empty");
+  }
+  const std::size_t nul = study.text.find('\0');
+  if (nul != std::string::npos) {
+    throw InputError(study.name + ": not a text file (NUL byte at offset " + std::to_string(nul) + ")");
+  }
+}
+
 StudyText read_study_text(const std::string& path) {
   StudyText study;
   study.name = path;
@@ -64,13 +75,7 @@ StudyText read_study_text(const std::string& path) {
   buffer << in.rdbuf();
   study.text = buffer.str();
   study.folder = std::filesystem::path(path).parent_path();
-  if (study.text.find_first_not_of(" \t\r\n") == std::string::npos) {
-    throw InputError(path + ": study file is empty");
-  }
-  const std::size_t nul = study.text.find('\0');
-  if (nul != std::string::npos) {
-    throw InputError(path + ": not a text file (NUL byte at offset " + std::to_string(nul) + ")");
-  }
+  check_study_text(study);
   return study;
 }
 
@@ -209,7 +214,10 @@ class StudyLoader {
       throw InputError(path + ": presets nested more than " + std::to_string(kMaximumPresetDepth) +
                        " deep (a preset that includes itself?)");
     }
-    StudyText text = read_study_text(path);
+    load_text(read_study_text(path), depth);
+  }
+
+  void load_text(const StudyText& text, int depth) {
     study_.files.push_back(text.name);
     study_.content_hash = fnv1a(study_.content_hash, text.text);
     if (depth == 0) study_.title = header_comment(text.text);
@@ -288,7 +296,7 @@ class StudyLoader {
       }
     }
     assign(name, *parsed.get("value"), where);
-    study_.origin[name] = "--set";
+    study_.origin[name] = where;  // "--set section.key=value"
     study_.content_hash = fnv1a(study_.content_hash, assignment);
   }
 
@@ -350,28 +358,44 @@ void resolve_derived_parameters(Study& study) {
     char text[96];
     std::snprintf(text, sizeof text, "%.4g", gamma_ms);
     throw InputError(study.origin.at("interface.theta_young_deg") + ": interface.theta_young_deg needs gamma_ms = " +
-                     text + " N/m, not positive: raise the angle or lower the adhesion work");
+                     text + " N/m, not positive: raise the angle, lower the adhesion work or raise gamma_cs");
   }
   p.interface.gamma_ms = gamma_ms;
   study.origin["interface.gamma_ms"] = adhesion ? "derived from interface.theta_young_deg (adhesion work counted)"
                                                 : "derived from interface.theta_young_deg";
 }
 
-}  // namespace
-
-Study load_study(const std::string& path, const std::vector<std::string>& overrides) {
+/// Both entry points: the study named `source`, its text read by `load`, then the overrides.
+template <typename Load>
+Study load_study_with(const std::string& source, const std::vector<std::string>& overrides, Load&& load) {
   Study study;
-  study.source = path;
+  study.source = source;
   study.content_hash = 14695981039346656037ull;
   for (const ParameterInfo& info : parameter_schema()) study.origin[info.name] = "default";
   StudyLoader loader(study);
-  loader.load_file(path, 0);
+  load(loader);
   for (const std::string& assignment : overrides) {
     loader.apply_override(assignment);
     study.overrides.push_back(assignment);
   }
   resolve_derived_parameters(study);
   return study;
+}
+
+}  // namespace
+
+Study load_study(const std::string& path, const std::vector<std::string>& overrides) {
+  return load_study_with(path, overrides, [&](StudyLoader& loader) { loader.load_file(path, 0); });
+}
+
+Study load_study_text(const std::string& text, const std::string& name,
+                      const std::vector<std::string>& overrides) {
+  StudyText study_text;
+  study_text.name = name;
+  study_text.text = text;
+  study_text.folder = std::filesystem::path(name).parent_path();
+  check_study_text(study_text);
+  return load_study_with(name, overrides, [&](StudyLoader& loader) { loader.load_text(study_text, 0); });
 }
 
 std::string default_study_name() { return std::string(kEmbeddedPrefix) + "default.toml"; }

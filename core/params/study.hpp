@@ -29,6 +29,11 @@ struct Study {
 /// the overrides in order, and checks every value. Throws InputError.
 Study load_study(const std::string& path, const std::vector<std::string>& overrides = {});
 
+/// The same for a study given as text: `name` stands for the file in messages and in
+/// Study::source and Study::files, and a preset resolves relative to its folder (on disk).
+Study load_study_text(const std::string& text, const std::string& name,
+                      const std::vector<std::string>& overrides = {});
+
 /// The study `cellspread run` uses when given none.
 std::string default_study_name();
 

@@ -10,6 +10,7 @@
 #include "params/study.hpp"
 #include "scene/run.hpp"
 #include "util/errors.hpp"
+#include "util/fpe.hpp"
 #include "util/version.hpp"
 
 #include <CLI/CLI.hpp>
@@ -43,6 +44,7 @@ cellspread::Study load(const StudyArguments& arguments) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  cellspread::enable_fpe_traps();  // Debug builds (CELLSPREAD_TRAP_FPE): SIGFPE on 0/0, x/0
   CLI::App app{"cellspread: explicit Lagrangian finite elements for cell spreading on elastic "
                "substrates (Fan & Li model). Units are SI."};
   app.set_version_flag("--version", cellspread::version_string());
@@ -101,6 +103,8 @@ int main(int argc, char** argv) {
     }
     if (run->parsed()) {
       const cellspread::Study study = load(run_arguments);
+      // A deliberately unstable run blows up into inf/NaN, which the integrator catches.
+      if (study.parameters.time.allow_unstable) cellspread::disable_fpe_traps();
       return cellspread::run_study(study, run_options);
     }
   } catch (const cellspread::InputError& e) {
