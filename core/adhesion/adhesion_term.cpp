@@ -43,15 +43,6 @@ double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typenam
   return smallest;
 }
 
-template <int dim>
-std::vector<int> face_nodes(const std::vector<typename Mesh<dim>::Face>& faces) {
-  std::vector<int> nodes;
-  for (const auto& face : faces) nodes.insert(nodes.end(), face.begin(), face.end());
-  std::sort(nodes.begin(), nodes.end());
-  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
-  return nodes;
-}
-
 }  // namespace
 
 template <int dim>
@@ -90,8 +81,8 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   face_point_pairs_.resize(search_.faces_a().size());
   corner1_.resize(search_.faces_a().size());
   corner2_.resize(search_.faces_b().size());
-  cell_nodes_ = face_nodes<dim>(search_.faces_a());
-  substrate_nodes_ = face_nodes<dim>(search_.faces_b());
+  cell_nodes_ = face_set_nodes<dim>(search_.faces_a());
+  substrate_nodes_ = face_set_nodes<dim>(search_.faces_b());
   remembered_.resize(cell_nodes_.size() + substrate_nodes_.size());
 }
 

@@ -11,15 +11,6 @@ namespace cellspread {
 namespace {
 
 template <int dim>
-std::vector<int> unique_nodes(const std::vector<typename Mesh<dim>::Face>& faces) {
-  std::vector<int> nodes;
-  for (const auto& face : faces) nodes.insert(nodes.end(), face.begin(), face.end());
-  std::sort(nodes.begin(), nodes.end());
-  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
-  return nodes;
-}
-
-template <int dim>
 double max_squared_displacement(const std::vector<int>& nodes, const std::vector<Vec<dim>>& x,
                                 const std::vector<Vec<dim>>& built) {
   double worst = 0.0;
@@ -63,8 +54,8 @@ PairSearch<dim>::PairSearch(std::vector<Face> faces_a, std::vector<Face> faces_b
     : faces_a_(std::move(faces_a)), faces_b_(std::move(faces_b)), cutoff_(cutoff), skin_(skin) {
   if (!(cutoff > 0.0) || !std::isfinite(cutoff)) throw std::invalid_argument("PairSearch: the cutoff must be finite and > 0");
   if (!(skin >= 0.0) || !std::isfinite(skin)) throw std::invalid_argument("PairSearch: the skin must be finite and >= 0");
-  nodes_a_ = unique_nodes<dim>(faces_a_);
-  nodes_b_ = unique_nodes<dim>(faces_b_);
+  nodes_a_ = face_set_nodes<dim>(faces_a_);
+  nodes_b_ = face_set_nodes<dim>(faces_b_);
   built_a_.resize(nodes_a_.size());
   built_b_.resize(nodes_b_.size());
   a_offsets_.assign(faces_a_.size() + 1, 0);

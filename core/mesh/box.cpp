@@ -85,9 +85,7 @@ Mesh<dim> make_box(const Vec<dim>& lower, const Vec<dim>& upper, const std::arra
           }
         }
       }
-      for (const auto& face : faces) nodes.insert(nodes.end(), face.begin(), face.end());
-      std::sort(nodes.begin(), nodes.end());
-      nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+      nodes = face_set_nodes<dim>(faces);
     }
   }
   return mesh;

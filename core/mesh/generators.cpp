@@ -38,16 +38,6 @@ std::vector<double> layer_fractions(int layer_count, double grading) {
   return fractions;
 }
 
-/// Sorted unique nodes of a face set.
-template <int dim>
-std::vector<int> nodes_of(const std::vector<typename Mesh<dim>::Face>& faces) {
-  std::vector<int> nodes;
-  for (const auto& face : faces) nodes.insert(nodes.end(), face.begin(), face.end());
-  std::sort(nodes.begin(), nodes.end());
-  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
-  return nodes;
-}
-
 /// The uniform (n+1)^dim grid of the inner square/cube, with its boundary facets.
 template <int dim>
 class CoreGrid {
@@ -330,7 +320,7 @@ Mesh<dim> make_ball(const BallSpec& spec, const Vec<dim>& center) {
     }
     outer.push_back(lifted(shell_layers));
   }
-  mesh.node_sets["outer"] = nodes_of<dim>(outer);
+  mesh.node_sets["outer"] = face_set_nodes<dim>(outer);
   return mesh;
 }
 
@@ -344,7 +334,7 @@ Mesh<dim> make_substrate(const SlabSpec& spec) {
     mesh = make_rectangle_section(spec);
   }
   for (const char* name : {"top", "bottom", "side"}) {
-    mesh.node_sets[name] = nodes_of<dim>(mesh.face_sets.at(name));
+    mesh.node_sets[name] = face_set_nodes<dim>(mesh.face_sets.at(name));
   }
   return mesh;
 }

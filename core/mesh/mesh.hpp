@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <array>
 #include <map>
 #include <string>
@@ -39,5 +40,15 @@ struct Mesh {
   int node_count() const { return static_cast<int>(nodes.size()); }
   int element_count() const { return static_cast<int>(elements.size()); }
 };
+
+/// The nodes of a face set, sorted and unique.
+template <int dim>
+std::vector<int> face_set_nodes(const std::vector<typename Mesh<dim>::Face>& faces) {
+  std::vector<int> nodes;
+  for (const auto& face : faces) nodes.insert(nodes.end(), face.begin(), face.end());
+  std::sort(nodes.begin(), nodes.end());
+  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+  return nodes;
+}
 
 }  // namespace cellspread
