@@ -177,6 +177,8 @@ void ExplicitIntegrator<dim>::step() {
   state_.time += dt;
   state_.step += 1;
 
+  // Terms with a field of their own (the director) advance it to t^(n+1) before the forces.
+  for (auto& term : terms_) term->advance(state_, dt);
   compute_forces();
   if (++steps_since_limits_ >= options_.limit_check_interval) evaluate_limits();
   const double next_dt = choose_dt();
@@ -243,6 +245,7 @@ void ExplicitIntegrator<dim>::step() {
 
   ledger_.kinetic = kinetic;
   ledger_.stored = stored;
+  ledger_.external_work = external_work;  // each term reports its cumulative work
   // Trapezoidal in time: the rate over the step is the mean of its ends, which matches the
   // half-step velocities the kick uses (the rectangle rule is off by rate' dt / 2).
   ledger_.dissipated += 0.5 * dt * (dissipation_rate + previous_dissipation_rate_);

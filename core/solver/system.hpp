@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cellspread {
@@ -78,6 +79,10 @@ struct ElementFailure {
   double jacobian = 0.0;  ///< the offending det J (or J_bar)
 };
 
+/// Named arrays of a term's mutable state beyond the bodies' x and v (the actin switch's
+/// bookkeeping, a director field): what a checkpoint must hold to resume bit for bit.
+using TermStateArrays = std::vector<std::pair<std::string, std::vector<double>>>;
+
 template <int dim>
 class ForceTerm {
  public:
@@ -90,6 +95,13 @@ class ForceTerm {
   virtual TermEnergy energy(const SystemState<dim>& state) const = 0;
   /// The worst element, if any is inverted (det J <= 0).
   virtual std::optional<ElementFailure> inverted_element(const SystemState<dim>&) const { return std::nullopt; }
+  /// Advances a field the term owns (the director of Eq. 29) from t^n to t^(n+1) = state.time,
+  /// called once per step after the drift x^(n+1) = x^n + dt v^(n+1/2) and before the forces
+  /// at x^(n+1). Terms without a field of their own do nothing.
+  virtual void advance(const SystemState<dim>& /*state*/, double /*dt*/) {}
+  /// The term's mutable state for a checkpoint, and its restoration on resume.
+  virtual TermStateArrays internal_state() const { return {}; }
+  virtual void restore_internal_state(const TermStateArrays& /*arrays*/) {}
 };
 
 template <int dim>
