@@ -319,6 +319,25 @@ std::vector<StepLimit> AdhesionTerm<dim>::step_limits(const SystemState<dim>& st
   return {limit};
 }
 
+template <int dim>
+TermStateArrays AdhesionTerm<dim>::internal_state() const {
+  if (search_.build_count() == 0) return {};  // never built: the next update builds it
+  return {{"pair_list_built_cell_m", flatten_vectors<dim>(search_.built_positions_a())},
+          {"pair_list_built_substrate_m", flatten_vectors<dim>(search_.built_positions_b())},
+          {"pair_list_builds", {static_cast<double>(search_.build_count())}}};
+}
+
+template <int dim>
+void AdhesionTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
+  const std::vector<double>* cell = find_state_array(arrays, "pair_list_built_cell_m");
+  const std::vector<double>* substrate = find_state_array(arrays, "pair_list_built_substrate_m");
+  const std::vector<double>* builds = find_state_array(arrays, "pair_list_builds");
+  if (!cell || !substrate || !builds || builds->size() != 1) return;
+  search_.restore_build(unflatten_vectors<dim>(*cell), unflatten_vectors<dim>(*substrate),
+                        static_cast<long long>((*builds)[0]));
+  evaluated_ = false;  // the cached evaluation belongs to no state now
+}
+
 template class AdhesionTerm<2>;
 template class AdhesionTerm<3>;
 

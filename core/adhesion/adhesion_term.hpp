@@ -75,6 +75,12 @@ class AdhesionTerm final : public ForceTerm<dim> {
   /// positions are bitwise the same, else evaluates.
   TermEnergy energy(const SystemState<dim>& state) const override;
 
+  /// The pair list's build positions and count: restored, the list is rebuilt at the same
+  /// positions and then on the same steps as in an uninterrupted run. (The forces do not
+  /// depend on the list while it is valid, see above; restoring it makes that moot.)
+  TermStateArrays internal_state() const override;
+  void restore_internal_state(const TermStateArrays& arrays) override;
+
   const PairSearch<dim>& pair_search() const { return search_; }
   /// Point pairs closer than rc at the last evaluation.
   long long point_pairs_in_range() const { return point_pairs_; }

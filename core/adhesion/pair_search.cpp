@@ -211,6 +211,24 @@ template std::vector<std::pair<int, int>> brute_force_face_pairs<3>(const std::v
                                                                     const std::vector<Vec<3>>&,
                                                                     const std::vector<Mesh<3>::Face>&,
                                                                     const std::vector<Vec<3>>&, double);
+template <int dim>
+void PairSearch<dim>::restore_build(const std::vector<Vec<dim>>& built_a, const std::vector<Vec<dim>>& built_b,
+                                    long long builds) {
+  if (built_a.size() != nodes_a_.size() || built_b.size() != nodes_b_.size()) {
+    throw std::invalid_argument("PairSearch::restore_build: one position per face-set node expected");
+  }
+  // rebuild() reads body-indexed arrays: scatter the face nodes' positions into arrays that
+  // reach the largest node index (the other entries are never read).
+  const auto scatter = [](const std::vector<int>& nodes, const std::vector<Vec<dim>>& positions) {
+    const int largest = nodes.empty() ? -1 : *std::max_element(nodes.begin(), nodes.end());
+    std::vector<Vec<dim>> body(static_cast<std::size_t>(largest + 1), Vec<dim>::Zero());
+    for (std::size_t i = 0; i < nodes.size(); ++i) body[nodes[i]] = positions[i];
+    return body;
+  };
+  rebuild(scatter(nodes_a_, built_a), scatter(nodes_b_, built_b));
+  builds_ = builds;
+}
+
 template class PairSearch<2>;
 template class PairSearch<3>;
 

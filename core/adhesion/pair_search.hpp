@@ -68,6 +68,13 @@ class PairSearch {
   bool update(const std::vector<Vec<dim>>& x_a, const std::vector<Vec<dim>>& x_b);
   /// Builds the list from scratch.
   void rebuild(const std::vector<Vec<dim>>& x_a, const std::vector<Vec<dim>>& x_b);
+  /// The positions of faces_a's and faces_b's unique nodes at the last build (a checkpoint:
+  /// restoring them keeps the rebuild schedule, hence the list, of an uninterrupted run).
+  const std::vector<Vec<dim>>& built_positions_a() const { return built_a_; }
+  const std::vector<Vec<dim>>& built_positions_b() const { return built_b_; }
+  /// Rebuilds the list at those positions (sized like built_positions_a/b) and sets the build
+  /// count. Throws std::invalid_argument for sizes that do not match.
+  void restore_build(const std::vector<Vec<dim>>& built_a, const std::vector<Vec<dim>>& built_b, long long builds);
   /// Largest nodal displacement since the last build, m (infinite before the first).
   double max_displacement(const std::vector<Vec<dim>>& x_a, const std::vector<Vec<dim>>& x_b) const;
 

@@ -913,6 +913,40 @@ void CellFluidKernel<dim>::lumped_masses_into(double density, std::span<double> 
   for (std::size_t i = 0; i < masses.size(); ++i) masses[i] = density * nodal_reference_volumes_[i];
 }
 
+template <int dim>
+std::vector<std::pair<std::string, std::vector<double>>> CellFluidKernel<dim>::rezone_state() const {
+  std::vector<double> corners;
+  corners.reserve(reference_corner_jacobians_.size() * Element::node_count);
+  for (const auto& element : reference_corner_jacobians_) corners.insert(corners.end(), element.begin(), element.end());
+  return {{"reference_volumes_m3", reference_volumes_},
+          {"hourglass_viscosity", hourglass_viscosity_},
+          {"reference_corner_jacobians", std::move(corners)},
+          {"nodal_reference_volumes_m3", nodal_reference_volumes_}};
+}
+
+template <int dim>
+void CellFluidKernel<dim>::restore_rezone_state(const std::vector<std::pair<std::string, std::vector<double>>>& arrays) {
+  const auto find = [&](const std::string& name, std::size_t size) -> const std::vector<double>& {
+    for (const auto& [key, values] : arrays) {
+      if (key != name) continue;
+      if (values.size() != size) {
+        throw std::invalid_argument("CellFluidKernel::restore_rezone_state: " + name + " has " +
+                                    std::to_string(values.size()) + " entries, expected " + std::to_string(size));
+      }
+      return values;
+    }
+    throw std::invalid_argument("CellFluidKernel::restore_rezone_state: no array " + name);
+  };
+  const std::size_t elements = elements_.size();
+  reference_volumes_ = find("reference_volumes_m3", elements);
+  hourglass_viscosity_ = find("hourglass_viscosity", elements);
+  const std::vector<double>& corners = find("reference_corner_jacobians", elements * Element::node_count);
+  for (std::size_t e = 0; e < elements; ++e) {
+    for (int a = 0; a < Element::node_count; ++a) reference_corner_jacobians_[e][a] = corners[e * Element::node_count + a];
+  }
+  nodal_reference_volumes_ = find("nodal_reference_volumes_m3", nodal_reference_volumes_.size());
+}
+
 template class SvkKernel<2>;
 template class SvkKernel<3>;
 template class CellFluidKernel<2>;

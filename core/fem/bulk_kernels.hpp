@@ -28,6 +28,8 @@
 
 #include <array>
 #include <span>
+#include <string>
+#include <utility>
 #include <vector>
 
 namespace cellspread {
@@ -197,6 +199,13 @@ class CellFluidKernel {
 
   /// lumped_masses written into `masses` (sized node_count), no allocation.
   void lumped_masses_into(double density, std::span<double> masses) const;
+
+  /// What rezone changes, as named flat arrays (a checkpoint): V0, the hourglass viscosities,
+  /// the reference corner Jacobians and the nodal reference volumes.
+  std::vector<std::pair<std::string, std::vector<double>>> rezone_state() const;
+  /// Restores rezone_state's arrays (names and sizes must match; unknown names are ignored).
+  /// Throws std::invalid_argument for a missing array or a size mismatch.
+  void restore_rezone_state(const std::vector<std::pair<std::string, std::vector<double>>>& arrays);
 
   const CellFluid& fluid() const { return fluid_; }
   double hourglass_coefficient() const { return hourglass_coefficient_; }

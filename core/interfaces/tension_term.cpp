@@ -565,6 +565,24 @@ double TensionTerm<dim>::gap(const SystemState<dim>& state, const Vec<dim>& poin
 
 template class TopSurfaceLocator<2>;
 template class TopSurfaceLocator<3>;
+template <int dim>
+TermStateArrays TensionTerm<dim>::internal_state() const {
+  return {{"actin_switch", {switch_seen_ ? 1.0 : 0.0, actin_was_on_ ? 1.0 : 0.0, switch_work_}}};
+}
+
+template <int dim>
+void TensionTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
+  for (const auto& [name, values] : arrays) {
+    if (name != "actin_switch") continue;
+    require(values.size() == 3, "tension: actin_switch state needs 3 values");
+    switch_seen_ = values[0] != 0.0;
+    actin_was_on_ = values[1] != 0.0;
+    switch_work_ = values[2];
+    return;
+  }
+  require(false, "tension: no actin_switch state to restore");
+}
+
 template class TensionTerm<2>;
 template class TensionTerm<3>;
 

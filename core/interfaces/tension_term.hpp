@@ -209,6 +209,9 @@ class TensionTerm final : public ForceTerm<dim> {
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
   /// stored = E at state.time (gamma_actin(t)), dissipation 0.
   TermEnergy energy(const SystemState<dim>& state) const override;
+  /// {"actin_switch": {seen, was_on, work J}}: the switch's bookkeeping (its bins follow x).
+  TermStateArrays internal_state() const override;
+  void restore_internal_state(const TermStateArrays& arrays) override;
 
   /// Per cell outer face, the mean of w(g_q) over its quadrature points at the current state
   /// (0 free, 1 in contact), written into `weights` (size cell_faces().size()).

@@ -446,6 +446,13 @@ void H5File::create_group(const std::string& path) {
           path_, normalized, "cannot create group");
 }
 
+void H5File::remove(const std::string& path) {
+  const std::string normalized = normalize(path);
+  require_writable(normalized);
+  if (!exists(normalized)) return;
+  check(H5Ldelete(id_, normalized.c_str(), H5P_DEFAULT), path_, normalized, "cannot remove object");
+}
+
 std::vector<std::string> H5File::children(const std::string& path) const {
   const std::string normalized = normalize(path);
   if (kind(normalized) != ObjectKind::group) {

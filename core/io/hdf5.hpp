@@ -100,6 +100,8 @@ class H5File {
   ObjectKind kind(const std::string& path) const;
   /// Creates a group and any missing parents; no-op if the group exists.
   void create_group(const std::string& path);
+  /// Unlinks a group or dataset (and everything below it); no-op if it does not exist.
+  void remove(const std::string& path);
   /// Names of the links directly inside group `path`, sorted by name.
   std::vector<std::string> children(const std::string& path) const;
 

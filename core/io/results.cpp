@@ -6,9 +6,14 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
+#include <fstream>
+#include <stdexcept>
 
 namespace cellspread::io {
 
@@ -30,6 +35,22 @@ void write_parameter(H5File& file, const std::string& group, const std::string& 
         }
       },
       value);
+}
+
+ParameterValue read_parameter(const H5File& file, const std::string& group, const ParameterInfo& info) {
+  const std::string key = info.key();
+  switch (info.kind) {
+    case ValueKind::Real: return file.read_attribute<double>(group, key);
+    case ValueKind::Integer: return static_cast<long long>(file.read_attribute<std::int64_t>(group, key));
+    case ValueKind::Boolean: return file.read_attribute<bool>(group, key);
+    case ValueKind::Text: return file.read_attribute<std::string>(group, key);
+    case ValueKind::RealList: return file.read_attribute<std::vector<double>>(group, key);
+  }
+  return {};
+}
+
+std::string text_attribute_or(const H5File& file, const std::string& name, const std::string& fallback) {
+  return file.has_attribute("/provenance", name) ? file.read_attribute<std::string>("/provenance", name) : fallback;
 }
 
 std::string utc_now() {
@@ -82,13 +103,87 @@ void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics
   file.write_attribute("/provenance", "git_dirty", build.git_dirty);
   file.write_attribute("/provenance", "compiler", std::string_view(build.compiler));
   file.write_attribute("/provenance", "build_type", std::string_view(build.build_type));
+  file.write_attribute("/provenance", "compiler_flags", std::string_view(build.compiler_flags));
   file.write_attribute("/provenance", "threads", static_cast<std::int64_t>(omp_get_max_threads()));
   file.write_attribute("/provenance", "study_source", std::string_view(study.source));
+  file.write_attribute("/provenance", "study_title", std::string_view(study.title));
+  // FNV-1a over the bytes of the study file, each preset it reads and each --set override.
   file.write_attribute("/provenance", "study_hash", std::string_view(hash_hex(study.content_hash)));
   std::string overrides;
   for (const std::string& assignment : study.overrides) overrides += (overrides.empty() ? "" : "\n") + assignment;
   file.write_attribute("/provenance", "overrides", std::string_view(overrides));
   file.write_attribute("/provenance", "created_utc", std::string_view(utc_now()));
+}
+
+Study read_study_metadata(const H5File& file) {
+  if (file.kind("/parameters") != ObjectKind::group) {
+    throw std::runtime_error(file.path().string() + ": no /parameters group (not a cellspread output)");
+  }
+  Study study;
+  const std::string where = file.path().string();
+  for (const ParameterInfo& info : parameter_schema()) {
+    const std::string group = "/parameters/" + info.section();
+    if (file.kind(group) == ObjectKind::group && file.has_attribute(group, info.key())) {
+      info.set(study.parameters, read_parameter(file, group, info));
+      study.origin[info.name] = where;
+    } else {
+      study.origin[info.name] = "default (not in " + where + ")";
+    }
+  }
+  study.source = text_attribute_or(file, "study_source", where);
+  study.title = text_attribute_or(file, "study_title", "");
+  study.files = {study.source};
+  std::string overrides = text_attribute_or(file, "overrides", "");
+  for (std::size_t start = 0; !overrides.empty() && start <= overrides.size();) {
+    const std::size_t end = std::min(overrides.find('\n', start), overrides.size());
+    study.overrides.push_back(overrides.substr(start, end - start));
+    start = end + 1;
+  }
+  const std::string hash = text_attribute_or(file, "study_hash", "0");
+  study.content_hash = std::strtoull(hash.c_str(), nullptr, 16);
+  return study;
+}
+
+bool is_hdf5_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char signature[8] = {};
+  if (!in.read(signature, sizeof signature)) return false;
+  return std::string_view(signature, sizeof signature) == std::string_view("\x89HDF\r\n\x1a\n", 8);
+}
+
+std::string provenance_text(const H5File& file) {
+  std::string text;
+  const auto line = [&](const std::string& label, const std::string& value) { text += label + ": " + value + "\n"; };
+  const auto text_of = [&](const std::string& name) -> std::string {
+    if (!file.has_attribute("/provenance", name)) return "(not recorded)";
+    try {
+      return file.read_attribute<std::string>("/provenance", name);
+    } catch (const std::runtime_error&) {
+      const std::vector<double> values = file.read_attribute<std::vector<double>>("/provenance", name);
+      char number[32];
+      std::snprintf(number, sizeof number, "%.17g", values.empty() ? 0.0 : values.front());
+      return number;
+    }
+  };
+  line("file", file.path().string());
+  line("code version", text_of("version"));
+  const std::string dirty = file.has_attribute("/provenance", "git_dirty")
+                                ? (file.read_attribute<bool>("/provenance", "git_dirty") ? " (dirty)" : " (clean)")
+                                : "";
+  line("git hash", text_of("git_hash") + dirty);
+  line("compiler", text_of("compiler"));
+  line("compiler flags", text_of("compiler_flags"));
+  line("build type", text_of("build_type"));
+  line("threads", text_of("threads"));
+  line("study", text_of("study_source"));
+  line("study title", text_of("study_title"));
+  line("study hash", text_of("study_hash"));
+  std::string overrides = text_of("overrides");
+  for (char& c : overrides) c = c == '\n' ? ' ' : c;
+  line("overrides", overrides.empty() ? "(none)" : overrides);
+  line("created", text_of("created_utc"));
+  line("status", text_of("status"));
+  return text;
 }
 
 }  // namespace cellspread::io

@@ -8,8 +8,25 @@
 #include "params/derived.hpp"
 #include "params/study.hpp"
 
+#include <filesystem>
+#include <string>
+
 namespace cellspread::io {
 
 void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics& derived);
+
+/// The study a file written by write_study_metadata stores: every parameter from /parameters
+/// (a key the file lacks keeps its default, origin "default (not in FILE)"), source, title,
+/// overrides and hash from /provenance; each origin is the file. Throws std::runtime_error
+/// for a file without /parameters.
+Study read_study_metadata(const H5File& file);
+
+/// Whether `path` is a readable file that starts with the HDF5 signature.
+bool is_hdf5_file(const std::filesystem::path& path);
+
+/// What produced a file, one "key: value" line each: code version, git hash and dirty flag,
+/// compiler, flags and build type, threads, study source, title, hash and overrides, creation
+/// time, status.
+std::string provenance_text(const H5File& file);
 
 }  // namespace cellspread::io

@@ -48,6 +48,28 @@ std::span<const double> flat(const std::vector<Vec<dim>>& vectors) {
   return {vectors.empty() ? nullptr : vectors.front().data(), vectors.size() * dim};
 }
 
+/// The XDMF entry of snapshot `index` at `time`: the bodies' names and sizes come from `state`
+/// (they do not change during a run).
+template <int dim>
+XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state) {
+  const std::string group = snapshot_group(index);
+  XdmfSnapshot snapshot;
+  snapshot.time = time;
+  for (const BodyState<dim>& body : state.bodies) {
+    const std::string body_group = group + "/" + body.name;
+    XdmfBody entry;
+    entry.name = body.name;
+    entry.dim = dim;
+    entry.node_count = static_cast<long>(body.x.size());
+    entry.element_count = static_cast<long>(body.reference.elements.size());
+    entry.coordinates_dataset = body_group + "/coordinates";
+    entry.topology_dataset = "/mesh/" + body.name + "/topology";
+    entry.fields.push_back({"velocity", true, dim, body_group + "/velocity"});
+    snapshot.bodies.push_back(entry);
+  }
+  return snapshot;
+}
+
 }  // namespace
 
 template <int dim>
@@ -116,26 +138,63 @@ void RunOutput<dim>::write_snapshot(const SystemState<dim>& state) {
   file_.create_group(group);
   file_.write_attribute(group, "time", state.time);
   file_.write_attribute(group, "step", static_cast<std::int64_t>(state.step));
-  XdmfSnapshot snapshot;
-  snapshot.time = state.time;
   for (const BodyState<dim>& body : state.bodies) {
     const std::string body_group = group + "/" + body.name;
     const std::uint64_t nodes = body.x.size();
     file_.write_dataset(body_group + "/coordinates", flat(body.x), {nodes, static_cast<std::uint64_t>(dim)});
     file_.write_dataset(body_group + "/velocity", flat(body.v), {nodes, static_cast<std::uint64_t>(dim)});
-    XdmfBody entry;
-    entry.name = body.name;
-    entry.dim = dim;
-    entry.node_count = static_cast<long>(nodes);
-    entry.element_count = static_cast<long>(body.reference.elements.size());
-    entry.coordinates_dataset = body_group + "/coordinates";
-    entry.topology_dataset = "/mesh/" + body.name + "/topology";
-    entry.fields.push_back({"velocity", true, dim, body_group + "/velocity"});
-    snapshot.bodies.push_back(entry);
   }
   file_.flush();
-  snapshots_.push_back(snapshot);
+  snapshots_.push_back(xdmf_entry(index, state.time, state));
+  write_index();
+}
+
+template <int dim>
+void RunOutput<dim>::write_index() const {
   write_xdmf(folder_ / "results.xdmf", results_path_.filename().string(), snapshots_);
+}
+
+template <int dim>
+RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state,
+                          const OutputCounters& resume_from)
+    : folder_(folder), results_path_(folder / "results.h5"), file_(H5File::open_read_write(results_path_)) {
+  file_.write_attribute("/provenance", "status", "running");
+  for (const auto& [name, unit] : scalar_series_names()) scalar_series_.emplace_back(file_, "/series/" + name);
+  const Dims by_term = file_.dataset_dims("/series/energy_stored_by_term_J");
+  stored_by_term_ = std::make_unique<SeriesAppender>(file_, "/series/energy_stored_by_term_J",
+                                                     by_term.size() == 2 ? by_term[1] : 1);
+  binding_mechanism_ = std::make_unique<IntSeriesAppender>(file_, "/series/dt_binding_mechanism");
+  for (const auto& [name, unit] : measure_series_names()) measure_series_.emplace_back(file_, "/series/" + name);
+  extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
+  // Rows written after the checkpoint (a run killed later than it) are dropped: the resumed
+  // run writes them again, bitwise the same.
+  for (SeriesAppender& series : scalar_series_) series.truncate(resume_from.series_rows);
+  stored_by_term_->truncate(resume_from.series_rows);
+  binding_mechanism_->truncate(resume_from.series_rows);
+  for (SeriesAppender& series : measure_series_) series.truncate(resume_from.measure_rows);
+  extent_->truncate(resume_from.measure_rows);
+  binding_names_ = resume_from.binding_names;
+  const std::size_t kept = resume_from.snapshot_times.size();
+  if (file_.kind("/snapshots") == ObjectKind::group) {
+    for (const std::string& name : file_.children("/snapshots")) {
+      if (std::stoul(name) >= kept) file_.remove("/snapshots/" + name);
+    }
+  }
+  for (std::size_t i = 0; i < kept; ++i) {
+    snapshots_.push_back(xdmf_entry(static_cast<int>(i), resume_from.snapshot_times[i], state));
+  }
+  file_.flush();
+  write_index();
+}
+
+template <int dim>
+OutputCounters RunOutput<dim>::counters() const {
+  OutputCounters counters;
+  counters.series_rows = scalar_series_.front().rows();
+  counters.measure_rows = measure_series_.front().rows();
+  for (const XdmfSnapshot& snapshot : snapshots_) counters.snapshot_times.push_back(snapshot.time);
+  counters.binding_names = binding_names_;
+  return counters;
 }
 
 template <int dim>

@@ -6,6 +6,7 @@
 // written so far and is replaced atomically each time. /provenance/status says "running",
 // "complete" or "failed: <message>".
 
+#include "io/checkpoint.hpp"
 #include "io/hdf5.hpp"
 #include "io/xdmf.hpp"
 #include "observe/contact_line.hpp"
@@ -25,6 +26,10 @@ class RunOutput {
  public:
   RunOutput(const std::filesystem::path& folder, const Study& study, const DerivedPhysics& derived,
             const SystemState<dim>& state, const std::vector<std::string>& term_names);
+  /// Reopens the results of an interrupted run at a checkpoint: every series is truncated to
+  /// the checkpoint's rows, later snapshots are removed, the status is "running" again, and
+  /// writing continues as in the uninterrupted run. `state` gives the bodies' names and sizes.
+  RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state, const OutputCounters& resume_from);
 
   /// One row of every series: time, step, dt, energies, the binding limit.
   void append_series(const SystemState<dim>& state, const EnergyLedger& energies, const StepLimit& binding);
@@ -35,6 +40,12 @@ class RunOutput {
   void write_snapshot(const SystemState<dim>& state);
   /// The moving-contact-line nodes of the cell into the latest snapshot (/snapshots/N/cell/mcl_nodes).
   void write_contact_line(const ContactLineMeasures<dim>& measures);
+  /// Writes every buffered row and object to disk (H5Fflush): a killed run leaves the file
+  /// readable up to here.
+  void flush() { file_.flush(); }
+  /// The rows, snapshots and mechanism names written so far (for a checkpoint).
+  OutputCounters counters() const;
+
   /// Marks the file complete (or failed, with the message), flushes and closes it.
   void finish(const std::string& status);
 
@@ -42,6 +53,8 @@ class RunOutput {
   const std::filesystem::path& results_path() const { return results_path_; }
 
  private:
+  void write_index() const;
+
   std::filesystem::path folder_;
   std::filesystem::path results_path_;
   H5File file_;

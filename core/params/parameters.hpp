@@ -88,6 +88,10 @@ struct OutputParams {
   double snapshot_interval = 1.6e-6;  ///< time between snapshots, s
   std::vector<double> snapshot_times; ///< extra snapshot instants, s (e.g. the Fig. 7 instants)
   int series_every_steps = 100;       ///< steps between rows of the time series
+  /// A checkpoint (DIR/checkpoint.h5, for `cellspread run --resume DIR`) every N steps; 0 = off.
+  int checkpoint_every_steps = 0;
+  /// A checkpoint after this much wall-clock time since the last one, s; 0 = off.
+  double checkpoint_interval_s = 600.0;
 };
 
 /// [mesh] The paper's meshes (Sec. 3.1): a cube-sphere cell and an O-grid cylinder substrate.

@@ -196,6 +196,11 @@ std::vector<ParameterInfo> build_schema() {
   }
   s.push_back(integer("output.series_every_steps", &OutputParams::series_every_steps, &P::output,
                       Range::closed(1, 1e9), "steps between rows of the time series"));
+  s.push_back(integer("output.checkpoint_every_steps", &OutputParams::checkpoint_every_steps, &P::output,
+                      Range::closed(0, 1e9),
+                      "steps between checkpoints (DIR/checkpoint.h5, cellspread run --resume DIR); 0 = off"));
+  s.push_back(real("output.checkpoint_interval_s", &OutputParams::checkpoint_interval_s, &P::output, "s", "",
+                   non_negative, "wall-clock time between checkpoints; 0 = off (SIGINT/SIGTERM always write one)"));
 
   // [mesh]
   s.push_back(integer("mesh.dim", &MeshParams::dim, &P::mesh, Range::closed(2, 3),

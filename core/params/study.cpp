@@ -365,6 +365,29 @@ void resolve_derived_parameters(Study& study) {
                                                 : "derived from interface.theta_young_deg";
 }
 
+/// Where a value came from, for a message: its file and line, or the study for a default.
+std::string origin_of(const Study& study, const std::string& name) {
+  const std::string& origin = study.origin.at(name);
+  return origin == "default" ? study.source + " (" + name + " default)" : origin;
+}
+
+/// Values each in range that cannot hold together.
+void check_contradictions(const Study& study) {
+  const Parameters& p = study.parameters;
+  // The actin stage (Eq. 2-3) starting after the run ends asks for a tension that never acts;
+  // t_end = 0 (initial state only) runs no stage at all, so nothing contradicts it.
+  if (p.interface.enabled && p.interface.gamma_actin > 0.0 && p.time.t_end > 0.0 &&
+      p.interface.actin_on_time > p.time.t_end) {
+    char text[160];
+    std::snprintf(text, sizeof text, "interface.actin_on_time = %.6g s is after time.t_end = %.6g s",
+                  p.interface.actin_on_time, p.time.t_end);
+    throw InputError(origin_of(study, "interface.actin_on_time") + ": " + text + " (" +
+                     origin_of(study, "time.t_end") +
+                     ") with interface.gamma_actin > 0: the actin tension would never switch on; "
+                     "move actin_on_time before t_end or set gamma_actin = 0");
+  }
+}
+
 /// Both entry points: the study named `source`, its text read by `load`, then the overrides.
 template <typename Load>
 Study load_study_with(const std::string& source, const std::vector<std::string>& overrides, Load&& load) {
@@ -379,6 +402,7 @@ Study load_study_with(const std::string& source, const std::vector<std::string>&
     study.overrides.push_back(assignment);
   }
   resolve_derived_parameters(study);
+  check_contradictions(study);
   return study;
 }
 

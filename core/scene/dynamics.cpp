@@ -6,6 +6,7 @@
 #include "observe/contact_line.hpp"
 #include "materials/st_venant_kirchhoff.hpp"
 #include "scene/initial_geometry.hpp"
+#include "scene/interrupt.hpp"
 #include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
 #include "solver/mesh_smoothing.hpp"
@@ -13,6 +14,8 @@
 #include "util/progress.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <stdexcept>
 #include <cmath>
 #include <limits>
 #include <cstdio>
@@ -22,6 +25,8 @@
 namespace cellspread {
 
 namespace {
+
+namespace fs = std::filesystem;
 
 template <int dim>
 BodyState<dim> make_body(std::string name, Mesh<dim> mesh) {
@@ -64,43 +69,135 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
   return {measure_contact_line<dim>(cell.x, faces, weights), worst};
 }
 
+IntegratorOptions integrator_options(const Parameters& p) {
+  IntegratorOptions options;
+  options.fixed_dt = p.time.dt;
+  options.safety = p.time.safety;
+  options.allow_unstable = p.time.allow_unstable;
+  return options;
+}
+
+/// Everything a resumed run needs, taken between two steps (after the step's output).
+template <int dim>
+io::Checkpoint capture_checkpoint(const Scene<dim>& scene, const ExplicitIntegrator<dim>& integrator,
+                                  const io::RunOutput<dim>& output, std::size_t next_snapshot) {
+  io::Checkpoint checkpoint;
+  checkpoint.dim = dim;
+  checkpoint.step = scene.state.step;
+  checkpoint.time = scene.state.time;
+  checkpoint.dt = scene.state.dt;
+  checkpoint.next_snapshot = static_cast<long long>(next_snapshot);
+  for (const BodyState<dim>& body : scene.state.bodies) {
+    checkpoint.bodies.push_back({body.name, flatten_vectors<dim>(body.x), flatten_vectors<dim>(body.v), body.mass});
+  }
+  checkpoint.integrator = integrator.saved_state();
+  for (const auto& term : scene.terms) checkpoint.terms.push_back({term->name(), term->internal_state()});
+  checkpoint.output = output.counters();
+  return checkpoint;
+}
+
+/// Puts a checkpoint's state into a scene built from its parameters. Throws InputError when
+/// the checkpoint does not fit (another dimension, other bodies or terms).
+template <int dim>
+void restore_checkpoint(Scene<dim>& scene, ExplicitIntegrator<dim>& integrator, const io::Checkpoint& checkpoint,
+                        const std::string& source) {
+  const auto refuse = [&](const std::string& what) {
+    throw InputError(source + ": checkpoint does not fit the scene its parameters build: " + what);
+  };
+  if (checkpoint.dim != dim) refuse("dim " + std::to_string(checkpoint.dim));
+  if (checkpoint.bodies.size() != scene.state.bodies.size()) refuse("body count");
+  if (checkpoint.terms.size() != scene.terms.size()) refuse("term count");
+  for (std::size_t b = 0; b < scene.state.bodies.size(); ++b) {
+    BodyState<dim>& body = scene.state.bodies[b];
+    const io::CheckpointBody& saved = checkpoint.bodies[b];
+    if (saved.name != body.name || saved.mass.size() != body.x.size()) refuse("body " + saved.name);
+    body.x = unflatten_vectors<dim>(saved.x);
+    body.v = unflatten_vectors<dim>(saved.v);
+    body.mass = saved.mass;
+  }
+  try {
+    for (std::size_t t = 0; t < scene.terms.size(); ++t) {
+      if (checkpoint.terms[t].name != scene.terms[t]->name()) refuse("term " + checkpoint.terms[t].name);
+      scene.terms[t]->restore_internal_state(checkpoint.terms[t].arrays);
+    }
+    integrator.resume(checkpoint.integrator);
+  } catch (const std::invalid_argument& error) {
+    refuse(error.what());
+  }
+  scene.state.step = checkpoint.step;
+  scene.state.time = checkpoint.time;
+  scene.state.dt = checkpoint.dt;
+}
+
+/// When the loop writes a checkpoint: every N steps and after an interval of wall-clock time
+/// (either off at 0).
+class CheckpointSchedule {
+ public:
+  explicit CheckpointSchedule(const OutputParams& output)
+      : every_steps_(output.checkpoint_every_steps), interval_s_(output.checkpoint_interval_s) {}
+
+  bool due(long long step) const {
+    if (every_steps_ > 0 && step % every_steps_ == 0) return true;
+    return interval_s_ > 0.0 && seconds_since_last() >= interval_s_;
+  }
+  void written() { last_ = std::chrono::steady_clock::now(); }
+
+ private:
+  double seconds_since_last() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count();
+  }
+
+  int every_steps_;
+  double interval_s_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
 template <int dim>
 int run_scene(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
               const DynamicsOptions& options) {
   const Parameters& p = study.parameters;
   Scene<dim> scene = build_scene<dim>(p);
-  IntegratorOptions integrator_options;
-  integrator_options.fixed_dt = p.time.dt;
-  integrator_options.safety = p.time.safety;
-  integrator_options.allow_unstable = p.time.allow_unstable;
-  ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options);
-  try {
-    integrator.prepare();
-  } catch (const UnstableStepError& error) {
-    throw InputError(study.source + ": " + error.what());
-  }
-
-  io::RunOutput<dim> output(folder, study, derived, scene.state, integrator.term_names());
+  ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
+  std::optional<io::RunOutput<dim>> output;
   const auto record = [&](bool snapshot) {
     const auto [measures, worst] = measure_cell(scene);
-    output.append_series(scene.state, integrator.energies(), integrator.binding_limit());
-    output.append_measures(measures, worst);
+    output->append_series(scene.state, integrator.energies(), integrator.binding_limit());
+    output->append_measures(measures, worst);
     if (snapshot) {
-      output.write_snapshot(scene.state);
-      output.write_contact_line(measures);
+      output->write_snapshot(scene.state);
+      output->write_contact_line(measures);
     }
   };
-  output.write_snapshot(scene.state);
-  output.write_contact_line(measure_cell(scene).first);
-  integrator.start();
-  record(false);
+
+  std::size_t next_snapshot = 1;
+  if (options.resume) {
+    restore_checkpoint(scene, integrator, *options.resume, (folder / io::kCheckpointFileName).string());
+    try {
+      output.emplace(folder, scene.state, options.resume->output);
+    } catch (const std::runtime_error& error) {
+      throw InputError((folder / "results.h5").string() + ": cannot continue it from the checkpoint: " + error.what());
+    }
+    next_snapshot = static_cast<std::size_t>(options.resume->next_snapshot);
+  } else {
+    try {
+      integrator.prepare();
+    } catch (const UnstableStepError& error) {
+      throw InputError(study.source + ": " + error.what());
+    }
+    output.emplace(folder, study, derived, scene.state, integrator.term_names());
+    output->write_snapshot(scene.state);
+    output->write_contact_line(measure_cell(scene).first);
+    integrator.start();
+    record(false);
+  }
 
   if (!options.quiet) {
     std::string terms;
     for (const std::string& name : integrator.term_names()) terms += (terms.empty() ? "" : ", ") + name;
-    std::printf("cellspread: %s: terms %s; dt %.4g s (%s), %.0f steps to t_end = %.4g s\n", study.source.c_str(),
+    std::printf("cellspread: %s: terms %s; dt %.4g s (%s), %.0f steps to t_end = %.4g s%s\n", study.source.c_str(),
                 terms.c_str(), scene.state.dt, p.time.dt > 0.0 ? "fixed" : integrator.binding_limit().mechanism.c_str(),
-                std::ceil(p.time.t_end / scene.state.dt), p.time.t_end);
+                std::ceil((p.time.t_end - scene.state.time) / scene.state.dt), p.time.t_end,
+                options.resume ? (" (resumed at step " + std::to_string(scene.state.step) + ")").c_str() : "");
     std::fflush(stdout);
   }
 
@@ -112,8 +209,17 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight);
   }
 
+  const fs::path checkpoint_path = folder / io::kCheckpointFileName;
+  CheckpointSchedule schedule(p.output);
+  const auto write_checkpoint = [&] {
+    output->flush();  // results.h5 readable up to this step whatever happens next
+    io::write_checkpoint(checkpoint_path, capture_checkpoint(scene, integrator, *output, next_snapshot), study,
+                         derived);
+    schedule.written();
+  };
+  const InterruptHandlers interrupts;
+
   const std::vector<double> instants = snapshot_instants(p);
-  std::size_t next_snapshot = 1;
   ProgressBar progress(p.time.t_end, options.quiet);
   const double time_tolerance = 1e-9 * p.time.t_end;  // round-off in accumulated time
   try {
@@ -129,22 +235,31 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
       if (at_snapshot) ++next_snapshot;
       progress.update(scene.state.step, scene.state.time);
+      if (const int signal_number = interrupts.requested()) {
+        write_checkpoint();
+        progress.finish(scene.state.step, scene.state.time);
+        output->finish("interrupted at step " + std::to_string(scene.state.step));
+        std::fprintf(stderr, "cellspread: interrupted at step %lld (t = %.6g s); resume with: cellspread run --resume %s\n",
+                     scene.state.step, scene.state.time, folder.string().c_str());
+        return interrupted_exit_code(signal_number);
+      }
+      if (schedule.due(scene.state.step)) write_checkpoint();
     }
   } catch (const SimulationFailure& failure) {
     progress.finish(scene.state.step, scene.state.time);
-    output.write_snapshot(scene.state);
-    output.finish(std::string("failed: ") + failure.what());
+    output->write_snapshot(scene.state);
+    output->finish(std::string("failed: ") + failure.what());
     std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s\n",
-                 failure.what(), scene.state.step, scene.state.time, output.results_path().c_str());
+                 failure.what(), scene.state.step, scene.state.time, output->results_path().c_str());
     return 4;
   }
   progress.finish(scene.state.step, scene.state.time);
-  output.finish("complete");
+  output->finish("complete");
   if (!options.quiet) {
     const EnergyLedger& e = integrator.energies();
     std::printf("cellspread: reached t = %.4g s in %lld steps, %.2f s wall; %d snapshots in %s\n",
-                scene.state.time, scene.state.step, progress.elapsed_seconds(), output.snapshot_count(),
-                output.results_path().c_str());
+                scene.state.time, scene.state.step, progress.elapsed_seconds(), output->snapshot_count(),
+                output->results_path().c_str());
     std::printf("cellspread: energy kinetic %.4g J, stored %.4g J, dissipated %.4g J, balance residual %.3g J\n",
                 e.kinetic, e.stored, e.dissipated, e.residual);
   }

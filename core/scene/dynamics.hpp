@@ -3,6 +3,7 @@
 // study asks for, the explicit integrator, output at the series and snapshot instants, a
 // progress bar, and failure handling (the last good state is written, the status says why).
 
+#include "io/checkpoint.hpp"
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "interfaces/tension_term.hpp"
@@ -15,6 +16,8 @@ namespace cellspread {
 
 struct DynamicsOptions {
   bool quiet = false;
+  /// Continue from this checkpoint (its folder's results.h5 is reopened) instead of t = 0.
+  const io::Checkpoint* resume = nullptr;
 };
 
 /// The scene's bodies at t = 0 with masses, Dirichlet nodes (the substrate's bottom) and the
@@ -31,8 +34,12 @@ template <int dim>
 Scene<dim> build_scene(const Parameters& parameters);
 
 /// Runs the study's time loop into `folder` (which must exist). Returns the exit code: 0 when
-/// the run reached t_end, 4 when it failed (message on stderr, last good state written).
-/// Throws InputError for a fixed dt above a critical step before any output exists.
+/// the run reached t_end, 4 when it failed (message on stderr, last good state written),
+/// 128 + signal number when SIGINT or SIGTERM stopped it (checkpoint written, see
+/// scene/interrupt.hpp). Writes DIR/checkpoint.h5 every output.checkpoint_every_steps steps
+/// and every output.checkpoint_interval_s of wall-clock time. Throws InputError for a fixed
+/// dt above a critical step before any output exists, or a checkpoint that does not fit the
+/// scene its parameters build.
 int run_dynamics(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
                  const DynamicsOptions& options);
 

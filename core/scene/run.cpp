@@ -1,13 +1,16 @@
 #include "scene/run.hpp"
 
 #include "io/atomic_file.hpp"
+#include "io/checkpoint.hpp"
 #include "io/hdf5.hpp"
 #include "io/results.hpp"
 #include "io/xdmf.hpp"
 #include "params/derived.hpp"
+#include "params/schema.hpp"
 #include "scene/dynamics.hpp"
 #include "scene/initial_geometry.hpp"
 #include "util/errors.hpp"
+#include "util/fpe.hpp"
 
 #include <unistd.h>
 
@@ -73,6 +76,39 @@ void write_initial_state(const Study& study, const DerivedPhysics& derived, cons
   io::write_xdmf(folder / "results.xdmf", "results.h5", {snapshot});
 }
 
+/// The first parameter whose value differs between two studies, as "key = A there, B here".
+std::optional<std::string> first_difference(const Study& stored, const Study& given) {
+  for (const ParameterInfo& info : parameter_schema()) {
+    const ParameterValue a = info.get(stored.parameters);
+    const ParameterValue b = info.get(given.parameters);
+    if (!(a == b)) return info.name + " = " + format_value(a) + " in the checkpoint, " + format_value(b) + " in " + given.source;
+  }
+  return std::nullopt;
+}
+
+/// results.h5's /provenance/status, or "" when there is none to read.
+std::string results_status(const fs::path& results) {
+  std::error_code error;
+  if (!fs::is_regular_file(results, error)) return "";
+  try {
+    const io::H5File file = io::H5File::open_read_only(results);
+    return file.has_attribute("/provenance", "status") ? file.read_attribute<std::string>("/provenance", "status") : "";
+  } catch (const std::runtime_error&) {
+    return "";
+  }
+}
+
+/// Temporary files of a process killed while replacing the checkpoint or the XDMF index.
+void remove_stale_temporaries(const fs::path& folder) {
+  std::error_code error;
+  for (const auto& entry : fs::directory_iterator(folder, error)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(".checkpoint.h5.tmp.", 0) == 0 || name.rfind(".results.xdmf.tmp.", 0) == 0) {
+      fs::remove(entry.path(), error);
+    }
+  }
+}
+
 }  // namespace
 
 std::string default_output_folder(const Study& study) {
@@ -92,6 +128,8 @@ int run_study(const Study& study, const RunOptions& options) {
   const bool folder_existed = fs::exists(folder, error);
   fs::create_directories(folder, error);
   if (error) throw InputError(folder.string() + ": cannot create output folder (" + error.message() + ")");
+  // A checkpoint of an earlier run in this folder must not be resumed into this run's results.
+  fs::remove(folder / io::kCheckpointFileName, error);
   if (p.time.t_end > 0.0) {
     try {
       return run_dynamics(study, derived, folder, DynamicsOptions{options.quiet});
@@ -118,6 +156,47 @@ int run_study(const Study& study, const RunOptions& options) {
     for (const std::string& warning : derived.warnings) std::printf("  warning: %s\n", warning.c_str());
   }
   return 0;
+}
+
+int resume_run(const std::string& folder_text, const std::optional<Study>& given, const RunOptions& options) {
+  const fs::path folder(folder_text);
+  std::error_code error;
+  if (!fs::is_directory(folder, error)) throw InputError(folder_text + ": no such run folder to resume");
+  const fs::path checkpoint_path = folder / io::kCheckpointFileName;
+  const fs::path results = folder / "results.h5";
+  if (results_status(results) == "complete") {
+    std::printf("cellspread: %s: the run is complete (results.h5 status \"complete\"); nothing to resume\n",
+                folder_text.c_str());
+    return 0;
+  }
+  if (!fs::is_regular_file(checkpoint_path, error)) {
+    throw InputError(checkpoint_path.string() +
+                     ": no checkpoint to resume from (runs write one with output.checkpoint_every_steps, "
+                     "output.checkpoint_interval_s or on SIGINT/SIGTERM)");
+  }
+  Study stored;
+  io::Checkpoint checkpoint;
+  try {
+    const io::H5File file = io::H5File::open_read_only(checkpoint_path);
+    stored = io::read_study_metadata(file);
+    checkpoint = io::read_checkpoint(file);
+  } catch (const std::runtime_error& problem) {
+    throw InputError(checkpoint_path.string() + ": not a readable checkpoint (" + problem.what() + ")");
+  }
+  if (given) {
+    if (const auto difference = first_difference(stored, *given)) {
+      throw InputError(checkpoint_path.string() + ": checkpoint from a different study (" + *difference + ")");
+    }
+  }
+  if (!fs::is_regular_file(results, error)) {
+    throw InputError(results.string() + ": missing; the checkpoint continues a results file");
+  }
+  check_output_folder(folder);
+  remove_stale_temporaries(folder);
+  // As in a fresh run: a deliberately unstable run blows up into inf/NaN, which the integrator catches.
+  if (stored.parameters.time.allow_unstable) disable_fpe_traps();
+  const DerivedPhysics derived = derive_physics(stored.parameters);
+  return run_dynamics(stored, derived, folder, DynamicsOptions{options.quiet, &checkpoint});
 }
 
 }  // namespace cellspread

@@ -5,6 +5,7 @@
 
 #include "params/study.hpp"
 
+#include <optional>
 #include <string>
 
 namespace cellspread {
@@ -20,5 +21,13 @@ std::string default_output_folder(const Study& study);
 /// Runs the study; returns the process exit code (0, or 4 for a failed run). Throws InputError
 /// for bad input before any output exists.
 int run_study(const Study& study, const RunOptions& options);
+
+/// `cellspread run --resume DIR`: continues the run in `folder` from DIR/checkpoint.h5 with the
+/// study the checkpoint stores; the finished results.h5 is bitwise the one an uninterrupted
+/// run writes (same thread count). `given`, if set, must resolve to the same parameters
+/// (InputError otherwise). A folder whose results.h5 says "complete" is reported and left
+/// alone (exit 0). Throws InputError for a folder without a checkpoint, an unreadable
+/// checkpoint or a results.h5 that does not match it.
+int resume_run(const std::string& folder, const std::optional<Study>& given, const RunOptions& options);
 
 }  // namespace cellspread

@@ -41,6 +41,9 @@ class CellFluidTerm final : public ForceTerm<dim> {
   TermEnergy energy(const SystemState<dim>& state) const override;
   std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
   std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
+  /// The reference volumes and what follows from them (changed by an ALE rezone).
+  TermStateArrays internal_state() const override { return kernel_.rezone_state(); }
+  void restore_internal_state(const TermStateArrays& arrays) override { kernel_.restore_rezone_state(arrays); }
   /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }
   double density() const { return density_; }

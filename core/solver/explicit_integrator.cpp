@@ -272,6 +272,26 @@ void ExplicitIntegrator<dim>::step() {
   state_.dt = next_dt;
 }
 
+template <int dim>
+IntegratorState ExplicitIntegrator<dim>::saved_state() const {
+  return {ledger_, limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_};
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::resume(const IntegratorState& saved) {
+  if (saved.ledger.stored_by_term.size() != terms_.size()) {
+    throw std::invalid_argument("ExplicitIntegrator::resume: the checkpoint has " +
+                                std::to_string(saved.ledger.stored_by_term.size()) + " terms, the run " +
+                                std::to_string(terms_.size()));
+  }
+  ledger_ = saved.ledger;
+  limits_ = saved.limits;
+  binding_ = saved.binding;
+  initial_scale_ = saved.initial_scale;
+  previous_dissipation_rate_ = saved.previous_dissipation_rate;
+  steps_since_limits_ = saved.steps_since_limits;
+}
+
 template class ExplicitIntegrator<2>;
 template class ExplicitIntegrator<3>;
 

@@ -44,6 +44,17 @@ struct EnergyLedger {
   double scale = 0.0;           ///< |initial kinetic| + |initial stored| + dissipated + |external work|
 };
 
+/// What the integrator carries from step to step besides the SystemState: a checkpoint holds
+/// it so that a resumed run takes bitwise the same steps.
+struct IntegratorState {
+  EnergyLedger ledger;
+  std::vector<StepLimit> limits;     ///< every term's limits at the last evaluation
+  StepLimit binding;                 ///< the smallest of them
+  double initial_scale = 0.0;        ///< J
+  double previous_dissipation_rate = 0.0;  ///< W
+  long long steps_since_limits = 0;
+};
+
 /// A run that cannot go on. what() is the one-line message for the user.
 class SimulationFailure : public std::runtime_error {
  public:
@@ -79,6 +90,13 @@ class ExplicitIntegrator {
   }
   /// One step. Throws SimulationFailure; the state is then the last good one.
   void step();
+
+  /// The integrator's own state after the last step (for a checkpoint).
+  IntegratorState saved_state() const;
+  /// Continues from a checkpoint instead of prepare() + start(): the SystemState (x, v, dt,
+  /// masses) must already be restored. Throws std::invalid_argument if the ledger's term
+  /// count does not match the terms.
+  void resume(const IntegratorState& saved);
 
   const EnergyLedger& energies() const { return ledger_; }
   /// Every term's limits at the last evaluation, and the smallest of them.

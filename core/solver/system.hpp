@@ -83,6 +83,33 @@ struct ElementFailure {
 /// bookkeeping, a director field): what a checkpoint must hold to resume bit for bit.
 using TermStateArrays = std::vector<std::pair<std::string, std::vector<double>>>;
 
+/// Vectors as dim consecutive doubles each (checkpoint arrays).
+template <int dim>
+std::vector<double> flatten_vectors(const std::vector<Vec<dim>>& vectors) {
+  std::vector<double> flat;
+  flat.reserve(vectors.size() * dim);
+  for (const Vec<dim>& v : vectors) flat.insert(flat.end(), v.data(), v.data() + dim);
+  return flat;
+}
+
+/// The inverse of flatten_vectors; flat.size() must be a multiple of dim.
+template <int dim>
+std::vector<Vec<dim>> unflatten_vectors(const std::vector<double>& flat) {
+  std::vector<Vec<dim>> vectors(flat.size() / dim);
+  for (std::size_t i = 0; i < vectors.size(); ++i) {
+    for (int d = 0; d < dim; ++d) vectors[i][d] = flat[i * dim + d];
+  }
+  return vectors;
+}
+
+/// The array named `name` in `arrays`, or nullptr.
+inline const std::vector<double>* find_state_array(const TermStateArrays& arrays, const std::string& name) {
+  for (const auto& [key, values] : arrays) {
+    if (key == name) return &values;
+  }
+  return nullptr;
+}
+
 template <int dim>
 class ForceTerm {
  public:

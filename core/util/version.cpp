@@ -4,7 +4,7 @@ namespace cellspread {
 
 const BuildInfo& build_info() {
   static const BuildInfo info{CELLSPREAD_VERSION, CELLSPREAD_GIT_HASH, CELLSPREAD_GIT_DIRTY != 0,
-                              CELLSPREAD_COMPILER, CELLSPREAD_BUILD_TYPE};
+                              CELLSPREAD_COMPILER, CELLSPREAD_BUILD_TYPE, CELLSPREAD_COMPILER_FLAGS};
   return info;
 }
 

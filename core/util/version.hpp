@@ -11,6 +11,7 @@ struct BuildInfo {
   bool git_dirty;          ///< tracked files differed from the commit at configure time
   std::string compiler;    ///< compiler id and version
   std::string build_type;  ///< CMake build type
+  std::string compiler_flags;  ///< CMAKE_CXX_FLAGS and those of the build type
 };
 
 const BuildInfo& build_info();

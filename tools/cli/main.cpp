@@ -1,11 +1,17 @@
 // cellspread: the command line of the toolkit.
 //   cellspread --version
 //   cellspread params [STUDY] [--set section.key=value]... [--json] [--describe] [--list]
+//   cellspread params DIR/results.h5 | DIR/checkpoint.h5   (what produced a run)
 //   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--quiet]
-// Exit codes: 0 success, 2 bad input (one line on stderr naming file, line and key),
-// 4 a run that failed (its last good state written), 1 an internal error.
+//   cellspread run --resume DIR [STUDY [--set ...]] [--quiet]
+// Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
+// line on stderr naming file, line and key), 4 a run that failed (its last good state
+// written), 130 / 143 a run stopped by SIGINT / SIGTERM (checkpoint written; 128 + signal
+// number, as a shell reports it), 1 an internal error.
 
+#include "io/hdf5.hpp"
 #include "io/report.hpp"
+#include "io/results.hpp"
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "scene/run.hpp"
@@ -17,6 +23,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 namespace {
 
@@ -39,6 +46,32 @@ cellspread::Study load(const StudyArguments& arguments) {
   return cellspread::load_study(arguments.study.empty() ? cellspread::default_study_name()
                                                         : arguments.study,
                                 arguments.overrides);
+}
+
+bool given(const StudyArguments& arguments) { return !arguments.study.empty() || !arguments.overrides.empty(); }
+
+/// `params FILE.h5`: what produced a results or checkpoint file, then its resolved parameters
+/// and what they imply, as `params STUDY` prints them.
+int print_stored_study(const StudyArguments& arguments, bool as_json) {
+  if (!arguments.overrides.empty()) {
+    throw cellspread::InputError(arguments.study + ": --set cannot change a stored run's parameters");
+  }
+  cellspread::Study study;
+  std::string provenance;
+  try {
+    const auto file = cellspread::io::H5File::open_read_only(arguments.study);
+    study = cellspread::io::read_study_metadata(file);
+    provenance = cellspread::io::provenance_text(file);
+  } catch (const std::runtime_error& error) {
+    throw cellspread::InputError(arguments.study + ": not a cellspread results or checkpoint file (" + error.what() + ")");
+  }
+  const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
+  if (as_json) {
+    std::cout << cellspread::io::study_report_json(study, derived).dump();
+  } else {
+    std::cout << "provenance\n" << provenance << "\n" << cellspread::io::study_report_text(study, derived);
+  }
+  return 0;
 }
 
 }  // namespace
@@ -68,6 +101,10 @@ int main(int argc, char** argv) {
   run->add_option("--out,-o", run_options.output_folder, "output folder (default runs/<study name>)")
       ->type_name("DIR");
   run->add_flag("--quiet,-q", run_options.quiet, "no progress output");
+  std::string resume_folder;
+  run->add_option("--resume", resume_folder,
+                  "continue the run in DIR from DIR/checkpoint.h5 (a STUDY given too must match it)")
+      ->type_name("DIR");
 
   try {
     app.parse(argc, argv);
@@ -92,6 +129,9 @@ int main(int argc, char** argv) {
         for (const std::string& name : cellspread::embedded_study_names()) std::cout << "embedded:" << name << "\n";
         return 0;
       }
+      if (!params_arguments.study.empty() && cellspread::io::is_hdf5_file(params_arguments.study)) {
+        return print_stored_study(params_arguments, as_json);
+      }
       const cellspread::Study study = load(params_arguments);
       const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
       if (as_json) {
@@ -100,6 +140,14 @@ int main(int argc, char** argv) {
         std::cout << cellspread::io::study_report_text(study, derived);
       }
       return 0;
+    }
+    if (run->parsed() && !resume_folder.empty()) {
+      if (!run_options.output_folder.empty()) {
+        throw cellspread::InputError("--out " + run_options.output_folder + ": --resume DIR writes to DIR; drop --out");
+      }
+      std::optional<cellspread::Study> study;
+      if (given(run_arguments)) study = load(run_arguments);
+      return cellspread::resume_run(resume_folder, study, run_options);
     }
     if (run->parsed()) {
       const cellspread::Study study = load(run_arguments);

@@ -1,0 +1,233 @@
+#include "io/checkpoint.hpp"
+
+#include "io/atomic_file.hpp"
+#include "io/results.hpp"
+
+#include <stdexcept>
+
+namespace cellspread::io {
+
+namespace {
+
+// Names are joined with newlines: mechanism and term names contain no newline (nor commas,
+// but a newline keeps any future name safe).
+std::string join_lines(const std::vector<std::string>& names) {
+  std::string text;
+  for (std::size_t i = 0; i < names.size(); ++i) text += (i ? "\n" : "") + names[i];
+  return text;
+}
+
+std::vector<std::string> split_lines(const std::string& text, std::size_t count) {
+  std::vector<std::string> names;
+  if (count == 0) return names;
+  std::size_t start = 0;
+  for (std::size_t end = text.find('\n'); end != std::string::npos; end = text.find('\n', start)) {
+    names.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  names.push_back(text.substr(start));
+  return names;
+}
+
+// A list of names as one attribute plus its length (so that a list of one empty name survives).
+void write_names(H5File& file, const std::string& object, const std::string& attribute,
+                 const std::vector<std::string>& names) {
+  file.write_attribute(object, attribute, std::string_view(join_lines(names)));
+  file.write_attribute(object, attribute + "_count", static_cast<std::int64_t>(names.size()));
+}
+
+std::vector<std::string> read_names(const H5File& file, const std::string& object, const std::string& attribute) {
+  const auto count = static_cast<std::size_t>(file.read_attribute<std::int64_t>(object, attribute + "_count"));
+  std::vector<std::string> names = split_lines(file.read_attribute<std::string>(object, attribute), count);
+  if (names.size() != count) {
+    throw std::runtime_error(file.path().string() + ": " + object + ": attribute " + attribute + " holds " +
+                             std::to_string(names.size()) + " names, expected " + std::to_string(count));
+  }
+  return names;
+}
+
+// An empty array is not written (a zero-length dataset is not portable across HDF5 versions);
+// reading treats a listed but missing dataset as empty.
+void write_array(H5File& file, const std::string& path, const std::vector<double>& values) {
+  if (!values.empty()) file.write_dataset(path, std::span<const double>(values), {values.size()});
+}
+
+std::vector<double> read_array(const H5File& file, const std::string& path) {
+  if (!file.exists(path)) return {};
+  return file.read_dataset<double>(path).data;
+}
+
+void write_limit(H5File& file, const std::string& group, const StepLimit& limit) {
+  file.create_group(group);
+  file.write_attribute(group, "mechanism", std::string_view(limit.mechanism));
+  file.write_attribute(group, "dt", limit.dt);
+  file.write_attribute(group, "body", static_cast<std::int64_t>(limit.body));
+  file.write_attribute(group, "element", static_cast<std::int64_t>(limit.element));
+}
+
+StepLimit read_limit(const H5File& file, const std::string& group) {
+  StepLimit limit;
+  limit.mechanism = file.read_attribute<std::string>(group, "mechanism");
+  limit.dt = file.read_attribute<double>(group, "dt");
+  limit.body = static_cast<int>(file.read_attribute<std::int64_t>(group, "body"));
+  limit.element = static_cast<int>(file.read_attribute<std::int64_t>(group, "element"));
+  return limit;
+}
+
+void write_integrator(H5File& file, const IntegratorState& state) {
+  const std::string group = "/checkpoint/integrator";
+  file.create_group(group);
+  const EnergyLedger& e = state.ledger;
+  file.write_attribute(group, "kinetic", e.kinetic);
+  file.write_attribute(group, "stored", e.stored);
+  file.write_attribute(group, "dissipated", e.dissipated);
+  file.write_attribute(group, "external_work", e.external_work);
+  file.write_attribute(group, "initial_total", e.initial_total);
+  file.write_attribute(group, "residual", e.residual);
+  file.write_attribute(group, "scale", e.scale);
+  file.write_attribute(group, "term_count", static_cast<std::int64_t>(e.stored_by_term.size()));
+  write_array(file, group + "/stored_by_term", e.stored_by_term);
+  file.write_attribute(group, "initial_scale", state.initial_scale);
+  file.write_attribute(group, "previous_dissipation_rate", state.previous_dissipation_rate);
+  file.write_attribute(group, "steps_since_limits", static_cast<std::int64_t>(state.steps_since_limits));
+  write_limit(file, group + "/binding", state.binding);
+  file.write_attribute(group, "limit_count", static_cast<std::int64_t>(state.limits.size()));
+  for (std::size_t i = 0; i < state.limits.size(); ++i) {
+    write_limit(file, group + "/limits/" + std::to_string(i), state.limits[i]);
+  }
+}
+
+IntegratorState read_integrator(const H5File& file) {
+  const std::string group = "/checkpoint/integrator";
+  IntegratorState state;
+  EnergyLedger& e = state.ledger;
+  e.kinetic = file.read_attribute<double>(group, "kinetic");
+  e.stored = file.read_attribute<double>(group, "stored");
+  e.dissipated = file.read_attribute<double>(group, "dissipated");
+  e.external_work = file.read_attribute<double>(group, "external_work");
+  e.initial_total = file.read_attribute<double>(group, "initial_total");
+  e.residual = file.read_attribute<double>(group, "residual");
+  e.scale = file.read_attribute<double>(group, "scale");
+  e.stored_by_term = read_array(file, group + "/stored_by_term");
+  const auto term_count = file.read_attribute<std::int64_t>(group, "term_count");
+  if (static_cast<std::int64_t>(e.stored_by_term.size()) != term_count) {
+    throw std::runtime_error(file.path().string() + ": " + group + "/stored_by_term: expected " +
+                             std::to_string(term_count) + " values");
+  }
+  state.initial_scale = file.read_attribute<double>(group, "initial_scale");
+  state.previous_dissipation_rate = file.read_attribute<double>(group, "previous_dissipation_rate");
+  state.steps_since_limits = file.read_attribute<std::int64_t>(group, "steps_since_limits");
+  state.binding = read_limit(file, group + "/binding");
+  const auto limit_count = file.read_attribute<std::int64_t>(group, "limit_count");
+  for (std::int64_t i = 0; i < limit_count; ++i) {
+    state.limits.push_back(read_limit(file, group + "/limits/" + std::to_string(i)));
+  }
+  return state;
+}
+
+void write_contents(H5File& file, const Checkpoint& c) {
+  const std::string root = "/checkpoint";
+  file.create_group(root);
+  file.write_attribute(root, "dim", static_cast<std::int64_t>(c.dim));
+  file.write_attribute(root, "step", static_cast<std::int64_t>(c.step));
+  file.write_attribute(root, "time", c.time);
+  file.write_attribute(root, "dt", c.dt);
+  file.write_attribute(root, "next_snapshot", static_cast<std::int64_t>(c.next_snapshot));
+  file.write_attribute(root, "series_rows", static_cast<std::int64_t>(c.output.series_rows));
+  file.write_attribute(root, "measure_rows", static_cast<std::int64_t>(c.output.measure_rows));
+
+  std::vector<std::string> body_names;
+  file.create_group(root + "/bodies");
+  for (const CheckpointBody& body : c.bodies) {
+    body_names.push_back(body.name);
+    const std::string group = root + "/bodies/" + body.name;
+    const std::uint64_t nodes = body.mass.size();
+    const std::uint64_t dim = static_cast<std::uint64_t>(c.dim);
+    file.write_dataset(group + "/x", std::span<const double>(body.x), {nodes, dim});
+    file.write_dataset(group + "/v", std::span<const double>(body.v), {nodes, dim});
+    file.write_dataset(group + "/mass", std::span<const double>(body.mass), {nodes});
+  }
+  write_names(file, root + "/bodies", "names", body_names);
+
+  write_integrator(file, c.integrator);
+
+  file.create_group(root + "/terms");
+  file.write_attribute(root + "/terms", "count", static_cast<std::int64_t>(c.terms.size()));
+  for (std::size_t t = 0; t < c.terms.size(); ++t) {
+    const std::string group = root + "/terms/" + std::to_string(t);
+    file.create_group(group);
+    file.write_attribute(group, "term", std::string_view(c.terms[t].name));
+    std::vector<std::string> array_names;
+    for (const auto& [name, values] : c.terms[t].arrays) {
+      array_names.push_back(name);
+      write_array(file, group + "/" + name, values);
+    }
+    write_names(file, group, "arrays", array_names);
+  }
+
+  file.create_group(root + "/output");
+  write_array(file, root + "/output/snapshot_times", c.output.snapshot_times);
+  write_names(file, root + "/output", "binding_names", c.output.binding_names);
+}
+
+}  // namespace
+
+void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, const Study& study,
+                      const DerivedPhysics& derived) {
+  AtomicOutput output(path);
+  {
+    H5File file = H5File::create(output.temporary());
+    write_study_metadata(file, study, derived);
+    file.write_attribute("/provenance", "status", "checkpoint");
+    write_contents(file, checkpoint);
+    file.close();
+  }
+  output.commit();
+}
+
+Checkpoint read_checkpoint(const H5File& file) {
+  const std::string root = "/checkpoint";
+  if (file.kind(root) != ObjectKind::group) {
+    throw std::runtime_error(file.path().string() + ": not a cellspread checkpoint (no /checkpoint group)");
+  }
+  Checkpoint c;
+  c.dim = static_cast<int>(file.read_attribute<std::int64_t>(root, "dim"));
+  c.step = file.read_attribute<std::int64_t>(root, "step");
+  c.time = file.read_attribute<double>(root, "time");
+  c.dt = file.read_attribute<double>(root, "dt");
+  c.next_snapshot = file.read_attribute<std::int64_t>(root, "next_snapshot");
+  c.output.series_rows = static_cast<std::uint64_t>(file.read_attribute<std::int64_t>(root, "series_rows"));
+  c.output.measure_rows = static_cast<std::uint64_t>(file.read_attribute<std::int64_t>(root, "measure_rows"));
+
+  for (const std::string& name : read_names(file, root + "/bodies", "names")) {
+    const std::string group = root + "/bodies/" + name;
+    CheckpointBody body;
+    body.name = name;
+    body.x = file.read_dataset<double>(group + "/x").data;
+    body.v = file.read_dataset<double>(group + "/v").data;
+    body.mass = file.read_dataset<double>(group + "/mass").data;
+    if (body.x.size() != body.mass.size() * c.dim || body.v.size() != body.x.size()) {
+      throw std::runtime_error(file.path().string() + ": " + group + ": x, v and mass sizes do not match");
+    }
+    c.bodies.push_back(std::move(body));
+  }
+
+  c.integrator = read_integrator(file);
+
+  const auto term_count = file.read_attribute<std::int64_t>(root + "/terms", "count");
+  for (std::int64_t t = 0; t < term_count; ++t) {
+    const std::string group = root + "/terms/" + std::to_string(t);
+    CheckpointTerm term;
+    term.name = file.read_attribute<std::string>(group, "term");
+    for (const std::string& name : read_names(file, group, "arrays")) {
+      term.arrays.emplace_back(name, read_array(file, group + "/" + name));
+    }
+    c.terms.push_back(std::move(term));
+  }
+
+  c.output.snapshot_times = read_array(file, root + "/output/snapshot_times");
+  c.output.binding_names = read_names(file, root + "/output", "binding_names");
+  return c;
+}
+
+}  // namespace cellspread::io

@@ -1,0 +1,43 @@
+#include "scene/interrupt.hpp"
+
+#include <csignal>
+
+namespace cellspread {
+
+namespace {
+
+// The one piece of file-scope mutable state in the project, and deliberately so: a signal
+// handler can reach nothing else. It may only store to a volatile std::sig_atomic_t
+// (C++ [support.signal]); everything else happens in the time loop that polls it.
+volatile std::sig_atomic_t g_requested_signal = 0;
+
+extern "C" void record_signal(int signal_number) { g_requested_signal = signal_number; }
+
+struct sigaction install(int signal_number) {
+  struct sigaction handler {};
+  handler.sa_handler = record_signal;
+  sigemptyset(&handler.sa_mask);
+  handler.sa_flags = 0;  // no SA_RESTART: a blocking write returns early, the loop checks soon
+  struct sigaction previous {};
+  sigaction(signal_number, &handler, &previous);
+  return previous;
+}
+
+}  // namespace
+
+InterruptHandlers::InterruptHandlers() {
+  g_requested_signal = 0;
+  previous_interrupt_ = install(SIGINT);
+  previous_terminate_ = install(SIGTERM);
+}
+
+InterruptHandlers::~InterruptHandlers() {
+  sigaction(SIGINT, &previous_interrupt_, nullptr);
+  sigaction(SIGTERM, &previous_terminate_, nullptr);
+}
+
+int InterruptHandlers::requested() const { return g_requested_signal; }
+
+int interrupted_exit_code(int signal_number) { return 128 + signal_number; }
+
+}  // namespace cellspread

@@ -1,0 +1,31 @@
+#pragma once
+// SIGINT and SIGTERM during `cellspread run`: the handler only records which signal came; the
+// time loop polls it between steps, writes a checkpoint, flushes the results and exits with
+// 128 + the signal number (130 for SIGINT, 143 for SIGTERM), as a shell reports a process
+// killed by that signal.
+
+#include <signal.h>
+
+namespace cellspread {
+
+/// Installs the handlers for its lifetime (and clears any earlier request); the previous
+/// handlers come back on destruction. One at a time.
+class InterruptHandlers {
+ public:
+  InterruptHandlers();
+  ~InterruptHandlers();
+  InterruptHandlers(const InterruptHandlers&) = delete;
+  InterruptHandlers& operator=(const InterruptHandlers&) = delete;
+
+  /// The signal that asked the run to stop, or 0.
+  int requested() const;
+
+ private:
+  struct sigaction previous_interrupt_ {};
+  struct sigaction previous_terminate_ {};
+};
+
+/// The process exit code for a run stopped by `signal_number`: 128 + signal_number.
+int interrupted_exit_code(int signal_number);
+
+}  // namespace cellspread
