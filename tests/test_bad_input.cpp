@@ -19,9 +19,15 @@ using cli_test::ScratchFolder;
 struct BadInput {
   std::string name;
   std::string study_text;  // written to <scratch>/study.toml unless empty
-  std::string arguments;   // after `cellspread`; {study} and {scratch} are substituted
+  std::string arguments;   // after `cellspread`; {study}, {scratch} and {studies} are substituted
   std::vector<std::string> expected;  // substrings the one-line message must contain
+  std::string setup = "";  // run first (must exit 0), e.g. to leave a checkpoint to resume
 };
+
+// A short 2D run that leaves a checkpoint in {scratch}/run (for the resume cases).
+const std::string kCheckpointedRun =
+    "run '{studies}/demo_shear_drop2d.toml' -q --set time.t_end=2e-8 --set output.checkpoint_every_steps=1 "
+    "--out {scratch}/run";
 
 std::string substitute(std::string text, const std::string& key, const std::string& value) {
   for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + value.size())) {
@@ -80,6 +86,40 @@ const std::vector<BadInput>& bad_inputs() {
       {"output_under_a_file", "", "run --set time.t_end=0 --out {scratch}/a_file/out",
        {"a_file/out", "cannot create output folder", "is not a folder"}},
       {"unknown_option", "", "params --frobnicate", {"frobnicate"}},
+      // Issue 6: contradictions, non-finite numbers, files, folders, time steps and resumes.
+      {"actin_after_t_end", "[interface]\nactin_on_time = 3e-5\n[time]\nt_end = 2e-5\n", "params {study}",
+       {"study.toml:2", "interface.actin_on_time = 3e-05 s is after time.t_end = 2e-05 s", "study.toml:4",
+        "gamma_actin > 0", "never switch on"}},
+      {"actin_after_t_end_by_set", "", "params --set time.t_end=1e-6",
+       {"interface.actin_on_time", "time.t_end", "--set time.t_end=1e-6", "never switch on"}},
+      {"negative_infinite_density", "[cell]\ndensity = -inf\n", "params {study}",
+       {"study.toml:2", "cell.density", "not a finite number"}},
+      {"nan_by_set", "", "params --set cell.radius=nan", {"--set cell.radius=nan", "not a finite number"}},
+      {"zero_tension", "[interface]\ngamma_cm = 0.0\n", "params {study}",
+       {"study.toml:2", "interface.gamma_cm", "outside the allowed range (0, inf) N/m"}},
+      {"truncated_mid_table", "[cell]\ndensity = 1000\n[subst", "params {study}", {"study.toml:3", "malformed TOML"}},
+      {"truncated_mid_string", "[output]\nsnapshot_interval = 1e-6\n[cell]\nradius = \"5e-6", "params {study}",
+       {"study.toml:4", "malformed TOML"}},
+      {"misspelt_checkpoint_key", "[output]\ncheckpoint_every_step = 5\n", "params {study}",
+       {"study.toml:2", "output.checkpoint_every_step", "did you mean output.checkpoint_every_steps?"}},
+      {"negative_checkpoint_interval", "[output]\ncheckpoint_interval_s = -1\n", "params {study}",
+       {"study.toml:2", "output.checkpoint_interval_s", "outside the allowed range [0, inf) s"}},
+      {"set_with_empty_value", "", "params --set cell.density=", {"--set cell.density=", "expected section.key=value"}},
+      {"hdf5_not_cellspread", std::string("\x89HDF\r\n\x1a\n not really HDF5", 25), "params {study}",
+       {"study.toml", "not a cellspread results or checkpoint file"}},
+      // root may write anywhere but cannot create folders in /proc; others may not write there.
+      {"unwritable_output_folder", "", "run --set time.t_end=0 --out /proc/cellspread-test-out/run",
+       {"/proc/cellspread-test-out/run", "output folder"}},
+      {"fixed_dt_above_critical", "", "run '{studies}/demo_shear_drop2d.toml' -q --set time.dt=1e-6 --out {scratch}/out",
+       {"demo_shear_drop2d.toml", "time.dt = 1e-06 s exceeds the critical step of", "time.allow_unstable"}},
+      {"resume_without_checkpoint", "", "run --resume {scratch}",
+       {"checkpoint.h5", "no checkpoint to resume from"}},
+      {"resume_missing_folder", "", "run --resume {scratch}/nowhere", {"nowhere", "no such run folder"}},
+      {"resume_different_study", "", "run --resume {scratch}/run '{studies}/demo_shear_drop2d.toml' --set time.t_end=3e-8",
+       {"run/checkpoint.h5", "checkpoint from a different study", "time.t_end = 2e-08 in the checkpoint, 3e-08 in"},
+       kCheckpointedRun},
+      {"resume_with_out", "", "run --resume {scratch}/run --out {scratch}/elsewhere", {"--out", "drop --out"},
+       kCheckpointedRun},
   };
   return cases;
 }
@@ -96,6 +136,15 @@ TEST_P(BadInputTest, ExitsWithTwoAndNamesTheProblem) {
   quoted_study.append(study.string()).push_back('\'');
   std::string arguments = substitute(bad.arguments, "{study}", quoted_study);
   arguments = substitute(arguments, "{scratch}", scratch.path().string());
+  const std::string studies = std::string(CELLSPREAD_SOURCE_DIR) + "/studies";
+  arguments = substitute(arguments, "{studies}", studies);
+  if (!bad.setup.empty()) {
+    const std::string setup = substitute(substitute(bad.setup, "{scratch}", scratch.path().string()), "{studies}", studies);
+    const cli_test::CliResult prepared = run_cli(setup, scratch.path());
+    ASSERT_EQ(prepared.exit_code, 0) << "setup failed: " << prepared.err;
+    std::filesystem::remove(scratch.path() / "cli.stdout");
+    std::filesystem::remove(scratch.path() / "cli.stderr");
+  }
 
   const auto before = std::distance(std::filesystem::directory_iterator(scratch.path()),
                                     std::filesystem::directory_iterator());
@@ -117,6 +166,6 @@ TEST_P(BadInputTest, ExitsWithTwoAndNamesTheProblem) {
 INSTANTIATE_TEST_SUITE_P(Corpus, BadInputTest, ::testing::ValuesIn(bad_inputs()),
                          [](const ::testing::TestParamInfo<BadInput>& case_info) { return case_info.param.name; });
 
-TEST(BadInputCorpus, HoldsAtLeastTwentyCases) { EXPECT_GE(bad_inputs().size(), 20u); }
+TEST(BadInputCorpus, HoldsAtLeastThirtyCases) { EXPECT_GE(bad_inputs().size(), 30u); }
 
 }  // namespace

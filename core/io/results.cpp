@@ -72,6 +72,12 @@ void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics
     file.create_group(units);
     write_parameter(file, group, info.key(), info.get(study.parameters));
     file.write_attribute(units, info.key(), std::string_view(info.unit));
+    // Where the value came from ("study.toml:12", "--set ...", "default"), for `params FILE.h5`.
+    const auto origin = study.origin.find(info.name);
+    if (origin != study.origin.end()) {
+      file.create_group("/origins/" + info.section());
+      file.write_attribute("/origins/" + info.section(), info.key(), std::string_view(origin->second));
+    }
   }
 
   file.create_group("/derived");
@@ -125,7 +131,10 @@ Study read_study_metadata(const H5File& file) {
     const std::string group = "/parameters/" + info.section();
     if (file.kind(group) == ObjectKind::group && file.has_attribute(group, info.key())) {
       info.set(study.parameters, read_parameter(file, group, info));
-      study.origin[info.name] = where;
+      const std::string origins = "/origins/" + info.section();
+      study.origin[info.name] = file.kind(origins) == ObjectKind::group && file.has_attribute(origins, info.key())
+                                    ? file.read_attribute<std::string>(origins, info.key())
+                                    : where;
     } else {
       study.origin[info.name] = "default (not in " + where + ")";
     }

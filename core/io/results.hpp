@@ -1,6 +1,7 @@
 #pragma once
 // What every output file carries besides its data: the resolved parameters (one attribute per
-// parameter on /parameters/<section>, units on /units/<section>), the derived physics, the
+// parameter on /parameters/<section>, units on /units/<section>, where each value came from on
+// /origins/<section>), the derived physics, the
 // whole report as JSON (/report attribute "json") and the provenance (/provenance: code
 // version, git hash and dirty flag, compiler, build type, threads, study source and hash).
 
@@ -16,8 +17,9 @@ namespace cellspread::io {
 void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics& derived);
 
 /// The study a file written by write_study_metadata stores: every parameter from /parameters
-/// (a key the file lacks keeps its default, origin "default (not in FILE)"), source, title,
-/// overrides and hash from /provenance; each origin is the file. Throws std::runtime_error
+/// (a key the file lacks keeps its default, origin "default (not in FILE)") with its origin
+/// from /origins (the file where none is stored), source, title, overrides and hash from
+/// /provenance. Throws std::runtime_error
 /// for a file without /parameters.
 Study read_study_metadata(const H5File& file);
 

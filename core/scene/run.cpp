@@ -164,12 +164,14 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
   if (!fs::is_directory(folder, error)) throw InputError(folder_text + ": no such run folder to resume");
   const fs::path checkpoint_path = folder / io::kCheckpointFileName;
   const fs::path results = folder / "results.h5";
-  if (results_status(results) == "complete") {
+  const auto report_complete = [&] {
     std::printf("cellspread: %s: the run is complete (results.h5 status \"complete\"); nothing to resume\n",
                 folder_text.c_str());
     return 0;
-  }
+  };
+  const bool complete = results_status(results) == "complete";
   if (!fs::is_regular_file(checkpoint_path, error)) {
+    if (complete) return report_complete();
     throw InputError(checkpoint_path.string() +
                      ": no checkpoint to resume from (runs write one with output.checkpoint_every_steps, "
                      "output.checkpoint_interval_s or on SIGINT/SIGTERM)");
@@ -188,6 +190,7 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
       throw InputError(checkpoint_path.string() + ": checkpoint from a different study (" + *difference + ")");
     }
   }
+  if (complete) return report_complete();
   if (!fs::is_regular_file(results, error)) {
     throw InputError(results.string() + ": missing; the checkpoint continues a results file");
   }

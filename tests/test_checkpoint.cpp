@@ -1,0 +1,262 @@
+// Checkpoint and resume (issue 6): a run stopped by SIGTERM or killed by SIGKILL and resumed
+// with `cellspread run --resume DIR` writes a results.h5 whose every dataset is bitwise the
+// one of an uninterrupted run (same build, same thread count). The scene is the 2D droplet
+// with every mutable state on: interface tensions with the actin switch crossed after the
+// checkpoint, adhesion (its pair list), and the ALE rezone of the cell (reference volumes and
+// masses). Compared besides the datasets: every attribute except /provenance created_utc (the
+// wall-clock time of each process's start; nothing else depends on when or how often a
+// process ran).
+
+#include "cli_runner.hpp"
+#include "io/hdf5.hpp"
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <fcntl.h>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using cellspread::io::H5File;
+using cellspread::io::ObjectKind;
+using cli_test::run_cli;
+using cli_test::ScratchFolder;
+
+const std::string kStudy = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/droplet2d.toml";
+
+/// A small, fast droplet (about 1500 steps, ~1 s) with everything a checkpoint must carry:
+/// the actin tension switches on at 0.6 us, well after the first checkpoints (step 50, 100, ...).
+const std::vector<std::string>& study_overrides() {
+  static const std::vector<std::string> overrides = {
+      "time.t_end=1.2e-6",          "mesh.cell_core_cells=6",        "mesh.cell_shell_layers=3",
+      "mesh.substrate_core_cells=6", "mesh.substrate_ring_layers=3",  "mesh.substrate_layers=2",
+      "interface.gamma_actin=0.019368", "interface.actin_on_time=6e-7", "output.snapshot_interval=2e-7",
+      "output.series_every_steps=10", "output.checkpoint_every_steps=50", "mesh.cell_smoothing_every_steps=10"};
+  return overrides;
+}
+
+std::vector<std::string> run_arguments(const fs::path& out) {
+  std::vector<std::string> arguments = {"run", kStudy, "--quiet", "--out", out.string()};
+  for (const std::string& assignment : study_overrides()) {
+    arguments.push_back("--set");
+    arguments.push_back(assignment);
+  }
+  return arguments;
+}
+
+std::string shell_arguments(const std::vector<std::string>& arguments) {
+  std::string text;
+  for (const std::string& argument : arguments) text += " '" + argument + "'";
+  return text;
+}
+
+/// The CLI as a child process (stdout and stderr into files in `scratch`); returns its pid.
+pid_t spawn_cli(const std::vector<std::string>& arguments, const fs::path& scratch) {
+  const std::string out = (scratch / "child.stdout").string();
+  const std::string err = (scratch / "child.stderr").string();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), STDOUT_FILENO);
+    ::dup2(::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), STDERR_FILENO);
+    std::vector<char*> argv;
+    std::string exe = CELLSPREAD_EXE;
+    argv.push_back(exe.data());
+    std::vector<std::string> copies = arguments;
+    for (std::string& argument : copies) argv.push_back(argument.data());
+    argv.push_back(nullptr);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+/// Waits (polling, at most `limit`) until `path` exists; false on timeout.
+bool wait_for_file(const fs::path& path, std::chrono::milliseconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (fs::exists(path)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return false;
+}
+
+// --- comparing two result files, object by object ------------------------------------------
+
+std::vector<std::string> all_objects(const H5File& file, const std::string& group = "/") {
+  std::vector<std::string> objects;
+  for (const std::string& name : file.children(group)) {
+    const std::string path = (group == "/" ? "/" : group + "/") + name;
+    objects.push_back(path);
+    if (file.kind(path) == ObjectKind::group) {
+      for (std::string& inner : all_objects(file, path)) objects.push_back(std::move(inner));
+    }
+  }
+  return objects;
+}
+
+/// A dataset's dims and raw bytes (integers as int64, others as double: exact either way).
+std::string dataset_bytes(const H5File& file, const std::string& path) {
+  std::string bytes;
+  for (const std::uint64_t d : file.dataset_dims(path)) bytes += std::to_string(d) + "x";
+  try {
+    const auto data = file.read_dataset<std::int64_t>(path).data;
+    return bytes + "i:" + std::string(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(std::int64_t));
+  } catch (const std::runtime_error&) {
+    const auto data = file.read_dataset<double>(path).data;
+    return bytes + "d:" + std::string(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(double));
+  }
+}
+
+std::string attribute_text(const H5File& file, const std::string& object, const std::string& name) {
+  try {
+    return "s:" + file.read_attribute<std::string>(object, name);
+  } catch (const std::runtime_error&) {
+    const auto values = file.read_attribute<std::vector<double>>(object, name);
+    return "d:" + std::string(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
+  }
+}
+
+/// Every difference between two results files, one line each (empty: identical).
+std::vector<std::string> differences(const fs::path& a_path, const fs::path& b_path) {
+  const H5File a = H5File::open_read_only(a_path);
+  const H5File b = H5File::open_read_only(b_path);
+  std::vector<std::string> found;
+  const std::vector<std::string> objects = all_objects(a);
+  if (objects != all_objects(b)) found.push_back("the files hold different objects");
+  int datasets = 0;
+  for (const std::string& object : objects) {
+    if (!b.exists(object)) continue;
+    if (a.kind(object) == ObjectKind::dataset) {
+      ++datasets;
+      if (dataset_bytes(a, object) != dataset_bytes(b, object)) found.push_back("dataset " + object);
+    }
+    const auto names = a.attribute_names(object);
+    if (names != b.attribute_names(object)) found.push_back("attribute names of " + object);
+    for (const std::string& name : names) {
+      if (object == "/provenance" && name == "created_utc") continue;  // wall clock of the process
+      if (!b.has_attribute(object, name)) continue;
+      if (attribute_text(a, object, name) != attribute_text(b, object, name)) {
+        found.push_back("attribute " + object + " " + name);
+      }
+    }
+  }
+  if (datasets < 50) found.push_back("only " + std::to_string(datasets) + " datasets compared");
+  return found;
+}
+
+std::int64_t checkpoint_step(const fs::path& checkpoint) {
+  return H5File::open_read_only(checkpoint).read_attribute<std::int64_t>("/checkpoint", "step");
+}
+
+// --- the tests -----------------------------------------------------------------------------------
+
+class CheckpointResume : public ::testing::Test {
+ protected:
+  /// One uninterrupted run shared by the tests of this suite.
+  static void SetUpTestSuite() {
+    reference_ = std::make_unique<ScratchFolder>("checkpoint-reference");
+    const auto result = run_cli(shell_arguments(run_arguments(reference_->path() / "run")), reference_->path());
+    ASSERT_EQ(result.exit_code, 0) << result.err;
+  }
+  static void TearDownTestSuite() { reference_.reset(); }
+  static fs::path reference_results() { return reference_->path() / "run" / "results.h5"; }
+
+  static std::unique_ptr<ScratchFolder> reference_;
+};
+
+std::unique_ptr<ScratchFolder> CheckpointResume::reference_;
+
+TEST_F(CheckpointResume, SigtermWritesACheckpointAndTheResumedRunIsBitwiseTheUninterruptedOne) {
+  const ScratchFolder scratch("checkpoint-sigterm");
+  const fs::path run = scratch.path() / "run";
+  const pid_t child = spawn_cli(run_arguments(run), scratch.path());
+  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
+  ASSERT_EQ(::kill(child, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  const std::string err = cli_test::read_text(scratch.path() / "child.stderr");
+  EXPECT_NE(err.find("interrupted at step"), std::string::npos) << err;
+  EXPECT_NE(err.find("resume with: cellspread run --resume " + run.string()), std::string::npos) << err;
+  // Stopped well before the actin switch (0.6 us, ~step 700): the resumed run crosses it.
+  EXPECT_LT(checkpoint_step(run / "checkpoint.h5"), 500);
+
+  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(differences(reference_results(), run / "results.h5"), std::vector<std::string>{});
+
+  // Resuming the finished run says so and changes nothing.
+  const auto again = run_cli("run --resume '" + run.string() + "'", scratch.path());
+  EXPECT_EQ(again.exit_code, 0);
+  EXPECT_NE(again.out.find("the run is complete"), std::string::npos) << again.out;
+}
+
+TEST_F(CheckpointResume, SigkillLeavesReadableResultsAndTheResumedRunIsBitwiseTheUninterruptedOne) {
+  const ScratchFolder scratch("checkpoint-sigkill");
+  const fs::path run = scratch.path() / "run";
+  const pid_t child = spawn_cli(run_arguments(run), scratch.path());
+  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
+  // Let the run go on past the checkpoint, so results.h5 holds rows the resume must drop.
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  ASSERT_EQ(::kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed";
+
+  {  // readable up to the last flushed row
+    const H5File killed = H5File::open_read_only(run / "results.h5");
+    const auto time = killed.read_dataset<double>("/series/time").data;
+    ASSERT_FALSE(time.empty());
+    EXPECT_EQ(killed.read_attribute<std::string>("/provenance", "status"), "running");
+    const std::int64_t saved = checkpoint_step(run / "checkpoint.h5");
+    const auto steps = killed.read_dataset<double>("/series/step").data;
+    EXPECT_GE(steps.back(), static_cast<double>(saved));
+  }
+
+  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(differences(reference_results(), run / "results.h5"), std::vector<std::string>{});
+}
+
+TEST_F(CheckpointResume, RefusesACheckpointFromADifferentStudyAndAFolderWithoutOne) {
+  const ScratchFolder scratch("checkpoint-refusals");
+  const fs::path reference_run = reference_results().parent_path();
+  // The same study and overrides: accepted (the run is complete, so nothing to do).
+  std::string same = "run --resume '" + reference_run.string() + "' '" + kStudy + "'";
+  for (const std::string& assignment : study_overrides()) same += " --set " + assignment;
+  const auto accepted = run_cli(same, scratch.path());
+  EXPECT_EQ(accepted.exit_code, 0) << accepted.err;
+
+  const auto different = run_cli(same + " --set cell.viscosity=0.02", scratch.path());
+  EXPECT_EQ(different.exit_code, 2);
+  EXPECT_NE(different.err.find("checkpoint from a different study"), std::string::npos) << different.err;
+  EXPECT_NE(different.err.find("cell.viscosity"), std::string::npos) << different.err;
+
+  const auto missing = run_cli("run --resume '" + scratch.path().string() + "'", scratch.path());
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("no checkpoint to resume from"), std::string::npos) << missing.err;
+}
+
+TEST_F(CheckpointResume, ParamsOfAResultsOrCheckpointFilePrintsWhatProducedIt) {
+  const ScratchFolder scratch("checkpoint-params");
+  for (const char* file : {"results.h5", "checkpoint.h5"}) {
+    const auto result = run_cli("params '" + (reference_results().parent_path() / file).string() + "'", scratch.path());
+    ASSERT_EQ(result.exit_code, 0) << result.err;
+    for (const char* expected : {"git hash:", "compiler:", "compiler flags:", "threads:", "study hash:",
+                                 "actin_on_time", "--set   interface.actin_on_time=6e-7"}) {
+      EXPECT_NE(result.out.find(expected), std::string::npos) << file << " lacks " << expected;
+    }
+  }
+}
+
+}  // namespace
