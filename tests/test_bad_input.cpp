@@ -26,7 +26,7 @@ struct BadInput {
 
 // A short 2D run that leaves a checkpoint in {scratch}/run (for the resume cases).
 const std::string kCheckpointedRun =
-    "run '{studies}/demo_shear_drop2d.toml' -q --set time.t_end=2e-8 --set output.checkpoint_every_steps=1 "
+    "run '{studies}/demo_shear_drop2d.toml' -q --set time.t_end=2e-8 --set output.checkpoint_every_steps=5 "
     "--out {scratch}/run";
 
 std::string substitute(std::string text, const std::string& key, const std::string& value) {
