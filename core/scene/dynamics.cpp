@@ -3,6 +3,7 @@
 #include "adhesion/adhesion_term.hpp"
 #include "io/run_output.hpp"
 #include "mesh/quality.hpp"
+#include "nematic/nematic_term.hpp"
 #include "observe/contact_line.hpp"
 #include "materials/st_venant_kirchhoff.hpp"
 #include "scene/initial_geometry.hpp"
@@ -177,6 +178,15 @@ Scene<dim> build_scene(const Parameters& p) {
     cell.mass = fluid->lumped_masses();
     scene.fluid = fluid.get();
     scene.terms.push_back(std::move(fluid));
+    // The director (Eq. 25-29): radial at t = 0, held to the outward normal on the surface.
+    if (p.nematic.enabled) {
+      const NematicConstants constants{p.nematic.eta, p.nematic.nu1,  p.nematic.nu2,   p.nematic.epsilon,
+                                       p.nematic.gamma, p.nematic.xi, p.nematic.lambda};
+      auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
+                                                        constants, NematicTerm<dim>::radial_director(cell.x, center));
+      scene.nematic = nematic.get();
+      scene.terms.push_back(std::move(nematic));
+    }
   }
 
   // The substrate, bottom fixed, optionally released from a compression u_z = -c z.

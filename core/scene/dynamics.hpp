@@ -6,6 +6,7 @@
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "interfaces/tension_term.hpp"
+#include "nematic/nematic_term.hpp"
 #include "solver/bulk_terms.hpp"
 #include "solver/system.hpp"
 
@@ -25,6 +26,7 @@ struct Scene {
   ForceTerms<dim> terms;
   const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
   CellFluidTerm<dim>* fluid = nullptr;         ///< owned by terms: the cell's bulk term
+  NematicTerm<dim>* nematic = nullptr;         ///< owned by terms; null without the director
 };
 
 template <int dim>

@@ -1,0 +1,551 @@
+#include "nematic/nematic_term.hpp"
+
+#include "mesh/quality.hpp"
+#include "solver/deterministic_sum.hpp"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace cellspread {
+
+namespace {
+
+// Below these sizes a loop runs on one thread (as fem/bulk_kernels.cpp): forking a team costs
+// microseconds, more than a few hundred element updates.
+constexpr int kParallelElements = 512;
+
+template <int dim>
+constexpr int corners = Q1<dim>::node_count;
+
+template <int dim>
+typename Q1<dim>::NodalVectors gather_corners(std::span<const Vec<dim>> nodal,
+                                              const typename Mesh<dim>::Element& element) {
+  typename Q1<dim>::NodalVectors values;
+  for (int a = 0; a < corners<dim>; ++a) values.col(a) = nodal[element[a]];
+  return values;
+}
+
+/// Current gradients grad N_a (columns) and weight w det J at one Gauss point.
+template <int dim>
+struct GaussGeometry {
+  typename Q1<dim>::NodalGradients gradients;
+  double weighted_volume;
+};
+
+template <int dim>
+GaussGeometry<dim> gauss_geometry(const typename Q1<dim>::NodalVectors& x,
+                                  const typename Q1<dim>::NodalGradients& reference_gradients) {
+  const typename Q1<dim>::Tensor jacobian = Q1<dim>::jacobian(x, reference_gradients);
+  GaussGeometry<dim> geometry;
+  geometry.weighted_volume = jacobian.determinant() * Q1<dim>::gauss_weight;
+  geometry.gradients = jacobian.inverse().transpose() * reference_gradients;
+  return geometry;
+}
+
+void require(bool condition, const std::string& message) {
+  if (!condition) throw std::invalid_argument("NematicTerm: " + message);
+}
+
+}  // namespace
+
+template <int dim>
+NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<Face> anchored_faces,
+                              const NematicConstants& constants, std::vector<Vec<dim>> initial_director)
+    : body_(body),
+      constants_(constants),
+      elements_(reference.elements),
+      anchored_faces_(std::move(anchored_faces)),
+      reference_nodes_(reference.nodes),
+      current_(reference),
+      h_(std::move(initial_director)) {
+  const int nodes = reference.node_count();
+  require(!elements_.empty(), "the reference mesh has no elements");
+  require(constants_.gamma > 0.0 && constants_.epsilon > 0.0, "gamma and epsilon must be positive");
+  require(constants_.eta >= 0.0 && constants_.nu1 >= 0.0 && constants_.nu2 >= 0.0 && constants_.lambda >= 0.0,
+          "eta, nu1, nu2 and lambda must be non-negative");
+  require(static_cast<int>(h_.size()) == nodes, "initial director has " + std::to_string(h_.size()) +
+                                                    " entries, expected one per node (" + std::to_string(nodes) + ")");
+  for (const auto& element : elements_) {
+    for (const int node : element) require(node >= 0 && node < nodes, "element refers to a node outside the mesh");
+  }
+  for (const Face& face : anchored_faces_) {
+    for (const int node : face) require(node >= 0 && node < nodes, "anchored face refers to a node outside the mesh");
+  }
+  anchored_nodes_ = face_set_nodes<dim>(anchored_faces_);
+  anchored_slot_.assign(nodes, -1);
+  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) anchored_slot_[anchored_nodes_[i]] = static_cast<int>(i);
+
+  for (int q = 0; q < Element::gauss_point_count; ++q) {
+    reference_gradients_[q] = Element::reference_gradients(Element::gauss_point(q));
+    shape_values_[q] = Element::shape_functions(Element::gauss_point(q));
+  }
+  const std::span<const Vec<dim>> x0(reference.nodes);
+  for (int e = 0; e < element_count(); ++e) {
+    const NodalVectors corners_x = gather_corners<dim>(x0, elements_[e]);
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      require(Element::jacobian(corners_x, reference_gradients_[q]).determinant() > 0.0,
+              "reference element " + std::to_string(e) + " is inverted");
+    }
+  }
+
+  // Node -> (element, corner) slots in element order: the deterministic gather.
+  adjacency_offsets_.assign(nodes + 1, 0);
+  for (const auto& element : elements_) {
+    for (const int node : element) ++adjacency_offsets_[node + 1];
+  }
+  for (int n = 0; n < nodes; ++n) adjacency_offsets_[n + 1] += adjacency_offsets_[n];
+  adjacency_slots_.resize(adjacency_offsets_.back());
+  std::vector<int> fill(adjacency_offsets_.begin(), adjacency_offsets_.end() - 1);
+  for (int e = 0; e < element_count(); ++e) {
+    for (int a = 0; a < corners<dim>; ++a) adjacency_slots_[fill[elements_[e][a]]++] = e * corners<dim> + a;
+  }
+
+  const std::size_t slots = elements_.size() * corners<dim>;
+  slot_vectors_.assign(slots, Vec<dim>::Zero());
+  slot_masses_.assign(slots, 0.0);
+  slot_tensors_.assign(slots, Tensor::Zero());
+  stiffness_h_.assign(nodes, Vec<dim>::Zero());
+  mass_.assign(nodes, 0.0);
+  weighted_l_.assign(nodes, Tensor::Zero());
+  molecular_.assign(nodes, Vec<dim>::Zero());
+  midpoint_.assign(nodes, Vec<dim>::Zero());
+  next_h_.assign(nodes, Vec<dim>::Zero());
+  forces_.assign(nodes, Vec<dim>::Zero());
+  previous_forces_.assign(nodes, Vec<dim>::Zero());
+  previous_positions_.assign(nodes, Vec<dim>::Zero());
+
+  // Sec. 2.4: h(x, 0) = n on the surface; m0 and the initial axis of Eq. 46 from that state.
+  apply_anchoring(x0);
+  initial_axis_.resize(elements_.size());
+  for (int e = 0; e < element_count(); ++e) {
+    const Vec<dim> mean = gather_corners<dim>(std::span<const Vec<dim>>(h_), elements_[e]).rowwise().mean();
+    const double length = mean.norm();
+    initial_axis_[e] = length > 0.0 ? Vec<dim>(mean / length) : Vec<dim>::Zero();
+  }
+  molecular_field_into(x0, h_);
+  initial_dipole_ = element_dipoles(x0, h_, molecular_, nullptr);
+}
+
+template <int dim>
+std::vector<Vec<dim>> NematicTerm<dim>::radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center) {
+  std::vector<Vec<dim>> h(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const Vec<dim> offset = x[i] - center;
+    const double length = offset.norm();
+    h[i] = length > 0.0 ? Vec<dim>(offset / length) : Vec<dim>::Zero();
+  }
+  return h;
+}
+
+template <int dim>
+void NematicTerm<dim>::check_nodal(std::span<const Vec<dim>> values, const char* what) const {
+  require(values.size() == h_.size(), std::string(what) + " has " + std::to_string(values.size()) +
+                                          " entries, expected one per node (" + std::to_string(h_.size()) + ")");
+}
+
+template <int dim>
+void NematicTerm<dim>::element_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                    std::span<const Vec<dim>> h, Pass pass) {
+  const int count = element_count();
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    const auto& element = elements_[e];
+    const NodalVectors corners_x = gather_corners<dim>(x, element);
+    const NodalVectors corners_h = gather_corners<dim>(h, element);
+    NodalVectors corners_v;
+    if (pass == Pass::laplacian_and_velocity_gradient) corners_v = gather_corners<dim>(v, element);
+    NodalVectors stiffness = NodalVectors::Zero();
+    typename Element::NodalValues masses = Element::NodalValues::Zero();
+    std::array<Tensor, corners<dim>> weighted_l;
+    for (Tensor& tensor : weighted_l) tensor.setZero();
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
+      const Tensor grad_h = corners_h * g.gradients.transpose();  // dh_i/dx_j
+      stiffness.noalias() += g.weighted_volume * (grad_h * g.gradients);
+      masses += g.weighted_volume * shape_values_[q];
+      if (pass == Pass::laplacian_and_velocity_gradient) {
+        const Tensor l = corners_v * g.gradients.transpose();  // dv_i/dx_j (Eq. 27)
+        for (int a = 0; a < corners<dim>; ++a) weighted_l[a] += (g.weighted_volume * shape_values_[q][a]) * l;
+      }
+    }
+    for (int a = 0; a < corners<dim>; ++a) {
+      const int slot = e * corners<dim> + a;
+      slot_vectors_[slot] = stiffness.col(a);
+      slot_masses_[slot] = masses[a];
+      if (pass == Pass::laplacian_and_velocity_gradient) slot_tensors_[slot] = weighted_l[a];
+    }
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::gather(Pass pass) {
+  const int nodes = static_cast<int>(h_.size());
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    Vec<dim> stiffness = Vec<dim>::Zero();
+    double mass = 0.0;
+    Tensor l = Tensor::Zero();
+    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) {
+      const int slot = adjacency_slots_[k];
+      stiffness += slot_vectors_[slot];
+      mass += slot_masses_[slot];
+      if (pass == Pass::laplacian_and_velocity_gradient) l += slot_tensors_[slot];
+    }
+    stiffness_h_[n] = stiffness;
+    mass_[n] = mass;
+    if (pass == Pass::laplacian_and_velocity_gradient) weighted_l_[n] = l;
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
+  check_nodal(x, "positions");
+  check_nodal(h, "director");
+  element_pass(x, {}, h, Pass::laplacian);
+  gather(Pass::laplacian);
+}
+
+template <int dim>
+void NematicTerm<dim>::molecular_field_into(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
+  laplacian_at(x, h);
+  // s_a = -eta lap(h)_a = eta (K h)_a / M_a (Eq. 25).
+  const double eta = constants_.eta;
+  for (std::size_t n = 0; n < h_.size(); ++n) molecular_[n] = (eta / mass_[n]) * stiffness_h_[n];
+}
+
+template <int dim>
+std::vector<Vec<dim>> NematicTerm<dim>::nodal_molecular_field(std::span<const Vec<dim>> x,
+                                                              std::span<const Vec<dim>> h) {
+  molecular_field_into(x, h);
+  return molecular_;
+}
+
+template <int dim>
+std::vector<Vec<dim>> NematicTerm<dim>::nodal_laplacian(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
+  laplacian_at(x, h);
+  std::vector<Vec<dim>> laplacian(h_.size());
+  for (std::size_t n = 0; n < h_.size(); ++n) laplacian[n] = -stiffness_h_[n] / mass_[n];
+  return laplacian;
+}
+
+template <int dim>
+double NematicTerm<dim>::director_free_energy(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
+  laplacian_at(x, h);
+  // 1/2 h^T K h + sum_a M_a R(h_a), summed per node in node order.
+  return deterministic_sum(h_.size(), [&](std::size_t n) {
+    return 0.5 * h[n].dot(stiffness_h_[n]) + mass_[n] * landau_ginzburg_potential<dim>(h[n], constants_.epsilon);
+  });
+}
+
+template <int dim>
+std::vector<Vec<dim>> NematicTerm<dim>::director_free_energy_gradient(std::span<const Vec<dim>> x,
+                                                                      std::span<const Vec<dim>> h) {
+  laplacian_at(x, h);
+  std::vector<Vec<dim>> gradient(h_.size());
+  for (std::size_t n = 0; n < h_.size(); ++n) {
+    gradient[n] = stiffness_h_[n] + mass_[n] * landau_ginzburg_force<dim>(h[n], constants_.epsilon);
+  }
+  return gradient;
+}
+
+template <int dim>
+typename NematicTerm<dim>::NodalVectors NematicTerm<dim>::element_forces(std::span<const Vec<dim>> x,
+                                                                         std::span<const Vec<dim>> h,
+                                                                         std::span<const Vec<dim>> s,
+                                                                         int element) const {
+  const auto& nodes = elements_[element];
+  const NodalVectors corners_x = gather_corners<dim>(x, nodes);
+  const NodalVectors corners_h = gather_corners<dim>(h, nodes);
+  const NodalVectors corners_s = gather_corners<dim>(s, nodes);
+  NodalVectors forces = NodalVectors::Zero();
+  for (int q = 0; q < Element::gauss_point_count; ++q) {
+    const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
+    const Vec<dim> h_q = corners_h * shape_values_[q];
+    const Vec<dim> s_q = corners_s * shape_values_[q];
+    const Tensor sigma = nematic_stress<dim>(h_q, s_q, constants_);
+    // f_a,i = -int sigma_ij dN_a/dx_j: the full tensor times the gradients (never sym(sigma)).
+    forces.noalias() -= g.weighted_volume * (sigma * g.gradients);
+  }
+  return forces;
+}
+
+template <int dim>
+void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
+                                      std::span<const Vec<dim>> s, std::span<Vec<dim>> f) {
+  check_nodal(x, "positions");
+  check_nodal(h, "director");
+  check_nodal(s, "molecular field");
+  check_nodal(std::span<const Vec<dim>>(f.data(), f.size()), "forces");
+  const int count = element_count();
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    const NodalVectors forces = element_forces(x, h, s, e);
+    for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = forces.col(a);
+  }
+  const int nodes = static_cast<int>(h_.size());
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    Vec<dim> sum = Vec<dim>::Zero();
+    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) sum += slot_vectors_[adjacency_slots_[k]];
+    f[n] = sum;
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  molecular_field_into(x, h_);
+  nematic_forces(x, h_, molecular_, f);
+}
+
+template <int dim>
+void NematicTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  const std::vector<Vec<dim>>& x = state.bodies[body_].x;
+  nematic_forces(x, forces_);
+  std::vector<Vec<dim>>& total = forces[body_];
+  for (std::size_t n = 0; n < total.size(); ++n) total[n] += forces_[n];
+  if (has_previous_) {
+    work_ += 0.5 * deterministic_sum(x.size(), [&](std::size_t n) {
+      return (previous_forces_[n] + forces_[n]).dot(x[n] - previous_positions_[n]);
+    });
+  }
+  previous_forces_ = forces_;
+  previous_positions_ = x;
+  has_previous_ = true;
+}
+
+template <int dim>
+std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& state) const {
+  const std::vector<Vec<dim>>& x = state.bodies[body_].x;
+  check_nodal(x, "positions");
+  current_.nodes = x;  // scratch copy of the mesh: only its nodes change
+  StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1};
+  for (int e = 0; e < element_count(); ++e) {
+    const double length = characteristic_length<dim>(current_, e);
+    const double dt = length * length / (2.0 * dim * constants_.gamma);
+    if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e};
+  }
+  double largest_squared = 0.0;
+  for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
+  // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
+  // it is taken at |h| = 1 (eps^2 / gamma), the bound params/derived.cpp reports.
+  const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
+  const StepLimit landau{"landau_ginzburg",
+                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};
+  return {diffusion, landau};
+}
+
+template <int dim>
+TermEnergy NematicTerm<dim>::energy(const SystemState<dim>&) const {
+  return TermEnergy{0.0, 0.0, work_};
+}
+
+template <int dim>
+void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
+  const BodyState<dim>& body = state.bodies[body_];
+  check_nodal(body.x, "positions");
+  check_nodal(body.v, "velocities");
+  const int nodes = static_cast<int>(h_.size());
+  for (int n = 0; n < nodes; ++n) midpoint_[n] = body.x[n] - (0.5 * dt) * body.v[n];
+  element_pass(midpoint_, body.v, h_, Pass::laplacian_and_velocity_gradient);
+  gather(Pass::laplacian_and_velocity_gradient);
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    if (anchored_slot_[n] >= 0) {
+      next_h_[n] = h_[n];  // reset to the surface normal below
+      continue;
+    }
+    const double inverse_mass = 1.0 / mass_[n];
+    const Vec<dim> laplacian = -inverse_mass * stiffness_h_[n];
+    const Tensor l = inverse_mass * weighted_l_[n];
+    const Tensor spin = 0.5 * (l - l.transpose());
+    const Vec<dim> predicted = h_[n] + dt * director_rate_without_spin<dim>(h_[n], laplacian, l, constants_);
+    next_h_[n] = cayley_rotation<dim>(spin, dt) * predicted;
+  }
+  std::swap(h_, next_h_);
+  apply_anchoring(body.x);
+}
+
+template <int dim>
+std::vector<Vec<dim>> NematicTerm<dim>::anchored_normals(std::span<const Vec<dim>> x) const {
+  std::vector<Vec<dim>> normals(anchored_nodes_.size(), Vec<dim>::Zero());
+  for (const Face& face : anchored_faces_) {
+    Vec<dim> area;  // outward vector area of the face (length in 2D)
+    if constexpr (dim == 2) {
+      const Vec<2> t = x[face[1]] - x[face[0]];
+      area = Vec<2>(t.y(), -t.x());
+    } else {
+      // Exact vector area of a bilinear quad: half the cross product of its diagonals.
+      area = 0.5 * (x[face[2]] - x[face[0]]).cross(x[face[3]] - x[face[1]]);
+    }
+    for (const int node : face) normals[anchored_slot_[node]] += area;
+  }
+  for (Vec<dim>& normal : normals) {
+    const double length = normal.norm();
+    if (length > 0.0) normal /= length;
+  }
+  return normals;
+}
+
+template <int dim>
+void NematicTerm<dim>::apply_anchoring(std::span<const Vec<dim>> x) {
+  if (anchored_nodes_.empty()) return;
+  const std::vector<Vec<dim>> normals = anchored_normals(x);
+  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) h_[anchored_nodes_[i]] = normals[i];
+}
+
+template <int dim>
+std::vector<DipoleMoment<dim>> NematicTerm<dim>::element_dipoles(std::span<const Vec<dim>> x,
+                                                                 std::span<const Vec<dim>> h,
+                                                                 std::span<const Vec<dim>> s,
+                                                                 std::vector<Tensor>* stresses) const {
+  std::vector<DipoleMoment<dim>> dipoles(elements_.size());
+  if (stresses) stresses->resize(elements_.size());
+  const int count = element_count();
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    const auto& nodes = elements_[e];
+    const NodalVectors corners_x = gather_corners<dim>(x, nodes);
+    const NodalVectors corners_h = gather_corners<dim>(h, nodes);
+    const NodalVectors corners_s = gather_corners<dim>(s, nodes);
+    Tensor integral = Tensor::Zero();
+    double volume = 0.0;
+    for (int q = 0; q < Element::gauss_point_count; ++q) {
+      const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
+      integral += g.weighted_volume *
+                  nematic_stress<dim>(corners_h * shape_values_[q], corners_s * shape_values_[q], constants_);
+      volume += g.weighted_volume;
+    }
+    const Tensor mean = integral / volume;
+    dipoles[e] = dipole_moment<dim>(mean);
+    if (stresses) (*stresses)[e] = mean;
+  }
+  return dipoles;
+}
+
+template <int dim>
+NematicElementFields<dim> NematicTerm<dim>::element_fields(const SystemState<dim>& state, NematicAxis axis) {
+  const std::vector<Vec<dim>>& x = state.bodies[body_].x;
+  molecular_field_into(x, h_);
+  NematicElementFields<dim> fields;
+  fields.dipole = element_dipoles(x, h_, molecular_, &fields.stress);
+  fields.polarization.resize(elements_.size());
+  fields.orientation_order.resize(elements_.size());
+  for (int e = 0; e < element_count(); ++e) {
+    const Tensor rotation = element_rotation(x, e);
+    // The dipole is an axial vector: a proper rotation carries it like a vector in 3D and
+    // leaves the out-of-plane component of plane strain unchanged.
+    if constexpr (dim == 3) {
+      fields.polarization[e] = fields.dipole[e] - rotation * initial_dipole_[e];
+    } else {
+      fields.polarization[e] = fields.dipole[e] - initial_dipole_[e];
+    }
+    Vec<dim> n = rotation * initial_axis_[e];
+    if (axis == NematicAxis::current) {
+      n = gather_corners<dim>(std::span<const Vec<dim>>(h_), elements_[e]).rowwise().mean();
+    }
+    fields.orientation_order[e] = orientation_order<dim>(fields.polarization[e], n);
+  }
+  return fields;
+}
+
+template <int dim>
+typename NematicTerm<dim>::Tensor NematicTerm<dim>::element_rotation(std::span<const Vec<dim>> x, int element) const {
+  const auto& nodes = elements_[element];
+  const typename Element::NodalGradients centre_gradients = Element::reference_gradients(Vec<dim>::Zero());
+  const NodalVectors corners_x0 = gather_corners<dim>(std::span<const Vec<dim>>(reference_nodes_), nodes);
+  const Tensor reference_jacobian = Element::jacobian(corners_x0, centre_gradients);
+  const Tensor current_jacobian = Element::jacobian(gather_corners<dim>(x, nodes), centre_gradients);
+  const Tensor deformation_gradient = current_jacobian * reference_jacobian.inverse();
+  const Eigen::JacobiSVD<Tensor> svd(deformation_gradient, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Tensor u = svd.matrixU();
+  const Tensor v = svd.matrixV();
+  if ((u * v.transpose()).determinant() < 0.0) u.col(dim - 1) *= -1.0;  // keep R proper
+  return u * v.transpose();
+}
+
+template <int dim>
+NematicNodalFields<dim> NematicTerm<dim>::nodal_fields(const SystemState<dim>& state) {
+  molecular_field_into(state.bodies[body_].x, h_);
+  return NematicNodalFields<dim>{h_, molecular_};
+}
+
+template <int dim>
+void NematicTerm<dim>::set_director(std::vector<Vec<dim>> h) {
+  check_nodal(h, "director");
+  h_ = std::move(h);
+}
+
+namespace {
+
+template <int dim>
+std::vector<double> flatten(const std::vector<Vec<dim>>& values) {
+  std::vector<double> flat;
+  flat.reserve(values.size() * dim);
+  for (const Vec<dim>& value : values) flat.insert(flat.end(), value.data(), value.data() + dim);
+  return flat;
+}
+
+template <int dim>
+void unflatten(const std::vector<double>& flat, std::vector<Vec<dim>>& values, const std::string& name) {
+  require(flat.size() == values.size() * dim, "checkpoint array " + name + " has " + std::to_string(flat.size()) +
+                                                  " values, expected " + std::to_string(values.size() * dim));
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    for (int d = 0; d < dim; ++d) values[i][d] = flat[i * dim + d];
+  }
+}
+
+}  // namespace
+
+template <int dim>
+TermStateArrays NematicTerm<dim>::internal_state() const {
+  constexpr int dipole_size = DipoleMoment<dim>::RowsAtCompileTime;
+  std::vector<double> dipoles;
+  dipoles.reserve(initial_dipole_.size() * dipole_size);
+  for (const auto& m : initial_dipole_) dipoles.insert(dipoles.end(), m.data(), m.data() + dipole_size);
+  return {{"director", flatten<dim>(h_)},
+          {"initial_dipole", std::move(dipoles)},
+          {"work", {work_}},
+          {"previous_forces", flatten<dim>(previous_forces_)},
+          {"previous_positions", flatten<dim>(previous_positions_)},
+          {"has_previous", {has_previous_ ? 1.0 : 0.0}}};
+}
+
+template <int dim>
+void NematicTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
+  const auto find = [&](const std::string& name) -> const std::vector<double>& {
+    for (const auto& [key, values] : arrays) {
+      if (key == name) return values;
+    }
+    throw std::invalid_argument("NematicTerm: checkpoint lacks the array " + name);
+  };
+  constexpr int dipole_size = DipoleMoment<dim>::RowsAtCompileTime;
+  const std::vector<double>& dipoles = find("initial_dipole");
+  require(dipoles.size() == initial_dipole_.size() * dipole_size, "checkpoint array initial_dipole has the wrong size");
+  const std::vector<double>& work = find("work");
+  const std::vector<double>& has_previous = find("has_previous");
+  require(work.size() == 1 && has_previous.size() == 1, "checkpoint arrays work and has_previous hold one value each");
+  for (const char* name : {"director", "previous_forces", "previous_positions"}) {
+    require(find(name).size() == h_.size() * dim, std::string("checkpoint array ") + name + " has the wrong size");
+  }
+  unflatten<dim>(find("director"), h_, "director");
+  unflatten<dim>(find("previous_forces"), previous_forces_, "previous_forces");
+  unflatten<dim>(find("previous_positions"), previous_positions_, "previous_positions");
+  for (std::size_t e = 0; e < initial_dipole_.size(); ++e) {
+    for (int k = 0; k < dipole_size; ++k) initial_dipole_[e][k] = dipoles[e * dipole_size + k];
+  }
+  work_ = work[0];
+  has_previous_ = has_previous[0] != 0.0;
+}
+
+template class NematicTerm<2>;
+template class NematicTerm<3>;
+
+}  // namespace cellspread

@@ -1,0 +1,214 @@
+#pragma once
+// The cell's active nematic director field and its stresses as one force term (Fan & Li,
+// Eq. 25-29, 43-46; point physics in nematic/director.hpp).
+//
+// Field. h is a nodal Q1 vector field on the cell (dimensionless), owned by this term and
+// advanced in advance() once per step. On the nodes of the anchored faces (the cell's "outer"
+// surface, Sec. 2.4: h = n) it is set every step to the outward unit normal of the CURRENT
+// surface, the area-weighted mean of the adjacent faces' normals. Initially h is radial
+// (Sec. 2.4, radial_director), h = 0 at the centre (the hedgehog's core).
+//
+// Discretisation (full 2^dim-point Gauss rule on the current configuration):
+//   lumped mass  M_a = int N_a dV;  stiffness (K h)_a = int grad(h) grad(N_a) dV;
+//   lap(h)_a = -(K h)_a / M_a  (the weak Laplacian with the natural boundary term dropped: on
+//   anchored nodes this omits the flux dh/dn, zero for the radial initial field);
+//   l_a = int N_a l dV / M_a  with l = sum_b v_b (x) grad N_b (Eq. 27);
+//   s_a = -eta lap(h)_a (Eq. 25).
+// Because M lumped and K are those of the discrete free energy
+//   F[h] = 1/2 h^T K h + sum_a M_a R(h_a)   (= int 1/2 |grad h|^2 + R(h) dV, m),
+// the relaxational part of Eq. 26 is exactly dh_a/dt = -gamma dF/dh_a / M_a, and
+// s_a = eta dF_Frank/dh_a / M_a: director_free_energy and its gradient are tested against
+// central differences (tests/test_nematic.cpp).
+//
+// Time step (advance, from t^n to t^(n+1)): geometry and l at the midpoint
+// x^(n+1/2) = x^(n+1) - dt/2 v^(n+1/2), h^n on the right-hand side,
+//   h^(n+1) = R(w dt) (h^n + dt g^n),  g = -(1 + nu1) d h - nu2 tr(l) h + gamma (lap h - r(h)),
+// R the Cayley rotation of the nodal spin w (director.hpp), then the anchored nodes are reset
+// to the normals at x^(n+1).
+//
+// Stress and forces (add_forces, at x^(n+1) with h^(n+1)): at each Gauss point q,
+// h_q = sum_a N_a h_a, s_q = sum_a N_a s_a, sigma_q = nematic_stress(h_q, s_q) (Eq. 25 terms
+// 3-5, asymmetric), and f_a = -sum_q sigma_q grad N_a(q) w_q det J_q, i.e.
+// f_a,i = -int sigma_ij dN_a/dx_j dV with the full tensor, never its symmetric part. Since
+// sum_a x_a (x) grad N_a = 1 at every point, the assembled forces carry no net force and a
+// net moment sum_a x_a x f_a = int m dV (Eq. 43): the torque balance the dipole describes.
+//
+// Energy. The stress of Eq. 25 is not the variational (Ericksen) stress of any energy of x,
+// and the active term pumps energy in, so for the mechanical ledger this term is an external
+// agent: energy() reports no stored energy and, as external_work, the work its forces have
+// done on the nodes, sum over steps of 1/2 (f^n + f^(n+1)) . (x^(n+1) - x^n) (the trapezoid
+// that the leapfrog kinetic form 1/2 m v^(n-1/2) . v^(n+1/2) balances exactly at fixed dt).
+// The director's own free energy F is available separately.
+//
+// Stability: "director_diffusion" l_e^2 / (2 dim gamma) over elements (l_e the characteristic
+// length of mesh/quality.hpp in the current configuration; the finite-difference bound, which
+// is conservative for Q1 with lumped mass by up to dim), and "landau_ginzburg"
+// 2 eps^2 / (gamma (3 max|h|^2 - 1)) (forward Euler on the radial rate of r(h); eps^2 / gamma
+// at |h| = 1, as params/derived.cpp).
+//
+// Determinism: element passes write per-element buffers (parallel over elements), nodal sums
+// gather them in element order (parallel over nodes): results do not depend on the thread
+// count, bit for bit.
+//
+// Not handled: an ALE rezone (solver/mesh_smoothing.hpp) moves nodes through the material
+// without remapping h; the term assumes Lagrangian nodes.
+
+#include "fem/q1.hpp"
+#include "mesh/mesh.hpp"
+#include "nematic/director.hpp"
+#include "solver/system.hpp"
+
+#include <array>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+/// Which axis n the orientation order parameter of Eq. 46 projects on.
+enum class NematicAxis {
+  initial,  ///< n = R h(X, 0)/|h(X, 0)| of the element ("the original director field axis", Sec. 2.4)
+  current,  ///< n = h/|h| now (the "local nematic axis")
+};
+
+/// Per-element output fields at one instant (element means over the Gauss points).
+/// Objectivity of Eq. 44 and 46: m0 and the initial axis n0 are material quantities, so they
+/// are carried by the element's rotation R (polar decomposition F = R U of the deformation
+/// gradient at the element centre): p = m - R m0 and n = R n0. Eq. 44 read literally,
+/// m - m0 with m0 fixed in space, would create a dipole under a rigid rotation whenever
+/// m0 != 0 (the discrete radial state has a small m0); with R both vanish in a rigid motion.
+/// The paper's m0 = 0 makes the two readings agree.
+template <int dim>
+struct NematicElementFields {
+  std::vector<NematicTensor<dim>> stress;  ///< nematic part of sigma (Eq. 25 terms 3-5), Pa
+  std::vector<DipoleMoment<dim>> dipole;   ///< m = e_ijk sigma_jk (Eq. 43), Pa
+  std::vector<DipoleMoment<dim>> polarization;  ///< p = m - R m0 (Eq. 44), Pa
+  std::vector<double> orientation_order;   ///< cos(theta-bar) = p/|p| . n (Eq. 46), -; 0 where p = 0
+};
+
+/// Per-node output fields.
+template <int dim>
+struct NematicNodalFields {
+  std::vector<Vec<dim>> director;         ///< h, -
+  std::vector<Vec<dim>> molecular_field;  ///< s = -eta lap(h) (Eq. 25), Pa
+};
+
+template <int dim>
+class NematicTerm final : public ForceTerm<dim> {
+ public:
+  using Element = Q1<dim>;
+  using Tensor = NematicTensor<dim>;
+  using NodalVectors = typename Element::NodalVectors;
+  using Face = typename Mesh<dim>::Face;
+
+  /// body: index of the cell in the SystemState; reference: its mesh; anchored_faces: the
+  /// faces (outward) whose nodes hold h = n (empty: no anchoring, natural boundary);
+  /// initial_director: h at t = 0, one per node (anchored nodes are overwritten by the
+  /// normals of the reference surface). The initial dipole m0 (Eq. 44) is taken on the
+  /// reference configuration. Throws std::invalid_argument for sizes, constants out of range
+  /// (gamma, epsilon > 0; eta, nu1, nu2, lambda >= 0) or an inverted reference element.
+  NematicTerm(int body, const Mesh<dim>& reference, std::vector<Face> anchored_faces,
+              const NematicConstants& constants, std::vector<Vec<dim>> initial_director);
+
+  /// h(x) = (x - center)/|x - center|, 0 at the centre itself (Sec. 2.4).
+  static std::vector<Vec<dim>> radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center);
+
+  std::string name() const override { return "nematic"; }
+  void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
+  std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
+  TermEnergy energy(const SystemState<dim>& state) const override;
+  void advance(const SystemState<dim>& state, double dt) override;
+  /// "director" (h, dim per node), "initial_dipole" (m0 per element), "work" (1),
+  /// "previous_forces", "previous_positions" (dim per node), "has_previous" (1).
+  TermStateArrays internal_state() const override;
+  void restore_internal_state(const TermStateArrays& arrays) override;
+
+  // ---- the pieces, callable alone (tests, verification, output) ----
+
+  /// Nodal forces of the nematic stress at positions x with the term's director, N (N/m in
+  /// 2D), written over f.
+  void nematic_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
+  /// The same for a given director h and molecular field s (both nodal).
+  void nematic_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h, std::span<const Vec<dim>> s,
+                      std::span<Vec<dim>> f);
+  /// Nodal forces of element e alone, f_a = -int sigma grad N_a dV, column a (VTK order).
+  NodalVectors element_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
+                              std::span<const Vec<dim>> s, int element) const;
+  /// s = -eta lap(h) at every node for positions x and director h, Pa.
+  std::vector<Vec<dim>> nodal_molecular_field(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  /// Discrete lap(h) = -(K h)_a / M_a, 1/m^2.
+  std::vector<Vec<dim>> nodal_laplacian(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  /// F[h] = 1/2 h^T K h + sum_a M_a R(h_a), m (eta times its first part is the Frank energy, J).
+  double director_free_energy(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  /// dF/dh_a = (K h)_a + M_a r(h_a), m^3 per node.
+  std::vector<Vec<dim>> director_free_energy_gradient(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  /// Outward unit normals at the anchored nodes (area-weighted over their faces), in the
+  /// order of anchored_nodes().
+  std::vector<Vec<dim>> anchored_normals(std::span<const Vec<dim>> x) const;
+
+  /// Output at a snapshot: element means of the nematic stress, m, p and cos(theta-bar).
+  NematicElementFields<dim> element_fields(const SystemState<dim>& state, NematicAxis axis = NematicAxis::initial);
+  /// Output at a snapshot: nodal h and s.
+  NematicNodalFields<dim> nodal_fields(const SystemState<dim>& state);
+
+  const std::vector<Vec<dim>>& director() const { return h_; }
+  /// Replaces h (one per node); anchored nodes are not reset until the next advance().
+  void set_director(std::vector<Vec<dim>> h);
+  const std::vector<int>& anchored_nodes() const { return anchored_nodes_; }
+  const NematicConstants& constants() const { return constants_; }
+  int body() const { return body_; }
+  int element_count() const { return static_cast<int>(elements_.size()); }
+
+ private:
+  /// What one element pass produces per element slot (element * 2^dim + corner).
+  enum class Pass { laplacian, laplacian_and_velocity_gradient };
+  void element_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<const Vec<dim>> h, Pass pass);
+  /// Gathers the element buffers into stiffness_h_, mass_ (and weighted_l_).
+  void gather(Pass pass);
+  void laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  void molecular_field_into(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  void apply_anchoring(std::span<const Vec<dim>> x);
+  std::vector<DipoleMoment<dim>> element_dipoles(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
+                                                 std::span<const Vec<dim>> s, std::vector<Tensor>* stresses) const;
+  void check_nodal(std::span<const Vec<dim>> values, const char* what) const;
+  /// R of the polar decomposition F = R U at the centre of element e (F from X to x).
+  Tensor element_rotation(std::span<const Vec<dim>> x, int element) const;
+
+  int body_;
+  NematicConstants constants_;
+  std::vector<typename Mesh<dim>::Element> elements_;
+  std::vector<Face> anchored_faces_;
+  std::vector<int> anchored_nodes_;               ///< sorted, unique
+  std::vector<int> anchored_slot_;                ///< per node: index in anchored_nodes_ or -1
+  std::array<typename Element::NodalGradients, Element::gauss_point_count> reference_gradients_;
+  std::array<typename Element::NodalValues, Element::gauss_point_count> shape_values_;
+  std::vector<int> adjacency_offsets_;  ///< node n owns adjacency_slots_[offsets[n] .. offsets[n+1])
+  std::vector<int> adjacency_slots_;    ///< element * 2^dim + corner, sorted by element
+  std::vector<Vec<dim>> reference_nodes_;  ///< X, m (for the element rotations R of the output)
+  mutable Mesh<dim> current_;           ///< scratch: current nodes for characteristic lengths (step_limits)
+
+  std::vector<Vec<dim>> h_;               ///< the director, per node
+  std::vector<Vec<dim>> initial_axis_;    ///< unit h(X, 0) per element (mean of its corners)
+  std::vector<DipoleMoment<dim>> initial_dipole_;  ///< m0 per element (Eq. 44)
+  double work_ = 0.0;                     ///< cumulative work of the forces on the nodes, J
+  bool has_previous_ = false;
+  std::vector<Vec<dim>> previous_forces_;
+  std::vector<Vec<dim>> previous_positions_;
+
+  // Work buffers (no allocation per step).
+  std::vector<Vec<dim>> slot_vectors_;    ///< per slot: (K h) contribution, or forces
+  std::vector<double> slot_masses_;       ///< per slot: int N_a dV
+  std::vector<Tensor> slot_tensors_;      ///< per slot: int N_a l dV
+  std::vector<Vec<dim>> stiffness_h_;     ///< (K h)_a
+  std::vector<double> mass_;              ///< M_a
+  std::vector<Tensor> weighted_l_;        ///< int N_a l dV
+  std::vector<Vec<dim>> molecular_;       ///< s_a
+  std::vector<Vec<dim>> midpoint_;        ///< x^(n+1/2)
+  std::vector<Vec<dim>> next_h_;
+  std::vector<Vec<dim>> forces_;
+};
+
+extern template class NematicTerm<2>;
+extern template class NematicTerm<3>;
+
+}  // namespace cellspread
