@@ -1,0 +1,351 @@
+// The nematic director and stress (core/nematic): objectivity of the Eq. 29 rate, the director
+// update as gradient descent of its discrete free energy (checked against central
+// differences), the radial director's molecular field against Eq. 45, force and moment
+// balance of the asymmetric assembly, surface anchoring, checkpoint round trip, thread-count
+// independence, and the term in the paper's calibrated 3D scene.
+
+#include "mesh/box.hpp"
+#include "mesh/generators.hpp"
+#include "mesh/quality.hpp"
+#include "nematic/nematic_term.hpp"
+#include "params/study.hpp"
+#include "scene/dynamics.hpp"
+#include "solver/explicit_integrator.hpp"
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace cellspread {
+namespace {
+
+constexpr double micron = 1e-6;
+
+NematicConstants paper_constants() { return {5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e-5, 1.0}; }
+
+template <int dim>
+Mesh<dim> small_ball() {
+  return make_ball<dim>({5.0 * micron, 3, 2, 0.4, 1.0}, Vec<dim>::Zero());
+}
+
+template <int dim>
+std::vector<Vec<dim>> jittered(const std::vector<Vec<dim>>& base, double amplitude, unsigned seed) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> jitter(-amplitude, amplitude);
+  std::vector<Vec<dim>> values = base;
+  for (auto& value : values) {
+    for (int d = 0; d < dim; ++d) value[d] += jitter(random);
+  }
+  return values;
+}
+
+template <int dim>
+SystemState<dim> single_body(const Mesh<dim>& mesh) {
+  SystemState<dim> state;
+  BodyState<dim> body;
+  body.name = "cell";
+  body.reference = mesh;
+  body.x = mesh.nodes;
+  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
+  body.fixed.assign(mesh.nodes.size(), 0);
+  body.mass.assign(mesh.nodes.size(), 1.0);
+  state.bodies.push_back(body);
+  return state;
+}
+
+template <int dim>
+Eigen::Matrix<double, dim, dim> rotation_matrix(double angle) {
+  if constexpr (dim == 3) {
+    return Eigen::AngleAxisd(angle, Vec<3>(0.3, -1.0, 0.6).normalized()).toRotationMatrix();
+  } else {
+    return Eigen::Rotation2Dd(angle).toRotationMatrix();
+  }
+}
+
+template <typename T>
+class NematicDims : public ::testing::Test {};
+using Dims = ::testing::Types<std::integral_constant<int, 2>, std::integral_constant<int, 3>>;
+TYPED_TEST_SUITE(NematicDims, Dims);
+
+// Eq. 29: Dh/Dt + l^T h transforms as Q (Dh/Dt + l^T h) under x* = Q x + c(t): with
+// h* = Q h, l* = Q l Q^T + Omega and (Dh/Dt)* = Omega Q h + Q Dh/Dt, the material rate the
+// director obeys must satisfy (Dh/Dt)* = Omega Q h + Q Dh/Dt for the objective right-hand side.
+TYPED_TEST(NematicDims, Eq29RateIsObjective) {
+  constexpr int dim = TypeParam::value;
+  using Tensor = NematicTensor<dim>;
+  std::mt19937 random(7u);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const NematicConstants c = paper_constants();
+  for (int trial = 0; trial < 20; ++trial) {
+    Vec<dim> h, laplacian;
+    Tensor l, omega_raw;
+    for (int i = 0; i < dim; ++i) {
+      h[i] = uniform(random);
+      laplacian[i] = 1e10 * uniform(random);  // 1/m^2, the size of 1/r^2 on the cell
+      for (int j = 0; j < dim; ++j) {
+        l(i, j) = 1e4 * uniform(random);
+        omega_raw(i, j) = 1e4 * uniform(random);
+      }
+    }
+    const Tensor omega = omega_raw - omega_raw.transpose();
+    const Tensor q = rotation_matrix<dim>(0.4 + trial);
+    const Vec<dim> rate = director_material_rate<dim>(h, laplacian, l, c);
+    const Vec<dim> rate_star =
+        director_material_rate<dim>(q * h, q * laplacian, q * l * q.transpose() + omega, c);
+    const Vec<dim> expected = omega * q * h + q * rate;
+    EXPECT_LE((rate_star - expected).norm(), 1e-12 * (rate.norm() + (omega * h).norm()));
+    // The spin split used by the update: rate = w h + rate_without_spin.
+    const Tensor spin = 0.5 * (l - l.transpose());
+    EXPECT_LE((rate - spin * h - director_rate_without_spin<dim>(h, laplacian, l, c)).norm(), 1e-12 * rate.norm());
+  }
+}
+
+// The discrete free energy F = 1/2 h^T K h + sum M_a R(h_a) and its gradient: central
+// differences with a step 1e-6 of |h| ~ 1 (truncation (1e-6)^2, round-off eps F / 1e-6 ~ 1e-10
+// relative): 1e-6 relative to the gradient's scale.
+TYPED_TEST(NematicDims, FreeEnergyGradientMatchesCentralDifferences) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = small_ball<dim>();
+  NematicConstants c = paper_constants();
+  c.epsilon = 2.0 * micron;  // so that the Landau part is comparable to the Frank part
+  const auto x = jittered<dim>(mesh.nodes, 0.1 * micron, 1u);
+  auto h = jittered<dim>(NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>(Vec<3>(0.3, 0.2, 0.1).head<dim>() * micron)),
+                         0.3, 2u);
+  NematicTerm<dim> term(0, mesh, {}, c, h);
+  const auto gradient = term.director_free_energy_gradient(x, h);
+  double scale = 0.0;
+  for (const auto& g : gradient) scale = std::max(scale, g.norm());
+  const double step = 1e-6;
+  for (int node = 0; node < mesh.node_count(); node += 7) {
+    for (int d = 0; d < dim; ++d) {
+      auto plus = h;
+      auto minus = h;
+      plus[node][d] += step;
+      minus[node][d] -= step;
+      const double numeric = (term.director_free_energy(x, plus) - term.director_free_energy(x, minus)) / (2.0 * step);
+      EXPECT_NEAR(numeric, gradient[node][d], 1e-6 * scale) << "node " << node << " component " << d;
+    }
+  }
+}
+
+// Without flow and anchoring one advance() is forward Euler on dh/dt = gamma (lap h - r(h))
+// = -gamma dF/dh / M: the director descends its free energy.
+TYPED_TEST(NematicDims, AdvanceWithoutFlowDescendsTheFreeEnergy) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = small_ball<dim>();
+  NematicConstants c = paper_constants();
+  c.epsilon = 2.0 * micron;
+  const auto h0 = jittered<dim>(std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::UnitX()), 0.3, 3u);
+  NematicTerm<dim> term(0, mesh, {}, c, h0);
+  SystemState<dim> state = single_body(mesh);
+  const double dt = 0.2 * term.step_limits(state)[0].dt;
+  const auto laplacian = term.nodal_laplacian(mesh.nodes, h0);
+  const double energy_before = term.director_free_energy(mesh.nodes, h0);
+  term.advance(state, dt);
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    const Vec<dim> expected = h0[n] + dt * c.gamma * (laplacian[n] - landau_ginzburg_force<dim>(h0[n], c.epsilon));
+    EXPECT_LE((term.director()[n] - expected).norm(), 1e-14) << "node " << n;
+  }
+  EXPECT_LT(term.director_free_energy(mesh.nodes, term.director()), energy_before);
+}
+
+// Eq. 45 says s0 = -eta h0 / r^2 for the radial director. In fact lap(x/|x|) = -(dim - 1) x/|x|^3,
+// so s0 = +(dim - 1) eta h0 / r^2 (2 eta h0 / r^2 in 3D): the printed formula has the wrong
+// sign and, in 3D, half the size. Checked on a uniform box away from the hedgehog's core,
+// where the lumped Laplacian is second order: (spacing / r)^2 ~ 1e-3 relative; 1e-2 allowed.
+TYPED_TEST(NematicDims, RadialMolecularFieldIsDimMinusOneEtaOverRSquared) {
+  constexpr int dim = TypeParam::value;
+  const double side = 5.0 * micron;
+  Vec<dim> lower = Vec<dim>::Constant(-0.5 * side);
+  Vec<dim> upper = Vec<dim>::Constant(0.5 * side);
+  lower[0] = 3.0 * side;
+  upper[0] = 4.0 * side;
+  std::array<int, dim> cells;
+  cells.fill(8);
+  const Mesh<dim> mesh = make_box<dim>(lower, upper, cells);
+  const auto h = NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>::Zero());
+  const NematicConstants c = paper_constants();
+  NematicTerm<dim> term(0, mesh, {}, c, h);
+  const auto s = term.nodal_molecular_field(mesh.nodes, h);
+  int checked = 0;
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    bool interior = true;
+    for (int d = 0; d < dim; ++d) {
+      interior = interior && mesh.nodes[n][d] > lower[d] + 1e-3 * side && mesh.nodes[n][d] < upper[d] - 1e-3 * side;
+    }
+    if (!interior) continue;
+    const double r = mesh.nodes[n].norm();
+    const Vec<dim> expected = ((dim - 1) * c.eta / (r * r)) * h[n];
+    EXPECT_LE((s[n] - expected).norm(), 1e-2 * expected.norm()) << "node " << n;
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+}
+
+// sum_a x_a (x) grad N_a = 1 and sum_a grad N_a = 0: the assembled forces have no net force,
+// and their net moment is the integral of the dipole moment m (Eq. 43), on a distorted mesh
+// with a random director. Round-off relative to sum |x| |f|.
+TYPED_TEST(NematicDims, ForcesHaveNoNetForceAndMomentIsTheDipoleIntegral) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = small_ball<dim>();
+  const auto h = jittered<dim>(NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>::Zero()), 0.5, 4u);
+  NematicTerm<dim> term(0, mesh, {}, paper_constants(), h);
+  SystemState<dim> state = single_body(mesh);
+  state.bodies[0].x = jittered<dim>(mesh.nodes, 0.2 * micron, 5u);
+  const auto& x = state.bodies[0].x;
+  std::vector<Vec<dim>> f(x.size());
+  term.nematic_forces(x, f);
+  Vec<dim> net = Vec<dim>::Zero();
+  DipoleMoment<dim> moment = DipoleMoment<dim>::Zero();
+  double scale = 0.0;
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    net += f[n];
+    scale += x[n].norm() * f[n].norm();
+    if constexpr (dim == 3) {
+      moment += x[n].cross(f[n]);
+    } else {
+      moment[0] += x[n].x() * f[n].y() - x[n].y() * f[n].x();
+    }
+  }
+  const auto fields = term.element_fields(state);
+  Mesh<dim> current = mesh;
+  current.nodes = x;
+  DipoleMoment<dim> integral = DipoleMoment<dim>::Zero();
+  for (int e = 0; e < mesh.element_count(); ++e) integral += fields.dipole[e] * element_volume<dim>(current, e);
+  double force_scale = 0.0;
+  for (const auto& value : f) force_scale += value.norm();
+  EXPECT_LE(net.norm(), 1e-13 * force_scale);
+  EXPECT_LE((moment - integral).norm(), 1e-12 * scale);
+  EXPECT_GT(integral.norm(), 1e-6 * scale);  // the random director does carry a torque
+}
+
+// The anchored nodes hold the outward unit normal of the current surface; on the ball it is
+// within the facet angle of the radial direction.
+TYPED_TEST(NematicDims, AnchoredNodesHoldTheOutwardNormal) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = small_ball<dim>();
+  NematicTerm<dim> term(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
+                        std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::Zero()));
+  ASSERT_EQ(term.anchored_nodes(), mesh.node_sets.at("outer"));
+  for (const int node : term.anchored_nodes()) {
+    const Vec<dim>& h = term.director()[node];
+    EXPECT_NEAR(h.norm(), 1.0, 1e-14);
+    EXPECT_GT(h.dot(mesh.nodes[node].normalized()), 0.95) << "node " << node;
+  }
+  // After a rigid rotation and an advance the normals follow the surface.
+  SystemState<dim> state = single_body(mesh);
+  const auto q = rotation_matrix<dim>(1.1);
+  for (auto& x : state.bodies[0].x) x = q * x;
+  const std::vector<Vec<dim>> before = term.director();
+  term.advance(state, 1e-12);
+  for (const int node : term.anchored_nodes()) {
+    EXPECT_LE((term.director()[node] - q * before[node]).norm(), 1e-13) << "node " << node;
+  }
+}
+
+/// A few steps of a moving, deforming cell: advance then forces, as the integrator calls them.
+template <int dim>
+std::vector<Vec<dim>> run_steps(NematicTerm<dim>& term, SystemState<dim>& state, int steps, double dt) {
+  BodyForces<dim> forces(1, std::vector<Vec<dim>>(state.bodies[0].x.size(), Vec<dim>::Zero()));
+  for (int n = 0; n < steps; ++n) {
+    auto& body = state.bodies[0];
+    for (std::size_t i = 0; i < body.x.size(); ++i) body.x[i] += dt * body.v[i];
+    term.advance(state, dt);
+    for (auto& f : forces[0]) f.setZero();
+    term.add_forces(state, forces);
+  }
+  return forces[0];
+}
+
+template <int dim>
+SystemState<dim> moving_state(const Mesh<dim>& mesh) {
+  SystemState<dim> state = single_body(mesh);
+  state.bodies[0].v = jittered<dim>(std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::Zero()), 0.1, 6u);
+  return state;
+}
+
+bool bitwise_equal(const std::vector<Vec<3>>& a, const std::vector<Vec<3>>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec<3>)) == 0;
+}
+
+// The paper's cell mesh (4000 hex8, above the parallel thresholds): forces and director the
+// same bit for bit with 1 and 2 threads.
+TEST(Nematic, SameForcesAndDirectorForOneAndTwoThreads) {
+  const Mesh<3> mesh = make_ball<3>({5.0 * micron, 10, 5, 0.358, 1.0}, Vec<3>::Zero());
+  const auto compute = [&](int threads) {
+    const int previous = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    NematicTerm<3> term(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
+                        NematicTerm<3>::radial_director(mesh.nodes, Vec<3>::Zero()));
+    SystemState<3> state = moving_state(mesh);
+    auto forces = run_steps(term, state, 3, 1e-10);
+    omp_set_num_threads(previous);
+    return std::pair{forces, term.director()};
+  };
+  const auto one = compute(1);
+  const auto two = compute(2);
+  EXPECT_TRUE(bitwise_equal(one.first, two.first));
+  EXPECT_TRUE(bitwise_equal(one.second, two.second));
+}
+
+// internal_state() holds all the term needs: a fresh term restored from it continues bit for bit.
+TEST(Nematic, CheckpointRoundTripIsBitwise) {
+  const Mesh<3> mesh = small_ball<3>();
+  const auto make = [&] {
+    return NematicTerm<3>(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
+                          NematicTerm<3>::radial_director(mesh.nodes, Vec<3>::Zero()));
+  };
+  NematicTerm<3> original = make();
+  SystemState<3> state = moving_state(mesh);
+  run_steps(original, state, 3, 1e-10);
+  const TermStateArrays saved = original.internal_state();
+  SystemState<3> copy = state;
+  const auto continued = run_steps(original, state, 2, 1e-10);
+  const SystemState<3> final_state = state;
+
+  NematicTerm<3> restored = make();
+  restored.restore_internal_state(saved);
+  const auto resumed = run_steps(restored, copy, 2, 1e-10);
+  EXPECT_TRUE(bitwise_equal(continued, resumed));
+  EXPECT_TRUE(bitwise_equal(original.director(), restored.director()));
+  EXPECT_EQ(original.energy(final_state).external_work, restored.energy(copy).external_work);
+
+  TermStateArrays broken = saved;
+  broken[0].second.pop_back();
+  EXPECT_THROW(restored.restore_internal_state(broken), std::invalid_argument);
+}
+
+// The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its
+// director_diffusion limit stays above the printed dt = 1.25e-10 s, the value params reports
+// (reference/calibration.md: 1.267e-10 s); a few integrator steps keep the energy balance
+// closed with the term's work booked as external work.
+TEST(Nematic, CalibratedSceneCarriesTheDirector) {
+  const auto study = load_study(std::string(CELLSPREAD_SOURCE_DIR) + "/studies/presets/paper-calibrated.toml",
+                                {"time.t_end=1e-9"});
+  ASSERT_TRUE(study.parameters.nematic.enabled);
+  ASSERT_EQ(study.parameters.mesh.dim, 3);
+  Scene<3> scene = build_scene<3>(study.parameters);
+  ASSERT_NE(scene.nematic, nullptr);
+  const auto limits = scene.nematic->step_limits(scene.state);
+  ASSERT_EQ(limits[0].mechanism, "director_diffusion");
+  EXPECT_NEAR(limits[0].dt, 1.267e-10, 0.001e-10);
+  EXPECT_GT(limits[0].dt, study.parameters.time.dt);
+  IntegratorOptions options;
+  options.fixed_dt = study.parameters.time.dt;
+  ExplicitIntegrator<3> integrator(scene.state, scene.terms, options);
+  integrator.prepare();
+  integrator.start();
+  for (int n = 0; n < 5; ++n) integrator.step();
+  const EnergyLedger& ledger = integrator.energies();
+  EXPECT_LE(std::fabs(ledger.residual), 1e-6 * ledger.scale);
+  const auto fields = scene.nematic->element_fields(scene.state);
+  EXPECT_EQ(fields.orientation_order.size(), 4000u);
+}
+
+}  // namespace
+}  // namespace cellspread
