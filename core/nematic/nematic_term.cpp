@@ -87,6 +87,7 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
     reference_gradients_[q] = Element::reference_gradients(Element::gauss_point(q));
     shape_values_[q] = Element::shape_functions(Element::gauss_point(q));
   }
+  centre_gradients_ = Element::reference_gradients(Vec<dim>::Zero());
   const std::span<const Vec<dim>> x0(reference.nodes);
   for (int e = 0; e < element_count(); ++e) {
     const NodalVectors corners_x = gather_corners<dim>(x0, elements_[e]);
@@ -111,10 +112,11 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   const std::size_t slots = elements_.size() * corners<dim>;
   slot_vectors_.assign(slots, Vec<dim>::Zero());
   slot_masses_.assign(slots, 0.0);
-  slot_tensors_.assign(slots, Tensor::Zero());
+  element_velocity_gradients_.assign(elements_.size(), Tensor::Zero());
+  element_weights_.assign(elements_.size(), 0.0);
   stiffness_h_.assign(nodes, Vec<dim>::Zero());
   mass_.assign(nodes, 0.0);
-  weighted_l_.assign(nodes, Tensor::Zero());
+  nodal_velocity_gradient_.assign(nodes, Tensor::Zero());
   molecular_.assign(nodes, Vec<dim>::Zero());
   midpoint_.assign(nodes, Vec<dim>::Zero());
   next_h_.assign(nodes, Vec<dim>::Zero());
@@ -152,56 +154,63 @@ void NematicTerm<dim>::check_nodal(std::span<const Vec<dim>> values, const char*
 }
 
 template <int dim>
-void NematicTerm<dim>::element_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
-                                    std::span<const Vec<dim>> h, Pass pass) {
+void NematicTerm<dim>::laplacian_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
   const int count = element_count();
 #pragma omp parallel for schedule(static) if (count > kParallelElements)
   for (int e = 0; e < count; ++e) {
     const auto& element = elements_[e];
     const NodalVectors corners_x = gather_corners<dim>(x, element);
     const NodalVectors corners_h = gather_corners<dim>(h, element);
-    NodalVectors corners_v;
-    if (pass == Pass::laplacian_and_velocity_gradient) corners_v = gather_corners<dim>(v, element);
     NodalVectors stiffness = NodalVectors::Zero();
     typename Element::NodalValues masses = Element::NodalValues::Zero();
-    std::array<Tensor, corners<dim>> weighted_l;
-    for (Tensor& tensor : weighted_l) tensor.setZero();
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
       const Tensor grad_h = corners_h * g.gradients.transpose();  // dh_i/dx_j
       stiffness.noalias() += g.weighted_volume * (grad_h * g.gradients);
       masses += g.weighted_volume * shape_values_[q];
-      if (pass == Pass::laplacian_and_velocity_gradient) {
-        const Tensor l = corners_v * g.gradients.transpose();  // dv_i/dx_j (Eq. 27)
-        for (int a = 0; a < corners<dim>; ++a) weighted_l[a] += (g.weighted_volume * shape_values_[q][a]) * l;
-      }
     }
     for (int a = 0; a < corners<dim>; ++a) {
-      const int slot = e * corners<dim> + a;
-      slot_vectors_[slot] = stiffness.col(a);
-      slot_masses_[slot] = masses[a];
-      if (pass == Pass::laplacian_and_velocity_gradient) slot_tensors_[slot] = weighted_l[a];
+      slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
+      slot_masses_[e * corners<dim> + a] = masses[a];
     }
   }
-}
-
-template <int dim>
-void NematicTerm<dim>::gather(Pass pass) {
   const int nodes = static_cast<int>(h_.size());
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
   for (int n = 0; n < nodes; ++n) {
     Vec<dim> stiffness = Vec<dim>::Zero();
     double mass = 0.0;
-    Tensor l = Tensor::Zero();
     for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) {
-      const int slot = adjacency_slots_[k];
-      stiffness += slot_vectors_[slot];
-      mass += slot_masses_[slot];
-      if (pass == Pass::laplacian_and_velocity_gradient) l += slot_tensors_[slot];
+      stiffness += slot_vectors_[adjacency_slots_[k]];
+      mass += slot_masses_[adjacency_slots_[k]];
     }
     stiffness_h_[n] = stiffness;
     mass_[n] = mass;
-    if (pass == Pass::laplacian_and_velocity_gradient) weighted_l_[n] = l;
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::velocity_gradient_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) {
+  const int count = element_count();
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    const auto& element = elements_[e];
+    const GaussGeometry<dim> g = gauss_geometry<dim>(gather_corners<dim>(x, element), centre_gradients_);
+    // l = sum_b v_b (x) grad N_b at the centre (Eq. 27), weighted by the centre-point volume
+    // share det J of each corner.
+    element_weights_[e] = g.weighted_volume;
+    element_velocity_gradients_[e] = g.weighted_volume * (gather_corners<dim>(v, element) * g.gradients.transpose());
+  }
+  const int nodes = static_cast<int>(h_.size());
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    Tensor l = Tensor::Zero();
+    double weight = 0.0;
+    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) {
+      const int e = adjacency_slots_[k] / corners<dim>;
+      l += element_velocity_gradients_[e];
+      weight += element_weights_[e];
+    }
+    nodal_velocity_gradient_[n] = l / weight;
   }
 }
 
@@ -209,8 +218,8 @@ template <int dim>
 void NematicTerm<dim>::laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
   check_nodal(x, "positions");
   check_nodal(h, "director");
-  element_pass(x, {}, h, Pass::laplacian);
-  gather(Pass::laplacian);
+  laplacian_cached_ = false;  // the buffers now hold (x, h), maybe not the step's (x^n, h^n)
+  laplacian_pass(x, h);
 }
 
 template <int dim>
@@ -309,6 +318,7 @@ template <int dim>
 void NematicTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
   nematic_forces(x, forces_);
+  laplacian_cached_ = true;  // K h and M at (x^n, h^n): what the next advance() needs
   std::vector<Vec<dim>>& total = forces[body_];
   for (std::size_t n = 0; n < total.size(); ++n) total[n] += forces_[n];
   if (has_previous_) {
@@ -353,23 +363,33 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
   check_nodal(body.x, "positions");
   check_nodal(body.v, "velocities");
   const int nodes = static_cast<int>(h_.size());
+  // lap(h^n) at x^n: add_forces of the previous step left it in the buffers; otherwise (first
+  // call, after an output call or a restore) it is recomputed at the positions that
+  // add_forces saw last (bit for bit the same), or at x^(n+1) - dt v^(n+1/2).
+  if (!laplacian_cached_) {
+    if (has_previous_) {
+      laplacian_at(previous_positions_, h_);
+    } else {
+      for (int n = 0; n < nodes; ++n) midpoint_[n] = body.x[n] - dt * body.v[n];
+      laplacian_at(midpoint_, h_);
+    }
+  }
   for (int n = 0; n < nodes; ++n) midpoint_[n] = body.x[n] - (0.5 * dt) * body.v[n];
-  element_pass(midpoint_, body.v, h_, Pass::laplacian_and_velocity_gradient);
-  gather(Pass::laplacian_and_velocity_gradient);
+  velocity_gradient_pass(midpoint_, body.v);
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
   for (int n = 0; n < nodes; ++n) {
     if (anchored_slot_[n] >= 0) {
       next_h_[n] = h_[n];  // reset to the surface normal below
       continue;
     }
-    const double inverse_mass = 1.0 / mass_[n];
-    const Vec<dim> laplacian = -inverse_mass * stiffness_h_[n];
-    const Tensor l = inverse_mass * weighted_l_[n];
+    const Vec<dim> laplacian = -stiffness_h_[n] / mass_[n];
+    const Tensor& l = nodal_velocity_gradient_[n];
     const Tensor spin = 0.5 * (l - l.transpose());
     const Vec<dim> predicted = h_[n] + dt * director_rate_without_spin<dim>(h_[n], laplacian, l, constants_);
     next_h_[n] = cayley_rotation<dim>(spin, dt) * predicted;
   }
   std::swap(h_, next_h_);
+  laplacian_cached_ = false;
   apply_anchoring(body.x);
 }
 
@@ -481,6 +501,7 @@ template <int dim>
 void NematicTerm<dim>::set_director(std::vector<Vec<dim>> h) {
   check_nodal(h, "director");
   h_ = std::move(h);
+  laplacian_cached_ = false;
 }
 
 namespace {
@@ -543,6 +564,7 @@ void NematicTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
   }
   work_ = work[0];
   has_previous_ = has_previous[0] != 0.0;
+  laplacian_cached_ = false;
 }
 
 template class NematicTerm<2>;

@@ -12,7 +12,9 @@
 //   lumped mass  M_a = int N_a dV;  stiffness (K h)_a = int grad(h) grad(N_a) dV;
 //   lap(h)_a = -(K h)_a / M_a  (the weak Laplacian with the natural boundary term dropped: on
 //   anchored nodes this omits the flux dh/dn, zero for the radial initial field);
-//   l_a = int N_a l dV / M_a  with l = sum_b v_b (x) grad N_b (Eq. 27);
+//   l_a = volume-weighted mean over the adjacent elements of l_e = sum_b v_b (x) grad N_b at
+//   the element centre (Eq. 27): exact for any linear velocity field (a rigid spin included)
+//   on any element shape, since sum_b x_b (x) grad N_b = 1 at every point;
 //   s_a = -eta lap(h)_a (Eq. 25).
 // Because M lumped and K are those of the discrete free energy
 //   F[h] = 1/2 h^T K h + sum_a M_a R(h_a)   (= int 1/2 |grad h|^2 + R(h) dV, m),
@@ -20,8 +22,10 @@
 // s_a = eta dF_Frank/dh_a / M_a: director_free_energy and its gradient are tested against
 // central differences (tests/test_nematic.cpp).
 //
-// Time step (advance, from t^n to t^(n+1)): geometry and l at the midpoint
-// x^(n+1/2) = x^(n+1) - dt/2 v^(n+1/2), h^n on the right-hand side,
+// Time step (advance, from t^n to t^(n+1)): lap(h^n) at x^n (computed by the add_forces of
+// the step before and reused: one Gauss pass per step saved), l at the midpoint
+// x^(n+1/2) = x^(n+1) - dt/2 v^(n+1/2) (where v^(n+1/2) is the exact rate of the drift, so a
+// rigid spin gives a skew l and no stretch), h^n on the right-hand side,
 //   h^(n+1) = R(w dt) (h^n + dt g^n),  g = -(1 + nu1) d h - nu2 tr(l) h + gamma (lap h - r(h)),
 // R the Cayley rotation of the nodal spin w (director.hpp), then the anchored nodes are reset
 // to the normals at x^(n+1).
@@ -160,11 +164,10 @@ class NematicTerm final : public ForceTerm<dim> {
   int element_count() const { return static_cast<int>(elements_.size()); }
 
  private:
-  /// What one element pass produces per element slot (element * 2^dim + corner).
-  enum class Pass { laplacian, laplacian_and_velocity_gradient };
-  void element_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<const Vec<dim>> h, Pass pass);
-  /// Gathers the element buffers into stiffness_h_, mass_ (and weighted_l_).
-  void gather(Pass pass);
+  /// K h and M at (x, h) into stiffness_h_, mass_ (2^dim-point Gauss, deterministic gather).
+  void laplacian_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  /// Nodal l at positions x from v: element-centre gradients, volume-weighted nodal means.
+  void velocity_gradient_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v);
   void laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void molecular_field_into(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void apply_anchoring(std::span<const Vec<dim>> x);
@@ -182,6 +185,7 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<int> anchored_slot_;                ///< per node: index in anchored_nodes_ or -1
   std::array<typename Element::NodalGradients, Element::gauss_point_count> reference_gradients_;
   std::array<typename Element::NodalValues, Element::gauss_point_count> shape_values_;
+  typename Element::NodalGradients centre_gradients_;  ///< grad_xi N_a at xi = 0
   std::vector<int> adjacency_offsets_;  ///< node n owns adjacency_slots_[offsets[n] .. offsets[n+1])
   std::vector<int> adjacency_slots_;    ///< element * 2^dim + corner, sorted by element
   std::vector<Vec<dim>> reference_nodes_;  ///< X, m (for the element rotations R of the output)
@@ -198,10 +202,12 @@ class NematicTerm final : public ForceTerm<dim> {
   // Work buffers (no allocation per step).
   std::vector<Vec<dim>> slot_vectors_;    ///< per slot: (K h) contribution, or forces
   std::vector<double> slot_masses_;       ///< per slot: int N_a dV
-  std::vector<Tensor> slot_tensors_;      ///< per slot: int N_a l dV
+  std::vector<Tensor> element_velocity_gradients_;  ///< per element: det J_c l_e
+  std::vector<double> element_weights_;   ///< per element: det J_c (centre-point volume / 2^dim)
   std::vector<Vec<dim>> stiffness_h_;     ///< (K h)_a
   std::vector<double> mass_;              ///< M_a
-  std::vector<Tensor> weighted_l_;        ///< int N_a l dV
+  bool laplacian_cached_ = false;         ///< stiffness_h_, mass_ hold (x^n, h^n) from add_forces
+  std::vector<Tensor> nodal_velocity_gradient_;  ///< l_a
   std::vector<Vec<dim>> molecular_;       ///< s_a
   std::vector<Vec<dim>> midpoint_;        ///< x^(n+1/2)
   std::vector<Vec<dim>> next_h_;
