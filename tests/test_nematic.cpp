@@ -325,8 +325,9 @@ TEST(Nematic, CheckpointRoundTripIsBitwise) {
 // (reference/calibration.md: 1.267e-10 s); a few integrator steps keep the energy balance
 // closed with the term's work booked as external work.
 TEST(Nematic, CalibratedSceneCarriesTheDirector) {
+  // actin_on_time inside the few steps: the preset's 8 us lies after this t_end, which a study refuses.
   const auto study = load_study(std::string(CELLSPREAD_SOURCE_DIR) + "/studies/presets/paper-calibrated.toml",
-                                {"time.t_end=1e-9"});
+                                {"time.t_end=1e-9", "interface.actin_on_time=0"});
   ASSERT_TRUE(study.parameters.nematic.enabled);
   ASSERT_EQ(study.parameters.mesh.dim, 3);
   Scene<3> scene = build_scene<3>(study.parameters);

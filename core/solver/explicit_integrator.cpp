@@ -90,6 +90,7 @@ void ExplicitIntegrator<dim>::prepare() {
     }
   }
   state_.dt = choose_dt();
+  initial_binding_dt_ = binding_.dt;
 }
 
 template <int dim>
@@ -269,12 +270,20 @@ void ExplicitIntegrator<dim>::step() {
              " at " + format_number(binding_.dt) + " s",
          binding_.body, binding_.element);
   }
+  // Checked last, where the buffers swapped in this step let fail() restore the good state.
+  if (binding_.dt < options_.step_collapse_fraction * initial_binding_dt_) {
+    fail("the critical step collapsed to " + format_number(binding_.dt) + " s (" +
+             format_number(binding_.dt / initial_binding_dt_) + " of its initial " +
+             format_number(initial_binding_dt_) + " s, " + binding_.mechanism + "): an element is degenerating",
+         binding_.body, binding_.element);
+  }
   state_.dt = next_dt;
 }
 
 template <int dim>
 IntegratorState ExplicitIntegrator<dim>::saved_state() const {
-  return {ledger_, limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_};
+  return {ledger_, limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
+          initial_binding_dt_};
 }
 
 template <int dim>
@@ -290,6 +299,7 @@ void ExplicitIntegrator<dim>::resume(const IntegratorState& saved) {
   initial_scale_ = saved.initial_scale;
   previous_dissipation_rate_ = saved.previous_dissipation_rate;
   steps_since_limits_ = saved.steps_since_limits;
+  initial_binding_dt_ = saved.initial_binding_dt;
 }
 
 template class ExplicitIntegrator<2>;

@@ -30,6 +30,10 @@ struct IntegratorOptions {
   /// 0.9 of the limit).
   double kinetic_blowup_factor = 100.0;
   int limit_check_interval = 50;  ///< steps between re-evaluations of the critical steps
+  /// A run fails when the binding critical step has fallen below this fraction of its value at
+  /// t = 0: an element is collapsing, and the run would grind on at ever smaller steps (a 2D
+  /// droplet whose contact-line element folded took 1.2 million steps to reach det J < 0).
+  double step_collapse_fraction = 1e-3;
 };
 
 /// The energy ledger after the current step, J (J per metre of depth in 2D).
@@ -53,6 +57,7 @@ struct IntegratorState {
   double initial_scale = 0.0;        ///< J
   double previous_dissipation_rate = 0.0;  ///< W
   long long steps_since_limits = 0;
+  double initial_binding_dt = 0.0;   ///< s, the binding critical step at t = 0
 };
 
 /// A run that cannot go on. what() is the one-line message for the user.
@@ -125,6 +130,7 @@ class ExplicitIntegrator {
   double initial_scale_ = 0.0;
   double previous_dissipation_rate_ = 0.0;  // W, at the end of the previous step
   long long steps_since_limits_ = 0;
+  double initial_binding_dt_ = 0.0;  // s
 };
 
 }  // namespace cellspread
