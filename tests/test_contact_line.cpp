@@ -23,7 +23,7 @@ void check_cut_ball(double cut_height) {
     for (const int node : faces[f]) below = below && ball.nodes[node][dim - 1] < cut_height;
     weight[f] = below ? 1.0 : 0.0;
   }
-  const auto m = measure_contact_line<dim>(ball.nodes, faces, weight);
+  const auto m = measure_contact_line<dim>(ball.nodes, faces, weight, 0.0);
   ASSERT_FALSE(m.mcl_nodes.empty());
   double radius = 0.0;
   for (const int n : m.mcl_nodes) {
@@ -32,15 +32,27 @@ void check_cut_ball(double cut_height) {
     radius += horizontal.norm();
   }
   radius /= m.mcl_nodes.size();
-  // The contact plane: mean height of the contact faces' nodes off the MCL.
-  std::vector<char> on_contact(ball.nodes.size(), 0), on_free(ball.nodes.size(), 0);
+  // The contact plane: the contact line's foot, the nodes off the MCL of the contact faces
+  // that touch the MCL (with weights 0 or 1 the transition band is the MCL itself).
+  std::vector<char> on_free(ball.nodes.size(), 0), at_foot(ball.nodes.size(), 0);
   for (std::size_t f = 0; f < faces.size(); ++f) {
-    for (const int node : faces[f]) (weight[f] >= 0.5 ? on_contact : on_free)[node] = 1;
+    if (weight[f] < 0.5) {
+      for (const int node : faces[f]) on_free[node] = 1;
+    }
+  }
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    if (weight[f] < 0.5) continue;
+    bool touches_line = false;
+    for (const int node : faces[f]) touches_line = touches_line || on_free[node];
+    if (!touches_line) continue;
+    for (const int node : faces[f]) {
+      if (!on_free[node]) at_foot[node] = 1;
+    }
   }
   double height = 0.0;
   int count = 0;
   for (std::size_t n = 0; n < ball.nodes.size(); ++n) {
-    if (on_contact[n] && !on_free[n]) {
+    if (at_foot[n]) {
       height += ball.nodes[n][dim - 1];
       ++count;
     }
@@ -83,7 +95,7 @@ TEST(ObserveContactLine, FitSphereRecoversCentreAndRadius) {
 TEST(ObserveContactLine, NoContactGivesNoLine) {
   const Mesh<2> ball = make_ball<2>(BallSpec{1.0, 4, 2, 0.358, 1.0}, Vec<2>::Zero());
   const auto& faces = ball.face_sets.at("outer");
-  const auto m = measure_contact_line<2>(ball.nodes, faces, std::vector<double>(faces.size(), 0.0));
+  const auto m = measure_contact_line<2>(ball.nodes, faces, std::vector<double>(faces.size(), 0.0), 0.0);
   EXPECT_TRUE(m.mcl_nodes.empty());
   EXPECT_TRUE(std::isnan(m.contact_angle_deg));
   EXPECT_EQ(m.spreading_area_m2, 0.0);

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <numbers>
+#include <tuple>
 
 namespace cellspread {
 
@@ -39,7 +40,8 @@ bool fit_sphere(const std::vector<Vec<dim>>& points, Vec<dim>& center, double& r
 template <int dim>
 ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
                                               const std::vector<typename Mesh<dim>::Face>& faces,
-                                              const std::vector<double>& contact_weight) {
+                                              const std::vector<double>& contact_weight,
+                                              double fit_exclusion_m) {
   constexpr int up = dim - 1;
   ContactLineMeasures<dim> m;
   m.contact_angle_deg = std::numeric_limits<double>::quiet_NaN();
@@ -54,9 +56,13 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
   // Edges (3D) or nodes (2D) with the number of contact and free faces that share them.
   std::map<std::pair<int, int>, std::pair<int, int>> edge_sides;
   std::vector<char> node_in_contact(x.size(), 0), node_on_free(x.size(), 0);
+  std::vector<char> node_off_full_contact(x.size(), 0);  // on a face with weight below 1
   for (std::size_t f = 0; f < faces.size(); ++f) {
     const bool contact = contact_weight[f] >= 0.5;
     const auto& face = faces[f];
+    if (contact_weight[f] < 1.0) {
+      for (const int node : face) node_off_full_contact[node] = 1;
+    }
     if (contact) {
       ++m.contact_faces;
       // Projected (horizontal) area of the face: the flux of the vertical through it.
@@ -110,23 +116,54 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
   m.spreading_area_m2 = dim == 3 ? std::numbers::pi * m.contact_radius_m * m.contact_radius_m
                                  : 2.0 * m.contact_radius_m;
 
-  // Contact angle: fit the free surface above the contact line's band (the lowest tenth of the
-  // cell's height is left out: there the adhesion's range smears the profile), then the angle
-  // between the fitted sphere and the contact plane: cos theta = (z_plane - z_c) / R. The plane
-  // is the mean height of the nodes of the contact faces off the MCL (the cell's flat bottom),
-  // not the MCL itself: the MCL sits where the contact weight crosses 1/2, inside the transition
-  // band about a sigma0 higher, where the cap's slope is already flatter (on the 2D droplet of
-  // 60 deg: 60.8 deg at the bottom plane, 54.5 deg at the MCL's height).
-  double plane_height = 0.0;
-  int plane_nodes = 0;
-  for (std::size_t n = 0; n < x.size(); ++n) {
-    if (node_in_contact[n] && !node_on_free[n]) {
-      plane_height += x[n][up];
-      ++plane_nodes;
+  // Contact angle: fit the free surface above the adhesion's band (fit_exclusion_m above the
+  // contact plane, at most half the cap's height), then the angle between the fitted sphere and
+  // the contact plane: cos theta = (z_plane - z_c) / R. On the 2D droplet of 120 deg (sigma0 =
+  // 1 um, stiff substrate) the free surface is a circle to 1.4e-9 m above 1.5 sigma0 but bent by
+  // 1e-7 m within 0.5 sigma0; leaving out the lowest tenth of the height instead (0.84 um there)
+  // read 117.8 deg where 2 sigma0 reads 120.15 deg. The plane is the height of the contact
+  // line's foot (below): the fully-in-contact nodes (weight 1, gap below contact_gap) next to
+  // the transition band; without them, every fully-in-contact node; else the contact faces'
+  // nodes off the MCL. On the paper's soft substrate the 75 deg droplet read 77.1 deg against
+  // the mean of the whole bottom, 76.3 deg against the foot. Not the MCL itself: the MCL sits
+  // where the contact weight crosses 1/2, inside the transition band about a sigma0 higher,
+  // where the cap's slope is already flatter (on the 2D droplet of 60 deg: 60.8 deg at the
+  // bottom plane, 54.5 deg at the MCL's height), and the contact faces reach into that band too
+  // (their nodes' mean sat 0.2 um above the bottom on the 120 deg droplet: 2.4 deg too low).
+  const auto mean_height = [&](auto&& selected) {
+    double sum = 0.0;
+    int count = 0;
+    for (std::size_t n = 0; n < x.size(); ++n) {
+      if (selected(n)) {
+        sum += x[n][up];
+        ++count;
+      }
+    }
+    return std::pair{sum, count};
+  };
+  // The foot of the contact line: the fully-in-contact nodes of the full-contact faces next to
+  // the transition band. On a rigid wall they lie on the flat bottom; on a soft substrate the
+  // bottom bends (the Laplace pressure presses a dimple, the contact line pulls a ridge) and the
+  // foot is the height the free surface leaves from.
+  std::vector<char> node_at_foot(x.size(), 0);
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    if (contact_weight[f] < 1.0) continue;
+    bool next_to_band = false;
+    for (const int node : faces[f]) next_to_band = next_to_band || node_off_full_contact[node];
+    if (!next_to_band) continue;
+    for (const int node : faces[f]) {
+      if (!node_off_full_contact[node]) node_at_foot[node] = 1;
     }
   }
-  plane_height = plane_nodes > 0 ? plane_height / plane_nodes : contact_height;
-  const double cut = contact_height + 0.1 * (upper[up] - contact_height);
+  auto [plane_sum, plane_nodes] = mean_height([&](std::size_t n) { return node_at_foot[n] != 0; });
+  if (plane_nodes == 0) {
+    std::tie(plane_sum, plane_nodes) = mean_height([&](std::size_t n) { return node_in_contact[n] && !node_off_full_contact[n]; });
+  }
+  if (plane_nodes == 0) {
+    std::tie(plane_sum, plane_nodes) = mean_height([&](std::size_t n) { return node_in_contact[n] && !node_on_free[n]; });
+  }
+  const double plane_height = plane_nodes > 0 ? plane_sum / plane_nodes : contact_height;
+  const double cut = plane_height + std::min(std::max(fit_exclusion_m, 0.0), 0.5 * (upper[up] - plane_height));
   std::vector<Vec<dim>> free_points;
   for (std::size_t n = 0; n < x.size(); ++n) {
     if (node_on_free[n] && !node_in_contact[n] && x[n][up] > cut) free_points.push_back(x[n]);
@@ -143,8 +180,8 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
 template bool fit_sphere<2>(const std::vector<Vec<2>>&, Vec<2>&, double&);
 template bool fit_sphere<3>(const std::vector<Vec<3>>&, Vec<3>&, double&);
 template ContactLineMeasures<2> measure_contact_line<2>(const std::vector<Vec<2>>&, const std::vector<Mesh<2>::Face>&,
-                                                        const std::vector<double>&);
+                                                        const std::vector<double>&, double);
 template ContactLineMeasures<3> measure_contact_line<3>(const std::vector<Vec<3>>&, const std::vector<Mesh<3>::Face>&,
-                                                        const std::vector<double>&);
+                                                        const std::vector<double>&, double);
 
 }  // namespace cellspread

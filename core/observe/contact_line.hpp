@@ -27,10 +27,14 @@ struct ContactLineMeasures {
 };
 
 /// `faces` are the cell's outer faces (outward), `contact_weight` one value per face.
+/// `fit_exclusion_m` is the band above the contact plane left out of the angle's fit: there the
+/// adhesion's range bends the free surface away from the circle of Young-Laplace (the run loop
+/// passes 2 sigma0; at most half the cap's height is ever left out).
 template <int dim>
 ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
                                               const std::vector<typename Mesh<dim>::Face>& faces,
-                                              const std::vector<double>& contact_weight);
+                                              const std::vector<double>& contact_weight,
+                                              double fit_exclusion_m);
 
 /// Least-squares circle (2D) or sphere (3D) through points (algebraic fit: linear in the
 /// centre c and in r^2 - |c|^2). Returns false when fewer than dim + 1 points or degenerate.

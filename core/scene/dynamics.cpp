@@ -56,9 +56,10 @@ std::vector<double> snapshot_instants(const Parameters& p) {
   return instants;
 }
 
-/// The cell's contact-line measures and its worst element now.
+/// The cell's contact-line measures and its worst element now. The angle's fit leaves out the
+/// band of 2 sigma0 above the contact plane, where the adhesion bends the free surface.
 template <int dim>
-std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene) {
+std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene, const Parameters& p) {
   const BodyState<dim>& cell = scene.state.bodies[0];
   const auto& faces = cell.reference.face_sets.at("outer");
   const std::vector<double> weights = scene.tension ? scene.tension->contact_weights(scene.state)
@@ -67,7 +68,7 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
   current.nodes = cell.x;
   double worst = 1.0;
   for (int e = 0; e < current.element_count(); ++e) worst = std::min(worst, scaled_jacobian(current, e));
-  return {measure_contact_line<dim>(cell.x, faces, weights), worst};
+  return {measure_contact_line<dim>(cell.x, faces, weights, 2.0 * p.adhesion.sigma0), worst};
 }
 
 IntegratorOptions integrator_options(const Parameters& p) {
@@ -161,7 +162,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
   std::optional<io::RunOutput<dim>> output;
   const auto record = [&](bool snapshot) {
-    const auto [measures, worst] = measure_cell(scene);
+    const auto [measures, worst] = measure_cell(scene, p);
     output->append_series(scene.state, integrator.energies(), integrator.binding_limit());
     output->append_measures(measures, worst);
     if (snapshot) {
@@ -187,7 +188,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     }
     output.emplace(folder, study, derived, scene.state, integrator.term_names());
     output->write_snapshot(scene.state);
-    output->write_contact_line(measure_cell(scene).first);
+    output->write_contact_line(measure_cell(scene, p).first);
     integrator.start();
     record(false);
   }
