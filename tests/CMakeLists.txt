@@ -18,9 +18,11 @@ target_compile_definitions(cellspread_unit_tests PRIVATE
 add_dependencies(cellspread_unit_tests cellspread series_reader)
 # ctest runs two tests at once on two cores: passive waiting keeps a test whose OpenMP team
 # shares a core from spinning at every barrier (20x slowdowns seen with active waiting).
-# The patch tests and the homogeneous-stretch check (suite FemPatch) assert analytic values of
-# the element technology: they carry the `verification` label, everything else `unit`.
-gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-FemPatch/*"
+# The patch tests and the homogeneous-stretch check (suite FemPatch), the interface forces
+# against central differences of their energies, and the contact line's Young balance assert
+# analytic values: they carry the `verification` label, everything else `unit`.
+set(CELLSPREAD_VERIFICATION_TESTS "FemPatch/*:*.ForcesAreMinusEnergyGradient*:TensionContactLine.*")
+gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-${CELLSPREAD_VERIFICATION_TESTS}"
   NO_PRETTY_TYPES PROPERTIES LABELS unit ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
-gtest_discover_tests(cellspread_unit_tests TEST_FILTER "FemPatch/*" TEST_PREFIX "verify."
+gtest_discover_tests(cellspread_unit_tests TEST_FILTER "${CELLSPREAD_VERIFICATION_TESTS}" TEST_PREFIX "verify."
   NO_PRETTY_TYPES PROPERTIES LABELS verification ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
