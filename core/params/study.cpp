@@ -8,6 +8,8 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -243,6 +245,10 @@ class StudyLoader {
     for (auto&& [section_key, section_node] : document) {
       const std::string section(section_key.str());
       if (section == "preset") continue;
+      if (section == "sweep") {
+        read_sweep(text, section_node, depth);
+        continue;
+      }
       if (!section_node.is_table()) {
         // A top-level key: either a misplaced parameter or something unknown.
         throw InputError(location(text.name, section_node) + ": " + section +
@@ -298,6 +304,62 @@ class StudyLoader {
     assign(name, *parsed.get("value"), where);
     study_.origin[name] = where;  // "--set section.key=value"
     study_.content_hash = fnv1a(study_.content_hash, assignment);
+  }
+
+  /// [[sweep]] tables: name = "...", set = ["section.key=value", ...]. Each case's overrides
+  /// are checked for syntax and keys here; their values when the sweep loads each case.
+  void read_sweep(const StudyText& text, const toml::node& node, int depth) {
+    const std::string where = location(text.name, node);
+    if (depth > 0) throw InputError(where + ": sweep: a preset cannot declare a sweep (only the study file)");
+    const toml::array* cases = node.as_array();
+    if (!cases || cases->empty() || !cases->is_array_of_tables()) {
+      throw InputError(where + ": sweep: expected [[sweep]] tables with name = \"...\" and set = [\"section.key=value\", ...]");
+    }
+    for (const toml::node& entry : *cases) {
+      const toml::table& table = *entry.as_table();
+      SweepCase sweep_case;
+      sweep_case.where = location(text.name, entry);
+      for (auto&& [key, value] : table) {
+        const std::string key_name(key.str());
+        const std::string at = location(text.name, value);
+        if (key_name == "name") {
+          if (!value.is_string()) throw InputError(at + ": sweep.name: expected a string");
+          sweep_case.name = std::string(value.as_string()->get());
+        } else if (key_name == "set") {
+          const toml::array* list = value.as_array();
+          if (!list) throw InputError(at + ": sweep.set: expected a list of \"section.key=value\" strings");
+          for (const toml::node& item : *list) {
+            if (!item.is_string()) throw InputError(location(text.name, item) + ": sweep.set: expected a string \"section.key=value\"");
+            const std::string assignment(item.as_string()->get());
+            const std::size_t equals = assignment.find('=');
+            const std::string name = equals == std::string::npos ? assignment : assignment.substr(0, equals);
+            const std::string trimmed = name.substr(0, name.find_last_not_of(" \t") + 1);
+            if (equals == std::string::npos || !find_parameter(trimmed)) {
+              throw InputError(location(text.name, item) + ": sweep.set: " +
+                               (equals == std::string::npos ? assignment + ": expected section.key=value"
+                                                            : unknown_key_message(trimmed)));
+            }
+            sweep_case.overrides.push_back(assignment);
+          }
+        } else {
+          throw InputError(at + ": sweep." + key_name + ": unknown key (a case has name and set)");
+        }
+      }
+      const bool valid_name = !sweep_case.name.empty() && sweep_case.name != "." && sweep_case.name != ".." &&
+                              std::all_of(sweep_case.name.begin(), sweep_case.name.end(), [](char c) {
+                                return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+                              });
+      if (!valid_name) {
+        throw InputError(sweep_case.where + ": sweep.name: '" + sweep_case.name +
+                         "': expected letters, digits, '_', '-' or '.' (it names the case's folder)");
+      }
+      for (const SweepCase& other : study_.sweep) {
+        if (other.name == sweep_case.name) {
+          throw InputError(sweep_case.where + ": sweep.name: '" + sweep_case.name + "' is already a case at " + other.where);
+        }
+      }
+      study_.sweep.push_back(std::move(sweep_case));
+    }
   }
 
  private:

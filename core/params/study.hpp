@@ -14,8 +14,19 @@
 
 namespace cellspread {
 
+/// One case of a sweep: a name (its output folder) and the overrides it applies after the
+/// study's own values and the command line's --set.
+struct SweepCase {
+  std::string name;                    ///< letters, digits, '_', '-', '.'; unique in the study
+  std::vector<std::string> overrides;  ///< section.key=value, as --set takes them
+  std::string where;                   ///< "file.toml:12", for messages
+};
+
 struct Study {
   Parameters parameters;
+  /// The study's [[sweep]] cases (the study file itself only, not its presets): empty for a
+  /// single run. Each case is checked by loading the study with its overrides.
+  std::vector<SweepCase> sweep;
   std::string source;                  ///< the study file as given, or "embedded:<name>"
   std::string title;                   ///< the study's header comment, first line
   std::vector<std::string> files;      ///< every file read, the study first, then its presets

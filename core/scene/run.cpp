@@ -86,17 +86,6 @@ std::optional<std::string> first_difference(const Study& stored, const Study& gi
   return std::nullopt;
 }
 
-/// results.h5's /provenance/status, or "" when there is none to read.
-std::string results_status(const fs::path& results) {
-  std::error_code error;
-  if (!fs::is_regular_file(results, error)) return "";
-  try {
-    const io::H5File file = io::H5File::open_read_only(results);
-    return file.has_attribute("/provenance", "status") ? file.read_attribute<std::string>("/provenance", "status") : "";
-  } catch (const std::runtime_error&) {
-    return "";
-  }
-}
 
 /// Temporary files of a process killed while replacing the checkpoint or the XDMF index.
 void remove_stale_temporaries(const fs::path& folder) {
@@ -110,6 +99,18 @@ void remove_stale_temporaries(const fs::path& folder) {
 }
 
 }  // namespace
+
+/// results.h5's /provenance/status, or "" when there is none to read.
+std::string results_status(const std::filesystem::path& results) {
+  std::error_code error;
+  if (!fs::is_regular_file(results, error)) return "";
+  try {
+    const io::H5File file = io::H5File::open_read_only(results);
+    return file.has_attribute("/provenance", "status") ? file.read_attribute<std::string>("/provenance", "status") : "";
+  } catch (const std::runtime_error&) {
+    return "";
+  }
+}
 
 std::string default_output_folder(const Study& study) {
   std::string name = study.source;

@@ -6,6 +6,7 @@
 #include "params/study.hpp"
 
 #include <optional>
+#include <filesystem>
 #include <string>
 
 namespace cellspread {
@@ -14,6 +15,10 @@ struct RunOptions {
   std::string output_folder;  ///< empty: runs/<study name>
   bool quiet = false;         ///< no progress output
 };
+
+/// results.h5's /provenance/status ("running", "complete", "failed: ...", "interrupted ..."),
+/// or "" when there is no readable file.
+std::string results_status(const std::filesystem::path& results);
 
 /// The folder a run writes to when none is given: runs/<study file stem>.
 std::string default_output_folder(const Study& study);

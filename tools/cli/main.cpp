@@ -4,6 +4,8 @@
 //   cellspread params DIR/results.h5 | DIR/checkpoint.h5   (what produced a run)
 //   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--quiet]
 //   cellspread run --resume DIR [STUDY [--set ...]] [--quiet]
+//   cellspread run SWEEP_STUDY [-j N] [--out DIR]   (every [[sweep]] case into DIR/<case>)
+//   cellspread run SWEEP_STUDY --case NAME [...]    (one case, as the sweep runs it)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
 // line on stderr naming file, line and key), 4 a run that failed (its last good state
 // written), 130 / 143 a run stopped by SIGINT / SIGTERM (checkpoint written; 128 + signal
@@ -15,6 +17,7 @@
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "scene/run.hpp"
+#include "scene/sweep.hpp"
 #include "util/errors.hpp"
 #include "util/fpe.hpp"
 #include "util/version.hpp"
@@ -22,6 +25,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <optional>
 
@@ -46,6 +50,25 @@ cellspread::Study load(const StudyArguments& arguments) {
   return cellspread::load_study(arguments.study.empty() ? cellspread::default_study_name()
                                                         : arguments.study,
                                 arguments.overrides);
+}
+
+std::string study_path(const StudyArguments& arguments) {
+  return arguments.study.empty() ? cellspread::default_study_name() : arguments.study;
+}
+
+/// The study with one sweep case's overrides applied after the command line's.
+cellspread::Study load_case(const StudyArguments& arguments, const std::string& case_name) {
+  const cellspread::Study study = load(arguments);
+  for (const cellspread::SweepCase& sweep_case : study.sweep) {
+    if (sweep_case.name != case_name) continue;
+    std::vector<std::string> overrides = arguments.overrides;
+    overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
+    return cellspread::load_study(study_path(arguments), overrides);
+  }
+  std::string names;
+  for (const cellspread::SweepCase& sweep_case : study.sweep) names += (names.empty() ? "" : ", ") + sweep_case.name;
+  throw cellspread::InputError(study_path(arguments) + ": --case " + case_name + ": no such sweep case" +
+                               (names.empty() ? std::string(" (the study declares no [[sweep]])") : " (cases: " + names + ")"));
 }
 
 bool given(const StudyArguments& arguments) { return !arguments.study.empty() || !arguments.overrides.empty(); }
@@ -101,6 +124,13 @@ int main(int argc, char** argv) {
   run->add_option("--out,-o", run_options.output_folder, "output folder (default runs/<study name>)")
       ->type_name("DIR");
   run->add_flag("--quiet,-q", run_options.quiet, "no progress output");
+  std::string case_name;
+  run->add_option("--case", case_name, "run one [[sweep]] case of the study (what a sweep's processes run)")
+      ->type_name("NAME");
+  int jobs = 1;
+  run->add_option("--jobs,-j", jobs, "sweep cases running at once (a study with [[sweep]] cases)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 256));
   std::string resume_folder;
   run->add_option("--resume", resume_folder,
                   "continue the run in DIR from DIR/checkpoint.h5 (a STUDY given too must match it)")
@@ -146,11 +176,27 @@ int main(int argc, char** argv) {
         throw cellspread::InputError("--out " + run_options.output_folder + ": --resume DIR writes to DIR; drop --out");
       }
       std::optional<cellspread::Study> study;
-      if (given(run_arguments)) study = load(run_arguments);
+      if (!case_name.empty()) {
+        study = load_case(run_arguments, case_name);
+      } else if (given(run_arguments)) {
+        study = load(run_arguments);
+      }
       return cellspread::resume_run(resume_folder, study, run_options);
     }
     if (run->parsed()) {
-      const cellspread::Study study = load(run_arguments);
+      const cellspread::Study study = case_name.empty() ? load(run_arguments) : load_case(run_arguments, case_name);
+      if (case_name.empty() && !study.sweep.empty()) {
+        cellspread::SweepOptions sweep;
+        std::error_code error;
+        sweep.executable = std::filesystem::read_symlink("/proc/self/exe", error).string();
+        if (error) sweep.executable = argv[0];
+        sweep.study_path = study_path(run_arguments);
+        sweep.overrides = run_arguments.overrides;
+        sweep.output_folder = run_options.output_folder;
+        sweep.jobs = jobs;
+        sweep.quiet = run_options.quiet;
+        return cellspread::run_sweep(study, sweep);
+      }
       // A deliberately unstable run blows up into inf/NaN, which the integrator catches.
       if (study.parameters.time.allow_unstable) cellspread::disable_fpe_traps();
       return cellspread::run_study(study, run_options);

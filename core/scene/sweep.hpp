@@ -1,0 +1,36 @@
+#pragma once
+// Sweeps: a study that declares [[sweep]] cases runs each case as its own `cellspread run`
+// process (up to `jobs` at once), each into OUT/<case>/ with its log in OUT/<case>.log.
+// Restartable: a case whose results.h5 says "complete" is not rerun, a case with a checkpoint
+// is resumed from it (`run --resume`), anything else starts afresh. SIGINT/SIGTERM reach the
+// running cases (same process group), which write their checkpoints; the sweep waits for them
+// and says how to go on: the same command again.
+
+#include "params/study.hpp"
+
+#include <string>
+#include <vector>
+
+namespace cellspread {
+
+struct SweepOptions {
+  std::string executable;          ///< the cellspread program the cases run with
+  std::string study_path;          ///< the study as given on the command line
+  std::vector<std::string> overrides;  ///< the command line's --set, before each case's own
+  std::string output_folder;       ///< empty: runs/<study name>
+  int jobs = 1;                    ///< cases running at once
+  bool quiet = false;
+};
+
+/// What the sweep found or did with one case.
+enum class CaseAction { skip_complete, resume, start };
+
+/// The action for a case folder: complete results -> skip, a checkpoint -> resume, else start.
+CaseAction sweep_case_action(const std::string& case_folder);
+
+/// Checks every case (loading the study with its overrides: bad input throws InputError before
+/// anything runs), then runs them. Returns 0 when every case completed, 4 when some failed,
+/// 128 + signal when interrupted.
+int run_sweep(const Study& study, const SweepOptions& options);
+
+}  // namespace cellspread

@@ -1,0 +1,85 @@
+// Sweeps (core/scene/sweep.hpp): a study's [[sweep]] cases run as separate processes into
+// OUT/<case>, a finished case is not rerun, a bad case is refused before anything runs.
+
+#include "cli_runner.hpp"
+#include "params/study.hpp"
+#include "scene/sweep.hpp"
+#include "util/errors.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace {
+
+using cli_test::run_cli;
+using cli_test::ScratchFolder;
+
+/// Two free drops of 0.2 us (about 700 steps each on the 2D disk): quick, and their
+/// results differ by their aspect ratio.
+std::string sweep_study(const std::string& extra_case = "") {
+  return std::string("# sweep test\npreset = \"") + CELLSPREAD_SOURCE_DIR +
+         "/studies/free_drop2d.toml\"\n[time]\nt_end = 2e-7\n"
+         "[[sweep]]\nname = \"round\"\nset = [\"cell.initial_aspect_ratio=1.0\"]\n"
+         "[[sweep]]\nname = \"tall\"\nset = [\"cell.initial_aspect_ratio=1.5\", \"cell.viscosity = 0.02\"]\n" +
+         extra_case;
+}
+
+TEST(Sweep, StudyDeclaresItsCases) {
+  ScratchFolder scratch("sweep-parse");
+  const auto study = cellspread::load_study(scratch.write("s.toml", sweep_study()).string());
+  ASSERT_EQ(study.sweep.size(), 2u);
+  EXPECT_EQ(study.sweep[1].name, "tall");
+  ASSERT_EQ(study.sweep[1].overrides.size(), 2u);
+  EXPECT_EQ(study.sweep[1].overrides[1], "cell.viscosity = 0.02");
+  EXPECT_NE(study.sweep[1].where.find("s.toml:"), std::string::npos);
+}
+
+TEST(Sweep, RunsEveryCaseThenSkipsFinishedOnes) {
+  ScratchFolder scratch("sweep-run");
+  const auto study = scratch.write("s.toml", sweep_study());
+  const auto out = scratch.path() / "out";
+  const auto first = run_cli("run '" + study.string() + "' -j 2 --out '" + out.string() + "'", scratch.path());
+  ASSERT_EQ(first.exit_code, 0) << first.out << first.err;
+  for (const char* name : {"round", "tall"}) {
+    EXPECT_EQ(cellspread::sweep_case_action((out / name).string()), cellspread::CaseAction::skip_complete) << name;
+  }
+  const auto again = run_cli("run '" + study.string() + "' -j 2 --out '" + out.string() + "'", scratch.path());
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find("round: complete, skipped"), std::string::npos) << again.out;
+  EXPECT_NE(again.out.find("tall: complete, skipped"), std::string::npos) << again.out;
+  // One case on its own, as the sweep's processes run it.
+  const auto single = run_cli("run '" + study.string() + "' --case tall --quiet --out '" + (scratch.path() / "one").string() + "'",
+                              scratch.path());
+  EXPECT_EQ(single.exit_code, 0) << single.err;
+}
+
+TEST(Sweep, BadCasesAreRefusedBeforeAnythingRuns) {
+  ScratchFolder scratch("sweep-bad");
+  struct Case {
+    std::string extra;
+    std::string message;
+  };
+  const Case cases[] = {
+      {"[[sweep]]\nname = \"round\"\nset = []\n", "'round' is already a case"},
+      {"[[sweep]]\nname = \"a/b\"\nset = []\n", "sweep.name: 'a/b': expected letters"},
+      {"[[sweep]]\nname = \"typo\"\nset = [\"cell.viscosty=1\"]\n", "did you mean cell.viscosity"},
+      {"[[sweep]]\nname = \"range\"\nset = [\"cell.viscosity=-1\"]\n", "sweep case 'range'"},
+      {"[[sweep]]\nname = \"extra\"\nsets = []\n", "sweep.sets: unknown key"},
+  };
+  for (const Case& c : cases) {
+    const auto study = scratch.write("s.toml", sweep_study(c.extra));
+    const auto out = scratch.path() / "out";
+    const auto result = run_cli("run '" + study.string() + "' --out '" + out.string() + "'", scratch.path());
+    EXPECT_EQ(result.exit_code, 2) << c.extra;
+    EXPECT_NE(result.err.find(c.message), std::string::npos) << result.err;
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.extra;
+  }
+  const auto plain = scratch.write("p.toml", "# no sweep\npreset = \"" + std::string(CELLSPREAD_SOURCE_DIR) +
+                                                 "/studies/free_drop2d.toml\"\n");
+  const auto result = run_cli("run '" + plain.string() + "' --case x", scratch.path());
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_NE(result.err.find("no such sweep case (the study declares no [[sweep]])"), std::string::npos) << result.err;
+}
+
+}  // namespace
