@@ -3,6 +3,7 @@
 // (adhesion/pair_search.hpp).
 
 #include "adhesion/adhesion_term.hpp"
+#include "adhesion/local_gap_adhesion.hpp"
 #include "adhesion/pair_search.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
 #include "mesh/box.hpp"
@@ -493,6 +494,76 @@ TEST(AdhesionTerm, RejectsBadInput) {
   FlatGapLaw bad = law;
   bad.beta_1 = 0.0;
   EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, bad, s0, 0.1 * s0), std::invalid_argument);
+}
+
+// Local-gap adhesion (core/adhesion/local_gap_adhesion.hpp)
+
+template <int dim>
+void expect_local_gap_forces_are_minus_energy_gradient(int order, unsigned seed) {
+  Scene<dim> scene = make_scene<dim>(3, 3.0 * s0, 1.5 * s0, 0.64 * s0);
+  // Smaller tilt than the pair term's check (0.1 rad): every cell point keeps a substrate face
+  // below it and its gap above the 0.3 s0 floor, where U is the flat law itself.
+  perturb(scene, 0.1, 0.05 * s0, seed);
+  LocalGapAdhesionTerm<dim> term(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), 3.0 * s0, order);
+  BodyForces<dim> forces = zero_forces(scene.state);
+  term.add_forces(scene.state, forces);
+  double largest = 0.0;
+  Vec<dim> total = Vec<dim>::Zero();
+  double magnitude = 0.0;
+  for (const auto& body : forces) {
+    for (const auto& f : body) {
+      largest = std::max(largest, f.norm());
+      total += f;
+      magnitude += f.norm();
+    }
+  }
+  ASSERT_GT(largest, 0.0);
+  // Newton's third law holds point by point (the reaction is -N_b times the gap force and the
+  // area gradients sum to zero): round-off of the sum, ~1e-15 of the magnitudes.
+  EXPECT_LT(total.norm(), 1e-12 * magnitude) << dim;
+  // Central differences with h = 1e-5 s0, as for the pair term above: truncation ~1e-8 and
+  // round-off ~1e-9 of the largest force. A point whose foot crosses a substrate face edge
+  // within h would see the kink of grad h; with the seeds here none does.
+  const double h = 1e-5 * s0;
+  double worst = 0.0;
+  for (std::size_t b = 0; b < scene.state.bodies.size(); ++b) {
+    for (std::size_t i = 0; i < scene.state.bodies[b].x.size(); ++i) {
+      for (int d = 0; d < dim; ++d) {
+        double& coordinate = scene.state.bodies[b].x[i][d];
+        const double saved = coordinate;
+        coordinate = saved + h;
+        const double plus = term.energy(scene.state).stored;
+        coordinate = saved - h;
+        const double minus = term.energy(scene.state).stored;
+        coordinate = saved;
+        worst = std::max(worst, std::fabs(forces[b][i][d] + (plus - minus) / (2.0 * h)));
+      }
+    }
+  }
+  std::printf("  local gap, dim %d order %d: max |F - F_fd| / max |F| = %.2e\n", dim, order, worst / largest);
+  EXPECT_LT(worst, 1e-6 * largest) << "dim " << dim << " order " << order;
+}
+
+TEST(LocalGapAdhesion, ForcesAreMinusEnergyGradient2D) {
+  for (const int order : {1, 2, 3}) expect_local_gap_forces_are_minus_energy_gradient<2>(order, 50u + order);
+}
+
+TEST(LocalGapAdhesion, ForcesAreMinusEnergyGradient3D) {
+  for (const int order : {1, 2}) expect_local_gap_forces_are_minus_energy_gradient<3>(order, 60u + order);
+}
+
+TEST(LocalGapAdhesion, FlatPairHoldsTheFlatLawsEnergy) {
+  // Parallel flat faces at gap g: Pi = U_c(g) x the cell's bottom area, exactly (the top faces
+  // lie 2 s0 higher, the sides add nothing: their a . e_up is zero).
+  for (const double gap : {0.5 * s0, 0.64 * s0, 1.2 * s0}) {
+    Scene<3> scene = make_scene<3>(3, 3.0 * s0, 1.5 * s0, gap);
+    LocalGapAdhesionTerm<3> term(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), 5.0 * s0, 2);
+    const double expected = (flat_energy_with_cutoff(test_law(), gap, 5.0 * s0, 3) +
+                             flat_energy_with_cutoff(test_law(), gap + 2.0 * s0, 5.0 * s0, 3) * -1.0) *
+                            9.0 * s0 * s0;
+    // The top faces at gap + 2 s0 carry -U_c(g + 2 s0) (they look up): the signed projected area.
+    EXPECT_NEAR(term.energy(scene.state).stored, expected, 1e-12 * std::fabs(expected)) << gap;
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "mesh/mesh.hpp"
 
 #include <array>
+#include <vector>
 
 namespace cellspread {
 
@@ -48,5 +49,13 @@ FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order,
 /// d |a_q| / d x_i for each corner i: the derivative of the area carried by point q.
 template <int dim>
 FaceGradient<dim> area_length_gradient(const FaceCorners<dim>& corners, int order, int q);
+
+/// The current positions of a face's corners.
+template <int dim>
+FaceCorners<dim> face_corners(const std::vector<Vec<dim>>& x, const typename Mesh<dim>::Face& face) {
+  FaceCorners<dim> corners;
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) corners[a] = x[face[a]];
+  return corners;
+}
 
 }  // namespace cellspread

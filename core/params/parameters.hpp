@@ -73,6 +73,10 @@ struct AdhesionParams {
   double cutoff_sigma0 = 5.0;      ///< pair cutoff, x sigma0 (the flat work of adhesion then lacks 7.0 percent in 3D), -
   double skin_sigma0 = 0.5;        ///< neighbour-list skin, x sigma0, -
   int quadrature_order = 2;        ///< Gauss points per face direction for the adhesion
+  /// The substrate as a local flat half-space below each cell point (one foot search per
+  /// point, core/adhesion/local_gap_adhesion.hpp) instead of the surface-surface double
+  /// integral over all point pairs within the cutoff (core/adhesion/adhesion_term.hpp).
+  bool local_gap = false;
 };
 
 /// [time] Explicit time integration.

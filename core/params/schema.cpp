@@ -174,6 +174,9 @@ std::vector<ParameterInfo> build_schema() {
                    Range{0.0, 10.0, true, false}, "neighbour-list skin in multiples of sigma0"));
   s.push_back(integer("adhesion.quadrature_order", &AdhesionParams::quadrature_order, &P::adhesion,
                       Range::closed(1, 4), "Gauss points per face direction for the adhesion"));
+  s.push_back(boolean("adhesion.local_gap", &AdhesionParams::local_gap, &P::adhesion,
+                      "the substrate as a flat half-space below each cell point (one foot per point) instead of "
+                      "the surface-surface double integral over point pairs (Eq. 9-12); for substrates flat to sigma0"));
 
   // [time]
   s.push_back(real("time.dt", &TimeParams::dt, &P::time, "s", "Sec. 3.1", non_negative,

@@ -1,6 +1,7 @@
 #include "scene/dynamics.hpp"
 
 #include "adhesion/adhesion_term.hpp"
+#include "adhesion/local_gap_adhesion.hpp"
 #include "io/run_output.hpp"
 #include "mesh/quality.hpp"
 #include "nematic/nematic_term.hpp"
@@ -342,10 +343,15 @@ Scene<dim> build_scene(const Parameters& p) {
   if (substrate_body >= 0 && p.adhesion.enabled) {
     const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
                          LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}};
-    scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(0, substrate_body, cell_faces, top_faces, law,
-                                                              p.adhesion.cutoff_sigma0 * sigma0,
-                                                              p.adhesion.skin_sigma0 * sigma0,
-                                                              p.adhesion.quadrature_order));
+    if (p.adhesion.local_gap) {
+      scene.terms.push_back(std::make_unique<LocalGapAdhesionTerm<dim>>(
+          0, substrate_body, cell_faces, top_faces, law, p.adhesion.cutoff_sigma0 * sigma0, p.adhesion.quadrature_order));
+    } else {
+      scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(0, substrate_body, cell_faces, top_faces, law,
+                                                                p.adhesion.cutoff_sigma0 * sigma0,
+                                                                p.adhesion.skin_sigma0 * sigma0,
+                                                                p.adhesion.quadrature_order));
+    }
   }
   return scene;
 }
