@@ -26,19 +26,12 @@ const GaussRule& gauss_rule(int order) {
   return rules[order - 1];
 }
 
-/// Reference coordinates, weight, shape functions and their parametric derivatives at q.
-template <int dim>
-struct ReferencePoint {
-  double weight;
-  std::array<double, Mesh<dim>::nodes_per_face> shape;
-  std::array<double, Mesh<dim>::nodes_per_face> d_xi;
-  std::array<double, Mesh<dim>::nodes_per_face> d_eta;  // unused in 2D
-};
+}  // namespace
 
 template <int dim>
-ReferencePoint<dim> reference_point(int order, int q) {
+FaceReferencePoint<dim> face_reference_point(int order, int q) {
   const GaussRule& rule = gauss_rule(order);
-  ReferencePoint<dim> p{};
+  FaceReferencePoint<dim> p{};
   if constexpr (dim == 2) {
     const double xi = rule.points[q];
     p.weight = rule.weights[q];
@@ -57,6 +50,16 @@ ReferencePoint<dim> reference_point(int order, int q) {
     }
   }
   return p;
+}
+
+namespace {
+
+template <int dim>
+using ReferencePoint = FaceReferencePoint<dim>;
+
+template <int dim>
+ReferencePoint<dim> reference_point(int order, int q) {
+  return face_reference_point<dim>(order, q);
 }
 
 template <int dim>
@@ -116,6 +119,8 @@ FaceGradient<dim> area_length_gradient(const FaceCorners<dim>& corners, int orde
   return area_flux_gradient<dim>(corners, order, q, length > 0.0 ? Vec<dim>(area / length) : Vec<dim>::Zero());
 }
 
+template FaceReferencePoint<2> face_reference_point<2>(int, int);
+template FaceReferencePoint<3> face_reference_point<3>(int, int);
 template FacePoint<2> face_point<2>(const FaceCorners<2>&, int, int);
 template FacePoint<3> face_point<3>(const FaceCorners<3>&, int, int);
 template FaceGradient<2> area_flux_gradient<2>(const FaceCorners<2>&, int, int, const Vec<2>&);

@@ -36,6 +36,22 @@ struct FacePoint {
   std::array<double, Mesh<dim>::nodes_per_face> shape; ///< shape functions at the point
 };
 
+/// The parent-domain data of quadrature point q: its Gauss weight, the corners' shape
+/// functions and their parametric derivatives dN/dxi, dN/deta (d_eta unused in 2D). Terms
+/// that need surface gradients (strains, rates) build tangents g_a = sum_i dN_i/dxi_a x_i.
+template <int dim>
+struct FaceReferencePoint {
+  double weight;
+  std::array<double, Mesh<dim>::nodes_per_face> shape;
+  std::array<double, Mesh<dim>::nodes_per_face> d_xi;
+  std::array<double, Mesh<dim>::nodes_per_face> d_eta;
+};
+
+/// Point q (0 <= q < face_point_count<dim>(order)) of the `order`-point Gauss rule per
+/// direction, order in 1..4, in the parent domain.
+template <int dim>
+FaceReferencePoint<dim> face_reference_point(int order, int q);
+
 /// Point q (0 <= q < face_point_count<dim>(order)) of the `order`-point Gauss rule per
 /// direction, order in 1..4.
 template <int dim>

@@ -43,6 +43,10 @@ struct SubstrateParams {
   double radius = 20.0e-6;        ///< R, m (Sec. 3.1)
   double thickness = 4.75e-6;     ///< H, m (Sec. 3.1)
   double initial_compression = 0.0;  ///< initial vertical displacement -c z (released at t = 0), -
+  /// Surface Lame constants lambda^S, mu^S of the top's Gurtin-Murdoch elasticity, N/m
+  /// (Eq. 35-37); not printed, so 0 (off). Non-zero adds interfaces/surface_elasticity_term.hpp.
+  double surface_lame_lambda = 0.0;
+  double surface_lame_mu = 0.0;
 };
 
 /// [interface] Surface and interface tensions (Eq. 1-3, 13, 24, 32-42).
@@ -61,6 +65,9 @@ struct InterfaceParams {
   /// of 0.4 or 1.0 sigma0 inverts the contact-line element (at 0.5 and 4.9 us), 1.5 does not.
   double contact_transition_sigma0 = 1.5;
   int quadrature_order = 2;               ///< Gauss points per face direction for the tensions
+  /// Surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (Eq. 33); not printed,
+  /// so 0 (off). Non-zero adds interfaces/surface_elasticity_term.hpp.
+  double surface_viscosity = 0.0;
 };
 
 /// [adhesion] Coarse-grained Lennard-Jones adhesion in surface-surface form (Eq. 6-12).

@@ -133,6 +133,12 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("substrate.initial_compression", &SubstrateParams::initial_compression, &P::substrate,
                    "-", "", Range{-0.5, 0.5, false, false},
                    "initial vertical displacement -c z, released at t = 0 (a vibration demo)"));
+  s.push_back(real("substrate.surface_lame_lambda", &SubstrateParams::surface_lame_lambda, &P::substrate, "N/m",
+                   "Eq. 35-37", non_negative,
+                   "surface Lame constant lambda^S of the top's Gurtin-Murdoch elasticity, N/m (not printed; 0 = off)"));
+  s.push_back(real("substrate.surface_lame_mu", &SubstrateParams::surface_lame_mu, &P::substrate, "N/m",
+                   "Eq. 35-37", non_negative,
+                   "surface Lame constant mu^S of the top's Gurtin-Murdoch elasticity, N/m (not printed; 0 = off)"));
 
   // [interface]
   s.push_back(boolean("interface.enabled", &InterfaceParams::enabled, &P::interface,
@@ -156,6 +162,9 @@ std::vector<ParameterInfo> build_schema() {
                    &P::interface, "-", "", positive, "width of the smooth contact-to-free transition, x sigma0"));
   s.push_back(integer("interface.quadrature_order", &InterfaceParams::quadrature_order, &P::interface,
                       Range::closed(1, 4), "Gauss points per face direction for the tensions"));
+  s.push_back(real("interface.surface_viscosity", &InterfaceParams::surface_viscosity, &P::interface, "Pa s m",
+                   "Eq. 33", non_negative,
+                   "surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (not printed; 0 = off)"));
 
   // [adhesion]
   s.push_back(real("adhesion.beta_cell", &AdhesionParams::beta_cell, &P::adhesion, "1/m^3",

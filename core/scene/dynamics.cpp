@@ -1,6 +1,7 @@
 #include "scene/dynamics.hpp"
 
 #include "adhesion/adhesion_term.hpp"
+#include "interfaces/surface_elasticity_term.hpp"
 #include "io/run_output.hpp"
 #include "mesh/quality.hpp"
 #include "nematic/nematic_term.hpp"
@@ -338,6 +339,16 @@ Scene<dim> build_scene(const Parameters& p) {
     auto term = std::make_unique<TensionTerm<dim>>(0, cell_faces, substrate_body, top_faces, tension, p.cell.density);
     scene.tension = term.get();
     scene.terms.push_back(std::move(term));
+  }
+  // Eq. 33-37's optional surface elasticity (with a substrate) and viscosity (with the
+  // interfaces): no term at all while both are 0, so default runs stay bit for bit the same.
+  const SurfaceElasticityParams surface{substrate_body >= 0 ? p.substrate.surface_lame_lambda : 0.0,
+                                        substrate_body >= 0 ? p.substrate.surface_lame_mu : 0.0,
+                                        p.interface.enabled ? p.interface.surface_viscosity : 0.0,
+                                        p.interface.quadrature_order};
+  if (surface.lame_lambda > 0.0 || surface.lame_mu > 0.0 || surface.viscosity > 0.0) {
+    scene.terms.push_back(std::make_unique<SurfaceElasticityTerm<dim>>(
+        surface, substrate_body, substrate_body >= 0 ? scene.state.bodies[1].reference : Mesh<dim>{}, 0, cell_faces));
   }
   if (substrate_body >= 0 && p.adhesion.enabled) {
     const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
