@@ -222,7 +222,7 @@ void check_uniform_stretch(double stretch) {
   BodyForces<dim> forces = zero_forces(state);
   term.add_forces(state, forces);
   double edge_force = 0.0;
-  const double force_scale = cauchy * edge;
+  const double force_scale = std::fabs(cauchy) * edge;
   for (std::size_t i = 0; i < box.nodes.size(); ++i) {
     const Vec<dim>& reference = box.nodes[i];
     if (reference[dim - 1] != 0.0) {
@@ -233,7 +233,9 @@ void check_uniform_stretch(double stretch) {
     bool on_boundary = on_right || reference[0] == 0.0;
     if constexpr (dim == 3) on_boundary = on_boundary || reference[1] == 0.0 || reference[1] == side;
     if (on_right) edge_force += forces[0][i][0];
-    if (!on_boundary) EXPECT_LE(forces[0][i].norm(), 1e-12 * force_scale) << "interior node " << i;
+    if (!on_boundary) {
+      EXPECT_LE(forces[0][i].norm(), 1e-12 * force_scale) << "interior node " << i;
+    }
     EXPECT_LE(std::fabs(forces[0][i][dim - 1]), 1e-12 * force_scale) << "a flat surface pulls in its plane";
   }
   EXPECT_NEAR(edge_force, -cauchy * edge, 1e-12 * force_scale);
@@ -414,8 +416,11 @@ void check_critical_steps() {
   // Elastic: the stiffness at the (unstrained) reference, K u = -(f(X + e u) - f(X - e u)) / 2e
   // (the forces are smooth: e = 1e-4 um leaves a relative truncation of 1e-8); central
   // differences are stable up to dt = 2 / sqrt(lambda_max(M^-1 K)).
-  const double step = 1e-4 * micron;
+  // The direction is scaled so that its largest nodal displacement is that 1e-4 um.
   const auto stiffness = [&](const std::vector<Vec<dim>>& u) {
+    double largest = 0.0;
+    for (const Vec<dim>& value : u) largest = std::max(largest, value.norm());
+    const double step = 1e-4 * micron / largest;
     SystemState<dim> shifted = state;
     std::vector<Vec<dim>> image(u.size(), Vec<dim>::Zero());
     for (const double sign : {1.0, -1.0}) {

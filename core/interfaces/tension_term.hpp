@@ -52,15 +52,11 @@
 // E depends on time through gamma_actin(t) alone: at actin_on_time it drops by gamma_actin
 // covered_area() with no work done, which an energy ledger must book (see covered_area).
 //
-// Not implemented (the paper prints no values, so they default to zero):
-//   - surface Lame constants lambda^S, mu^S of Eq. 35-37 (the strain-dependent part of the
-//     substrate's surface stress) would enter as a surface strain energy on the top faces,
-//     Gamma_S(eps^S) |a_q| with eps^S from the faces' reference and current tangents (Eq. 39),
-//     beside the gamma_ms |a_q| of the substrate loop;
-//   - the surface viscosity mu_S of Eq. 33/38 would enter as a dissipative surface stress
-//     (mu_S / 2)(grad_S v + grad_S v^T) on the cell faces, a separate velocity-dependent
-//     force with its own dissipation rate and step limit;
-//   - grad_S gamma (Marangoni) terms of Eq. 33/38 vanish for the uniform tensions here.
+// Elsewhere: the surface Lame constants lambda^S, mu^S of Eq. 35-37 and the surface viscosity
+// mu_S of Eq. 33/38 (the paper prints no values; default 0, off) are SurfaceElasticityTerm in
+// interfaces/surface_elasticity_term.hpp: with the gamma_ms |a_q| of the substrate loop here
+// they linearise to Eq. 37. Not implemented: the grad_S gamma (Marangoni) terms of Eq. 33/38,
+// which vanish for the uniform tensions here.
 //
 // Critical step: capillary waves on the cell's surface, dt = sqrt(rho h^3 / (2 pi gamma_max))
 // with rho the cell density, h the smallest current edge of the cell's outer faces and
