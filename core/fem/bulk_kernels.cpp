@@ -480,6 +480,17 @@ typename SvkKernel<dim>::Tensor SvkKernel<dim>::second_piola_kirchhoff_stress(st
 
 template <int dim>
 void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  force_pass<false>(x, f);
+}
+
+template <int dim>
+double SvkKernel<dim>::internal_forces_and_energy(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  return force_pass<true>(x, f);
+}
+
+template <int dim>
+template <bool with_energy>
+double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
   const int element_count = this->element_count();
@@ -491,11 +502,15 @@ void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<
     const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
     CornerVectors<dim> reactions;
     for (auto& reaction : reactions) reaction.setZero();
+    double energy = 0.0;
 #pragma GCC unroll 8
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
       const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-      const Tensor S = second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
+      const Tensor E = green_lagrange_strain<dim>(H);
+      // The same E and the same sum order as stored_energy: the energy is bit for bit its.
+      if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
+      const Tensor S = second_piola_kirchhoff<dim>(material_, E);
       const Tensor P = S + H * S;  // F S with F = I + H
       // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
       const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
@@ -506,8 +521,11 @@ void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<
     for (int a = 0; a < Element::node_count; ++a) {
       element_forces_[e * Element::node_count + a] = -reactions[binary_index<dim>(a)];
     }
+    if constexpr (with_energy) element_values_[e] = energy;
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+  if constexpr (with_energy) return ordered_sum(element_values_);
+  return 0.0;
 }
 
 template <int dim>
@@ -582,6 +600,7 @@ CellFluidKernel<dim>::CellFluidKernel(const Mesh<dim>& reference, const CellFlui
   adjacency_ = build_adjacency(reference);
   element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
   element_values_.assign(element_count, 0.0);
+  element_dissipation_.assign(element_count, 0.0);
   element_slot_values_.assign(static_cast<std::size_t>(element_count) * Element::node_count, 0.0);
 }
 
@@ -715,41 +734,97 @@ double hourglass_velocity_squared(const FluidElementState<dim>& state) {
 
 }  // namespace
 
+namespace {
+
+/// Smallest det J(corner) / det J0(corner) of one element (a NaN wins), for min_jacobian and
+/// the fused force pass alike.
+template <int dim>
+double worst_corner_ratio(const CornerVectors<dim>& corners, const std::array<double, nodes_per_element<dim>>& reference) {
+  double worst = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < nodes_per_element<dim>; ++a) {
+    const double ratio = corner_edge_determinant<dim>(corners, a) / reference[a];
+    worst = std::isnan(ratio) ? ratio : std::min(worst, ratio);
+    if (std::isnan(worst)) break;
+  }
+  return worst;
+}
+
+}  // namespace
+
 template <int dim>
 template <bool hourglass_only>
 void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
-                                          std::span<Vec<dim>> f) {
+                                          std::span<Vec<dim>> f, FluidEvaluation* evaluation) {
   check_state(x, v);
   if (f.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "f", f.size(), x.size()));
   }
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
-  for (int e = 0; e < element_count; ++e) {
-    const auto state = fluid_element_state<dim>(x, v, elements_[e]);
-    Tensor sigma = Tensor::Zero();
-    if constexpr (!hourglass_only) {
-      sigma = cell_fluid_cauchy<dim>(fluid_, state.volume / reference_volumes_[e], state.rate_of_deformation());
-    }
-    const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
+  const bool evaluate = evaluation != nullptr;
+  ElementMinimum mean_minimum;
+  ElementMinimum corner_minimum;
+#pragma omp parallel if (element_count > kParallelElements)
+  {
+    ElementMinimum local_mean;
+    ElementMinimum local_corner;
+#pragma omp for schedule(static) nowait
+    for (int e = 0; e < element_count; ++e) {
+      const auto state = fluid_element_state<dim>(x, v, elements_[e]);
+      const double mean_jacobian = state.volume / reference_volumes_[e];
+      Tensor sigma = Tensor::Zero();
+      if constexpr (!hourglass_only) {
+        sigma = cell_fluid_cauchy<dim>(fluid_, mean_jacobian, state.rate_of_deformation());
+      }
+      const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
 #pragma GCC unroll 8
-    for (int a = 0; a < Element::node_count; ++a) {
-      element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
+      for (int a = 0; a < Element::node_count; ++a) {
+        element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
+      }
+      if (evaluate) {
+        // The ledger's terms and the inversion check from the state the forces used, with the
+        // formulas of volumetric_energy, dissipation_rate and min_jacobian.
+        element_values_[e] = volumetric_energy_density(fluid_.bulk_modulus, mean_jacobian) * reference_volumes_[e];
+        element_dissipation_[e] =
+            viscous_dissipation_density<dim>(fluid_.viscosity, state.rate_of_deformation()) * state.volume +
+            hourglass_viscosity_[e] * hourglass_velocity_squared(state);
+        local_mean.offer(mean_jacobian, e);
+        local_corner.offer(worst_corner_ratio<dim>(gather_vtk<dim>(x, elements_[e]), reference_corner_jacobians_[e]), e);
+      }
+    }
+    if (evaluate) {
+#pragma omp critical(cellspread_fluid_evaluation)
+      {
+        mean_minimum.offer(local_mean.value, local_mean.element);
+        corner_minimum.offer(local_corner.value, local_corner.element);
+      }
     }
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+  if (evaluate) {
+    evaluation->volumetric_energy = ordered_sum(element_values_);
+    evaluation->dissipation_rate = ordered_sum(element_dissipation_);
+    evaluation->jacobian = {mean_minimum.value, mean_minimum.element, corner_minimum.value, corner_minimum.element};
+  }
 }
 
 template <int dim>
 void CellFluidKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                            std::span<Vec<dim>> f) {
-  compute_forces<false>(x, v, f);
+  compute_forces<false>(x, v, f, nullptr);
+}
+
+template <int dim>
+FluidEvaluation CellFluidKernel<dim>::internal_forces_and_energy(std::span<const Vec<dim>> x,
+                                                                 std::span<const Vec<dim>> v, std::span<Vec<dim>> f) {
+  FluidEvaluation evaluation{};
+  compute_forces<false>(x, v, f, &evaluation);
+  return evaluation;
 }
 
 template <int dim>
 void CellFluidKernel<dim>::hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                             std::span<Vec<dim>> f) {
-  compute_forces<true>(x, v, f);
+  compute_forces<true>(x, v, f, nullptr);
 }
 
 template <int dim>
@@ -820,14 +895,7 @@ JacobianCheck CellFluidKernel<dim>::min_jacobian(std::span<const Vec<dim>> x) co
     return volume_gradient_modes<dim>(modes, unused_gradient) / reference_volumes_[e];
   });
   const auto corner = parallel_element_minimum(element_count(), [&](int e) {
-    const auto corners = gather_vtk<dim>(x, elements_[e]);
-    double worst = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < Element::node_count; ++a) {
-      const double ratio = corner_edge_determinant<dim>(corners, a) / reference_corner_jacobians_[e][a];
-      worst = std::isnan(ratio) ? ratio : std::min(worst, ratio);
-      if (std::isnan(worst)) break;
-    }
-    return worst;
+    return worst_corner_ratio<dim>(gather_vtk<dim>(x, elements_[e]), reference_corner_jacobians_[e]);
   });
   return {mean.value, mean.element, corner.value, corner.element};
 }

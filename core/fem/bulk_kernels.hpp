@@ -72,6 +72,11 @@ class SvkKernel {
   /// Stored energy Pi = sum_e sum_q W(E_q) w_q det J0_q, J (J/m in 2D). f = -dPi/dx exactly.
   double stored_energy(std::span<const Vec<dim>> x);
 
+  /// internal_forces and stored_energy in one pass (the integrator's per-step call): the
+  /// energy density at each Gauss point costs a few flops once E is formed, against a second
+  /// pass over the mesh. Returns Pi, bit for bit what stored_energy(x) returns.
+  double internal_forces_and_energy(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
+
   /// Lumped (row-sum) masses m_a = rho int N_a dV0, kg (kg/m in 2D); density rho in kg/m^3.
   std::vector<double> lumped_masses(double density) const;
 
@@ -99,6 +104,9 @@ class SvkKernel {
   };
 
   void check_positions(std::span<const Vec<dim>> x) const;
+  /// The force pass; with_energy also sums the stored energy (returned, else 0).
+  template <bool with_energy>
+  double force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
   Tensor displacement_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
 
   SvkMaterial material_;
@@ -125,6 +133,13 @@ struct JacobianCheck {
   double min_corner_jacobian;  ///< smallest det J(corner) / det J0(corner): catches a corner
                                ///< folding inside an element whose J_bar is still positive
   int corner_element;          ///< element of min_corner_jacobian
+};
+
+/// What CellFluidKernel::internal_forces_and_energy reports besides the forces.
+struct FluidEvaluation {
+  double volumetric_energy;  ///< as volumetric_energy(x) up to round-off (V from the force pass), J
+  double dissipation_rate;   ///< as dissipation_rate(x, v), bit for bit, W
+  JacobianCheck jacobian;    ///< as min_jacobian(x); J_bar from the force pass's V
 };
 
 /// Cell kernel: one-point (mean-dilatation) integration with viscous hourglass control.
@@ -161,6 +176,13 @@ class CellFluidKernel {
   /// Nodal internal forces (volumetric + viscous + hourglass) at (x, v), N (N/m in 2D),
   /// written over f.
   void internal_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
+
+  /// internal_forces, volumetric_energy, dissipation_rate and min_jacobian in one pass over
+  /// the elements (the integrator's per-step call): the element state the forces need is
+  /// what the other three need, so the ledger and the inversion check cost a few flops per
+  /// element instead of three more passes.
+  FluidEvaluation internal_forces_and_energy(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                             std::span<Vec<dim>> f);
 
   /// Only the hourglass part -f^hg of internal_forces, N, written over f (diagnostics, tests).
   void hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
@@ -216,8 +238,10 @@ class CellFluidKernel {
  private:
   void check_positions(std::span<const Vec<dim>> x) const;
   void check_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) const;
+  /// The force pass; with `evaluation` non-null it also fills it (internal_forces_and_energy).
   template <bool hourglass_only>
-  void compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
+  void compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f,
+                      FluidEvaluation* evaluation);
 
   CellFluid fluid_;
   double hourglass_coefficient_;
@@ -230,6 +254,7 @@ class CellFluidKernel {
   NodeElementAdjacency adjacency_;
   std::vector<Vec<dim>> element_forces_;
   std::vector<double> element_values_;
+  std::vector<double> element_dissipation_;  ///< work buffer of the fused pass, per element
   std::vector<double> element_slot_values_;  ///< rezone work buffer, per element slot
 };
 

@@ -24,6 +24,14 @@ void SubstrateElasticTerm<dim>::add_forces(const SystemState<dim>& state, BodyFo
 }
 
 template <int dim>
+TermEvaluation SubstrateElasticTerm<dim>::add_forces_and_evaluate(const SystemState<dim>& state,
+                                                                  BodyForces<dim>& forces) {
+  const double stored = kernel_.internal_forces_and_energy(state.bodies[body_].x, scratch_);
+  add_into(forces[body_], scratch_);
+  return {{stored, 0.0}, std::nullopt};  // no inversion check: see inverted_element
+}
+
+template <int dim>
 std::vector<StepLimit> SubstrateElasticTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const CriticalTimeStep limit = kernel_.critical_time_step(state.bodies[body_].x, density_);
   return {StepLimit{"substrate_acoustic", limit.time_step, body_, limit.element}};
@@ -56,6 +64,24 @@ void CellFluidTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<di
   add_into(forces[body_], scratch_);
 }
 
+namespace {
+
+std::optional<ElementFailure> inversion_of(const JacobianCheck& check, int body) {
+  if (check.min_corner_jacobian <= 0.0) return ElementFailure{body, check.corner_element, check.min_corner_jacobian};
+  if (check.min_mean_jacobian <= 0.0) return ElementFailure{body, check.mean_element, check.min_mean_jacobian};
+  return std::nullopt;
+}
+
+}  // namespace
+
+template <int dim>
+TermEvaluation CellFluidTerm<dim>::add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  const BodyState<dim>& body = state.bodies[body_];
+  const FluidEvaluation evaluation = kernel_.internal_forces_and_energy(body.x, body.v, scratch_);
+  add_into(forces[body_], scratch_);
+  return {{evaluation.volumetric_energy, evaluation.dissipation_rate}, inversion_of(evaluation.jacobian, body_)};
+}
+
 template <int dim>
 std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const BodyState<dim>& body = state.bodies[body_];
@@ -72,10 +98,7 @@ TermEnergy CellFluidTerm<dim>::energy(const SystemState<dim>& state) const {
 
 template <int dim>
 std::optional<ElementFailure> CellFluidTerm<dim>::inverted_element(const SystemState<dim>& state) const {
-  const JacobianCheck check = kernel_.min_jacobian(state.bodies[body_].x);
-  if (check.min_corner_jacobian <= 0.0) return ElementFailure{body_, check.corner_element, check.min_corner_jacobian};
-  if (check.min_mean_jacobian <= 0.0) return ElementFailure{body_, check.mean_element, check.min_mean_jacobian};
-  return std::nullopt;
+  return inversion_of(kernel_.min_jacobian(state.bodies[body_].x), body_);
 }
 
 template class SubstrateElasticTerm<2>;

@@ -21,6 +21,8 @@ class SubstrateElasticTerm final : public ForceTerm<dim> {
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
   TermEnergy energy(const SystemState<dim>& state) const override;
   std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
+  /// Forces and stored energy in one pass (bit for bit those of add_forces and energy).
+  TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) override;
   std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
 
  private:
@@ -40,6 +42,10 @@ class CellFluidTerm final : public ForceTerm<dim> {
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
   TermEnergy energy(const SystemState<dim>& state) const override;
   std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
+  /// Forces, energy, dissipation and inversion check in one pass over the elements: the
+  /// dissipation and the corner check bit for bit those of energy and inverted_element, the
+  /// volumetric energy and J_bar from the force pass's volume (round-off apart from theirs).
+  TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) override;
   std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
   /// The reference volumes and what follows from them (changed by an ALE rezone).
   TermStateArrays internal_state() const override { return kernel_.rezone_state(); }

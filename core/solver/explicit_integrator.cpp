@@ -35,6 +35,7 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
     spare_v_[b].assign(nodes, Vec<dim>::Zero());
   }
   ledger_.stored_by_term.assign(terms_.size(), 0.0);
+  evaluations_.assign(terms_.size(), TermEvaluation{});
 }
 
 template <int dim>
@@ -42,7 +43,7 @@ void ExplicitIntegrator<dim>::compute_forces() {
   for (auto& body_forces : forces_) {
     std::fill(body_forces.begin(), body_forces.end(), Vec<dim>::Zero());
   }
-  for (auto& term : terms_) term->add_forces(state_, forces_);
+  for (std::size_t t = 0; t < terms_.size(); ++t) evaluations_[t] = terms_[t]->add_forces_and_evaluate(state_, forces_);
 }
 
 template <int dim>
@@ -101,7 +102,7 @@ void ExplicitIntegrator<dim>::start() {
   double stored = 0.0;
   previous_dissipation_rate_ = 0.0;
   for (std::size_t t = 0; t < terms_.size(); ++t) {
-    const TermEnergy energy = terms_[t]->energy(state_);
+    const TermEnergy& energy = evaluations_[t].energy;
     ledger_.stored_by_term[t] = energy.stored;
     stored += energy.stored;
     previous_dissipation_rate_ += energy.dissipation_rate;
@@ -189,7 +190,7 @@ void ExplicitIntegrator<dim>::step() {
   double dissipation_rate = 0.0;
   double external_work = 0.0;
   for (std::size_t t = 0; t < terms_.size(); ++t) {
-    const TermEnergy energy = terms_[t]->energy(state_);
+    const TermEnergy& energy = evaluations_[t].energy;  // from compute_forces, at this state
     ledger_.stored_by_term[t] = energy.stored;
     stored += energy.stored;
     dissipation_rate += energy.dissipation_rate;
@@ -237,8 +238,8 @@ void ExplicitIntegrator<dim>::step() {
     }
     fail("non-finite energy", bad_body, -1);
   }
-  for (const auto& term : terms_) {
-    if (const auto inverted = term->inverted_element(state_)) {
+  for (const TermEvaluation& evaluation : evaluations_) {
+    if (const auto& inverted = evaluation.inverted) {
       fail("inverted element (det J = " + format_number(inverted->jacobian) + ")", inverted->body,
            inverted->element);
     }

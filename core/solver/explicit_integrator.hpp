@@ -111,6 +111,9 @@ class ExplicitIntegrator {
   const BodyForces<dim>& forces() const { return forces_; }
 
  private:
+  /// Forces, energies and inversion checks of every term at the current state, into forces_
+  /// and evaluations_ (one add_forces_and_evaluate per term: the ledger is kept every step at
+  /// the cost of a few flops per element, not of a second pass over each mesh).
   void compute_forces();
   void evaluate_limits();
   double choose_dt() const;
@@ -121,6 +124,7 @@ class ExplicitIntegrator {
   ForceTerms<dim>& terms_;
   IntegratorOptions options_;
   BodyForces<dim> forces_;
+  std::vector<TermEvaluation> evaluations_;  ///< per term, at the last compute_forces()
   // Spare buffers swapped with the bodies' x and v: the last good state survives a failure.
   std::vector<std::vector<Vec<dim>>> spare_x_, spare_v_;
   std::vector<StepLimit> limits_;

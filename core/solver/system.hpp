@@ -110,6 +110,13 @@ inline const std::vector<double>* find_state_array(const TermStateArrays& arrays
   return nullptr;
 }
 
+/// What the integrator needs of a term at one state each step, from one call
+/// (ForceTerm::add_forces_and_evaluate).
+struct TermEvaluation {
+  TermEnergy energy;
+  std::optional<ElementFailure> inverted;
+};
+
 template <int dim>
 class ForceTerm {
  public:
@@ -122,6 +129,15 @@ class ForceTerm {
   virtual TermEnergy energy(const SystemState<dim>& state) const = 0;
   /// The worst element, if any is inverted (det J <= 0).
   virtual std::optional<ElementFailure> inverted_element(const SystemState<dim>&) const { return std::nullopt; }
+  /// add_forces, energy and inverted_element at one state in one call: the integrator's entry
+  /// each step. A term whose force pass already holds what the ledger and the inversion check
+  /// need (the bulk kernels: the element state) overrides it to do all three in one pass over
+  /// its mesh; the results must be those of the three calls (up to round-off where a sum is
+  /// regrouped, said where it is).
+  virtual TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) {
+    add_forces(state, forces);
+    return {energy(state), inverted_element(state)};
+  }
   /// Advances a field the term owns (the director of Eq. 29) from t^n to t^(n+1) = state.time,
   /// called once per step after the drift x^(n+1) = x^n + dt v^(n+1/2) and before the forces
   /// at x^(n+1). Terms without a field of their own do nothing.
