@@ -340,6 +340,7 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
   cell_gradients_.resize(cell_faces_.size());
   top_gradients_.resize(substrate_faces_.size());
   links_.resize(cell_faces_.size() * static_cast<std::size_t>(points_per_face_));
+  face_energies_.assign(cell_faces_.size(), 0.0);
 }
 
 template <int dim>
@@ -415,7 +416,8 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
 
 #pragma omp parallel for schedule(static) if (cell_faces_.size() > kFaceParallelThreshold)
   for (int f = 0; f < face_count; ++f) {
-    cell_face(x, f, gamma_line, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
+    face_energies_[f] =
+        cell_face(x, f, gamma_line, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
   }
 
   // Gather per node over its faces in increasing face order: f = -dE/dx.
@@ -496,9 +498,19 @@ TermEnergy TensionTerm<dim>::energy(const SystemState<dim>& state) const {
   update_locator(state);
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   const double gamma_line = params_.gamma_ms + actin_tension(params_, state.time);
-  double stored = deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
-    return cell_face(x, static_cast<int>(f), gamma_line, {});
-  });
+  return energy_from(state, [&](std::size_t f) { return cell_face(x, static_cast<int>(f), gamma_line, {}); });
+}
+
+template <int dim>
+TermEvaluation TensionTerm<dim>::add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  add_forces(state, forces);
+  return {energy_from(state, [&](std::size_t f) { return face_energies_[f]; }), std::nullopt};
+}
+
+template <int dim>
+template <typename FaceEnergy>
+TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const FaceEnergy& face_energy) const {
+  double stored = deterministic_sum(cell_faces_.size(), face_energy);
   if (substrate_body_ >= 0) {
     const std::vector<Vec<dim>>& y = state.bodies[substrate_body_].x;
     stored += params_.gamma_ms * deterministic_sum(substrate_faces_.size(), [&](std::size_t f) {

@@ -209,6 +209,9 @@ class TensionTerm final : public ForceTerm<dim> {
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
   /// stored = E at state.time (gamma_actin(t)), dissipation 0.
   TermEnergy energy(const SystemState<dim>& state) const override;
+  /// add_forces and energy in one call: the energy reuses the face energies the force pass
+  /// computed (each point's foot on the substrate found once, not twice), bit for bit.
+  TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) override;
   /// {"actin_switch": {seen, was_on, work J}}: the switch's bookkeeping (its bins follow x).
   TermStateArrays internal_state() const override;
   void restore_internal_state(const TermStateArrays& arrays) override;
@@ -261,6 +264,9 @@ class TensionTerm final : public ForceTerm<dim> {
   };
   /// Energy of cell face f at gamma_line = gamma_ms + gamma_actin(t).
   double cell_face(const std::vector<Vec<dim>>& x, int f, double gamma_line, const FaceOutputs& out) const;
+  /// energy() with cell face f's energy given by face_energy(f).
+  template <typename FaceEnergy>
+  TermEnergy energy_from(const SystemState<dim>& state, const FaceEnergy& face_energy) const;
 
   int cell_body_;
   int substrate_body_;
@@ -277,6 +283,7 @@ class TensionTerm final : public ForceTerm<dim> {
   std::vector<FaceGradient<dim>> cell_gradients_;  // per cell face, work buffer
   std::vector<FaceGradient<dim>> top_gradients_;   // per top face, work buffer
   std::vector<GapLink> links_;                     // per cell face and point, work buffer
+  std::vector<double> face_energies_;              // per cell face, from the last add_forces
   // The actin switch's work (TermEnergy::external_work): whether energy() has been called,
   // whether actin was on at the last call, and the work booked when it came on, J.
   mutable bool switch_seen_ = false;

@@ -1,5 +1,6 @@
 #include "nematic/nematic_term.hpp"
 
+#include "fem/q1_modes.hpp"
 #include "mesh/quality.hpp"
 #include "solver/deterministic_sum.hpp"
 
@@ -48,6 +49,49 @@ GaussGeometry<dim> gauss_geometry(const typename Q1<dim>::NodalVectors& x,
   geometry.weighted_volume = jacobian.determinant() * Q1<dim>::gauss_weight;
   geometry.gradients = jacobian.inverse().transpose() * reference_gradients;
   return geometry;
+}
+
+/// Monomial modes (binary order, fem/q1_modes.hpp) of the element's positions about its
+/// corner 0 (the transforms then subtract numbers of the element's size) and of a nodal field.
+template <int dim>
+CornerVectors<dim> position_modes(std::span<const Vec<dim>> x, const typename Mesh<dim>::Element& element) {
+  CornerVectors<dim> modes;
+  const Vec<dim> origin = x[element[0]];
+  for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = x[element[a]] - origin;
+  monomial_analysis<dim>(modes);
+  return modes;
+}
+
+template <int dim>
+CornerVectors<dim> field_modes(std::span<const Vec<dim>> u, const typename Mesh<dim>::Element& element) {
+  CornerVectors<dim> modes;
+  for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = u[element[a]];
+  monomial_analysis<dim>(modes);
+  return modes;
+}
+
+/// Current geometry at one Gauss point: J^-1 = dxi/dx and w det J. The passes work in xi:
+/// grad u = (du/dxi) J^-1 and sum_q G_q grad N_a(q) = sum_q (G_q J^-T) grad_xi N_a(q), so
+/// the 2^dim current nodal gradients are never formed.
+template <int dim>
+struct CurrentGaussPoint {
+  typename Q1<dim>::Tensor inverse_jacobian;
+  double weighted_volume;
+};
+
+template <int dim>
+[[gnu::always_inline]] inline CurrentGaussPoint<dim> current_gauss_point(const CornerVectors<dim>& positions, int q) {
+  const typename Q1<dim>::Tensor jacobian = modal_reference_gradient<dim>(positions, q);
+  return {jacobian.inverse(), jacobian.determinant() * Q1<dim>::gauss_weight};
+}
+
+/// Nodal vectors (VTK order, columns) from modal reactions after their synthesis.
+template <int dim>
+typename Q1<dim>::NodalVectors nodal_from_reactions(CornerVectors<dim>& reactions) {
+  monomial_synthesis<dim>(reactions);
+  typename Q1<dim>::NodalVectors nodal;
+  for (int a = 0; a < corners<dim>; ++a) nodal.col(a) = reactions[binary_index<dim>(a)];
+  return nodal;
 }
 
 void require(bool condition, const std::string& message) {
@@ -121,6 +165,9 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   midpoint_.assign(nodes, Vec<dim>::Zero());
   next_h_.assign(nodes, Vec<dim>::Zero());
   forces_.assign(nodes, Vec<dim>::Zero());
+  gauss_inverse_jacobians_.assign(slots, Tensor::Zero());
+  gauss_weighted_volumes_.assign(slots, 0.0);
+  anchored_normals_.assign(anchored_nodes_.size(), Vec<dim>::Zero());
   previous_forces_.assign(nodes, Vec<dim>::Zero());
   previous_positions_.assign(nodes, Vec<dim>::Zero());
 
@@ -149,26 +196,34 @@ std::vector<Vec<dim>> NematicTerm<dim>::radial_director(std::span<const Vec<dim>
 
 template <int dim>
 void NematicTerm<dim>::check_nodal(std::span<const Vec<dim>> values, const char* what) const {
-  require(values.size() == h_.size(), std::string(what) + " has " + std::to_string(values.size()) +
-                                          " entries, expected one per node (" + std::to_string(h_.size()) + ")");
+  if (values.size() == h_.size()) return;  // the message is built only on failure: no allocation per step
+  require(false, std::string(what) + " has " + std::to_string(values.size()) + " entries, expected one per node (" +
+                     std::to_string(h_.size()) + ")");
 }
 
 template <int dim>
 void NematicTerm<dim>::laplacian_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
   const int count = element_count();
+  constexpr int points = Element::gauss_point_count;
 #pragma omp parallel for schedule(static) if (count > kParallelElements)
   for (int e = 0; e < count; ++e) {
     const auto& element = elements_[e];
-    const NodalVectors corners_x = gather_corners<dim>(x, element);
-    const NodalVectors corners_h = gather_corners<dim>(h, element);
-    NodalVectors stiffness = NodalVectors::Zero();
+    const CornerVectors<dim> x_modes = position_modes<dim>(x, element);
+    const CornerVectors<dim> h_modes = field_modes<dim>(h, element);
+    CornerVectors<dim> reactions;
+    for (auto& reaction : reactions) reaction.setZero();
     typename Element::NodalValues masses = Element::NodalValues::Zero();
-    for (int q = 0; q < Element::gauss_point_count; ++q) {
-      const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
-      const Tensor grad_h = corners_h * g.gradients.transpose();  // dh_i/dx_j
-      stiffness.noalias() += g.weighted_volume * (grad_h * g.gradients);
+    for (int q = 0; q < points; ++q) {
+      const CurrentGaussPoint<dim> g = current_gauss_point<dim>(x_modes, q);
+      // Kept for the stress pass of the same add_forces (same x): 10 doubles a point.
+      gauss_inverse_jacobians_[e * points + q] = g.inverse_jacobian;
+      gauss_weighted_volumes_[e * points + q] = g.weighted_volume;
+      const Tensor grad_h = modal_reference_gradient<dim>(h_modes, q) * g.inverse_jacobian;  // dh_i/dx_j
+      // (K h)_a = sum_q w grad_h grad N_a = sum_q (w grad_h J^-T) grad_xi N_a.
+      accumulate_modal_reactions<dim>(g.weighted_volume * (grad_h * g.inverse_jacobian.transpose()), q, reactions);
       masses += g.weighted_volume * shape_values_[q];
     }
+    const NodalVectors stiffness = nodal_from_reactions<dim>(reactions);
     for (int a = 0; a < corners<dim>; ++a) {
       slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
       slot_masses_[e * corners<dim> + a] = masses[a];
@@ -270,20 +325,30 @@ typename NematicTerm<dim>::NodalVectors NematicTerm<dim>::element_forces(std::sp
                                                                          std::span<const Vec<dim>> h,
                                                                          std::span<const Vec<dim>> s,
                                                                          int element) const {
+  const CornerVectors<dim> x_modes = position_modes<dim>(x, elements_[element]);
+  return stress_forces_of(element, h, s, [&](int q) { return current_gauss_point<dim>(x_modes, q); });
+}
+
+template <int dim>
+template <typename GeometryAt>
+typename NematicTerm<dim>::NodalVectors NematicTerm<dim>::stress_forces_of(int element, std::span<const Vec<dim>> h,
+                                                                           std::span<const Vec<dim>> s,
+                                                                           const GeometryAt& geometry_at) const {
   const auto& nodes = elements_[element];
-  const NodalVectors corners_x = gather_corners<dim>(x, nodes);
   const NodalVectors corners_h = gather_corners<dim>(h, nodes);
   const NodalVectors corners_s = gather_corners<dim>(s, nodes);
-  NodalVectors forces = NodalVectors::Zero();
+  CornerVectors<dim> reactions;
+  for (auto& reaction : reactions) reaction.setZero();
   for (int q = 0; q < Element::gauss_point_count; ++q) {
-    const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
+    const CurrentGaussPoint<dim> g = geometry_at(q);
     const Vec<dim> h_q = corners_h * shape_values_[q];
     const Vec<dim> s_q = corners_s * shape_values_[q];
     const Tensor sigma = nematic_stress<dim>(h_q, s_q, constants_);
-    // f_a,i = -int sigma_ij dN_a/dx_j: the full tensor times the gradients (never sym(sigma)).
-    forces.noalias() -= g.weighted_volume * (sigma * g.gradients);
+    // f_a,i = -int sigma_ij dN_a/dx_j (the full tensor, never sym(sigma))
+    //       = -sum_q (w sigma J^-T) grad_xi N_a(q).
+    accumulate_modal_reactions<dim>((-g.weighted_volume) * (sigma * g.inverse_jacobian.transpose()), q, reactions);
   }
-  return forces;
+  return nodal_from_reactions<dim>(reactions);
 }
 
 template <int dim>
@@ -293,10 +358,26 @@ void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<con
   check_nodal(h, "director");
   check_nodal(s, "molecular field");
   check_nodal(std::span<const Vec<dim>>(f.data(), f.size()), "forces");
+  stress_pass(x, h, s, f, false);
+}
+
+template <int dim>
+void NematicTerm<dim>::stress_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
+                                   std::span<const Vec<dim>> s, std::span<Vec<dim>> f, bool geometry_cached) {
   const int count = element_count();
+  constexpr int points = Element::gauss_point_count;
 #pragma omp parallel for schedule(static) if (count > kParallelElements)
   for (int e = 0; e < count; ++e) {
-    const NodalVectors forces = element_forces(x, h, s, e);
+    NodalVectors forces;
+    if (geometry_cached) {
+      // The laplacian pass's J^-1 and w at these positions: bit for bit what element_forces
+      // computes again.
+      forces = stress_forces_of(e, h, s, [&](int q) {
+        return CurrentGaussPoint<dim>{gauss_inverse_jacobians_[e * points + q], gauss_weighted_volumes_[e * points + q]};
+      });
+    } else {
+      forces = element_forces(x, h, s, e);
+    }
     for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = forces.col(a);
   }
   const int nodes = static_cast<int>(h_.size());
@@ -310,8 +391,9 @@ void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<con
 
 template <int dim>
 void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
-  molecular_field_into(x, h_);
-  nematic_forces(x, h_, molecular_, f);
+  check_nodal(std::span<const Vec<dim>>(f.data(), f.size()), "forces");
+  molecular_field_into(x, h_);  // leaves the Gauss geometry of x in the buffers
+  stress_pass(x, h_, molecular_, f, true);
 }
 
 template <int dim>
@@ -395,7 +477,14 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
 
 template <int dim>
 std::vector<Vec<dim>> NematicTerm<dim>::anchored_normals(std::span<const Vec<dim>> x) const {
-  std::vector<Vec<dim>> normals(anchored_nodes_.size(), Vec<dim>::Zero());
+  std::vector<Vec<dim>> normals(anchored_nodes_.size());
+  anchored_normals_into(x, normals);
+  return normals;
+}
+
+template <int dim>
+void NematicTerm<dim>::anchored_normals_into(std::span<const Vec<dim>> x, std::vector<Vec<dim>>& normals) const {
+  std::fill(normals.begin(), normals.end(), Vec<dim>::Zero());
   for (const Face& face : anchored_faces_) {
     Vec<dim> area;  // outward vector area of the face (length in 2D)
     if constexpr (dim == 2) {
@@ -411,14 +500,13 @@ std::vector<Vec<dim>> NematicTerm<dim>::anchored_normals(std::span<const Vec<dim
     const double length = normal.norm();
     if (length > 0.0) normal /= length;
   }
-  return normals;
 }
 
 template <int dim>
 void NematicTerm<dim>::apply_anchoring(std::span<const Vec<dim>> x) {
   if (anchored_nodes_.empty()) return;
-  const std::vector<Vec<dim>> normals = anchored_normals(x);
-  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) h_[anchored_nodes_[i]] = normals[i];
+  anchored_normals_into(x, anchored_normals_);  // a member buffer: no allocation per step
+  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) h_[anchored_nodes_[i]] = anchored_normals_[i];
 }
 
 template <int dim>

@@ -167,10 +167,19 @@ class NematicTerm final : public ForceTerm<dim> {
   /// K h and M at (x, h) into stiffness_h_, mass_ (2^dim-point Gauss, deterministic gather).
   void laplacian_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   /// Nodal l at positions x from v: element-centre gradients, volume-weighted nodal means.
+  /// Nodal forces of the stress at (h, s) into f; geometry_cached: the Gauss geometry of the
+  /// last laplacian_pass is that of x (molecular_field_into(x, ...) just ran).
+  void stress_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h, std::span<const Vec<dim>> s,
+                   std::span<Vec<dim>> f, bool geometry_cached);
+  /// Element forces of the stress with the Gauss geometry geometry_at(q) (J^-1, w det J).
+  template <typename GeometryAt>
+  NodalVectors stress_forces_of(int element, std::span<const Vec<dim>> h, std::span<const Vec<dim>> s,
+                                const GeometryAt& geometry_at) const;
   void velocity_gradient_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v);
   void laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void molecular_field_into(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void apply_anchoring(std::span<const Vec<dim>> x);
+  void anchored_normals_into(std::span<const Vec<dim>> x, std::vector<Vec<dim>>& normals) const;
   std::vector<DipoleMoment<dim>> element_dipoles(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
                                                  std::span<const Vec<dim>> s, std::vector<Tensor>* stresses) const;
   void check_nodal(std::span<const Vec<dim>> values, const char* what) const;
@@ -212,6 +221,12 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<Vec<dim>> midpoint_;        ///< x^(n+1/2)
   std::vector<Vec<dim>> next_h_;
   std::vector<Vec<dim>> forces_;
+  /// Per Gauss point (element * 2^dim + q), from the last laplacian_pass: J^-1 and w det J at
+  /// its positions, reused by the stress pass of the same add_forces (2.6 MB on the paper
+  /// cell; it saves the Jacobian and its inverse at every point of the second pass).
+  std::vector<Tensor> gauss_inverse_jacobians_;
+  std::vector<double> gauss_weighted_volumes_;
+  std::vector<Vec<dim>> anchored_normals_;  ///< work buffer of apply_anchoring
 };
 
 extern template class NematicTerm<2>;
