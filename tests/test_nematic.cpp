@@ -348,5 +348,50 @@ TEST(Nematic, CalibratedSceneCarriesTheDirector) {
   EXPECT_EQ(fields.orientation_order.size(), 4000u);
 }
 
+// The whole paper scene with every term on (director, tensions with the actin switch on,
+// adhesion, both bulk kernels): positions, velocities, director and ledger after a few
+// integrator steps are bitwise the same on 1 and 2 threads.
+TEST(Nematic, CalibratedSceneStepsAreBitwiseEqualForOneAndTwoThreads) {
+  const auto study = load_study(std::string(CELLSPREAD_SOURCE_DIR) + "/studies/presets/paper-calibrated.toml",
+                                {"time.t_end=1e-9", "interface.actin_on_time=0"});
+  struct Result {
+    std::vector<std::vector<Vec<3>>> x, v;
+    std::vector<Vec<3>> director;
+    double kinetic, stored, residual;
+  };
+  const auto run = [&](int threads) {
+    const int previous = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    Scene<3> scene = build_scene<3>(study.parameters);
+    IntegratorOptions options;
+    options.fixed_dt = study.parameters.time.dt;
+    ExplicitIntegrator<3> integrator(scene.state, scene.terms, options);
+    integrator.initialize();
+    for (int n = 0; n < 6; ++n) integrator.step();
+    Result result;
+    for (const auto& body : scene.state.bodies) {
+      result.x.push_back(body.x);
+      result.v.push_back(body.v);
+    }
+    result.director = scene.nematic->director();
+    result.kinetic = integrator.energies().kinetic;
+    result.stored = integrator.energies().stored;
+    result.residual = integrator.energies().residual;
+    omp_set_num_threads(previous);
+    return result;
+  };
+  const Result one = run(1);
+  const Result two = run(2);
+  ASSERT_EQ(one.x.size(), two.x.size());
+  for (std::size_t b = 0; b < one.x.size(); ++b) {
+    EXPECT_TRUE(bitwise_equal(one.x[b], two.x[b])) << "positions of body " << b;
+    EXPECT_TRUE(bitwise_equal(one.v[b], two.v[b])) << "velocities of body " << b;
+  }
+  EXPECT_TRUE(bitwise_equal(one.director, two.director));
+  EXPECT_EQ(std::memcmp(&one.kinetic, &two.kinetic, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&one.stored, &two.stored, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&one.residual, &two.residual, sizeof(double)), 0);
+}
+
 }  // namespace
 }  // namespace cellspread
