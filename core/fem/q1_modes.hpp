@@ -33,7 +33,7 @@ constexpr int binary_index(int corner) {
 /// sum_a psi_k(a) u_a (fem/q1.hpp). One butterfly per axis: (u(-1), u(+1)) -> (sum, difference).
 /// Value: Vec<dim>, or the padded SIMD lanes of the cell kernel (FluidLanes).
 template <int dim, typename Value>
-void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
+[[gnu::always_inline]] inline void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
 #pragma GCC unroll 3
   for (int d = 0; d < dim; ++d) {
     const int bit = 1 << d;
@@ -51,7 +51,7 @@ void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
 /// In place, binary order: coefficients r_k -> nodal values sum_k psi_k(a) r_k (the inverse of
 /// monomial_analysis up to the factor 2^dim).
 template <int dim, typename Value>
-void monomial_synthesis(std::array<Value, nodes_per_element<dim>>& values) {
+[[gnu::always_inline]] inline void monomial_synthesis(std::array<Value, nodes_per_element<dim>>& values) {
 #pragma GCC unroll 3
   for (int d = 0; d < dim; ++d) {
     const int bit = 1 << d;

@@ -79,7 +79,7 @@ DirectorVector<dim> molecular_field(const DirectorVector<dim>& laplacian_h, doub
 /// has the dipole moment m = s x h (Eq. 43). The fluid part kappa ln J 1 + 2 mu d
 /// (materials/cell_fluid.hpp) is symmetric and adds nothing to m.
 template <int dim>
-NematicTensor<dim> nematic_stress(const DirectorVector<dim>& h, const DirectorVector<dim>& s,
+[[gnu::always_inline]] inline NematicTensor<dim> nematic_stress(const DirectorVector<dim>& h, const DirectorVector<dim>& s,
                                   const NematicConstants& c) {
   const NematicTensor<dim> hs = h * s.transpose();
   return (0.5 * c.lambda) * (hs + hs.transpose()) - 0.5 * (hs - hs.transpose()) - c.xi * (h * h.transpose());

@@ -54,7 +54,7 @@ GaussGeometry<dim> gauss_geometry(const typename Q1<dim>::NodalVectors& x,
 /// Monomial modes (binary order, fem/q1_modes.hpp) of the element's positions about its
 /// corner 0 (the transforms then subtract numbers of the element's size) and of a nodal field.
 template <int dim>
-CornerVectors<dim> position_modes(std::span<const Vec<dim>> x, const typename Mesh<dim>::Element& element) {
+[[gnu::always_inline]] inline CornerVectors<dim> position_modes(std::span<const Vec<dim>> x, const typename Mesh<dim>::Element& element) {
   CornerVectors<dim> modes;
   const Vec<dim> origin = x[element[0]];
   for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = x[element[a]] - origin;
@@ -63,7 +63,7 @@ CornerVectors<dim> position_modes(std::span<const Vec<dim>> x, const typename Me
 }
 
 template <int dim>
-CornerVectors<dim> field_modes(std::span<const Vec<dim>> u, const typename Mesh<dim>::Element& element) {
+[[gnu::always_inline]] inline CornerVectors<dim> field_modes(std::span<const Vec<dim>> u, const typename Mesh<dim>::Element& element) {
   CornerVectors<dim> modes;
   for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = u[element[a]];
   monomial_analysis<dim>(modes);
@@ -87,7 +87,7 @@ template <int dim>
 
 /// Nodal vectors (VTK order, columns) from modal reactions after their synthesis.
 template <int dim>
-typename Q1<dim>::NodalVectors nodal_from_reactions(CornerVectors<dim>& reactions) {
+[[gnu::always_inline]] inline typename Q1<dim>::NodalVectors nodal_from_reactions(CornerVectors<dim>& reactions) {
   monomial_synthesis<dim>(reactions);
   typename Q1<dim>::NodalVectors nodal;
   for (int a = 0; a < corners<dim>; ++a) nodal.col(a) = reactions[binary_index<dim>(a)];
