@@ -143,6 +143,16 @@ void TopSurfaceLocator<dim>::rebuild() {
       upper_[d] = std::max(upper_[d], p[d]);
     }
   }
+  double top = -std::numeric_limits<double>::infinity();
+  double bottom = std::numeric_limits<double>::infinity();
+  for (const Vec<dim>& p : positions_) {
+    top = std::max(top, p[dim - 1]);
+    bottom = std::min(bottom, p[dim - 1]);
+  }
+  // A foot's h is a combination of its face's corner heights with shape functions that sum
+  // to 1 and are >= -1e-12 (the parametric tolerance): at most the top corner plus that
+  // tolerance times the height range, plus round-off; padded generously beyond both.
+  highest_foot_ = top + 1e-9 * (top - bottom) + 1e-12 * std::fabs(top);
   double extent = 0.0;
   for (int d = 0; d < h; ++d) extent = std::max(extent, upper_[d] - lower_[d]);
   // Tolerance of the bounding box: round-off on coordinates of size `extent`.
@@ -318,6 +328,8 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
       points_per_face_(0),
       locator_(substrate_faces_) {
   validate(params_);
+  no_contact_height_ = params_.contact_gap + params_.contact_transition * (1.0 + 1e-6) +
+                       1e-9 * std::fabs(params_.contact_gap);
   require(std::isfinite(cell_density_) && cell_density_ > 0.0, "tension: cell density must be finite and > 0 kg/m^3");
   require(cell_body_ >= 0, "tension: the cell body index must be >= 0");
   require(!cell_faces_.empty(), "tension: the cell has no outer faces");
@@ -378,7 +390,9 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
     const double length = point.area.norm();
     ContactWeight contact;
     typename TopSurfaceLocator<dim>::Foot foot;
-    if (has_substrate) {
+    // Far above the substrate the contact weight is exactly 0 (the default `contact`): skip
+    // the search for the foot. Same results, bit for bit; most of the cell's surface is there.
+    if (has_substrate && point.x[dim - 1] < locator_.highest_foot() + no_contact_height_) {
       foot = locator_.locate(point.x);
       if (foot.face >= 0) contact = contact_weight(point.x[dim - 1] - foot.height, params_.contact_gap,
                                                    params_.contact_transition);

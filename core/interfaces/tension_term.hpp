@@ -168,6 +168,12 @@ class TopSurfaceLocator {
 
   int face_count() const { return static_cast<int>(faces_.size()); }
 
+  /// An upper bound of the height h of every foot locate() can return (the faces' highest
+  /// corner, padded for the 1e-12 parametric tolerance and round-off), m; +inf before the
+  /// first update() with faces. A point higher than this by more than the contact band needs
+  /// no foot: its contact weight is exactly 0.
+  double highest_foot() const { return highest_foot_; }
+
  private:
   bool invert(int face, const Vec<dim>& point, Foot& foot) const;
   int bin_along(int axis, double coordinate) const;  ///< the bin column of a horizontal coordinate
@@ -182,6 +188,7 @@ class TopSurfaceLocator {
   std::array<double, dim - 1> upper_{};
   std::array<double, dim - 1> bin_size_{};
   double padding_ = 0.0;                 ///< m, the bounding box's tolerance
+  double highest_foot_ = std::numeric_limits<double>::infinity();  ///< m, see highest_foot()
   std::vector<int> bin_offsets_;         ///< bin b holds bin_faces_[bin_offsets_[b] .. [b + 1])
   std::vector<int> bin_faces_;
   std::vector<std::array<int, 2 * (dim - 1)>> face_bins_;  ///< per face: first and last bin per axis
@@ -284,6 +291,9 @@ class TensionTerm final : public ForceTerm<dim> {
   std::vector<FaceGradient<dim>> top_gradients_;   // per top face, work buffer
   std::vector<GapLink> links_;                     // per cell face and point, work buffer
   std::vector<double> face_energies_;              // per cell face, from the last add_forces
+  // Height above locator_.highest_foot() beyond which a point's contact weight is exactly 0:
+  // the band g_c + T, padded for the round-off of g and u (contact_weight), m.
+  double no_contact_height_ = 0.0;
   // The actin switch's work (TermEnergy::external_work): whether energy() has been called,
   // whether actin was on at the last call, and the work booked when it came on, J.
   mutable bool switch_seen_ = false;

@@ -12,6 +12,7 @@
 //   TermInversion/<term>, TermAdvance/<term>: inverted_element(), advance().
 // The scene is built once per thread count and advanced 20 steps first, so the measured state
 // is a real one (contact forming, director moving). Wall-clock time, since the work is threaded.
+#include "adhesion/adhesion_term.hpp"
 #include "params/study.hpp"
 #include "scene/dynamics.hpp"
 #include "solver/explicit_integrator.hpp"
@@ -91,6 +92,11 @@ void FullStep(benchmark::State& state) {
   state.counters["ms_per_step"] = benchmark::Counter(1e-3 * state.iterations(), per);
   state.counters["paper_run_s"] = benchmark::Counter(state.iterations() / 128000.0, per);  // 128,000 steps
   state.counters["elements"] = paper.element_count;
+  for (const auto& term : paper.scene.terms) {
+    if (const auto* adhesion = dynamic_cast<const AdhesionTerm<3>*>(term.get())) {
+      state.counters["adhesion_point_pairs"] = static_cast<double>(adhesion->point_pairs_in_range());
+    }
+  }
 }
 
 enum class Part { forces, evaluate, energy, inversion, advance };
