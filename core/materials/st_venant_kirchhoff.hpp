@@ -36,13 +36,13 @@ inline SvkMaterial svk_from_young_poisson(double youngs_modulus, double poisson_
 /// Green-Lagrange strain E = (F^T F - I) / 2 from the displacement gradient H = F - I,
 /// written E = (H + H^T + H^T H) / 2 so small strains keep their digits.
 template <int dim>
-Eigen::Matrix<double, dim, dim> green_lagrange_strain(const Eigen::Matrix<double, dim, dim>& H) {
+[[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> green_lagrange_strain(const Eigen::Matrix<double, dim, dim>& H) {
   return 0.5 * (H + H.transpose() + H.transpose() * H);
 }
 
 /// Eq. 31: second Piola-Kirchhoff stress S = dW/dE = lambda tr(E) I + 2 mu E, Pa.
 template <int dim>
-Eigen::Matrix<double, dim, dim> second_piola_kirchhoff(const SvkMaterial& material,
+[[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> second_piola_kirchhoff(const SvkMaterial& material,
                                                        const Eigen::Matrix<double, dim, dim>& E) {
   Eigen::Matrix<double, dim, dim> S = (2.0 * material.mu) * E;
   S.diagonal().array() += material.lambda * E.trace();
@@ -52,7 +52,7 @@ Eigen::Matrix<double, dim, dim> second_piola_kirchhoff(const SvkMaterial& materi
 /// Eq. 30: W(E) = lambda/2 (tr E)^2 + mu tr(E^2), J per reference m^3 (per m^2 and metre of
 /// depth in 2D). tr(E^2) = E : E since E is symmetric.
 template <int dim>
-double svk_energy_density(const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& E) {
+[[gnu::always_inline]] inline double svk_energy_density(const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& E) {
   const double trace = E.trace();
   return 0.5 * material.lambda * trace * trace + material.mu * (E * E).trace();
 }
