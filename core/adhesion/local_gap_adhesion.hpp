@@ -55,6 +55,10 @@ class LocalGapAdhesionTerm final : public ForceTerm<dim> {
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
   /// stored = Pi (J, J/m in 2D), no dissipation.
   TermEnergy energy(const SystemState<dim>& state) const override;
+  /// Forces and energy in one pass (the integrator's per-step call).
+  TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) override {
+    return {TermEnergy{evaluate(state, &forces), 0.0, 0.0}, std::nullopt};
+  }
 
  private:
   double evaluate(const SystemState<dim>& state, BodyForces<dim>* forces) const;

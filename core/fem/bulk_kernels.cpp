@@ -1,5 +1,7 @@
 #include "fem/bulk_kernels.hpp"
 
+#include "fem/q1_modes.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -18,63 +20,10 @@ namespace {
 constexpr int kParallelElements = 512;
 constexpr int kParallelNodes = 4096;
 
-template <int dim>
-constexpr int nodes_per_element = Q1<dim>::node_count;
-
 // Note on [[gnu::always_inline]] below: GCC 12 declines to inline these element routines, and
 // forcing it was measured to cut the hex8 cell kernel from 137 to 117 ns and the substrate
 // kernel from 465 to 333 ns per element-step (tools/bench/bench_bulk_kernels.cpp); it lets
 // the unrolled loops fold the constant monomial tables into the arithmetic.
-
-template <int dim>
-using CornerVectors = std::array<Vec<dim>, nodes_per_element<dim>>;
-
-/// Index of VTK corner a in binary (tensor-product) order, i = sum_d offset_d 2^d. The monomial
-/// transforms below work in binary order so each axis is one butterfly pass.
-template <int dim>
-constexpr int binary_index(int corner) {
-  const auto offset = reference_corner<dim>(corner);
-  int index = 0;
-  for (int d = 0; d < dim; ++d) index |= offset[d] << d;
-  return index;
-}
-
-/// In place, binary order: nodal values u_a -> unnormalised monomial coefficients
-/// sum_a psi_k(a) u_a (fem/q1.hpp). One butterfly per axis: (u(-1), u(+1)) -> (sum, difference).
-/// Value: Vec<dim>, or the padded SIMD lanes of the cell kernel (FluidLanes).
-template <int dim, typename Value>
-void monomial_analysis(std::array<Value, nodes_per_element<dim>>& values) {
-#pragma GCC unroll 3
-  for (int d = 0; d < dim; ++d) {
-    const int bit = 1 << d;
-#pragma GCC unroll 8
-    for (int i = 0; i < nodes_per_element<dim>; ++i) {
-      if (i & bit) continue;
-      const Value minus_side = values[i];
-      const Value plus_side = values[i | bit];
-      values[i] = plus_side + minus_side;
-      values[i | bit] = plus_side - minus_side;
-    }
-  }
-}
-
-/// In place, binary order: coefficients r_k -> nodal values sum_k psi_k(a) r_k (the inverse of
-/// monomial_analysis up to the factor 2^dim).
-template <int dim, typename Value>
-void monomial_synthesis(std::array<Value, nodes_per_element<dim>>& values) {
-#pragma GCC unroll 3
-  for (int d = 0; d < dim; ++d) {
-    const int bit = 1 << d;
-#pragma GCC unroll 8
-    for (int i = 0; i < nodes_per_element<dim>; ++i) {
-      if (i & bit) continue;
-      const Value even = values[i];
-      const Value odd = values[i | bit];
-      values[i] = even - odd;
-      values[i | bit] = even + odd;
-    }
-  }
-}
 
 /// Element volume V and its gradient with respect to the monomial coefficients of x.
 /// Input: A_k = sum_a psi_k(a) x_a (unnormalised), binary order. Output: g_k = dV/da_k with
@@ -348,34 +297,6 @@ double corner_edge_determinant(const CornerVectors<dim>& corners_vtk, int corner
   return edges.determinant();
 }
 
-/// dpsi_k/dxi_d at Gauss point q (xi_q = xi_corner(q) / sqrt(3)), divided by 2^dim:
-/// prod over the other axes e of mask k of xi_{q,e}, zero when k does not contain d. With
-/// U_k = sum_a psi_k(a) u_a this gives du/dxi_d (xi_q) = sum_k slope(q, d, k) U_k, since
-/// N_a = 2^-dim sum_k psi_k(a) psi_k(xi) (fem/q1.hpp).
-template <int dim>
-constexpr std::array<std::array<std::array<double, nodes_per_element<dim>>, dim>, nodes_per_element<dim>>
-make_mode_slopes() {
-  std::array<std::array<std::array<double, nodes_per_element<dim>>, dim>, nodes_per_element<dim>> slopes{};
-  for (int q = 0; q < nodes_per_element<dim>; ++q) {
-    for (int d = 0; d < dim; ++d) {
-      for (int k = 0; k < nodes_per_element<dim>; ++k) {
-        double slope = 0.0;
-        if (k & (1 << d)) {
-          slope = 1.0 / nodes_per_element<dim>;
-          for (int e = 0; e < dim; ++e) {
-            if (e != d && (k & (1 << e))) slope *= Q1<dim>::corner_sign(q, e) * std::numbers::inv_sqrt3;
-          }
-        }
-        slopes[q][d][k] = slope;
-      }
-    }
-  }
-  return slopes;
-}
-
-template <int dim>
-constexpr auto mode_slopes = make_mode_slopes<dim>();
-
 /// Monomial coefficients U_k = sum_a psi_k(a) u_a (binary order) of the displacement
 /// u = x - X of one element.
 template <int dim>
@@ -388,36 +309,6 @@ CornerVectors<dim> displacement_modes(std::span<const Vec<dim>> x, const std::ve
   }
   monomial_analysis<dim>(modes);
   return modes;
-}
-
-/// du/dxi at Gauss point q from the displacement modes: column d = sum_{k contains d} slope U_k,
-/// 2^(dim-1) vector terms per column instead of 2^dim nodal ones.
-template <int dim>
-[[gnu::always_inline]] inline typename Q1<dim>::Tensor modal_reference_gradient(const CornerVectors<dim>& modes,
-                                                                               int q) {
-  typename Q1<dim>::Tensor gradient = Q1<dim>::Tensor::Zero();
-#pragma GCC unroll 3
-  for (int d = 0; d < dim; ++d) {
-#pragma GCC unroll 8
-    for (int k = 1; k < nodes_per_element<dim>; ++k) {
-      if (k & (1 << d)) gradient.col(d) += mode_slopes<dim>[q][d][k] * modes[k];
-    }
-  }
-  return gradient;
-}
-
-/// The transpose of modal_reference_gradient: reactions_k += sum_d slope(q, d, k) G e_d, so
-/// that monomial_synthesis of the reactions gives the nodal vectors G grad_xi N_a(xi_q).
-template <int dim>
-[[gnu::always_inline]] inline void accumulate_modal_reactions(const typename Q1<dim>::Tensor& G, int q,
-                                                              CornerVectors<dim>& reactions) {
-#pragma GCC unroll 3
-  for (int d = 0; d < dim; ++d) {
-#pragma GCC unroll 8
-    for (int k = 1; k < nodes_per_element<dim>; ++k) {
-      if (k & (1 << d)) reactions[k] += mode_slopes<dim>[q][d][k] * G.col(d);
-    }
-  }
 }
 
 }  // namespace
@@ -480,6 +371,17 @@ typename SvkKernel<dim>::Tensor SvkKernel<dim>::second_piola_kirchhoff_stress(st
 
 template <int dim>
 void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  force_pass<false>(x, f);
+}
+
+template <int dim>
+double SvkKernel<dim>::internal_forces_and_energy(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  return force_pass<true>(x, f);
+}
+
+template <int dim>
+template <bool with_energy>
+double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
   const int element_count = this->element_count();
@@ -491,11 +393,15 @@ void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<
     const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
     CornerVectors<dim> reactions;
     for (auto& reaction : reactions) reaction.setZero();
+    double energy = 0.0;
 #pragma GCC unroll 8
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
       const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-      const Tensor S = second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
+      const Tensor E = green_lagrange_strain<dim>(H);
+      // The same E and the same sum order as stored_energy: the energy is bit for bit its.
+      if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
+      const Tensor S = second_piola_kirchhoff<dim>(material_, E);
       const Tensor P = S + H * S;  // F S with F = I + H
       // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
       const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
@@ -506,8 +412,11 @@ void SvkKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<Vec<
     for (int a = 0; a < Element::node_count; ++a) {
       element_forces_[e * Element::node_count + a] = -reactions[binary_index<dim>(a)];
     }
+    if constexpr (with_energy) element_values_[e] = energy;
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+  if constexpr (with_energy) return ordered_sum(element_values_);
+  return 0.0;
 }
 
 template <int dim>
@@ -582,6 +491,7 @@ CellFluidKernel<dim>::CellFluidKernel(const Mesh<dim>& reference, const CellFlui
   adjacency_ = build_adjacency(reference);
   element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
   element_values_.assign(element_count, 0.0);
+  element_dissipation_.assign(element_count, 0.0);
   element_slot_values_.assign(static_cast<std::size_t>(element_count) * Element::node_count, 0.0);
 }
 
@@ -715,41 +625,97 @@ double hourglass_velocity_squared(const FluidElementState<dim>& state) {
 
 }  // namespace
 
+namespace {
+
+/// Smallest det J(corner) / det J0(corner) of one element (a NaN wins), for min_jacobian and
+/// the fused force pass alike.
+template <int dim>
+double worst_corner_ratio(const CornerVectors<dim>& corners, const std::array<double, nodes_per_element<dim>>& reference) {
+  double worst = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < nodes_per_element<dim>; ++a) {
+    const double ratio = corner_edge_determinant<dim>(corners, a) / reference[a];
+    worst = std::isnan(ratio) ? ratio : std::min(worst, ratio);
+    if (std::isnan(worst)) break;
+  }
+  return worst;
+}
+
+}  // namespace
+
 template <int dim>
 template <bool hourglass_only>
 void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
-                                          std::span<Vec<dim>> f) {
+                                          std::span<Vec<dim>> f, FluidEvaluation* evaluation) {
   check_state(x, v);
   if (f.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "f", f.size(), x.size()));
   }
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
-  for (int e = 0; e < element_count; ++e) {
-    const auto state = fluid_element_state<dim>(x, v, elements_[e]);
-    Tensor sigma = Tensor::Zero();
-    if constexpr (!hourglass_only) {
-      sigma = cell_fluid_cauchy<dim>(fluid_, state.volume / reference_volumes_[e], state.rate_of_deformation());
-    }
-    const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
+  const bool evaluate = evaluation != nullptr;
+  ElementMinimum mean_minimum;
+  ElementMinimum corner_minimum;
+#pragma omp parallel if (element_count > kParallelElements)
+  {
+    ElementMinimum local_mean;
+    ElementMinimum local_corner;
+#pragma omp for schedule(static) nowait
+    for (int e = 0; e < element_count; ++e) {
+      const auto state = fluid_element_state<dim>(x, v, elements_[e]);
+      const double mean_jacobian = state.volume / reference_volumes_[e];
+      Tensor sigma = Tensor::Zero();
+      if constexpr (!hourglass_only) {
+        sigma = cell_fluid_cauchy<dim>(fluid_, mean_jacobian, state.rate_of_deformation());
+      }
+      const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
 #pragma GCC unroll 8
-    for (int a = 0; a < Element::node_count; ++a) {
-      element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
+      for (int a = 0; a < Element::node_count; ++a) {
+        element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
+      }
+      if (evaluate) {
+        // The ledger's terms and the inversion check from the state the forces used, with the
+        // formulas of volumetric_energy, dissipation_rate and min_jacobian.
+        element_values_[e] = volumetric_energy_density(fluid_.bulk_modulus, mean_jacobian) * reference_volumes_[e];
+        element_dissipation_[e] =
+            viscous_dissipation_density<dim>(fluid_.viscosity, state.rate_of_deformation()) * state.volume +
+            hourglass_viscosity_[e] * hourglass_velocity_squared(state);
+        local_mean.offer(mean_jacobian, e);
+        local_corner.offer(worst_corner_ratio<dim>(gather_vtk<dim>(x, elements_[e]), reference_corner_jacobians_[e]), e);
+      }
+    }
+    if (evaluate) {
+#pragma omp critical(cellspread_fluid_evaluation)
+      {
+        mean_minimum.offer(local_mean.value, local_mean.element);
+        corner_minimum.offer(local_corner.value, local_corner.element);
+      }
     }
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+  if (evaluate) {
+    evaluation->volumetric_energy = ordered_sum(element_values_);
+    evaluation->dissipation_rate = ordered_sum(element_dissipation_);
+    evaluation->jacobian = {mean_minimum.value, mean_minimum.element, corner_minimum.value, corner_minimum.element};
+  }
 }
 
 template <int dim>
 void CellFluidKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                            std::span<Vec<dim>> f) {
-  compute_forces<false>(x, v, f);
+  compute_forces<false>(x, v, f, nullptr);
+}
+
+template <int dim>
+FluidEvaluation CellFluidKernel<dim>::internal_forces_and_energy(std::span<const Vec<dim>> x,
+                                                                 std::span<const Vec<dim>> v, std::span<Vec<dim>> f) {
+  FluidEvaluation evaluation{};
+  compute_forces<false>(x, v, f, &evaluation);
+  return evaluation;
 }
 
 template <int dim>
 void CellFluidKernel<dim>::hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                             std::span<Vec<dim>> f) {
-  compute_forces<true>(x, v, f);
+  compute_forces<true>(x, v, f, nullptr);
 }
 
 template <int dim>
@@ -820,14 +786,7 @@ JacobianCheck CellFluidKernel<dim>::min_jacobian(std::span<const Vec<dim>> x) co
     return volume_gradient_modes<dim>(modes, unused_gradient) / reference_volumes_[e];
   });
   const auto corner = parallel_element_minimum(element_count(), [&](int e) {
-    const auto corners = gather_vtk<dim>(x, elements_[e]);
-    double worst = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < Element::node_count; ++a) {
-      const double ratio = corner_edge_determinant<dim>(corners, a) / reference_corner_jacobians_[e][a];
-      worst = std::isnan(ratio) ? ratio : std::min(worst, ratio);
-      if (std::isnan(worst)) break;
-    }
-    return worst;
+    return worst_corner_ratio<dim>(gather_vtk<dim>(x, elements_[e]), reference_corner_jacobians_[e]);
   });
   return {mean.value, mean.element, corner.value, corner.element};
 }

@@ -143,6 +143,16 @@ void TopSurfaceLocator<dim>::rebuild() {
       upper_[d] = std::max(upper_[d], p[d]);
     }
   }
+  double top = -std::numeric_limits<double>::infinity();
+  double bottom = std::numeric_limits<double>::infinity();
+  for (const Vec<dim>& p : positions_) {
+    top = std::max(top, p[dim - 1]);
+    bottom = std::min(bottom, p[dim - 1]);
+  }
+  // A foot's h is a combination of its face's corner heights with shape functions that sum
+  // to 1 and are >= -1e-12 (the parametric tolerance): at most the top corner plus that
+  // tolerance times the height range, plus round-off; padded generously beyond both.
+  highest_foot_ = top + 1e-9 * (top - bottom) + 1e-12 * std::fabs(top);
   double extent = 0.0;
   for (int d = 0; d < h; ++d) extent = std::max(extent, upper_[d] - lower_[d]);
   // Tolerance of the bounding box: round-off on coordinates of size `extent`.
@@ -318,6 +328,8 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
       points_per_face_(0),
       locator_(substrate_faces_) {
   validate(params_);
+  no_contact_height_ = params_.contact_gap + params_.contact_transition * (1.0 + 1e-6) +
+                       1e-9 * std::fabs(params_.contact_gap);
   require(std::isfinite(cell_density_) && cell_density_ > 0.0, "tension: cell density must be finite and > 0 kg/m^3");
   require(cell_body_ >= 0, "tension: the cell body index must be >= 0");
   require(!cell_faces_.empty(), "tension: the cell has no outer faces");
@@ -340,6 +352,7 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
   cell_gradients_.resize(cell_faces_.size());
   top_gradients_.resize(substrate_faces_.size());
   links_.resize(cell_faces_.size() * static_cast<std::size_t>(points_per_face_));
+  face_energies_.assign(cell_faces_.size(), 0.0);
 }
 
 template <int dim>
@@ -377,7 +390,9 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
     const double length = point.area.norm();
     ContactWeight contact;
     typename TopSurfaceLocator<dim>::Foot foot;
-    if (has_substrate) {
+    // Far above the substrate the contact weight is exactly 0 (the default `contact`): skip
+    // the search for the foot. Same results, bit for bit; most of the cell's surface is there.
+    if (has_substrate && point.x[dim - 1] < locator_.highest_foot() + no_contact_height_) {
       foot = locator_.locate(point.x);
       if (foot.face >= 0) contact = contact_weight(point.x[dim - 1] - foot.height, params_.contact_gap,
                                                    params_.contact_transition);
@@ -415,7 +430,8 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
 
 #pragma omp parallel for schedule(static) if (cell_faces_.size() > kFaceParallelThreshold)
   for (int f = 0; f < face_count; ++f) {
-    cell_face(x, f, gamma_line, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
+    face_energies_[f] =
+        cell_face(x, f, gamma_line, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
   }
 
   // Gather per node over its faces in increasing face order: f = -dE/dx.
@@ -496,9 +512,19 @@ TermEnergy TensionTerm<dim>::energy(const SystemState<dim>& state) const {
   update_locator(state);
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   const double gamma_line = params_.gamma_ms + actin_tension(params_, state.time);
-  double stored = deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
-    return cell_face(x, static_cast<int>(f), gamma_line, {});
-  });
+  return energy_from(state, [&](std::size_t f) { return cell_face(x, static_cast<int>(f), gamma_line, {}); });
+}
+
+template <int dim>
+TermEvaluation TensionTerm<dim>::add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) {
+  add_forces(state, forces);
+  return {energy_from(state, [&](std::size_t f) { return face_energies_[f]; }), std::nullopt};
+}
+
+template <int dim>
+template <typename FaceEnergy>
+TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const FaceEnergy& face_energy) const {
+  double stored = deterministic_sum(cell_faces_.size(), face_energy);
   if (substrate_body_ >= 0) {
     const std::vector<Vec<dim>>& y = state.bodies[substrate_body_].x;
     stored += params_.gamma_ms * deterministic_sum(substrate_faces_.size(), [&](std::size_t f) {
