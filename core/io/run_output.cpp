@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <stdexcept>
 
 namespace cellspread::io {
 
@@ -51,7 +52,8 @@ std::span<const double> flat(const std::vector<Vec<dim>>& vectors) {
 /// The XDMF entry of snapshot `index` at `time`: the bodies' names and sizes come from `state`
 /// (they do not change during a run).
 template <int dim>
-XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state) {
+XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state,
+                        const std::vector<SnapshotField>& fields) {
   const std::string group = snapshot_group(index);
   XdmfSnapshot snapshot;
   snapshot.time = time;
@@ -65,6 +67,10 @@ XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state) {
     entry.coordinates_dataset = body_group + "/coordinates";
     entry.topology_dataset = "/mesh/" + body.name + "/topology";
     entry.fields.push_back({"velocity", true, dim, body_group + "/velocity"});
+    for (const SnapshotField& field : fields) {
+      if (state.bodies[field.body].name != body.name) continue;
+      entry.fields.push_back({field.name, field.on_nodes, field.components, body_group + "/" + field.name});
+    }
     snapshot.bodies.push_back(entry);
   }
   return snapshot;
@@ -75,8 +81,11 @@ XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state) {
 template <int dim>
 RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& study,
                           const DerivedPhysics& derived, const SystemState<dim>& state,
-                          const std::vector<std::string>& term_names)
-    : folder_(folder), results_path_(folder / "results.h5"), file_(H5File::create(results_path_)) {
+                          const std::vector<std::string>& term_names, std::vector<SnapshotField> snapshot_fields)
+    : folder_(folder),
+      results_path_(folder / "results.h5"),
+      file_(H5File::create(results_path_)),
+      snapshot_fields_(std::move(snapshot_fields)) {
   write_study_metadata(file_, study, derived);
   file_.write_attribute("/provenance", "status", "running");
   for (const BodyState<dim>& body : state.bodies) {
@@ -132,7 +141,20 @@ void RunOutput<dim>::append_measures(const ContactLineMeasures<dim>& m, double m
 }
 
 template <int dim>
-void RunOutput<dim>::write_snapshot(const SystemState<dim>& state) {
+void RunOutput<dim>::write_snapshot(const SystemState<dim>& state, std::span<const std::vector<double>> field_values) {
+  if (field_values.size() != snapshot_fields_.size()) {
+    throw std::invalid_argument("snapshot: " + std::to_string(field_values.size()) + " field arrays for " +
+                                std::to_string(snapshot_fields_.size()) + " fields");
+  }
+  for (std::size_t i = 0; i < snapshot_fields_.size(); ++i) {
+    const SnapshotField& field = snapshot_fields_[i];
+    const BodyState<dim>& body = state.bodies.at(field.body);
+    const std::size_t rows = field.on_nodes ? body.x.size() : body.reference.elements.size();
+    if (field_values[i].size() != rows * static_cast<std::size_t>(field.components)) {
+      throw std::invalid_argument("snapshot field " + field.name + ": " + std::to_string(field_values[i].size()) +
+                                  " values, expected " + std::to_string(rows * field.components));
+    }
+  }
   const int index = static_cast<int>(snapshots_.size());
   const std::string group = snapshot_group(index);
   file_.create_group(group);
@@ -144,8 +166,21 @@ void RunOutput<dim>::write_snapshot(const SystemState<dim>& state) {
     file_.write_dataset(body_group + "/coordinates", flat(body.x), {nodes, static_cast<std::uint64_t>(dim)});
     file_.write_dataset(body_group + "/velocity", flat(body.v), {nodes, static_cast<std::uint64_t>(dim)});
   }
+  for (std::size_t i = 0; i < snapshot_fields_.size(); ++i) {
+    const SnapshotField& field = snapshot_fields_[i];
+    const BodyState<dim>& body = state.bodies[field.body];
+    const std::string dataset = group + "/" + body.name + "/" + field.name;
+    const std::uint64_t rows = field.on_nodes ? body.x.size() : body.reference.elements.size();
+    if (field.components == 1) {
+      file_.write_dataset(dataset, std::span<const double>(field_values[i]), {rows});
+    } else {
+      file_.write_dataset(dataset, std::span<const double>(field_values[i]),
+                          {rows, static_cast<std::uint64_t>(field.components)});
+    }
+    file_.write_attribute(dataset, "units", std::string_view(field.unit));
+  }
   file_.flush();
-  snapshots_.push_back(xdmf_entry(index, state.time, state));
+  snapshots_.push_back(xdmf_entry(index, state.time, state, snapshot_fields_));
   write_index();
 }
 
@@ -156,8 +191,11 @@ void RunOutput<dim>::write_index() const {
 
 template <int dim>
 RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state,
-                          const OutputCounters& resume_from)
-    : folder_(folder), results_path_(folder / "results.h5"), file_(H5File::open_read_write(results_path_)) {
+                          const OutputCounters& resume_from, std::vector<SnapshotField> snapshot_fields)
+    : folder_(folder),
+      results_path_(folder / "results.h5"),
+      file_(H5File::open_read_write(results_path_)),
+      snapshot_fields_(std::move(snapshot_fields)) {
   file_.write_attribute("/provenance", "status", "running");
   for (const auto& [name, unit] : scalar_series_names()) scalar_series_.emplace_back(file_, "/series/" + name);
   const Dims by_term = file_.dataset_dims("/series/energy_stored_by_term_J");
@@ -181,7 +219,7 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
     }
   }
   for (std::size_t i = 0; i < kept; ++i) {
-    snapshots_.push_back(xdmf_entry(static_cast<int>(i), resume_from.snapshot_times[i], state));
+    snapshots_.push_back(xdmf_entry(static_cast<int>(i), resume_from.snapshot_times[i], state, snapshot_fields_));
   }
   file_.flush();
   write_index();

@@ -16,28 +16,46 @@
 
 #include <filesystem>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
 namespace cellspread::io {
 
+/// A field stored with every snapshot beside coordinates and velocity, e.g. the director:
+/// /snapshots/NNNNNN/<body>/<name>, rows = the body's nodes (on_nodes) or elements, listed in
+/// the XDMF index as an Attribute (Center Node or Cell) so ParaView shows it.
+struct SnapshotField {
+  int body = 0;            ///< index in SystemState::bodies
+  std::string name;        ///< dataset name, e.g. "director"
+  bool on_nodes = true;
+  int components = 1;      ///< values per row
+  std::string unit;        ///< written as the dataset's "units" attribute
+};
+
 template <int dim>
 class RunOutput {
  public:
   RunOutput(const std::filesystem::path& folder, const Study& study, const DerivedPhysics& derived,
-            const SystemState<dim>& state, const std::vector<std::string>& term_names);
+            const SystemState<dim>& state, const std::vector<std::string>& term_names,
+            std::vector<SnapshotField> snapshot_fields = {});
   /// Reopens the results of an interrupted run at a checkpoint: every series is truncated to
   /// the checkpoint's rows, later snapshots are removed, the status is "running" again, and
   /// writing continues as in the uninterrupted run. `state` gives the bodies' names and sizes.
-  RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state, const OutputCounters& resume_from);
+  /// `snapshot_fields` must be those the interrupted run was started with.
+  RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state, const OutputCounters& resume_from,
+            std::vector<SnapshotField> snapshot_fields = {});
 
   /// One row of every series: time, step, dt, energies, the binding limit.
   void append_series(const SystemState<dim>& state, const EnergyLedger& energies, const StepLimit& binding);
   /// One row of the cell's measures (/series/contact_radius_m, spreading_area_m2,
   /// contact_face_area_m2, contact_angle_deg, cell_extent_m (N x dim), min_scaled_jacobian).
   void append_measures(const ContactLineMeasures<dim>& measures, double min_scaled_jacobian);
-  /// Coordinates and velocities of every body now; rewrites the XDMF index.
-  void write_snapshot(const SystemState<dim>& state);
+  /// Coordinates and velocities of every body now, and the snapshot fields (field_values[i]
+  /// row-major for snapshot_fields[i]; one entry per field, or none when there are no
+  /// fields); rewrites the XDMF index. Throws std::invalid_argument for values that do not
+  /// match the fields' layout.
+  void write_snapshot(const SystemState<dim>& state, std::span<const std::vector<double>> field_values = {});
   /// The moving-contact-line nodes of the cell into the latest snapshot (/snapshots/N/cell/mcl_nodes).
   void write_contact_line(const ContactLineMeasures<dim>& measures);
   /// Writes every buffered row and object to disk (H5Fflush): a killed run leaves the file
@@ -65,6 +83,7 @@ class RunOutput {
   std::vector<SeriesAppender> measure_series_;
   std::unique_ptr<SeriesAppender> extent_;
   std::vector<XdmfSnapshot> snapshots_;
+  std::vector<SnapshotField> snapshot_fields_;
 };
 
 }  // namespace cellspread::io

@@ -1,6 +1,7 @@
 #include "scene/dynamics.hpp"
 
 #include "adhesion/adhesion_term.hpp"
+#include "fem/q1.hpp"
 #include "io/run_output.hpp"
 #include "mesh/quality.hpp"
 #include "nematic/nematic_term.hpp"
@@ -68,6 +69,95 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
   double worst = 1.0;
   for (int e = 0; e < current.element_count(); ++e) worst = std::min(worst, scaled_jacobian(current, e));
   return {measure_contact_line<dim>(cell.x, faces, weights), worst};
+}
+
+/// The fields each snapshot stores beyond coordinates and velocity: with the director on, the
+/// cell's nodal h and the element fields of Eq. 43-46 (nematic/nematic_term.hpp).
+template <int dim>
+std::vector<io::SnapshotField> snapshot_field_layout(const Scene<dim>& scene) {
+  if (!scene.nematic) return {};
+  const int cell = scene.nematic->body();
+  const int dipole_components = DipoleMoment<dim>::RowsAtCompileTime;  // 3 in 3D, the out-of-plane one in 2D
+  return {{cell, "director", true, dim, "-"},
+          {cell, "dipole", false, dipole_components, "Pa"},         // m = e_ijk sigma_jk (Eq. 43)
+          {cell, "dipole_change", false, dipole_components, "Pa"},  // p = m - R m0 (Eq. 44)
+          {cell, "order_parameter", false, 1, "-"}};                // cos theta-bar (Eq. 46)
+}
+
+template <int n, typename Vectors>
+std::vector<double> flatten_rows(const Vectors& rows) {
+  std::vector<double> flat;
+  flat.reserve(rows.size() * n);
+  for (const auto& row : rows) flat.insert(flat.end(), row.data(), row.data() + n);
+  return flat;
+}
+
+/// The values of snapshot_field_layout now, in its order. Output calls leave the nematic
+/// term's trajectory bitwise unchanged (its cached Laplacian is recomputed where needed).
+template <int dim>
+std::vector<std::vector<double>> snapshot_field_values(Scene<dim>& scene) {
+  if (!scene.nematic) return {};
+  constexpr int dipole_components = DipoleMoment<dim>::RowsAtCompileTime;
+  const NematicElementFields<dim> elements = scene.nematic->element_fields(scene.state);
+  return {flatten_rows<dim>(scene.nematic->director()), flatten_rows<dipole_components>(elements.dipole),
+          flatten_rows<dipole_components>(elements.polarization), elements.orientation_order};
+}
+
+/// The same for the last good state of a failed run, where the element fields may not be
+/// computable (an inverted element): NaN then, so the snapshot keeps the layout.
+template <int dim>
+std::vector<std::vector<double>> snapshot_field_values_or_nan(Scene<dim>& scene,
+                                                              const std::vector<io::SnapshotField>& layout) {
+  try {
+    return snapshot_field_values(scene);
+  } catch (const std::exception&) {
+    std::vector<std::vector<double>> values;
+    for (const io::SnapshotField& field : layout) {
+      const BodyState<dim>& body = scene.state.bodies[field.body];
+      const std::size_t rows = field.on_nodes ? body.x.size() : body.reference.elements.size();
+      values.emplace_back(rows * field.components, std::numeric_limits<double>::quiet_NaN());
+    }
+    return values;
+  }
+}
+
+/// Carries the director through an ALE rezone (solver/mesh_smoothing.hpp). The rezone moves
+/// interior nodes from x_old to x_new through the material, so a node's h must become the
+/// field's value at its new place: h_a <- h_a + G_a (x_new,a - x_old,a), G_a the
+/// volume-weighted mean over the node's elements of grad h at the element centre on the old
+/// mesh (exact for a linear h). Without it h would drift with the mesh, not the material. The
+/// moved nodes are interior (the anchored surface never moves), so the anchoring holds.
+template <int dim>
+void remap_director_after_rezone(NematicTerm<dim>& nematic, const Mesh<dim>& mesh, std::span<const Vec<dim>> x_old,
+                                 std::span<const Vec<dim>> x_new) {
+  using Element = Q1<dim>;
+  using Tensor = typename Element::Tensor;
+  const std::vector<Vec<dim>>& h = nematic.director();
+  const typename Element::NodalGradients centre = Element::reference_gradients(Vec<dim>::Zero());
+  std::vector<Tensor> gradient_sum(h.size(), Tensor::Zero());
+  std::vector<double> volume_sum(h.size(), 0.0);
+  for (const auto& element : mesh.elements) {
+    typename Element::NodalVectors corners_x, corners_h;
+    for (int a = 0; a < Element::node_count; ++a) {
+      corners_x.col(a) = x_old[element[a]];
+      corners_h.col(a) = h[element[a]];
+    }
+    const Tensor jacobian = Element::jacobian(corners_x, centre);
+    const double volume = jacobian.determinant();
+    if (!(volume > 0.0)) continue;  // an inverted element carries no gradient; the integrator reports it
+    const Tensor grad_h = corners_h * (jacobian.inverse().transpose() * centre).transpose();  // dh_i/dx_j
+    for (int a = 0; a < Element::node_count; ++a) {
+      gradient_sum[element[a]] += volume * grad_h;
+      volume_sum[element[a]] += volume;
+    }
+  }
+  std::vector<Vec<dim>> remapped = h;
+  for (std::size_t n = 0; n < h.size(); ++n) {
+    const Vec<dim> move = x_new[n] - x_old[n];
+    if (move.isZero(0.0) || volume_sum[n] <= 0.0) continue;
+    remapped[n] += (gradient_sum[n] / volume_sum[n]) * move;
+  }
+  nematic.set_director(std::move(remapped));
 }
 
 IntegratorOptions integrator_options(const Parameters& p) {
@@ -160,12 +250,14 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   Scene<dim> scene = build_scene<dim>(p);
   ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
   std::optional<io::RunOutput<dim>> output;
+  const std::vector<io::SnapshotField> field_layout = snapshot_field_layout(scene);
+  const auto write_snapshot = [&] { output->write_snapshot(scene.state, snapshot_field_values(scene)); };
   const auto record = [&](bool snapshot) {
     const auto [measures, worst] = measure_cell(scene);
     output->append_series(scene.state, integrator.energies(), integrator.binding_limit());
     output->append_measures(measures, worst);
     if (snapshot) {
-      output->write_snapshot(scene.state);
+      write_snapshot();
       output->write_contact_line(measures);
     }
   };
@@ -174,7 +266,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   if (options.resume) {
     restore_checkpoint(scene, integrator, *options.resume, (folder / io::kCheckpointFileName).string());
     try {
-      output.emplace(folder, scene.state, options.resume->output);
+      output.emplace(folder, scene.state, options.resume->output, field_layout);
     } catch (const std::runtime_error& error) {
       throw InputError((folder / "results.h5").string() + ": cannot continue it from the checkpoint: " + error.what());
     }
@@ -185,8 +277,8 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     } catch (const UnstableStepError& error) {
       throw InputError(study.source + ": " + error.what());
     }
-    output.emplace(folder, study, derived, scene.state, integrator.term_names());
-    output->write_snapshot(scene.state);
+    output.emplace(folder, study, derived, scene.state, integrator.term_names(), field_layout);
+    write_snapshot();
     output->write_contact_line(measure_cell(scene).first);
     integrator.start();
     record(false);
@@ -203,12 +295,22 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   }
 
   // Optional ALE rezone of the cell's interior nodes between steps (off by default).
+  // With the director on, h is remapped to the nodes' new places (remap_director_after_rezone).
   std::optional<CellMeshSmoother<dim>> smoother;
+  std::vector<Vec<dim>> positions_before_rezone;
   const int smoothing_every = p.mesh.cell_smoothing_every_steps;
   if (smoothing_every > 0) {
     const BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
     smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight);
   }
+  const auto rezone = [&] {
+    BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
+    if (scene.nematic) positions_before_rezone = cell.x;
+    smoother->rezone(cell, scene.fluid->kernel(), scene.fluid->density());
+    if (scene.nematic) {
+      remap_director_after_rezone<dim>(*scene.nematic, cell.reference, positions_before_rezone, cell.x);
+    }
+  };
 
   const fs::path checkpoint_path = folder / io::kCheckpointFileName;
   CheckpointSchedule schedule(p.output);
@@ -229,9 +331,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       const double target = instants[std::min(next_snapshot, instants.size() - 1)];
       if (scene.state.time + scene.state.dt > target) scene.state.dt = target - scene.state.time;
       integrator.step();
-      if (smoother && scene.state.step % smoothing_every == 0) {
-        smoother->rezone(scene.state.bodies[scene.fluid->body()], scene.fluid->kernel(), scene.fluid->density());
-      }
+      if (smoother && scene.state.step % smoothing_every == 0) rezone();
       const bool at_snapshot = scene.state.time >= target - time_tolerance && next_snapshot < instants.size();
       if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
       if (at_snapshot) ++next_snapshot;
@@ -248,7 +348,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     }
   } catch (const SimulationFailure& failure) {
     progress.finish(scene.state.step, scene.state.time);
-    output->write_snapshot(scene.state);
+    output->write_snapshot(scene.state, snapshot_field_values_or_nan(scene, field_layout));
     output->finish(std::string("failed: ") + failure.what());
     std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s\n",
                  failure.what(), scene.state.step, scene.state.time, output->results_path().c_str());
