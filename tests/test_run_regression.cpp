@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -31,6 +32,7 @@ struct RunCase {
   std::string overrides;
   double tolerance;     // relative
   std::string why;      // the tolerance's reason
+  std::vector<double> area_instants = {};  // s: also the spreading area at these instants
 };
 
 const std::vector<RunCase>& run_cases() {
@@ -41,11 +43,16 @@ const std::vector<RunCase>& run_cases() {
        "undamped linear-elastic ringing, 680 steps"},
       {"droplet2d", "droplet2d.toml", "", 1e-6,
        "contact-band switching and 65,000 steps amplify last-bit differences"},
+      {"fig7_9_spreading_quick", "fig7_9_spreading_quick.toml",
+       "--set time.t_end=2.4e-6 --set interface.actin_on_time=1.6e-6", 1e-6,
+       "3D contact-band switching and rezones over 8,000 steps amplify last-bit differences",
+       {0.8e-6, 1.6e-6, 2.4e-6}},
   };
   return cases;
 }
 
-std::vector<std::pair<std::string, double>> headline_numbers(const fs::path& results) {
+std::vector<std::pair<std::string, double>> headline_numbers(const fs::path& results,
+                                                             const std::vector<double>& area_instants) {
   const H5File file = H5File::open_read_only(results);
   const auto last = [&](const std::string& series) { return file.read_dataset<double>("/series/" + series).data.back(); };
   std::vector<std::pair<std::string, double>> numbers = {{"time_s", last("time")}, {"steps", last("step")}};
@@ -64,6 +71,17 @@ std::vector<std::pair<std::string, double>> headline_numbers(const fs::path& res
     numbers.emplace_back("contact_radius_m", radius);
     numbers.emplace_back("contact_angle_deg", last("contact_angle_deg"));
   }
+  // The spreading area at the last series row at or before each instant (rows every
+  // series_every_steps; the row times are themselves part of the bitwise trajectory).
+  const std::vector<double> time = file.read_dataset<double>("/series/time").data;
+  const std::vector<double> area = file.read_dataset<double>("/series/spreading_area_m2").data;
+  for (const double instant : area_instants) {
+    std::size_t row = 0;
+    while (row + 1 < time.size() && time[row + 1] <= instant * (1.0 + 1e-12)) ++row;
+    char name[64];
+    std::snprintf(name, sizeof name, "spreading_area_m2_at_%.3gs", instant);
+    numbers.emplace_back(name, area[row]);
+  }
   return numbers;
 }
 
@@ -76,7 +94,7 @@ TEST(RunRegression, HeadlineNumbersOfEveryRunMatchReference) {
                                               " --out '" + out.string() + "'",
                                           scratch.path());
     ASSERT_EQ(result.exit_code, 0) << run.name << ": " << result.err;
-    measured[run.name] = headline_numbers(out / "results.h5");
+    measured[run.name] = headline_numbers(out / "results.h5", run.area_instants);
   }
 
   if (std::getenv("CELLSPREAD_REGENERATE")) {

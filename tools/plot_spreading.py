@@ -44,11 +44,26 @@ def read_run(path):
             group = f["snapshots/" + name]
             cell = group["cell"]
             mcl = cell["mcl_nodes"][()] if "mcl_nodes" in cell else np.zeros(0, dtype=int)
-            snapshots.append({"time": float(group.attrs["time"]), "coordinates": cell["coordinates"][()], "mcl": mcl})
+            substrate = group["substrate/coordinates"][()] if "substrate" in group else None
+            snapshots.append({"time": float(group.attrs["time"]), "coordinates": cell["coordinates"][()], "mcl": mcl,
+                              "substrate": substrate})
         status = f["provenance"].attrs.get("status", b"")
     if isinstance(status, bytes):
         status = status.decode()
     return series, parameters, snapshots, status
+
+
+def centre_gap(snapshot, radius_m=1.0e-6):
+    """Cell bottom minus substrate top within radius_m of the vertical axis, m (None without a
+    substrate): the lowest cell node and the highest substrate node there."""
+    cell, substrate = snapshot["coordinates"], snapshot["substrate"]
+    if substrate is None:
+        return None
+    near_cell = np.hypot(cell[:, 0], cell[:, 1]) < radius_m
+    near_substrate = np.hypot(substrate[:, 0], substrate[:, 1]) < radius_m
+    if not near_cell.any() or not near_substrate.any():
+        return None
+    return cell[near_cell, 2].min() - substrate[near_substrate, 2].max()
 
 
 def power_law_fit(t, area, window):
@@ -182,8 +197,12 @@ def main():
         else:
             alpha, se, c, n, (lo, hi) = fit
             print(f"{stage}: alpha = {alpha:.4f} +- {se:.4f} over t/t0 in [{lo:.4g}, {hi:.4g}] ({n} rows)")
+    sigma0 = float(parameters["adhesion"]["sigma0"])
+    g_star = 15 ** (-1 / 6) * sigma0
     for s in snapshots:
-        print(f"t/t0 = {s['time'] / T0_S:.3f}: A/A0 = {np.interp(s['time'] / T0_S, t, area):.4f}")
+        gap = centre_gap(s)
+        gap_text = f", centre gap {gap * 1e6:.3f} um (g* = {g_star * 1e6:.3f} um)" if gap is not None else ""
+        print(f"t/t0 = {s['time'] / T0_S:.3f}: A/A0 = {np.interp(s['time'] / T0_S, t, area):.4f}{gap_text}")
     print(f"min scaled Jacobian {np.min(series['min_scaled_jacobian']):.3f}; max |energy residual| "
           f"{np.max(np.abs(series['energy_residual_J'])):.3g} J; figures in {args.out}")
 
