@@ -85,9 +85,9 @@ def main():
     parser.add_argument("results", help="results.h5 of a spreading run")
     parser.add_argument("out", help="folder for the PNG files")
     parser.add_argument("--early", nargs=2, type=float, default=None, metavar=("T_LO", "T_HI"),
-                        help="early-stage fit window in t/t0 (default: first contact to 0.12)")
+                        help="early-stage fit window in t/t0 (default: 0.015 to 0.12)")
     parser.add_argument("--late", nargs=2, type=float, default=None, metavar=("T_LO", "T_HI"),
-                        help="late-stage fit window in t/t0 (default: actin_on_time + 0.04 t0 to the end)")
+                        help="late-stage fit window in t/t0 (default: actin_on_time + 0.08 t0 to the end: past the switch-on transient)")
     parser.add_argument("--rings", nargs=3, type=float, default=[0.08, 0.40, 0.80], metavar="T",
                         help="instants (t/t0) of the MCL rings; the nearest snapshots are used")
     args = parser.parse_args()
@@ -106,8 +106,9 @@ def main():
         print(f"note: run status is '{status}'", file=sys.stderr)
 
     first_contact = t[np.argmax(area > 0)] if np.any(area > 0) else 0.0
-    early = args.early or [max(first_contact, 1e-4), 0.12]
-    late = args.late or ([actin_on + 0.04, t[-1]] if actin_on is not None else [0.5 * t[-1], t[-1]])
+    # The first rows carry the contact band's initial weight (a plateau, not spreading): start at 0.015 t0.
+    early = args.early or [max(first_contact, 0.015), 0.12]
+    late = args.late or ([actin_on + 0.08, t[-1]] if actin_on is not None else [0.5 * t[-1], t[-1]])
     fits = {"early": power_law_fit(t, area, early), "late": power_law_fit(t, area, late)}
 
     plt.rcParams.update({"font.size": 11, "axes.grid": True, "grid.alpha": 0.3})
