@@ -260,3 +260,44 @@ TEST_F(CheckpointResume, ParamsOfAResultsOrCheckpointFilePrintsWhatProducedIt) {
 }
 
 }  // namespace
+
+namespace {
+
+// The director's snapshot fields (director, dipole, dipole_change, order_parameter) and the
+// remap of h under the rezone must survive an interruption bitwise too: the same droplet with
+// the nematic term on, stopped by SIGTERM after its first checkpoint and resumed.
+TEST(CheckpointResumeNematic, DirectorFieldsAndTheirRemapUnderTheRezoneResumeBitwise) {
+  const ScratchFolder scratch("checkpoint-nematic");
+  const auto arguments = [&](const fs::path& out) {
+    std::vector<std::string> list = run_arguments(out);
+    list.push_back("--set");
+    list.push_back("nematic.enabled=true");
+    return list;
+  };
+  const fs::path reference = scratch.path() / "reference";
+  const auto uninterrupted = run_cli(shell_arguments(arguments(reference)), scratch.path());
+  ASSERT_EQ(uninterrupted.exit_code, 0) << uninterrupted.err;
+  {
+    const H5File file = H5File::open_read_only(reference / "results.h5");
+    for (const char* field : {"director", "dipole", "dipole_change", "order_parameter"}) {
+      EXPECT_EQ(file.kind(std::string("/snapshots/000001/cell/") + field), ObjectKind::dataset) << field;
+    }
+    const std::string index = cli_test::read_text(reference / "results.xdmf");
+    EXPECT_NE(index.find("<Attribute Name=\"director\" AttributeType=\"Vector\" Center=\"Node\">"), std::string::npos);
+    EXPECT_NE(index.find("<Attribute Name=\"order_parameter\" AttributeType=\"Scalar\" Center=\"Cell\">"),
+              std::string::npos);
+  }
+
+  const fs::path run = scratch.path() / "run";
+  const pid_t child = spawn_cli(arguments(run), scratch.path());
+  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
+  ASSERT_EQ(::kill(child, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal";
+  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(differences(reference / "results.h5", run / "results.h5"), std::vector<std::string>{});
+}
+
+}  // namespace
