@@ -340,6 +340,29 @@ TEST(PairSearch, RejectsBadInput) {
 // ---------------------------------------------------------------------------------------------
 // Adhesion term
 
+/// Largest |F - F_fd| over every node component, F_fd = -(E(x + h) - E(x - h)) / (2 h) by
+/// central differences of the term's stored energy.
+template <class Term, int dim>
+double worst_central_difference_error(const Term& term, SystemState<dim>& state, const BodyForces<dim>& forces,
+                                      double h) {
+  double worst = 0.0;
+  for (std::size_t b = 0; b < state.bodies.size(); ++b) {
+    for (std::size_t i = 0; i < state.bodies[b].x.size(); ++i) {
+      for (int d = 0; d < dim; ++d) {
+        double& coordinate = state.bodies[b].x[i][d];
+        const double saved = coordinate;
+        coordinate = saved + h;
+        const double plus = term.energy(state).stored;
+        coordinate = saved - h;
+        const double minus = term.energy(state).stored;
+        coordinate = saved;
+        worst = std::max(worst, std::fabs(forces[b][i][d] + (plus - minus) / (2.0 * h)));
+      }
+    }
+  }
+  return worst;
+}
+
 template <int dim>
 void expect_forces_are_minus_energy_gradient(int order, unsigned seed) {
   Scene<dim> scene = make_scene<dim>(3, 3.0 * s0, 1.5 * s0, 0.64 * s0);
@@ -358,23 +381,7 @@ void expect_forces_are_minus_energy_gradient(int order, unsigned seed) {
   // Central differences with h = 1e-5 s0. Truncation: h^2 E''' / 6 with E''' ~ F / (0.05 s0)^2
   // (the x^10 core at gaps of 0.3-0.6 s0), ~1e-8 F; round-off: 1e-16 sum|terms| / h, below
   // 1e-9 F even if the terms cancel a thousandfold. 1e-6 of the largest force holds with room.
-  const double h = 1e-5 * s0;
-  double worst = 0.0;
-  for (std::size_t b = 0; b < scene.state.bodies.size(); ++b) {
-    for (std::size_t i = 0; i < scene.state.bodies[b].x.size(); ++i) {
-      for (int d = 0; d < dim; ++d) {
-        double& coordinate = scene.state.bodies[b].x[i][d];
-        const double saved = coordinate;
-        coordinate = saved + h;
-        const double plus = term.energy(scene.state).stored;
-        coordinate = saved - h;
-        const double minus = term.energy(scene.state).stored;
-        coordinate = saved;
-        const double fd_force = -(plus - minus) / (2.0 * h);
-        worst = std::max(worst, std::fabs(forces[b][i][d] - fd_force));
-      }
-    }
-  }
+  const double worst = worst_central_difference_error(term, scene.state, forces, 1e-5 * s0);
   std::printf("  dim %d order %d: %lld point pairs, max |F - F_fd| / max |F| = %.2e\n", dim, order,
               term.point_pairs_in_range(), worst / largest);
   EXPECT_LT(worst, 1e-6 * largest) << "dim " << dim << " order " << order << " largest force " << largest;
@@ -524,22 +531,7 @@ void expect_local_gap_forces_are_minus_energy_gradient(int order, unsigned seed)
   // Central differences with h = 1e-5 s0, as for the pair term above: truncation ~1e-8 and
   // round-off ~1e-9 of the largest force. A point whose foot crosses a substrate face edge
   // within h would see the kink of grad h; with the seeds here none does.
-  const double h = 1e-5 * s0;
-  double worst = 0.0;
-  for (std::size_t b = 0; b < scene.state.bodies.size(); ++b) {
-    for (std::size_t i = 0; i < scene.state.bodies[b].x.size(); ++i) {
-      for (int d = 0; d < dim; ++d) {
-        double& coordinate = scene.state.bodies[b].x[i][d];
-        const double saved = coordinate;
-        coordinate = saved + h;
-        const double plus = term.energy(scene.state).stored;
-        coordinate = saved - h;
-        const double minus = term.energy(scene.state).stored;
-        coordinate = saved;
-        worst = std::max(worst, std::fabs(forces[b][i][d] + (plus - minus) / (2.0 * h)));
-      }
-    }
-  }
+  const double worst = worst_central_difference_error(term, scene.state, forces, 1e-5 * s0);
   std::printf("  local gap, dim %d order %d: max |F - F_fd| / max |F| = %.2e\n", dim, order, worst / largest);
   EXPECT_LT(worst, 1e-6 * largest) << "dim " << dim << " order " << order;
 }
