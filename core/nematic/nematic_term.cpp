@@ -168,6 +168,8 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   gauss_inverse_jacobians_.assign(slots, Tensor::Zero());
   gauss_weighted_volumes_.assign(slots, 0.0);
   anchored_normals_.assign(anchored_nodes_.size(), Vec<dim>::Zero());
+  face_is_free_.assign(anchored_faces_.size(), 1);
+  node_is_anchored_.assign(anchored_nodes_.size(), 1);
   previous_forces_.assign(nodes, Vec<dim>::Zero());
   previous_positions_.assign(nodes, Vec<dim>::Zero());
 
@@ -458,9 +460,13 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
   }
   for (int n = 0; n < nodes; ++n) midpoint_[n] = body.x[n] - (0.5 * dt) * body.v[n];
   velocity_gradient_pass(midpoint_, body.v);
+  // Which faces are free at x^(n+1): decided before the update, so a node freed by contact
+  // evolves from h^n (its last normal) and a node re-entering the free surface is reset. A
+  // function of the state alone, so a resumed run rebuilds the same set bit for bit.
+  update_free_faces(state);
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
   for (int n = 0; n < nodes; ++n) {
-    if (anchored_slot_[n] >= 0) {
+    if (is_anchored(n)) {
       next_h_[n] = h_[n];  // reset to the surface normal below
       continue;
     }
@@ -485,7 +491,9 @@ std::vector<Vec<dim>> NematicTerm<dim>::anchored_normals(std::span<const Vec<dim
 template <int dim>
 void NematicTerm<dim>::anchored_normals_into(std::span<const Vec<dim>> x, std::vector<Vec<dim>>& normals) const {
   std::fill(normals.begin(), normals.end(), Vec<dim>::Zero());
-  for (const Face& face : anchored_faces_) {
+  for (std::size_t f = 0; f < anchored_faces_.size(); ++f) {
+    if (!face_is_free_[f]) continue;  // a contact face holds no normal (natural condition)
+    const Face& face = anchored_faces_[f];
     Vec<dim> area;  // outward vector area of the face (length in 2D)
     if constexpr (dim == 2) {
       const Vec<2> t = x[face[1]] - x[face[0]];
@@ -506,7 +514,37 @@ template <int dim>
 void NematicTerm<dim>::apply_anchoring(std::span<const Vec<dim>> x) {
   if (anchored_nodes_.empty()) return;
   anchored_normals_into(x, anchored_normals_);  // a member buffer: no allocation per step
-  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) h_[anchored_nodes_[i]] = anchored_normals_[i];
+  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) {
+    if (node_is_anchored_[i]) h_[anchored_nodes_[i]] = anchored_normals_[i];
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::anchor_free_surface_only(ContactWeightSource contact_weights) {
+  contact_weights_ = std::move(contact_weights);
+  contact_weight_buffer_.assign(anchored_faces_.size(), 0.0);
+}
+
+template <int dim>
+void NematicTerm<dim>::update_free_faces(const SystemState<dim>& state) {
+  if (!contact_weights_) return;  // every anchored face stays free (the constructor's state)
+  contact_weights_(state, std::span<double>(contact_weight_buffer_));
+  for (std::size_t f = 0; f < anchored_faces_.size(); ++f) {
+    face_is_free_[f] = contact_weight_buffer_[f] < kFreeFaceContactWeight ? 1 : 0;
+  }
+  // A candidate node is anchored while at least one of its faces is free: the contact line's
+  // nodes take the normal of the free surface's side, the nodes inside the contact patch none.
+  std::fill(node_is_anchored_.begin(), node_is_anchored_.end(), 0);
+  for (std::size_t f = 0; f < anchored_faces_.size(); ++f) {
+    if (!face_is_free_[f]) continue;
+    for (const int node : anchored_faces_[f]) node_is_anchored_[anchored_slot_[node]] = 1;
+  }
+}
+
+template <int dim>
+bool NematicTerm<dim>::is_anchored(int node) const {
+  const int slot = anchored_slot_[node];
+  return slot >= 0 && node_is_anchored_[slot] != 0;
 }
 
 template <int dim>

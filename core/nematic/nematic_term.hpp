@@ -63,6 +63,7 @@
 #include "solver/system.hpp"
 
 #include <array>
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
@@ -158,7 +159,24 @@ class NematicTerm final : public ForceTerm<dim> {
   const std::vector<Vec<dim>>& director() const { return h_; }
   /// Replaces h (one per node); anchored nodes are not reset until the next advance().
   void set_director(std::vector<Vec<dim>> h);
+  /// The candidate anchored nodes (the nodes of anchored_faces), sorted.
   const std::vector<int>& anchored_nodes() const { return anchored_nodes_; }
+  /// Per face of anchored_faces, its contact weight in [0, 1] at a state (0 free, 1 in
+  /// contact), written into the span (TensionTerm::contact_weights).
+  using ContactWeightSource = std::function<void(const SystemState<dim>&, std::span<double>)>;
+  /// Anchors only the free surface (see the header comment): from the next advance() on, a
+  /// face with contact weight >= kFreeFaceContactWeight holds no normal, and a node is held
+  /// to the normal of its free faces while it has one. Without a source every face is free.
+  void anchor_free_surface_only(ContactWeightSource contact_weights);
+  /// A face counts as in contact from this mean contact weight on: the midpoint of the
+  /// tension term's transition, where the face's energy is half cortex-medium, half
+  /// cortex-substrate.
+  static constexpr double kFreeFaceContactWeight = 0.5;
+  /// Whether node n was held to the surface normal by the last advance() (the set follows
+  /// the contact state; all candidate nodes before the first advance).
+  bool is_anchored(int node) const;
+  /// Per face of anchored_faces: 1 if free (held to the normal) at the last advance().
+  const std::vector<char>& free_faces() const { return face_is_free_; }
   const NematicConstants& constants() const { return constants_; }
   int body() const { return body_; }
   int element_count() const { return static_cast<int>(elements_.size()); }
@@ -227,6 +245,14 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<Tensor> gauss_inverse_jacobians_;
   std::vector<double> gauss_weighted_volumes_;
   std::vector<Vec<dim>> anchored_normals_;  ///< work buffer of apply_anchoring
+  /// Free-surface anchoring: the source of the faces' contact weights (empty: all free), per
+  /// anchored face 1 while free, per candidate node 1 while anchored, and the weights' buffer.
+  /// All three are functions of the state at the last advance(), never checkpointed.
+  ContactWeightSource contact_weights_;
+  std::vector<char> face_is_free_;
+  std::vector<char> node_is_anchored_;
+  std::vector<double> contact_weight_buffer_;
+  void update_free_faces(const SystemState<dim>& state);
 };
 
 extern template class NematicTerm<2>;

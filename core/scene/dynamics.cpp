@@ -440,6 +440,13 @@ Scene<dim> build_scene(const Parameters& p) {
     auto term = std::make_unique<TensionTerm<dim>>(0, cell_faces, substrate_body, top_faces, tension, p.cell.density);
     scene.tension = term.get();
     scene.terms.push_back(std::move(term));
+    // The director is held to the normal of the FREE surface only (nematic/nematic_term.hpp):
+    // the tension term's faces are the same "outer" set, in the same order, as the director's.
+    if (scene.nematic && substrate_body >= 0) {
+      const TensionTerm<dim>* contact = scene.tension;
+      scene.nematic->anchor_free_surface_only(
+          [contact](const SystemState<dim>& state, std::span<double> weights) { contact->contact_weights(state, weights); });
+    }
   }
   // Eq. 33-37's optional surface elasticity (with a substrate) and viscosity (with the
   // interfaces): no term at all while both are 0, so default runs stay bit for bit the same.
