@@ -248,6 +248,76 @@ TYPED_TEST(NematicDims, AnchoredNodesHoldTheOutwardNormal) {
   }
 }
 
+// Free-surface anchoring (nematic_term.hpp): with a contact source that puts the faces of the
+// bottom cap in contact, only nodes with a free face are held, each to the area-weighted normal
+// of its FREE faces alone; the patch's inner nodes evolve by Eq. 26; when the contact source
+// reports every face free again, every candidate node is held once more.
+TYPED_TEST(NematicDims, AnchoredSetFollowsTheContactState) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = small_ball<dim>();
+  const auto& faces = mesh.face_sets.at("outer");
+  NematicTerm<dim> term(0, mesh, faces, paper_constants(), NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>::Zero()));
+  // The bottom cap below z = -0.6 R is "in contact" (weight 1), a band of faces at weight
+  // exactly 1/2 counts as in contact too (the threshold is inclusive), the rest is free (0).
+  const double radius = 5.0 * micron;
+  const auto face_height = [&](const std::vector<Vec<dim>>& x, int f) {
+    double z = 0.0;
+    for (const int node : faces[f]) z += x[node][dim - 1];
+    return z / static_cast<double>(faces[f].size());
+  };
+  bool bottom_in_contact = true;
+  term.anchor_free_surface_only([&](const SystemState<dim>& state, std::span<double> weights) {
+    ASSERT_EQ(weights.size(), faces.size());
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+      const double z = face_height(state.bodies[0].x, static_cast<int>(f));
+      weights[f] = !bottom_in_contact ? 0.0 : z < -0.6 * radius ? 1.0 : z < -0.5 * radius ? 0.5 : 0.0;
+    }
+  });
+  SystemState<dim> state = single_body(mesh);
+  // Exactly radial everywhere before the step: a held node is reset to its facet normal
+  // (0.09-0.15 from radial on this coarse ball), a free node stays near radial.
+  term.set_director(NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>::Zero()));
+  term.advance(state, 1e-12);
+
+  std::vector<char> has_free_face(mesh.nodes.size(), 0), has_contact_face(mesh.nodes.size(), 0);
+  std::vector<Vec<dim>> free_normal(mesh.nodes.size(), Vec<dim>::Zero());
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    const bool free = face_height(mesh.nodes, static_cast<int>(f)) >= -0.5 * radius;
+    EXPECT_EQ(term.free_faces()[f] != 0, free) << "face " << f;
+    Vec<dim> area;
+    if constexpr (dim == 2) {
+      const Vec<2> t = mesh.nodes[faces[f][1]] - mesh.nodes[faces[f][0]];
+      area = Vec<2>(t.y(), -t.x());
+    } else {
+      area = 0.5 * (mesh.nodes[faces[f][2]] - mesh.nodes[faces[f][0]]).cross(mesh.nodes[faces[f][3]] - mesh.nodes[faces[f][1]]);
+    }
+    for (const int node : faces[f]) {
+      (free ? has_free_face : has_contact_face)[node] = 1;
+      if (free) free_normal[node] += area;
+    }
+  }
+  int contact_line_nodes = 0, patch_nodes = 0;
+  for (const int node : term.anchored_nodes()) {
+    EXPECT_EQ(term.is_anchored(node), has_free_face[node] != 0) << "node " << node;
+    if (has_free_face[node]) {
+      // Same sums in the same face order as the term: equal to round-off of the normalisation.
+      EXPECT_LE((term.director()[node] - free_normal[node].normalized()).norm(), 1e-14) << "node " << node;
+      contact_line_nodes += has_contact_face[node];
+    } else {
+      ++patch_nodes;
+      // Not reset to the contact faces' normal: one 1 ps step moves h from radial by
+      // O(gamma dt / h_e^2) = 1e-4 m^2/s * 1e-12 s / (1 um)^2 = 1e-4, far below 1e-3.
+      EXPECT_LE((term.director()[node] - mesh.nodes[node].normalized()).norm(), 1e-3) << "node " << node;
+    }
+  }
+  EXPECT_GT(contact_line_nodes, 0);  // the scenario has a contact line and a patch inside it
+  EXPECT_GT(patch_nodes, 0);
+
+  bottom_in_contact = false;
+  term.advance(state, 1e-12);
+  for (const int node : term.anchored_nodes()) EXPECT_TRUE(term.is_anchored(node)) << "node " << node;
+}
+
 /// A few steps of a moving, deforming cell: advance then forces, as the integrator calls them.
 template <int dim>
 std::vector<Vec<dim>> run_steps(NematicTerm<dim>& term, SystemState<dim>& state, int steps, double dt) {
