@@ -8,6 +8,25 @@
 // surface, the area-weighted mean of the adjacent faces' normals. Initially h is radial
 // (Sec. 2.4, radial_director), h = 0 at the centre (the hedgehog's core).
 //
+// Anchoring on the FREE surface only (anchor_free_surface_only, wired by scene/dynamics.cpp
+// to TensionTerm::contact_weights whenever the cell has a substrate). Each advance() re-reads
+// the faces' contact weights at x^(n+1): a face with weight >= 1/2 (kFreeFaceContactWeight)
+// is a contact face and holds no normal; a node is held while at least one of its faces is
+// free, to the area-weighted normal of its free faces alone; the contact patch's inner nodes
+// evolve by Eq. 26 with the natural (zero-flux) condition. Why: the paper's "h = n on the
+// outer layer" is a statement about the cortex against the medium; the cortex pressed on the
+// substrate is not normal-anchored (no interface would anchor it: its normal is the
+// substrate's). Anchoring it too put a 90-140 deg turn of h across ONE element where the flat
+// bottom meets the free surface, so s = -eta lap h ~ eta / h_e^2 grew with refinement (8e4 Pa
+// quick mesh, 1.3e5 Pa paper mesh, against a Laplace pressure of 2.9e4 Pa) and inverted a
+// contact-line element at 0.09 t0 (quick) / 0.037 t0 (paper). Measured with the free-surface
+// anchoring on the quick scene (studies/fig7_9_spreading_quick.toml): element |m| at most
+// 6.0e3 Pa to 0.15 t0 (1.3e5 Pa before), worst scaled Jacobian 0.20 there (0.03 before). The
+// alternatives were not needed: a smoothed normal (b) keeps the turn, only spreads it over the
+// smoothing width, a mesh parameter; a penalty anchoring (c) adds an anchoring strength the
+// paper does not give. Without a contact source (no substrate, tests) every face is free:
+// the whole outer surface is anchored, as before.
+//
 // Discretisation (full 2^dim-point Gauss rule on the current configuration):
 //   lumped mass  M_a = int N_a dV;  stiffness (K h)_a = int grad(h) grad(N_a) dV;
 //   lap(h)_a = -(K h)_a / M_a  (the weak Laplacian with the natural boundary term dropped: on
@@ -27,8 +46,8 @@
 // x^(n+1/2) = x^(n+1) - dt/2 v^(n+1/2) (where v^(n+1/2) is the exact rate of the drift, so a
 // rigid spin gives a skew l and no stretch), h^n on the right-hand side,
 //   h^(n+1) = R(w dt) (h^n + dt g^n),  g = -(1 + nu1) d h - nu2 tr(l) h + gamma (lap h - r(h)),
-// R the Cayley rotation of the nodal spin w (director.hpp), then the anchored nodes are reset
-// to the normals at x^(n+1).
+// R the Cayley rotation of the nodal spin w (director.hpp), then the anchored nodes (the set
+// of x^(n+1), decided before the update) are reset to the normals at x^(n+1).
 //
 // Stress and forces (add_forces, at x^(n+1) with h^(n+1)): at each Gauss point q,
 // h_q = sum_a N_a h_a, s_q = sum_a N_a s_a, sigma_q = nematic_stress(h_q, s_q) (Eq. 25 terms
@@ -54,8 +73,8 @@
 // gather them in element order (parallel over nodes): results do not depend on the thread
 // count, bit for bit.
 //
-// Not handled: an ALE rezone (solver/mesh_smoothing.hpp) moves nodes through the material
-// without remapping h; the term assumes Lagrangian nodes.
+// Rezone: the term itself assumes Lagrangian nodes; after an ALE rezone (solver/mesh_smoothing.hpp)
+// the scene remaps h to the moved nodes (scene/dynamics.cpp, remap_director_after_rezone).
 
 #include "fem/q1.hpp"
 #include "mesh/mesh.hpp"
