@@ -41,9 +41,11 @@ const char* action_name(CaseAction action) {
   return "";
 }
 
+}  // namespace
+
 /// The command line of one case: a plain run of the study with the case's overrides after the
 /// command line's, or a resume of its folder.
-std::vector<std::string> case_arguments(const SweepOptions& options, const SweepCase& sweep_case,
+std::vector<std::string> sweep_case_arguments(const SweepOptions& options, const SweepCase& sweep_case,
                                         const fs::path& case_folder, CaseAction action) {
   std::vector<std::string> arguments = {options.executable, "run"};
   if (action == CaseAction::resume) {
@@ -62,7 +64,7 @@ std::vector<std::string> case_arguments(const SweepOptions& options, const Sweep
 }
 
 /// Starts one case with stdout and stderr into `log`. Returns its pid.
-pid_t spawn_case(const std::vector<std::string>& arguments, const fs::path& log) {
+pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& log) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -77,13 +79,11 @@ pid_t spawn_case(const std::vector<std::string>& arguments, const fs::path& log)
   return pid;
 }
 
-int exit_status(int wait_status) {
+int exit_code_of(int wait_status) {
   if (WIFEXITED(wait_status)) return WEXITSTATUS(wait_status);
   if (WIFSIGNALED(wait_status)) return 128 + WTERMSIG(wait_status);
   return 1;
 }
-
-}  // namespace
 
 CaseAction sweep_case_action(const std::string& case_folder) {
   const fs::path folder(case_folder);
@@ -135,7 +135,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
         exit_codes[next++] = 0;
         continue;
       }
-      const pid_t pid = spawn_case(case_arguments(options, sweep_case, case_folder, action),
+      const pid_t pid = spawn_logged(sweep_case_arguments(options, sweep_case, case_folder, action),
                                    folder / (sweep_case.name + ".log"));
       running[pid] = RunningCase{next++, action, std::chrono::steady_clock::now()};
     }
@@ -154,7 +154,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
     if (found == running.end()) continue;
     const RunningCase info = found->second;
     running.erase(found);
-    exit_codes[info.index] = exit_status(status);
+    exit_codes[info.index] = exit_code_of(status);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - info.started).count();
     say("  %s: exit %d after %.1f s%s\n", study.sweep[info.index].name.c_str(), exit_codes[info.index], seconds,
         exit_codes[info.index] == 0 ? "" : " (see its log)");

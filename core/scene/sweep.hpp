@@ -8,6 +8,9 @@
 
 #include "params/study.hpp"
 
+#include <sys/types.h>
+
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -27,6 +30,18 @@ enum class CaseAction { skip_complete, resume, start };
 
 /// The action for a case folder: complete results -> skip, a checkpoint -> resume, else start.
 CaseAction sweep_case_action(const std::string& case_folder);
+
+/// The command line of one case: a plain run of the study with the case's overrides after the
+/// command line's, or a resume of its folder (the figures command runs cases with it too).
+std::vector<std::string> sweep_case_arguments(const SweepOptions& options, const SweepCase& sweep_case,
+                                              const std::filesystem::path& case_folder, CaseAction action);
+
+/// Starts arguments[0] with `arguments` as its argv, stdout and stderr appended to `log`. Returns
+/// its pid; throws std::runtime_error when it cannot start.
+pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log);
+
+/// A child's exit code as a shell reports it (128 + signal for a killed child).
+int exit_code_of(int wait_status);
 
 /// Checks every case (loading the study with its overrides: bad input throws InputError before
 /// anything runs), then runs them. Returns 0 when every case completed, 4 when some failed,

@@ -6,6 +6,7 @@
 //   cellspread run --resume DIR [STUDY [--set ...]] [--quiet]
 //   cellspread run SWEEP_STUDY [-j N] [--out DIR]   (every [[sweep]] case into DIR/<case>)
 //   cellspread run SWEEP_STUDY --case NAME [...]    (one case, as the sweep runs it)
+//   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N]   (Figs. 8-12 + REPORT.md)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
 // line on stderr naming file, line and key), 4 a run that failed (its last good state
 // written), 130 / 143 a run stopped by SIGINT / SIGTERM (checkpoint written; 128 + signal
@@ -16,6 +17,7 @@
 #include "io/results.hpp"
 #include "params/derived.hpp"
 #include "params/study.hpp"
+#include "scene/figures.hpp"
 #include "scene/run.hpp"
 #include "scene/sweep.hpp"
 #include "util/errors.hpp"
@@ -136,6 +138,26 @@ int main(int argc, char** argv) {
                   "continue the run in DIR from DIR/checkpoint.h5 (a STUDY given too must match it)")
       ->type_name("DIR");
 
+  cellspread::FiguresOptions figures_options;
+  std::string fidelity = "quick";
+  CLI::App* figures = app.add_subcommand(
+      "figures", "run the Fig. 7-9 study and the Fig. 10-12 sweep (complete runs skipped), draw the figures "
+                 "and write REPORT.md");
+  figures->add_option("--fidelity", fidelity, "quick: the coarse-mesh studies (minutes); paper: the paper's meshes (hours)")
+      ->check(CLI::IsMember({"quick", "paper"}))
+      ->capture_default_str();
+  figures->add_option("--out,-o", figures_options.output_folder,
+                      "folder for data/, figures/ and REPORT.md (default: paper/ of the source tree)")
+      ->type_name("DIR");
+  figures->add_option("--jobs,-j", figures_options.jobs, "runs at once, each on one thread")
+      ->type_name("N")
+      ->check(CLI::Range(1, 256));
+  figures->add_option("--set,-s", figures_options.overrides,
+                      "override one parameter in every run, section.key=value (repeatable; for short smoke runs)")
+      ->type_name("KEY=VALUE")
+      ->take_all();
+  figures->add_flag("--draw-only", figures_options.draw_only, "no runs: draw and report from what DIR/data holds");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -170,6 +192,13 @@ int main(int argc, char** argv) {
         std::cout << cellspread::io::study_report_text(study, derived);
       }
       return 0;
+    }
+    if (figures->parsed()) {
+      figures_options.fidelity = cellspread::parse_fidelity(fidelity);
+      std::error_code error;
+      figures_options.executable = std::filesystem::read_symlink("/proc/self/exe", error).string();
+      if (error) figures_options.executable = argv[0];
+      return cellspread::make_figures(figures_options);
     }
     if (run->parsed() && !resume_folder.empty()) {
       if (!run_options.output_folder.empty()) {

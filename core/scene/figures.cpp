@@ -1,0 +1,227 @@
+#include "scene/figures.hpp"
+
+#include "params/study.hpp"
+#include "scene/interrupt.hpp"
+#include "scene/sweep.hpp"
+#include "util/errors.hpp"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+
+extern char** environ;
+
+namespace cellspread {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// One child `cellspread run` of the figures: what it is called in the log and how it starts.
+struct RunTask {
+  std::string label;
+  std::vector<std::string> arguments;
+  fs::path log;
+};
+
+std::vector<std::string> with_overrides(std::vector<std::string> arguments, const std::vector<std::string>& overrides) {
+  for (const std::string& assignment : overrides) arguments.insert(arguments.end(), {"--set", assignment});
+  arguments.push_back("--quiet");
+  return arguments;
+}
+
+/// The Fig. 7-9 run: one study into one folder, skipped / resumed / started as a sweep case is.
+std::vector<RunTask> spreading_tasks(const FiguresOptions& options, const fs::path& study, const fs::path& folder) {
+  const CaseAction action = sweep_case_action(folder.string());
+  std::printf("  fig7_9: %s\n", action == CaseAction::skip_complete ? "complete, skipped"
+                                : action == CaseAction::resume      ? "resuming from its checkpoint"
+                                                                    : "starting");
+  if (action == CaseAction::skip_complete) return {};
+  std::vector<std::string> arguments = {options.executable, "run"};
+  if (action == CaseAction::resume) {
+    arguments.insert(arguments.end(), {"--resume", folder.string(), study.string()});
+  } else {
+    arguments.insert(arguments.end(), {study.string(), "--out", folder.string()});
+  }
+  return {RunTask{"fig7_9", with_overrides(arguments, options.overrides), folder.string() + ".log"}};
+}
+
+/// The Fig. 10-12 sweep's cases, each as `run STUDY --case NAME` (the sweep's own command lines),
+/// so that they share the -j slots with the Fig. 7-9 run instead of nesting a second scheduler.
+std::vector<RunTask> stiffness_tasks(const FiguresOptions& options, const fs::path& study, const fs::path& folder) {
+  const Study sweep_study = load_study(study.string(), options.overrides);
+  if (sweep_study.sweep.empty()) throw InputError(study.string() + ": no [[sweep]] cases (Figs. 10-12 need them)");
+  SweepOptions sweep;
+  sweep.executable = options.executable;
+  sweep.study_path = study.string();
+  sweep.overrides = options.overrides;
+  std::vector<RunTask> tasks;
+  for (const SweepCase& sweep_case : sweep_study.sweep) {
+    std::vector<std::string> overrides = options.overrides;
+    overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
+    (void)load_study(study.string(), overrides);  // a bad case fails here, before anything runs
+    const fs::path case_folder = folder / sweep_case.name;
+    const CaseAction action = sweep_case_action(case_folder.string());
+    std::printf("  fig10_12/%s: %s\n", sweep_case.name.c_str(),
+                action == CaseAction::skip_complete ? "complete, skipped"
+                : action == CaseAction::resume      ? "resuming from its checkpoint"
+                                                    : "starting");
+    if (action == CaseAction::skip_complete) continue;
+    tasks.push_back(RunTask{"fig10_12/" + sweep_case.name, sweep_case_arguments(sweep, sweep_case, case_folder, action),
+                            folder / (sweep_case.name + ".log")});
+  }
+  return tasks;
+}
+
+/// Runs the tasks `jobs` at a time. Returns the number that failed; `interrupted` is set to the
+/// signal when SIGINT/SIGTERM arrived (the runs got it too and wrote their checkpoints).
+int run_tasks(const std::vector<RunTask>& tasks, int jobs, int& interrupted) {
+  InterruptHandlers interrupts;
+  std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>> running;
+  std::size_t next = 0;
+  int failed = 0;
+  while (next < tasks.size() || !running.empty()) {
+    while (!interrupts.requested() && next < tasks.size() && static_cast<int>(running.size()) < jobs) {
+      std::printf("  %s: running (log %s)\n", tasks[next].label.c_str(), tasks[next].log.string().c_str());
+      std::fflush(stdout);
+      const pid_t pid = spawn_logged(tasks[next].arguments, tasks[next].log);
+      running[pid] = {next++, std::chrono::steady_clock::now()};
+    }
+    if (running.empty()) break;
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) {
+        for (const auto& [child, info] : running) kill(child, interrupts.requested());
+        continue;
+      }
+      throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+    }
+    const auto found = running.find(pid);
+    if (found == running.end()) continue;
+    const int code = exit_code_of(status);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - found->second.second).count();
+    std::printf("  %s: exit %d after %.1f s%s\n", tasks[found->second.first].label.c_str(), code, seconds,
+                code == 0 ? "" : " (see its log)");
+    std::fflush(stdout);
+    if (code != 0) ++failed;
+    running.erase(found);
+  }
+  interrupted = interrupts.requested();
+  return failed;
+}
+
+/// Runs one drawing script in the foreground, its output on ours. Returns its exit code.
+int run_script(const std::vector<std::string>& arguments) {
+  std::string line;
+  for (const std::string& argument : arguments) line += (line.empty() ? "" : " ") + argument;
+  std::printf("  $ %s\n", line.c_str());
+  std::fflush(stdout);
+  std::vector<char*> argv;
+  for (const std::string& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, arguments[0].c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    std::printf("  cannot start %s\n", arguments[0].c_str());
+    return 127;
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return exit_code_of(status);
+}
+
+}  // namespace
+
+Fidelity parse_fidelity(const std::string& name) {
+  if (name == "quick") return Fidelity::quick;
+  if (name == "paper") return Fidelity::paper;
+  throw InputError("--fidelity " + name + ": expected quick or paper");
+}
+
+FigureStudies figure_studies(Fidelity fidelity) {
+  if (fidelity == Fidelity::paper) return {"fig7_9_spreading.toml", "fig10_12_stiffness.toml"};
+  return {"fig7_9_spreading_quick.toml", "fig10_12_stiffness_quick.toml"};
+}
+
+int make_figures(const FiguresOptions& options) {
+  if (options.jobs < 1) throw InputError("-j " + std::to_string(options.jobs) + ": expected at least 1");
+  const auto start_time = std::chrono::steady_clock::now();
+  const fs::path source = options.source_folder.empty() ? fs::path(CELLSPREAD_SOURCE_DIR) : fs::path(options.source_folder);
+  const fs::path out = options.output_folder.empty() ? source / "paper" : fs::path(options.output_folder);
+  const fs::path data = out / "data";
+  const fs::path figures = out / "figures";
+  const FigureStudies studies = figure_studies(options.fidelity);
+  const fs::path spreading_study = source / "studies" / studies.spreading;
+  const fs::path stiffness_study = source / "studies" / studies.stiffness;
+  for (const fs::path& study : {spreading_study, stiffness_study}) {
+    if (!fs::is_regular_file(study)) throw InputError(study.string() + ": study not found (is the source tree there?)");
+  }
+  std::error_code error;
+  fs::create_directories(data, error);
+  fs::create_directories(figures, error);
+  if (error) throw InputError(out.string() + ": cannot create output folders (" + error.message() + ")");
+  // Each run on one thread: -j N runs share N cores, and OpenMP teams on a shared core spin at
+  // every barrier (BENCHMARKS.md: 20x slowdowns). A caller's explicit setting wins.
+  setenv("OMP_NUM_THREADS", "1", 0);
+  setenv("OMP_WAIT_POLICY", "passive", 0);
+
+  const char* fidelity_name = options.fidelity == Fidelity::paper ? "paper" : "quick";
+  std::printf("cellspread figures (%s): data in %s, figures in %s\n", fidelity_name, data.string().c_str(),
+              figures.string().c_str());
+  int failed = 0;
+  if (!options.draw_only) {
+    std::vector<RunTask> tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
+    for (RunTask& task : stiffness_tasks(options, stiffness_study, data / "fig10_12")) tasks.push_back(std::move(task));
+    fs::create_directories(data / "fig10_12", error);
+    int interrupted = 0;
+    failed += run_tasks(tasks, options.jobs, interrupted);
+    if (interrupted) {
+      std::printf("cellspread figures: interrupted; the same command resumes the runs\n");
+      return interrupted_exit_code(interrupted);
+    }
+  }
+
+  const std::string python = options.python;
+  const fs::path tools = source / "tools";
+  const fs::path spreading_results = data / "fig7_9" / "results.h5";
+  // The verification chart's data comes from the 2D droplet program (~2 min, not rerun here):
+  // OUT/data's copy if one was made, else the one kept in the source tree.
+  fs::path young_data = data / "young_angle_droplet2d.csv";
+  if (!fs::is_regular_file(young_data)) young_data = source / "paper" / "data" / "young_angle_droplet2d.csv";
+  std::vector<std::vector<std::string>> scripts;
+  if (fs::is_regular_file(spreading_results)) {
+    scripts.push_back({python, (tools / "plot_spreading.py").string(), spreading_results.string(), figures.string()});
+  } else {
+    std::printf("  no %s: Figs. 8-9 not drawn\n", spreading_results.string().c_str());
+    ++failed;
+  }
+  scripts.push_back({python, (tools / "plot_stiffness.py").string(), (data / "fig10_12").string(), figures.string()});
+  scripts.push_back({python, (tools / "plot_young.py").string(), young_data.string(),
+                     (figures / "young_angle_error.png").string()});
+  scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
+                     fidelity_name, "--source", source.string()});
+  for (const auto& script : scripts) {
+    const int code = run_script(script);
+    if (code != 0) {
+      std::printf("  exit %d\n", code);
+      ++failed;
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  std::printf("cellspread figures: %s in %.1f s wall (%d failures); report %s\n", failed ? "done with failures" : "done",
+              seconds, failed, (out / "REPORT.md").string().c_str());
+  return failed > 0 ? 4 : 0;
+}
+
+}  // namespace cellspread

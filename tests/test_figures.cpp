@@ -1,0 +1,78 @@
+// `cellspread figures`: its command line (bad fidelity, bad -j, help) and the drawing + report
+// pipeline on a tiny synthetic results set (tests/helpers/make_synthetic_results.py), with
+// --draw-only so that nothing is run: seconds, not the minutes of the real studies.
+
+#include "cli_runner.hpp"
+#include "scene/figures.hpp"
+#include "util/errors.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+namespace {
+
+using cli_test::read_text;
+using cli_test::run_cli;
+using cli_test::ScratchFolder;
+
+const char* kPython = "/usr/bin/python3";
+
+bool python_can_draw() {
+  const std::string probe = std::string(kPython) + " -c 'import h5py, numpy, matplotlib' >/dev/null 2>&1";
+  return std::system(probe.c_str()) == 0;
+}
+
+TEST(Figures, FidelityNamesParse) {
+  EXPECT_EQ(cellspread::parse_fidelity("quick"), cellspread::Fidelity::quick);
+  EXPECT_EQ(cellspread::parse_fidelity("paper"), cellspread::Fidelity::paper);
+  EXPECT_THROW(cellspread::parse_fidelity("fast"), cellspread::InputError);
+  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::quick).stiffness, "fig10_12_stiffness_quick.toml");
+  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_spreading.toml");
+}
+
+TEST(Figures, BadArgumentsExitTwoBeforeAnythingRuns) {
+  ScratchFolder scratch("figures-args");
+  const auto out = scratch.path() / "out";
+  const auto bad_fidelity = run_cli("figures --fidelity fast --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(bad_fidelity.exit_code, 2) << bad_fidelity.err;
+  EXPECT_NE(bad_fidelity.err.find("fidelity"), std::string::npos) << bad_fidelity.err;
+  const auto bad_jobs = run_cli("figures -j 0 --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(bad_jobs.exit_code, 2) << bad_jobs.err;
+  const auto bad_override = run_cli("figures --set nosuch.key=1 --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(bad_override.exit_code, 2) << bad_override.err;
+  EXPECT_FALSE(std::filesystem::exists(out / "data" / "fig7_9" / "results.h5"));
+}
+
+TEST(Figures, HelpNamesTheOptions) {
+  ScratchFolder scratch("figures-help");
+  const auto help = run_cli("figures --help", scratch.path());
+  EXPECT_EQ(help.exit_code, 0);
+  for (const char* option : {"--fidelity", "--out", "--jobs", "--draw-only"}) {
+    EXPECT_NE(help.out.find(option), std::string::npos) << option << "\n" << help.out;
+  }
+}
+
+TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
+  if (!python_can_draw()) GTEST_SKIP() << kPython << " has no h5py / matplotlib";
+  ScratchFolder scratch("figures-synthetic");
+  const std::string make = std::string(kPython) + " '" + CELLSPREAD_SOURCE_DIR +
+                           "/tests/helpers/make_synthetic_results.py' '" + scratch.path().string() + "'";
+  ASSERT_EQ(std::system(make.c_str()), 0);
+  const auto result = run_cli("figures --draw-only --out '" + scratch.path().string() + "'", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.out << result.err;
+  EXPECT_NE(result.out.find("s wall"), std::string::npos) << result.out;
+  for (const char* figure : {"fig9a_area.png", "fig9b_loglog.png", "fig8_mcl_rings.png", "fig10_area_stiffness.png",
+                             "fig11_final_shapes.png", "fig12_order_parameter.png", "young_angle_error.png"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(scratch.path() / "figures" / figure)) << figure;
+  }
+  const std::string report = read_text(scratch.path() / "REPORT.md");
+  // The synthetic areas scale with epsilon, so the ordering holds; the exponent is exactly 1 early.
+  EXPECT_NE(report.find("A_I < A_II < A_III is **true**"), std::string::npos) << report;
+  EXPECT_NE(report.find("1.000 +- 0.000"), std::string::npos) << report;
+  EXPECT_NE(report.find("no director"), std::string::npos);
+  EXPECT_NE(report.find("| Eq. 1 |"), std::string::npos) << "equation table missing";
+}
+
+}  // namespace

@@ -1,0 +1,303 @@
+#!/usr/bin/python3
+"""paper/REPORT.md: what Fan & Li state beside what the toolkit measured (issue 7).
+
+    /usr/bin/python3 tools/make_report.py --out-dir paper --fidelity quick --source .
+
+Reads OUT/data/fig7_9/results.h5 and OUT/data/fig10_12/<case>/results.h5 (any missing run is
+reported as missing, not guessed), links the figures of OUT/figures/ and writes OUT/REPORT.md.
+`cellspread figures` runs it last. Units: A0 = pi (5 um)^2 = 78.54 um^2, t0 = 20 us as the paper.
+"""
+
+import argparse
+import datetime
+import os
+import sys
+
+import h5py
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from plot_spreading import power_law_fit  # noqa: E402  (the same fit as Fig. 9b)
+
+T0_S = 20e-6
+A0_M2 = np.pi * (5e-6) ** 2
+E0_PA = 20e3
+SUBSTRATES = ["I", "II", "III"]
+VARIANTS = {"E_I_eps_II": "E = 2 E0 at eps_II (stiffness alone)", "E_III_eps_II": "E = 10 E0 at eps_II (stiffness alone)",
+            "E_II_eps_I": "eps_I at E = 5 E0 (adhesion alone)", "E_II_eps_III": "eps_III at E = 5 E0 (adhesion alone)"}
+REPORT_TIMES_T0 = [0.4, 0.8]
+
+
+def decode(value):
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def read_results(path):
+    if not os.path.isfile(path):
+        return None
+    with h5py.File(path, "r") as f:
+        run = {"series": {name: f["series/" + name][()] for name in f["series"].keys()},
+               "parameters": {s: dict(f["parameters/" + s].attrs) for s in f["parameters"].keys()},
+               "status": decode(f["provenance"].attrs.get("status", b""))}
+    run["t"] = run["series"]["time"] / T0_S
+    run["area"] = run["series"]["spreading_area_m2"] / A0_M2
+    return run
+
+
+def area_at(run, t_over_t0):
+    """A/A0 at t/t0 (linear between series rows), None past the run's end."""
+    if t_over_t0 > run["t"][-1] + 1e-9:
+        return None
+    return float(np.interp(t_over_t0, run["t"], run["area"]))
+
+
+def fmt(value, digits=3):
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
+def fit_text(fit):
+    if fit is None:
+        return "too few rows in the window"
+    alpha, se, _, n, (lo, hi) = fit
+    return f"{alpha:.3f} +- {se:.3f} over t/t0 in [{lo:.3g}, {hi:.3g}] ({n} rows)"
+
+
+def parameter(run, section, key, default=None):
+    value = run["parameters"].get(section, {}).get(key, default)
+    return decode(value) if value is not None else default
+
+
+def spreading_section(run, lines):
+    """Figs. 8-9 and the checks against the published laws."""
+    lines += ["## Fig. 9: spreading area and power laws", ""]
+    lines += ["**Paper (Sec. 3.2):** \"the temporal evolution of the cell spreading area approximately follows the "
+              "trend A ~ t in the early stage\" (t = 0 to 0.12 t0); the late stage starts at 0.40 t0 with the actin "
+              "tension, and \"both the early stage (A) and late stage (C) are well fitted by straight lines\" on "
+              "log-log axes (power laws; the late exponent is not printed). Cuvelier et al. (2007), quoted there: "
+              "contact radius ~ t^(1/2), i.e. A ~ t, early.", ""]
+    if run is None:
+        lines += ["**Toolkit:** no Fig. 7-9 run in data/fig7_9 (not run or failed).", ""]
+        return None
+    actin_on = float(parameter(run, "interface", "actin_on_time", 8e-6)) / T0_S
+    t, area = run["t"], run["area"]
+    early = power_law_fit(t, area, [0.015, 0.12])
+    late = power_law_fit(t, area, [actin_on + 0.08, t[-1]])
+    lines += [f"**Toolkit** (run status `{run['status']}`, to t/t0 = {t[-1]:.3f}; fits by least squares on log A, "
+              "+- the slope's standard error about the line, which measures straightness, not sampling error):", "",
+              "| quantity | paper | toolkit |", "|---|---|---|",
+              f"| early exponent alpha (A ~ t^alpha) | 1 (A ~ t) | {fit_text(early)} |",
+              f"| late exponent alpha | power law, value not printed | {fit_text(late)} |"]
+    for when in REPORT_TIMES_T0:
+        lines.append(f"| A/A0 at t = {when} t0 | (Fig. 9a, read-off not attempted) | {fmt(area_at(run, when))} |")
+    angle = run["series"].get("contact_angle_deg")
+    if angle is not None and angle.size:
+        lines.append(f"| contact angle at the end | 60 deg early, Eq. 2-3 late | {angle[-1]:.1f} deg |")
+    lines += ["", "![Fig. 9a](figures/fig9a_area.png)", "",
+              "*Fig. 9a: spreading area A/A0 (A0 = 78.54 um^2) against t/t0 (t0 = 20 us); the dashed line marks the "
+              "actin tension's switch-on.*", "", "![Fig. 9b](figures/fig9b_loglog.png)", "",
+              "*Fig. 9b: the same on log-log axes with the fitted power laws (exponent +- standard error, window).*", "",
+              "## Fig. 8: moving contact line", "", "**Paper:** red rings at the fringe of the contact region at "
+              "three instants (early soft contact, intermediate, late).", "",
+              "![Fig. 8](figures/fig8_mcl_rings.png)", "",
+              "*Fig. 8: contact-line nodes projected on the substrate plane, x and y in um, at t/t0 = 0.08, 0.40, "
+              "0.80 (nearest snapshots).*", ""]
+
+    # Inertial spreading: r = C (gamma R / rho)^(1/4) t^(1/2) (Biance et al. 2004 for drops; the
+    # constant C is O(1)), against the measured contact radius in the early window.
+    gamma = float(parameter(run, "interface", "gamma_cm", 0.0728))
+    radius = float(parameter(run, "cell", "radius", 5e-6))
+    density = float(parameter(run, "cell", "density", 1e3))
+    prefactor = (gamma * radius / density) ** 0.25
+    lines += ["## Checks against published spreading laws", ""]
+    r = run["series"].get("contact_radius_m")
+    if r is None or not r.size:
+        lines += ["No contact_radius_m series in the run.", ""]
+        return {"early": early, "late": late}
+    time_s = run["series"]["time"][: r.size]
+    window = (time_s / T0_S >= 0.015) & (time_s / T0_S <= 0.12) & (r > 0)
+    measured_exponent = power_law_fit(time_s / T0_S, r, [0.015, 0.12])
+    ratio = None
+    if np.count_nonzero(window) >= 3:
+        # the best prefactor of r = c t^(1/2) over the window (least squares in log r, exponent fixed)
+        measured_c = float(np.exp(np.mean(np.log(r[window]) - 0.5 * np.log(time_s[window]))))
+        ratio = measured_c / prefactor
+    lines += [f"- **Inertial spreading** r(t) ~ (gamma R / rho)^(1/4) t^(1/2) with gamma = gamma_cm = {gamma:g} N/m, "
+              f"R = {radius * 1e6:g} um, rho = {density:g} kg/m^3: prefactor {prefactor:.3e} m s^-1/2, i.e. "
+              f"r = {prefactor * np.sqrt(0.05 * T0_S) * 1e6:.2f} um at 0.05 t0 and "
+              f"{prefactor * np.sqrt(0.12 * T0_S) * 1e6:.2f} um at 0.12 t0.",
+              f"  Measured early contact radius: r ~ t^({fit_text(measured_exponent)}); best r = c t^(1/2) over the "
+              f"same window has c / (gamma R/rho)^(1/4) = {fmt(ratio, 3)}"
+              + (" (r at 0.05 t0 measured %.2f um)." % (np.interp(0.05, time_s / T0_S, r) * 1e6) if ratio else "."),
+              "  The model's early spreading is not inertial: the cell's viscosity (Reynolds number << 1 at "
+              "these scales) and the adhesion's range (sigma0 = 1 um, a fifth of the cell) set it, so an O(1) "
+              "ratio would be a coincidence; an exponent below 1/2 says the viscous, adhesion-driven regime.",
+              "- **Experimental early law** (Cuvelier et al. 2007): contact radius ~ t^(1/2), A ~ t. The toolkit's "
+              f"early A exponent {fmt(early[0] if early else None)} (r exponent "
+              f"{fmt(measured_exponent[0] if measured_exponent else None)}) against 1 (1/2).", ""]
+    return {"early": early, "late": late}
+
+
+def stiffness_section(cases, fidelity, lines):
+    lines += ["## Fig. 10: substrates of three stiffnesses", "",
+              "**Paper (Sec. 3.3, Eq. 49-51):** E0 = 20 kPa, nu0 = 0.493; substrates I, II, III have E = 2, 5, 10 E0 "
+              "with eps = 2e-16, 5e-16, 1e-15 J (the adhesion is assumed stronger on stiffer substrates). \"The "
+              "stiffer the substrate, the more (large area) the cell spreads\"; \"for a fixed instant, the stiffer "
+              "the substrate, the larger the spreading area\".", "",
+              "**Toolkit:** the calibrated beta is kept, so w scales with eps: w/gamma_cm = 0.08, 0.2, 0.4; effective "
+              "angles early / late 67.7 / 49.8, 60.0 / 40.0, 45.6 / 15.1 deg (header of "
+              f"studies/fig10_12_stiffness{'_quick' if fidelity == 'quick' else ''}.toml).", ""]
+    if not cases:
+        lines += ["No Fig. 10-12 runs in data/fig10_12.", ""]
+        return
+    end_times = sorted({round(float(c["t"][-1]), 3) for c in cases.values()})
+    times = sorted(set([0.2, 0.4] + [t for t in end_times if t > 0.4]))
+    header = "| case | E / E0 | eps (J) | status | " + " | ".join(f"A/A0 at {t:g} t0" for t in times) + " |"
+    lines += [header, "|---" * (4 + len(times)) + "|"]
+    for name in SUBSTRATES + list(VARIANTS):
+        case = cases.get(name)
+        if case is None:
+            lines.append(f"| {name} | | | missing | " + " | ".join("" for _ in times) + " |")
+            continue
+        e = float(parameter(case, "substrate", "youngs_modulus")) / E0_PA
+        eps = float(parameter(case, "adhesion", "epsilon"))
+        label = name if name in SUBSTRATES else f"{name} ({VARIANTS[name]})"
+        lines.append(f"| {label} | {e:g} | {eps:.1e} | {case['status']} | "
+                     + " | ".join(fmt(area_at(case, t)) for t in times) + " |")
+    lines.append("")
+    for when in times:
+        values = {n: area_at(cases[n], when) for n in SUBSTRATES if n in cases}
+        if len(values) == 3 and None not in values.values():
+            ordered = values["I"] < values["II"] < values["III"]
+            lines.append(f"- At t = {when:g} t0: A_I < A_II < A_III is **{'true' if ordered else 'false'}** "
+                         f"({values['I']:.3f}, {values['II']:.3f}, {values['III']:.3f}).")
+
+    def effect(low, mid, high, when):
+        a = [area_at(cases[n], when) if n in cases else None for n in (low, mid, high)]
+        return None if None in a else (a[0], a[1], a[2])
+
+    for when in [t for t in times if t >= 0.4]:
+        stiff = effect("E_I_eps_II", "II", "E_III_eps_II", when)
+        adh = effect("E_II_eps_I", "II", "E_II_eps_III", when)
+        if stiff:
+            lines.append(f"- Stiffness alone (eps_II; E = 2, 5, 10 E0) at {when:g} t0: A/A0 = {stiff[0]:.3f}, "
+                         f"{stiff[1]:.3f}, {stiff[2]:.3f} (range {max(stiff) - min(stiff):.3f}).")
+        if adh:
+            lines.append(f"- Adhesion alone (E = 5 E0; eps_I, eps_II, eps_III) at {when:g} t0: A/A0 = {adh[0]:.3f}, "
+                         f"{adh[1]:.3f}, {adh[2]:.3f} (range {max(adh) - min(adh):.3f}).")
+    # The Laplace pressure over the substrate's stiffness: the strain scale of the substrate under the
+    # cell, which says whether stiffness alone can matter at all.
+    laplace_pa = 2 * 0.0728 / 5e-6
+    lines += ["", f"Scale: the Laplace pressure 2 gamma_cm / R = {laplace_pa:.2e} Pa against E = 40, 100, 200 kPa "
+              f"gives substrate strains p/E ~ {laplace_pa / 4e4:.2f}, {laplace_pa / 1e5:.2f}, {laplace_pa / 2e5:.2f} "
+              "under the contact, while the adhesion well moves the effective angle (Eq. 1-3 with w) and with it the "
+              "equilibrium area (spherical caps: A/A0 = 2.59 at 60 deg, 3.66 at 40 deg). The one-factor-at-a-time "
+              "rows above say which of the two the ordering comes from.", "",
+              "![Fig. 10](figures/fig10_area_stiffness.png)", "",
+              "*Fig. 10: A/A0 (A0 = 78.54 um^2) against t/t0 (t0 = 20 us) on substrates I, II, III (solid) and the "
+              "one-factor-at-a-time variants (dashed).*", "",
+              "## Fig. 11: final shapes", "", "**Paper:** the cell is flatter on the stiffer substrate.", "",
+              "![Fig. 11](figures/fig11_final_shapes.png)", "",
+              "*Fig. 11: side views (x-z, um) of the cell's outer surface at the last snapshot on I, II, III; the "
+              "grey band is the substrate.*", ""]
+    angles = {n: cases[n]["series"]["contact_angle_deg"][-1] for n in SUBSTRATES
+              if n in cases and cases[n]["series"].get("contact_angle_deg", np.zeros(0)).size}
+    if angles:
+        lines += ["Measured final contact angles: " + ", ".join(f"{n} {a:.1f} deg" for n, a in angles.items()) + ".", ""]
+    director = {n: bool(parameter(cases[n], "nematic", "enabled", True)) for n in SUBSTRATES if n in cases}
+    lines += ["## Fig. 12: order parameter on horizontal cuts", "",
+              "**Paper:** cos theta-bar on cuts 1500, 1000, 500 nm above the substrate for I, II, III; the patterns "
+              "\"seem to indicate that the distributed moment field actually exerted torques on the center of the "
+              "cell\".", ""]
+    if not any(director.values()):
+        lines += ["**Toolkit:** these runs have the director off (nematic.enabled = false; the quick study's header "
+                  "gives the reason: the anchored director inverts a contact-line element at 0.09 t0 on the coarse "
+                  "mesh), so the panel says \"no director in this run\". Fig. 12 needs a run with the director on.", ""]
+    else:
+        lines += ["**Toolkit:** the element field `order_parameter` of the last snapshot, elements whose centroid is "
+                  "within half an element of the cut.", ""]
+    lines += ["![Fig. 12](figures/fig12_order_parameter.png)", "",
+              "*Fig. 12: cos theta-bar (-) in x-y (um) on cuts 1500, 1000, 500 nm above the substrate (rows) for I, "
+              "II, III (columns).*", ""]
+
+
+def calibration_section(source, lines):
+    lines += ["## Calibration: what changed from the printed parameters", "",
+              "The printed set cannot hold (`cellspread params studies/presets/paper-as-printed.toml`: cos theta_Y = "
+              "13.34, w = 5.3e17 J/m^2, an explicit step of 3e-18 s). `studies/presets/paper-calibrated.toml` changes "
+              "(derivations in [reference/calibration.md](../reference/calibration.md)):", "",
+              "| parameter | printed | calibrated | why |", "|---|---|---|---|",
+              "| beta_cell = beta_substrate | 3.3e28 1/m^3 | 5.687e18 1/m^3 | w = 0.2 gamma_cm at eps = 5e-16 J: holds the "
+              "cell without swamping the tensions |",
+              "| gamma_ms | 0.985 N/m | 0.03534 N/m | effective angle 60 deg (the paper's text) with w counted |",
+              "| gamma_actin | 0.063 N/m | 0.019368 N/m | a late-stage angle exists only below 0.0364 N/m; 40 deg chosen |",
+              "| mesh grading (not printed) | 0.5 | 0.358 cell, 0.428 substrate | every critical step above the "
+              "printed dt = 1.25e-10 s |", ""]
+
+
+def differences_section(fits, cases, fidelity, lines):
+    lines += ["## Where the results differ, and why", ""]
+    if fits and fits.get("early"):
+        lines.append(f"- Early exponent {fits['early'][0]:.2f} against the paper's 1 (A ~ t): the run starts with the "
+                     "cell already inside the adhesion's range (0.5-1 um gap, sigma0 = 1 um) and the contact band's "
+                     "smooth weight gives an initial area; the window's choice moves alpha by more than its standard "
+                     "error.")
+    if fidelity == "quick":
+        lines.append("- Quick fidelity: coarse meshes (cell 256 hex8, substrate 448 hex8), director off; the quick "
+                     "study's header estimates the late curve uncertain by ~20 % from discretisation; the Fig. 10-12 "
+                     "quick sweep stops at 0.6 t0 (budget), so its late stage covers 0.2 t0.")
+    lines += ["- Paper fidelity is not run here: the paper-mesh run fails at 0.037 t0 with the director on (a "
+              "contact-line element inverts under the anchored director's Frank stress; "
+              "studies/fig7_9_spreading.toml), so the director's effect (Fig. 12) is not reproduced.",
+              "- The paper's areas are not tabulated, so the comparison is of trends and exponents, not of values.", ""]
+
+
+def equation_table(source, lines):
+    path = os.path.join(source, "paper", "README.md")
+    lines += ["## Equation to function", ""]
+    if not os.path.isfile(path):
+        lines += ["(paper/README.md not found)", ""]
+        return
+    with open(path) as handle:
+        table = [line.rstrip("\n") for line in handle if line.startswith("|")]
+    lines += ["From [paper/README.md](README.md):", ""] + table + [""]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out-dir", required=True, help="the figures command's folder (data/, figures/)")
+    parser.add_argument("--fidelity", choices=["quick", "paper"], default="quick")
+    parser.add_argument("--source", default=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        help="the source tree (paper/README.md, reference/)")
+    args = parser.parse_args(argv)
+    data = os.path.join(args.out_dir, "data")
+    spreading = read_results(os.path.join(data, "fig7_9", "results.h5"))
+    cases = {}
+    for name in SUBSTRATES + list(VARIANTS):
+        run = read_results(os.path.join(data, "fig10_12", name, "results.h5"))
+        if run is not None:
+            cases[name] = run
+    lines = ["# Fan & Li, reproduced: report", "",
+             f"Generated by `cellspread figures --fidelity {args.fidelity}` (tools/make_report.py) on "
+             f"{datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}. A0 = 78.54 um^2, t0 = 20 us as in the paper; "
+             "SI units otherwise. Every number below is read from the runs in data/; a missing run says so.", ""]
+    fits = spreading_section(spreading, lines)
+    stiffness_section(cases, args.fidelity, lines)
+    lines += ["## Verification chart: the 2D droplet's contact angle", "",
+              "**Paper:** the tensions give the 60 deg angle of Young's law (Eq. 1). **Toolkit:** "
+              "verification/young_angle_droplet2d, angle error against mesh size and adhesion strength "
+              "(data paper/data/young_angle_droplet2d.csv, not rerun by the figures command: ~2 min).", "",
+              "![Young angle error](figures/young_angle_error.png)", "",
+              "*Verification: contact-angle error (deg) of the 2D droplet against the smallest element (um) for 60, "
+              "90, 120 deg, and against w/gamma_cm; the 2 deg tolerance shaded.*", ""]
+    calibration_section(args.source, lines)
+    differences_section(fits, cases, args.fidelity, lines)
+    equation_table(args.source, lines)
+    out = os.path.join(args.out_dir, "REPORT.md")
+    with open(out, "w") as handle:
+        handle.write("\n".join(lines))
+    print(f"make_report: wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
