@@ -144,7 +144,7 @@ def stiffness_section(cases, fidelity, lines):
               "stiffer the substrate, the more (large area) the cell spreads\"; \"for a fixed instant, the stiffer "
               "the substrate, the larger the spreading area\".", "",
               "**Toolkit:** the calibrated beta is kept, so w scales with eps: w/gamma_cm = 0.08, 0.2, 0.4; effective "
-              "angles early / late 67.7 / 49.8, 60.0 / 40.0, 45.6 / 15.1 deg (header of "
+              "angles early / late 67.7 / 49.8, 60.0 / 40.0, 45.6 / 15.0 deg (header of "
               f"studies/fig10_12_stiffness{'_quick' if fidelity == 'quick' else ''}.toml).", ""]
     if not cases:
         lines += ["No Fig. 10-12 runs in data/fig10_12.", ""]
