@@ -128,9 +128,10 @@ def spreading_section(run, lines):
               f"  Measured early contact radius: r ~ t^({fit_text(measured_exponent)}); best r = c t^(1/2) over the "
               f"same window has c / (gamma R/rho)^(1/4) = {fmt(ratio, 3)}"
               + (" (r at 0.05 t0 measured %.2f um)." % (np.interp(0.05, time_s / T0_S, r) * 1e6) if ratio else "."),
-              "  The model's early spreading is not inertial: the cell's viscosity (Reynolds number << 1 at "
-              "these scales) and the adhesion's range (sigma0 = 1 um, a fifth of the cell) set it, so an O(1) "
-              "ratio would be a coincidence; an exponent below 1/2 says the viscous, adhesion-driven regime.",
+              "  Caveat: the inertial law holds for a drop touching a wetting plane at a point; here the cell "
+              "starts inside the adhesion's range (sigma0 = 1 um, a fifth of the cell) with an initial contact band, "
+              "and the Ohnesorge number is ~0.5 (cellspread params), so viscosity is not negligible either: the "
+              "comparison tests the order of magnitude of the prefactor, not the regime.",
               "- **Experimental early law** (Cuvelier et al. 2007): contact radius ~ t^(1/2), A ~ t. The toolkit's "
               f"early A exponent {fmt(early[0] if early else None)} (r exponent "
               f"{fmt(measured_exponent[0] if measured_exponent else None)}) against 1 (1/2).", ""]
