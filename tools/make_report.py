@@ -39,8 +39,10 @@ def read_results(path):
         run = {"series": {name: f["series/" + name][()] for name in f["series"].keys()},
                "parameters": {s: dict(f["parameters/" + s].attrs) for s in f["parameters"].keys()},
                "status": decode(f["provenance"].attrs.get("status", b""))}
-    run["t"] = run["series"]["time"] / T0_S
-    run["area"] = run["series"]["spreading_area_m2"] / A0_M2
+    # A run still being written may have one series a row ahead of another: use the common rows.
+    rows = min(run["series"]["time"].size, run["series"]["spreading_area_m2"].size)
+    run["t"] = run["series"]["time"][:rows] / T0_S
+    run["area"] = run["series"]["spreading_area_m2"][:rows] / A0_M2
     return run
 
 

@@ -54,6 +54,9 @@ def read_case(folder):
         return None
     with h5py.File(path, "r") as f:
         series = {name: f["series/" + name][()] for name in f["series"].keys()}
+        # A run still being written may have one series a row ahead of another: use the common rows.
+        rows = min(series["time"].size, series["spreading_area_m2"].size)
+        series["time"], series["spreading_area_m2"] = series["time"][:rows], series["spreading_area_m2"][:rows]
         parameters = {section: dict(f["parameters/" + section].attrs) for section in f["parameters"].keys()}
         names = sorted(f["snapshots"].keys())
         last = f["snapshots/" + names[-1]]
