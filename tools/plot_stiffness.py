@@ -124,11 +124,14 @@ def figure10(cases, out):
 
 
 def figure11(cases, out):
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.8), constrained_layout=True, sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.8), constrained_layout=True)
     for ax, name in zip(axes, SUBSTRATES):
         case = cases.get(name)
         ax.set_xlabel(r"$x$ ($\mu$m)")
+        ax.set_xlim(-10, 10)
+        ax.set_aspect("equal")
         if case is None:
+            ax.set_ylim(0, 11)
             ax.text(0.5, 0.5, "no run", transform=ax.transAxes, ha="center")
             continue
         x = case["snapshot"]["coordinates"] * 1e6
