@@ -153,7 +153,8 @@ def stiffness_section(cases, fidelity, lines):
         lines += ["No Fig. 10-12 runs in data/fig10_12.", ""]
         return
     end_times = sorted({round(float(c["t"][-1]), 3) for c in cases.values()})
-    times = sorted(set([0.2, 0.4] + [t for t in end_times if t > 0.4]))
+    # 0.1 t0: inside every run's life when a strongly adhering case fails early (quick mesh).
+    times = sorted(set([0.1, 0.2, 0.4] + [t for t in end_times if t > 0.4]))
     header = "| case | E / E0 | eps (J) | status | " + " | ".join(f"A/A0 at {t:g} t0" for t in times) + " |"
     lines += [header, "|---" * (4 + len(times)) + "|"]
     for name in SUBSTRATES + list(VARIANTS):
@@ -248,6 +249,11 @@ def differences_section(fits, cases, fidelity, lines):
         lines.append("- Quick fidelity: coarse meshes (cell 256 hex8, substrate 448 hex8), director off; the quick "
                      "study's header estimates the late curve uncertain by ~20 % from discretisation; the Fig. 10-12 "
                      "quick sweep stops at 0.6 t0 (budget), so its late stage covers 0.2 t0.")
+    for name, case in cases.items():
+        if case["status"] != "complete":
+            lines.append(f"- Case {name} did not complete: status `{case['status']}` at t/t0 = {case['t'][-1]:.3f} (its log "
+                         f"in data/fig10_12/{name}.log names the cause); its curve ends there and the orderings above "
+                         "use only the instants it reached.")
     lines += ["- Paper fidelity is not run here: the paper-mesh run fails at 0.037 t0 with the director on (a "
               "contact-line element inverts under the anchored director's Frank stress; "
               "studies/fig7_9_spreading.toml), so the director's effect (Fig. 12) is not reproduced.",
