@@ -165,7 +165,7 @@ def stiffness_section(cases, fidelity, lines):
         e = float(parameter(case, "substrate", "youngs_modulus")) / E0_PA
         eps = float(parameter(case, "adhesion", "epsilon"))
         label = name if name in SUBSTRATES else f"{name} ({VARIANTS[name]})"
-        lines.append(f"| {label} | {e:g} | {eps:.1e} | {case['status']} | "
+        lines.append(f"| {label} | {e:g} | {eps:.1e} | {case['status'].split(':')[0]} | "
                      + " | ".join(fmt(area_at(case, t)) for t in times) + " |")
     lines.append("")
     for when in times:
