@@ -15,21 +15,14 @@ namespace {
 /// a few microseconds, about a thousand pair evaluations.
 constexpr long long kParallelPointPairs = 8192;
 
-template <int dim>
-FaceCorners<dim> corners_of(const typename Mesh<dim>::Face& face, const std::vector<Vec<dim>>& x) {
-  FaceCorners<dim> corners;
-  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) corners[a] = x[face[a]];
-  return corners;
-}
 
-/// Smallest areal mass (kg/m^2) over the nodes of `faces` that are free in some component:
-/// lumped mass over tributary area (face area by the quadrature of `order`, shared equally by
-/// its corners). Infinite when no such node exists.
+}  // namespace
+
 template <int dim>
 double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order) {
   std::vector<double> area(body.x.size(), 0.0);
   for (const auto& face : faces) {
-    const FaceCorners<dim> corners = corners_of<dim>(face, body.x);
+    const FaceCorners<dim> corners = face_corners<dim>(body.x, face);
     double face_area = 0.0;
     for (int q = 0; q < face_point_count<dim>(order); ++q) face_area += face_point<dim>(corners, order, q).area.norm();
     for (const int node : face) area[node] += face_area / Mesh<dim>::nodes_per_face;
@@ -43,7 +36,8 @@ double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typenam
   return smallest;
 }
 
-}  // namespace
+template double smallest_areal_mass<2>(const BodyState<2>&, const std::vector<Mesh<2>::Face>&, int);
+template double smallest_areal_mass<3>(const BodyState<3>&, const std::vector<Mesh<3>::Face>&, int);
 
 template <int dim>
 AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
@@ -151,7 +145,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
 #pragma omp parallel for schedule(static) if (x1_.size() > kParallelThreshold)
   for (int f = 0; f < count1; ++f) {
     sphere1_[f] = face_bounding_sphere<dim>(faces1[f], xc);
-    const FaceCorners<dim> corners = corners_of<dim>(faces1[f], xc);
+    const FaceCorners<dim> corners = face_corners<dim>(xc, faces1[f]);
     for (int q = 0; q < nq; ++q) {
       const FacePoint<dim> point = face_point<dim>(corners, order_, q);
       x1_[f * nq + q] = point.x;
@@ -161,7 +155,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
 #pragma omp parallel for schedule(static) if (x2_.size() > kParallelThreshold)
   for (int f = 0; f < count2; ++f) {
     sphere2_[f] = face_bounding_sphere<dim>(faces2[f], xs);
-    const FaceCorners<dim> corners = corners_of<dim>(faces2[f], xs);
+    const FaceCorners<dim> corners = face_corners<dim>(xs, faces2[f]);
     for (int q = 0; q < nq; ++q) {
       const FacePoint<dim> point = face_point<dim>(corners, order_, q);
       x2_[f * nq + q] = point.x;
@@ -236,7 +230,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       CornerForces& corner = corner1_[f];
       for (int a = 0; a < kCorners; ++a) corner[a].setZero();
       if (end > begin) {
-        const FaceCorners<dim> corners = corners_of<dim>(faces1[f], xc);
+        const FaceCorners<dim> corners = face_corners<dim>(xc, faces1[f]);
         for (int q = 0; q < nq; ++q) {
           const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
           for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);
@@ -265,7 +259,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
         flux[q] += chunk_flux_[at + q];
       }
     }
-    const FaceCorners<dim> corners = corners_of<dim>(faces2[g], xs);
+    const FaceCorners<dim> corners = face_corners<dim>(xs, faces2[g]);
     for (int q = 0; q < nq; ++q) {
       const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
       for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);

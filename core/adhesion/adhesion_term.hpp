@@ -43,6 +43,13 @@
 
 namespace cellspread {
 
+/// Smallest areal mass (kg/m^2) over the nodes of `faces` that are free in some component:
+/// lumped mass over tributary area (face area by the quadrature of `order`, shared equally by
+/// its corners), current configuration. Infinite when no such node exists. The adhesion terms'
+/// two-mass oscillator limit uses it.
+template <int dim>
+double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order);
+
 template <int dim>
 class AdhesionTerm final : public ForceTerm<dim> {
  public:

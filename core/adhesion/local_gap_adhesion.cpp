@@ -1,5 +1,6 @@
 #include "adhesion/local_gap_adhesion.hpp"
 
+#include "adhesion/adhesion_term.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
 #include "fem/face.hpp"
 
@@ -17,27 +18,6 @@ FlatEnergy flat_energy_floored(const FlatGapLaw& law, double gap, double cutoff,
   return {flat_energy_with_cutoff(law, floor, cutoff, dim) + slope * (gap - floor), slope};
 }
 
-namespace {
-
-/// Smallest lumped mass per tributary area (kg/m^2) of the free nodes of a face set.
-template <int dim>
-double smallest_areal_mass_of(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order) {
-  std::vector<double> area(body.x.size(), 0.0);
-  for (const auto& face : faces) {
-    const FaceCorners<dim> corners = face_corners<dim>(body.x, face);
-    double face_area = 0.0;
-    for (int q = 0; q < face_point_count<dim>(order); ++q) face_area += face_point<dim>(corners, order, q).area.norm();
-    for (const int node : face) area[node] += face_area / Mesh<dim>::nodes_per_face;
-  }
-  constexpr unsigned all = (1u << dim) - 1u;
-  double smallest = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < area.size(); ++i) {
-    if (area[i] > 0.0 && (body.fixed[i] & all) != all) smallest = std::min(smallest, body.mass[i] / area[i]);
-  }
-  return smallest;
-}
-
-}  // namespace
 
 template <int dim>
 LocalGapAdhesionTerm<dim>::LocalGapAdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
@@ -114,8 +94,8 @@ TermEnergy LocalGapAdhesionTerm<dim>::energy(const SystemState<dim>& state) cons
 
 template <int dim>
 std::vector<StepLimit> LocalGapAdhesionTerm<dim>::step_limits(const SystemState<dim>& state) const {
-  const double m_cell = smallest_areal_mass_of<dim>(state.bodies[cell_body_], cell_faces_, order_);
-  const double m_substrate = smallest_areal_mass_of<dim>(state.bodies[substrate_body_], substrate_faces_, order_);
+  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body_], cell_faces_, order_);
+  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body_], substrate_faces_, order_);
   const double inverse_mass = 1.0 / m_cell + 1.0 / m_substrate;
   StepLimit limit;
   limit.mechanism = "adhesion";

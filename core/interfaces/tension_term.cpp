@@ -33,13 +33,6 @@ Vec<dim> up_vector() {
   return e;
 }
 
-template <int dim>
-FaceCorners<dim> corners_of(const std::vector<Vec<dim>>& x, const typename Mesh<dim>::Face& face) {
-  FaceCorners<dim> corners;
-  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) corners[a] = x[face[a]];
-  return corners;
-}
-
 /// Takes a literal so that a check on every call allocates nothing unless it fails.
 void require(bool condition, const char* message) {
   if (!condition) throw std::invalid_argument(message);
@@ -369,6 +362,21 @@ void TensionTerm<dim>::check_state(const SystemState<dim>& state) const {
 }
 
 template <int dim>
+void TensionTerm<dim>::subtract_gathered(const SurfaceAdjacency& adjacency,
+                                         const std::vector<FaceGradient<dim>>& gradients, std::vector<Vec<dim>>& out) {
+  const int nodes = static_cast<int>(adjacency.nodes.size());
+#pragma omp parallel for schedule(static) if (adjacency.nodes.size() > kParallelThreshold)
+  for (int i = 0; i < nodes; ++i) {
+    Vec<dim> sum = Vec<dim>::Zero();
+    for (int k = adjacency.offsets[i]; k < adjacency.offsets[i + 1]; ++k) {
+      const int slot = adjacency.slots[k];
+      sum += gradients[slot / nodes_per_face][slot % nodes_per_face];
+    }
+    out[adjacency.nodes[i]] -= sum;
+  }
+}
+
+template <int dim>
 void TensionTerm<dim>::update_locator(const SystemState<dim>& state) const {
   if (substrate_body_ >= 0) locator_.update(state.bodies[substrate_body_].x);
 }
@@ -376,7 +384,7 @@ void TensionTerm<dim>::update_locator(const SystemState<dim>& state) const {
 template <int dim>
 double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double gamma_line,
                                    const FaceOutputs& out) const {
-  const FaceCorners<dim> corners = corners_of<dim>(x, cell_faces_[f]);
+  const FaceCorners<dim> corners = face_corners<dim>(x, cell_faces_[f]);
   const int order = params_.quadrature_order;
   const Vec<dim> up = up_vector<dim>();
   const bool has_substrate = substrate_body_ >= 0;
@@ -435,20 +443,7 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
   }
 
   // Gather per node over its faces in increasing face order: f = -dE/dx.
-  {
-    std::vector<Vec<dim>>& out = forces[cell_body_];
-    const SurfaceAdjacency& adjacency = cell_adjacency_;
-    const int nodes = static_cast<int>(adjacency.nodes.size());
-#pragma omp parallel for schedule(static) if (adjacency.nodes.size() > kParallelThreshold)
-    for (int i = 0; i < nodes; ++i) {
-      Vec<dim> sum = Vec<dim>::Zero();
-      for (int k = adjacency.offsets[i]; k < adjacency.offsets[i + 1]; ++k) {
-        const int slot = adjacency.slots[k];
-        sum += cell_gradients_[slot / nodes_per_face][slot % nodes_per_face];
-      }
-      out[adjacency.nodes[i]] -= sum;
-    }
-  }
+  subtract_gathered(cell_adjacency_, cell_gradients_, forces[cell_body_]);
   if (substrate_body_ < 0) return;
 
   // The substrate's own tension, gamma_ms sum_q |a_q| over its top faces.
@@ -456,7 +451,7 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
   const int top_count = static_cast<int>(substrate_faces_.size());
 #pragma omp parallel for schedule(static) if (substrate_faces_.size() > kFaceParallelThreshold)
   for (int f = 0; f < top_count; ++f) {
-    const FaceCorners<dim> corners = corners_of<dim>(y, substrate_faces_[f]);
+    const FaceCorners<dim> corners = face_corners<dim>(y, substrate_faces_[f]);
     FaceGradient<dim>& gradient = top_gradients_[f];
     gradient.fill(Vec<dim>::Zero());
     for (int q = 0; q < points; ++q) {
@@ -465,19 +460,7 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
     }
   }
   std::vector<Vec<dim>>& out = forces[substrate_body_];
-  {
-    const SurfaceAdjacency& adjacency = substrate_adjacency_;
-    const int nodes = static_cast<int>(adjacency.nodes.size());
-#pragma omp parallel for schedule(static) if (adjacency.nodes.size() > kParallelThreshold)
-    for (int i = 0; i < nodes; ++i) {
-      Vec<dim> sum = Vec<dim>::Zero();
-      for (int k = adjacency.offsets[i]; k < adjacency.offsets[i + 1]; ++k) {
-        const int slot = adjacency.slots[k];
-        sum += top_gradients_[slot / nodes_per_face][slot % nodes_per_face];
-      }
-      out[adjacency.nodes[i]] -= sum;
-    }
-  }
+  subtract_gathered(substrate_adjacency_, top_gradients_, out);
   // The gap's reaction: -dE/dY_a = N_a(xi) dE/dg n, in the fixed order (cell face, point).
   for (const GapLink& link : links_) {
     if (link.face < 0) continue;
@@ -528,7 +511,7 @@ TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const Fa
   if (substrate_body_ >= 0) {
     const std::vector<Vec<dim>>& y = state.bodies[substrate_body_].x;
     stored += params_.gamma_ms * deterministic_sum(substrate_faces_.size(), [&](std::size_t f) {
-      const FaceCorners<dim> corners = corners_of<dim>(y, substrate_faces_[f]);
+      const FaceCorners<dim> corners = face_corners<dim>(y, substrate_faces_[f]);
       double area = 0.0;
       for (int q = 0; q < points_per_face_; ++q) {
         area += face_point<dim>(corners, params_.quadrature_order, q).area.norm();

@@ -255,6 +255,10 @@ class TensionTerm final : public ForceTerm<dim> {
   };
 
   static SurfaceAdjacency adjacency_of(const std::vector<Face>& faces);
+  /// out[node] -= sum of the node's face-corner gradients, in increasing face order (the same
+  /// sums for any thread count).
+  static void subtract_gathered(const SurfaceAdjacency& adjacency, const std::vector<FaceGradient<dim>>& gradients,
+                                std::vector<Vec<dim>>& out);
   void check_state(const SystemState<dim>& state) const;
   void update_locator(const SystemState<dim>& state) const;
   /// What cell_face computes beside the energy, each when its pointer is set: dE/dx of the
