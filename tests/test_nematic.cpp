@@ -248,6 +248,30 @@ TYPED_TEST(NematicDims, AnchoredNodesHoldTheOutwardNormal) {
   }
 }
 
+// The linear director h = x / R (what the anchored radial field relaxes to: harmonic, h = n on
+// the sphere) has lap h = 0, so s = -eta lap h vanishes everywhere. On the free nodes the weak
+// Laplacian of a linear field is exact (sum_a grad N_a = 0); on the held surface nodes (K h)_a / M_a
+// is the boundary flux 2 |dh/dn| / h_e instead (~ 2 eta / (R h_e) = 2e4 Pa here) and the bulk
+// field must be carried to them (extend_bulk_field_to_anchored_nodes). Scale eta / R^2 = 2e3 Pa:
+// round-off of the mesh's sums, 1e-9 of it allowed.
+TYPED_TEST(NematicDims, LinearDirectorHasNoMolecularFieldEvenOnTheAnchoredSurface) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = small_ball<dim>();
+  const double radius = 5.0 * micron;
+  std::vector<Vec<dim>> linear(mesh.nodes.size());
+  for (std::size_t n = 0; n < linear.size(); ++n) linear[n] = mesh.nodes[n] / radius;
+  const NematicConstants c = paper_constants();
+  NematicTerm<dim> term(0, mesh, mesh.face_sets.at("outer"), c, linear);
+  const auto s = term.nodal_molecular_field(mesh.nodes, linear);
+  const double scale = c.eta / (radius * radius);
+  int held = 0;
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    EXPECT_LE(s[n].norm(), 1e-9 * scale) << "node " << n << (term.is_anchored(n) ? " (held)" : " (free)");
+    held += term.is_anchored(n) ? 1 : 0;
+  }
+  EXPECT_GT(held, 0);
+}
+
 // Free-surface anchoring (nematic_term.hpp): with a contact source that puts the faces of the
 // bottom cap in contact, only nodes with a free face are held, each to the area-weighted normal
 // of its FREE faces alone; the patch's inner nodes evolve by Eq. 26; when the contact source
@@ -390,10 +414,27 @@ TEST(Nematic, CheckpointRoundTripIsBitwise) {
   EXPECT_THROW(restored.restore_internal_state(broken), std::invalid_argument);
 }
 
+// The director_diffusion limit on a grid of cubes of side a is exactly a^2 / (2 gamma): the
+// lumped Q1 Laplacian's largest eigenvalue 4 / a^2 (the mode alternating along one axis),
+// forward Euler stable to 2 / (gamma 4 / a^2). Eigen-solver round-off: 1e-12 relative.
+TYPED_TEST(NematicDims, DirectorDiffusionLimitOnCubesIsSquareSideOverTwoGamma) {
+  constexpr int dim = TypeParam::value;
+  const double side = 0.5 * micron;
+  std::array<int, dim> cells;
+  cells.fill(3);
+  const Mesh<dim> mesh = make_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(3.0 * side), cells);
+  const NematicConstants c = paper_constants();
+  NematicTerm<dim> term(0, mesh, {}, c, std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::UnitX()));
+  const auto limits = term.step_limits(single_body(mesh));
+  ASSERT_EQ(limits[0].mechanism, "director_diffusion");
+  EXPECT_NEAR(limits[0].dt, side * side / (2.0 * c.gamma), 1e-12 * side * side / c.gamma);
+}
+
 // The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its
-// director_diffusion limit stays above the printed dt = 1.25e-10 s, the value params reports
-// (reference/calibration.md: 1.267e-10 s); a few integrator steps keep the energy balance
-// closed with the term's work booked as external work.
+// director_diffusion limit (each element's eigenvalue: 1.90e-10 s on the flat corner shell
+// elements) stays above the printed dt = 1.25e-10 s and above the finite-difference estimate
+// params reports (reference/calibration.md: 1.267e-10 s); a few integrator steps keep the
+// energy balance closed with the term's work booked as external work.
 TEST(Nematic, CalibratedSceneCarriesTheDirector) {
   // actin_on_time inside the few steps: the preset's 8 us lies after this t_end, which a study refuses.
   const auto study = load_study(std::string(CELLSPREAD_SOURCE_DIR) + "/studies/presets/paper-calibrated.toml",
@@ -404,7 +445,7 @@ TEST(Nematic, CalibratedSceneCarriesTheDirector) {
   ASSERT_NE(scene.nematic, nullptr);
   const auto limits = scene.nematic->step_limits(scene.state);
   ASSERT_EQ(limits[0].mechanism, "director_diffusion");
-  EXPECT_NEAR(limits[0].dt, 1.267e-10, 0.001e-10);
+  EXPECT_GT(limits[0].dt, 1.267e-10);
   EXPECT_GT(limits[0].dt, study.parameters.time.dt);
   IntegratorOptions options;
   options.fixed_dt = study.parameters.time.dt;

@@ -1,9 +1,11 @@
 #include "nematic/nematic_term.hpp"
 
+
 #include "fem/q1_modes.hpp"
 #include "mesh/quality.hpp"
 #include "solver/deterministic_sum.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -108,7 +110,6 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
       elements_(reference.elements),
       anchored_faces_(std::move(anchored_faces)),
       reference_nodes_(reference.nodes),
-      current_(reference),
       h_(std::move(initial_director)) {
   const int nodes = reference.node_count();
   require(!elements_.empty(), "the reference mesh has no elements");
@@ -285,6 +286,38 @@ void NematicTerm<dim>::molecular_field_into(std::span<const Vec<dim>> x, std::sp
   // s_a = -eta lap(h)_a = eta (K h)_a / M_a (Eq. 25).
   const double eta = constants_.eta;
   for (std::size_t n = 0; n < h_.size(); ++n) molecular_[n] = (eta / mass_[n]) * stiffness_h_[n];
+  extend_bulk_field_to_anchored_nodes(molecular_);
+}
+
+template <int dim>
+void NematicTerm<dim>::extend_bulk_field_to_anchored_nodes(std::vector<Vec<dim>>& field) const {
+  // At a held node (K h)_a / M_a is not lap(h): it keeps the boundary flux int N_a dh/dn dA of
+  // the weak form over a lumped volume ~ A_a h_e / 2, i.e. ~ 2 |dh/dn| / h_e. For the linear
+  // field x/R, to which the anchored director relaxes in R^2/gamma = 0.0125 t0, that is
+  // s ~ 2 eta / (R h_e) = 4e4 Pa normal to the surface on the paper's mesh (1.4 Laplace
+  // pressures), growing under refinement: a normal stress lambda h (x) s confined to the outer
+  // element layer that squeezed it (measured: the apex column of the quick scene inverted at
+  // 0.30 t0, its inner nodes rising faster than the surface). The bulk s is continuous up to
+  // the surface, so a held node takes the mean of s over the free corners of its elements
+  // (weighted by their lumped-mass shares): exact (0) for a linear field, first order in h_e
+  // otherwise; 0 if every neighbour is held. Serial over the held nodes, in a fixed order.
+  for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) {
+    if (!node_is_anchored_[i]) continue;
+    const int node = anchored_nodes_[i];
+    Vec<dim> sum = Vec<dim>::Zero();
+    double weight = 0.0;
+    for (int k = adjacency_offsets_[node]; k < adjacency_offsets_[node + 1]; ++k) {
+      const int e = adjacency_slots_[k] / corners<dim>;
+      for (int c = 0; c < corners<dim>; ++c) {
+        const int neighbour = elements_[e][c];
+        if (is_anchored(neighbour)) continue;
+        const double share = slot_masses_[e * corners<dim> + c];
+        sum += share * field[neighbour];
+        weight += share;
+      }
+    }
+    field[node] = weight > 0.0 ? Vec<dim>(sum / weight) : Vec<dim>::Zero();
+  }
 }
 
 template <int dim>
@@ -419,11 +452,9 @@ template <int dim>
 std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
   check_nodal(x, "positions");
-  current_.nodes = x;  // scratch copy of the mesh: only its nodes change
   StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1};
   for (int e = 0; e < element_count(); ++e) {
-    const double length = characteristic_length<dim>(current_, e);
-    const double dt = length * length / (2.0 * dim * constants_.gamma);
+    const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
     if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e};
   }
   double largest_squared = 0.0;
@@ -434,6 +465,31 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
   const StepLimit landau{"landau_ginzburg",
                          2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};
   return {diffusion, landau};
+}
+
+template <int dim>
+double NematicTerm<dim>::element_diffusion_eigenvalue_bound(std::span<const Vec<dim>> x, int element) const {
+  // Forward Euler on dh/dt = -gamma M^-1 K h is stable for dt <= 2 / (gamma lambda_max(M^-1 K)).
+  // With the lumped mass, h^T K h = sum_e h_e^T K_e h_e <= max_e lambda_e h^T M h, where
+  // lambda_e = lambda_max(M_e^-1 K_e) of the element (M_e its lumped shares, M_a >= M_e,a):
+  // rigorous on any shape, and exact on a uniform grid of cubes (4 / a^2, the mode alternating
+  // along one axis). Computed as the largest eigenvalue of M_e^-1/2 K_e M_e^-1/2. Cheaper
+  // bounds are far off on the cube-sphere's flat corner elements: the finite-difference
+  // a^2 / (2 dim gamma) on the characteristic length overestimates their limit (1.267e-10 s
+  // where Gershgorin's bound on K_e already gives 1.216e-10 s), Gershgorin is 1.33x low on a cube.
+  const NodalVectors corners_x = gather_corners<dim>(x, elements_[element]);
+  constexpr int n = corners<dim>;
+  Eigen::Matrix<double, n, n> stiffness = Eigen::Matrix<double, n, n>::Zero();
+  typename Element::NodalValues masses = Element::NodalValues::Zero();
+  for (int q = 0; q < Element::gauss_point_count; ++q) {
+    const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
+    stiffness.noalias() += g.weighted_volume * (g.gradients.transpose() * g.gradients);
+    masses += g.weighted_volume * shape_values_[q];
+  }
+  const typename Element::NodalValues scale = masses.cwiseSqrt().cwiseInverse();
+  const Eigen::Matrix<double, n, n> scaled = scale.asDiagonal() * stiffness * scale.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, n, n>> solver(scaled, Eigen::EigenvaluesOnly);
+  return solver.eigenvalues()[n - 1];  // ascending
 }
 
 template <int dim>

@@ -30,15 +30,19 @@
 // Discretisation (full 2^dim-point Gauss rule on the current configuration):
 //   lumped mass  M_a = int N_a dV;  stiffness (K h)_a = int grad(h) grad(N_a) dV;
 //   lap(h)_a = -(K h)_a / M_a  (the weak Laplacian with the natural boundary term dropped: on
-//   anchored nodes this omits the flux dh/dn, zero for the radial initial field);
+//   anchored nodes this keeps the flux dh/dn, zero only for the radial initial field);
 //   l_a = volume-weighted mean over the adjacent elements of l_e = sum_b v_b (x) grad N_b at
 //   the element centre (Eq. 27): exact for any linear velocity field (a rigid spin included)
 //   on any element shape, since sum_b x_b (x) grad N_b = 1 at every point;
-//   s_a = -eta lap(h)_a (Eq. 25).
+//   s_a = -eta lap(h)_a (Eq. 25) on the free nodes; on a held node (K h)_a / M_a is the
+//   boundary flux over the first layer's volume, not lap(h) (~ 2 eta / (R h_e) along n for the
+//   relaxed field x/R, a mesh-dependent normal stress that inverted the quick scene's apex at
+//   0.30 t0), so s there is the mass-weighted mean of s over the free corners of its elements
+//   (extend_bulk_field_to_anchored_nodes; exact for a linear h).
 // Because M lumped and K are those of the discrete free energy
 //   F[h] = 1/2 h^T K h + sum_a M_a R(h_a)   (= int 1/2 |grad h|^2 + R(h) dV, m),
 // the relaxational part of Eq. 26 is exactly dh_a/dt = -gamma dF/dh_a / M_a, and
-// s_a = eta dF_Frank/dh_a / M_a: director_free_energy and its gradient are tested against
+// s_a = eta dF_Frank/dh_a / M_a on the free nodes: director_free_energy and its gradient are tested against
 // central differences (tests/test_nematic.cpp).
 //
 // Time step (advance, from t^n to t^(n+1)): lap(h^n) at x^n (computed by the add_forces of
@@ -63,9 +67,11 @@
 // that the leapfrog kinetic form 1/2 m v^(n-1/2) . v^(n+1/2) balances exactly at fixed dt).
 // The director's own free energy F is available separately.
 //
-// Stability: "director_diffusion" l_e^2 / (2 dim gamma) over elements (l_e the characteristic
-// length of mesh/quality.hpp in the current configuration; the finite-difference bound, which
-// is conservative for Q1 with lumped mass by up to dim), and "landau_ginzburg"
+// Stability: "director_diffusion" 2 / (gamma lambda_e), minimised over elements, lambda_e the
+// largest eigenvalue of the element's M_e^-1 K_e in the current configuration (a rigorous
+// bound of the assembled one on any shape, exact on a grid of cubes: a^2 / (2 gamma); the
+// finite-difference a^2 / (2 dim gamma) used before is 3x low on cubes, yet high on the
+// cube-sphere's flat corner elements), and "landau_ginzburg"
 // 2 eps^2 / (gamma (3 max|h|^2 - 1)) (forward Euler on the radial rate of r(h); eps^2 / gamma
 // at |h| = 1, as params/derived.cpp).
 //
@@ -216,10 +222,15 @@ class NematicTerm final : public ForceTerm<dim> {
   void laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void molecular_field_into(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void apply_anchoring(std::span<const Vec<dim>> x);
+  /// Replaces the values of a nodal bulk field at the held nodes by the mean over the free
+  /// corners of their elements (the reason in molecular_field_into's body).
+  void extend_bulk_field_to_anchored_nodes(std::vector<Vec<dim>>& field) const;
   void anchored_normals_into(std::span<const Vec<dim>> x, std::vector<Vec<dim>>& normals) const;
   std::vector<DipoleMoment<dim>> element_dipoles(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
                                                  std::span<const Vec<dim>> s, std::vector<Tensor>* stresses) const;
   void check_nodal(std::span<const Vec<dim>> values, const char* what) const;
+  /// lambda_max(M_e^-1 K_e) of element e at positions x (lumped element masses), 1/m^2.
+  double element_diffusion_eigenvalue_bound(std::span<const Vec<dim>> x, int element) const;
   /// R of the polar decomposition F = R U at the centre of element e (F from X to x).
   Tensor element_rotation(std::span<const Vec<dim>> x, int element) const;
 
@@ -235,7 +246,6 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<int> adjacency_offsets_;  ///< node n owns adjacency_slots_[offsets[n] .. offsets[n+1])
   std::vector<int> adjacency_slots_;    ///< element * 2^dim + corner, sorted by element
   std::vector<Vec<dim>> reference_nodes_;  ///< X, m (for the element rotations R of the output)
-  mutable Mesh<dim> current_;           ///< scratch: current nodes for characteristic lengths (step_limits)
 
   std::vector<Vec<dim>> h_;               ///< the director, per node
   std::vector<Vec<dim>> initial_axis_;    ///< unit h(X, 0) per element (mean of its corners)

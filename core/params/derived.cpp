@@ -109,6 +109,9 @@ DerivedPhysics derive_physics(const Parameters& p) {
                    std::sqrt(cell.density * std::pow(h_cell, 3) / (2.0 * std::numbers::pi * tension.gamma_cm)),
                    "sqrt(rho_c h^3 / (2 pi gamma_cm))"});
   if (p.nematic.enabled) {
+    // A finite-difference estimate on the smallest characteristic length. The term itself
+    // (nematic_term.hpp) computes each element's eigenvalue: higher on cubes (h^2 / (2 gamma)),
+    // 1.90e-10 s against 1.267e-10 s here on the calibrated cell's flat corner elements.
     steps.push_back({"director_diffusion", h_cell * h_cell / (2.0 * dim * p.nematic.gamma),
                      "h^2 / (2 d gamma)"});
     // Linearised about |h| = 1 the Landau-Ginzburg force relaxes |h| at rate 2 gamma / eps^2;
