@@ -430,6 +430,46 @@ TYPED_TEST(NematicDims, DirectorDiffusionLimitOnCubesIsSquareSideOverTwoGamma) {
   EXPECT_NEAR(limits[0].dt, side * side / (2.0 * c.gamma), 1e-12 * side * side / c.gamma);
 }
 
+// Director substeps (nematic.max_substeps), on a box of cubes with the natural condition, where
+// the element bound of the diffusion limit is the exact one (the mode alternating along an axis
+// is an eigenvector of M^-1 K, eigenvalue 4 / a^2). With the velocity zero (fixed geometry) one
+// step of dt split into K substeps is K plain steps of dt / K, bit for bit; at dt = 3.2 times the
+// director's own limit plain steps blow up (that mode's factor 1 - 2 * 3.2 = -5.4 a step) while
+// K = 4 substeps keep |h| bounded by its initial maximum (diffusion only smooths).
+TEST(Nematic, SubstepsEqualPlainStepsAndStabiliseDiffusion) {
+  std::array<int, 3> cells;
+  cells.fill(6);
+  const Mesh<3> mesh = make_box<3>(Vec<3>::Zero(), Vec<3>::Constant(3.0 * micron), cells);
+  const auto h0 = jittered<3>(std::vector<Vec<3>>(mesh.nodes.size(), Vec<3>::UnitZ()), 0.3, 7u);
+  const SystemState<3> state = single_body(mesh);
+  const auto largest = [](const std::vector<Vec<3>>& h) {
+    double m = 0.0;
+    for (const auto& v : h) m = std::isfinite(v.norm()) ? std::max(m, v.norm()) : HUGE_VAL;  // overflow counts
+    return m;
+  };
+  NematicTerm<3> substepped(0, mesh, {}, paper_constants(), h0);
+  substepped.set_max_substeps(4);
+  const auto limits = substepped.step_limits(state);
+  ASSERT_EQ(limits[0].mechanism, "director_diffusion_substepped");
+  const double own_limit = limits[0].dt / (4 * NematicTerm<3>::kSubstepFraction);
+  const double dt = 3.2 * own_limit;  // ceil(3.2 / 0.8) = 4 substeps
+  NematicTerm<3> plain(0, mesh, {}, paper_constants(), h0);
+  substepped.advance(state, dt);
+  EXPECT_EQ(substepped.last_substeps(), 4);
+  for (int k = 0; k < 4; ++k) plain.advance(state, dt / 4);
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    EXPECT_EQ(substepped.director()[n], plain.director()[n]) << "node " << n;
+  }
+  const double start = largest(substepped.director());
+  NematicTerm<3> unstable(0, mesh, {}, paper_constants(), substepped.director());
+  for (int k = 0; k < 40; ++k) {
+    substepped.advance(state, dt);
+    unstable.advance(state, dt);
+  }
+  EXPECT_LE(largest(substepped.director()), start);
+  EXPECT_GT(largest(unstable.director()), 1e3 * start);
+}
+
 // The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its
 // director_diffusion limit (each element's eigenvalue: 1.90e-10 s on the flat corner shell
 // elements) stays above the printed dt = 1.25e-10 s and above the finite-difference estimate

@@ -457,6 +457,13 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
     const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
     if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e};
   }
+  // The substeps of advance() are sized from this value until the next evaluation (every
+  // limit_check_interval steps, and checkpointed, so a resumed run takes the same substeps).
+  diffusion_limit_ = diffusion.dt;
+  if (max_substeps_ > 1) {
+    diffusion.mechanism = "director_diffusion_substepped";
+    diffusion.dt *= max_substeps_ * kSubstepFraction;
+  }
   double largest_squared = 0.0;
   for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
   // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
@@ -520,21 +527,41 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
   // evolves from h^n (its last normal) and a node re-entering the free surface is reset. A
   // function of the state alone, so a resumed run rebuilds the same set bit for bit.
   update_free_faces(state);
+  // Substeps (max_substeps > 1): dt / substeps <= kSubstepFraction of the diffusion limit,
+  // with l, the anchored normals and the Laplacian's geometry those of the whole step (x^n).
+  const int substeps = substep_count(dt);
+  const double sub_dt = dt / substeps;
+  last_substeps_ = substeps;
+  for (int k = 0; k < substeps; ++k) {
+    if (k > 0) laplacian_at(has_previous_ ? std::span<const Vec<dim>>(previous_positions_) : body.x, h_);
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
-  for (int n = 0; n < nodes; ++n) {
-    if (is_anchored(n)) {
-      next_h_[n] = h_[n];  // reset to the surface normal below
-      continue;
+    for (int n = 0; n < nodes; ++n) {
+      if (is_anchored(n)) {
+        next_h_[n] = h_[n];  // reset to the surface normal below
+        continue;
+      }
+      const Vec<dim> laplacian = -stiffness_h_[n] / mass_[n];
+      const Tensor& l = nodal_velocity_gradient_[n];
+      const Tensor spin = 0.5 * (l - l.transpose());
+      const Vec<dim> predicted = h_[n] + sub_dt * director_rate_without_spin<dim>(h_[n], laplacian, l, constants_);
+      next_h_[n] = cayley_rotation<dim>(spin, sub_dt) * predicted;
     }
-    const Vec<dim> laplacian = -stiffness_h_[n] / mass_[n];
-    const Tensor& l = nodal_velocity_gradient_[n];
-    const Tensor spin = 0.5 * (l - l.transpose());
-    const Vec<dim> predicted = h_[n] + dt * director_rate_without_spin<dim>(h_[n], laplacian, l, constants_);
-    next_h_[n] = cayley_rotation<dim>(spin, dt) * predicted;
+    std::swap(h_, next_h_);
+    apply_anchoring(body.x);
   }
-  std::swap(h_, next_h_);
   laplacian_cached_ = false;
-  apply_anchoring(body.x);
+}
+
+template <int dim>
+int NematicTerm<dim>::substep_count(double dt) const {
+  if (max_substeps_ <= 1 || !std::isfinite(diffusion_limit_) || diffusion_limit_ <= 0.0) return 1;
+  return std::max(1, static_cast<int>(std::ceil(dt / (kSubstepFraction * diffusion_limit_))));
+}
+
+template <int dim>
+void NematicTerm<dim>::set_max_substeps(int max_substeps) {
+  require(max_substeps >= 1, "max_substeps must be at least 1");
+  max_substeps_ = max_substeps;
 }
 
 template <int dim>
@@ -718,7 +745,8 @@ TermStateArrays NematicTerm<dim>::internal_state() const {
           {"work", {work_}},
           {"previous_forces", flatten<dim>(previous_forces_)},
           {"previous_positions", flatten<dim>(previous_positions_)},
-          {"has_previous", {has_previous_ ? 1.0 : 0.0}}};
+          {"has_previous", {has_previous_ ? 1.0 : 0.0}},
+          {"diffusion_limit", {diffusion_limit_}}};
 }
 
 template <int dim>
@@ -746,6 +774,9 @@ void NematicTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
   }
   work_ = work[0];
   has_previous_ = has_previous[0] != 0.0;
+  const std::vector<double>& limit = find("diffusion_limit");
+  require(limit.size() == 1, "checkpoint array diffusion_limit holds one value");
+  diffusion_limit_ = limit[0];
   laplacian_cached_ = false;
 }
 

@@ -53,6 +53,15 @@
 // R the Cayley rotation of the nodal spin w (director.hpp), then the anchored nodes (the set
 // of x^(n+1), decided before the update) are reset to the normals at x^(n+1).
 //
+// Substeps (nematic.max_substeps = K > 1, off by default). The director's explicit diffusion
+// limit (below) is then not the step's: step_limits reports K * kSubstepFraction times it
+// ("director_diffusion_substepped") and each advance() takes ceil(dt / (kSubstepFraction *
+// limit)) forward-Euler substeps (at most K while dt obeys the report), with the step's l,
+// anchoring set and Laplacian geometry; each substep after the first costs one Laplacian pass.
+// Why: on the paper's mesh the fixed printed dt = 1.25e-10 s exceeds this limit once the
+// contact-line elements flatten (measured 5.0e-11 s at 0.075 t0, Lagrangian), while the
+// mechanical limits stay above dt.
+//
 // Stress and forces (add_forces, at x^(n+1) with h^(n+1)): at each Gauss point q,
 // h_q = sum_a N_a h_a, s_q = sum_a N_a s_a, sigma_q = nematic_stress(h_q, s_q) (Eq. 25 terms
 // 3-5, asymmetric), and f_a = -sum_q sigma_q grad N_a(q) w_q det J_q, i.e.
@@ -89,6 +98,7 @@
 
 #include <array>
 #include <functional>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -203,6 +213,14 @@ class NematicTerm final : public ForceTerm<dim> {
   /// Per face of anchored_faces: 1 if free (held to the normal) at the last advance().
   const std::vector<char>& free_faces() const { return face_is_free_; }
   const NematicConstants& constants() const { return constants_; }
+  /// Director substeps (see the header comment): at most max_substeps per step while dt stays
+  /// below the limit step_limits reports. 1 (the default) = one update per step.
+  void set_max_substeps(int max_substeps);
+  int max_substeps() const { return max_substeps_; }
+  /// Substeps the last advance() took.
+  int last_substeps() const { return last_substeps_; }
+  /// A substep is at most this fraction of the director's own diffusion limit.
+  static constexpr double kSubstepFraction = 0.8;
   int body() const { return body_; }
   int element_count() const { return static_cast<int>(elements_.size()); }
 
@@ -229,6 +247,7 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<DipoleMoment<dim>> element_dipoles(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
                                                  std::span<const Vec<dim>> s, std::vector<Tensor>* stresses) const;
   void check_nodal(std::span<const Vec<dim>> values, const char* what) const;
+  int substep_count(double dt) const;
   /// lambda_max(M_e^-1 K_e) of element e at positions x (lumped element masses), 1/m^2.
   double element_diffusion_eigenvalue_bound(std::span<const Vec<dim>> x, int element) const;
   /// R of the polar decomposition F = R U at the centre of element e (F from X to x).
@@ -251,6 +270,10 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<Vec<dim>> initial_axis_;    ///< unit h(X, 0) per element (mean of its corners)
   std::vector<DipoleMoment<dim>> initial_dipole_;  ///< m0 per element (Eq. 44)
   double work_ = 0.0;                     ///< cumulative work of the forces on the nodes, J
+  int max_substeps_ = 1;
+  int last_substeps_ = 1;
+  /// The director's own diffusion limit at the last step_limits (s); sizes the substeps.
+  mutable double diffusion_limit_ = std::numeric_limits<double>::infinity();
   bool has_previous_ = false;
   std::vector<Vec<dim>> previous_forces_;
   std::vector<Vec<dim>> previous_positions_;

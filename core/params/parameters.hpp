@@ -32,6 +32,10 @@ struct NematicParams {
   double gamma = 1.0e-4;     ///< gamma, m^2/s: director elastic constant (Eq. 26)
   double xi = 1.0e-5;        ///< xi, Pa: active stress -xi h(x)h (Eq. 25)
   double lambda = 1.0;       ///< lambda, -: flow-alignment coupling (Eq. 25); not printed
+  /// Most director substeps per mechanical step (1: none). Above 1 the director's explicit
+  /// diffusion limit no longer binds dt: each step takes as many substeps as that limit asks
+  /// (nematic/nematic_term.hpp), at most this many while dt stays below the limit it reports.
+  int max_substeps = 1;
 };
 
 /// [substrate] The extracellular matrix: a St. Venant-Kirchhoff cylinder, bottom fixed.

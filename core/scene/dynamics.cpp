@@ -402,6 +402,7 @@ Scene<dim> build_scene(const Parameters& p) {
                                        p.nematic.gamma, p.nematic.xi, p.nematic.lambda};
       auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
                                                         constants, NematicTerm<dim>::radial_director(cell.x, center));
+      nematic->set_max_substeps(p.nematic.max_substeps);
       scene.nematic = nematic.get();
       scene.terms.push_back(std::move(nematic));
     }
