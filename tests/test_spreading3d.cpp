@@ -1,15 +1,10 @@
 // The 3D spreading scene of Figs. 7-9 at CI size: studies/fig7_9_spreading_quick.toml (cell 256
-// hex8, substrate 216 hex8) with the director off and the late stage brought forward, run
-// through the CLI as a user would. Checks what the full scene must show: the contact area
-// grows (from the contact band's initial weight), the gap under the cell's centre settles near the flat-gap equilibrium g*,
-// the area grows again once the actin tension is on, the energy balance holds, no element
-// inverts.
-//
-// Why the director is off here: on this mesh the anchored director's Frank stress
-// eta lap(h) ~ eta / h_e^2 ~ 8e4 Pa at the contact-line kink (h_e ~ 0.8 um) exceeds the Laplace
-// pressure 2.9e4 Pa and inverts a contact-line element at 0.09 t0 (studies/fig7_9_spreading.toml
-// header); the director's own outputs are tested in tests/test_nematic.cpp and
-// tests/test_checkpoint.cpp.
+// hex8, substrate 448 hex8, all physics: tensions, adhesion, actin, the director with substeps)
+// with the late stage brought forward, run through the CLI as a user would. Checks what the
+// full scene must show: the contact area grows (from the contact band's initial weight), the gap
+// under the cell's centre settles near the flat-gap equilibrium g*, the area grows again once
+// the actin tension is on, the energy balance holds, no element inverts. The director's own
+// outputs are tested in tests/test_nematic.cpp and tests/test_checkpoint.cpp.
 
 #include "cli_runner.hpp"
 #include "io/hdf5.hpp"
@@ -68,7 +63,7 @@ fs::path run_reduced_scene(const cli_test::ScratchFolder& scratch, const std::st
   const fs::path out = scratch.path() / name;
   const auto result = cli_test::run_cli(
       "run -q '" + (kSource / "studies" / "fig7_9_spreading_quick.toml").string() +
-          "' --set nematic.enabled=false --set interface.actin_on_time=" + exact(kActinOn) +
+          "' --set interface.actin_on_time=" + exact(kActinOn) +
           (actin ? "" : " --set interface.gamma_actin=0") + " --set time.t_end=" + exact(kEnd) +
           " --set 'output.snapshot_times=[" + exact(kActinOn) + "]' --set output.snapshot_interval=1e-3"
           " --set output.series_every_steps=50 --out '" + out.string() + "'",
