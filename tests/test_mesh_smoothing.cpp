@@ -7,6 +7,7 @@
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -193,6 +194,188 @@ TYPED_TEST(MeshSmoothing, ThreadCountInvariant) {
   ASSERT_EQ(one.first.size(), two.first.size());
   EXPECT_EQ(std::memcmp(one.first.data(), two.first.data(), one.first.size() * sizeof(Vec<dim>)), 0);
   EXPECT_EQ(std::memcmp(one.second.data(), two.second.data(), one.second.size() * sizeof(double)), 0);
+}
+
+// --- mesh.cell_smoothing_target = "reference_shape" on the graded paper-like ball ---------
+
+/// The paper's cell mesh in 3D (n = 10, L = 5, core fraction 0.358: 4000 hex8), its 2D analogue
+/// (n = 20, L = 10) in 2D.
+template <int dim>
+Mesh<dim> paper_ball() {
+  return dim == 2 ? ball<dim>(20, 10) : ball<dim>(10, 5);
+}
+
+/// A rotation times a stretch (det > 0): x = A X + b.
+template <int dim>
+Eigen::Matrix<double, dim, dim> affine_matrix() {
+  Eigen::Matrix<double, dim, dim> stretch = Eigen::Matrix<double, dim, dim>::Identity();
+  stretch(0, 0) = 1.3;
+  stretch(1, 1) = 0.8;
+  stretch(0, 1) = 0.15;  // a shear as well
+  Eigen::Matrix<double, dim, dim> rotation;
+  if constexpr (dim == 2) {
+    rotation = Eigen::Rotation2Dd(0.7).toRotationMatrix();
+  } else {
+    stretch(2, 2) = 1.1;
+    rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 3.0).normalized()).toRotationMatrix();
+  }
+  return rotation * stretch;
+}
+
+template <int dim>
+std::vector<Vec<dim>> affine_state(const Mesh<dim>& mesh) {
+  const Eigen::Matrix<double, dim, dim> a = affine_matrix<dim>();
+  Vec<dim> b;
+  for (int d = 0; d < dim; ++d) b[d] = (1.0 + d) * 1.0e-6;
+  std::vector<Vec<dim>> x(mesh.node_count());
+  for (int n = 0; n < mesh.node_count(); ++n) x[n] = a * mesh.nodes[n] + b;
+  return x;
+}
+
+template <int dim>
+MeshQuality quality_of(Mesh<dim> mesh, const std::vector<Vec<dim>>& x) {
+  mesh.nodes = x;
+  return mesh_quality(mesh);
+}
+
+template <int dim>
+double largest_move(const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& b) {
+  double move = 0.0;
+  for (std::size_t n = 0; n < a.size(); ++n) move = std::max(move, (a[n] - b[n]).norm());
+  return move;
+}
+
+template <int dim>
+double rms_distance(const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& b) {
+  double sum = 0.0;
+  for (std::size_t n = 0; n < a.size(); ++n) sum += (a[n] - b[n]).squaredNorm();
+  return std::sqrt(sum / static_cast<double>(a.size()));
+}
+
+TEST(MeshSmoothingTarget, NamesAreParsed) {
+  EXPECT_EQ(smoothing_target_from_name("neighbour_mean"), SmoothingTarget::NeighbourMean);
+  EXPECT_EQ(smoothing_target_from_name("reference_shape"), SmoothingTarget::ReferenceShape);
+  EXPECT_THROW(smoothing_target_from_name("laplacian"), std::invalid_argument);
+}
+
+// Property 1: the graded reference mesh does not move, where the plain Laplacian moves it.
+TYPED_TEST(MeshSmoothing, ReferenceShapeKeepsTheGradedReference) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = paper_ball<dim>();
+  const std::vector<std::uint8_t> fixed(mesh.node_count(), 0);
+  const double h_min = mesh_quality(mesh).min_characteristic_length;
+
+  std::vector<Vec<dim>> x = mesh.nodes;
+  CellMeshSmoother<dim> keeping(mesh, fixed, 1.0, SmoothingTarget::ReferenceShape);
+  EXPECT_EQ(keeping.target(), SmoothingTarget::ReferenceShape);
+  keeping.smooth(x);
+  const double move = largest_move(x, mesh.nodes) / h_min;
+
+  std::vector<Vec<dim>> y = mesh.nodes;
+  CellMeshSmoother<dim> laplacian(mesh, fixed, 1.0);
+  laplacian.smooth(y);
+  const double laplacian_move = largest_move(y, mesh.nodes) / h_min;
+  ::testing::Test::RecordProperty("reference_shape_move_over_h_min", scientific(move));
+  ::testing::Test::RecordProperty("neighbour_mean_move_over_h_min", scientific(laplacian_move));
+  std::printf("[ reference ] %dD: largest move / h_min: reference_shape %s, neighbour_mean %s\n", dim,
+              scientific(move).c_str(), scientific(laplacian_move).c_str());
+  // Round-off: c_ij ~ 1 times coordinates ~ r = 18 h_min, eps = 2.2e-16, a few neighbours.
+  EXPECT_LT(move, 1e-12);
+  // The grading is real: the plain target moves the reference by a good part of an element.
+  EXPECT_GT(laplacian_move, 0.05);
+}
+
+// Property 2: any affine map of the reference (rotation, stretch and shear, det > 0) is a
+// fixed point to round-off, also after repeated rezones.
+TYPED_TEST(MeshSmoothing, ReferenceShapeKeepsAffineMaps) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = paper_ball<dim>();
+  ASSERT_GT(affine_matrix<dim>().determinant(), 0.0);
+  const std::vector<std::uint8_t> fixed(mesh.node_count(), 0);
+  const std::vector<Vec<dim>> affine = affine_state(mesh);
+  const double h_min = quality_of(mesh, affine).min_characteristic_length;
+  CellMeshSmoother<dim> smoother(mesh, fixed, 1.0, SmoothingTarget::ReferenceShape);
+  std::vector<Vec<dim>> x = affine;
+  EXPECT_EQ(smoother.smooth(x), smoother.interior_node_count());  // the guard held nothing back
+  const double once = largest_move(x, affine) / h_min;
+  for (int pass = 0; pass < 9; ++pass) smoother.smooth(x);
+  const double ten = largest_move(x, affine) / h_min;
+  ::testing::Test::RecordProperty("affine_move_over_h_min_1", scientific(once));
+  ::testing::Test::RecordProperty("affine_move_over_h_min_10", scientific(ten));
+  std::printf("[ affine    ] %dD: largest move / h_min after 1 and 10 passes: %s %s\n", dim,
+              scientific(once).c_str(), scientific(ten).c_str());
+  // Round-off as for the reference (the offset b = 1-3 um doubles the coordinates at most).
+  EXPECT_LT(once, 1e-12);
+  EXPECT_LT(ten, 1e-11);  // ten passes, each adding at most the one-pass round-off
+}
+
+// Property 3: a random interior perturbation of the affine state is smoothed away, and the
+// mesh keeps the affine state's smallest element and worst scaled Jacobian, while the plain
+// neighbour mean, started from the affine state itself, shrinks the smallest element.
+TYPED_TEST(MeshSmoothing, ReferenceShapeRemovesNonAffinePerturbations) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> mesh = paper_ball<dim>();
+  const std::vector<std::uint8_t> fixed(mesh.node_count(), 0);
+  const std::vector<Vec<dim>> affine = affine_state(mesh);
+  const MeshQuality affine_quality = quality_of(mesh, affine);
+  const double h_min = affine_quality.min_characteristic_length;
+
+  std::vector<char> outer(mesh.node_count(), 0);
+  for (const int node : mesh.node_sets.at("outer")) outer[node] = 1;
+  std::vector<Vec<dim>> x = affine;
+  std::mt19937 random(17);
+  std::uniform_real_distribution<double> uniform(-0.15 * h_min, 0.15 * h_min);
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    if (outer[n]) continue;
+    for (int d = 0; d < dim; ++d) x[n][d] += uniform(random);
+  }
+  const double distance_before = rms_distance(x, affine);
+  const MeshQuality perturbed_quality = quality_of(mesh, x);
+
+  constexpr int passes = 40;
+  CellMeshSmoother<dim> smoother(mesh, fixed, 0.5, SmoothingTarget::ReferenceShape);
+  for (int pass = 0; pass < passes; ++pass) smoother.smooth(x);
+  const double distance_after = rms_distance(x, affine);
+  const MeshQuality smoothed_quality = quality_of(mesh, x);
+
+  std::vector<Vec<dim>> y = affine;
+  CellMeshSmoother<dim> laplacian(mesh, fixed, 0.5);
+  for (int pass = 0; pass < passes; ++pass) laplacian.smooth(y);
+  const MeshQuality laplacian_quality = quality_of(mesh, y);
+
+  std::printf("[ perturbed ] %dD: largest move from affine / h_min %.4f; rms distance to affine / h_min %.4f -> %.4f; h_min / affine's: perturbed %.4f, "
+              "reference_shape %.4f, neighbour_mean %.4f; worst Jacobian affine %.4f perturbed %.4f "
+              "reference_shape %.4f neighbour_mean %.4f\n",
+              dim, largest_move(x, affine) / h_min, distance_before / h_min, distance_after / h_min,
+              perturbed_quality.min_characteristic_length / h_min, smoothed_quality.min_characteristic_length / h_min,
+              laplacian_quality.min_characteristic_length / h_min, affine_quality.min_scaled_jacobian,
+              perturbed_quality.min_scaled_jacobian, smoothed_quality.min_scaled_jacobian,
+              laplacian_quality.min_scaled_jacobian);
+  ::testing::Test::RecordProperty("distance_before_over_h_min", scientific(distance_before / h_min));
+  ::testing::Test::RecordProperty("distance_after_over_h_min", scientific(distance_after / h_min));
+  ::testing::Test::RecordProperty("reference_shape_h_min_ratio",
+                                  scientific(smoothed_quality.min_characteristic_length / h_min));
+  ::testing::Test::RecordProperty("neighbour_mean_h_min_ratio",
+                                  scientific(laplacian_quality.min_characteristic_length / h_min));
+  // Measured (40 passes, w = 0.5, perturbation up to 0.15 h_min per axis):
+  //   rms distance to the affine state / h_min: 2D 0.119 -> 0.0091, 3D 0.140 -> 0.0040;
+  //   smallest element / the affine state's: perturbed 0.856 (2D) 0.842 (3D), after
+  //   reference_shape 1.0002 (2D) 0.9994 (3D), after neighbour_mean from the affine state
+  //   itself 0.650 (2D) 0.596 (3D); worst scaled Jacobian affine 0.483 (2D) 0.402 (3D),
+  //   perturbed 0.406 / 0.229, after reference_shape 0.483 / 0.402. (neighbour_mean raises the
+  //   worst Jacobian, to 0.549 / 0.507, by evening out the grading: it is the smallest element
+  //   that sets the explicit step.)
+  // The slowest (longest-wavelength) modes decay by ~0.94 a pass in 2D: a factor 10 in 40.
+  EXPECT_LT(distance_after, 0.1 * distance_before);
+  // The smoothed mesh approaches the affine state (from the perturbed side): what is left of
+  // the perturbation, at most 0.024 h_min (2D) and 0.009 h_min (3D) at a node, can change an
+  // element's length and corner angles by about that much, so 1 % of h_min and 0.005 of the
+  // Jacobian; the perturbed state was 14-16 % and 0.08-0.17 below.
+  EXPECT_GE(smoothed_quality.min_characteristic_length, 0.99 * h_min);
+  EXPECT_GE(smoothed_quality.min_scaled_jacobian, affine_quality.min_scaled_jacobian - 0.005);
+  EXPECT_GT(smoothed_quality.min_characteristic_length, perturbed_quality.min_characteristic_length);
+  // The plain Laplacian undoes the grading: 35-40 % off the smallest element (0.8: well clear).
+  EXPECT_LT(laplacian_quality.min_characteristic_length, 0.8 * h_min);
 }
 
 }  // namespace

@@ -8,6 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <string>
+
 namespace {
 
 using cellspread::InputError;
@@ -74,7 +77,30 @@ TEST(Schema, EveryParameterHasUnitHelpAndAValidDefault) {
     if (const long long* integer = std::get_if<long long>(&value)) {
       EXPECT_TRUE(info.range.contains(static_cast<double>(*integer))) << info.name;
     }
+    if (const std::string* word = std::get_if<std::string>(&value)) {
+      EXPECT_NE(std::find(info.choices.begin(), info.choices.end(), *word), info.choices.end()) << info.name;
+    }
   }
+}
+
+// A text parameter takes one of its choices, from a study file or --set, and nothing else.
+TEST(Study, TextParameterTakesOnlyItsChoices) {
+  const ScratchFolder scratch("study-choice");
+  const auto plain = scratch.write("plain.toml", "[mesh]\ndim = 2\n");
+  EXPECT_EQ(load_study(plain.string()).parameters.mesh.cell_smoothing_target, "neighbour_mean");
+  const auto file = scratch.write("s.toml", "[mesh]\ncell_smoothing_target = \"reference_shape\"\n");
+  EXPECT_EQ(load_study(file.string()).parameters.mesh.cell_smoothing_target, "reference_shape");
+  EXPECT_EQ(load_study(plain.string(), {"mesh.cell_smoothing_target=reference_shape"}).parameters.mesh.cell_smoothing_target,
+            "reference_shape");
+  try {
+    load_study(plain.string(), {"mesh.cell_smoothing_target=laplacian"});
+    ADD_FAILURE() << "an unknown choice was accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("not one of {neighbour_mean, reference_shape}"), std::string::npos)
+        << error.what();
+  }
+  const auto wrong_type = scratch.write("n.toml", "[mesh]\ncell_smoothing_target = 3\n");
+  EXPECT_THROW(load_study(wrong_type.string()), InputError);
 }
 
 TEST(Schema, KeepsThePapersNames) {

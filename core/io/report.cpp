@@ -204,7 +204,8 @@ std::string describe_parameters() {
     char line[320];
     std::snprintf(line, sizeof line, "  %-32s %-7s default %-12s %-16s %-12s %s\n", info.name.c_str(),
                   info.unit.c_str(), format_value(info.get(defaults)).c_str(),
-                  numeric ? info.range.describe().c_str() : "", info.equation.c_str(), info.help.c_str());
+                  numeric ? info.range.describe().c_str() : describe_choices(info.choices).c_str(),
+                  info.equation.c_str(), info.help.c_str());
     out << line;
   }
   return out.str();

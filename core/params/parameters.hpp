@@ -5,6 +5,7 @@
 // `--set section.key=value` in exactly one place: params/schema.cpp, which also holds the
 // unit, range and equation number shown by `cellspread params --describe`.
 
+#include <string>
 #include <vector>
 
 namespace cellspread {
@@ -118,10 +119,15 @@ struct MeshParams {
   double substrate_core_fraction = 0.428;  ///< core square half-width over the substrate radius (0.428 maximises the smallest element)
   double substrate_ring_grading = 1.0;   ///< outermost over innermost ring thickness
   /// ALE rezone of the cell's interior nodes (solver/mesh_smoothing.hpp): every N steps each
-  /// node off the outer surface moves `cell_smoothing_weight` of the way to the mean of its
-  /// edge neighbours, each element keeping its J_bar. 0 = off (purely Lagrangian).
+  /// node off the outer surface moves `cell_smoothing_weight` of the way to its target
+  /// (`cell_smoothing_target`), each element keeping its J_bar. 0 = off (purely Lagrangian).
   int cell_smoothing_every_steps = 0;
-  double cell_smoothing_weight = 0.5;    ///< fraction of the way to the neighbour mean, 0..1
+  double cell_smoothing_weight = 0.5;    ///< fraction of the way to the smoothing target, 0..1
+  /// Where the smoothing moves a node: "neighbour_mean" (plain Laplacian, pulls the mesh towards
+  /// uniform spacing) or "reference_shape" (the neighbour mean plus the node's reference offset
+  /// from its neighbours' mean, mapped by the local deformation gradient: keeps the graded
+  /// reference mesh and any affine map of it).
+  std::string cell_smoothing_target = "neighbour_mean";
 };
 
 /// Every parameter of a study.

@@ -74,6 +74,16 @@ ParameterInfo boolean(std::string name, bool Section::*field, Section Parameters
               std::move(help));
 }
 
+/// A string field restricted to `choices` (its default must be one of them).
+template <class Section>
+ParameterInfo text(std::string name, std::string Section::*field, Section Parameters::*section,
+                   std::vector<std::string> choices, std::string help) {
+  ParameterInfo info = bind_parameter(std::move(name), ValueKind::Text, section, field, "-", "", Range::any(),
+                                      std::move(help));
+  info.choices = std::move(choices);
+  return info;
+}
+
 std::vector<ParameterInfo> build_schema() {
   using P = Parameters;
   const Range positive = Range::positive();
@@ -241,7 +251,11 @@ std::vector<ParameterInfo> build_schema() {
                       "steps between rezones (smoothing) of the cell's interior nodes; 0 = off, Lagrangian"));
   s.push_back(real("mesh.cell_smoothing_weight", &MeshParams::cell_smoothing_weight, &P::mesh, "-", "",
                    Range::closed(0.0, 1.0),
-                   "fraction of the way each interior cell node moves to its edge neighbours' mean per rezone"));
+                   "fraction of the way each interior cell node moves to its smoothing target per rezone"));
+  s.push_back(text("mesh.cell_smoothing_target", &MeshParams::cell_smoothing_target, &P::mesh,
+                   {"neighbour_mean", "reference_shape"},
+                   "rezone target: neighbour_mean (Laplacian, undoes the mesh grading) or reference_shape "
+                   "(keeps the graded reference and affine maps of it)"));
   return s;
 }
 
@@ -267,6 +281,12 @@ std::string Range::describe() const {
   text.append(format_number(lower)).append(", ").append(format_number(upper));
   text.push_back(upper_open ? ')' : ']');
   return text;
+}
+
+std::string describe_choices(const std::vector<std::string>& choices) {
+  std::string text = "{";
+  for (std::size_t i = 0; i < choices.size(); ++i) text += (i ? ", " : "") + choices[i];
+  return text + "}";
 }
 
 const std::vector<ParameterInfo>& parameter_schema() {

@@ -37,6 +37,9 @@ struct Range {
   std::string describe() const;
 };
 
+/// "{a, b}": a text parameter's allowed values as `--describe` and messages list them.
+std::string describe_choices(const std::vector<std::string>& choices);
+
 struct ParameterInfo {
   std::string name;      ///< "cell.density"
   ValueKind kind;
@@ -44,6 +47,7 @@ struct ParameterInfo {
   std::string equation;  ///< "Eq. 25" where the paper has one, else ""
   std::string help;      ///< one line
   Range range;           ///< for reals and integers (each element of a list)
+  std::vector<std::string> choices;  ///< for text: the allowed values (never empty for text)
   std::function<ParameterValue(const Parameters&)> get;
   std::function<void(Parameters&, const ParameterValue&)> set;
 

@@ -199,6 +199,12 @@ std::string range_violation(const ParameterInfo& info, const ParameterValue& val
   };
   if (const double* real = std::get_if<double>(&value)) return check(*real);
   if (const long long* integer = std::get_if<long long>(&value)) return check(static_cast<double>(*integer));
+  if (const auto* word = std::get_if<std::string>(&value)) {
+    if (info.choices.empty() || std::find(info.choices.begin(), info.choices.end(), *word) != info.choices.end()) {
+      return "";
+    }
+    return "not one of " + describe_choices(info.choices);
+  }
   if (const auto* list = std::get_if<std::vector<double>>(&value)) {
     for (const double item : *list) {
       if (std::string problem = check(item); !problem.empty()) return "list element " + problem;

@@ -304,7 +304,8 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   const int smoothing_every = p.mesh.cell_smoothing_every_steps;
   if (smoothing_every > 0) {
     const BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
-    smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight);
+    smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight,
+                     smoothing_target_from_name(p.mesh.cell_smoothing_target));
   }
   const auto rezone = [&] {
     BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];

@@ -2,7 +2,10 @@
 
 #include "mesh/quality.hpp"
 
+#include <Eigen/LU>
+
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -25,9 +28,17 @@ bool is_edge(int a, int b) {
 
 }  // namespace
 
+SmoothingTarget smoothing_target_from_name(const std::string& name) {
+  if (name == "neighbour_mean") return SmoothingTarget::NeighbourMean;
+  if (name == "reference_shape") return SmoothingTarget::ReferenceShape;
+  throw std::invalid_argument("CellMeshSmoother: unknown smoothing target \"" + name +
+                              "\" (expected neighbour_mean or reference_shape)");
+}
+
 template <int dim>
-CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector<std::uint8_t>& fixed, double weight)
-    : weight_(weight), work_(mesh) {
+CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector<std::uint8_t>& fixed, double weight,
+                                        SmoothingTarget target)
+    : weight_(weight), target_(target), work_(mesh) {
   if (!(weight >= 0.0 && weight <= 1.0)) throw std::invalid_argument("CellMeshSmoother: weight must be in [0, 1]");
   const int node_count = mesh.node_count();
   if (fixed.size() != static_cast<std::size_t>(node_count)) {
@@ -61,6 +72,31 @@ CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector
     neighbours_.insert(neighbours_.end(), list.begin(), list.end());
     neighbour_offsets_.push_back(static_cast<int>(neighbours_.size()));
   }
+  if (target_ == SmoothingTarget::ReferenceShape) {
+    using Matrix = Eigen::Matrix<double, dim, dim>;
+    coefficients_.resize(neighbours_.size());
+    for (int i = 0; i < interior_node_count(); ++i) {
+      const Vec<dim>& X = mesh.nodes[interior_[i]];
+      const int first = neighbour_offsets_[i];
+      const int end = neighbour_offsets_[i + 1];
+      const double mean_weight = 1.0 / static_cast<double>(end - first);
+      Vec<dim> sum = Vec<dim>::Zero();
+      Matrix gram = Matrix::Zero();
+      for (int k = first; k < end; ++k) {
+        const Vec<dim> dX = mesh.nodes[neighbours_[k]] - X;
+        sum += dX;
+        gram += dX * dX.transpose();
+      }
+      // G_i^-1 (X_i - mean_j X_j). Neighbours that do not span dim dimensions (G_i singular
+      // relative to their spacing) give no F_i: that node falls back to the neighbour mean.
+      const double scale = gram.trace() / dim;
+      const bool spans = gram.determinant() > 1e-10 * std::pow(scale, dim);
+      const Vec<dim> direction = spans ? Vec<dim>(gram.inverse() * (-mean_weight * sum)) : Vec<dim>::Zero();
+      for (int k = first; k < end; ++k) {
+        coefficients_[k] = mean_weight + (mesh.nodes[neighbours_[k]] - X).dot(direction);
+      }
+    }
+  }
   previous_.assign(node_count, Vec<dim>::Zero());
   quality_before_.assign(mesh.element_count(), 0.0);
   bad_.assign(mesh.element_count(), 0);
@@ -87,10 +123,18 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x) {
         work_.nodes[node] = previous_[node];
         continue;
       }
-      Vec<dim> sum = Vec<dim>::Zero();
-      for (int k = neighbour_offsets_[i]; k < neighbour_offsets_[i + 1]; ++k) sum += previous_[neighbours_[k]];
-      const Vec<dim> mean = sum / static_cast<double>(neighbour_offsets_[i + 1] - neighbour_offsets_[i]);
-      work_.nodes[node] = previous_[node] + weight_ * (mean - previous_[node]);
+      Vec<dim> target;  // x*_i - x_i
+      if (target_ == SmoothingTarget::ReferenceShape) {
+        target = Vec<dim>::Zero();
+        for (int k = neighbour_offsets_[i]; k < neighbour_offsets_[i + 1]; ++k) {
+          target += coefficients_[k] * (previous_[neighbours_[k]] - previous_[node]);
+        }
+      } else {
+        Vec<dim> sum = Vec<dim>::Zero();
+        for (int k = neighbour_offsets_[i]; k < neighbour_offsets_[i + 1]; ++k) sum += previous_[neighbours_[k]];
+        target = sum / static_cast<double>(neighbour_offsets_[i + 1] - neighbour_offsets_[i]) - previous_[node];
+      }
+      work_.nodes[node] = previous_[node] + weight_ * target;
     }
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
     for (int e = 0; e < element_count; ++e) {

@@ -4,9 +4,29 @@
 // step with them. Every N steps (mesh.cell_smoothing_every_steps) the time loop calls
 // CellMeshSmoother::rezone between two steps:
 //   1. smooth: each interior node (not on the "outer" surface, not fixed) moves a fraction w
-//      (mesh.cell_smoothing_weight) of the way to the mean of its edge neighbours, all nodes
-//      from the old positions at once (Jacobi), so the result does not depend on the thread
-//      count. Surface nodes stay Lagrangian: the surface carries the tensions, adhesion and
+//      (mesh.cell_smoothing_weight) of the way to its target x*_i, all nodes from the old
+//      positions at once (Jacobi), so the result does not depend on the thread count. The
+//      target (mesh.cell_smoothing_target), with j over the edge neighbours of i:
+//        neighbour_mean:  x*_i = mean_j x_j (plain Laplacian smoothing);
+//        reference_shape: x*_i = mean_j x_j + F_i (X_i - mean_j X_j), X the reference (t = 0)
+//          positions and F_i = (sum_j dx_j dX_j^T)(sum_j dX_j dX_j^T)^-1 (dx_j = x_j - x_i,
+//          dX_j = X_j - X_i) the least-squares deformation gradient at i.
+//      Why the second: the paper's cube-sphere is graded (core_fraction 0.358 maximises the
+//      smallest element; its nodes are not at their neighbours' means), and the plain
+//      Laplacian pulls it towards uniform spacing, which shrinks the smallest element and the
+//      explicit step with it (6.3e-11 -> 1.7e-11 s within 0.008 t0 on the paper scene).
+//      reference_shape keeps the grading: the reference mesh and every affine map x = A X + b
+//      of it are fixed points (F_i = A, so x*_i = A X_i + b), and only the non-affine part of
+//      the motion at the scale of a node's neighbours is smoothed away. A node whose reference
+//      neighbours do not span dim dimensions (never on make_ball meshes) gets F_i = 0, i.e.
+//      the neighbour mean. Measured on the paper scene (studies/fig7_9_spreading.toml, director
+//      off, every 25 steps, w = 0.5): smallest critical step 5.9e-10 s at t = 0, 5.3e-10 at
+//      0.05 t0, 3.0e-10 at 0.1 t0 (no collapse); worst scaled Jacobian 0.578 -> 0.459 (0.05 t0)
+//      -> 0.286 (0.075 t0) -> 0.163 (0.1 t0). The worst elements are interior shell elements
+//      above the contact region: the flattening there is smooth, locally affine, and this
+//      target keeps a locally affine deformation by construction, so it does not stop that
+//      decline (the Lagrangian run, director on, had 0.427 at 0.05 t0 and 0.235 at 0.075 t0).
+//      Surface nodes stay Lagrangian: the surface carries the tensions, adhesion and
 //      contact line, and with it fixed the cell's total volume does not change. An element
 //      the move would push below a scaled Jacobian of min(before, kFloor) gets its nodes back
 //      (repeated until none is left), so a rezone never inverts or degrades an element that
@@ -27,9 +47,17 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace cellspread {
+
+/// Where a smoothing pass moves an interior node (see the header comment).
+enum class SmoothingTarget { NeighbourMean, ReferenceShape };
+
+/// "neighbour_mean" or "reference_shape" (mesh.cell_smoothing_target); throws
+/// std::invalid_argument for any other name.
+SmoothingTarget smoothing_target_from_name(const std::string& name);
 
 template <int dim>
 class CellMeshSmoother {
@@ -38,10 +66,12 @@ class CellMeshSmoother {
   /// keeps its nodes where they were.
   static constexpr double kFloor = 0.2;
 
-  /// `mesh`: the cell's connectivity and its "outer" node set (positions unused); `fixed`: the
-  /// body's Dirichlet bits (a node with any bit set does not move); weight in [0, 1]. Throws
-  /// std::invalid_argument for a weight outside [0, 1] or sizes that do not match.
-  CellMeshSmoother(const Mesh<dim>& mesh, const std::vector<std::uint8_t>& fixed, double weight);
+  /// `mesh`: the cell's connectivity, its "outer" node set and its reference positions (used by
+  /// SmoothingTarget::ReferenceShape only); `fixed`: the body's Dirichlet bits (a node with any
+  /// bit set does not move); weight in [0, 1]. Throws std::invalid_argument for a weight
+  /// outside [0, 1] or sizes that do not match.
+  CellMeshSmoother(const Mesh<dim>& mesh, const std::vector<std::uint8_t>& fixed, double weight,
+                   SmoothingTarget target = SmoothingTarget::NeighbourMean);
 
   /// Step 1 alone: moves the interior nodes of x in place. Returns the number of nodes moved
   /// (interior nodes minus those held back by the quality guard).
@@ -53,12 +83,19 @@ class CellMeshSmoother {
 
   int interior_node_count() const { return static_cast<int>(interior_.size()); }
   double weight() const { return weight_; }
+  SmoothingTarget target() const { return target_; }
 
  private:
   double weight_;
+  SmoothingTarget target_;
   std::vector<int> interior_;           ///< nodes that move, increasing
   std::vector<int> neighbour_offsets_;  ///< CSR over interior_: interior_[i] has neighbours
   std::vector<int> neighbours_;         ///< neighbours_[offsets[i] .. offsets[i + 1]), sorted
+  /// ReferenceShape only (empty otherwise), one per neighbours_ entry: x*_i - x_i =
+  /// sum_j c_ij (x_j - x_i) with c_ij = 1/n_i + dX_j . G_i^-1 (X_i - mean_j X_j),
+  /// G_i = sum_j dX_j dX_j^T, which is the target of the header comment written out
+  /// (F_i (X_i - mean X) = sum_j dx_j dX_j^T G_i^-1 (X_i - mean X)); fixed by X alone.
+  std::vector<double> coefficients_;
   Mesh<dim> work_;                      ///< connectivity + candidate positions (scaled_jacobian)
   std::vector<Vec<dim>> previous_;      ///< positions before the move
   std::vector<double> quality_before_;  ///< scaled Jacobian per element before the move
