@@ -112,8 +112,14 @@ DerivedPhysics derive_physics(const Parameters& p) {
     // A finite-difference estimate on the smallest characteristic length. The term itself
     // (nematic_term.hpp) computes each element's eigenvalue: higher on cubes (h^2 / (2 gamma)),
     // 1.90e-10 s against 1.267e-10 s here on the calibrated cell's flat corner elements.
-    steps.push_back({"director_diffusion", h_cell * h_cell / (2.0 * dim * p.nematic.gamma),
-                     "h^2 / (2 d gamma)"});
+    if (p.nematic.max_substeps > 1) {
+      // With substeps the term reports max_substeps * 0.8 (kSubstepFraction) of its own limit.
+      steps.push_back({"director_diffusion_substepped",
+                       p.nematic.max_substeps * 0.8 * h_cell * h_cell / (2.0 * dim * p.nematic.gamma),
+                       "0.8 K h^2 / (2 d gamma), K = nematic.max_substeps"});
+    } else {
+      steps.push_back({"director_diffusion", h_cell * h_cell / (2.0 * dim * p.nematic.gamma), "h^2 / (2 d gamma)"});
+    }
     // Linearised about |h| = 1 the Landau-Ginzburg force relaxes |h| at rate 2 gamma / eps^2;
     // forward Euler is stable up to twice the inverse rate.
     steps.push_back({"landau_ginzburg", p.nematic.epsilon * p.nematic.epsilon / p.nematic.gamma,
