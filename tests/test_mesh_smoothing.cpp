@@ -255,6 +255,7 @@ double rms_distance(const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>&
 TEST(MeshSmoothingTarget, NamesAreParsed) {
   EXPECT_EQ(smoothing_target_from_name("neighbour_mean"), SmoothingTarget::NeighbourMean);
   EXPECT_EQ(smoothing_target_from_name("reference_shape"), SmoothingTarget::ReferenceShape);
+  EXPECT_EQ(smoothing_target_from_name("reference_shape_repair"), SmoothingTarget::ReferenceShapeRepair);
   EXPECT_THROW(smoothing_target_from_name("laplacian"), std::invalid_argument);
 }
 
@@ -376,6 +377,106 @@ TYPED_TEST(MeshSmoothing, ReferenceShapeRemovesNonAffinePerturbations) {
   EXPECT_GT(smoothed_quality.min_characteristic_length, perturbed_quality.min_characteristic_length);
   // The plain Laplacian undoes the grading: 35-40 % off the smallest element (0.8: well clear).
   EXPECT_LT(laplacian_quality.min_characteristic_length, 0.8 * h_min);
+}
+
+// reference_shape_repair is reference_shape wherever every element of a node is at least
+// kRepairBelow (0.35) in scaled Jacobian: bit for bit the same on a mildly perturbed graded
+// ball (worst Jacobian 0.4-0.58).
+TYPED_TEST(MeshSmoothing, RepairTargetIsReferenceShapeWhereTheMeshIsSound) {
+  constexpr int dim = TypeParam::value;
+  const int core = dim == 2 ? 8 : 4;
+  const Mesh<dim> mesh = ball<dim>(core, 2);
+  const std::vector<std::uint8_t> fixed(mesh.node_count(), 0);
+  std::vector<Vec<dim>> sound = distorted<dim>(mesh, core, 0.02, 11u);
+  Mesh<dim> check = mesh;
+  check.nodes = sound;
+  ASSERT_GE(mesh_quality(check).min_scaled_jacobian, CellMeshSmoother<dim>::kRepairBelow);
+  std::vector<Vec<dim>> repaired = sound;
+  CellMeshSmoother<dim> shape(mesh, fixed, 0.5, SmoothingTarget::ReferenceShape);
+  CellMeshSmoother<dim> repair(mesh, fixed, 0.5, SmoothingTarget::ReferenceShapeRepair);
+  shape.smooth(sound);
+  repair.smooth(repaired);
+  for (int n = 0; n < mesh.node_count(); ++n) EXPECT_EQ(sound[n], repaired[n]) << "node " << n;
+}
+
+// Sliding contact patch: the ball's bottom cap is pressed flat onto z = z0 and its nodes are
+// jittered within that plane. With the faces there reported fully in contact, smoothing moves
+// the patch nodes within the plane only (z kept to round-off of the projection, 1e-12 of the
+// radius), evens them out (rms distance to their surface neighbours' mean falls), leaves every
+// node with a free face where it was (bit for bit), and without contact weights moves no
+// surface node at all.
+TYPED_TEST(MeshSmoothing, ContactPatchSlidesInItsPlaneOnly) {
+  constexpr int dim = TypeParam::value;
+  const int core = dim == 2 ? 8 : 4;
+  const Mesh<dim> mesh = ball<dim>(core, 2);
+  const std::vector<std::uint8_t> fixed(mesh.node_count(), 0);
+  const auto& faces = mesh.face_sets.at("outer");
+  const double z0 = -0.8 * radius;
+  std::vector<Vec<dim>> x = mesh.nodes;
+  std::mt19937 random(5u);
+  std::uniform_real_distribution<double> jitter(-0.05 * radius, 0.05 * radius);
+  std::vector<char> on_patch(mesh.node_count(), 0);
+  for (const int node : mesh.node_sets.at("outer")) {
+    if (x[node][dim - 1] > z0) continue;
+    x[node][dim - 1] = z0;
+    for (int d = 0; d + 1 < dim; ++d) x[node][d] += jitter(random);
+    on_patch[node] = 1;
+  }
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    if (x[n][dim - 1] < z0) x[n][dim - 1] = z0 + 0.01 * radius;  // interior nodes above the plane
+  }
+  std::vector<double> weights(faces.size(), 0.0);
+  std::vector<char> has_free_face(mesh.node_count(), 0);
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    bool flat = true;
+    for (const int node : faces[f]) flat = flat && on_patch[node];
+    weights[f] = flat ? 1.0 : 0.0;
+    if (!flat) {
+      for (const int node : faces[f]) has_free_face[node] = 1;
+    }
+  }
+  int sliding = 0;
+  for (const int node : mesh.node_sets.at("outer")) sliding += on_patch[node] && !has_free_face[node] ? 1 : 0;
+  ASSERT_GT(sliding, 0);
+  // rms over the sliding nodes of (mean of surface edge neighbours - node), within the plane.
+  const auto irregularity = [&](const std::vector<Vec<dim>>& at) {
+    std::vector<Vec<dim>> sum(mesh.node_count(), Vec<dim>::Zero());
+    std::vector<int> count(mesh.node_count(), 0);
+    for (const auto& face : faces) {
+      for (std::size_t a = 0; a < face.size(); ++a) {
+        for (const std::size_t b : {(a + 1) % face.size(), (a + face.size() - 1) % face.size()}) {
+          if (dim == 2 && b != 1 - a) continue;
+          sum[face[a]] += at[face[b]];
+          ++count[face[a]];
+        }
+      }
+    }
+    double total = 0.0;
+    for (int n = 0; n < mesh.node_count(); ++n) {
+      if (on_patch[n] && !has_free_face[n]) total += (sum[n] / count[n] - at[n]).squaredNorm();
+    }
+    return std::sqrt(total / sliding);
+  };
+  CellMeshSmoother<dim> still(mesh, fixed, 0.5);
+  still.slide_contact_patch(faces);
+  std::vector<Vec<dim>> unchanged = x;
+  still.smooth(unchanged);  // no weights: no surface node moves
+  for (const int node : mesh.node_sets.at("outer")) EXPECT_EQ(unchanged[node], x[node]) << "node " << node;
+  CellMeshSmoother<dim> smoother(mesh, fixed, 0.5);
+  smoother.slide_contact_patch(faces);
+  std::vector<Vec<dim>> smoothed = x;
+  const double before = irregularity(smoothed);
+  for (int pass = 0; pass < 10; ++pass) smoother.smooth(smoothed, weights);
+  EXPECT_GT(smoother.slid_node_count(), 0);
+  const double after = irregularity(smoothed);
+  EXPECT_LT(after, 0.5 * before) << "before " << before << " after " << after;
+  for (const int node : mesh.node_sets.at("outer")) {
+    if (has_free_face[node]) {
+      EXPECT_EQ(smoothed[node], x[node]) << "node " << node;
+    } else {
+      EXPECT_NEAR(smoothed[node][dim - 1], z0, 1e-12 * radius) << "node " << node;
+    }
+  }
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ TEST(Study, TextParameterTakesOnlyItsChoices) {
     load_study(plain.string(), {"mesh.cell_smoothing_target=laplacian"});
     ADD_FAILURE() << "an unknown choice was accepted";
   } catch (const InputError& error) {
-    EXPECT_NE(std::string(error.what()).find("not one of {neighbour_mean, reference_shape}"), std::string::npos)
+    EXPECT_NE(std::string(error.what()).find("not one of {neighbour_mean, reference_shape, reference_shape_repair}"), std::string::npos)
         << error.what();
   }
   const auto wrong_type = scratch.write("n.toml", "[mesh]\ncell_smoothing_target = 3\n");

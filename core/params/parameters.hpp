@@ -132,6 +132,9 @@ struct MeshParams {
   /// from its neighbours' mean, mapped by the local deformation gradient: keeps the graded
   /// reference mesh and any affine map of it).
   std::string cell_smoothing_target = "neighbour_mean";
+  /// Let the rezone also even out the flat contact patch's surface nodes, in its plane
+  /// (solver/mesh_smoothing.hpp); the contact line's nodes stay Lagrangian.
+  bool cell_smoothing_contact_patch = false;
 };
 
 /// Every parameter of a study.

@@ -255,9 +255,12 @@ std::vector<ParameterInfo> build_schema() {
                    Range::closed(0.0, 1.0),
                    "fraction of the way each interior cell node moves to its smoothing target per rezone"));
   s.push_back(text("mesh.cell_smoothing_target", &MeshParams::cell_smoothing_target, &P::mesh,
-                   {"neighbour_mean", "reference_shape"},
+                   {"neighbour_mean", "reference_shape", "reference_shape_repair"},
                    "rezone target: neighbour_mean (Laplacian, undoes the mesh grading) or reference_shape "
-                   "(keeps the graded reference and affine maps of it)"));
+                   "(keeps the graded reference and affine maps of it) or reference_shape_repair (reference_shape, "
+                   "neighbour_mean at nodes of elements with scaled Jacobian < 0.35)"));
+  s.push_back(boolean("mesh.cell_smoothing_contact_patch", &MeshParams::cell_smoothing_contact_patch, &P::mesh,
+                      "the rezone also evens out the nodes of the flat contact patch, within its plane"));
   return s;
 }
 

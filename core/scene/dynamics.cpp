@@ -301,16 +301,23 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   // With the director on, h is remapped to the nodes' new places (remap_director_after_rezone).
   std::optional<CellMeshSmoother<dim>> smoother;
   std::vector<Vec<dim>> positions_before_rezone;
+  std::vector<double> face_contact_weights;  // per outer face, for the sliding contact patch
   const int smoothing_every = p.mesh.cell_smoothing_every_steps;
   if (smoothing_every > 0) {
     const BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
     smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight,
                      smoothing_target_from_name(p.mesh.cell_smoothing_target));
+    // The patch's faces and contact weights are the tension term's (the "outer" faces).
+    if (p.mesh.cell_smoothing_contact_patch && scene.tension) {
+      smoother->slide_contact_patch(cell.reference.face_sets.at("outer"));
+      face_contact_weights.assign(cell.reference.face_sets.at("outer").size(), 0.0);
+    }
   }
   const auto rezone = [&] {
     BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
     if (scene.nematic) positions_before_rezone = cell.x;
-    smoother->rezone(cell, scene.fluid->kernel(), scene.fluid->density());
+    if (!face_contact_weights.empty()) scene.tension->contact_weights(scene.state, face_contact_weights);
+    smoother->rezone(cell, scene.fluid->kernel(), scene.fluid->density(), face_contact_weights);
     if (scene.nematic) {
       remap_director_after_rezone<dim>(*scene.nematic, cell.reference, positions_before_rezone, cell.x);
     }

@@ -2,6 +2,8 @@
 
 #include "mesh/quality.hpp"
 
+#include <Eigen/Geometry>
+
 #include <Eigen/LU>
 
 #include <algorithm>
@@ -31,8 +33,9 @@ bool is_edge(int a, int b) {
 SmoothingTarget smoothing_target_from_name(const std::string& name) {
   if (name == "neighbour_mean") return SmoothingTarget::NeighbourMean;
   if (name == "reference_shape") return SmoothingTarget::ReferenceShape;
+  if (name == "reference_shape_repair") return SmoothingTarget::ReferenceShapeRepair;
   throw std::invalid_argument("CellMeshSmoother: unknown smoothing target \"" + name +
-                              "\" (expected neighbour_mean or reference_shape)");
+                              "\" (expected neighbour_mean, reference_shape or reference_shape_repair)");
 }
 
 template <int dim>
@@ -72,7 +75,7 @@ CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector
     neighbours_.insert(neighbours_.end(), list.begin(), list.end());
     neighbour_offsets_.push_back(static_cast<int>(neighbours_.size()));
   }
-  if (target_ == SmoothingTarget::ReferenceShape) {
+  if (target_ != SmoothingTarget::NeighbourMean) {
     using Matrix = Eigen::Matrix<double, dim, dim>;
     coefficients_.resize(neighbours_.size());
     for (int i = 0; i < interior_node_count(); ++i) {
@@ -97,6 +100,19 @@ CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector
       }
     }
   }
+  {
+    std::vector<std::vector<int>> elements_of(node_count);
+    for (int e = 0; e < mesh.element_count(); ++e) {
+      for (const int node : mesh.elements[e]) elements_of[node].push_back(e);
+    }
+    node_element_offsets_.assign(1, 0);
+    for (const int node : interior_) {
+      node_elements_.insert(node_elements_.end(), elements_of[node].begin(), elements_of[node].end());
+      node_element_offsets_.push_back(static_cast<int>(node_elements_.size()));
+    }
+  }
+  fixed_.assign(node_count, 0);
+  for (int n = 0; n < node_count; ++n) fixed_[n] = fixed[n] != 0 ? 1 : 0;
   previous_.assign(node_count, Vec<dim>::Zero());
   quality_before_.assign(mesh.element_count(), 0.0);
   bad_.assign(mesh.element_count(), 0);
@@ -104,8 +120,60 @@ CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector
 }
 
 template <int dim>
-int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x) {
+void CellMeshSmoother<dim>::slide_contact_patch(std::vector<typename Mesh<dim>::Face> faces) {
+  const int node_count = static_cast<int>(previous_.size());
+  std::vector<std::vector<int>> neighbours(node_count);
+  std::vector<std::vector<int>> node_faces(node_count);
+  constexpr int corners = Mesh<dim>::nodes_per_face;
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    for (int a = 0; a < corners; ++a) {
+      const int node = faces[f][a];
+      if (node < 0 || node >= node_count) throw std::invalid_argument("CellMeshSmoother: face node out of range");
+      node_faces[node].push_back(static_cast<int>(f));
+      // Face edges: consecutive corners (a segment in 2D, a quad's perimeter in 3D).
+      if (dim == 2) {
+        neighbours[node].push_back(faces[f][1 - a]);
+      } else {
+        neighbours[node].push_back(faces[f][(a + 1) % corners]);
+        neighbours[node].push_back(faces[f][(a + corners - 1) % corners]);
+      }
+    }
+  }
+  faces_ = std::move(faces);
+  surface_.clear();
+  surface_neighbours_.clear();
+  surface_faces_.clear();
+  surface_neighbour_offsets_.assign(1, 0);
+  surface_face_offsets_.assign(1, 0);
+  for (int n = 0; n < node_count; ++n) {
+    if (node_faces[n].empty() || fixed_[n]) continue;
+    auto& list = neighbours[n];
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+    surface_.push_back(n);
+    surface_neighbours_.insert(surface_neighbours_.end(), list.begin(), list.end());
+    surface_neighbour_offsets_.push_back(static_cast<int>(surface_neighbours_.size()));
+    surface_faces_.insert(surface_faces_.end(), node_faces[n].begin(), node_faces[n].end());
+    surface_face_offsets_.push_back(static_cast<int>(surface_faces_.size()));
+  }
+  slides_.assign(surface_.size(), 0);
+}
+
+template <int dim>
+int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x, std::span<const double> face_contact_weights) {
   if (x.size() != previous_.size()) throw std::invalid_argument("CellMeshSmoother::smooth: one position per node expected");
+  const bool sliding = !faces_.empty() && !face_contact_weights.empty();
+  if (sliding && face_contact_weights.size() != faces_.size()) {
+    throw std::invalid_argument("CellMeshSmoother::smooth: one contact weight per patch face expected");
+  }
+  const int surface_count = static_cast<int>(surface_.size());
+  for (int i = 0; i < surface_count; ++i) {
+    bool in_contact = sliding;
+    for (int k = surface_face_offsets_[i]; in_contact && k < surface_face_offsets_[i + 1]; ++k) {
+      in_contact = face_contact_weights[surface_faces_[k]] >= kSlidingContactWeight;
+    }
+    slides_[i] = in_contact ? 1 : 0;
+  }
   const int element_count = work_.element_count();
   const int interior_count = interior_node_count();
   std::copy(x.begin(), x.end(), previous_.begin());
@@ -124,7 +192,14 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x) {
         continue;
       }
       Vec<dim> target;  // x*_i - x_i
-      if (target_ == SmoothingTarget::ReferenceShape) {
+      bool keep_shape = target_ == SmoothingTarget::ReferenceShape;
+      if (target_ == SmoothingTarget::ReferenceShapeRepair) {
+        keep_shape = true;
+        for (int k = node_element_offsets_[i]; keep_shape && k < node_element_offsets_[i + 1]; ++k) {
+          keep_shape = quality_before_[node_elements_[k]] >= kRepairBelow;
+        }
+      }
+      if (keep_shape) {
         target = Vec<dim>::Zero();
         for (int k = neighbour_offsets_[i]; k < neighbour_offsets_[i + 1]; ++k) {
           target += coefficients_[k] * (previous_[neighbours_[k]] - previous_[node]);
@@ -135,6 +210,35 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x) {
         target = sum / static_cast<double>(neighbour_offsets_[i + 1] - neighbour_offsets_[i]) - previous_[node];
       }
       work_.nodes[node] = previous_[node] + weight_ * target;
+    }
+    for (int i = 0; i < surface_count; ++i) {
+      if (!slides_[i]) continue;
+      const int node = surface_[i];
+      if (held_[node]) {
+        work_.nodes[node] = previous_[node];
+        continue;
+      }
+      Vec<dim> sum = Vec<dim>::Zero();
+      const int first = surface_neighbour_offsets_[i];
+      const int end = surface_neighbour_offsets_[i + 1];
+      for (int k = first; k < end; ++k) sum += previous_[surface_neighbours_[k]];
+      Vec<dim> move = weight_ * (sum / static_cast<double>(end - first) - previous_[node]);
+      Vec<dim> normal = Vec<dim>::Zero();  // area-weighted outward normal of the node's faces
+      for (int k = surface_face_offsets_[i]; k < surface_face_offsets_[i + 1]; ++k) {
+        const auto& face = faces_[surface_faces_[k]];
+        if constexpr (dim == 2) {
+          const Vec<2> t = previous_[face[1]] - previous_[face[0]];
+          normal += Vec<2>(t.y(), -t.x());
+        } else {
+          normal += 0.5 * (previous_[face[2]] - previous_[face[0]]).cross(previous_[face[3]] - previous_[face[1]]);
+        }
+      }
+      const double length = normal.norm();
+      if (length > 0.0) {
+        normal /= length;
+        move -= move.dot(normal) * normal;
+      }
+      work_.nodes[node] = previous_[node] + move;
     }
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
     for (int e = 0; e < element_count; ++e) {
@@ -156,12 +260,15 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x) {
   std::copy(work_.nodes.begin(), work_.nodes.end(), x.begin());
   int moved = 0;
   for (const int node : interior_) moved += held_[node] ? 0 : 1;
-  return moved;
+  slid_ = 0;
+  for (int i = 0; i < surface_count; ++i) slid_ += slides_[i] && !held_[surface_[i]] ? 1 : 0;
+  return moved + slid_;
 }
 
 template <int dim>
-int CellMeshSmoother<dim>::rezone(BodyState<dim>& body, CellFluidKernel<dim>& kernel, double density) {
-  const int moved = smooth(body.x);
+int CellMeshSmoother<dim>::rezone(BodyState<dim>& body, CellFluidKernel<dim>& kernel, double density,
+                                  std::span<const double> face_contact_weights) {
+  const int moved = smooth(body.x, face_contact_weights);
   kernel.rezone(previous_, body.x);
   kernel.lumped_masses_into(density, body.mass);
   return moved;

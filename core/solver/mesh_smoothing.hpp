@@ -26,8 +26,24 @@
 //      above the contact region: the flattening there is smooth, locally affine, and this
 //      target keeps a locally affine deformation by construction, so it does not stop that
 //      decline (the Lagrangian run, director on, had 0.427 at 0.05 t0 and 0.235 at 0.075 t0).
+//        reference_shape_repair: reference_shape, except at nodes of an element whose scaled
+//          Jacobian is below kRepairBelow (0.35), which take the neighbour mean: the grading
+//          is kept where the mesh is sound and the skew is repaired where it is not (the
+//          neighbour mean raises the worst Jacobian; measured on the paper scene at 0.075 t0,
+//          0.372 with neighbour_mean against 0.286 with reference_shape, but shrinks the
+//          cube-sphere's corner elements, smallest edge 0.358 -> 0.107 um, where it acts
+//          everywhere).
 //      Surface nodes stay Lagrangian: the surface carries the tensions, adhesion and
-//      contact line, and with it fixed the cell's total volume does not change. An element
+//      contact line, and with it fixed the cell's total volume does not change. Except, with
+//      mesh.cell_smoothing_contact_patch, the nodes of the flat contact patch (every face of
+//      the node fully in contact): each moves w of the way to the mean of its surface edge
+//      neighbours, projected on the tangent plane (the area-weighted normal of its faces),
+//      so the patch keeps its plane while its faces even out. Why: on the paper's mesh the
+//      worst elements at 0.08 t0 are outer-layer elements whose bottom faces lie in the
+//      contact patch (r = 3.1 um, 0.34 um above the cell bottom, scaled Jacobian 0.35 and
+//      falling with the interior rezone on): the patch spreads radially with the fluid and
+//      its Lagrangian faces shear, which no interior move can undo. The contact line's own
+//      nodes (a free face) stay Lagrangian: the measured contact line is theirs. An element
 //      the move would push below a scaled Jacobian of min(before, kFloor) gets its nodes back
 //      (repeated until none is left), so a rezone never inverts or degrades an element that
 //      far.
@@ -53,7 +69,7 @@
 namespace cellspread {
 
 /// Where a smoothing pass moves an interior node (see the header comment).
-enum class SmoothingTarget { NeighbourMean, ReferenceShape };
+enum class SmoothingTarget { NeighbourMean, ReferenceShape, ReferenceShapeRepair };
 
 /// "neighbour_mean" or "reference_shape" (mesh.cell_smoothing_target); throws
 /// std::invalid_argument for any other name.
@@ -73,13 +89,28 @@ class CellMeshSmoother {
   CellMeshSmoother(const Mesh<dim>& mesh, const std::vector<std::uint8_t>& fixed, double weight,
                    SmoothingTarget target = SmoothingTarget::NeighbourMean);
 
-  /// Step 1 alone: moves the interior nodes of x in place. Returns the number of nodes moved
-  /// (interior nodes minus those held back by the quality guard).
-  int smooth(std::span<Vec<dim>> x);
+  /// Lets the surface nodes of the contact patch slide (see the header comment): `faces` the
+  /// cell's outer faces (outward), in the order of the contact weights smooth() is given.
+  void slide_contact_patch(std::vector<typename Mesh<dim>::Face> faces);
+
+  /// Step 1 alone: moves the interior nodes of x in place, and, after slide_contact_patch, the
+  /// patch nodes whose every face has a contact weight >= kSlidingContactWeight
+  /// (face_contact_weights: one per face given there; empty: none slides). Returns the number
+  /// of nodes moved (candidates minus those held back by the quality guard).
+  int smooth(std::span<Vec<dim>> x, std::span<const double> face_contact_weights = {});
 
   /// Steps 1-3 on the cell body: smooth body.x, rezone the kernel, rewrite body.mass with
   /// density rho (kg/m^3). Returns the number of nodes moved.
-  int rezone(BodyState<dim>& body, CellFluidKernel<dim>& kernel, double density);
+  int rezone(BodyState<dim>& body, CellFluidKernel<dim>& kernel, double density,
+             std::span<const double> face_contact_weights = {});
+
+  /// ReferenceShapeRepair: a node with an element below this scaled Jacobian takes the
+  /// neighbour mean, every other node the reference shape.
+  static constexpr double kRepairBelow = 0.35;
+  /// A patch node slides only while all its faces are this far in contact (1 = fully).
+  static constexpr double kSlidingContactWeight = 0.999;
+  /// Patch nodes that slid at the last smooth().
+  int slid_node_count() const { return slid_; }
 
   int interior_node_count() const { return static_cast<int>(interior_.size()); }
   double weight() const { return weight_; }
@@ -96,6 +127,17 @@ class CellMeshSmoother {
   /// G_i = sum_j dX_j dX_j^T, which is the target of the header comment written out
   /// (F_i (X_i - mean X) = sum_j dx_j dX_j^T G_i^-1 (X_i - mean X)); fixed by X alone.
   std::vector<double> coefficients_;
+  std::vector<int> node_element_offsets_;  ///< CSR over interior_: the elements of each node
+  std::vector<int> node_elements_;
+  /// Sliding contact patch (empty unless slide_contact_patch): the candidate surface nodes
+  /// (not fixed), CSR lists of their surface edge neighbours and of their faces.
+  std::vector<typename Mesh<dim>::Face> faces_;
+  std::vector<int> surface_;
+  std::vector<int> surface_neighbour_offsets_, surface_neighbours_;
+  std::vector<int> surface_face_offsets_, surface_faces_;
+  std::vector<std::uint8_t> slides_;    ///< per surface_ entry: slides in this smooth()
+  int slid_ = 0;
+  std::vector<std::uint8_t> fixed_;     ///< per node: any Dirichlet bit
   Mesh<dim> work_;                      ///< connectivity + candidate positions (scaled_jacobian)
   std::vector<Vec<dim>> previous_;      ///< positions before the move
   std::vector<double> quality_before_;  ///< scaled Jacobian per element before the move
