@@ -43,7 +43,11 @@
 //      contact patch (r = 3.1 um, 0.34 um above the cell bottom, scaled Jacobian 0.35 and
 //      falling with the interior rezone on): the patch spreads radially with the fluid and
 //      its Lagrangian faces shear, which no interior move can undo. The contact line's own
-//      nodes (a free face) stay Lagrangian: the measured contact line is theirs. An element
+//      nodes (a free face) stay Lagrangian: the measured contact line is theirs. CAUTION,
+//      measured (quick 3D scene to 0.18 t0): the tension and adhesion energies jump at each
+//      such move (largest energy residual 5.3e-12 J against 1.2e-13 J without) and the area
+//      at 0.18 t0 moves by ~15 %: the patch is not flat enough on the soft substrate for an
+//      in-plane move to be neutral. Off in every shipped study. An element
 //      the move would push below a scaled Jacobian of min(before, kFloor) gets its nodes back
 //      (repeated until none is left), so a rezone never inverts or degrades an element that
 //      far.
