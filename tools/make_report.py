@@ -18,6 +18,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from plot_spreading import power_law_fit  # noqa: E402  (the same fit as Fig. 9b)
+from plot_stiffness import (CUT_HEIGHTS_M, cell_base, director_enabled, plane_sections,  # noqa: E402  (Fig. 12's cuts)
+                            read_case, substrate_top)
 
 T0_S = 20e-6
 A0_M2 = np.pi * (5e-6) ** 2
@@ -38,12 +40,47 @@ def read_results(path):
     with h5py.File(path, "r") as f:
         run = {"series": {name: f["series/" + name][()] for name in f["series"].keys()},
                "parameters": {s: dict(f["parameters/" + s].attrs) for s in f["parameters"].keys()},
-               "status": decode(f["provenance"].attrs.get("status", b""))}
+               "status": decode(f["provenance"].attrs.get("status", b"")),
+               "created": decode(f["provenance"].attrs.get("created_utc", b"")),
+               "steps": int(f["series/step"][-1]) if "step" in f["series"] and f["series/step"].size else None}
     # A run still being written may have one series a row ahead of another: use the common rows.
     rows = min(run["series"]["time"].size, run["series"]["spreading_area_m2"].size)
     run["t"] = run["series"]["time"][:rows] / T0_S
     run["area"] = run["series"]["spreading_area_m2"][:rows] / A0_M2
+    run["path"] = path
+    # Wall time: from the run's start (provenance created_utc) to the file's last write (its end);
+    # a resumed run counts from its first start.
+    run["wall_s"] = None
+    try:
+        start = datetime.datetime.strptime(run["created"], "%Y-%m-%dT%H:%M:%SZ").replace(tzinfo=datetime.timezone.utc)
+        run["wall_s"] = os.path.getmtime(path) - start.timestamp()
+    except ValueError:
+        pass
     return run
+
+
+def order_parameter_cuts(run):
+    """Fig. 12's cuts of one run, as plot_stiffness draws them: per cut height the snapshot time,
+    the base's gap, the number of elements crossed and cos(theta-bar) over them; [] without a
+    director snapshot."""
+    if run is None:
+        return []
+    case = read_case(os.path.dirname(run["path"]))
+    snapshot = case["director_snapshot"] if case is not None else None
+    if snapshot is None or not director_enabled(case):
+        return []
+    corners = snapshot["coordinates"][case["topology"]]
+    values = np.asarray(snapshot["order_parameter"]).reshape(len(corners), -1)[:, 0]
+    base = cell_base(snapshot)
+    rows = []
+    for height in CUT_HEIGHTS_M:
+        elements, _ = plane_sections(corners, base + height)
+        v = values[elements]
+        rows.append({"time_t0": snapshot["time"] / T0_S, "gap_m": base - substrate_top(case, snapshot),
+                     "height_nm": round(height * 1e9), "elements": len(elements),
+                     "min": float(v.min()) if len(v) else None, "mean": float(v.mean()) if len(v) else None,
+                     "max": float(v.max()) if len(v) else None})
+    return rows
 
 
 def area_at(run, t_over_t0):
@@ -152,28 +189,44 @@ def stiffness_section(cases, fidelity, lines):
     if not cases:
         lines += ["No Fig. 10-12 runs in data/fig10_12.", ""]
         return
-    end_times = sorted({round(float(c["t"][-1]), 3) for c in cases.values()})
+    end_times = sorted({float(np.floor(float(c["t"][-1]) * 1000 + 1e-6)) / 1000 for c in cases.values()})  # inside each run
     # 0.1 t0: inside every run's life when a strongly adhering case fails early (quick mesh).
     times = sorted(set([0.1, 0.2, 0.4] + [t for t in end_times if t > 0.4]))
-    header = "| case | E / E0 | eps (J) | status | " + " | ".join(f"A/A0 at {t:g} t0" for t in times) + " |"
-    lines += [header, "|---" * (4 + len(times)) + "|"]
+    header = ("| case | E / E0 | eps (J) | status | reached t/t0 | steps (last series row) | wall (s) | "
+              + " | ".join(f"A/A0 at {t:g} t0" for t in times) + " |")
+    lines += [header, "|---" * (7 + len(times)) + "|"]
     for name in SUBSTRATES + list(VARIANTS):
         case = cases.get(name)
         if case is None:
-            lines.append(f"| {name} | | | missing | " + " | ".join("" for _ in times) + " |")
+            lines.append(f"| {name} | | | missing | | | | " + " | ".join("" for _ in times) + " |")
             continue
         e = float(parameter(case, "substrate", "youngs_modulus")) / E0_PA
         eps = float(parameter(case, "adhesion", "epsilon"))
         label = name if name in SUBSTRATES else f"{name} ({VARIANTS[name]})"
-        lines.append(f"| {label} | {e:g} | {eps:.1e} | {case['status'].split(':')[0]} | "
+        lines.append(f"| {label} | {e:g} | {eps:.1e} | {case['status'].split(':')[0]} | {case['t'][-1]:.3f} | "
+                     f"{case['steps'] if case['steps'] is not None else 'n/a'} | {fmt(case['wall_s'], 0)} | "
                      + " | ".join(fmt(area_at(case, t)) for t in times) + " |")
     lines.append("")
+    # Numerical settings a case changes beyond E and eps (a per-case remedy), against case II's.
+    reference = cases.get("II") or next(iter(cases.values()))
+    for name, case in cases.items():
+        changed = [f"{section}.{key} = {decode(value)} (II: {decode(reference['parameters'][section].get(key))})"
+                   for section in ("adhesion", "mesh", "nematic", "time")
+                   for key, value in case["parameters"].get(section, {}).items()
+                   if section in reference["parameters"] and key not in ("epsilon",)
+                   and str(decode(value)) != str(decode(reference["parameters"][section].get(key)))]
+        if changed:
+            lines.append(f"- Case {name} also sets " + ", ".join(changed) + " (the study's [[sweep]] entry says why).")
     for when in times:
         values = {n: area_at(cases[n], when) for n in SUBSTRATES if n in cases}
         if len(values) == 3 and None not in values.values():
             ordered = values["I"] < values["II"] < values["III"]
             lines.append(f"- At t = {when:g} t0: A_I < A_II < A_III is **{'true' if ordered else 'false'}** "
                          f"({values['I']:.3f}, {values['II']:.3f}, {values['III']:.3f}).")
+        elif values.get("I") is not None and values.get("II") is not None:
+            missing = [n for n in SUBSTRATES if values.get(n) is None]
+            lines.append(f"- At t = {when:g} t0: A_I < A_II is **{'true' if values['I'] < values['II'] else 'false'}** "
+                         f"({values['I']:.3f}, {values['II']:.3f}; {', '.join(missing)} did not reach it).")
 
     def effect(low, mid, high, when):
         a = [area_at(cases[n], when) if n in cases else None for n in (low, mid, high)]
@@ -213,15 +266,35 @@ def stiffness_section(cases, fidelity, lines):
               "\"seem to indicate that the distributed moment field actually exerted torques on the center of the "
               "cell\".", ""]
     if not any(director.values()):
-        lines += ["**Toolkit:** these runs have the director off (nematic.enabled = false; the quick study's header "
-                  "gives the reason: the anchored director inverts a contact-line element at 0.09 t0 on the coarse "
-                  "mesh), so the panel says \"no director in this run\". Fig. 12 needs a run with the director on.", ""]
+        lines += ["**Toolkit:** these runs have the director off (nematic.enabled = false), so the panels say \"no "
+                  "director in this run\". Fig. 12 needs a run with the director on.", ""]
     else:
-        lines += ["**Toolkit:** the element field `order_parameter` of the last snapshot, elements whose centroid is "
-                  "within half an element of the cut.", ""]
+        lines += ["**Toolkit:** the element field `order_parameter` (cos theta-bar = p/|p| . n, Eq. 46) of each case's "
+                  "last snapshot with finite values; every element the cut plane crosses is drawn as its section. The "
+                  "cuts are measured from the cell's base (its lowest node within 1 um of the axis), not from the "
+                  "substrate's top: the cell rests on the adhesion well a gap g above the substrate (g* = 0.637 um), "
+                  "so a cut 500 nm above the substrate would lie in the gap.", "",
+                  "| case | snapshot t/t0 | gap base-substrate (nm) | cut (nm above base) | elements crossed | "
+                  "cos theta-bar min / mean / max |", "|---|---|---|---|---|---|"]
+        all_rows = []
+        for name in SUBSTRATES:
+            for row in order_parameter_cuts(cases.get(name)):
+                all_rows.append(row)
+                lines.append(f"| {name} | {row['time_t0']:.3f} | {row['gap_m'] * 1e9:.0f} | {row['height_nm']} | "
+                             f"{row['elements']} | " + (f"{row['min']:+.4f} / {row['mean']:+.4f} / {row['max']:+.4f}"
+                                                        if row['elements'] else "-") + " |")
+        lines.append("")
+        crossed = [row for row in all_rows if row["elements"]]
+        if crossed:
+            largest = max(max(abs(row["min"]), abs(row["max"])) for row in crossed)
+            mean = max(abs(row["mean"]) for row in crossed)
+            lines += [f"Over all cuts |cos theta-bar| <= {largest:.3f} and every cut's mean is within {mean:.4f} of 0"
+                      + (": p stays nearly perpendicular to the director" if largest < 0.2 else "")
+                      + ". The figure's colour bar spans +- a round value above the largest |cos theta-bar|, not "
+                      "[-1, 1].", ""]
     lines += ["![Fig. 12](figures/fig12_order_parameter.png)", "",
-              "*Fig. 12: cos theta-bar (-) in x-y (um) on cuts 1500, 1000, 500 nm above the substrate (rows) for I, "
-              "II, III (columns).*", ""]
+              "*Fig. 12: cos theta-bar (-) in x-y (um) on cuts 1500, 1000, 500 nm above the cell's base (rows) for "
+              "I, II, III (columns), each crossed element's section coloured by its value.*", ""]
 
 
 def calibration_section(source, lines):
@@ -246,17 +319,22 @@ def differences_section(fits, cases, fidelity, lines):
                      "smooth weight gives an initial area; the window's choice moves alpha by more than its standard "
                      "error.")
     if fidelity == "quick":
-        lines.append("- Quick fidelity: coarse meshes (cell 256 hex8, substrate 448 hex8), director off; the quick "
-                     "study's header estimates the late curve uncertain by ~20 % from discretisation; the Fig. 10-12 "
-                     "quick sweep stops at 0.6 t0 (budget), so its late stage covers 0.2 t0.")
+        director = any(bool(parameter(c, "nematic", "enabled", True)) for c in cases.values())
+        lines.append("- Quick fidelity: coarse meshes (cell 256 hex8, substrate 448 hex8), director "
+                     + ("on (nematic.max_substeps substeps)" if director else "off")
+                     + "; the quick study's header estimates the late curve uncertain by ~20 % from discretisation; "
+                     "the Fig. 10-12 quick sweep stops at 0.6 t0 (budget), so its late stage covers 0.2 t0. Fig. 12's "
+                     "cuts cross at most 8 elements across the cell's diameter (4^3 core + 2 shell layers): a pattern, "
+                     "not a resolved field.")
     for name, case in cases.items():
         if case["status"] != "complete":
             lines.append(f"- Case {name} did not complete: status `{case['status']}` at t/t0 = {case['t'][-1]:.3f} (its log "
                          f"in data/fig10_12/{name}.log names the cause); its curve ends there and the orderings above "
                          "use only the instants it reached.")
-    lines += ["- Paper fidelity is not run here: the paper-mesh run fails at 0.037 t0 with the director on (a "
-              "contact-line element inverts under the anchored director's Frank stress; "
-              "studies/fig7_9_spreading.toml), so the director's effect (Fig. 12) is not reproduced.",
+    lines += ["- Paper fidelity is not run here: the paper-mesh run with the director on failed at 0.037 t0 (a "
+              "contact-line element inverted under the anchored director's Frank stress) before the anchoring was "
+              "restricted to the free surface, and is not re-measured since (studies/fig7_9_spreading.toml), so "
+              "Fig. 12 comes from the quick meshes only.",
               "- The paper's areas are not tabulated, so the comparison is of trends and exponents, not of values.", ""]
 
 

@@ -5,8 +5,9 @@
 
 Writes OUT/data/fig7_9/results.h5 and OUT/data/fig10_12/<case>/results.h5 for the seven sweep
 cases: a spherical-cap-like A(t) = a t (early) growing slower late, a single hex8 "cell" and a
-flat substrate, the director off (as the quick studies), status "complete". Only the groups the
-drawing scripts and make_report.py read are written; the numbers mean nothing physically.
+flat substrate, the director off (the quick studies now carry it; this tests the "no director"
+panel), status "complete". Only the groups the drawing scripts and make_report.py read are
+written; the numbers mean nothing physically.
 """
 import os
 import sys
