@@ -470,6 +470,54 @@ TEST(Nematic, SubstepsEqualPlainStepsAndStabiliseDiffusion) {
   EXPECT_GT(largest(unstable.director()), 1e3 * start);
 }
 
+// Substeps after an add_forces (as in a run): the Laplacian of the substeps 2..K is evaluated
+// at the cached Gauss geometry of x^n. With the velocity zero, one step split into K substeps
+// is again K plain steps of dt / K (each after its own add_forces, i.e. a full pass at the same
+// positions): bit for bit below kElementMatrixSubsteps substeps, to round-off from there on
+// (element matrices K_e, another summation order). Both routes are bit for bit the same on 1
+// and 2 threads (the box has more elements than the parallel threshold).
+TEST(Nematic, SubstepsAfterForcesReuseTheGeometryOfTheStep) {
+  std::array<int, 3> cells;
+  cells.fill(9);
+  const Mesh<3> mesh = make_box<3>(Vec<3>::Zero(), Vec<3>::Constant(3.0 * micron), cells);
+  const std::vector<Vec<3>> x = jittered<3>(mesh.nodes, 0.03 * micron, 5u);  // not a grid of cubes
+  SystemState<3> state = single_body(mesh);
+  state.bodies[0].x = x;
+  const auto h0 = jittered<3>(std::vector<Vec<3>>(mesh.nodes.size(), Vec<3>::UnitZ()), 0.3, 7u);
+  BodyForces<3> forces(1, std::vector<Vec<3>>(mesh.nodes.size(), Vec<3>::Zero()));
+  for (const int substeps : {4, NematicTerm<3>::kElementMatrixSubsteps + 1}) {
+    std::vector<std::vector<Vec<3>>> directors;
+    for (const int threads : {1, 2}) {
+      const int previous = omp_get_max_threads();
+      omp_set_num_threads(threads);
+      NematicTerm<3> substepped(0, mesh, {}, paper_constants(), h0);
+      substepped.set_max_substeps(8);
+      const auto limits = substepped.step_limits(state);
+      const double own_limit = limits[0].dt / (8 * NematicTerm<3>::kSubstepFraction);
+      const double dt = (substeps - 0.5) * NematicTerm<3>::kSubstepFraction * own_limit;
+      NematicTerm<3> plain(0, mesh, {}, paper_constants(), h0);
+      substepped.add_forces(state, forces);
+      substepped.advance(state, dt);
+      EXPECT_EQ(substepped.last_substeps(), substeps);
+      for (int k = 0; k < substeps; ++k) {
+        plain.add_forces(state, forces);
+        plain.advance(state, dt / substeps);
+      }
+      omp_set_num_threads(previous);
+      for (int n = 0; n < mesh.node_count(); ++n) {
+        if (substeps < NematicTerm<3>::kElementMatrixSubsteps) {
+          ASSERT_EQ(substepped.director()[n], plain.director()[n]) << substeps << " substeps, node " << n;
+        } else {
+          ASSERT_LE((substepped.director()[n] - plain.director()[n]).norm(), 1e-13 * plain.director()[n].norm())
+              << substeps << " substeps, node " << n;
+        }
+      }
+      directors.push_back(substepped.director());
+    }
+    EXPECT_EQ(directors[0], directors[1]) << substeps << " substeps: 1 and 2 threads differ";
+  }
+}
+
 // The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its
 // director_diffusion limit (each element's eigenvalue: 1.90e-10 s on the flat corner shell
 // elements) stays above the printed dt = 1.25e-10 s and above the finite-difference estimate

@@ -96,6 +96,16 @@ template <int dim>
   return nodal;
 }
 
+/// One Gauss point's share of the stiffness reactions: (K h)_a += sum over the point of
+/// w grad_h grad N_a = (w grad_h J^-T) grad_xi N_a, grad_h = (dh/dxi) J^-1.
+template <int dim>
+[[gnu::always_inline]] inline void accumulate_stiffness_reactions(const CornerVectors<dim>& h_modes,
+                                                                  const CurrentGaussPoint<dim>& g, int q,
+                                                                  CornerVectors<dim>& reactions) {
+  const typename Q1<dim>::Tensor grad_h = modal_reference_gradient<dim>(h_modes, q) * g.inverse_jacobian;  // dh_i/dx_j
+  accumulate_modal_reactions<dim>(g.weighted_volume * (grad_h * g.inverse_jacobian.transpose()), q, reactions);
+}
+
 void require(bool condition, const std::string& message) {
   if (!condition) throw std::invalid_argument("NematicTerm: " + message);
 }
@@ -218,12 +228,11 @@ void NematicTerm<dim>::laplacian_pass(std::span<const Vec<dim>> x, std::span<con
     typename Element::NodalValues masses = Element::NodalValues::Zero();
     for (int q = 0; q < points; ++q) {
       const CurrentGaussPoint<dim> g = current_gauss_point<dim>(x_modes, q);
-      // Kept for the stress pass of the same add_forces (same x): 10 doubles a point.
+      // Kept for the stress pass of the same add_forces and the director substeps (same x):
+      // 10 doubles a point.
       gauss_inverse_jacobians_[e * points + q] = g.inverse_jacobian;
       gauss_weighted_volumes_[e * points + q] = g.weighted_volume;
-      const Tensor grad_h = modal_reference_gradient<dim>(h_modes, q) * g.inverse_jacobian;  // dh_i/dx_j
-      // (K h)_a = sum_q w grad_h grad N_a = sum_q (w grad_h J^-T) grad_xi N_a.
-      accumulate_modal_reactions<dim>(g.weighted_volume * (grad_h * g.inverse_jacobian.transpose()), q, reactions);
+      accumulate_stiffness_reactions<dim>(h_modes, g, q, reactions);
       masses += g.weighted_volume * shape_values_[q];
     }
     const NodalVectors stiffness = nodal_from_reactions<dim>(reactions);
@@ -234,7 +243,7 @@ void NematicTerm<dim>::laplacian_pass(std::span<const Vec<dim>> x, std::span<con
   }
   const int nodes = static_cast<int>(h_.size());
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
-  for (int n = 0; n < nodes; ++n) {
+  for (int n = 0; n < nodes; ++n) {  // both sums in one sweep (gather_slot_vectors' order)
     Vec<dim> stiffness = Vec<dim>::Zero();
     double mass = 0.0;
     for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) {
@@ -243,6 +252,77 @@ void NematicTerm<dim>::laplacian_pass(std::span<const Vec<dim>> x, std::span<con
     }
     stiffness_h_[n] = stiffness;
     mass_[n] = mass;
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::stiffness_pass_cached_geometry(std::span<const Vec<dim>> h) {
+  // The arithmetic of laplacian_pass with its J^-1 and w det J read back instead of
+  // recomputed: bit for bit the K h a full pass at the same positions gives. M is a function
+  // of the positions alone, so mass_ and slot_masses_ stay.
+  const int count = element_count();
+  constexpr int points = Element::gauss_point_count;
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    const CornerVectors<dim> h_modes = field_modes<dim>(h, elements_[e]);
+    CornerVectors<dim> reactions;
+    for (auto& reaction : reactions) reaction.setZero();
+    for (int q = 0; q < points; ++q) {
+      const CurrentGaussPoint<dim> g{gauss_inverse_jacobians_[e * points + q], gauss_weighted_volumes_[e * points + q]};
+      accumulate_stiffness_reactions<dim>(h_modes, g, q, reactions);
+    }
+    const NodalVectors stiffness = nodal_from_reactions<dim>(reactions);
+    for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
+  }
+  gather_slot_vectors(std::span<Vec<dim>>(stiffness_h_));
+}
+
+template <int dim>
+void NematicTerm<dim>::assemble_element_stiffness_matrices() {
+  // K_e,ab = sum_q w det J grad N_a . grad N_b at the cached Gauss geometry (grad N = J^-T
+  // grad_xi N), the upper triangle summed over q, then mirrored: the matrix is symmetric bit
+  // for bit.
+  const int count = element_count();
+  constexpr int points = Element::gauss_point_count;
+  constexpr int n = corners<dim>;
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    ElementMatrix& stiffness = element_stiffness_[e];
+    stiffness.setZero();
+    for (int q = 0; q < points; ++q) {
+      const typename Element::NodalGradients gradients =
+          gauss_inverse_jacobians_[e * points + q].transpose() * reference_gradients_[q];
+      const double weight = gauss_weighted_volumes_[e * points + q];
+      for (int b = 0; b < n; ++b) {
+        const Vec<dim> weighted = weight * gradients.col(b);
+        for (int a = 0; a <= b; ++a) stiffness(a, b) += gradients.col(a).dot(weighted);
+      }
+    }
+    for (int b = 0; b < n; ++b) {
+      for (int a = b + 1; a < n; ++a) stiffness(a, b) = stiffness(b, a);
+    }
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::stiffness_pass_element_matrices(std::span<const Vec<dim>> h) {
+  const int count = element_count();
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+  for (int e = 0; e < count; ++e) {
+    const NodalVectors stiffness = gather_corners<dim>(h, elements_[e]) * element_stiffness_[e];
+    for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
+  }
+  gather_slot_vectors(std::span<Vec<dim>>(stiffness_h_));
+}
+
+template <int dim>
+void NematicTerm<dim>::gather_slot_vectors(std::span<Vec<dim>> nodal) const {
+  const int nodes = static_cast<int>(h_.size());
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    Vec<dim> sum = Vec<dim>::Zero();
+    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) sum += slot_vectors_[adjacency_slots_[k]];
+    nodal[n] = sum;
   }
 }
 
@@ -415,13 +495,7 @@ void NematicTerm<dim>::stress_pass(std::span<const Vec<dim>> x, std::span<const 
     }
     for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = forces.col(a);
   }
-  const int nodes = static_cast<int>(h_.size());
-#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
-  for (int n = 0; n < nodes; ++n) {
-    Vec<dim> sum = Vec<dim>::Zero();
-    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) sum += slot_vectors_[adjacency_slots_[k]];
-    f[n] = sum;
-  }
+  gather_slot_vectors(f);
 }
 
 template <int dim>
@@ -533,7 +607,22 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
   const double sub_dt = dt / substeps;
   last_substeps_ = substeps;
   for (int k = 0; k < substeps; ++k) {
-    if (k > 0) laplacian_at(has_previous_ ? std::span<const Vec<dim>>(previous_positions_) : body.x, h_);
+    if (k > 0) {
+      // The Laplacian of the substeps is that of x^n, a fixed linear operator within the step:
+      // its Gauss geometry (J^-1, w det J) and M are still in the buffers from the pass at
+      // x^n (add_forces, or the recomputation above), so only K h is evaluated again. Without
+      // a previous add_forces (no x^n saved) the substeps use x^(n+1), as before.
+      if (has_previous_) {
+        if (substeps >= kElementMatrixSubsteps) {
+          if (k == 1) assemble_element_stiffness_matrices();
+          stiffness_pass_element_matrices(h_);
+        } else {
+          stiffness_pass_cached_geometry(h_);
+        }
+      } else {
+        laplacian_at(body.x, h_);
+      }
+    }
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
     for (int n = 0; n < nodes; ++n) {
       if (is_anchored(n)) {
@@ -562,6 +651,8 @@ template <int dim>
 void NematicTerm<dim>::set_max_substeps(int max_substeps) {
   require(max_substeps >= 1, "max_substeps must be at least 1");
   max_substeps_ = max_substeps;
+  // The element matrices of the substeps (64 doubles per element), allocated here, never per step.
+  if (max_substeps_ > 1 && element_stiffness_.size() != elements_.size()) element_stiffness_.resize(elements_.size());
 }
 
 template <int dim>

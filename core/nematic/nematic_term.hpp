@@ -57,7 +57,12 @@
 // limit (below) is then not the step's: step_limits reports K * kSubstepFraction times it
 // ("director_diffusion_substepped") and each advance() takes ceil(dt / (kSubstepFraction *
 // limit)) forward-Euler substeps (at most K while dt obeys the report), with the step's l,
-// anchoring set and Laplacian geometry; each substep after the first costs one Laplacian pass.
+// anchoring set and Laplacian geometry. Within the step the Laplacian is a fixed linear
+// operator (positions x^n), so a substep after the first only evaluates K h again: with the
+// Gauss geometry (J^-1, w det J) and M the pass at x^n cached (stiffness_pass_cached_geometry,
+// bit for bit what a full pass at x^n gives; about half its cost), or, from kElementMatrixSubsteps
+// substeps on, with per-element matrices K_e assembled once per step (one 3x8 by 8x8 product
+// per element and substep; equal to round-off, not bit for bit).
 // Why: on the paper's mesh the fixed printed dt = 1.25e-10 s exceeds this limit once the
 // contact-line elements flatten (measured 5.0e-11 s at 0.075 t0, Lagrangian), while the
 // mechanical limits stay above dt.
@@ -221,12 +226,28 @@ class NematicTerm final : public ForceTerm<dim> {
   int last_substeps() const { return last_substeps_; }
   /// A substep is at most this fraction of the director's own diffusion limit.
   static constexpr double kSubstepFraction = 0.8;
+  /// From this many substeps on, the substeps after the first apply per-element matrices K_e
+  /// (assembled once per step from the cached geometry) instead of the modal pass: measured on
+  /// the paper cell (BENCHMARKS.md), the assembly costs about two cached-geometry substeps and
+  /// a substep with K_e about 0.3 of one, so K_e pays from 5 substeps on (a tie at 4).
+  static constexpr int kElementMatrixSubsteps = 5;
   int body() const { return body_; }
   int element_count() const { return static_cast<int>(elements_.size()); }
 
  private:
   /// K h and M at (x, h) into stiffness_h_, mass_ (2^dim-point Gauss, deterministic gather).
   void laplacian_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
+  /// K h into stiffness_h_ at the Gauss geometry the last laplacian_pass cached (its
+  /// positions), bit for bit what laplacian_pass gives there; M is left as it is.
+  void stiffness_pass_cached_geometry(std::span<const Vec<dim>> h);
+  /// Nodal sums of slot_vectors_ in element order (the deterministic gather) into nodal.
+  void gather_slot_vectors(std::span<Vec<dim>> nodal) const;
+  using ElementMatrix = Eigen::Matrix<double, Element::node_count, Element::node_count>;
+  /// K_e = int grad N^T grad N dV per element at the cached Gauss geometry, into element_stiffness_.
+  void assemble_element_stiffness_matrices();
+  /// K h into stiffness_h_ from element_stiffness_ (the same operator as the modal pass, summed
+  /// in another order: equal to round-off).
+  void stiffness_pass_element_matrices(std::span<const Vec<dim>> h);
   /// Nodal l at positions x from v: element-centre gradients, volume-weighted nodal means.
   /// Nodal forces of the stress at (h, s) into f; geometry_cached: the Gauss geometry of the
   /// last laplacian_pass is that of x (molecular_field_into(x, ...) just ran).
@@ -292,10 +313,12 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<Vec<dim>> next_h_;
   std::vector<Vec<dim>> forces_;
   /// Per Gauss point (element * 2^dim + q), from the last laplacian_pass: J^-1 and w det J at
-  /// its positions, reused by the stress pass of the same add_forces (2.6 MB on the paper
-  /// cell; it saves the Jacobian and its inverse at every point of the second pass).
+  /// its positions, reused by the stress pass of the same add_forces and by the director
+  /// substeps of the next advance() (2.6 MB on the paper cell; it saves the Jacobian and its
+  /// inverse at every point of the later passes).
   std::vector<Tensor> gauss_inverse_jacobians_;
   std::vector<double> gauss_weighted_volumes_;
+  std::vector<ElementMatrix> element_stiffness_;  ///< K_e per element (max_substeps > 1 only)
   std::vector<Vec<dim>> anchored_normals_;  ///< work buffer of apply_anchoring
   /// Free-surface anchoring: the source of the faces' contact weights (empty: all free), per
   /// anchored face 1 while free, per candidate node 1 while anchored, and the weights' buffer.
