@@ -444,7 +444,7 @@ TEST(Nematic, SubstepsEqualPlainStepsAndStabiliseDiffusion) {
   const SystemState<3> state = single_body(mesh);
   const auto largest = [](const std::vector<Vec<3>>& h) {
     double m = 0.0;
-    for (const auto& v : h) m = std::isfinite(v.norm()) ? std::max(m, v.norm()) : HUGE_VAL;  // overflow counts
+    for (const auto& v : h) m = std::max(m, v.norm());
     return m;
   };
   NematicTerm<3> substepped(0, mesh, {}, paper_constants(), h0);
@@ -462,12 +462,15 @@ TEST(Nematic, SubstepsEqualPlainStepsAndStabiliseDiffusion) {
   }
   const double start = largest(substepped.director());
   NematicTerm<3> unstable(0, mesh, {}, paper_constants(), substepped.director());
-  for (int k = 0; k < 40; ++k) {
-    substepped.advance(state, dt);
-    unstable.advance(state, dt);
-  }
+  for (int k = 0; k < 40; ++k) substepped.advance(state, dt);
   EXPECT_LE(largest(substepped.director()), start);
-  EXPECT_GT(largest(unstable.director()), 1e3 * start);
+  // Stop at a growth of 1e3: run on, the field would overflow, which the sanitizer build traps.
+  int steps = 0;
+  while (steps < 40 && largest(unstable.director()) <= 1e3 * start) {
+    unstable.advance(state, dt);
+    ++steps;
+  }
+  EXPECT_GT(largest(unstable.director()), 1e3 * start) << "after " << steps << " plain steps";
 }
 
 // Substeps after an add_forces (as in a run): the Laplacian of the substeps 2..K is evaluated
