@@ -67,6 +67,32 @@ TEST(Dynamics, UnstableRunIsCaughtAndItsLastGoodStateWritten) {
   for (const double value : last.data) ASSERT_TRUE(std::isfinite(value));
 }
 
+TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
+  // The paper's meshes (4341 cell nodes: above the threads' threshold, so the conjugate
+  // gradients' vector loops and sums really run on two threads), all physics, a few steps.
+  const ScratchFolder scratch("dyn-implicit-threads");
+  const std::string common = "run '" + kStudies +
+                             "fig7_9_spreading.toml' -q --set time.implicit_viscosity=true "
+                             "--set cell.bulk_modulus=1.375e7 --set interface.gamma_actin=0 "
+                             "--set time.t_end=6e-9 --set output.series_every_steps=1 --out '";
+  const auto one = scratch.path() / "one";
+  const auto two = scratch.path() / "two";
+  for (const auto& [threads, folder] : {std::pair{1, one}, std::pair{2, two}}) {
+    ASSERT_EQ(std::system(("OMP_NUM_THREADS=" + std::to_string(threads) + " '" + std::string(CELLSPREAD_EXE) + "' " +
+                           common + folder.string() + "' >/dev/null 2>&1")
+                              .c_str()),
+              0);
+  }
+  const auto a = H5File::open_read_only(one / "results.h5");
+  const auto b = H5File::open_read_only(two / "results.h5");
+  const auto dissipated = a.read_dataset<double>("/series/energy_dissipated_J").data;
+  ASSERT_GE(dissipated.size(), 5u);
+  EXPECT_GT(dissipated.back(), 0.0);  // the implicit viscosity's work is booked
+  for (const char* dataset : {"/series/energy_kinetic_J", "/series/energy_dissipated_J", "/series/spreading_area_m2"}) {
+    EXPECT_EQ(a.read_dataset<double>(dataset).data, b.read_dataset<double>(dataset).data) << dataset;
+  }
+}
+
 TEST(Dynamics, OneAndTwoThreadsGiveBitwiseEqualResults) {
   const ScratchFolder scratch("dyn-threads");
   const std::string common = "run '" + kStudies + "demo_substrate_release3d.toml' -q --set time.t_end=2e-8 --out '";

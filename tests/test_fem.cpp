@@ -580,6 +580,57 @@ TYPED_TEST(FemEnergy, FluidPowerBalance) {
   record_measurement("power_balance_error", std::abs(-power - dissipation) / dissipation);
 }
 
+TYPED_TEST(FemEnergy, FluidViscousPartsSplitAndTheirDiagonalIsExact) {
+  // The implicit-viscosity (IMEX) split: volumetric + viscous = all forces, the viscous part is
+  // linear in v (f(2v) = 2 f(v)), and viscous_diagonal is the diagonal of C = -df_visc/dv,
+  // probed column by column with unit velocities on a distorted, deformed patch.
+  constexpr int dim = TypeParam::value;
+  const auto patch = distorted_patch<dim>(2, 0.25, 51u);
+  CellFluidKernel<dim> kernel(patch.mesh, paper_cell_fluid);
+  const auto x = randomly_perturbed<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 52u);
+  const auto v = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 0.01, 53u);
+  const std::size_t n = x.size();
+  std::vector<Vec<dim>> all(n), volumetric(n), viscous(n), doubled(n), twice_v(n);
+  kernel.internal_forces(x, v, all);
+  (void)kernel.internal_forces_and_energy(x, v, volumetric, FluidForceParts::volumetric);
+  kernel.viscous_forces(x, v, viscous);
+  double scale = 0.0;
+  double split_error = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    scale = std::max(scale, all[i].cwiseAbs().maxCoeff());
+    split_error = std::max(split_error, (volumetric[i] + viscous[i] - all[i]).cwiseAbs().maxCoeff());
+    twice_v[i] = 2.0 * v[i];
+  }
+  kernel.viscous_forces(x, twice_v, doubled);
+  double linearity_error = 0.0;
+  double viscous_scale = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    viscous_scale = std::max(viscous_scale, viscous[i].cwiseAbs().maxCoeff());
+    linearity_error = std::max(linearity_error, (doubled[i] - 2.0 * viscous[i]).cwiseAbs().maxCoeff());
+  }
+  // Round-off: the passes regroup the same sums (a few ulps of the largest force).
+  EXPECT_LT(split_error, 1e-12 * scale);
+  EXPECT_LT(linearity_error, 1e-12 * viscous_scale);
+
+  std::vector<Vec<dim>> diagonal(n), unit(n, Vec<dim>::Zero()), column(n);
+  kernel.viscous_diagonal(x, diagonal);
+  double largest = 0.0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < dim; ++d) {
+      unit[i][d] = 1.0;
+      kernel.viscous_forces(x, unit, column);
+      unit[i][d] = 0.0;
+      const double probed = -column[i][d];  // C_(id,id) = -df_id / dv_id
+      EXPECT_GT(probed, 0.0);
+      largest = std::max(largest, probed);
+      worst = std::max(worst, std::abs(diagonal[i][d] - probed));
+    }
+  }
+  EXPECT_LT(worst, 1e-12 * largest);  // closed form against the operator: round-off only
+  record_measurement("diagonal_error", worst / largest);
+}
+
 // ------------------------------------------------------------------------------------------
 // Kernel properties on the paper's meshes
 

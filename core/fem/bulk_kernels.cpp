@@ -643,7 +643,7 @@ double worst_corner_ratio(const CornerVectors<dim>& corners, const std::array<do
 }  // namespace
 
 template <int dim>
-template <bool hourglass_only>
+template <FluidForceParts parts>
 void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                           std::span<Vec<dim>> f, FluidEvaluation* evaluation) {
   check_state(x, v);
@@ -663,10 +663,15 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
       const auto state = fluid_element_state<dim>(x, v, elements_[e]);
       const double mean_jacobian = state.volume / reference_volumes_[e];
       Tensor sigma = Tensor::Zero();
-      if constexpr (!hourglass_only) {
+      if constexpr (parts == FluidForceParts::all) {
         sigma = cell_fluid_cauchy<dim>(fluid_, mean_jacobian, state.rate_of_deformation());
+      } else if constexpr (parts == FluidForceParts::volumetric) {
+        sigma.diagonal().array() = fluid_.bulk_modulus * std::log(mean_jacobian);
+      } else if constexpr (parts == FluidForceParts::viscous) {
+        sigma = (2.0 * fluid_.viscosity) * state.rate_of_deformation();
       }
-      const auto forces = fluid_element_forces<dim>(state, sigma, hourglass_viscosity_[e]);
+      constexpr bool with_hourglass = parts != FluidForceParts::volumetric;
+      const auto forces = fluid_element_forces<dim>(state, sigma, with_hourglass ? hourglass_viscosity_[e] : 0.0);
 #pragma GCC unroll 8
       for (int a = 0; a < Element::node_count; ++a) {
         element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
@@ -676,8 +681,10 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
         // formulas of volumetric_energy, dissipation_rate and min_jacobian.
         element_values_[e] = volumetric_energy_density(fluid_.bulk_modulus, mean_jacobian) * reference_volumes_[e];
         element_dissipation_[e] =
-            viscous_dissipation_density<dim>(fluid_.viscosity, state.rate_of_deformation()) * state.volume +
-            hourglass_viscosity_[e] * hourglass_velocity_squared(state);
+            with_hourglass && parts != FluidForceParts::hourglass_only
+                ? viscous_dissipation_density<dim>(fluid_.viscosity, state.rate_of_deformation()) * state.volume +
+                      hourglass_viscosity_[e] * hourglass_velocity_squared(state)
+                : 0.0;
         local_mean.offer(mean_jacobian, e);
         local_corner.offer(worst_corner_ratio<dim>(gather_vtk<dim>(x, elements_[e]), reference_corner_jacobians_[e]), e);
       }
@@ -701,21 +708,82 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
 template <int dim>
 void CellFluidKernel<dim>::internal_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                            std::span<Vec<dim>> f) {
-  compute_forces<false>(x, v, f, nullptr);
+  compute_forces<FluidForceParts::all>(x, v, f, nullptr);
 }
 
 template <int dim>
 FluidEvaluation CellFluidKernel<dim>::internal_forces_and_energy(std::span<const Vec<dim>> x,
                                                                  std::span<const Vec<dim>> v, std::span<Vec<dim>> f) {
   FluidEvaluation evaluation{};
-  compute_forces<false>(x, v, f, &evaluation);
+  compute_forces<FluidForceParts::all>(x, v, f, &evaluation);
   return evaluation;
+}
+
+template <int dim>
+FluidEvaluation CellFluidKernel<dim>::internal_forces_and_energy(std::span<const Vec<dim>> x,
+                                                                 std::span<const Vec<dim>> v, std::span<Vec<dim>> f,
+                                                                 FluidForceParts parts) {
+  FluidEvaluation evaluation{};
+  switch (parts) {
+    case FluidForceParts::all: compute_forces<FluidForceParts::all>(x, v, f, &evaluation); break;
+    case FluidForceParts::hourglass_only: compute_forces<FluidForceParts::hourglass_only>(x, v, f, &evaluation); break;
+    case FluidForceParts::volumetric: compute_forces<FluidForceParts::volumetric>(x, v, f, &evaluation); break;
+    case FluidForceParts::viscous: compute_forces<FluidForceParts::viscous>(x, v, f, &evaluation); break;
+  }
+  return evaluation;
+}
+
+template <int dim>
+void CellFluidKernel<dim>::viscous_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> w,
+                                          std::span<Vec<dim>> f) {
+  compute_forces<FluidForceParts::viscous>(x, w, f, nullptr);
+}
+
+template <int dim>
+void CellFluidKernel<dim>::viscous_diagonal(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal) {
+  check_positions(x);
+  if (diagonal.size() != x.size()) {
+    throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "diagonal", diagonal.size(), x.size()));
+  }
+  constexpr int n = Element::node_count;
+  const int element_count = this->element_count();
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
+  for (int e = 0; e < element_count; ++e) {
+    // The element state at zero velocity gives A_k, g_k and V; b_a = (1/n) sum_k psi_k(a) g_k.
+    typename FluidLanes<dim>::Modes position_modes;
+    const Vec<dim> origin = x[elements_[e][0]];
+    for (int a = 0; a < n; ++a) position_modes[binary_index<dim>(a)] = to_lanes<dim>(x[elements_[e][a]] - origin);
+    monomial_analysis<dim>(position_modes);
+    typename FluidLanes<dim>::Modes gradient_modes;
+    const double volume = volume_gradient_modes<dim>(position_modes, gradient_modes);
+    typename FluidLanes<dim>::Modes corner_gradients = gradient_modes;  // -> b_a, binary order
+    for (auto& mode : corner_gradients) mode *= 1.0 / n;
+    corner_gradients[0].setZero();
+    corner_gradients[n - 1].setZero();
+    monomial_synthesis<dim>(corner_gradients);
+    for (int a = 0; a < n; ++a) {
+      const int i = binary_index<dim>(a);
+      const Vec<dim> B = corner_gradients[i].template head<dim>() / volume;  // B_bar_a, 1/m
+      double hourglass = 0.0;  // sum_k (gamma_a^k)^2, gamma_a^k = psi_k(a) - A_k . B_a
+      for (int k = 3; k < n; ++k) {
+        if (!Q1<dim>::is_hourglass_mode(k)) continue;
+        const double psi = (std::popcount(static_cast<unsigned>(k & ~i)) % 2 == 0) ? 1.0 : -1.0;
+        const double gamma = psi - position_modes[k].template head<dim>().dot(B);
+        hourglass += gamma * gamma;
+      }
+      const double shear = fluid_.viscosity * volume;
+      Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
+      entry += shear * B.cwiseProduct(B);
+      element_forces_[e * n + a] = entry;
+    }
+  }
+  gather_nodal_forces<dim>(adjacency_, element_forces_, diagonal);
 }
 
 template <int dim>
 void CellFluidKernel<dim>::hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                             std::span<Vec<dim>> f) {
-  compute_forces<true>(x, v, f, nullptr);
+  compute_forces<FluidForceParts::hourglass_only>(x, v, f, nullptr);
 }
 
 template <int dim>

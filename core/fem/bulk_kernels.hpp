@@ -142,6 +142,16 @@ struct FluidEvaluation {
   JacobianCheck jacobian;    ///< as min_jacobian(x); J_bar from the force pass's V
 };
 
+/// Which parts of the cell fluid's forces a pass computes. The viscous parts (2 mu d and the
+/// hourglass control) are linear in v at fixed x, f_visc = -C(x) v with C symmetric positive
+/// semidefinite; an implicit-viscosity (IMEX) step takes them apart from the volumetric part.
+enum class FluidForceParts {
+  all,             ///< kappa ln J_bar 1 + 2 mu d, and the hourglass control
+  hourglass_only,  ///< the hourglass control alone (diagnostics)
+  volumetric,      ///< kappa ln J_bar 1 alone: the explicit part of an IMEX step
+  viscous,         ///< 2 mu d and the hourglass control: -C(x) v, the implicit part
+};
+
 /// Cell kernel: one-point (mean-dilatation) integration with viscous hourglass control.
 /// With V the current element volume and b_a = dV/dx_a = int grad_x N_a dV (exact, closed form),
 ///   B_bar_a = b_a / V,  J_bar = V / V0,  L_bar = sum_a v_a (x) B_bar_a,  d = sym(L_bar),
@@ -183,6 +193,20 @@ class CellFluidKernel {
   /// element instead of three more passes.
   FluidEvaluation internal_forces_and_energy(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
                                              std::span<Vec<dim>> f);
+
+  /// internal_forces_and_energy restricted to `parts`: the evaluation's dissipation counts the
+  /// viscous parts only where they are computed (0 for FluidForceParts::volumetric).
+  FluidEvaluation internal_forces_and_energy(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v,
+                                             std::span<Vec<dim>> f, FluidForceParts parts);
+
+  /// The viscous forces -C(x) w of a velocity field w (2 mu d and the hourglass control), N,
+  /// written over f: the operator an implicit-viscosity step solves with.
+  void viscous_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
+
+  /// The diagonal of C(x), per node and component, N s/m (N s/m^2 in 2D), written over
+  /// `diagonal`: element e adds mu V (|B_a|^2 + B_ai^2) + c_hg mu l sum_k (gamma_a^k)^2 to
+  /// node a's component i (B_a = b_a / V). The Jacobi preconditioner of the implicit step.
+  void viscous_diagonal(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal);
 
   /// Only the hourglass part -f^hg of internal_forces, N, written over f (diagnostics, tests).
   void hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
@@ -239,7 +263,7 @@ class CellFluidKernel {
   void check_positions(std::span<const Vec<dim>> x) const;
   void check_state(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) const;
   /// The force pass; with `evaluation` non-null it also fills it (internal_forces_and_energy).
-  template <bool hourglass_only>
+  template <FluidForceParts parts>
   void compute_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f,
                       FluidEvaluation* evaluation);
 

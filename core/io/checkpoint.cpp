@@ -91,6 +91,7 @@ void write_integrator(H5File& file, const IntegratorState& state) {
   file.write_attribute(group, "previous_dissipation_rate", state.previous_dissipation_rate);
   file.write_attribute(group, "steps_since_limits", static_cast<std::int64_t>(state.steps_since_limits));
   file.write_attribute(group, "initial_binding_dt", state.initial_binding_dt);
+  file.write_attribute(group, "pending_implicit_dissipation", state.pending_implicit_dissipation);
   write_limit(file, group + "/binding", state.binding);
   file.write_attribute(group, "limit_count", static_cast<std::int64_t>(state.limits.size()));
   for (std::size_t i = 0; i < state.limits.size(); ++i) {
@@ -119,6 +120,10 @@ IntegratorState read_integrator(const H5File& file) {
   state.previous_dissipation_rate = file.read_attribute<double>(group, "previous_dissipation_rate");
   state.steps_since_limits = file.read_attribute<std::int64_t>(group, "steps_since_limits");
   state.initial_binding_dt = file.read_attribute<double>(group, "initial_binding_dt");
+  // Checkpoints written before implicit viscosity existed had none pending.
+  state.pending_implicit_dissipation = file.has_attribute(group, "pending_implicit_dissipation")
+                                           ? file.read_attribute<double>(group, "pending_implicit_dissipation")
+                                           : 0.0;
   state.binding = read_limit(file, group + "/binding");
   const auto limit_count = file.read_attribute<std::int64_t>(group, "limit_count");
   for (std::int64_t i = 0; i < limit_count; ++i) {

@@ -103,8 +103,9 @@ DerivedPhysics derive_physics(const Parameters& p) {
   auto& steps = d.critical_steps;
   steps.push_back({"cell_acoustic", h_cell / d.sound_speed_cell_m_per_s,
                    "h / sqrt(kappa / rho_c)"});
-  steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell),
-                   "h^2 / (2 d mu / rho_c)"});
+  if (!p.time.implicit_viscosity) {  // backward Euler in the viscosity (IMEX) has no limit
+    steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell), "h^2 / (2 d mu / rho_c)"});
+  }
   steps.push_back({"capillary_wave",
                    std::sqrt(cell.density * std::pow(h_cell, 3) / (2.0 * std::numbers::pi * tension.gamma_cm)),
                    "sqrt(rho_c h^3 / (2 pi gamma_cm))"});

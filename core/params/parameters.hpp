@@ -97,6 +97,10 @@ struct TimeParams {
   double t_end = 2.0e-5;         ///< end time, s (t0 = 20 us as printed); 0 = write the initial state only
   double safety = 0.5;           ///< fraction of the smallest critical step used when dt = 0
   bool allow_unstable = false;   ///< accept a fixed dt above a critical step (stability studies)
+  /// IMEX: the cell's viscosity (2 mu d of Eq. 25 and the hourglass control) backward Euler in
+  /// the kick, solved by conjugate gradients; the cell's viscous step limit then no longer binds.
+  bool implicit_viscosity = false;
+  double implicit_tolerance = 1e-9;  ///< relative residual at which the implicit kick's iterations stop, -
 };
 
 /// [output] What a run writes.

@@ -208,6 +208,12 @@ std::vector<ParameterInfo> build_schema() {
                    "fraction of the smallest critical step used when time.dt = 0"));
   s.push_back(boolean("time.allow_unstable", &TimeParams::allow_unstable, &P::time,
                       "accept a fixed dt above a critical step (for stability studies)"));
+  s.push_back(boolean("time.implicit_viscosity", &TimeParams::implicit_viscosity, &P::time,
+                      "IMEX: the cell's viscosity (Eq. 25, 2 mu d, and the hourglass control) implicit in the kick "
+                      "(conjugate gradients); its explicit step limit then no longer binds"));
+  s.push_back(real("time.implicit_tolerance", &TimeParams::implicit_tolerance, &P::time, "-", "",
+                   Range{0.0, 1e-2, true, false},
+                   "relative residual at which the implicit viscosity's conjugate gradients stop"));
 
   // [output]
   s.push_back(real("output.snapshot_interval", &OutputParams::snapshot_interval, &P::output, "s",

@@ -168,6 +168,8 @@ IntegratorOptions integrator_options(const Parameters& p) {
   options.fixed_dt = p.time.dt;
   options.safety = p.time.safety;
   options.allow_unstable = p.time.allow_unstable;
+  options.implicit_viscosity = p.time.implicit_viscosity;
+  options.implicit_tolerance = p.time.implicit_tolerance;
   return options;
 }
 

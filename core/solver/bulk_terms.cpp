@@ -60,7 +60,11 @@ CellFluidTerm<dim>::CellFluidTerm(int body, const Mesh<dim>& reference, const Ce
 template <int dim>
 void CellFluidTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
   const BodyState<dim>& body = state.bodies[body_];
-  kernel_.internal_forces(body.x, body.v, scratch_);
+  if (implicit_viscosity_) {
+    (void)kernel_.internal_forces_and_energy(body.x, body.v, scratch_, FluidForceParts::volumetric);
+  } else {
+    kernel_.internal_forces(body.x, body.v, scratch_);
+  }
   add_into(forces[body_], scratch_);
 }
 
@@ -77,7 +81,8 @@ std::optional<ElementFailure> inversion_of(const JacobianCheck& check, int body)
 template <int dim>
 TermEvaluation CellFluidTerm<dim>::add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) {
   const BodyState<dim>& body = state.bodies[body_];
-  const FluidEvaluation evaluation = kernel_.internal_forces_and_energy(body.x, body.v, scratch_);
+  const FluidEvaluation evaluation = kernel_.internal_forces_and_energy(
+      body.x, body.v, scratch_, implicit_viscosity_ ? FluidForceParts::volumetric : FluidForceParts::all);
   add_into(forces[body_], scratch_);
   return {{evaluation.volumetric_energy, evaluation.dissipation_rate}, inversion_of(evaluation.jacobian, body_)};
 }
@@ -86,14 +91,27 @@ template <int dim>
 std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const BodyState<dim>& body = state.bodies[body_];
   const FluidTimeSteps limits = kernel_.critical_time_step(body.x, body.v, density_);
-  return {StepLimit{"cell_acoustic", limits.acoustic.time_step, body_, limits.acoustic.element},
-          StepLimit{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element}};
+  StepLimit acoustic{"cell_acoustic", limits.acoustic.time_step, body_, limits.acoustic.element};
+  if (implicit_viscosity_) return {acoustic};  // backward Euler in the viscosity: no limit
+  return {acoustic, StepLimit{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element}};
+}
+
+template <int dim>
+void CellFluidTerm<dim>::viscous_forces(const SystemState<dim>& state, std::span<const Vec<dim>> w,
+                                        std::span<Vec<dim>> f) {
+  kernel_.viscous_forces(state.bodies[body_].x, w, f);
+}
+
+template <int dim>
+void CellFluidTerm<dim>::viscous_diagonal(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) {
+  kernel_.viscous_diagonal(state.bodies[body_].x, diagonal);
 }
 
 template <int dim>
 TermEnergy CellFluidTerm<dim>::energy(const SystemState<dim>& state) const {
   const BodyState<dim>& body = state.bodies[body_];
-  return {kernel_.volumetric_energy(body.x), kernel_.dissipation_rate(body.x, body.v)};
+  // With the viscosity implicit its dissipation is the integrator's to book.
+  return {kernel_.volumetric_energy(body.x), implicit_viscosity_ ? 0.0 : kernel_.dissipation_rate(body.x, body.v)};
 }
 
 template <int dim>

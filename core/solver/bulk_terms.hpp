@@ -32,8 +32,10 @@ class SubstrateElasticTerm final : public ForceTerm<dim> {
   std::vector<Vec<dim>> scratch_;
 };
 
+/// The cell fluid; its viscous parts (2 mu d and the hourglass control) can be taken
+/// implicitly (ImplicitViscosity), leaving kappa ln J_bar explicit.
 template <int dim>
-class CellFluidTerm final : public ForceTerm<dim> {
+class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim> {
  public:
   CellFluidTerm(int body, const Mesh<dim>& reference, const CellFluid& fluid, double density,
                 double hourglass_coefficient);
@@ -50,6 +52,11 @@ class CellFluidTerm final : public ForceTerm<dim> {
   /// The reference volumes and what follows from them (changed by an ALE rezone).
   TermStateArrays internal_state() const override { return kernel_.rezone_state(); }
   void restore_internal_state(const TermStateArrays& arrays) override { kernel_.restore_rezone_state(arrays); }
+  int viscous_body() const override { return body_; }
+  void take_viscosity_implicitly() override { implicit_viscosity_ = true; }
+  void viscous_forces(const SystemState<dim>& state, std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
+  void viscous_diagonal(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) override;
+  bool viscosity_is_implicit() const { return implicit_viscosity_; }
   /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }
   double density() const { return density_; }
@@ -60,6 +67,7 @@ class CellFluidTerm final : public ForceTerm<dim> {
   double density_;
   mutable CellFluidKernel<dim> kernel_;  // work buffers and the (rezoned) reference volumes
   std::vector<Vec<dim>> scratch_;
+  bool implicit_viscosity_ = false;
 };
 
 }  // namespace cellspread

@@ -36,6 +36,125 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
   }
   ledger_.stored_by_term.assign(terms_.size(), 0.0);
   evaluations_.assign(terms_.size(), TermEvaluation{});
+  implicit_terms_.resize(bodies);
+  if (options_.implicit_viscosity) {
+    std::size_t largest = 0;
+    for (const auto& term : terms_) {
+      if (auto* implicit = dynamic_cast<ImplicitViscosity<dim>*>(term.get())) {
+        implicit->take_viscosity_implicitly();
+        const auto body = static_cast<std::size_t>(implicit->viscous_body());
+        implicit_terms_[body].push_back(implicit);
+        largest = std::max(largest, state_.bodies[body].x.size());
+      }
+    }
+    for (auto* buffer : {&implicit_force_, &implicit_part_, &cg_residual_, &cg_direction_, &cg_preconditioned_,
+                         &cg_product_, &cg_diagonal_}) {
+      buffer->assign(largest, Vec<dim>::Zero());
+    }
+  }
+}
+
+template <int dim>
+void ExplicitIntegrator<dim>::implicit_viscous_forces(std::size_t b, const std::vector<Vec<dim>>& w) {
+  const std::size_t nodes = state_.bodies[b].x.size();
+  const std::span<const Vec<dim>> velocities(w.data(), nodes);
+  const std::span<Vec<dim>> total(implicit_force_.data(), nodes);
+  const std::span<Vec<dim>> part(implicit_part_.data(), nodes);
+  for (std::size_t t = 0; t < implicit_terms_[b].size(); ++t) {
+    implicit_terms_[b][t]->viscous_forces(state_, velocities, t == 0 ? total : part);
+    if (t > 0) {
+      for (std::size_t i = 0; i < nodes; ++i) total[i] += part[i];
+    }
+  }
+}
+
+template <int dim>
+bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, const std::vector<Vec<dim>>& v,
+                                            std::vector<Vec<dim>>& w, double& v_dot_cw, double& w_dot_cw) {
+  const BodyState<dim>& body = state_.bodies[b];
+  const std::size_t nodes = body.x.size();
+  const auto free_component = [&](std::size_t i, int d) { return !(body.fixed[i] & (1u << d)); };
+  // Jacobi preconditioner: the diagonal of M + k C.
+  std::fill(cg_diagonal_.begin(), cg_diagonal_.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
+  for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
+    term->viscous_diagonal(state_, std::span<Vec<dim>>(implicit_part_.data(), nodes));
+    for (std::size_t i = 0; i < nodes; ++i) cg_diagonal_[i] += implicit_part_[i];
+  }
+  // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = M v + k f - A v = k (f + f_visc(v)).
+  const auto apply = [&](const std::vector<Vec<dim>>& p, std::vector<Vec<dim>>& product) {
+    implicit_viscous_forces(b, p);
+#pragma omp parallel for schedule(static) if (nodes > kParallelThreshold)
+    for (std::size_t i = 0; i < nodes; ++i) {
+      product[i] = body.mass[i] * p[i] - k * implicit_force_[i];
+      for (int d = 0; d < dim; ++d) {
+        if (!free_component(i, d)) product[i][d] = 0.0;
+      }
+    }
+  };
+  const auto dot = [&](const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& c) {
+    return deterministic_sum(nodes, [&](std::size_t i) { return a[i].dot(c[i]); });
+  };
+  const auto precondition = [&]() {
+#pragma omp parallel for schedule(static) if (nodes > kParallelThreshold)
+    for (std::size_t i = 0; i < nodes; ++i) {
+      const Vec<dim> diagonal = Vec<dim>::Constant(body.mass[i]) + k * cg_diagonal_[i];
+      cg_preconditioned_[i] = cg_residual_[i].cwiseQuotient(diagonal);
+    }
+  };
+  for (std::size_t i = 0; i < nodes; ++i) {
+    w[i] = v[i];
+    for (int d = 0; d < dim; ++d) {
+      if (!free_component(i, d)) w[i][d] = 0.0;
+    }
+  }
+  // The right-hand side's preconditioned norm, for the stopping test.
+  for (std::size_t i = 0; i < nodes; ++i) {
+    cg_residual_[i] = body.mass[i] * w[i] + k * forces_[b][i];
+    for (int d = 0; d < dim; ++d) {
+      if (!free_component(i, d)) cg_residual_[i][d] = 0.0;
+    }
+  }
+  precondition();
+  const double rhs_norm_squared = dot(cg_residual_, cg_preconditioned_);
+  implicit_viscous_forces(b, w);
+  for (std::size_t i = 0; i < nodes; ++i) {
+    cg_residual_[i] = k * (forces_[b][i] + implicit_force_[i]);
+    for (int d = 0; d < dim; ++d) {
+      if (!free_component(i, d)) cg_residual_[i][d] = 0.0;
+    }
+  }
+  precondition();
+  double rz = dot(cg_residual_, cg_preconditioned_);
+  const double stop = options_.implicit_tolerance * options_.implicit_tolerance * rhs_norm_squared;
+  std::copy(cg_preconditioned_.begin(), cg_preconditioned_.begin() + static_cast<std::ptrdiff_t>(nodes),
+            cg_direction_.begin());
+  int iterations = 0;
+  bool converged = !(rz > stop);
+  while (!converged && iterations < options_.implicit_max_iterations) {
+    apply(cg_direction_, cg_product_);
+    const double curvature = dot(cg_direction_, cg_product_);
+    if (!(curvature > 0.0)) break;
+    const double alpha = rz / curvature;
+#pragma omp parallel for schedule(static) if (nodes > kParallelThreshold)
+    for (std::size_t i = 0; i < nodes; ++i) {
+      w[i] += alpha * cg_direction_[i];
+      cg_residual_[i] -= alpha * cg_product_[i];
+    }
+    precondition();
+    const double rz_next = dot(cg_residual_, cg_preconditioned_);
+    ++iterations;
+    converged = !(rz_next > stop);
+    const double beta = rz_next / rz;
+    rz = rz_next;
+#pragma omp parallel for schedule(static) if (nodes > kParallelThreshold)
+    for (std::size_t i = 0; i < nodes; ++i) cg_direction_[i] = cg_preconditioned_[i] + beta * cg_direction_[i];
+  }
+  implicit_iterations_ = std::max(implicit_iterations_, iterations);
+  // The ledger's viscous work: -v . f_visc(w) and -w . f_visc(w).
+  implicit_viscous_forces(b, w);
+  v_dot_cw -= dot(v, implicit_force_);
+  w_dot_cw -= dot(w, implicit_force_);
+  return converged && std::isfinite(rz);
 }
 
 template <int dim>
@@ -114,6 +233,7 @@ void ExplicitIntegrator<dim>::start() {
   const double dt2_8 = state_.dt * state_.dt / 8.0;
   for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
     const BodyState<dim>& body = state_.bodies[b];
+    if (!implicit_terms_[b].empty()) continue;  // booked with its implicit half kick below
     kinetic += deterministic_sum(body.x.size(), [&](std::size_t i) {
       double free_force_squared = 0.0;
       for (int d = 0; d < dim; ++d) {
@@ -122,16 +242,32 @@ void ExplicitIntegrator<dim>::start() {
       return 0.5 * body.mass[i] * body.v[i].squaredNorm() - dt2_8 * free_force_squared / body.mass[i];
     });
   }
-  ledger_.kinetic = kinetic;
-  ledger_.stored = stored;
-  ledger_.initial_total = kinetic + stored;
-  initial_scale_ = std::fabs(kinetic) + std::fabs(stored);
-  ledger_.scale = initial_scale_;
-
-  // Half kick v^0 -> v^(1/2).
+  // Half kick v^0 -> v^(1/2), implicit in the viscosity where asked. Such a body's kinetic form
+  // is 1/2 m v^(-1/2) . v^(1/2) with the mirrored v^(-1/2) = 2 v^0 - v^(1/2) (the explicit
+  // formula above is that form too), and the first step books the viscous work of both half
+  // kicks, dt w . C w / 2 (see step()).
   const double half = 0.5 * state_.dt;
+  implicit_iterations_ = 0;
+  pending_implicit_dissipation_ = 0.0;
   for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
     BodyState<dim>& body = state_.bodies[b];
+    if (!implicit_terms_[b].empty()) {
+      double v_dot_cw = 0.0;
+      double w_dot_cw = 0.0;
+      if (!implicit_kick(b, half, body.v, spare_v_[b], v_dot_cw, w_dot_cw)) {
+        throw SimulationFailure("the implicit viscosity's conjugate gradients did not converge in " +
+                                    std::to_string(options_.implicit_max_iterations) + " iterations at t = 0",
+                                0, state_.time);
+      }
+      const std::vector<Vec<dim>>& start_velocity = body.v;
+      const std::vector<Vec<dim>>& half_velocity = spare_v_[b];
+      kinetic += 0.5 * deterministic_sum(body.x.size(), [&](std::size_t i) {
+        return body.mass[i] * (2.0 * start_velocity[i] - half_velocity[i]).dot(half_velocity[i]);
+      });
+      std::swap(body.v, spare_v_[b]);
+      pending_implicit_dissipation_ += half * w_dot_cw;
+      continue;
+    }
 #pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
     for (std::size_t i = 0; i < body.x.size(); ++i) {
       const Vec<dim> dv = half / body.mass[i] * forces_[b][i];
@@ -140,6 +276,11 @@ void ExplicitIntegrator<dim>::start() {
       }
     }
   }
+  ledger_.kinetic = kinetic;
+  ledger_.stored = stored;
+  ledger_.initial_total = kinetic + stored;
+  initial_scale_ = std::fabs(kinetic) + std::fabs(stored);
+  ledger_.scale = initial_scale_;
 }
 
 template <int dim>
@@ -203,15 +344,36 @@ void ExplicitIntegrator<dim>::step() {
   double plain_kinetic = 0.0;  // 1/2 m |v^(n+3/2)|^2: grows in an unstable linear mode too
   bool finite = std::isfinite(stored) && std::isfinite(dissipation_rate);
   int bad_body = -1;
+  // Implicit viscosity: the viscous work over this step, J (see pending_implicit_dissipation).
+  // The leapfrog kinetic form changes by 1/2 v^(n+1/2) . (k_n F_n + k_(n+1) F_(n+1)), so the
+  // implicit force -C w books 1/2 k_(n+1) v^(n+1/2) . C_(n+1) v^(n+3/2) now and half the
+  // previous kick's k_n w_n . C_n w_n (pending from the last step).
+  double implicit_work = 0.0;
+  bool implicit_converged = true;
+  if (options_.implicit_viscosity) {
+    implicit_work = pending_implicit_dissipation_;
+    pending_implicit_dissipation_ = 0.0;
+    implicit_iterations_ = 0;
+    for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+      if (implicit_terms_[b].empty()) continue;
+      double v_dot_cw = 0.0;
+      double w_dot_cw = 0.0;
+      implicit_converged = implicit_kick(b, kick, state_.bodies[b].v, spare_v_[b], v_dot_cw, w_dot_cw) && implicit_converged;
+      implicit_work += 0.5 * kick * v_dot_cw;
+      pending_implicit_dissipation_ += 0.5 * kick * w_dot_cw;
+    }
+  }
   for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
     BodyState<dim>& body = state_.bodies[b];
     const std::vector<Vec<dim>>& force = forces_[b];
     std::vector<Vec<dim>>& next = spare_v_[b];
+    if (implicit_terms_[b].empty()) {
 #pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
-    for (std::size_t i = 0; i < body.x.size(); ++i) {
-      next[i] = body.v[i] + kick / body.mass[i] * force[i];
-      for (int d = 0; d < dim; ++d) {
-        if (body.fixed[i] & (1u << d)) next[i][d] = 0.0;
+      for (std::size_t i = 0; i < body.x.size(); ++i) {
+        next[i] = body.v[i] + kick / body.mass[i] * force[i];
+        for (int d = 0; d < dim; ++d) {
+          if (body.fixed[i] & (1u << d)) next[i][d] = 0.0;
+        }
       }
     }
     std::swap(body.v, next);
@@ -225,7 +387,14 @@ void ExplicitIntegrator<dim>::step() {
     if (!std::isfinite(body_kinetic) && bad_body < 0) bad_body = static_cast<int>(b);
     kinetic += body_kinetic;
   }
-  finite = finite && std::isfinite(kinetic);
+  finite = finite && std::isfinite(kinetic) && std::isfinite(implicit_work);
+  if (!implicit_converged && finite) {
+    fail("the implicit viscosity's conjugate gradients did not converge in " +
+             std::to_string(options_.implicit_max_iterations) + " iterations (dt = " + format_number(dt) +
+             " s): the step is too long for the explicit terms, binding limit " + binding_.mechanism + " at " +
+             format_number(binding_.dt) + " s",
+         binding_.body, binding_.element);
+  }
   if (!finite) {
     // Find the first non-finite node to name it.
     for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
@@ -250,7 +419,7 @@ void ExplicitIntegrator<dim>::step() {
   ledger_.external_work = external_work;  // each term reports its cumulative work
   // Trapezoidal in time: the rate over the step is the mean of its ends, which matches the
   // half-step velocities the kick uses (the rectangle rule is off by rate' dt / 2).
-  ledger_.dissipated += 0.5 * dt * (dissipation_rate + previous_dissipation_rate_);
+  ledger_.dissipated += 0.5 * dt * (dissipation_rate + previous_dissipation_rate_) + implicit_work;
   previous_dissipation_rate_ = dissipation_rate;
   ledger_.residual = kinetic + stored + ledger_.dissipated - ledger_.external_work - ledger_.initial_total;
   // Energy can only enter as external work and leave as dissipation, so the scale a stable
@@ -283,8 +452,8 @@ void ExplicitIntegrator<dim>::step() {
 
 template <int dim>
 IntegratorState ExplicitIntegrator<dim>::saved_state() const {
-  return {ledger_, limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
-          initial_binding_dt_};
+  return {ledger_,           limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
+          initial_binding_dt_, pending_implicit_dissipation_};
 }
 
 template <int dim>
@@ -301,6 +470,7 @@ void ExplicitIntegrator<dim>::resume(const IntegratorState& saved) {
   previous_dissipation_rate_ = saved.previous_dissipation_rate;
   steps_since_limits_ = saved.steps_since_limits;
   initial_binding_dt_ = saved.initial_binding_dt;
+  pending_implicit_dissipation_ = saved.pending_implicit_dissipation;
 }
 
 template class ExplicitIntegrator<2>;

@@ -4,6 +4,11 @@
 //   f^(n+1)     = sum of the terms at (x^(n+1), v^(n+1/2))
 //   v^(n+3/2)   = v^(n+1/2) + (dt_n + dt_(n+1))/2 * f^(n+1) / m
 // started by the half kick v^(1/2) = v^0 + dt_0/2 * f^0 / m. Dirichlet nodes keep x and v = 0.
+// With IntegratorOptions::implicit_viscosity the terms' velocity-linear parts f = -C(x) v
+// (ImplicitViscosity, the cell's viscosity) are taken implicitly in the kick (IMEX):
+//   (M + k C(x^(n+1))) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1),   k = (dt_n + dt_(n+1))/2,
+// solved by Jacobi-preconditioned conjugate gradients from v^(n+1/2); backward Euler in the
+// viscosity has no stability limit, so those terms drop their viscous limit.
 // The step is fixed or safety x the smallest critical step of all terms; every step is checked
 // for non-finite values, inverted elements and energy growth, and a failure names the step,
 // time, dt, body and element while the last good state is kept for output.
@@ -34,6 +39,12 @@ struct IntegratorOptions {
   /// t = 0: an element is collapsing, and the run would grind on at ever smaller steps (a 2D
   /// droplet whose contact-line element folded took 1.2 million steps to reach det J < 0).
   double step_collapse_fraction = 1e-3;
+  /// Take the ImplicitViscosity terms' viscous parts implicitly (IMEX, see the file comment).
+  bool implicit_viscosity = false;
+  /// The implicit kick's conjugate gradients stop when the preconditioned residual norm is
+  /// this fraction of the right-hand side's; a run fails if it takes more than max_iterations.
+  double implicit_tolerance = 1e-9;
+  int implicit_max_iterations = 500;
 };
 
 /// The energy ledger after the current step, J (J per metre of depth in 2D).
@@ -58,6 +69,8 @@ struct IntegratorState {
   double previous_dissipation_rate = 0.0;  ///< W
   long long steps_since_limits = 0;
   double initial_binding_dt = 0.0;   ///< s, the binding critical step at t = 0
+  /// J: half the last implicit kick's viscous work k w.C w, booked at the next step
+  double pending_implicit_dissipation = 0.0;
 };
 
 /// A run that cannot go on. what() is the one-line message for the user.
@@ -109,6 +122,8 @@ class ExplicitIntegrator {
   const StepLimit& binding_limit() const { return binding_; }
   const std::vector<std::string>& term_names() const { return term_names_; }
   const BodyForces<dim>& forces() const { return forces_; }
+  /// Conjugate-gradient iterations of the last implicit kick (0 without implicit viscosity).
+  int implicit_iterations() const { return implicit_iterations_; }
 
  private:
   /// Forces, energies and inversion checks of every term at the current state, into forces_
@@ -119,6 +134,13 @@ class ExplicitIntegrator {
   double choose_dt() const;
   void update_energies(double dt_taken);
   [[noreturn]] void fail(const std::string& what, int body, int element);
+  /// The implicit kick of body b: w solves (M + k C) w = M v + k f on the free components
+  /// (forces_[b] holds f), w starting from v. Returns false if the iterations ran out; adds
+  /// v.C w and w.C w (W) to the two sums the ledger books.
+  bool implicit_kick(std::size_t b, double k, const std::vector<Vec<dim>>& v, std::vector<Vec<dim>>& w,
+                     double& v_dot_cw, double& w_dot_cw);
+  /// -sum of the body's implicit terms' C w, into implicit_force_.
+  void implicit_viscous_forces(std::size_t b, const std::vector<Vec<dim>>& w);
 
   SystemState<dim>& state_;
   ForceTerms<dim>& terms_;
@@ -135,6 +157,12 @@ class ExplicitIntegrator {
   double previous_dissipation_rate_ = 0.0;  // W, at the end of the previous step
   long long steps_since_limits_ = 0;
   double initial_binding_dt_ = 0.0;  // s
+  // Implicit viscosity: the terms per body, and the conjugate-gradient buffers (one body's size).
+  std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
+  std::vector<Vec<dim>> implicit_force_, implicit_part_, cg_residual_, cg_direction_, cg_preconditioned_,
+      cg_product_, cg_diagonal_;
+  double pending_implicit_dissipation_ = 0.0;  // J
+  int implicit_iterations_ = 0;
 };
 
 }  // namespace cellspread

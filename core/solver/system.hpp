@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -149,5 +150,24 @@ class ForceTerm {
 
 template <int dim>
 using ForceTerms = std::vector<std::unique_ptr<ForceTerm<dim>>>;
+
+/// A term whose forces include a part linear in one body's velocities, f = -C(x) v with C
+/// symmetric positive semidefinite (a viscosity), which the integrator may take implicitly
+/// (IntegratorOptions::implicit_viscosity: the IMEX step of explicit_integrator.hpp). After
+/// take_viscosity_implicitly(), the term's add_forces_and_evaluate leaves that part out of its
+/// forces and dissipation and its step_limits drop the explicit limit that part imposes; the
+/// integrator applies it through viscous_forces.
+template <int dim>
+class ImplicitViscosity {
+ public:
+  virtual ~ImplicitViscosity() = default;
+  /// The body whose velocities C acts on.
+  virtual int viscous_body() const = 0;
+  virtual void take_viscosity_implicitly() = 0;
+  /// -C(x) w at the body's current positions, N (N/m in 2D), written over f.
+  virtual void viscous_forces(const SystemState<dim>& state, std::span<const Vec<dim>> w, std::span<Vec<dim>> f) = 0;
+  /// The diagonal of C(x) per node and component, N s/m (N s/m^2 in 2D), written over `diagonal`.
+  virtual void viscous_diagonal(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) = 0;
+};
 
 }  // namespace cellspread
