@@ -18,9 +18,7 @@
 //   - the explicit scheme at the same fixed step must fail, caught by the engine.
 
 #include "check.hpp"
-#include "materials/cell_fluid.hpp"
-#include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
+#include "shear_mode_case.hpp"
 #include "solver/explicit_integrator.hpp"
 
 #include <omp.h>
@@ -39,51 +37,6 @@ using namespace cellspread;
 constexpr double pi = std::numbers::pi;
 constexpr int dim = 3;
 
-struct ShearBlock {
-  SystemState<dim> state;
-  ForceTerms<dim> terms;
-  std::vector<double> shape;  // sin(k y) at the nodes
-  double shape_norm = 0.0;    // sum m shape^2
-};
-
-ShearBlock make_block(const CellFluid& fluid, double density, double height, int cells_across, double speed) {
-  const double h = height / cells_across;
-  Vec<dim> lower = Vec<dim>::Zero();
-  Vec<dim> upper = Vec<dim>::Constant(2.0 * h);
-  lower[1] = -0.5 * height;
-  upper[1] = 0.5 * height;
-  Mesh<dim> mesh = make_box<dim>(lower, upper, {2, cells_across, 2});
-  ShearBlock block;
-  BodyState<dim> body;
-  body.name = "cell";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.fixed.assign(mesh.nodes.size(), 0);
-  for (const char* side : {"x-", "x+"}) {
-    for (const int node : mesh.node_sets.at(side)) body.fixed[node] |= 1u << 1;
-  }
-  const double wavenumber = pi / height;
-  auto term = std::make_unique<CellFluidTerm<dim>>(0, mesh, fluid, density, 0.1);
-  body.mass = term->lumped_masses();
-  for (std::size_t i = 0; i < mesh.nodes.size(); ++i) {
-    const double s = std::sin(wavenumber * mesh.nodes[i][1]);
-    body.v[i][0] = speed * s;
-    block.shape.push_back(s);
-    block.shape_norm += body.mass[i] * s * s;
-  }
-  body.reference = std::move(mesh);
-  block.state.bodies.push_back(std::move(body));
-  block.terms.push_back(std::move(term));
-  return block;
-}
-
-double amplitude(const ShearBlock& block) {
-  const BodyState<dim>& b = block.state.bodies[0];
-  double projection = 0.0;
-  for (std::size_t i = 0; i < b.x.size(); ++i) projection += b.mass[i] * b.v[i][0] * block.shape[i];
-  return projection / block.shape_norm;
-}
-
 }  // namespace
 
 int main() {
@@ -99,7 +52,7 @@ int main() {
   const double k = pi / height;
   const double rate = nu * k * k;
 
-  ShearBlock block = make_block(fluid, density, height, cells_across, speed);
+  auto block = verification::make_shear_block<dim>(fluid, density, height, cells_across, speed);
   IntegratorOptions options;
   options.implicit_viscosity = true;
   ExplicitIntegrator<dim> integrator(block.state, block.terms, options);
@@ -110,7 +63,7 @@ int main() {
   while (block.state.time < 1.0 / rate) {
     integrator.step();
     times.push_back(block.state.time + 0.5 * block.state.dt);
-    logs.push_back(std::log(amplitude(block)));
+    logs.push_back(std::log(verification::shear_amplitude(block)));
   }
   // The rate from the first and last samples (the mode is exact: a straight line in log).
   const double measured = -(logs.back() - logs.front()) / (times.back() - times.front());
@@ -135,7 +88,7 @@ int main() {
                   "the implicit work is booked exactly for a linear system; what is left is the CG tolerance");
 
   // The explicit scheme at the same step: caught, not silent.
-  ShearBlock explicit_block = make_block(fluid, density, height, cells_across, speed);
+  auto explicit_block = verification::make_shear_block<dim>(fluid, density, height, cells_across, speed);
   IntegratorOptions explicit_options;
   explicit_options.fixed_dt = dt;
   explicit_options.allow_unstable = true;
@@ -150,7 +103,10 @@ int main() {
     message = failure.what();
   }
   std::printf("explicit at the same step: %s\n", failed ? message.c_str() : "ran through");
-  checks.absolute("explicit scheme at 10x its viscous limit fails (1 = caught)", failed ? 1.0 : 0.0, 1.0, 0.0,
-                  "forward Euler in the viscosity is unstable beyond its limit; the engine must say so");
+  const bool named = message.find("unstable") != std::string::npos;
+  checks.absolute("explicit scheme at 10x its viscous limit fails as unstable (1 = caught)",
+                  failed && named ? 1.0 : 0.0, 1.0, 0.0,
+                  "forward Euler in the viscosity is unstable beyond its limit; the engine must say so, before "
+                  "the mode overflows");
   return checks.exit_code();
 }

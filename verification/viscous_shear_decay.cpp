@@ -27,9 +27,7 @@
 // discrete rate is the sharper one.
 
 #include "check.hpp"
-#include "materials/cell_fluid.hpp"
-#include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
+#include "shear_mode_case.hpp"
 #include "solver/explicit_integrator.hpp"
 
 #include <omp.h>
@@ -71,7 +69,6 @@ template <int dim>
 void run_case(verification::Checks& checks, const char* element_name) {
   const CellFluid fluid{2.2e8, 1.0e-2};
   const double density = 1000.0;
-  const double hourglass_coefficient = 0.1;
   const double height = 10.0e-6;  // L, m
   const int cells_across = 16;    // N, along y
   const double h = height / cells_across;
@@ -81,33 +78,10 @@ void run_case(verification::Checks& checks, const char* element_name) {
   const double wavenumber = pi / height;
   const double rate = kinematic_viscosity * wavenumber * wavenumber;  // nu k^2, 1/s
 
-  // Square (cubic) elements, two across x (and z) so that interior x-nodes exist too.
-  Vec<dim> lower = Vec<dim>::Zero();
-  Vec<dim> upper = Vec<dim>::Constant(2.0 * h);
-  lower[1] = -0.5 * height;
-  upper[1] = 0.5 * height;
-  std::array<int, dim> counts;
-  counts.fill(2);
-  counts[1] = cells_across;
-  Mesh<dim> mesh = make_box<dim>(lower, upper, counts);
-
-  SystemState<dim> state;
-  BodyState<dim> body;
-  body.name = "cell";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.fixed.assign(mesh.nodes.size(), 0);
-  // Rollers in y on both x-sides: they supply the y-traction sigma_xy there.
-  for (const char* side : {"x-", "x+"}) {
-    for (const int node : mesh.node_sets.at(side)) body.fixed[node] |= 1u << 1;
-  }
-  for (std::size_t i = 0; i < mesh.nodes.size(); ++i) body.v[i][0] = speed * std::sin(wavenumber * mesh.nodes[i][1]);
-  ForceTerms<dim> terms;
-  auto term = std::make_unique<CellFluidTerm<dim>>(0, mesh, fluid, density, hourglass_coefficient);
-  body.mass = term->lumped_masses();
-  body.reference = std::move(mesh);
-  state.bodies.push_back(std::move(body));
-  terms.push_back(std::move(term));
+  verification::ShearBlock<dim> block =
+      verification::make_shear_block<dim>(fluid, density, height, cells_across, speed);
+  SystemState<dim>& state = block.state;
+  ForceTerms<dim>& terms = block.terms;
 
   IntegratorOptions options;  // automatic dt, 0.5 x the smallest critical step
   ExplicitIntegrator<dim> integrator(state, terms, options);
@@ -117,17 +91,8 @@ void run_case(verification::Checks& checks, const char* element_name) {
 
   // Modal amplitude of v_x on the mode shape, mass weighted, and the largest velocity
   // component outside the mode (v_y, v_z, and v_x minus its modal part).
-  std::vector<double> shape(b.x.size());
-  double shape_norm = 0.0;
-  for (std::size_t i = 0; i < b.x.size(); ++i) {
-    shape[i] = std::sin(wavenumber * b.reference.nodes[i][1]);
-    shape_norm += b.mass[i] * shape[i] * shape[i];
-  }
-  const auto amplitude = [&] {
-    double projection = 0.0;
-    for (std::size_t i = 0; i < b.x.size(); ++i) projection += b.mass[i] * b.v[i][0] * shape[i];
-    return projection / shape_norm;
-  };
+  const std::vector<double>& shape = block.shape;
+  const auto amplitude = [&] { return verification::shear_amplitude(block); };
   const auto off_mode = [&](double a) {
     double worst = 0.0;
     for (std::size_t i = 0; i < b.x.size(); ++i) {

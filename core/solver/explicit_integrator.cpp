@@ -440,6 +440,23 @@ void ExplicitIntegrator<dim>::step() {
              " at " + format_number(binding_.dt) + " s",
          binding_.body, binding_.element);
   }
+  // A mode that flips sign every step and grows by g > 1 (forward Euler beyond a damping term's
+  // limit: explicit viscosity) keeps the balance closed, because its damping work grows with it,
+  // and the scale above follows that work, so neither check trips before the mode overflows. But
+  // its kinetic form 1/2 m v^(n+1/2) . v^(n+3/2) is negative and grows without bound, while in a
+  // stable leapfrog run it is bounded below by the energy present: a mode at omega dt keeps
+  // kinetic form + stored = E, its stored part below E / (1 - (omega dt / 2)^2), so the form stays
+  // above -4.3 E at 0.9 of its limit (-49 E at 0.99). The energy present is the initial energy,
+  // the external work and what the stored terms have released since t = 0 (the adhesion can give
+  // more than the cell held at t = 0); an unstable mode raises the stored energy instead.
+  const double released = std::max(0.0, ledger_.initial_total - stored);
+  const double energy_present = initial_scale_ + std::fabs(ledger_.external_work) + released;
+  if (energy_present > 0.0 && kinetic < -options_.kinetic_blowup_factor * energy_present) {
+    fail("the velocities flip sign and grow every step (kinetic form " + format_number(kinetic) +
+             " J against an energy present of " + format_number(energy_present) +
+             " J): the step is unstable, binding limit " + binding_.mechanism + " at " + format_number(binding_.dt) + " s",
+         binding_.body, binding_.element);
+  }
   // Checked last, where the buffers swapped in this step let fail() restore the good state.
   if (binding_.dt < options_.step_collapse_fraction * initial_binding_dt_) {
     fail("the critical step collapsed to " + format_number(binding_.dt) + " s (" +

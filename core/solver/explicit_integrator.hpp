@@ -33,6 +33,8 @@ struct IntegratorOptions {
   /// scale: an unstable linear mode keeps the leapfrog energy constant but not |v|. A stable run
   /// near its limit holds up to 1 / (1 - (omega dt / 2)^2) times its energy as kinetic (5.3x at
   /// 0.9 of the limit).
+  /// The same factor bounds the leapfrog kinetic form from below (against the energy present):
+  /// a sign-flipping mode growing under an explicit damping term (see step()).
   double kinetic_blowup_factor = 100.0;
   int limit_check_interval = 50;  ///< steps between re-evaluations of the critical steps
   /// A run fails when the binding critical step has fallen below this fraction of its value at
