@@ -142,7 +142,8 @@ std::vector<std::string> differences(const fs::path& a_path, const fs::path& b_p
     const auto names = a.attribute_names(object);
     if (names != b.attribute_names(object)) found.push_back("attribute names of " + object);
     for (const std::string& name : names) {
-      if (object == "/provenance" && name == "created_utc") continue;  // wall clock of the process
+      // Wall clock and memory of the process, not of the run's numbers (the RunCost test checks them).
+      if (object == "/provenance" && (name == "created_utc" || name == "wall_seconds" || name == "peak_rss_MiB")) continue;
       if (!b.has_attribute(object, name)) continue;
       if (attribute_text(a, object, name) != attribute_text(b, object, name)) {
         found.push_back("attribute " + object + " " + name);
@@ -191,9 +192,26 @@ TEST_F(CheckpointResume, SigtermWritesACheckpointAndTheResumedRunIsBitwiseTheUni
   // Stopped well before the actin switch (0.6 us, ~step 700): the resumed run crosses it.
   EXPECT_LT(checkpoint_step(run / "checkpoint.h5"), 500);
 
+  // What the interrupted segment cost, as its results.h5 and checkpoint say.
+  double interrupted_wall = 0.0, checkpoint_wall = 0.0;
+  {
+    const H5File interrupted = H5File::open_read_only(run / "results.h5");
+    interrupted_wall = interrupted.read_attribute<double>("/provenance", "wall_seconds");
+    checkpoint_wall = H5File::open_read_only(run / "checkpoint.h5").read_attribute<double>("/checkpoint", "wall_seconds");
+    EXPECT_EQ(interrupted.read_attribute<std::int64_t>("/provenance", "steps"), checkpoint_step(run / "checkpoint.h5"));
+  }
+  EXPECT_GT(checkpoint_wall, 0.0);
+  EXPECT_GE(interrupted_wall, checkpoint_wall);  // the checkpoint was written on the way out
+
   const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   EXPECT_EQ(differences(reference_results(), run / "results.h5"), std::vector<std::string>{});
+  {
+    // The resumed run's wall time counts the interrupted segment (cumulative through the
+    // checkpoint); its step count is the uninterrupted run's (compared exactly by differences()).
+    const H5File resumed_file = H5File::open_read_only(run / "results.h5");
+    EXPECT_GT(resumed_file.read_attribute<double>("/provenance", "wall_seconds"), checkpoint_wall);
+  }
 
   // Resuming the finished run says so and changes nothing.
   const auto again = run_cli("run --resume '" + run.string() + "'", scratch.path());

@@ -13,6 +13,21 @@
 namespace {
 
 using cellspread::io::H5File;
+
+/// /provenance wall_seconds, steps and peak_rss_MiB, present and sane for a run that ended
+/// after `steps_lower_bound` or more steps (no timing asserted: only signs and loose bounds).
+void expect_run_cost(const H5File& file, long long steps_lower_bound) {
+  const double wall = file.read_attribute<double>("/provenance", "wall_seconds");
+  EXPECT_GT(wall, 0.0);
+  // An hour: these runs take about a second; only a unit slip (ms, us) would pass it.
+  EXPECT_LT(wall, 3600.0);
+  const auto steps = file.read_attribute<std::int64_t>("/provenance", "steps");
+  EXPECT_GE(steps, steps_lower_bound);
+  // The program, the HDF5 library and the meshes take megabytes; a KiB / bytes slip reads 1e3 x off.
+  const double rss = file.read_attribute<double>("/provenance", "peak_rss_MiB");
+  EXPECT_GT(rss, 1.0);
+  EXPECT_LT(rss, 4096.0);
+}
 using cli_test::run_cli;
 using cli_test::ScratchFolder;
 
@@ -36,6 +51,11 @@ TEST(Dynamics, ShearDropRunWritesSeriesAndSnapshots) {
   EXPECT_LT(kinetic.data.back(), kinetic.data.front());
   EXPECT_TRUE(file.exists("/snapshots/000000/cell/coordinates"));
   EXPECT_TRUE(file.exists("/snapshots/000001/cell/velocity"));
+  // The step counter's last row is the steps the provenance reports.
+  // The step series' last row (written at t_end) is the step count the provenance reports.
+  const auto last_step = static_cast<std::int64_t>(file.read_dataset<double>("/series/step").data.back());
+  expect_run_cost(file, last_step);
+  EXPECT_EQ(file.read_attribute<std::int64_t>("/provenance", "steps"), last_step);
 }
 
 TEST(Dynamics, FixedStepAboveTheCriticalStepIsRefusedBeforeOutput) {
@@ -65,6 +85,8 @@ TEST(Dynamics, UnstableRunIsCaughtAndItsLastGoodStateWritten) {
   ASSERT_GE(snapshots.size(), 2u);
   const auto last = file.read_dataset<double>("/snapshots/" + snapshots.back() + "/cell/coordinates");
   for (const double value : last.data) ASSERT_TRUE(std::isfinite(value));
+  // A failed run reports what it cost too (at least one good step before the failure).
+  expect_run_cost(file, 1);
 }
 
 TEST(Dynamics, OneAndTwoThreadsGiveBitwiseEqualResults) {

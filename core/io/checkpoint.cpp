@@ -137,6 +137,7 @@ void write_contents(H5File& file, const Checkpoint& c) {
   file.write_attribute(root, "next_snapshot", static_cast<std::int64_t>(c.next_snapshot));
   file.write_attribute(root, "series_rows", static_cast<std::int64_t>(c.output.series_rows));
   file.write_attribute(root, "measure_rows", static_cast<std::int64_t>(c.output.measure_rows));
+  file.write_attribute(root, "wall_seconds", c.wall_seconds);
 
   std::vector<std::string> body_names;
   file.create_group(root + "/bodies");
@@ -200,6 +201,8 @@ Checkpoint read_checkpoint(const H5File& file) {
   c.next_snapshot = file.read_attribute<std::int64_t>(root, "next_snapshot");
   c.output.series_rows = static_cast<std::uint64_t>(file.read_attribute<std::int64_t>(root, "series_rows"));
   c.output.measure_rows = static_cast<std::uint64_t>(file.read_attribute<std::int64_t>(root, "measure_rows"));
+  // Checkpoints written before the wall-time record have none: their earlier segments count 0.
+  c.wall_seconds = file.has_attribute(root, "wall_seconds") ? file.read_attribute<double>(root, "wall_seconds") : 0.0;
 
   for (const std::string& name : read_names(file, root + "/bodies", "names")) {
     const std::string group = root + "/bodies/" + name;

@@ -4,7 +4,9 @@
 //   /parameters, /units, /derived, /report, /provenance   as in results.h5 (io/results.hpp):
 //                                       the resolved study a resume runs, and what produced it
 //   /checkpoint                         attributes dim, step, time, dt, next_snapshot,
-//                                       series_rows, measure_rows
+//                                       series_rows, measure_rows, wall_seconds (the run's
+//                                       wall time so far, so that a resumed run's total adds
+//                                       up; 0 when read from a checkpoint written before it)
 //   /checkpoint/bodies/<name>/{x,v,mass}  positions x^n, half-step velocities v^(n+1/2)
 //                                       (N x dim), lumped masses (an ALE rezone changes them);
 //                                       attribute "names" on /checkpoint/bodies gives the order
@@ -59,6 +61,7 @@ struct Checkpoint {
   double time = 0.0;  ///< s
   double dt = 0.0;    ///< the step to take next, s
   long long next_snapshot = 0;  ///< index of the next snapshot instant of the loop
+  double wall_seconds = 0.0;    ///< wall time of the run up to this checkpoint, all segments
   std::vector<CheckpointBody> bodies;
   IntegratorState integrator;
   std::vector<CheckpointTerm> terms;

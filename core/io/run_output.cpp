@@ -244,6 +244,13 @@ void RunOutput<dim>::write_contact_line(const ContactLineMeasures<dim>& measures
 }
 
 template <int dim>
+void RunOutput<dim>::write_run_cost(double wall_seconds, long long steps, double peak_rss_mib) {
+  file_.write_attribute("/provenance", "wall_seconds", wall_seconds);
+  file_.write_attribute("/provenance", "steps", static_cast<std::int64_t>(steps));
+  file_.write_attribute("/provenance", "peak_rss_MiB", peak_rss_mib);
+}
+
+template <int dim>
 void RunOutput<dim>::finish(const std::string& status) {
   file_.write_attribute("/provenance", "status", std::string_view(status));
   file_.write_attribute("/provenance", "snapshots", static_cast<std::int64_t>(snapshots_.size()));

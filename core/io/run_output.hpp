@@ -64,6 +64,12 @@ class RunOutput {
   /// The rows, snapshots and mechanism names written so far (for a checkpoint).
   OutputCounters counters() const;
 
+  /// What the run cost, as /provenance attributes: wall_seconds (s, every segment of a resumed
+  /// run), steps (time steps taken, all segments) and peak_rss_MiB (this process's peak resident
+  /// memory, getrusage ru_maxrss: a resumed run's last segment). Written by every way a run ends
+  /// (complete, failed, interrupted), before finish().
+  void write_run_cost(double wall_seconds, long long steps, double peak_rss_mib);
+
   /// Marks the file complete (or failed, with the message), flushes and closes it.
   void finish(const std::string& status);
 

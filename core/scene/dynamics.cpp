@@ -17,6 +17,8 @@
 #include "util/errors.hpp"
 #include "util/progress.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <stdexcept>
@@ -174,8 +176,10 @@ IntegratorOptions integrator_options(const Parameters& p) {
 /// Everything a resumed run needs, taken between two steps (after the step's output).
 template <int dim>
 io::Checkpoint capture_checkpoint(const Scene<dim>& scene, const ExplicitIntegrator<dim>& integrator,
-                                  const io::RunOutput<dim>& output, std::size_t next_snapshot) {
+                                  const io::RunOutput<dim>& output, std::size_t next_snapshot,
+                                  double wall_seconds) {
   io::Checkpoint checkpoint;
+  checkpoint.wall_seconds = wall_seconds;
   checkpoint.dim = dim;
   checkpoint.step = scene.state.step;
   checkpoint.time = scene.state.time;
@@ -246,9 +250,23 @@ class CheckpointSchedule {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
+/// This process's peak resident memory, MiB (Linux reports ru_maxrss in KiB).
+double peak_rss_mib() {
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) != 0) return 0.0;
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;
+}
+
 template <int dim>
 int run_scene(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
               const DynamicsOptions& options) {
+  // Wall time of the run: this segment's (from here, the scene's set-up included) plus the
+  // earlier segments' a checkpoint carries.
+  const auto segment_start = std::chrono::steady_clock::now();
+  const double earlier_wall_seconds = options.resume ? options.resume->wall_seconds : 0.0;
+  const auto wall_seconds = [&] {
+    return earlier_wall_seconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
+  };
   const Parameters& p = study.parameters;
   Scene<dim> scene = build_scene<dim>(p);
   ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
@@ -327,11 +345,12 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   CheckpointSchedule schedule(p.output);
   const auto write_checkpoint = [&] {
     output->flush();  // results.h5 readable up to this step whatever happens next
-    io::write_checkpoint(checkpoint_path, capture_checkpoint(scene, integrator, *output, next_snapshot), study,
+    io::write_checkpoint(checkpoint_path, capture_checkpoint(scene, integrator, *output, next_snapshot, wall_seconds()), study,
                          derived);
     schedule.written();
   };
   const InterruptHandlers interrupts;
+  const auto write_run_cost = [&] { output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib()); };
 
   const std::vector<double> instants = snapshot_instants(p);
   ProgressBar progress(p.time.t_end, options.quiet);
@@ -350,6 +369,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       if (const int signal_number = interrupts.requested()) {
         write_checkpoint();
         progress.finish(scene.state.step, scene.state.time);
+        write_run_cost();
         output->finish("interrupted at step " + std::to_string(scene.state.step));
         std::fprintf(stderr, "cellspread: interrupted at step %lld (t = %.6g s); resume with: cellspread run --resume %s\n",
                      scene.state.step, scene.state.time, folder.string().c_str());
@@ -360,12 +380,14 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   } catch (const SimulationFailure& failure) {
     progress.finish(scene.state.step, scene.state.time);
     output->write_snapshot(scene.state, snapshot_field_values_or_nan(scene, field_layout));
+    write_run_cost();
     output->finish(std::string("failed: ") + failure.what());
     std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s\n",
                  failure.what(), scene.state.step, scene.state.time, output->results_path().c_str());
     return 4;
   }
   progress.finish(scene.state.step, scene.state.time);
+  write_run_cost();
   output->finish("complete");
   if (!options.quiet) {
     const EnergyLedger& e = integrator.energies();
