@@ -30,6 +30,16 @@ TEST(Figures, FidelityNamesParse) {
   EXPECT_THROW(cellspread::parse_fidelity("fast"), cellspread::InputError);
   EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::quick).stiffness, "fig10_12_stiffness_quick.toml");
   EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_spreading.toml");
+  // The speed charts' studies (issue 8): four per fidelity, each present in the source tree.
+  for (const auto fidelity : {cellspread::Fidelity::quick, cellspread::Fidelity::paper}) {
+    const auto speed = cellspread::figure_studies(fidelity).speed;
+    EXPECT_EQ(speed.size(), 4u);
+    for (const std::string& study : speed) {
+      EXPECT_TRUE(std::filesystem::is_regular_file(std::string(CELLSPREAD_SOURCE_DIR) + "/studies/" + study)) << study;
+    }
+  }
+  EXPECT_EQ(cellspread::parse_figures_part("speed"), cellspread::FiguresPart::speed);
+  EXPECT_THROW(cellspread::parse_figures_part("fast"), cellspread::InputError);
 }
 
 TEST(Figures, BadArgumentsExitTwoBeforeAnythingRuns) {
@@ -40,6 +50,8 @@ TEST(Figures, BadArgumentsExitTwoBeforeAnythingRuns) {
   EXPECT_NE(bad_fidelity.err.find("fidelity"), std::string::npos) << bad_fidelity.err;
   const auto bad_jobs = run_cli("figures -j 0 --out '" + out.string() + "'", scratch.path());
   EXPECT_EQ(bad_jobs.exit_code, 2) << bad_jobs.err;
+  const auto bad_part = run_cli("figures --only nothing --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(bad_part.exit_code, 2) << bad_part.err;
   const auto bad_override = run_cli("figures --set nosuch.key=1 --out '" + out.string() + "'", scratch.path());
   EXPECT_EQ(bad_override.exit_code, 2) << bad_override.err;
   EXPECT_FALSE(std::filesystem::exists(out / "data" / "fig7_9" / "results.h5"));
@@ -49,7 +61,7 @@ TEST(Figures, HelpNamesTheOptions) {
   ScratchFolder scratch("figures-help");
   const auto help = run_cli("figures --help", scratch.path());
   EXPECT_EQ(help.exit_code, 0);
-  for (const char* option : {"--fidelity", "--out", "--jobs", "--draw-only"}) {
+  for (const char* option : {"--fidelity", "--out", "--jobs", "--draw-only", "--only"}) {
     EXPECT_NE(help.out.find(option), std::string::npos) << option << "\n" << help.out;
   }
 }
@@ -73,6 +85,9 @@ TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
   EXPECT_NE(report.find("1.000 +- 0.000"), std::string::npos) << report;
   EXPECT_NE(report.find("no director"), std::string::npos);
   EXPECT_NE(report.find("| Eq. 1 |"), std::string::npos) << "equation table missing";
+  // No speed runs in the synthetic set: the section says so (the charts are not drawn).
+  EXPECT_NE(report.find("## Speed: work-precision, stability, scaling"), std::string::npos) << report;
+  EXPECT_NE(report.find("no runs of studies/speed/stability"), std::string::npos) << report;
 }
 
 }  // namespace

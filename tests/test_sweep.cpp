@@ -54,6 +54,32 @@ TEST(Sweep, RunsEveryCaseThenSkipsFinishedOnes) {
   EXPECT_EQ(single.exit_code, 0) << single.err;
 }
 
+TEST(Sweep, AFailedCaseIsRerunUnlessKeptAsAMeasurement) {
+  ScratchFolder scratch("sweep-failed");
+  // A fixed step 10x the drop's critical step: the run blows up within a few steps.
+  const auto study = scratch.write(
+      "s.toml", sweep_study("[[sweep]]\nname = \"unstable\"\nset = [\"time.dt=1e-8\", \"time.allow_unstable=true\"]\n"));
+  const auto out = scratch.path() / "out";
+  const auto first = run_cli("run '" + study.string() + "' -j 2 --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(first.exit_code, 4) << first.out << first.err;
+  const std::string folder = (out / "unstable").string();
+  EXPECT_EQ(cellspread::sweep_case_action(folder), cellspread::CaseAction::start);
+  // The speed studies' failures are their results (studies/speed/stability*.toml): kept.
+  EXPECT_EQ(cellspread::sweep_case_action(folder, true), cellspread::CaseAction::skip_failed);
+  EXPECT_EQ(cellspread::sweep_case_action((out / "round").string(), true), cellspread::CaseAction::skip_complete);
+}
+
+TEST(Sweep, ParamsShowsOneCase) {
+  ScratchFolder scratch("sweep-params");
+  const auto study = scratch.write("s.toml", sweep_study());
+  const auto tall = run_cli("params '" + study.string() + "' --case tall", scratch.path());
+  ASSERT_EQ(tall.exit_code, 0) << tall.err;
+  EXPECT_NE(tall.out.find("--set cell.viscosity = 0.02"), std::string::npos) << tall.out;
+  const auto missing = run_cli("params '" + study.string() + "' --case nosuch", scratch.path());
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("no such sweep case"), std::string::npos) << missing.err;
+}
+
 TEST(Sweep, BadCasesAreRefusedBeforeAnythingRuns) {
   ScratchFolder scratch("sweep-bad");
   struct Case {

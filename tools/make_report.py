@@ -349,6 +349,19 @@ def equation_table(source, lines):
     lines += ["From [paper/README.md](README.md):", ""] + table + [""]
 
 
+def speed_section(data, lines):
+    """Issue 8's speed charts: the tables and captions tools/plot_speed.py wrote beside its charts."""
+    lines += ["## Speed: work-precision, stability, scaling", ""]
+    tables = os.path.join(data, "speed", "speed_tables.md")
+    if os.path.isfile(tables):
+        with open(tables) as handle:
+            lines += handle.read().rstrip("\n").split("\n")
+    else:
+        lines.append("(no data/speed/speed_tables.md: the speed charts were not made; "
+                     "`cellspread figures --only speed` makes them)")
+    lines.append("")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out-dir", required=True, help="the figures command's folder (data/, figures/)")
@@ -376,6 +389,7 @@ def main(argv=None):
               "![Young angle error](figures/young_angle_error.png)", "",
               "*Verification: contact-angle error (deg) of the 2D droplet against the smallest element (um) for 60, "
               "90, 120 deg, and against w/gamma_cm; the 2 deg tolerance shaded.*", ""]
+    speed_section(data, lines)
     calibration_section(args.source, lines)
     differences_section(fits, cases, args.fidelity, lines)
     equation_table(args.source, lines)

@@ -31,6 +31,7 @@ struct RunTask {
   std::string label;
   std::vector<std::string> arguments;
   fs::path log;
+  bool failure_expected = false;  ///< exit 4 (the run failed, its results written) is a result, not a failure
 };
 
 std::vector<std::string> with_overrides(std::vector<std::string> arguments, const std::vector<std::string>& overrides) {
@@ -55,29 +56,41 @@ std::vector<RunTask> spreading_tasks(const FiguresOptions& options, const fs::pa
   return {RunTask{"fig7_9", with_overrides(arguments, options.overrides), folder.string() + ".log"}};
 }
 
-/// The Fig. 10-12 sweep's cases, each as `run STUDY --case NAME` (the sweep's own command lines),
-/// so that they share the -j slots with the Fig. 7-9 run instead of nesting a second scheduler.
-std::vector<RunTask> stiffness_tasks(const FiguresOptions& options, const fs::path& study, const fs::path& folder) {
-  const Study sweep_study = load_study(study.string(), options.overrides);
-  if (sweep_study.sweep.empty()) throw InputError(study.string() + ": no [[sweep]] cases (Figs. 10-12 need them)");
+/// One sweep study the figures run case by case: the Fig. 10-12 sweep, the speed charts' studies.
+struct SweepStudy {
+  std::string label;     ///< log prefix and the folder name under OUT/data (e.g. "fig10_12", "speed/stability_quick")
+  fs::path study;
+  fs::path folder;       ///< the cases go to folder/<case>/
+  bool keep_failed = false;  ///< a failed case is a measurement: kept, not rerun; its exit 4 is no failure
+};
+
+/// A sweep study's cases, each as `run STUDY --case NAME` (the sweep's own command lines), so
+/// that every study shares the -j slots with the Fig. 7-9 run instead of nesting a scheduler.
+std::vector<RunTask> sweep_study_tasks(const FiguresOptions& options, const SweepStudy& sweep_study) {
+  const Study study = load_study(sweep_study.study.string(), options.overrides);
+  if (study.sweep.empty()) throw InputError(sweep_study.study.string() + ": no [[sweep]] cases (the figures run its cases)");
   SweepOptions sweep;
   sweep.executable = options.executable;
-  sweep.study_path = study.string();
+  sweep.study_path = sweep_study.study.string();
   sweep.overrides = options.overrides;
   std::vector<RunTask> tasks;
-  for (const SweepCase& sweep_case : sweep_study.sweep) {
+  for (const SweepCase& sweep_case : study.sweep) {
     std::vector<std::string> overrides = options.overrides;
     overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
-    (void)load_study(study.string(), overrides);  // a bad case fails here, before anything runs
-    const fs::path case_folder = folder / sweep_case.name;
-    const CaseAction action = sweep_case_action(case_folder.string());
-    std::printf("  fig10_12/%s: %s\n", sweep_case.name.c_str(),
-                action == CaseAction::skip_complete ? "complete, skipped"
-                : action == CaseAction::resume      ? "resuming from its checkpoint"
-                                                    : "starting");
-    if (action == CaseAction::skip_complete) continue;
-    tasks.push_back(RunTask{"fig10_12/" + sweep_case.name, sweep_case_arguments(sweep, sweep_case, case_folder, action),
-                            folder / (sweep_case.name + ".log")});
+    try {
+      (void)load_study(sweep_study.study.string(), overrides);  // a bad case fails here, before anything runs
+    } catch (const InputError& error) {
+      throw InputError(std::string(error.what()) + " (sweep case '" + sweep_case.name + "' at " + sweep_case.where + ")");
+    }
+    const fs::path case_folder = sweep_study.folder / sweep_case.name;
+    const CaseAction action = sweep_case_action(case_folder.string(), sweep_study.keep_failed);
+    const std::string label = sweep_study.label + "/" + sweep_case.name;
+    std::printf("  %s: %s\n", label.c_str(), case_action_name(action));
+    if (action == CaseAction::skip_complete || action == CaseAction::skip_failed) continue;
+    RunTask task{label, sweep_case_arguments(sweep, sweep_case, case_folder, action),
+                 sweep_study.folder / (sweep_case.name + ".log")};
+    task.failure_expected = sweep_study.keep_failed;
+    tasks.push_back(std::move(task));
   }
   return tasks;
 }
@@ -111,10 +124,12 @@ int run_tasks(const std::vector<RunTask>& tasks, int jobs, int& interrupted) {
     const int code = exit_code_of(status);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - found->second.second).count();
-    std::printf("  %s: exit %d after %.1f s%s\n", tasks[found->second.first].label.c_str(), code, seconds,
-                code == 0 ? "" : " (see its log)");
+    const RunTask& task = tasks[found->second.first];
+    const bool expected = code == 4 && task.failure_expected;
+    std::printf("  %s: exit %d after %.1f s%s\n", task.label.c_str(), code, seconds,
+                code == 0 ? "" : expected ? " (the run failed: a measurement of this study)" : " (see its log)");
     std::fflush(stdout);
-    if (code != 0) ++failed;
+    if (code != 0 && !expected) ++failed;
     running.erase(found);
   }
   interrupted = interrupts.requested();
@@ -150,8 +165,20 @@ Fidelity parse_fidelity(const std::string& name) {
 }
 
 FigureStudies figure_studies(Fidelity fidelity) {
-  if (fidelity == Fidelity::paper) return {"fig7_9_spreading.toml", "fig10_12_stiffness.toml"};
-  return {"fig7_9_spreading_quick.toml", "fig10_12_stiffness_quick.toml"};
+  if (fidelity == Fidelity::paper) {
+    return {"fig7_9_spreading.toml", "fig10_12_stiffness.toml",
+            {"speed/wp_droplet2d.toml", "speed/wp_spreading3d.toml", "speed/stability.toml", "speed/scaling.toml"}};
+  }
+  return {"fig7_9_spreading_quick.toml", "fig10_12_stiffness_quick.toml",
+          {"speed/wp_droplet2d_quick.toml", "speed/wp_spreading3d_quick.toml", "speed/stability_quick.toml",
+           "speed/scaling_quick.toml"}};
+}
+
+FiguresPart parse_figures_part(const std::string& name) {
+  if (name == "all") return FiguresPart::all;
+  if (name == "paper") return FiguresPart::paper;
+  if (name == "speed") return FiguresPart::speed;
+  throw InputError("--only " + name + ": expected all, paper or speed");
 }
 
 int make_figures(const FiguresOptions& options) {
@@ -164,7 +191,22 @@ int make_figures(const FiguresOptions& options) {
   const FigureStudies studies = figure_studies(options.fidelity);
   const fs::path spreading_study = source / "studies" / studies.spreading;
   const fs::path stiffness_study = source / "studies" / studies.stiffness;
-  for (const fs::path& study : {spreading_study, stiffness_study}) {
+  const bool paper_part = options.only != FiguresPart::speed;
+  const bool speed_part = options.only != FiguresPart::paper;
+  // The sweep studies: Figs. 10-12, then the speed charts' (issue 8), each case one task.
+  std::vector<SweepStudy> sweep_studies;
+  if (paper_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false});
+  if (speed_part) {
+    for (const std::string& name : studies.speed) {
+      const fs::path study = source / "studies" / name;
+      const std::string label = "speed/" + study.stem().string();
+      sweep_studies.push_back({label, study, data / label, true});
+    }
+  }
+  std::vector<fs::path> needed;
+  if (paper_part) needed.push_back(spreading_study);
+  for (const SweepStudy& sweep_study : sweep_studies) needed.push_back(sweep_study.study);
+  for (const fs::path& study : needed) {
     if (!fs::is_regular_file(study)) throw InputError(study.string() + ": study not found (is the source tree there?)");
   }
   std::error_code error;
@@ -181,9 +223,12 @@ int make_figures(const FiguresOptions& options) {
               figures.string().c_str());
   int failed = 0;
   if (!options.draw_only) {
-    std::vector<RunTask> tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
-    for (RunTask& task : stiffness_tasks(options, stiffness_study, data / "fig10_12")) tasks.push_back(std::move(task));
-    fs::create_directories(data / "fig10_12", error);
+    std::vector<RunTask> tasks;
+    if (paper_part) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
+    for (const SweepStudy& sweep_study : sweep_studies) {
+      for (RunTask& task : sweep_study_tasks(options, sweep_study)) tasks.push_back(std::move(task));
+      fs::create_directories(sweep_study.folder, error);
+    }
     int interrupted = 0;
     failed += run_tasks(tasks, options.jobs, interrupted);
     if (interrupted) {
@@ -200,15 +245,23 @@ int make_figures(const FiguresOptions& options) {
   fs::path young_data = data / "young_angle_droplet2d.csv";
   if (!fs::is_regular_file(young_data)) young_data = source / "paper" / "data" / "young_angle_droplet2d.csv";
   std::vector<std::vector<std::string>> scripts;
-  if (fs::is_regular_file(spreading_results)) {
-    scripts.push_back({python, (tools / "plot_spreading.py").string(), spreading_results.string(), figures.string()});
-  } else {
-    std::printf("  no %s: Figs. 8-9 not drawn\n", spreading_results.string().c_str());
-    ++failed;
+  if (paper_part) {
+    if (fs::is_regular_file(spreading_results)) {
+      scripts.push_back({python, (tools / "plot_spreading.py").string(), spreading_results.string(), figures.string()});
+    } else {
+      std::printf("  no %s: Figs. 8-9 not drawn\n", spreading_results.string().c_str());
+      ++failed;
+    }
+    scripts.push_back({python, (tools / "plot_stiffness.py").string(), (data / "fig10_12").string(), figures.string()});
+    scripts.push_back({python, (tools / "plot_young.py").string(), young_data.string(),
+                       (figures / "young_angle_error.png").string()});
   }
-  scripts.push_back({python, (tools / "plot_stiffness.py").string(), (data / "fig10_12").string(), figures.string()});
-  scripts.push_back({python, (tools / "plot_young.py").string(), young_data.string(),
-                     (figures / "young_angle_error.png").string()});
+  // The speed charts and their tables (OUT/data/speed/speed_tables.md, which the report includes);
+  // a study with no data yet is left out with a note, not a failure.
+  if (speed_part) {
+    scripts.push_back({python, (tools / "plot_speed.py").string(), (data / "speed").string(), figures.string(),
+                       "--fidelity", fidelity_name});
+  }
   scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
                      fidelity_name, "--source", source.string()});
   for (const auto& script : scripts) {

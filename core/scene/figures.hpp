@@ -5,6 +5,10 @@
 // checkpointed one resumed, so a rerun only redraws), then draws OUT/figures/ with the python
 // scripts of the source tree (tools/plot_spreading.py, tools/plot_stiffness.py,
 // tools/plot_young.py) and writes OUT/REPORT.md (tools/make_report.py).
+// Issue 8: also the speed charts' sweep studies (studies/speed/: work-precision of the 2D
+// droplet and the 3D spreading, the stability map, the scaling) into OUT/data/speed/<study>/,
+// drawn by tools/plot_speed.py into OUT/figures/speed_*.png and tables the report includes.
+// Their failed cases are results (kept, not rerun). --only speed / paper runs one part.
 
 #include <string>
 #include <vector>
@@ -18,6 +22,13 @@ enum class Fidelity { quick, paper };
 /// "quick" / "paper" -> Fidelity; anything else throws InputError.
 Fidelity parse_fidelity(const std::string& name);
 
+/// Which part of the figures to make: everything, the paper's figures (Figs. 7-12) or the speed
+/// charts (issue 8).
+enum class FiguresPart { all, paper, speed };
+
+/// "all" / "paper" / "speed" -> FiguresPart; anything else throws InputError.
+FiguresPart parse_figures_part(const std::string& name);
+
 struct FiguresOptions {
   std::string executable;               ///< the cellspread program the runs are made with
   Fidelity fidelity = Fidelity::quick;
@@ -25,6 +36,7 @@ struct FiguresOptions {
   int jobs = 1;                         ///< runs at once, each on one thread
   std::vector<std::string> overrides;   ///< --set for every run (short smoke runs)
   bool draw_only = false;               ///< skip the runs, draw from what OUT/data holds
+  FiguresPart only = FiguresPart::all;  ///< --only: one part of the figures
   std::string source_folder;            ///< empty: the source tree this program was built from
   std::string python = "/usr/bin/python3";  ///< the interpreter with h5py, numpy, matplotlib
 };
@@ -33,6 +45,7 @@ struct FiguresOptions {
 struct FigureStudies {
   std::string spreading;   ///< Figs. 7-9
   std::string stiffness;   ///< Figs. 10-12 (a sweep)
+  std::vector<std::string> speed;  ///< the speed charts' sweeps (studies/speed/), issue 8
 };
 FigureStudies figure_studies(Fidelity fidelity);
 

@@ -32,16 +32,17 @@ struct RunningCase {
   std::chrono::steady_clock::time_point started;
 };
 
-const char* action_name(CaseAction action) {
+}  // namespace
+
+const char* case_action_name(CaseAction action) {
   switch (action) {
     case CaseAction::skip_complete: return "complete, skipped";
+    case CaseAction::skip_failed: return "failed before, kept (skipped)";
     case CaseAction::resume: return "resuming from its checkpoint";
     case CaseAction::start: return "starting";
   }
   return "";
 }
-
-}  // namespace
 
 /// The command line of one case: a plain run of the study with the case's overrides after the
 /// command line's, or a resume of its folder.
@@ -85,9 +86,11 @@ int exit_code_of(int wait_status) {
   return 1;
 }
 
-CaseAction sweep_case_action(const std::string& case_folder) {
+CaseAction sweep_case_action(const std::string& case_folder, bool keep_failed) {
   const fs::path folder(case_folder);
-  if (results_status(folder / "results.h5") == "complete") return CaseAction::skip_complete;
+  const std::string status = results_status(folder / "results.h5");
+  if (status == "complete") return CaseAction::skip_complete;
+  if (keep_failed && status.rfind("failed", 0) == 0) return CaseAction::skip_failed;
   std::error_code error;
   if (fs::is_regular_file(folder / io::kCheckpointFileName, error)) return CaseAction::resume;
   return CaseAction::start;
@@ -130,7 +133,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
       const SweepCase& sweep_case = study.sweep[next];
       const fs::path case_folder = folder / sweep_case.name;
       const CaseAction action = sweep_case_action(case_folder.string());
-      say("  [%zu/%zu] %s: %s\n", next + 1, study.sweep.size(), sweep_case.name.c_str(), action_name(action));
+      say("  [%zu/%zu] %s: %s\n", next + 1, study.sweep.size(), sweep_case.name.c_str(), case_action_name(action));
       if (action == CaseAction::skip_complete) {
         exit_codes[next++] = 0;
         continue;

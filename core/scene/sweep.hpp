@@ -26,10 +26,16 @@ struct SweepOptions {
 };
 
 /// What the sweep found or did with one case.
-enum class CaseAction { skip_complete, resume, start };
+enum class CaseAction { skip_complete, skip_failed, resume, start };
 
 /// The action for a case folder: complete results -> skip, a checkpoint -> resume, else start.
-CaseAction sweep_case_action(const std::string& case_folder);
+/// With keep_failed, results whose status is "failed: ..." are kept too (skip_failed): for
+/// studies whose failures are the measurement (studies/speed/stability*.toml), where a rerun
+/// would fail the same way.
+CaseAction sweep_case_action(const std::string& case_folder, bool keep_failed = false);
+
+/// How a sweep's log says what it does with a case ("complete, skipped", "starting", ...).
+const char* case_action_name(CaseAction action);
 
 /// The command line of one case: a plain run of the study with the case's overrides after the
 /// command line's, or a resume of its folder (the figures command runs cases with it too).

@@ -1,12 +1,12 @@
 // cellspread: the command line of the toolkit.
 //   cellspread --version
-//   cellspread params [STUDY] [--set section.key=value]... [--json] [--describe] [--list]
+//   cellspread params [STUDY [--case NAME]] [--set section.key=value]... [--json] [--describe] [--list]
 //   cellspread params DIR/results.h5 | DIR/checkpoint.h5   (what produced a run)
 //   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--quiet]
 //   cellspread run --resume DIR [STUDY [--set ...]] [--quiet]
 //   cellspread run SWEEP_STUDY [-j N] [--out DIR]   (every [[sweep]] case into DIR/<case>)
 //   cellspread run SWEEP_STUDY --case NAME [...]    (one case, as the sweep runs it)
-//   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N]   (Figs. 8-12 + REPORT.md)
+//   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N] [--only all|paper|speed]   (Figs. 8-12, speed charts, REPORT.md)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
 // line on stderr naming file, line and key), 4 a run that failed (its last good state
 // written), 130 / 143 a run stopped by SIGINT / SIGTERM (checkpoint written; 128 + signal
@@ -118,6 +118,9 @@ int main(int argc, char** argv) {
   params->add_flag("--json", as_json, "machine-readable report");
   params->add_flag("--describe", describe, "list every parameter with unit, default, range and equation");
   params->add_flag("--list", list, "list the studies compiled into the program");
+  std::string params_case_name;
+  params->add_option("--case", params_case_name, "the study with one [[sweep]] case's overrides applied")
+      ->type_name("NAME");
 
   StudyArguments run_arguments;
   cellspread::RunOptions run_options;
@@ -157,6 +160,10 @@ int main(int argc, char** argv) {
       ->type_name("KEY=VALUE")
       ->take_all();
   figures->add_flag("--draw-only", figures_options.draw_only, "no runs: draw and report from what DIR/data holds");
+  std::string figures_part = "all";
+  figures->add_option("--only", figures_part,
+                      "all (default); paper: Figs. 7-12 only; speed: the speed charts only (studies/speed/)")
+      ->type_name("PART");
 
   try {
     app.parse(argc, argv);
@@ -184,7 +191,8 @@ int main(int argc, char** argv) {
       if (!params_arguments.study.empty() && cellspread::io::is_hdf5_file(params_arguments.study)) {
         return print_stored_study(params_arguments, as_json);
       }
-      const cellspread::Study study = load(params_arguments);
+      const cellspread::Study study =
+          params_case_name.empty() ? load(params_arguments) : load_case(params_arguments, params_case_name);
       const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
       if (as_json) {
         std::cout << cellspread::io::study_report_json(study, derived).dump();
@@ -195,6 +203,7 @@ int main(int argc, char** argv) {
     }
     if (figures->parsed()) {
       figures_options.fidelity = cellspread::parse_fidelity(fidelity);
+      figures_options.only = cellspread::parse_figures_part(figures_part);
       std::error_code error;
       figures_options.executable = std::filesystem::read_symlink("/proc/self/exe", error).string();
       if (error) figures_options.executable = argv[0];
