@@ -167,6 +167,93 @@ TYPED_TEST(MeshSmoothing, FixedNodesAndZeroWeightStay) {
   EXPECT_THROW(CellMeshSmoother<dim>(mesh, fixed, 1.5), std::invalid_argument);
 }
 
+// The quality guard (solver/mesh_smoothing.hpp): on heavily distorted balls (many elements
+// below kFloor), one pass leaves every element at or above min(kFloor, the worst element
+// sharing a node with it before the pass), so the mesh's worst Jacobian never falls, and the
+// worst element itself is repaired: the guard lets a better neighbour lose a little for it.
+// (These random meshes have one bad spot each, which the former guard repaired as well; the
+// trap it fell into is the next test.)
+TYPED_TEST(MeshSmoothing, GuardLetsTheWorstElementBeRepaired) {
+  constexpr int dim = TypeParam::value;
+  const int core = 4;
+  const Mesh<dim> mesh = ball<dim>(core, 2);
+  const std::vector<std::uint8_t> fixed(mesh.node_count(), 0);
+  std::vector<std::vector<int>> elements_of(mesh.node_count());
+  for (int e = 0; e < mesh.element_count(); ++e) {
+    for (const int node : mesh.elements[e]) elements_of[node].push_back(e);
+  }
+  int repaired = 0;
+  int considered = 0;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    // The mildest distortion (steps of 0.05 of the core element) with a worst element below kFloor.
+    Mesh<dim> work = mesh;
+    std::vector<double> before(mesh.element_count());
+    auto worst = before.begin();
+    for (double fraction = 0.2; fraction < 0.61; fraction += 0.05) {
+      work.nodes = distorted<dim>(mesh, core, fraction, seed);
+      for (int e = 0; e < mesh.element_count(); ++e) before[e] = scaled_jacobian(work, e);
+      worst = std::min_element(before.begin(), before.end());
+      if (*worst < CellMeshSmoother<dim>::kFloor) break;
+    }
+    if (!(*worst > 0.0) || !(*worst < CellMeshSmoother<dim>::kFloor)) continue;
+    const int worst_element = static_cast<int>(worst - before.begin());
+    ++considered;
+    CellMeshSmoother<dim> smoother(mesh, fixed, 0.5);
+    smoother.smooth(work.nodes);
+    double worst_after = 1.0;
+    for (int e = 0; e < mesh.element_count(); ++e) {
+      double floor = CellMeshSmoother<dim>::kFloor;
+      for (const int node : mesh.elements[e]) {
+        for (const int other : elements_of[node]) floor = std::min(floor, before[other]);
+      }
+      const double after = scaled_jacobian(work, e);
+      EXPECT_GE(after, floor) << "seed " << seed << ", element " << e;
+      worst_after = std::min(worst_after, after);
+    }
+    EXPECT_GE(worst_after, *worst) << "seed " << seed;
+    const double repaired_quality = scaled_jacobian(work, worst_element);
+    if (repaired_quality > *worst + 0.01) ++repaired;
+  }
+  ::testing::Test::RecordProperty("worst_elements_repaired", std::to_string(repaired));
+  EXPECT_GE(considered, 3);
+  EXPECT_EQ(repaired, considered);
+}
+
+// The case that the former guard (an element below kFloor might lose nothing) got wrong: the
+// quick stiffness study's case III (studies/fig10_12_stiffness_quick.toml, 4^3 core + 2 shell
+// layers) one step before interior element 222 inverted at 0.453 t0 (tests/data, positions
+// written by that run). The neighbour mean lifts 222 from 3.5e-6 to 0.131 but lowers surface
+// element 223 below it (its surface nodes stay) by a little; the former guard then held 223's
+// nodes, 46 of the 223 interior nodes in the cascade and all but one of 222's, and 222 stayed
+// at 3.5e-6. Now 222 is repaired and the worst element of the mesh rises to 0.0727.
+TEST(MeshSmoothingGuard, RepairsTheCollapsedElementOfStiffnessCaseIII) {
+  const Mesh<3> mesh = ball<3>(4, 2);
+  std::vector<Vec<3>> x;
+  {
+    std::FILE* file = std::fopen(CELLSPREAD_SOURCE_DIR "/tests/data/stiffness_quick_III_cell_step41835.txt", "r");
+    ASSERT_NE(file, nullptr);
+    char line[256];
+    while (std::fgets(line, sizeof line, file) != nullptr) {
+      if (line[0] == '#') continue;
+      Vec<3> p;
+      ASSERT_EQ(std::sscanf(line, "%lf %lf %lf", &p[0], &p[1], &p[2]), 3);
+      x.push_back(p);
+    }
+    std::fclose(file);
+  }
+  ASSERT_EQ(static_cast<int>(x.size()), mesh.node_count());
+  Mesh<3> work = mesh;
+  work.nodes = x;
+  const double before = scaled_jacobian(work, 222);
+  ASSERT_GT(before, 0.0);
+  ASSERT_LT(before, 1e-4);
+  EXPECT_EQ(mesh_quality(work).min_scaled_jacobian, before);  // 222 is the worst
+  CellMeshSmoother<3> smoother(mesh, std::vector<std::uint8_t>(mesh.node_count(), 0), 0.5);
+  EXPECT_EQ(smoother.smooth(work.nodes), smoother.interior_node_count());  // nothing held back
+  EXPECT_GT(scaled_jacobian(work, 222), 0.13);
+  EXPECT_GT(mesh_quality(work).min_scaled_jacobian, 0.07);
+}
+
 // Bit for bit the same on 1 and 2 threads, on a mesh above the parallel thresholds.
 TYPED_TEST(MeshSmoothing, ThreadCountInvariant) {
   constexpr int dim = TypeParam::value;

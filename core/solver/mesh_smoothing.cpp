@@ -110,11 +110,23 @@ CellMeshSmoother<dim>::CellMeshSmoother(const Mesh<dim>& mesh, const std::vector
       node_elements_.insert(node_elements_.end(), elements_of[node].begin(), elements_of[node].end());
       node_element_offsets_.push_back(static_cast<int>(node_elements_.size()));
     }
+    // Elements sharing a node with each element (itself included), sorted and unique.
+    element_neighbour_offsets_.assign(1, 0);
+    std::vector<int> list;
+    for (int e = 0; e < mesh.element_count(); ++e) {
+      list.clear();
+      for (const int node : mesh.elements[e]) list.insert(list.end(), elements_of[node].begin(), elements_of[node].end());
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+      element_neighbours_.insert(element_neighbours_.end(), list.begin(), list.end());
+      element_neighbour_offsets_.push_back(static_cast<int>(element_neighbours_.size()));
+    }
   }
   fixed_.assign(node_count, 0);
   for (int n = 0; n < node_count; ++n) fixed_[n] = fixed[n] != 0 ? 1 : 0;
   previous_.assign(node_count, Vec<dim>::Zero());
   quality_before_.assign(mesh.element_count(), 0.0);
+  guard_floor_.assign(mesh.element_count(), 0.0);
   bad_.assign(mesh.element_count(), 0);
   held_.assign(node_count, 0);
 }
@@ -180,6 +192,15 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x, std::span<const double>
   std::copy(x.begin(), x.end(), work_.nodes.begin());
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) quality_before_[e] = scaled_jacobian(work_, e);
+  // The guard's floor per element: min(kFloor, the worst element sharing a node with it).
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
+  for (int e = 0; e < element_count; ++e) {
+    double floor = kFloor;
+    for (int k = element_neighbour_offsets_[e]; k < element_neighbour_offsets_[e + 1]; ++k) {
+      floor = std::min(floor, quality_before_[element_neighbours_[k]]);
+    }
+    guard_floor_[e] = floor;
+  }
   std::fill(held_.begin(), held_.end(), std::uint8_t{0});
   // Each pass holds back at least one more node or ends; with every node held the candidate
   // is the old mesh, which passes the guard, so the loop ends.
@@ -243,7 +264,7 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x, std::span<const double>
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
     for (int e = 0; e < element_count; ++e) {
       const double after = scaled_jacobian(work_, e);
-      bad_[e] = !(after >= std::min(quality_before_[e], kFloor)) ? 1 : 0;
+      bad_[e] = !(after >= guard_floor_[e]) ? 1 : 0;
     }
     bool newly_held = false;
     for (int e = 0; e < element_count; ++e) {

@@ -47,10 +47,22 @@
 //      measured (quick 3D scene to 0.18 t0): the tension and adhesion energies jump at each
 //      such move (largest energy residual 5.3e-12 J against 1.2e-13 J without) and the area
 //      at 0.18 t0 moves by ~15 %: the patch is not flat enough on the soft substrate for an
-//      in-plane move to be neutral. Off in every shipped study. An element
-//      the move would push below a scaled Jacobian of min(before, kFloor) gets its nodes back
-//      (repeated until none is left), so a rezone never inverts or degrades an element that
-//      far.
+//      in-plane move to be neutral. Off in every shipped study.
+//      QUALITY GUARD: an element the move would push below a scaled Jacobian of
+//      min(kFloor, the worst element sharing a node with it, itself included, before the move)
+//      gets its nodes back (repeated until none is left), so a rezone never inverts an element
+//      and never lowers the worst Jacobian of any element's neighbourhood (nor the mesh's).
+//      Why the neighbourhood and not the element's own value (the guard until 2026-12-12,
+//      min(before, kFloor)): that one forbade ANY loss on an element below kFloor, and on the
+//      quick stiffness study's case III (studies/fig10_12_stiffness_quick.toml) it disabled the
+//      rezone exactly where it was needed: interior element 222 (on a cube-sphere diagonal above
+//      the contact patch) shares its four outer nodes with surface element 223, whose surface
+//      nodes the rezone cannot move; the neighbour mean would lift 222 from 0.084 to 0.145
+//      (and from 3.5e-6 to 0.131 one step before it inverted) at the cost of 223 going 0.0353
+//      -> 0.0346, so 223's eight nodes were held, the holds cascaded (44 of 223 interior nodes
+//      held) and 222 was left to the Lagrangian flow until it inverted at 0.453 t0. A trade of a
+//      worse element's gain for a better one's small loss is now allowed down to the worse
+//      one's value.
 //   2. remap: the fluid's only state besides x and v is V0 per element (J_bar = V / V0 sets the
 //      pressure kappa ln J_bar); CellFluidKernel::rezone keeps each element's J_bar with
 //      V0 <- V(x_new) / J_bar, and the lumped masses rho int N_a dV0 are recomputed from the
@@ -82,8 +94,8 @@ SmoothingTarget smoothing_target_from_name(const std::string& name);
 template <int dim>
 class CellMeshSmoother {
  public:
-  /// An element the smoothing would leave below min(its scaled Jacobian before, kFloor)
-  /// keeps its nodes where they were.
+  /// An element the smoothing would leave below min(kFloor, the worst scaled Jacobian before
+  /// the move among the elements sharing a node with it) keeps its nodes where they were.
   static constexpr double kFloor = 0.2;
 
   /// `mesh`: the cell's connectivity, its "outer" node set and its reference positions (used by
@@ -145,6 +157,9 @@ class CellMeshSmoother {
   Mesh<dim> work_;                      ///< connectivity + candidate positions (scaled_jacobian)
   std::vector<Vec<dim>> previous_;      ///< positions before the move
   std::vector<double> quality_before_;  ///< scaled Jacobian per element before the move
+  /// CSR per element: the elements sharing a node with it (itself included), sorted.
+  std::vector<int> element_neighbour_offsets_, element_neighbours_;
+  std::vector<double> guard_floor_;     ///< per element: min(kFloor, worst quality_before_ around it)
   std::vector<std::uint8_t> bad_;       ///< per element: the candidate fails the guard
   std::vector<std::uint8_t> held_;      ///< per node: 1 = kept at its old position
 };
