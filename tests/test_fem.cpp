@@ -582,8 +582,9 @@ TYPED_TEST(FemEnergy, FluidPowerBalance) {
 
 TYPED_TEST(FemEnergy, FluidViscousPartsSplitAndTheirDiagonalIsExact) {
   // The implicit-viscosity (IMEX) split: volumetric + viscous = all forces, the viscous part is
-  // linear in v (f(2v) = 2 f(v)), and viscous_diagonal is the diagonal of C = -df_visc/dv,
-  // probed column by column with unit velocities on a distorted, deformed patch.
+  // linear in v (f(2v) = 2 f(v)), prepare_viscous_operator's diagonal is that of C = -df_visc/dv,
+  // probed column by column with unit velocities on a distorted, deformed patch, and the
+  // prepared operator equals the full pass.
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(2, 0.25, 51u);
   CellFluidKernel<dim> kernel(patch.mesh, paper_cell_fluid);
@@ -613,7 +614,14 @@ TYPED_TEST(FemEnergy, FluidViscousPartsSplitAndTheirDiagonalIsExact) {
   EXPECT_LT(linearity_error, 1e-12 * viscous_scale);
 
   std::vector<Vec<dim>> diagonal(n), unit(n, Vec<dim>::Zero()), column(n);
-  kernel.viscous_diagonal(x, diagonal);
+  kernel.prepare_viscous_operator(x, diagonal);
+  // The prepared (cached-geometry) operator against the full pass.
+  std::vector<Vec<dim>> prepared(n);
+  kernel.viscous_forces_prepared(v, prepared);
+  double prepared_error = 0.0;
+  for (std::size_t i = 0; i < n; ++i) prepared_error = std::max(prepared_error, (prepared[i] - viscous[i]).cwiseAbs().maxCoeff());
+  EXPECT_LT(prepared_error, 1e-12 * viscous_scale);  // same sums regrouped: round-off
+  record_measurement("prepared_error", prepared_error / viscous_scale);
   double largest = 0.0;
   double worst = 0.0;
   for (std::size_t i = 0; i < n; ++i) {

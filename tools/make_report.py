@@ -331,11 +331,12 @@ def differences_section(fits, cases, fidelity, lines):
             lines.append(f"- Case {name} did not complete: status `{case['status']}` at t/t0 = {case['t'][-1]:.3f} (its log "
                          f"in data/fig10_12/{name}.log names the cause); its curve ends there and the orderings above "
                          "use only the instants it reached.")
-    lines += ["- Paper fidelity is not run here: the paper-mesh run with the director on failed at 0.037 t0 (a "
-              "contact-line element inverted under the anchored director's Frank stress) before the anchoring was "
-              "restricted to the free surface, and is not re-measured since (studies/fig7_9_spreading.toml), so "
-              "Fig. 12 comes from the quick meshes only.",
-              "- The paper's areas are not tabulated, so the comparison is of trends and exponents, not of values.", ""]
+    if fidelity == "quick":
+        lines.append("- Paper fidelity: the Fig. 7-9 paper-mesh run (4000 + 2916 hex8, all physics, to 0.8 t0) completes "
+                     "(its numbers in the header of studies/fig7_9_spreading.toml and in BENCHMARKS.md); the late exponent "
+                     "is mesh-dependent (0.13 there against this quick run's ~0.5). The seven Fig. 10-12 cases at paper "
+                     "resolution are not part of this report (`cellspread figures --fidelity paper`).")
+    lines += ["- The paper's areas are not tabulated, so the comparison is of trends and exponents, not of values.", ""]
 
 
 def equation_table(source, lines):

@@ -740,35 +740,40 @@ void CellFluidKernel<dim>::viscous_forces(std::span<const Vec<dim>> x, std::span
 }
 
 template <int dim>
-void CellFluidKernel<dim>::viscous_diagonal(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal) {
+void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal) {
   check_positions(x);
   if (diagonal.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "diagonal", diagonal.size(), x.size()));
   }
   constexpr int n = Element::node_count;
   const int element_count = this->element_count();
+  viscous_cache_.resize(static_cast<std::size_t>(element_count));
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
-    // The element state at zero velocity gives A_k, g_k and V; b_a = (1/n) sum_k psi_k(a) g_k.
+    // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
     typename FluidLanes<dim>::Modes position_modes;
     const Vec<dim> origin = x[elements_[e][0]];
     for (int a = 0; a < n; ++a) position_modes[binary_index<dim>(a)] = to_lanes<dim>(x[elements_[e][a]] - origin);
     monomial_analysis<dim>(position_modes);
-    typename FluidLanes<dim>::Modes gradient_modes;
-    const double volume = volume_gradient_modes<dim>(position_modes, gradient_modes);
-    typename FluidLanes<dim>::Modes corner_gradients = gradient_modes;  // -> b_a, binary order
+    typename FluidLanes<dim>::Modes corner_gradients;  // -> b_a, binary order
+    const double volume = volume_gradient_modes<dim>(position_modes, corner_gradients);
     for (auto& mode : corner_gradients) mode *= 1.0 / n;
     corner_gradients[0].setZero();
     corner_gradients[n - 1].setZero();
     monomial_synthesis<dim>(corner_gradients);
+    ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
+    cache.volume = volume;
     for (int a = 0; a < n; ++a) {
       const int i = binary_index<dim>(a);
       const Vec<dim> B = corner_gradients[i].template head<dim>() / volume;  // B_bar_a, 1/m
+      cache.gradients[a] = B;
       double hourglass = 0.0;  // sum_k (gamma_a^k)^2, gamma_a^k = psi_k(a) - A_k . B_a
+      int mode = 0;
       for (int k = 3; k < n; ++k) {
         if (!Q1<dim>::is_hourglass_mode(k)) continue;
         const double psi = (std::popcount(static_cast<unsigned>(k & ~i)) % 2 == 0) ? 1.0 : -1.0;
         const double gamma = psi - position_modes[k].template head<dim>().dot(B);
+        cache.hourglass[mode++][a] = gamma;
         hourglass += gamma * gamma;
       }
       const double shear = fluid_.viscosity * volume;
@@ -778,6 +783,44 @@ void CellFluidKernel<dim>::viscous_diagonal(std::span<const Vec<dim>> x, std::sp
     }
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, diagonal);
+}
+
+template <int dim>
+void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  constexpr int n = Element::node_count;
+  const int element_count = this->element_count();
+  if (viscous_cache_.size() != static_cast<std::size_t>(element_count)) {
+    throw std::logic_error("CellFluidKernel::viscous_forces_prepared: call prepare_viscous_operator first");
+  }
+  if (w.size() != static_cast<std::size_t>(node_count_) || f.size() != w.size()) {
+    throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "w or f", w.size(), node_count_));
+  }
+  int hourglass_modes = 0;
+  for (int k = 3; k < n; ++k) hourglass_modes += Q1<dim>::is_hourglass_mode(k) ? 1 : 0;
+  const double two_mu = 2.0 * fluid_.viscosity;
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
+  for (int e = 0; e < element_count; ++e) {
+    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
+    std::array<Vec<dim>, n> velocities;
+    Tensor L = Tensor::Zero();
+    for (int a = 0; a < n; ++a) {
+      velocities[a] = w[elements_[e][a]];
+      L.noalias() += velocities[a] * cache.gradients[a].transpose();
+    }
+    const Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
+    std::array<Vec<dim>, Element::mode_count> hourglass_velocities;
+    for (int k = 0; k < hourglass_modes; ++k) {
+      Vec<dim> q = Vec<dim>::Zero();
+      for (int a = 0; a < n; ++a) q += cache.hourglass[k][a] * velocities[a];
+      hourglass_velocities[k] = hourglass_viscosity_[e] * q;
+    }
+    for (int a = 0; a < n; ++a) {
+      Vec<dim> force = -(stress_volume * cache.gradients[a]);
+      for (int k = 0; k < hourglass_modes; ++k) force -= cache.hourglass[k][a] * hourglass_velocities[k];
+      element_forces_[e * n + a] = force;
+    }
+  }
+  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
 }
 
 template <int dim>

@@ -203,10 +203,18 @@ class CellFluidKernel {
   /// written over f: the operator an implicit-viscosity step solves with.
   void viscous_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
 
-  /// The diagonal of C(x), per node and component, N s/m (N s/m^2 in 2D), written over
-  /// `diagonal`: element e adds mu V (|B_a|^2 + B_ai^2) + c_hg mu l sum_k (gamma_a^k)^2 to
-  /// node a's component i (B_a = b_a / V). The Jacobi preconditioner of the implicit step.
-  void viscous_diagonal(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal);
+  /// Caches what C(x) needs at positions x (per element V, B_a = b_a / V and the hourglass
+  /// vectors gamma^k) for viscous_forces_prepared, and writes the diagonal of C(x) per node and
+  /// component, N s/m (N s/m^2 in 2D), over `diagonal`: element e adds
+  /// mu V (|B_a|^2 + B_ai^2) + c_hg mu l sum_k (gamma_a^k)^2 to node a's component i.
+  /// The Jacobi preconditioner of the implicit step, and the set-up of its operator.
+  void prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal);
+
+  /// viscous_forces at the positions of the last prepare_viscous_operator, from its cache:
+  ///   L = sum_a w_a (x) B_a,  f_a = -2 mu V sym(L) B_a - c_hg mu l sum_k gamma_a^k (sum_b gamma_b^k . w_b),
+  /// the same forces up to round-off at about a third of the flops (the conjugate gradients
+  /// apply C several times per step at fixed x).
+  void viscous_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
 
   /// Only the hourglass part -f^hg of internal_forces, N, written over f (diagnostics, tests).
   void hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
@@ -280,6 +288,13 @@ class CellFluidKernel {
   std::vector<double> element_values_;
   std::vector<double> element_dissipation_;  ///< work buffer of the fused pass, per element
   std::vector<double> element_slot_values_;  ///< rezone work buffer, per element slot
+  /// The implicit viscosity's operator at fixed x (prepare_viscous_operator), per element.
+  struct ViscousElement {
+    std::array<Vec<dim>, Element::node_count> gradients;  ///< B_a = b_a / V, VTK corner order, 1/m
+    std::array<std::array<double, Element::node_count>, Element::mode_count> hourglass;  ///< gamma_a^k, k < hourglass_modes
+    double volume;                                        ///< V, m^3
+  };
+  std::vector<ViscousElement> viscous_cache_;
 };
 
 extern template class SvkKernel<2>;

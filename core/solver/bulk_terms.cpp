@@ -97,14 +97,13 @@ std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& s
 }
 
 template <int dim>
-void CellFluidTerm<dim>::viscous_forces(const SystemState<dim>& state, std::span<const Vec<dim>> w,
-                                        std::span<Vec<dim>> f) {
-  kernel_.viscous_forces(state.bodies[body_].x, w, f);
+void CellFluidTerm<dim>::prepare_viscous_operator(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) {
+  kernel_.prepare_viscous_operator(state.bodies[body_].x, diagonal);
 }
 
 template <int dim>
-void CellFluidTerm<dim>::viscous_diagonal(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) {
-  kernel_.viscous_diagonal(state.bodies[body_].x, diagonal);
+void CellFluidTerm<dim>::viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  kernel_.viscous_forces_prepared(w, f);
 }
 
 template <int dim>

@@ -54,8 +54,8 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
   void restore_internal_state(const TermStateArrays& arrays) override { kernel_.restore_rezone_state(arrays); }
   int viscous_body() const override { return body_; }
   void take_viscosity_implicitly() override { implicit_viscosity_ = true; }
-  void viscous_forces(const SystemState<dim>& state, std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
-  void viscous_diagonal(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) override;
+  void prepare_viscous_operator(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) override;
+  void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   bool viscosity_is_implicit() const { return implicit_viscosity_; }
   /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }

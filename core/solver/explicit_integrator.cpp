@@ -61,7 +61,7 @@ void ExplicitIntegrator<dim>::implicit_viscous_forces(std::size_t b, const std::
   const std::span<Vec<dim>> total(implicit_force_.data(), nodes);
   const std::span<Vec<dim>> part(implicit_part_.data(), nodes);
   for (std::size_t t = 0; t < implicit_terms_[b].size(); ++t) {
-    implicit_terms_[b][t]->viscous_forces(state_, velocities, t == 0 ? total : part);
+    implicit_terms_[b][t]->viscous_forces(velocities, t == 0 ? total : part);
     if (t > 0) {
       for (std::size_t i = 0; i < nodes; ++i) total[i] += part[i];
     }
@@ -74,10 +74,10 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, const std::
   const BodyState<dim>& body = state_.bodies[b];
   const std::size_t nodes = body.x.size();
   const auto free_component = [&](std::size_t i, int d) { return !(body.fixed[i] & (1u << d)); };
-  // Jacobi preconditioner: the diagonal of M + k C.
+  // C at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k C.
   std::fill(cg_diagonal_.begin(), cg_diagonal_.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
   for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
-    term->viscous_diagonal(state_, std::span<Vec<dim>>(implicit_part_.data(), nodes));
+    term->prepare_viscous_operator(state_, std::span<Vec<dim>>(implicit_part_.data(), nodes));
     for (std::size_t i = 0; i < nodes; ++i) cg_diagonal_[i] += implicit_part_[i];
   }
   // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = M v + k f - A v = k (f + f_visc(v)).

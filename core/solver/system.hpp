@@ -164,10 +164,11 @@ class ImplicitViscosity {
   /// The body whose velocities C acts on.
   virtual int viscous_body() const = 0;
   virtual void take_viscosity_implicitly() = 0;
-  /// -C(x) w at the body's current positions, N (N/m in 2D), written over f.
-  virtual void viscous_forces(const SystemState<dim>& state, std::span<const Vec<dim>> w, std::span<Vec<dim>> f) = 0;
-  /// The diagonal of C(x) per node and component, N s/m (N s/m^2 in 2D), written over `diagonal`.
-  virtual void viscous_diagonal(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) = 0;
+  /// Sets C up at the body's current positions and writes its diagonal per node and component,
+  /// N s/m (N s/m^2 in 2D), over `diagonal`.
+  virtual void prepare_viscous_operator(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) = 0;
+  /// -C(x) w at the positions of the last prepare_viscous_operator, N (N/m in 2D), written over f.
+  virtual void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) = 0;
 };
 
 }  // namespace cellspread
