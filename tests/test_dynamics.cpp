@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -87,6 +88,65 @@ TEST(Dynamics, UnstableRunIsCaughtAndItsLastGoodStateWritten) {
   for (const double value : last.data) ASSERT_TRUE(std::isfinite(value));
   // A failed run reports what it cost too (at least one good step before the failure).
   expect_run_cost(file, 1);
+}
+
+/// Largest displacement of the substrate's nodes at the run's last snapshot, m, and the mean
+/// horizontal displacement of its side nodes (outward positive; in 2D the side is x = +-R).
+struct SideMotion {
+  double largest = 0.0;
+  double side_outward = 0.0;
+};
+SideMotion substrate_motion(const H5File& file) {
+  const auto reference = file.read_dataset<double>("/mesh/substrate/coordinates");
+  const auto last = file.read_dataset<double>("/snapshots/" + file.children("/snapshots").back() +
+                                              "/substrate/coordinates");
+  const std::size_t dim = reference.dims.at(1);
+  double radius = 0.0;
+  for (std::size_t n = 0; n < reference.dims[0]; ++n) radius = std::max(radius, std::abs(reference.data[n * dim]));
+  SideMotion motion;
+  int side_nodes = 0;
+  for (std::size_t n = 0; n < reference.dims[0]; ++n) {
+    double squared = 0.0;
+    for (std::size_t d = 0; d < dim; ++d) {
+      const double u = last.data[n * dim + d] - reference.data[n * dim + d];
+      squared += u * u;
+    }
+    motion.largest = std::max(motion.largest, std::sqrt(squared));
+    const double x = reference.data[n * dim];
+    if (std::abs(std::abs(x) - radius) < 1e-3 * radius) {
+      motion.side_outward += (last.data[n * dim] - x) * (x > 0 ? 1.0 : -1.0);
+      ++side_nodes;
+    }
+  }
+  motion.side_outward /= std::max(side_nodes, 1);
+  return motion;
+}
+
+// The substrate is a truncated layer: on rollers at its side (the default) its top's uniform
+// tension gamma_ms does nothing, since the area of a flat tiled top depends on its rim alone;
+// with a free side the rim is pulled inward by the line force gamma_ms (the artefact that
+// collapsed the rim elements of the paper-mesh case I, E = 40 kPa). The cell is 20 um up, out of
+// every term's reach (adhesion cutoff 5 sigma0 = 5 um, contact band 2.3 sigma0).
+TEST(Dynamics, SubstrateOnRollersStaysAtRestUnderItsTopTension) {
+  const ScratchFolder scratch("dyn-side");
+  const std::string common = " -q --set cell.initial_gap=2e-5 --set substrate.youngs_modulus=4e4"
+                             " --set time.t_end=4e-7 --set output.snapshot_interval=4e-7";
+  const auto roller_side = scratch.path() / "roller";
+  const auto free_side = scratch.path() / "free";
+  auto result = run_cli("run '" + kStudies + "droplet2d.toml'" + common + " --out '" + roller_side.string() + "'",
+                        scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  result = run_cli("run '" + kStudies + "droplet2d.toml'" + common + " --set substrate.side_support=free --out '" +
+                       free_side.string() + "'",
+                   scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const SideMotion held = substrate_motion(H5File::open_read_only(roller_side / "results.h5"));
+  const SideMotion released = substrate_motion(H5File::open_read_only(free_side / "results.h5"));
+  // Rollers: the top's forces cancel node by node up to round-off (gamma_ms x 1e-16 relative);
+  // over 0.4 us that moves nothing by more than 1e-15 m (the free rim moves ~1e-7 m).
+  EXPECT_LT(held.largest, 1e-15);
+  // Free: the rim moves inward, by tens of nanometres within 0.4 us at E = 40 kPa.
+  EXPECT_LT(released.side_outward, -1e-8);
 }
 
 TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {

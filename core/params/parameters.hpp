@@ -48,6 +48,11 @@ struct SubstrateParams {
   double radius = 20.0e-6;        ///< R, m (Sec. 3.1)
   double thickness = 4.75e-6;     ///< H, m (Sec. 3.1)
   double initial_compression = 0.0;  ///< initial vertical displacement -c z (released at t = 0), -
+  /// The truncated substrate's side wall (r = R; x = +-R in 2D): "roller" holds its horizontal
+  /// displacement (the layer goes on beyond R: the top's tension gamma_ms, pulling inward at a
+  /// free rim with the line force gamma_ms, is carried by the layer beyond), "free" leaves it
+  /// free (the rim then moves inward by ~ gamma_ms / E x R / H: 3.4 um at E = 40 kPa).
+  std::string side_support = "roller";
   /// Surface Lame constants lambda^S, mu^S of the top's Gurtin-Murdoch elasticity, N/m
   /// (Eq. 35-37); not printed, so 0 (off). Non-zero adds interfaces/surface_elasticity_term.hpp.
   double surface_lame_lambda = 0.0;

@@ -145,6 +145,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("substrate.initial_compression", &SubstrateParams::initial_compression, &P::substrate,
                    "-", "", Range{-0.5, 0.5, false, false},
                    "initial vertical displacement -c z, released at t = 0 (a vibration demo)"));
+  s.push_back(text("substrate.side_support", &SubstrateParams::side_support, &P::substrate, {"roller", "free"},
+                   "side wall r = R: roller (horizontal displacement held, the layer continues beyond R) or "
+                   "free (a free rim, which the top's tension pulls inward)"));
   s.push_back(real("substrate.surface_lame_lambda", &SubstrateParams::surface_lame_lambda, &P::substrate, "N/m",
                    "Eq. 35-37", non_negative,
                    "surface Lame constant lambda^S of the top's Gurtin-Murdoch elasticity, N/m (not printed; 0 = off)"));

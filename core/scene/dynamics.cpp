@@ -440,10 +440,15 @@ Scene<dim> build_scene(const Parameters& p) {
     }
   }
 
-  // The substrate, bottom fixed, optionally released from a compression u_z = -c z.
+  // The substrate, bottom fixed, its side on rollers unless asked free (SubstrateParams::side_support),
+  // optionally released from a compression u_z = -c z.
   if (bodies.substrate) {
     scene.state.bodies.push_back(make_body<dim>("substrate", std::move(*bodies.substrate)));
     BodyState<dim>& substrate = scene.state.bodies.back();
+    if (p.substrate.side_support == "roller") {
+      constexpr auto horizontal_components = static_cast<std::uint8_t>((1u << (dim - 1)) - 1u);  // x (and y in 3D)
+      for (const int node : substrate.reference.node_sets.at("side")) substrate.fixed[node] |= horizontal_components;
+    }
     for (const int node : substrate.reference.node_sets.at("bottom")) substrate.fixed[node] = kAllComponents;
     for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
     const int body = static_cast<int>(scene.state.bodies.size()) - 1;

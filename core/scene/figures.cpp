@@ -166,12 +166,17 @@ Fidelity parse_fidelity(const std::string& name) {
 
 FigureStudies figure_studies(Fidelity fidelity) {
   if (fidelity == Fidelity::paper) {
-    return {"fig7_9_spreading.toml", "fig10_12_stiffness.toml",
-            {"speed/wp_droplet2d.toml", "speed/wp_spreading3d.toml", "speed/stability.toml", "speed/scaling.toml"}};
+    return {.spreading = "fig7_9_spreading.toml",
+            .stiffness = "fig10_12_stiffness.toml",
+            .speed = {"speed/wp_droplet2d.toml", "speed/wp_spreading3d.toml", "speed/stability.toml",
+                      "speed/scaling.toml"},
+            .spreading_case = "II"};
   }
-  return {"fig7_9_spreading_quick.toml", "fig10_12_stiffness_quick.toml",
-          {"speed/wp_droplet2d_quick.toml", "speed/wp_spreading3d_quick.toml", "speed/stability_quick.toml",
-           "speed/scaling_quick.toml"}};
+  return {.spreading = "fig7_9_spreading_quick.toml",
+          .stiffness = "fig10_12_stiffness_quick.toml",
+          .speed = {"speed/wp_droplet2d_quick.toml", "speed/wp_spreading3d_quick.toml", "speed/stability_quick.toml",
+                    "speed/scaling_quick.toml"},
+          .spreading_case = ""};
 }
 
 FiguresPart parse_figures_part(const std::string& name) {
@@ -224,7 +229,10 @@ int make_figures(const FiguresOptions& options) {
   int failed = 0;
   if (!options.draw_only) {
     std::vector<RunTask> tasks;
-    if (paper_part) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
+    if (paper_part && studies.spreading_case.empty()) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
+    if (paper_part && !studies.spreading_case.empty()) {
+      std::printf("  fig7_9: drawn from the sweep's case %s (the same scene)\n", studies.spreading_case.c_str());
+    }
     for (const SweepStudy& sweep_study : sweep_studies) {
       for (RunTask& task : sweep_study_tasks(options, sweep_study)) tasks.push_back(std::move(task));
       fs::create_directories(sweep_study.folder, error);
@@ -239,7 +247,9 @@ int make_figures(const FiguresOptions& options) {
 
   const std::string python = options.python;
   const fs::path tools = source / "tools";
-  const fs::path spreading_results = data / "fig7_9" / "results.h5";
+  const fs::path spreading_results = studies.spreading_case.empty()
+                                         ? data / "fig7_9" / "results.h5"
+                                         : data / "fig10_12" / studies.spreading_case / "results.h5";
   // The verification chart's data comes from the 2D droplet program (~2 min, not rerun here):
   // OUT/data's copy if one was made, else the one kept in the source tree.
   fs::path young_data = data / "young_angle_droplet2d.csv";
@@ -263,7 +273,7 @@ int make_figures(const FiguresOptions& options) {
                        "--fidelity", fidelity_name});
   }
   scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
-                     fidelity_name, "--source", source.string()});
+                     fidelity_name, "--source", source.string(), "--spreading", spreading_results.string()});
   for (const auto& script : scripts) {
     const int code = run_script(script);
     if (code != 0) {
