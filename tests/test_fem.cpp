@@ -340,6 +340,75 @@ TEST(MaterialSvk, StressIsEnergyDerivative) {
               0.5 * material.lambda * std::pow(in_plane.trace(), 2) + material.mu * in_plane.squaredNorm(), 1e-9);
 }
 
+TEST(MaterialNeoHookean, StressIsEnergyDerivativeAndLinearisesToSvk) {
+  SvkMaterial material = paper_substrate_material;
+  material.law = SubstrateLaw::neo_hookean;
+  Tensor<3> F;
+  F << 1.10, 0.05, -0.02, 0.01, 0.85, 0.04, -0.03, 0.02, 1.05;
+  const Tensor<3> P = neo_hookean_first_piola<3>(material, F);
+  // P = dW/dF by central differences, each component: truncation (step^2 ~ 1e-14 of W'') and
+  // round-off (1e-16 W / step ~ 1e-9 relative) well inside 1e-6 of |P|.
+  const double step = 1e-7;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      Tensor<3> bump = Tensor<3>::Zero();
+      bump(i, j) = step;
+      const double derivative = (neo_hookean_energy_density<3>(material, F + bump) -
+                                 neo_hookean_energy_density<3>(material, F - bump)) / (2 * step);
+      EXPECT_NEAR(derivative, P(i, j), 1e-6 * P.norm());
+    }
+  }
+  // Plane strain: the 2x2 block with F_33 = 1 is the 3D law's value.
+  Tensor<3> planar = Tensor<3>::Identity();
+  planar.topLeftCorner<2, 2>() = F.topLeftCorner<2, 2>();
+  EXPECT_NEAR(neo_hookean_energy_density<2>(material, Tensor<2>(F.topLeftCorner<2, 2>())),
+              neo_hookean_energy_density<3>(material, planar), 1e-12 * neo_hookean_energy_density<3>(material, planar));
+  EXPECT_EQ(neo_hookean_energy_density<3>(material, Tensor<3>::Identity()), 0.0);
+  // First order in the strain it is Eq. 31: for F = I + t G the two stresses differ by O(t^2),
+  // so their difference over the stress falls 10x when t falls 10x (ratio 0.1 +- 0.01).
+  Tensor<3> G;
+  G << 0.3, 0.2, -0.1, 0.0, -0.5, 0.4, 0.1, 0.2, 0.6;
+  double previous = 0.0;
+  for (const double t : {1e-3, 1e-4}) {
+    const Tensor<3> Ft = Tensor<3>::Identity() + t * G;
+    const Tensor<3> Psvk = Ft * second_piola_kirchhoff<3>(material, Tensor<3>(0.5 * (Ft.transpose() * Ft - Tensor<3>::Identity())));
+    const double relative = (neo_hookean_first_piola<3>(material, Ft) - Psvk).norm() / Psvk.norm();
+    if (previous > 0.0) {
+      EXPECT_NEAR(relative / previous, 0.1, 0.01);
+    }
+    previous = relative;
+  }
+}
+
+TEST(MaterialNeoHookean, NoCompressiveLimitPointWhereSvkHasOne) {
+  // Uniaxial stretch s along z, lateral stretches held at 1 (a layer pressed flat): SVK's
+  // nominal stress P_zz = (lambda + 2 mu) s (s^2 - 1) / 2 peaks in magnitude at s = 1/sqrt(3),
+  // 2 / (3 sqrt(3)) / 2 = 0.19245 (lambda + 2 mu), and falls beyond (the collapse of substrate I's
+  // elements); the neo-Hookean P_zz = mu (s - 1/s) + lambda ln(s) / s grows without bound.
+  SvkMaterial neo = paper_substrate_material;
+  neo.law = SubstrateLaw::neo_hookean;
+  const double modulus = paper_substrate_material.lambda + 2 * paper_substrate_material.mu;
+  const auto svk_pzz = [&](double s) {
+    Tensor<3> F = Tensor<3>::Identity();
+    F(2, 2) = s;
+    return (F * second_piola_kirchhoff<3>(paper_substrate_material, Tensor<3>(0.5 * (F.transpose() * F - Tensor<3>::Identity()))))(2, 2);
+  };
+  const auto neo_pzz = [&](double s) {
+    Tensor<3> F = Tensor<3>::Identity();
+    F(2, 2) = s;
+    return neo_hookean_first_piola<3>(neo, F)(2, 2);
+  };
+  const double peak = 1.0 / std::sqrt(3.0);
+  EXPECT_NEAR(-svk_pzz(peak) / modulus, 1.0 / (3.0 * std::sqrt(3.0)), 1e-12);  // closed form, round-off
+  EXPECT_LT(-svk_pzz(0.3), -svk_pzz(peak));  // past the peak: softer
+  double previous = 0.0;
+  for (double s = 0.95; s > 0.05; s -= 0.05) {
+    EXPECT_GT(-neo_pzz(s), previous) << s;  // monotone
+    previous = -neo_pzz(s);
+  }
+  EXPECT_GT(-neo_pzz(0.1), 4.0 * -svk_pzz(peak));
+}
+
 TEST(MaterialCellFluid, VolumetricEnergyIsThePotentialOfKappaLnJ) {
   const double kappa = paper_cell_fluid.bulk_modulus;
   EXPECT_EQ(volumetric_energy_density(kappa, 1.0), 0.0);
@@ -482,6 +551,29 @@ TYPED_TEST(FemPatch, SvkHomogeneousFiniteStretchMatchesClosedForm) {
   }
 }
 
+TYPED_TEST(FemPatch, NeoHookeanHomogeneousFiniteStretchMatchesClosedForm) {
+  constexpr int dim = TypeParam::value;
+  const Tensor<dim> F = finite_deformation<dim>();
+  SvkMaterial material = paper_substrate_material;
+  material.law = SubstrateLaw::neo_hookean;
+  const Tensor<dim> P = neo_hookean_first_piola<dim>(material, F);
+  const auto patch = distorted_patch<dim>(3, 0.25, 5u);
+  SvkKernel<dim> kernel(patch.mesh, material);
+  const auto x = affine_map<dim>(patch.mesh.nodes, F, Vec<dim>::Constant(1e-6));
+  for (int e = 0; e < kernel.element_count(); ++e) {
+    // S = F^-1 P at every point of a homogeneous field: round-off of the Gauss-point gradients.
+    EXPECT_LT((kernel.second_piola_kirchhoff_stress(x, e, 0) - F.inverse() * P).norm(), 1e-12 * P.norm());
+  }
+  const auto f = forces_of(kernel, x);
+  const auto expected = minus_traction_resultants(patch, P);
+  double error = 0.0;
+  for (std::size_t n = 0; n < f.size(); ++n) error = std::max(error, (f[n] - expected[n]).norm());
+  EXPECT_LT(error / max_norm<dim>(expected), 1e-12);  // interior forces cancel to round-off, as for SVK
+  const double volume = std::pow(patch_side, dim);
+  EXPECT_NEAR(kernel.stored_energy(x), neo_hookean_energy_density<dim>(material, F) * volume,
+              1e-12 * neo_hookean_energy_density<dim>(material, F) * volume);
+}
+
 TYPED_TEST(FemPatch, SvkRigidRotationGivesNoForce) {
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(3, 0.25, 3u);
@@ -544,6 +636,24 @@ TYPED_TEST(FemEnergy, SvkForcesAreMinusStoredEnergyGradient) {
   const auto x = randomly_perturbed<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
                                          0.08 * patch.spacing, 22u);
   const auto f = forces_of(kernel, x);
+  const double mismatch = force_energy_mismatch<dim>(x, f, 1e-5 * patch.spacing,
+                                                     [&](const std::vector<Vec<dim>>& y) { return kernel.stored_energy(y); });
+  EXPECT_LT(mismatch, 1e-6);
+  record_measurement("relative_mismatch", mismatch);
+}
+
+TYPED_TEST(FemEnergy, NeoHookeanForcesAreMinusStoredEnergyGradient) {
+  constexpr int dim = TypeParam::value;
+  const auto patch = distorted_patch<dim>(3, 0.25, 21u);
+  SvkMaterial material = paper_substrate_material;
+  material.law = SubstrateLaw::neo_hookean;
+  SvkKernel<dim> kernel(patch.mesh, material);
+  const auto x = randomly_perturbed<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
+                                         0.08 * patch.spacing, 22u);
+  std::vector<Vec<dim>> f(x.size());
+  const double energy = kernel.internal_forces_and_energy(x, f);
+  EXPECT_EQ(energy, kernel.stored_energy(x));  // the fused pass's energy is bit for bit the energy pass's
+  // The tolerance of the SVK test: central differences at 1e-5 of an element.
   const double mismatch = force_energy_mismatch<dim>(x, f, 1e-5 * patch.spacing,
                                                      [&](const std::vector<Vec<dim>>& y) { return kernel.stored_energy(y); });
   EXPECT_LT(mismatch, 1e-6);

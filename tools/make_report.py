@@ -342,10 +342,10 @@ def differences_section(fits, cases, fidelity, lines):
                          f"in data/fig10_12/{name}.log names the cause); its curve ends there and the orderings above "
                          "use only the instants it reached.")
     if fidelity == "quick":
-        lines.append("- Paper fidelity: the Fig. 7-9 paper-mesh run (4000 + 2916 hex8, all physics, to 0.8 t0) completes "
-                     "(its numbers in the header of studies/fig7_9_spreading.toml and in BENCHMARKS.md); the late exponent "
-                     "is mesh-dependent (0.13 there against this quick run's ~0.5). The seven Fig. 10-12 cases at paper "
-                     "resolution are not part of this report (`cellspread figures --fidelity paper`).")
+        lines.append("- Paper fidelity (`cellspread figures --fidelity paper --only paper`, its own report): the seven "
+                     "Fig. 10-12 cases on the paper's meshes to 0.8 t0 under IMEX settings, Figs. 7-9 from its case II. "
+                     "The explicit paper-mesh run of studies/fig7_9_spreading.toml (its header; substrate side then "
+                     "free) had a late exponent of 0.13 against this quick run's ~0.5: the late stage is mesh-dependent.")
     if fidelity == "paper":
         lines.append("- Paper fidelity: the paper's meshes (cell 4000 hex8, substrate 2916 hex8) and duration (0.8 t0), "
                      "director on; every case runs the IMEX settings of studies/fig10_12_stiffness.toml (implicit cell "

@@ -366,7 +366,12 @@ template <int dim>
 typename SvkKernel<dim>::Tensor SvkKernel<dim>::second_piola_kirchhoff_stress(std::span<const Vec<dim>> x,
                                                                                int element, int gauss_point) const {
   check_positions(x);
-  return second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(displacement_gradient(x, element, gauss_point)));
+  const Tensor H = displacement_gradient(x, element, gauss_point);
+  if (material_.law == SubstrateLaw::neo_hookean) {
+    const Tensor F = H + Tensor::Identity();
+    return F.inverse() * neo_hookean_first_piola<dim>(material_, F);  // S = F^-1 P
+  }
+  return second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
 }
 
 template <int dim>
@@ -398,11 +403,18 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
       const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-      const Tensor E = green_lagrange_strain<dim>(H);
-      // The same E and the same sum order as stored_energy: the energy is bit for bit its.
-      if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
-      const Tensor S = second_piola_kirchhoff<dim>(material_, E);
-      const Tensor P = S + H * S;  // F S with F = I + H
+      Tensor P;
+      if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
+        const Tensor E = green_lagrange_strain<dim>(H);
+        // The same E and the same sum order as stored_energy: the energy is bit for bit its.
+        if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
+        const Tensor S = second_piola_kirchhoff<dim>(material_, E);
+        P = S + H * S;  // F S with F = I + H
+      } else {
+        const Tensor F = H + Tensor::Identity();
+        if constexpr (with_energy) energy += neo_hookean_energy_density<dim>(material_, F) * geometry.weighted_volume;
+        P = neo_hookean_first_piola<dim>(material_, F);
+      }
       // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
       const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
       accumulate_modal_reactions<dim>(weighted, q, reactions);
@@ -429,8 +441,11 @@ double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
     const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
-      const Tensor E = green_lagrange_strain<dim>(modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian);
-      energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
+      const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
+      energy += (material_.law == SubstrateLaw::st_venant_kirchhoff
+                     ? svk_energy_density<dim>(material_, green_lagrange_strain<dim>(H))
+                     : neo_hookean_energy_density<dim>(material_, Tensor(H + Tensor::Identity()))) *
+                geometry.weighted_volume;
     }
     element_values_[e] = energy;
   }

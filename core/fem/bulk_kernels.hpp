@@ -1,8 +1,10 @@
 #pragma once
 // Bulk internal-force kernels of the two bodies on Q1 meshes (quad4 / hex8), for an explicit
 // Lagrangian step whose state is the nodal positions x (m) and velocities v (m/s):
-//   SvkKernel       the substrate, St. Venant-Kirchhoff (Eq. 30-31), total Lagrangian, full
-//                   2^dim-point Gauss integration (no hourglass modes);
+//   SvkKernel       the substrate, St. Venant-Kirchhoff (Eq. 30-31) or, as an option, the
+//                   compressible neo-Hookean law with the same Lame constants (SvkMaterial::law,
+//                   materials/st_venant_kirchhoff.hpp), total Lagrangian, full 2^dim-point
+//                   Gauss integration (no hourglass modes);
 //   CellFluidKernel the cell, kappa ln(J) 1 + 2 mu d (Eq. 25, first two terms; d from Eq. 27),
 //                   one-point mean-dilatation integration plus viscous hourglass control.
 // Both are built once from the reference mesh and then called every step. internal_forces

@@ -13,10 +13,20 @@
 
 namespace cellspread {
 
-/// Lame constants of the substrate (Eq. 30-31).
+/// The substrate's strain energy law. The paper's is St. Venant-Kirchhoff (Eq. 30-31). Its
+/// energy stays bounded as an element is crushed (W -> (lambda + 2 mu) / 8 per unit volume as
+/// one stretch -> 0), so in compression its stress passes a maximum (uniaxial, laterally held:
+/// at stretch 1/sqrt(3), nominal stress 0.19 (lambda + 2 mu)) and a loaded element beyond it
+/// collapses. The compressible neo-Hookean law with the same lambda and mu agrees with it to
+/// first order in the strain and has W -> infinity as J -> 0: an option for scenes whose
+/// compression passes SVK's limit (the soft substrate I of Eq. 49 under the paper's tensions).
+enum class SubstrateLaw { st_venant_kirchhoff, neo_hookean };
+
+/// Lame constants of the substrate (Eq. 30-31) and its law.
 struct SvkMaterial {
   double lambda;  ///< first Lame constant lambda, Pa (Eq. 47)
   double mu;      ///< shear modulus mu, Pa (Eq. 48)
+  SubstrateLaw law = SubstrateLaw::st_venant_kirchhoff;
 };
 
 /// Eq. 47-48: lambda = nu E / ((1 + nu)(1 - 2 nu)), mu = E / (2 (1 + nu)). These are the
@@ -57,8 +67,30 @@ template <int dim>
   return 0.5 * material.lambda * trace * trace + material.mu * (E * E).trace();
 }
 
+/// Compressible neo-Hookean energy density (not in the paper; see SubstrateLaw):
+///   W(F) = mu/2 (tr(F^T F) - dim) - mu ln J + lambda/2 (ln J)^2,  J = det F > 0,
+/// J per reference m^3. In plane strain F is the in-plane 2x2 block with F_33 = 1, which the
+/// same formula covers (tr C = tr C_2x2 + 1, so tr C - 3 = tr C_2x2 - 2). Its linearisation is
+/// Eq. 30's, lambda/2 (tr eps)^2 + mu eps : eps. NaN for J <= 0 (an inverted point: the
+/// integrator's failure checks catch it).
+template <int dim>
+[[gnu::always_inline]] inline double neo_hookean_energy_density(const SvkMaterial& material,
+                                                                const Eigen::Matrix<double, dim, dim>& F) {
+  const double log_j = std::log(F.determinant());
+  return 0.5 * material.mu * (F.squaredNorm() - dim) - material.mu * log_j + 0.5 * material.lambda * log_j * log_j;
+}
+
+/// First Piola-Kirchhoff stress of the neo-Hookean law, P = dW/dF = mu (F - F^-T) + lambda ln J F^-T, Pa.
+template <int dim>
+[[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> neo_hookean_first_piola(
+    const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& F) {
+  const Eigen::Matrix<double, dim, dim> inverse_transpose = F.inverse().transpose();
+  return material.mu * F + (material.lambda * std::log(F.determinant()) - material.mu) * inverse_transpose;
+}
+
 /// P-wave speed c_p = sqrt((lambda + 2 mu) / rho), m/s, at the reference state: the speed the
-/// explicit critical time step of the substrate is set by (plane strain has the same c_p).
+/// explicit critical time step of the substrate is set by (plane strain has the same c_p; the
+/// neo-Hookean law has the same reference moduli, so the same c_p).
 /// density rho in kg/m^3.
 inline double svk_wave_speed(const SvkMaterial& material, double density) {
   return std::sqrt((material.lambda + 2.0 * material.mu) / density);

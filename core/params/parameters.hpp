@@ -53,6 +53,9 @@ struct SubstrateParams {
   /// free rim with the line force gamma_ms, is carried by the layer beyond), "free" leaves it
   /// free (the rim then moves inward by ~ gamma_ms / E x R / H: 3.4 um at E = 40 kPa).
   std::string side_support = "roller";
+  /// Strain energy law: "st_venant_kirchhoff" (Eq. 30-31, the paper's) or "neo_hookean" (the
+  /// same lambda, mu; no compressive limit point, see materials/st_venant_kirchhoff.hpp).
+  std::string material = "st_venant_kirchhoff";
   /// Surface Lame constants lambda^S, mu^S of the top's Gurtin-Murdoch elasticity, N/m
   /// (Eq. 35-37); not printed, so 0 (off). Non-zero adds interfaces/surface_elasticity_term.hpp.
   double surface_lame_lambda = 0.0;

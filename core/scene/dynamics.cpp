@@ -452,9 +452,9 @@ Scene<dim> build_scene(const Parameters& p) {
     for (const int node : substrate.reference.node_sets.at("bottom")) substrate.fixed[node] = kAllComponents;
     for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
     const int body = static_cast<int>(scene.state.bodies.size()) - 1;
-    auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(
-        body, substrate.reference,
-        svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio), p.substrate.density);
+    SvkMaterial material = svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio);
+    if (p.substrate.material == "neo_hookean") material.law = SubstrateLaw::neo_hookean;
+    auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(body, substrate.reference, material, p.substrate.density);
     substrate.mass = elastic->lumped_masses();
     scene.terms.push_back(std::move(elastic));
   }
