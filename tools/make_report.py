@@ -221,9 +221,9 @@ def stiffness_section(cases, fidelity, lines):
     reference = cases.get("II") or next(iter(cases.values()))
     for name, case in cases.items():
         changed = [f"{section}.{key} = {decode(value)} (II: {decode(reference['parameters'][section].get(key))})"
-                   for section in ("adhesion", "mesh", "nematic", "time")
+                   for section in ("adhesion", "mesh", "nematic", "time", "substrate")
                    for key, value in case["parameters"].get(section, {}).items()
-                   if section in reference["parameters"] and key not in ("epsilon",)
+                   if section in reference["parameters"] and key not in ("epsilon", "youngs_modulus")
                    and str(decode(value)) != str(decode(reference["parameters"][section].get(key)))]
         if changed:
             lines.append(f"- Case {name} also sets " + ", ".join(changed) + " (the study's [[sweep]] entry says why).")
