@@ -25,6 +25,9 @@ T0_S = 20e-6
 A0_M2 = np.pi * (5e-6) ** 2
 E0_PA = 20e3
 SUBSTRATES = ["I", "II", "III"]
+# Parameters added after some runs were made, with the value those older runs had: a run without
+# the key is compared as if it held this value.
+ADDED_LATER = {("substrate", "material"): "st_venant_kirchhoff"}
 VARIANTS = {"E_I_eps_II": "E = 2 E0 at eps_II (stiffness alone)", "E_III_eps_II": "E = 10 E0 at eps_II (stiffness alone)",
             "E_II_eps_I": "eps_I at E = 5 E0 (adhesion alone)", "E_II_eps_III": "eps_III at E = 5 E0 (adhesion alone)"}
 REPORT_TIMES_T0 = [0.4, 0.8]
@@ -220,11 +223,14 @@ def stiffness_section(cases, fidelity, lines):
     # Numerical settings a case changes beyond E and eps (a per-case remedy), against case II's.
     reference = cases.get("II") or next(iter(cases.values()))
     for name, case in cases.items():
-        changed = [f"{section}.{key} = {decode(value)} (II: {decode(reference['parameters'][section].get(key))})"
+        def reference_value(section, key):
+            value = reference["parameters"][section].get(key)
+            return decode(value) if value is not None else ADDED_LATER.get((section, key))
+        changed = [f"{section}.{key} = {decode(value)} (II: {reference_value(section, key)})"
                    for section in ("adhesion", "mesh", "nematic", "time", "substrate")
                    for key, value in case["parameters"].get(section, {}).items()
                    if section in reference["parameters"] and key not in ("epsilon", "youngs_modulus")
-                   and str(decode(value)) != str(decode(reference["parameters"][section].get(key)))]
+                   and str(decode(value)) != str(reference_value(section, key))]
         if changed:
             lines.append(f"- Case {name} also sets " + ", ".join(changed) + " (the study's [[sweep]] entry says why).")
     for when in times:

@@ -222,6 +222,9 @@ int make_figures(const FiguresOptions& options) {
   // every barrier (BENCHMARKS.md: 20x slowdowns). A caller's explicit setting wins.
   setenv("OMP_NUM_THREADS", "1", 0);
   setenv("OMP_WAIT_POLICY", "passive", 0);
+  // The drawing scripts read results.h5 files that a run may still be writing (--draw-only beside
+  // a running sweep): HDF5's file locks would refuse them. The scripts use the rows all series have.
+  setenv("HDF5_USE_FILE_LOCKING", "FALSE", 0);
 
   const char* fidelity_name = options.fidelity == Fidelity::paper ? "paper" : "quick";
   std::printf("cellspread figures (%s): data in %s, figures in %s\n", fidelity_name, data.string().c_str(),
