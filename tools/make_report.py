@@ -222,10 +222,12 @@ def stiffness_section(cases, fidelity, lines):
     lines.append("")
     # Numerical settings a case changes beyond E and eps (a per-case remedy), against case II's.
     reference = cases.get("II") or next(iter(cases.values()))
+
+    def reference_value(section, key):
+        value = reference["parameters"][section].get(key)
+        return decode(value) if value is not None else ADDED_LATER.get((section, key))
+
     for name, case in cases.items():
-        def reference_value(section, key):
-            value = reference["parameters"][section].get(key)
-            return decode(value) if value is not None else ADDED_LATER.get((section, key))
         changed = [f"{section}.{key} = {decode(value)} (II: {reference_value(section, key)})"
                    for section in ("adhesion", "mesh", "nematic", "time", "substrate")
                    for key, value in case["parameters"].get(section, {}).items()

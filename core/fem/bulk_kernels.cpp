@@ -412,8 +412,9 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
         P = S + H * S;  // F S with F = I + H
       } else {
         const Tensor F = H + Tensor::Identity();
-        if constexpr (with_energy) energy += neo_hookean_energy_density<dim>(material_, F) * geometry.weighted_volume;
-        P = neo_hookean_first_piola<dim>(material_, F);
+        const double log_j = std::log(F.determinant());  // once for W and P (stored_energy forms it alike)
+        if constexpr (with_energy) energy += neo_hookean_energy_density<dim>(material_, F, log_j) * geometry.weighted_volume;
+        P = neo_hookean_first_piola<dim>(material_, F, log_j);
       }
       // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
       const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());

@@ -73,19 +73,30 @@ template <int dim>
 /// same formula covers (tr C = tr C_2x2 + 1, so tr C - 3 = tr C_2x2 - 2). Its linearisation is
 /// Eq. 30's, lambda/2 (tr eps)^2 + mu eps : eps. NaN for J <= 0 (an inverted point: the
 /// integrator's failure checks catch it).
+/// log_j = ln(det F), taken as an argument so that a caller needing W and P forms it once.
+template <int dim>
+[[gnu::always_inline]] inline double neo_hookean_energy_density(const SvkMaterial& material,
+                                                                const Eigen::Matrix<double, dim, dim>& F, double log_j) {
+  return 0.5 * material.mu * (F.squaredNorm() - dim) - material.mu * log_j + 0.5 * material.lambda * log_j * log_j;
+}
 template <int dim>
 [[gnu::always_inline]] inline double neo_hookean_energy_density(const SvkMaterial& material,
                                                                 const Eigen::Matrix<double, dim, dim>& F) {
-  const double log_j = std::log(F.determinant());
-  return 0.5 * material.mu * (F.squaredNorm() - dim) - material.mu * log_j + 0.5 * material.lambda * log_j * log_j;
+  return neo_hookean_energy_density<dim>(material, F, std::log(F.determinant()));
 }
 
-/// First Piola-Kirchhoff stress of the neo-Hookean law, P = dW/dF = mu (F - F^-T) + lambda ln J F^-T, Pa.
+/// First Piola-Kirchhoff stress of the neo-Hookean law, P = dW/dF = mu (F - F^-T) + lambda ln J F^-T, Pa
+/// (log_j = ln(det F) as above).
+template <int dim>
+[[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> neo_hookean_first_piola(
+    const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& F, double log_j) {
+  const Eigen::Matrix<double, dim, dim> inverse_transpose = F.inverse().transpose();
+  return material.mu * F + (material.lambda * log_j - material.mu) * inverse_transpose;
+}
 template <int dim>
 [[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> neo_hookean_first_piola(
     const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& F) {
-  const Eigen::Matrix<double, dim, dim> inverse_transpose = F.inverse().transpose();
-  return material.mu * F + (material.lambda * std::log(F.determinant()) - material.mu) * inverse_transpose;
+  return neo_hookean_first_piola<dim>(material, F, std::log(F.determinant()));
 }
 
 /// P-wave speed c_p = sqrt((lambda + 2 mu) / rho), m/s, at the reference state: the speed the

@@ -232,8 +232,9 @@ int make_figures(const FiguresOptions& options) {
   int failed = 0;
   if (!options.draw_only) {
     std::vector<RunTask> tasks;
-    if (paper_part && studies.spreading_case.empty()) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
-    if (paper_part && !studies.spreading_case.empty()) {
+    if (paper_part && studies.spreading_case.empty()) {
+      tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
+    } else if (paper_part) {
       std::printf("  fig7_9: drawn from the sweep's case %s (the same scene)\n", studies.spreading_case.c_str());
     }
     for (const SweepStudy& sweep_study : sweep_studies) {
