@@ -46,20 +46,38 @@ def read_results(path):
                "status": decode(f["provenance"].attrs.get("status", b"")),
                "created": decode(f["provenance"].attrs.get("created_utc", b"")),
                "steps": int(f["series/step"][-1]) if "step" in f["series"] and f["series/step"].size else None}
+        wall_seconds = f["provenance"].attrs.get("wall_seconds")
+        wall_seconds = float(wall_seconds) if wall_seconds is not None else None
     # A run still being written may have one series a row ahead of another: use the common rows.
     rows = min(run["series"]["time"].size, run["series"]["spreading_area_m2"].size)
     run["t"] = run["series"]["time"][:rows] / T0_S
     run["area"] = run["series"]["spreading_area_m2"][:rows] / A0_M2
     run["path"] = path
-    # Wall time: from the run's start (provenance created_utc) to the file's last write (its end);
-    # a resumed run counts from its first start.
-    run["wall_s"] = None
-    try:
-        start = datetime.datetime.strptime(run["created"], "%Y-%m-%dT%H:%M:%SZ").replace(tzinfo=datetime.timezone.utc)
-        run["wall_s"] = os.path.getmtime(path) - start.timestamp()
-    except ValueError:
-        pass
+    # Wall time: the run's own (provenance wall_seconds, summed over the segments of a resumed run,
+    # the time between an interruption and its resume excluded); without it (a run still going,
+    # or one from before that attribute), from the run's start to the file's last write.
+    run["wall_s"] = wall_seconds
+    if run["wall_s"] is None:
+        try:
+            start = datetime.datetime.strptime(run["created"], "%Y-%m-%dT%H:%M:%SZ").replace(tzinfo=datetime.timezone.utc)
+            run["wall_s"] = os.path.getmtime(path) - start.timestamp()
+        except ValueError:
+            pass
     return run
+
+
+def mesh_quality_history(run):
+    """The worst scaled Jacobian of a run at tenths of t0 and at its last row, as a sentence: how
+    a Lagrangian mesh degenerated before a failure (empty if the series lacks it)."""
+    quality = run["series"].get("min_scaled_jacobian")
+    if quality is None or quality.size == 0:
+        return ""
+    rows = min(quality.size, run["t"].size)
+    marks = [(float(run["t"][i]), float(quality[i]))
+             for i in sorted({int(np.searchsorted(run["t"][:rows], tenth)) for tenth in np.arange(0.1, run["t"][rows - 1], 0.1)}
+                             | {rows - 1})]
+    history = ", ".join(f"{q:.3f} at {t:.2f} t0" for t, q in marks)
+    return f" Worst scaled Jacobian over the run: {history}."
 
 
 def order_parameter_cuts(run):
@@ -348,7 +366,7 @@ def differences_section(fits, cases, fidelity, lines):
         if case["status"] != "complete":
             lines.append(f"- Case {name} did not complete: status `{case['status']}` at t/t0 = {case['t'][-1]:.3f} (its log "
                          f"in data/fig10_12/{name}.log names the cause); its curve ends there and the orderings above "
-                         "use only the instants it reached.")
+                         "use only the instants it reached." + mesh_quality_history(case))
     if fidelity == "quick":
         lines.append("- Paper fidelity (`cellspread figures --fidelity paper --only paper`, its own report): the seven "
                      "Fig. 10-12 cases on the paper's meshes to 0.8 t0 under IMEX settings, Figs. 7-9 from its case II. "
