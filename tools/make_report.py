@@ -252,7 +252,7 @@ def stiffness_section(cases, fidelity, lines):
                    if section in reference["parameters"] and key not in ("epsilon", "youngs_modulus")
                    and str(decode(value)) != str(reference_value(section, key))]
         if changed:
-            lines.append(f"- Case {name} also sets " + ", ".join(changed) + " (the study's [[sweep]] entry says why).")
+            lines.append(f"- Case {name} also sets " + ", ".join(changed) + " (the study's [[sweep]] entry says why, and what the setting moves where measured).")
     for when in times:
         values = {n: area_at(cases[n], when) for n in SUBSTRATES if n in cases}
         if len(values) == 3 and None not in values.values():
