@@ -29,10 +29,9 @@ TEST(Figures, FidelityNamesParse) {
   EXPECT_EQ(cellspread::parse_fidelity("paper"), cellspread::Fidelity::paper);
   EXPECT_THROW(cellspread::parse_fidelity("fast"), cellspread::InputError);
   EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::quick).stiffness, "fig10_12_stiffness_quick.toml");
-  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_spreading.toml");
-  // Paper fidelity draws Figs. 7-9 from the sweep's case II (the same scene), quick runs its own.
-  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading_case, "II");
-  EXPECT_TRUE(cellspread::figure_studies(cellspread::Fidelity::quick).spreading_case.empty());
+  // Paper fidelity runs the Fig. 7-9 scene (E = 220 kPa) under the sweep's IMEX settings; it is
+  // not a case of the stiffness sweep (whose II has E = 100 kPa).
+  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_spreading_imex.toml");
   // The speed charts' studies (issue 8): four per fidelity, each present in the source tree.
   for (const auto fidelity : {cellspread::Fidelity::quick, cellspread::Fidelity::paper}) {
     const auto speed = cellspread::figure_studies(fidelity).speed;

@@ -166,17 +166,15 @@ Fidelity parse_fidelity(const std::string& name) {
 
 FigureStudies figure_studies(Fidelity fidelity) {
   if (fidelity == Fidelity::paper) {
-    return {.spreading = "fig7_9_spreading.toml",
+    return {.spreading = "fig7_9_spreading_imex.toml",
             .stiffness = "fig10_12_stiffness.toml",
             .speed = {"speed/wp_droplet2d.toml", "speed/wp_spreading3d.toml", "speed/stability.toml",
-                      "speed/scaling.toml"},
-            .spreading_case = "II"};
+                      "speed/scaling.toml"}};
   }
   return {.spreading = "fig7_9_spreading_quick.toml",
           .stiffness = "fig10_12_stiffness_quick.toml",
           .speed = {"speed/wp_droplet2d_quick.toml", "speed/wp_spreading3d_quick.toml", "speed/stability_quick.toml",
-                    "speed/scaling_quick.toml"},
-          .spreading_case = ""};
+                    "speed/scaling_quick.toml"}};
 }
 
 FiguresPart parse_figures_part(const std::string& name) {
@@ -232,11 +230,7 @@ int make_figures(const FiguresOptions& options) {
   int failed = 0;
   if (!options.draw_only) {
     std::vector<RunTask> tasks;
-    if (paper_part && studies.spreading_case.empty()) {
-      tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
-    } else if (paper_part) {
-      std::printf("  fig7_9: drawn from the sweep's case %s (the same scene)\n", studies.spreading_case.c_str());
-    }
+    if (paper_part) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
     for (const SweepStudy& sweep_study : sweep_studies) {
       for (RunTask& task : sweep_study_tasks(options, sweep_study)) tasks.push_back(std::move(task));
       fs::create_directories(sweep_study.folder, error);
@@ -251,9 +245,7 @@ int make_figures(const FiguresOptions& options) {
 
   const std::string python = options.python;
   const fs::path tools = source / "tools";
-  const fs::path spreading_results = studies.spreading_case.empty()
-                                         ? data / "fig7_9" / "results.h5"
-                                         : data / "fig10_12" / studies.spreading_case / "results.h5";
+  const fs::path spreading_results = data / "fig7_9" / "results.h5";
   // The verification chart's data comes from the 2D droplet program (~2 min, not rerun here):
   // OUT/data's copy if one was made, else the one kept in the source tree.
   fs::path young_data = data / "young_angle_droplet2d.csv";

@@ -43,13 +43,9 @@ struct FiguresOptions {
 
 /// The study files of one fidelity, relative to the source tree's studies/.
 struct FigureStudies {
-  std::string spreading;   ///< Figs. 7-9 (its own run unless spreading_case is set)
+  std::string spreading;   ///< Figs. 7-9 (its own run: E = 220 kPa, not a case of the stiffness sweep)
   std::string stiffness;   ///< Figs. 10-12 (a sweep)
   std::vector<std::string> speed;  ///< the speed charts' sweeps (studies/speed/), issue 8
-  /// When set: Figs. 7-9 are drawn from this case of the stiffness sweep, which is the same scene
-  /// (paper fidelity: case II, E = 5 E0 and epsilon_II, under the sweep's IMEX settings), so the
-  /// paper's meshes are not run twice for one scene (an explicit run there takes ~1 h 47 min).
-  std::string spreading_case;
 };
 FigureStudies figure_studies(Fidelity fidelity);
 
