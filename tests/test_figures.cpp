@@ -3,6 +3,7 @@
 // --draw-only so that nothing is run: seconds, not the minutes of the real studies.
 
 #include "cli_runner.hpp"
+#include "params/study.hpp"
 #include "scene/figures.hpp"
 #include "util/errors.hpp"
 
@@ -32,6 +33,7 @@ TEST(Figures, FidelityNamesParse) {
   // Paper fidelity runs the Fig. 7-9 scene (E = 220 kPa) under the sweep's IMEX settings; it is
   // not a case of the stiffness sweep (whose II has E = 100 kPa).
   EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_spreading_imex.toml");
+  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::quick).spreading, "fig7_9_spreading_quick.toml");
   // The speed charts' studies (issue 8): four per fidelity, each present in the source tree.
   for (const auto fidelity : {cellspread::Fidelity::quick, cellspread::Fidelity::paper}) {
     const auto speed = cellspread::figure_studies(fidelity).speed;
@@ -42,6 +44,22 @@ TEST(Figures, FidelityNamesParse) {
   }
   EXPECT_EQ(cellspread::parse_figures_part("speed"), cellspread::FiguresPart::speed);
   EXPECT_THROW(cellspread::parse_figures_part("fast"), cellspread::InputError);
+}
+
+TEST(Figures, PaperSpreadingStudyIsTheFig79SceneUnderTheSweepsScheme) {
+  const std::string studies = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/";
+  const auto paper = cellspread::figure_studies(cellspread::Fidelity::paper);
+  const cellspread::Parameters spreading = cellspread::load_study(studies + paper.spreading, {}).parameters;
+  const cellspread::Parameters scene = cellspread::load_study(studies + "fig7_9_spreading.toml", {}).parameters;
+  const cellspread::Parameters sweep = cellspread::load_study(studies + paper.stiffness, {}).parameters;
+  // The scene's physics (Sec. 3.1: E = 220 kPa, eps = 5e-16 J): exact, both read from the same file.
+  EXPECT_EQ(spreading.substrate.youngs_modulus, scene.substrate.youngs_modulus);
+  EXPECT_EQ(spreading.adhesion.epsilon, scene.adhesion.epsilon);
+  EXPECT_EQ(spreading.substrate.youngs_modulus, 2.2e5);
+  // The sweep's scheme (implicit viscosity, kappa / 16, director substeps): exact, the same values.
+  EXPECT_EQ(spreading.time.implicit_viscosity, sweep.time.implicit_viscosity);
+  EXPECT_EQ(spreading.cell.bulk_modulus, sweep.cell.bulk_modulus);
+  EXPECT_EQ(spreading.nematic.max_substeps, sweep.nematic.max_substeps);
 }
 
 TEST(Figures, BadArgumentsExitTwoBeforeAnythingRuns) {

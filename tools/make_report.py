@@ -252,7 +252,8 @@ def stiffness_section(cases, fidelity, lines):
                    if section in reference["parameters"] and key not in ("epsilon", "youngs_modulus")
                    and str(decode(value)) != str(reference_value(section, key))]
         if changed:
-            lines.append(f"- Case {name} also sets " + ", ".join(changed) + " (the study's [[sweep]] entry says why, and what the setting moves where measured).")
+            lines.append(f"- Case {name} also sets " + ", ".join(changed)
+                         + " (the study's [[sweep]] entry says why, and what the setting moves where measured).")
     for when in times:
         values = {n: area_at(cases[n], when) for n in SUBSTRATES if n in cases}
         if len(values) == 3 and None not in values.values():
@@ -369,16 +370,19 @@ def differences_section(fits, cases, fidelity, lines):
                          "use only the instants it reached." + mesh_quality_history(case))
     if fidelity == "quick":
         lines.append("- Paper fidelity (`cellspread figures --fidelity paper --only paper`, its own report): the seven "
-                     "Fig. 10-12 cases on the paper's meshes to 0.8 t0 under IMEX settings, Figs. 7-9 from studies/fig7_9_spreading_imex.toml (the Fig. 7-9 scene under the same settings). "
+                     "Fig. 10-12 cases on the paper's meshes to 0.8 t0 under IMEX settings, Figs. 7-9 from "
+                     "studies/fig7_9_spreading_imex.toml (the Fig. 7-9 scene under the same settings). "
                      "The explicit paper-mesh run of studies/fig7_9_spreading.toml (its header; substrate side then "
                      "free) had a late exponent of 0.13 against this quick run's ~0.5: the late stage is mesh-dependent.")
     if fidelity == "paper":
         lines.append("- Paper fidelity: the paper's meshes (cell 4000 hex8, substrate 2916 hex8) and duration (0.8 t0), "
-                     "director on (unless a case's settings above say otherwise); every case runs the IMEX settings of studies/fig10_12_stiffness.toml (implicit cell "
+                     "director on (unless a case's settings above say otherwise); every case runs the IMEX settings "
+                     "of studies/fig10_12_stiffness.toml (implicit cell "
                      "viscosity, bulk modulus 220 MPa / 16, up to 16 director substeps) instead of the printed explicit "
-                     "dt, validated on the Fig. 7-9 scene (E = 220 kPa) against its explicit paper run: A/A0 within 0.26 % at every "
-                     "Fig. 7 instant to 0.64 t0 (BENCHMARKS.md, \"IMEX\"; substrate side then free). Figs. 7-9 are that "
-                     "scene under these settings (studies/fig7_9_spreading_imex.toml), not case II (E = 100 kPa). The one-factor-at-a-time cases that carry a remedy (listed above) differ from II in it "
+                     "dt, validated on the Fig. 7-9 scene (E = 220 kPa) against its explicit paper run: A/A0 within "
+                     "0.26 % at every Fig. 7 instant to 0.64 t0 (BENCHMARKS.md, \"IMEX\"; substrate side then free). "
+                     "Figs. 7-9 are that scene under these settings (studies/fig7_9_spreading_imex.toml), not case II "
+                     "(E = 100 kPa). The one-factor-at-a-time cases that carry a remedy (listed above) differ from II in it "
                      "too: the study's [[sweep]] entries give what each remedy moves in A, measured, and the stiffness-"
                      "alone spread should be read against it.")
     lines += ["- The paper's areas are not tabulated, so the comparison is of trends and exponents, not of values.", ""]
