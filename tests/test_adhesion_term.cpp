@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <set>
@@ -116,8 +117,8 @@ BodyForces<dim> zero_forces(const SystemState<dim>& state) {
 }
 
 template <int dim>
-AdhesionTerm<dim> make_term(const Scene<dim>& scene, double cutoff, double skin, int order) {
-  return AdhesionTerm<dim>(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), cutoff, skin, order);
+AdhesionTerm<dim> make_term(const Scene<dim>& scene, double cutoff, double skin, int order, double far_field = 0.0) {
+  return AdhesionTerm<dim>(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), cutoff, skin, order, far_field);
 }
 
 /// Simpson's rule on [a, b] with n (even) intervals.
@@ -364,12 +365,12 @@ double worst_central_difference_error(const Term& term, SystemState<dim>& state,
 }
 
 template <int dim>
-void expect_forces_are_minus_energy_gradient(int order, unsigned seed) {
+void expect_forces_are_minus_energy_gradient(int order, unsigned seed, double far_field = 0.0) {
   Scene<dim> scene = make_scene<dim>(3, 3.0 * s0, 1.5 * s0, 0.64 * s0);
   // 0.25 rad and +-0.1 s0 per node: no two faces parallel, every gap stays above 0.3 s0. The
   // cutoff 3 s0 reaches the cell's top faces too (faces looking away from the substrate).
   perturb(scene, 0.25, 0.1 * s0, seed);
-  AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, 0.2 * s0, order);
+  AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, 0.2 * s0, order, far_field);
   BodyForces<dim> forces = zero_forces(scene.state);
   term.add_forces(scene.state, forces);
   ASSERT_GT(term.point_pairs_in_range(), 0);
@@ -382,8 +383,8 @@ void expect_forces_are_minus_energy_gradient(int order, unsigned seed) {
   // (the x^10 core at gaps of 0.3-0.6 s0), ~1e-8 F; round-off: 1e-16 sum|terms| / h, below
   // 1e-9 F even if the terms cancel a thousandfold. 1e-6 of the largest force holds with room.
   const double worst = worst_central_difference_error(term, scene.state, forces, 1e-5 * s0);
-  std::printf("  dim %d order %d: %lld point pairs, max |F - F_fd| / max |F| = %.2e\n", dim, order,
-              term.point_pairs_in_range(), worst / largest);
+  std::printf("  dim %d order %d far field %.2g s0: %lld kernel evaluations, max |F - F_fd| / max |F| = %.2e\n", dim,
+              order, far_field / s0, term.point_pairs_in_range(), worst / largest);
   EXPECT_LT(worst, 1e-6 * largest) << "dim " << dim << " order " << order << " largest force " << largest;
   // Back at the original positions the cached energy is the add_forces one.
   EXPECT_EQ(term.energy(scene.state).dissipation_rate, 0.0);
@@ -397,11 +398,44 @@ TEST(AdhesionTerm, ForcesAreMinusEnergyGradient3D) {
   for (const int order : {1, 2}) expect_forces_are_minus_energy_gradient<3>(order, 30u + order);
 }
 
+// Far field at d = 1.2 s0 (faces of 1 s0, centre distances 0.5-4 s0): face pairs at full
+// quadrature, in the blend band [1.2, 1.5] s0 (where w'(D) adds its force) and centre-only
+// ones all occur, so each branch's force is checked against the energy it adds.
+TEST(AdhesionTerm, FarFieldForcesAreMinusEnergyGradient2D) {
+  for (const int order : {2, 3}) expect_forces_are_minus_energy_gradient<2>(order, 60u + order, 1.2 * s0);
+}
+
+TEST(AdhesionTerm, FarFieldForcesAreMinusEnergyGradient3D) {
+  expect_forces_are_minus_energy_gradient<3>(2, 70u, 1.2 * s0);
+}
+
+// On flat facing plates every pair adds energy of one sign (facing area vectors, K_c > 0 beyond
+// 0.72 s0), so the far field's relative change of Pi_ac is at most its largest relative change
+// of one pair's energy. That is the midpoint rule's error on both faces against the order-2
+// Gauss rule: sum over the two faces and their in-plane directions u of (h^2/24) d^2K/du^2, and
+// |d^2 r^-n / du^2| <= n (n + 1) r^-(n+2) with n = 4 (K ~ r^-4 in 3D): at most
+// 4 x 20 / 24 (h/D)^2 = 3.3 (h/D)^2 <= 3.3 (h/d)^2 for the pairs it applies to (D >= d).
+TEST(AdhesionTerm, FarFieldChangesTheFlatEnergyByAtMostTheMidpointError) {
+  Scene<3> scene = make_scene<3>(12, 6.0 * s0, 2.0 * s0, 1.0 * s0);  // faces h = 0.5 s0
+  const double exact = make_term(scene, 5.0 * s0, 0.2 * s0, 2).energy(scene.state).stored;
+  ASSERT_LT(exact, 0.0);
+  double previous = std::numeric_limits<double>::infinity();
+  for (const double d : {1.5 * s0, 2.0 * s0, 3.0 * s0}) {
+    AdhesionTerm<3> term = make_term(scene, 5.0 * s0, 0.2 * s0, 2, d);
+    const double change = std::fabs(term.energy(scene.state).stored / exact - 1.0);
+    const double bound = 3.3 * (0.5 * s0 / d) * (0.5 * s0 / d);
+    std::printf("  far field %.1f s0: relative change of Pi_ac %.2e (bound %.2e)\n", d / s0, change, bound);
+    EXPECT_LT(change, bound) << d / s0;
+    EXPECT_LT(change, previous) << "a farther switch leaves more pairs at full quadrature";
+    previous = change;
+  }
+}
+
 template <int dim>
-void expect_no_net_force_or_torque(unsigned seed) {
+void expect_no_net_force_or_torque(unsigned seed, double far_field = 0.0) {
   Scene<dim> scene = make_scene<dim>(4, 3.0 * s0, 1.5 * s0, 0.64 * s0);
   perturb(scene, 0.4, 0.15 * s0, seed);
-  AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, 0.2 * s0, 2);
+  AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, 0.2 * s0, 2, far_field);
   BodyForces<dim> forces = zero_forces(scene.state);
   term.add_forces(scene.state, forces);
   Vec<dim> centre = Vec<dim>::Zero();
@@ -435,16 +469,19 @@ TEST(AdhesionTerm, TotalForceAndTorqueVanish) {
   for (const unsigned seed : {41u, 42u}) {
     expect_no_net_force_or_torque<2>(seed);
     expect_no_net_force_or_torque<3>(seed);
+    // The far field's energy, too, depends only on distances and area-vector dot products.
+    expect_no_net_force_or_torque<2>(seed, 1.0 * s0);
+    expect_no_net_force_or_torque<3>(seed, 1.0 * s0);
   }
 }
 
 template <int dim>
-void expect_bitwise_independent_of_threads_and_rebuilds(int cells) {
+void expect_bitwise_independent_of_threads_and_rebuilds(int cells, double far_field = 0.0) {
   Scene<dim> scene = make_scene<dim>(cells, 6.0 * s0, 2.0 * s0, 0.64 * s0);
   perturb(scene, 0.05, 0.05 * s0, 51u);
   const auto run = [&](int threads, double skin) {
     return with_threads(threads, [&] {
-      AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, skin, dim == 2 ? 4 : 2);
+      AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, skin, dim == 2 ? 4 : 2, far_field);
       BodyForces<dim> forces = zero_forces(scene.state);
       term.add_forces(scene.state, forces);
       EXPECT_GT(term.point_pairs_in_range(), 8192) << "large enough for the parallel loop";
@@ -467,6 +504,9 @@ void expect_bitwise_independent_of_threads_and_rebuilds(int cells) {
 TEST(AdhesionTerm, BitwiseEqualForOneAndTwoThreads) {
   expect_bitwise_independent_of_threads_and_rebuilds<2>(24);
   expect_bitwise_independent_of_threads_and_rebuilds<3>(6);
+  // The far field evaluates fewer kernels: finer meshes keep the loop above its threshold.
+  expect_bitwise_independent_of_threads_and_rebuilds<2>(64, 1.0 * s0);
+  expect_bitwise_independent_of_threads_and_rebuilds<3>(10, 1.0 * s0);
 }
 
 TEST(AdhesionTerm, StepLimitIsTheTwoMassOscillator) {
@@ -498,6 +538,8 @@ TEST(AdhesionTerm, RejectsBadInput) {
   EXPECT_THROW(AdhesionTerm<2>(0, 0, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0), std::invalid_argument);
   EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0, 5), std::invalid_argument);
   EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, -s0, 0.1 * s0), std::invalid_argument);
+  EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0, 2, -s0),
+               std::invalid_argument);
   FlatGapLaw bad = law;
   bad.beta_1 = 0.0;
   EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, bad, s0, 0.1 * s0), std::invalid_argument);

@@ -42,7 +42,7 @@ template double smallest_areal_mass<3>(const BodyState<3>&, const std::vector<Me
 template <int dim>
 AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
                                 std::vector<Face> substrate_faces, const FlatGapLaw& law, double cutoff,
-                                double skin, int order)
+                                double skin, int order, double far_field_distance)
     : cell_body_(cell_body),
       substrate_body_(substrate_body),
       law_(law),
@@ -57,8 +57,14 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   if (!(law.beta_1 > 0.0) || !(law.beta_2 > 0.0) || !(law.lj.epsilon > 0.0) || !(law.lj.sigma0 > 0.0)) {
     throw std::invalid_argument("AdhesionTerm: beta_1, beta_2, epsilon and sigma0 must be > 0");
   }
+  if (!(far_field_distance >= 0.0) || !std::isfinite(far_field_distance)) {
+    throw std::invalid_argument("AdhesionTerm: the far-field distance must be finite and >= 0 (0 = off)");
+  }
+  far_lo_ = far_field_distance;
+  far_hi_ = 1.25 * far_field_distance;
   const FaceCorners<dim> any{};
   for (int q = 0; q < points_per_face_; ++q) shape_[q] = face_point<dim>(any, order_, q).shape;
+  centre_shape_ = face_point<dim>(any, 1, 0).shape;
   const std::size_t n1 = search_.faces_a().size() * points_per_face_;
   const std::size_t n2 = search_.faces_b().size() * points_per_face_;
   x1_.resize(n1);
@@ -71,6 +77,10 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   flux2_.resize(n2);
   sphere1_.resize(search_.faces_a().size());
   sphere2_.resize(search_.faces_b().size());
+  if (far_lo_ > 0.0) {
+    for (auto* buffer : {&centre1_, &area1_}) buffer->resize(search_.faces_a().size());
+    for (auto* buffer : {&centre2_, &area2_}) buffer->resize(search_.faces_b().size());
+  }
   face_energy_.resize(search_.faces_a().size());
   face_point_pairs_.resize(search_.faces_a().size());
   corner1_.resize(search_.faces_a().size());
@@ -126,6 +136,10 @@ void AdhesionTerm<dim>::layout_chunks() const {
   if (chunk_force_.size() < offset) {  // only when a rebuilt list reaches farther
     chunk_force_.resize(offset);
     chunk_flux_.resize(offset);
+    if (far_lo_ > 0.0) {
+      chunk_centre_force_.resize(offset / points_per_face_);
+      chunk_centre_flux_.resize(offset / points_per_face_);
+    }
   }
   chunk_build_ = search_.build_count();
 }
@@ -139,6 +153,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
   const int count1 = static_cast<int>(faces1.size());
   const int count2 = static_cast<int>(faces2.size());
   const int nq = points_per_face_;
+  const bool far = far_lo_ > 0.0;
   search_.update(xc, xs);
 
   // Face points and bounding spheres at the current positions.
@@ -151,6 +166,11 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       x1_[f * nq + q] = point.x;
       a1_[f * nq + q] = point.area;
     }
+    if (far) {
+      const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
+      centre1_[f] = centre.x;
+      area1_[f] = centre.area;
+    }
   }
 #pragma omp parallel for schedule(static) if (x2_.size() > kParallelThreshold)
   for (int f = 0; f < count2; ++f) {
@@ -160,6 +180,11 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       const FacePoint<dim> point = face_point<dim>(corners, order_, q);
       x2_[f * nq + q] = point.x;
       a2_[f * nq + q] = point.area;
+    }
+    if (far) {
+      const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
+      centre2_[f] = centre.x;
+      area2_[f] = centre.area;
     }
   }
 
@@ -177,6 +202,16 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
     Vec<dim>* chunk_flux = chunk_flux_.data() + chunk_offset_[c];
     std::fill(chunk_force, chunk_force + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
     std::fill(chunk_flux, chunk_flux + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
+    Vec<dim>* chunk_centre_force = nullptr;
+    Vec<dim>* chunk_centre_flux = nullptr;
+    if (far) {
+      const std::size_t first = chunk_offset_[c] / nq;
+      const std::size_t count = (chunk_offset_[c + 1] - chunk_offset_[c]) / nq;
+      chunk_centre_force = chunk_centre_force_.data() + first;
+      chunk_centre_flux = chunk_centre_flux_.data() + first;
+      std::fill(chunk_centre_force, chunk_centre_force + count, Vec<dim>::Zero());
+      std::fill(chunk_centre_flux, chunk_centre_flux + count, Vec<dim>::Zero());
+    }
     for (int f = chunk_begin(c, count1); f < chunk_begin(c + 1, count1); ++f) {
       double energy = 0.0;
       long long in_range = 0;
@@ -188,6 +223,8 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
         force[q].setZero();
         flux[q].setZero();
       }
+      Vec<dim> centre_force = Vec<dim>::Zero();
+      Vec<dim> centre_flux = Vec<dim>::Zero();
       const int begin = search_.a_begin(f);
       const int end = search_.a_begin(f + 1);
       for (int p = begin; p < end; ++p) {
@@ -201,6 +238,60 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
         const Vec<dim>* a2 = &a2_[static_cast<std::size_t>(g) * nq];
         Vec<dim>* force2 = chunk_force + static_cast<std::size_t>(g - lo) * nq;
         Vec<dim>* flux2 = chunk_flux + static_cast<std::size_t>(g - lo) * nq;
+        if (far) {
+          const Vec<dim> dc = centre2_[g] - centre1_[f];
+          const double dc_sq = dc.squaredNorm();
+          if (dc_sq > far_lo_ * far_lo_) {
+            // Far field (header): weight w of the centre pair, 1 - w of the point pairs.
+            const double distance = std::sqrt(dc_sq);
+            double w = 1.0;
+            double dw = 0.0;  // dw/dD, 1/m
+            if (distance < far_hi_) {
+              const double t = (distance - far_lo_) / (far_hi_ - far_lo_);
+              w = t * t * (3.0 - 2.0 * t);
+              dw = 6.0 * t * (1.0 - t) / (far_hi_ - far_lo_);
+            }
+            double centre_energy = 0.0;
+            if (dc_sq < rc_sq) {
+              const KernelValue k = kernel_(dc_sq);
+              const double a_dot = area1_[f].dot(area2_[g]);
+              centre_energy = k.k * a_dot;
+              ++in_range;
+              const Vec<dim> f12 = (w * k.dk_over_s * a_dot) * dc;
+              centre_force += f12;
+              chunk_centre_force[g - lo] -= f12;
+              centre_flux += (w * k.k) * area2_[g];
+              chunk_centre_flux[g - lo] += (w * k.k) * area1_[f];
+            }
+            if (w == 1.0) {
+              energy += centre_energy;
+              continue;
+            }
+            const double near = 1.0 - w;
+            double point_energy = 0.0;
+            for (int q1 = 0; q1 < nq; ++q1) {
+              for (int q2 = 0; q2 < nq; ++q2) {
+                const Vec<dim> d = x2[q2] - x1[q1];
+                const double s_sq = d.squaredNorm();
+                if (s_sq >= rc_sq) continue;
+                const KernelValue k = kernel_(s_sq);
+                const double a_dot = a1[q1].dot(a2[q2]);
+                point_energy += k.k * a_dot;
+                ++in_range;
+                const Vec<dim> f12 = (near * k.dk_over_s * a_dot) * d;
+                force[q1] += f12;
+                force2[q2] -= f12;
+                flux[q1] += (near * k.k) * a2[q2];
+                flux2[q2] += (near * k.k) * a1[q1];
+              }
+            }
+            energy += w * centre_energy + near * point_energy;
+            const Vec<dim> blend = (dw * (centre_energy - point_energy) / distance) * dc;  // on c1
+            centre_force += blend;
+            chunk_centre_force[g - lo] -= blend;
+            continue;
+          }
+        }
         for (int q1 = 0; q1 < nq; ++q1) {
           const Vec<dim> x_q1 = x1[q1];
           const Vec<dim> a_q1 = a1[q1];
@@ -235,6 +326,10 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
           const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
           for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);
         }
+        if (far) {
+          const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, 1, 0, centre_flux);
+          for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (centre_shape_[a] * centre_force - gradient[a]);
+        }
       }
     }
   }
@@ -251,6 +346,8 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       force[q].setZero();
       flux[q].setZero();
     }
+    Vec<dim> centre_force = Vec<dim>::Zero();
+    Vec<dim> centre_flux = Vec<dim>::Zero();
     for (int c = 0; c < kChunks; ++c) {
       if (g < chunk_lo_[c] || g > chunk_hi_[c]) continue;
       const std::size_t at = chunk_offset_[c] + static_cast<std::size_t>(g - chunk_lo_[c]) * nq;
@@ -258,11 +355,19 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
         force[q] += chunk_force_[at + q];
         flux[q] += chunk_flux_[at + q];
       }
+      if (far) {
+        centre_force += chunk_centre_force_[at / nq];
+        centre_flux += chunk_centre_flux_[at / nq];
+      }
     }
     const FaceCorners<dim> corners = face_corners<dim>(xs, faces2[g]);
     for (int q = 0; q < nq; ++q) {
       const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
       for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);
+    }
+    if (far) {
+      const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, 1, 0, centre_flux);
+      for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (centre_shape_[a] * centre_force - gradient[a]);
     }
   }
 

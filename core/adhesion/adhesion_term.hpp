@@ -31,6 +31,20 @@
 // bitwise independent of the thread count and of when the list was rebuilt (extra listed
 // pairs add exact zeros). Buffers are sized at construction or when a rebuilt list reaches
 // farther; add_forces allocates nothing per step.
+//
+// Far field (optional, off unless far_field_distance > 0). Most point pairs within rc lie
+// between faces many face sizes apart, where K_c varies little across either face: such a
+// face pair interacts through its centres c (the 1-point Gauss point) and total area vectors
+// A = sum_q a_q (the 1-point rule integrates x_xi x x_eta of a bilinear face exactly), one
+// kernel evaluation instead of order^(2(dim-1)). With D = |c2 - c1| and the smoothstep
+// w(D) = 3t^2 - 2t^3, t = (D - d)/(d_hi - d) clamped to [0, 1], d_hi = 1.25 d, a listed pair's
+// energy is
+//     E_pair = (1 - w) sum_q1 sum_q2 K_c(s) (a_q1 . a_q2)  +  w K_c(D) (A1 . A2),
+// a C1 function of the positions, and the forces are its exact gradient: both parts' forces
+// scaled by their weights, plus w'(D) (E_1 - E_4) (c2 - c1)/D on c1 (minus on c2) in the band
+// d < D < d_hi. The midpoint rule's relative error in a pair's energy is about (h/D)^2 for
+// faces of size h (K ~ D^-4), so d of a few face sizes keeps the change of Pi_ac small:
+// BENCHMARKS.md ("Far-field adhesion") gives the measured effect on the spreading runs.
 
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/pair_search.hpp"
@@ -65,8 +79,11 @@ class AdhesionTerm final : public ForceTerm<dim> {
   /// when a node has moved more than skin/2. order: Gauss points per face direction, 1..4;
   /// faces of at most about 0.5 s0 with order 2 keep the flat equilibrium gap within 2e-3.
   /// Throws std::invalid_argument on bad input.
+  /// far_field_distance d (m, >= 0): face pairs whose centres are farther apart than 1.25 d
+  /// interact through their centres alone, blended over [d, 1.25 d] (see the file comment);
+  /// 0 = off (every listed pair at full quadrature: the results are then those without it).
   AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces, std::vector<Face> substrate_faces,
-               const FlatGapLaw& law, double cutoff, double skin, int order = 2);
+               const FlatGapLaw& law, double cutoff, double skin, int order = 2, double far_field_distance = 0.0);
 
   std::string name() const override { return "adhesion"; }
   void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
@@ -89,8 +106,10 @@ class AdhesionTerm final : public ForceTerm<dim> {
   void restore_internal_state(const TermStateArrays& arrays) override;
 
   const PairSearch<dim>& pair_search() const { return search_; }
-  /// Point pairs closer than rc at the last evaluation.
+  /// Kernel evaluations in range at the last evaluation: point pairs closer than rc, plus the
+  /// centre pairs of the far field.
   long long point_pairs_in_range() const { return point_pairs_; }
+  double far_field_distance() const { return far_lo_; }
   int quadrature_order() const { return order_; }
   const FlatGapLaw& law() const { return law_; }
 
@@ -118,6 +137,9 @@ class AdhesionTerm final : public ForceTerm<dim> {
   int order_;
   int points_per_face_;
   std::array<std::array<double, kCorners>, 16> shape_{};  // N_a at each face point
+  std::array<double, kCorners> centre_shape_{};          // N_a at the face centre (1-point rule)
+  double far_lo_ = 0.0;                                  // far-field blend from d (m; 0 = off) ...
+  double far_hi_ = 0.0;                                  // ... to 1.25 d
 
   // Caches: the pair list and the work buffers depend on the positions alone.
   mutable PairSearch<dim> search_;
@@ -127,6 +149,10 @@ class AdhesionTerm final : public ForceTerm<dim> {
   mutable std::array<int, kChunks> chunk_lo_{}, chunk_hi_{};
   mutable std::array<std::size_t, kChunks + 1> chunk_offset_{};
   mutable std::vector<Vec<dim>> chunk_force_, chunk_flux_;
+  // Far field: per face its centre and total area vector; per chunk its copy of the substrate
+  // centres' sums f_c, C_c (offset chunk_offset_[c] / points per face).
+  mutable std::vector<Vec<dim>> centre1_, area1_, centre2_, area2_;
+  mutable std::vector<Vec<dim>> chunk_centre_force_, chunk_centre_flux_;
   mutable long long chunk_build_ = -1;                             // list build they were laid out for
   mutable std::vector<FaceSphere<dim>> sphere1_, sphere2_;        // current bounding spheres
   mutable std::vector<double> face_energy_;                      // per cell face

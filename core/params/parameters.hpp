@@ -97,6 +97,11 @@ struct AdhesionParams {
   /// point, core/adhesion/local_gap_adhesion.hpp) instead of the surface-surface double
   /// integral over all point pairs within the cutoff (core/adhesion/adhesion_term.hpp).
   bool local_gap = false;
+  /// Far field of the surface-surface form: face pairs whose centres are more than 1.25 x this
+  /// apart (x sigma0) interact through their centres and total area vectors, one kernel
+  /// evaluation instead of order^4, blended smoothly from 1 x (core/adhesion/adhesion_term.hpp);
+  /// 0 = off, -
+  double far_field_sigma0 = 0.0;
 };
 
 /// [time] Explicit time integration.

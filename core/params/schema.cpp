@@ -205,6 +205,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(boolean("adhesion.local_gap", &AdhesionParams::local_gap, &P::adhesion,
                       "the substrate as a flat half-space below each cell point (one foot per point) instead of "
                       "the surface-surface double integral over point pairs (Eq. 9-12); for substrates flat to sigma0"));
+  s.push_back(real("adhesion.far_field_sigma0", &AdhesionParams::far_field_sigma0, &P::adhesion, "-", "",
+                   non_negative, "face pairs whose centres are farther apart than 1.25 x this (x sigma0) interact "
+                   "through centres and total area vectors (blended from 1 x); 0 = off"));
 
   // [time]
   s.push_back(real("time.dt", &TimeParams::dt, &P::time, "s", "Sec. 3.1", non_negative,

@@ -506,7 +506,8 @@ Scene<dim> build_scene(const Parameters& p) {
       scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(0, substrate_body, cell_faces, top_faces, law,
                                                                 p.adhesion.cutoff_sigma0 * sigma0,
                                                                 p.adhesion.skin_sigma0 * sigma0,
-                                                                p.adhesion.quadrature_order));
+                                                                p.adhesion.quadrature_order,
+                                                                p.adhesion.far_field_sigma0 * sigma0));
     }
   }
   return scene;
