@@ -29,5 +29,5 @@ wait "$fast" || status=$?
 wait "$reference" || status=$?
 # Then the fast settings alone on both cores (the machine otherwise idle): the wall a user sees.
 OMP_NUM_THREADS=2 run fast_2threads studies/speed/fig7_9_fast.toml || status=$?
-python3 tools/bench/fast_vs_reference.py "$out" || status=$?
+/usr/bin/python3 tools/bench/fast_vs_reference.py "$out" || status=$?
 exit "$status"
