@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <algorithm>
 #include <cstring>
 #include <fcntl.h>
 #include <string>
@@ -281,6 +282,24 @@ TEST_F(CheckpointResume, ParamsOfAResultsOrCheckpointFilePrintsWhatProducedIt) {
 
 namespace {
 
+/// Runs `arguments` (whose --out is RUN), stops it by SIGTERM after its first checkpoint, resumes
+/// it and expects results.h5 bitwise that of the uninterrupted run in `reference`.
+void interrupt_resume_and_compare(const std::vector<std::string>& arguments, const fs::path& scratch,
+                                  const fs::path& reference) {
+  const auto out = std::find(arguments.begin(), arguments.end(), "--out");
+  ASSERT_NE(out, arguments.end());
+  const fs::path run = *(out + 1);
+  const pid_t child = spawn_cli(arguments, scratch);
+  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
+  ASSERT_EQ(::kill(child, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal";
+  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(differences(reference / "results.h5", run / "results.h5"), std::vector<std::string>{});
+}
+
 // The director's snapshot fields (director, dipole, dipole_change, order_parameter) and the
 // remap of h under the rezone must survive an interruption bitwise too: the same droplet with
 // the nematic term on, stopped by SIGTERM after its first checkpoint and resumed.
@@ -306,16 +325,37 @@ TEST(CheckpointResumeNematic, DirectorFieldsAndTheirRemapUnderTheRezoneResumeBit
               std::string::npos);
   }
 
-  const fs::path run = scratch.path() / "run";
-  const pid_t child = spawn_cli(arguments(run), scratch.path());
-  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
-  ASSERT_EQ(::kill(child, SIGTERM), 0);
-  int status = 0;
-  ASSERT_EQ(::waitpid(child, &status, 0), child);
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal";
-  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
-  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-  EXPECT_EQ(differences(reference / "results.h5", run / "results.h5"), std::vector<std::string>{});
+  interrupt_resume_and_compare(arguments(scratch.path() / "run"), scratch.path(), reference);
+}
+
+}  // namespace
+
+namespace {
+
+// The implicit kick's extrapolated start (time.implicit_extrapolation) reads the previous
+// half-step velocity, which the checkpoint must carry for a resumed run to take bitwise the
+// same iterations: the same droplet, IMEX with the Newmark-corrected bulk and the extrapolated
+// start, stopped by SIGTERM after its first checkpoint and resumed.
+TEST(CheckpointResumeImplicit, ExtrapolatedImplicitKicksResumeBitwise) {
+  const ScratchFolder scratch("checkpoint-implicit");
+  const auto arguments = [&](const fs::path& out) {
+    std::vector<std::string> list = run_arguments(out);
+    for (const char* assignment : {"time.implicit_viscosity=true", "time.implicit_bulk=true",
+                                   "time.implicit_extrapolation=true", "cell.bulk_modulus=1.375e7"}) {
+      list.push_back("--set");
+      list.push_back(assignment);
+    }
+    return list;
+  };
+  const fs::path reference = scratch.path() / "reference";
+  const auto uninterrupted = run_cli(shell_arguments(arguments(reference)), scratch.path());
+  ASSERT_EQ(uninterrupted.exit_code, 0) << uninterrupted.err;
+  {
+    const H5File file = H5File::open_read_only(reference / "checkpoint.h5");
+    EXPECT_GT(file.read_attribute<double>("/checkpoint/integrator", "previous_kick"), 0.0);
+    EXPECT_EQ(file.kind("/checkpoint/integrator/previous_velocity/0"), ObjectKind::dataset);
+  }
+  interrupt_resume_and_compare(arguments(scratch.path() / "run"), scratch.path(), reference);
 }
 
 }  // namespace

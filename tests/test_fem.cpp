@@ -749,6 +749,69 @@ TYPED_TEST(FemEnergy, FluidViscousPartsSplitAndTheirDiagonalIsExact) {
   record_measurement("diagonal_error", worst / largest);
 }
 
+TYPED_TEST(FemEnergy, FluidBulkTangentIsTheVolumetricForcesDerivative) {
+  // The implicit bulk's operator (prepare_viscous_operator with a bulk weight w_K): its bulk
+  // part -w_K K w must be w_K times the directional derivative of the volumetric forces along
+  // w. At the reference positions of a distorted patch (J_bar = 1, ln J_bar = 0) the pressure
+  // vanishes, so the geometric part kappa ln J dB that K leaves out is exactly zero and the
+  // material tangent is the whole derivative. Then: the full prepared operator is the viscous
+  // one plus the bulk part, and its diagonal is exact.
+  constexpr int dim = TypeParam::value;
+  const auto patch = distorted_patch<dim>(2, 0.25, 61u);
+  CellFluidKernel<dim> kernel(patch.mesh, paper_cell_fluid);
+  const std::vector<Vec<dim>> x = patch.mesh.nodes;
+  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 62u);
+  const std::size_t n = x.size();
+  const double weight = 1.0e-9;  // s: theta dt of the fast settings' steps
+  std::vector<Vec<dim>> diagonal(n), bulk(n), viscous(n), combined(n), plus(n), minus(n), shifted(n);
+  kernel.prepare_viscous_operator(x, diagonal);
+  kernel.viscous_forces_prepared(w, viscous);
+  kernel.bulk_forces_prepared(w, bulk);
+  for (const Vec<dim>& value : bulk) EXPECT_TRUE(value.isZero(0.0));  // no bulk weight: zeros
+  kernel.prepare_viscous_operator(x, diagonal, weight);
+  kernel.bulk_forces_prepared(w, bulk);
+  kernel.viscous_forces_prepared(w, combined);
+  // Central difference of the volumetric forces along w, step 1e-4 of the patch spacing.
+  const double epsilon = 1.0e-4 * patch.spacing;
+  for (const double sign : {1.0, -1.0}) {
+    for (std::size_t i = 0; i < n; ++i) shifted[i] = x[i] + sign * epsilon * w[i];
+    const std::vector<Vec<dim>> zero(n, Vec<dim>::Zero());
+    (void)kernel.internal_forces_and_energy(shifted, zero, sign > 0.0 ? plus : minus, FluidForceParts::volumetric);
+  }
+  double scale = 0.0;
+  double tangent_error = 0.0;
+  double split_error = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec<dim> derivative = (plus[i] - minus[i]) / (2.0 * epsilon);  // d f_vol / dx . w = -K w
+    scale = std::max(scale, derivative.cwiseAbs().maxCoeff());
+    tangent_error = std::max(tangent_error, (bulk[i] / weight - derivative).cwiseAbs().maxCoeff());
+    split_error = std::max(split_error, (combined[i] - viscous[i] - bulk[i]).cwiseAbs().maxCoeff());
+  }
+  ASSERT_GT(scale, 0.0);
+  // Central differences err by (epsilon |w| / h)^2 ~ 1e-8 relative (ln J is smooth); round-off
+  // in the difference of forces of size kappa h^2 is 1e-16 / 1e-4 = 1e-12 relative.
+  EXPECT_LT(tangent_error, 1e-6 * scale);
+  record_measurement("bulk_tangent_error", tangent_error / scale);
+  double combined_scale = 0.0;
+  for (const Vec<dim>& value : combined) combined_scale = std::max(combined_scale, value.cwiseAbs().maxCoeff());
+  EXPECT_LT(split_error, 1e-12 * combined_scale);  // the same sums regrouped: round-off
+  // The diagonal of C + w_K K against the operator's columns.
+  std::vector<Vec<dim>> unit(n, Vec<dim>::Zero()), column(n);
+  double largest = 0.0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < dim; ++d) {
+      unit[i][d] = 1.0;
+      kernel.viscous_forces_prepared(unit, column);
+      unit[i][d] = 0.0;
+      largest = std::max(largest, -column[i][d]);
+      worst = std::max(worst, std::abs(diagonal[i][d] + column[i][d]));
+    }
+  }
+  EXPECT_LT(worst, 1e-12 * largest);  // closed form against the operator: round-off only
+  record_measurement("bulk_diagonal_error", worst / largest);
+}
+
 // ------------------------------------------------------------------------------------------
 // Kernel properties on the paper's meshes
 

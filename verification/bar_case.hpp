@@ -33,11 +33,11 @@ struct Bar {
 
 /// Builds the bar of length `length` (m) with `cells` square (cubic) elements of side
 /// h = length / cells along x and one across, at rest in its reference configuration, with
-/// lumped masses from its SubstrateElasticTerm of `material` and `density` (kg/m^3). Rollers:
+/// the force term make_term(mesh) returns (it has lumped_masses()) and its masses. Rollers:
 /// every transverse component of every node is held, so the motion is axial only; the nodes
 /// at X = 0 are fully fixed.
-template <int dim>
-Bar<dim> make_bar(double length, int cells, const cellspread::SvkMaterial& material, double density) {
+template <int dim, typename MakeTerm>
+Bar<dim> make_bar_with(double length, int cells, MakeTerm&& make_term) {
   using namespace cellspread;
   const double h = length / cells;
   // Square (cubic) elements: the critical step's characteristic length (area / longest edge,
@@ -59,12 +59,29 @@ Bar<dim> make_bar(double length, int cells, const cellspread::SvkMaterial& mater
   constexpr auto transverse = static_cast<std::uint8_t>(((1u << dim) - 1u) & ~1u);
   body.fixed.assign(mesh.nodes.size(), transverse);
   for (const int node : mesh.node_sets.at("x-")) body.fixed[node] = kAllComponents;
-  auto term = std::make_unique<SubstrateElasticTerm<dim>>(0, mesh, material, density);
+  auto term = make_term(mesh);
   body.mass = term->lumped_masses();
   body.reference = std::move(mesh);
   bar.state.bodies.push_back(std::move(body));
   bar.terms.push_back(std::move(term));
   return bar;
+}
+
+template <int dim>
+Bar<dim> make_bar(double length, int cells, const cellspread::SvkMaterial& material, double density) {
+  return make_bar_with<dim>(length, cells, [&](const cellspread::Mesh<dim>& mesh) {
+    return std::make_unique<cellspread::SubstrateElasticTerm<dim>>(0, mesh, material, density);
+  });
+}
+
+/// The same bar of cell fluid (one CellFluidTerm, hourglass coefficient 0.1): in uniaxial
+/// strain its axial stiffness is kappa (the 1-point volumetric term), so the chain is the
+/// SVK bar's with lambda + 2 mu -> kappa.
+template <int dim>
+Bar<dim> make_fluid_bar(double length, int cells, const cellspread::CellFluid& fluid, double density) {
+  return make_bar_with<dim>(length, cells, [&](const cellspread::Mesh<dim>& mesh) {
+    return std::make_unique<cellspread::CellFluidTerm<dim>>(0, mesh, fluid, density, 0.1);
+  });
 }
 
 /// Modal amplitude of the fundamental: q = sum m u_x phi / sum m phi^2, phi = sin(pi X / 2L).

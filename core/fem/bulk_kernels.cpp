@@ -762,11 +762,17 @@ void CellFluidKernel<dim>::viscous_forces(std::span<const Vec<dim>> x, std::span
 }
 
 template <int dim>
-void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal) {
+void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal,
+                                                    double bulk_weight) {
   check_positions(x);
   if (diagonal.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "diagonal", diagonal.size(), x.size()));
   }
+  if (!(bulk_weight >= 0.0) || !std::isfinite(bulk_weight)) {
+    throw std::invalid_argument("CellFluidKernel::prepare_viscous_operator: bulk_weight must be finite and >= 0");
+  }
+  const bool with_bulk = bulk_weight > 0.0;
+  viscous_cache_has_bulk_ = with_bulk;
   constexpr int n = Element::node_count;
   const int element_count = this->element_count();
   viscous_cache_.resize(static_cast<std::size_t>(element_count));
@@ -785,6 +791,12 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
     monomial_synthesis<dim>(corner_gradients);
     ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
     cache.volume = volume;
+    // d(V kappa ln J_bar) = kappa (1 + ln J_bar) dV at fixed V0: the material tangent. Below
+    // J_bar = 1/e it would turn negative (the pressure's own softening); 0 keeps C + w_K K
+    // positive semidefinite there (an element that compressed is caught as inverted long before).
+    cache.bulk = with_bulk ? bulk_weight * fluid_.bulk_modulus *
+                                 std::max(0.0, 1.0 + std::log(volume / reference_volumes_[e])) * volume
+                           : 0.0;
     for (int a = 0; a < n; ++a) {
       const int i = binary_index<dim>(a);
       const Vec<dim> B = corner_gradients[i].template head<dim>() / volume;  // B_bar_a, 1/m
@@ -800,7 +812,7 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
       }
       const double shear = fluid_.viscosity * volume;
       Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
-      entry += shear * B.cwiseProduct(B);
+      entry += (shear + cache.bulk) * B.cwiseProduct(B);
       element_forces_[e * n + a] = entry;
     }
   }
@@ -820,6 +832,7 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
   int hourglass_modes = 0;
   for (int k = 3; k < n; ++k) hourglass_modes += Q1<dim>::is_hourglass_mode(k) ? 1 : 0;
   const double two_mu = 2.0 * fluid_.viscosity;
+  const bool with_bulk = viscous_cache_has_bulk_;
 #pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
@@ -829,7 +842,8 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
       velocities[a] = w[elements_[e][a]];
       L.noalias() += velocities[a] * cache.gradients[a].transpose();
     }
-    const Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
+    Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
+    if (with_bulk) stress_volume.diagonal().array() += cache.bulk * L.trace();
     std::array<Vec<dim>, Element::mode_count> hourglass_velocities;
     for (int k = 0; k < hourglass_modes; ++k) {
       Vec<dim> q = Vec<dim>::Zero();
@@ -841,6 +855,31 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
       for (int k = 0; k < hourglass_modes; ++k) force -= cache.hourglass[k][a] * hourglass_velocities[k];
       element_forces_[e * n + a] = force;
     }
+  }
+  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+}
+
+template <int dim>
+void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  constexpr int n = Element::node_count;
+  const int element_count = this->element_count();
+  if (viscous_cache_.size() != static_cast<std::size_t>(element_count)) {
+    throw std::logic_error("CellFluidKernel::bulk_forces_prepared: call prepare_viscous_operator first");
+  }
+  if (w.size() != static_cast<std::size_t>(node_count_) || f.size() != w.size()) {
+    throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "w or f", w.size(), node_count_));
+  }
+  if (!viscous_cache_has_bulk_) {
+    std::fill(f.begin(), f.end(), Vec<dim>::Zero());
+    return;
+  }
+#pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
+  for (int e = 0; e < element_count; ++e) {
+    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
+    double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
+    for (int a = 0; a < n; ++a) divergence += cache.gradients[a].dot(w[elements_[e][a]]);
+    const double pressure_volume = cache.bulk * divergence;  // zeta tr(L) V, N m
+    for (int a = 0; a < n; ++a) element_forces_[e * n + a] = -pressure_volume * cache.gradients[a];
   }
   gather_nodal_forces<dim>(adjacency_, element_forces_, f);
 }

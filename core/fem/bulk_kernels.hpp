@@ -210,13 +210,23 @@ class CellFluidKernel {
   /// component, N s/m (N s/m^2 in 2D), over `diagonal`: element e adds
   /// mu V (|B_a|^2 + B_ai^2) + c_hg mu l sum_k (gamma_a^k)^2 to node a's component i.
   /// The Jacobi preconditioner of the implicit step, and the set-up of its operator.
-  void prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal);
+  /// bulk_weight w_K >= 0 (s) adds the material tangent of the volumetric force to the operator,
+  /// C(x) + w_K K(x): K w is -d f_vol / dx along w at fixed pressure,
+  ///   (K w)_a = kappa (1 + ln J_bar) V tr(L) B_a,   L = sum_b w_b (x) B_b,
+  /// a bulk viscosity zeta = w_K kappa (1 + ln J_bar) (clamped at 0) in the same sym(L) pass; its
+  /// diagonal adds zeta V B_ai^2. With w_K = theta dt it is the Newmark correction of an implicit
+  /// bulk (explicit_integrator.hpp); w_K = 0 leaves the operator bit for bit that of the viscosity.
+  void prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal, double bulk_weight = 0.0);
 
   /// viscous_forces at the positions of the last prepare_viscous_operator, from its cache:
   ///   L = sum_a w_a (x) B_a,  f_a = -2 mu V sym(L) B_a - c_hg mu l sum_k gamma_a^k (sum_b gamma_b^k . w_b),
   /// the same forces up to round-off at about a third of the flops (the conjugate gradients
-  /// apply C several times per step at fixed x).
+  /// apply C several times per step at fixed x). With a bulk weight, also - zeta V tr(L) B_a.
   void viscous_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
+
+  /// Only the bulk part -w_K K w of viscous_forces_prepared, N (N/m in 2D), written over f
+  /// (zeros if the last prepare_viscous_operator had bulk_weight 0).
+  void bulk_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
 
   /// Only the hourglass part -f^hg of internal_forces, N, written over f (diagnostics, tests).
   void hourglass_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v, std::span<Vec<dim>> f);
@@ -295,8 +305,10 @@ class CellFluidKernel {
     std::array<Vec<dim>, Element::node_count> gradients;  ///< B_a = b_a / V, VTK corner order, 1/m
     std::array<std::array<double, Element::node_count>, Element::mode_count> hourglass;  ///< gamma_a^k, k < hourglass_modes
     double volume;                                        ///< V, m^3
+    double bulk;                                          ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
   };
   std::vector<ViscousElement> viscous_cache_;
+  bool viscous_cache_has_bulk_ = false;  ///< the last prepare_viscous_operator had bulk_weight > 0
 };
 
 extern template class SvkKernel<2>;

@@ -92,6 +92,11 @@ void write_integrator(H5File& file, const IntegratorState& state) {
   file.write_attribute(group, "steps_since_limits", static_cast<std::int64_t>(state.steps_since_limits));
   file.write_attribute(group, "initial_binding_dt", state.initial_binding_dt);
   file.write_attribute(group, "pending_implicit_dissipation", state.pending_implicit_dissipation);
+  file.write_attribute(group, "previous_kick", state.previous_kick);
+  file.write_attribute(group, "previous_velocity_bodies", static_cast<std::int64_t>(state.previous_velocities.size()));
+  for (std::size_t b = 0; b < state.previous_velocities.size(); ++b) {
+    write_array(file, group + "/previous_velocity/" + std::to_string(b), state.previous_velocities[b]);
+  }
   write_limit(file, group + "/binding", state.binding);
   file.write_attribute(group, "limit_count", static_cast<std::int64_t>(state.limits.size()));
   for (std::size_t i = 0; i < state.limits.size(); ++i) {
@@ -124,6 +129,19 @@ IntegratorState read_integrator(const H5File& file) {
   state.pending_implicit_dissipation = file.has_attribute(group, "pending_implicit_dissipation")
                                            ? file.read_attribute<double>(group, "pending_implicit_dissipation")
                                            : 0.0;
+  // Checkpoints written before implicit_extrapolation existed have no previous velocities: the
+  // resumed run's next kick then starts from v (ExplicitIntegrator::resume).
+  if (file.has_attribute(group, "previous_kick")) {
+    state.previous_kick = file.read_attribute<double>(group, "previous_kick");
+    const auto bodies = file.read_attribute<std::int64_t>(group, "previous_velocity_bodies");
+    if (bodies < 0 || bodies > 64) {
+      throw std::runtime_error(file.path().string() + ": " + group + ": previous_velocity_bodies = " +
+                               std::to_string(bodies) + " is not a body count");
+    }
+    for (std::int64_t b = 0; b < bodies; ++b) {
+      state.previous_velocities.push_back(read_array(file, group + "/previous_velocity/" + std::to_string(b)));
+    }
+  }
   state.binding = read_limit(file, group + "/binding");
   const auto limit_count = file.read_attribute<std::int64_t>(group, "limit_count");
   for (std::int64_t i = 0; i < limit_count; ++i) {

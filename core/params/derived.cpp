@@ -101,8 +101,9 @@ DerivedPhysics derive_physics(const Parameters& p) {
   const double h_cell = d.cell_mesh.quality.min_characteristic_length;
   const double nu_cell = cell.viscosity / cell.density;
   auto& steps = d.critical_steps;
-  steps.push_back({"cell_acoustic", h_cell / d.sound_speed_cell_m_per_s,
-                   "h / sqrt(kappa / rho_c)"});
+  if (!p.time.implicit_bulk) {  // the Newmark-corrected bulk has no limit
+    steps.push_back({"cell_acoustic", h_cell / d.sound_speed_cell_m_per_s, "h / sqrt(kappa / rho_c)"});
+  }
   if (!p.time.implicit_viscosity) {  // backward Euler in the viscosity (IMEX) has no limit
     steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell), "h^2 / (2 d mu / rho_c)"});
   }

@@ -114,6 +114,14 @@ struct TimeParams {
   /// the kick, solved by conjugate gradients; the cell's viscous step limit then no longer binds.
   bool implicit_viscosity = false;
   double implicit_tolerance = 1e-9;  ///< relative residual at which the implicit kick's iterations stop, -
+  /// With implicit_viscosity: the cell's bulk (Eq. 25, kappa ln J) Newmark-corrected in the same
+  /// solve (beta = 1/2, gamma = 1/2: solver/explicit_integrator.hpp); the cell's acoustic limit
+  /// then no longer binds (the acoustic waves' periods lengthen instead).
+  bool implicit_bulk = false;
+  /// The implicit kick's iterations start from the last kick's velocity change carried forward
+  /// (v + (k / k_prev) (v - v_prev)) instead of from v: the same solution to the tolerance in
+  /// fewer iterations; results move within implicit_tolerance, so off by default.
+  bool implicit_extrapolation = false;
 };
 
 /// [output] What a run writes.

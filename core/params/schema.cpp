@@ -224,6 +224,12 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("time.implicit_tolerance", &TimeParams::implicit_tolerance, &P::time, "-", "",
                    Range{0.0, 1e-2, true, false},
                    "relative residual at which the implicit viscosity's conjugate gradients stop"));
+  s.push_back(boolean("time.implicit_bulk", &TimeParams::implicit_bulk, &P::time,
+                      "with time.implicit_viscosity: the cell's bulk (Eq. 25, kappa ln J) Newmark-corrected in the "
+                      "same solve (beta = gamma = 1/2); its acoustic step limit then no longer binds"));
+  s.push_back(boolean("time.implicit_extrapolation", &TimeParams::implicit_extrapolation, &P::time,
+                      "start the implicit kick's conjugate gradients from the last kick's velocity change carried "
+                      "forward (fewer iterations; results move within time.implicit_tolerance)"));
 
   // [output]
   s.push_back(real("output.snapshot_interval", &OutputParams::snapshot_interval, &P::output, "s",

@@ -454,6 +454,17 @@ void check_contradictions(const Study& study) {
                      ") with interface.gamma_actin > 0: the actin tension would never switch on; "
                      "move actin_on_time before t_end or set gamma_actin = 0");
   }
+  // The bulk's Newmark correction is solved by the implicit viscosity's conjugate gradients.
+  if (p.time.implicit_bulk && !p.time.implicit_viscosity) {
+    throw InputError(origin_of(study, "time.implicit_bulk") + ": time.implicit_bulk = true needs " +
+                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
+                     "): the bulk's implicit correction is solved with the viscosity");
+  }
+  if (p.time.implicit_extrapolation && !p.time.implicit_viscosity) {
+    throw InputError(origin_of(study, "time.implicit_extrapolation") + ": time.implicit_extrapolation = true needs " +
+                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
+                     "): it starts the implicit kick's iterations");
+  }
 }
 
 /// Both entry points: the study named `source`, its text read by `load`, then the overrides.

@@ -172,6 +172,8 @@ IntegratorOptions integrator_options(const Parameters& p) {
   options.allow_unstable = p.time.allow_unstable;
   options.implicit_viscosity = p.time.implicit_viscosity;
   options.implicit_tolerance = p.time.implicit_tolerance;
+  options.implicit_bulk = p.time.implicit_bulk;
+  options.implicit_extrapolation = p.time.implicit_extrapolation;
   return options;
 }
 

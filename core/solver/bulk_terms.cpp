@@ -92,13 +92,23 @@ std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& s
   const BodyState<dim>& body = state.bodies[body_];
   const FluidTimeSteps limits = kernel_.critical_time_step(body.x, body.v, density_);
   StepLimit acoustic{"cell_acoustic", limits.acoustic.time_step, body_, limits.acoustic.element};
-  if (implicit_viscosity_) return {acoustic};  // backward Euler in the viscosity: no limit
-  return {acoustic, StepLimit{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element}};
+  StepLimit viscous{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element};
+  // Backward Euler in the viscosity has no limit, nor the Newmark-corrected bulk (theta >= 1/4).
+  std::vector<StepLimit> kept;
+  if (!implicit_bulk_) kept.push_back(acoustic);
+  if (!implicit_viscosity_) kept.push_back(viscous);
+  return kept;
 }
 
 template <int dim>
-void CellFluidTerm<dim>::prepare_viscous_operator(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) {
-  kernel_.prepare_viscous_operator(state.bodies[body_].x, diagonal);
+void CellFluidTerm<dim>::prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
+                                                  std::span<Vec<dim>> diagonal) {
+  kernel_.prepare_viscous_operator(state.bodies[body_].x, diagonal, implicit_bulk_ ? stiffness_weight : 0.0);
+}
+
+template <int dim>
+void CellFluidTerm<dim>::stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  kernel_.bulk_forces_prepared(w, f);
 }
 
 template <int dim>

@@ -33,7 +33,8 @@ class SubstrateElasticTerm final : public ForceTerm<dim> {
 };
 
 /// The cell fluid; its viscous parts (2 mu d and the hourglass control) can be taken
-/// implicitly (ImplicitViscosity), leaving kappa ln J_bar explicit.
+/// implicitly (ImplicitViscosity), leaving kappa ln J_bar explicit, and the bulk's tangent too
+/// (take_stiffness_implicitly: the Newmark-corrected bulk, no acoustic limit).
 template <int dim>
 class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim> {
  public:
@@ -54,8 +55,14 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
   void restore_internal_state(const TermStateArrays& arrays) override { kernel_.restore_rezone_state(arrays); }
   int viscous_body() const override { return body_; }
   void take_viscosity_implicitly() override { implicit_viscosity_ = true; }
-  void prepare_viscous_operator(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) override;
+  bool take_stiffness_implicitly() override {
+    implicit_bulk_ = true;
+    return true;
+  }
+  void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
+                                std::span<Vec<dim>> diagonal) override;
   void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
+  void stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   bool viscosity_is_implicit() const { return implicit_viscosity_; }
   /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }
@@ -68,6 +75,7 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
   mutable CellFluidKernel<dim> kernel_;  // work buffers and the (rezoned) reference volumes
   std::vector<Vec<dim>> scratch_;
   bool implicit_viscosity_ = false;
+  bool implicit_bulk_ = false;
 };
 
 }  // namespace cellspread

@@ -23,6 +23,12 @@ template <int dim>
 ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<dim>& terms,
                                             IntegratorOptions options)
     : state_(state), terms_(terms), options_(options) {
+  if (options_.implicit_bulk && !options_.implicit_viscosity) {
+    throw std::invalid_argument("ExplicitIntegrator: implicit_bulk needs implicit_viscosity (one solve takes both)");
+  }
+  if (options_.implicit_bulk && !(options_.implicit_bulk_theta >= 0.25)) {
+    throw std::invalid_argument("ExplicitIntegrator: implicit_bulk_theta must be >= 1/4 (Newmark's stability bound)");
+  }
   for (const auto& term : terms_) term_names_.push_back(term->name());
   const std::size_t bodies = state_.bodies.size();
   forces_.resize(bodies);
@@ -42,26 +48,34 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
     for (const auto& term : terms_) {
       if (auto* implicit = dynamic_cast<ImplicitViscosity<dim>*>(term.get())) {
         implicit->take_viscosity_implicitly();
+        if (options_.implicit_bulk) (void)implicit->take_stiffness_implicitly();
         const auto body = static_cast<std::size_t>(implicit->viscous_body());
         implicit_terms_[body].push_back(implicit);
         largest = std::max(largest, state_.bodies[body].x.size());
       }
     }
     for (auto* buffer : {&implicit_force_, &implicit_part_, &cg_residual_, &cg_direction_, &cg_preconditioned_,
-                         &cg_product_, &cg_diagonal_}) {
+                         &cg_product_, &cg_diagonal_, &stiffness_force_}) {
       buffer->assign(largest, Vec<dim>::Zero());
     }
   }
 }
 
 template <int dim>
-void ExplicitIntegrator<dim>::implicit_viscous_forces(std::size_t b, const std::vector<Vec<dim>>& w) {
+void ExplicitIntegrator<dim>::sum_implicit_forces(std::size_t b, const std::vector<Vec<dim>>& w, bool stiffness_only,
+                                                  std::vector<Vec<dim>>& into) {
   const std::size_t nodes = state_.bodies[b].x.size();
   const std::span<const Vec<dim>> velocities(w.data(), nodes);
-  const std::span<Vec<dim>> total(implicit_force_.data(), nodes);
+  const std::span<Vec<dim>> total(into.data(), nodes);
   const std::span<Vec<dim>> part(implicit_part_.data(), nodes);
   for (std::size_t t = 0; t < implicit_terms_[b].size(); ++t) {
-    implicit_terms_[b][t]->viscous_forces(velocities, t == 0 ? total : part);
+    ImplicitViscosity<dim>& term = *implicit_terms_[b][t];
+    const std::span<Vec<dim>> out = t == 0 ? total : part;
+    if (stiffness_only) {
+      term.stiffness_forces(velocities, out);
+    } else {
+      term.viscous_forces(velocities, out);
+    }
     if (t > 0) {
       for (std::size_t i = 0; i < nodes; ++i) total[i] += part[i];
     }
@@ -69,20 +83,25 @@ void ExplicitIntegrator<dim>::implicit_viscous_forces(std::size_t b, const std::
 }
 
 template <int dim>
-bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, const std::vector<Vec<dim>>& v,
+bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drift_dt, const std::vector<Vec<dim>>& v,
                                             std::vector<Vec<dim>>& w, double& v_dot_cw, double& w_dot_cw) {
   const BodyState<dim>& body = state_.bodies[b];
   const std::size_t nodes = body.x.size();
   const auto free_component = [&](std::size_t i, int d) { return !(body.fixed[i] & (1u << d)); };
-  // C at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k C.
+  // C + w_K K at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k (C + w_K K).
+  const double stiffness_weight = options_.implicit_bulk ? options_.implicit_bulk_theta * drift_dt : 0.0;
   std::fill(cg_diagonal_.begin(), cg_diagonal_.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
   for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
-    term->prepare_viscous_operator(state_, std::span<Vec<dim>>(implicit_part_.data(), nodes));
+    term->prepare_viscous_operator(state_, stiffness_weight, std::span<Vec<dim>>(implicit_part_.data(), nodes));
     for (std::size_t i = 0; i < nodes; ++i) cg_diagonal_[i] += implicit_part_[i];
   }
+  // The Newmark correction's known part k w_K K v = -k f_K(v) joins the right-hand side; without
+  // implicit_bulk f_K is zero and the kick is the viscosity's alone, bit for bit.
+  const bool with_stiffness = stiffness_weight > 0.0;
+  if (with_stiffness) sum_implicit_forces(b, v, true, stiffness_force_);
   // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = M v + k f - A v = k (f + f_visc(v)).
   const auto apply = [&](const std::vector<Vec<dim>>& p, std::vector<Vec<dim>>& product) {
-    implicit_viscous_forces(b, p);
+    sum_implicit_forces(b, p, false, implicit_force_);
 #pragma omp parallel for schedule(static) if (nodes > kParallelThreshold)
     for (std::size_t i = 0; i < nodes; ++i) {
       product[i] = body.mass[i] * p[i] - k * implicit_force_[i];
@@ -101,24 +120,34 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, const std::
       cg_preconditioned_[i] = cg_residual_[i].cwiseQuotient(diagonal);
     }
   };
+  // The initial guess: v, or with implicit_extrapolation v + (k / k_prev) (v - v_prev), the last
+  // kick's velocity change scaled to this one (w holds v_prev on entry: the integrator's spare
+  // velocity buffer).
+  const bool extrapolate = options_.implicit_extrapolation && previous_kick_ > 0.0;
+  const double ratio = extrapolate ? k / previous_kick_ : 0.0;
   for (std::size_t i = 0; i < nodes; ++i) {
-    w[i] = v[i];
+    w[i] = extrapolate ? Vec<dim>(v[i] + ratio * (v[i] - w[i])) : v[i];
     for (int d = 0; d < dim; ++d) {
       if (!free_component(i, d)) w[i][d] = 0.0;
     }
   }
   // The right-hand side's preconditioned norm, for the stopping test.
   for (std::size_t i = 0; i < nodes; ++i) {
-    cg_residual_[i] = body.mass[i] * w[i] + k * forces_[b][i];
+    cg_residual_[i] = body.mass[i] * v[i] + k * forces_[b][i];
+    if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
     for (int d = 0; d < dim; ++d) {
       if (!free_component(i, d)) cg_residual_[i][d] = 0.0;
     }
   }
   precondition();
   const double rhs_norm_squared = dot(cg_residual_, cg_preconditioned_);
-  implicit_viscous_forces(b, w);
+  sum_implicit_forces(b, w, false, implicit_force_);
   for (std::size_t i = 0; i < nodes; ++i) {
+    // r0 = rhs - A w0 = M (v - w0) + k (f + f_C'(w0) - f_K(v)), C' = C + w_K K; for w0 = v the
+    // stiffness parts cancel to k (f + f_C(v)).
     cg_residual_[i] = k * (forces_[b][i] + implicit_force_[i]);
+    if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
+    if (extrapolate) cg_residual_[i] += body.mass[i] * (v[i] - w[i]);
     for (int d = 0; d < dim; ++d) {
       if (!free_component(i, d)) cg_residual_[i][d] = 0.0;
     }
@@ -150,8 +179,11 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, const std::
     for (std::size_t i = 0; i < nodes; ++i) cg_direction_[i] = cg_preconditioned_[i] + beta * cg_direction_[i];
   }
   implicit_iterations_ = std::max(implicit_iterations_, iterations);
-  // The ledger's viscous work: -v . f_visc(w) and -w . f_visc(w).
-  implicit_viscous_forces(b, w);
+  // The ledger's viscous work: -v . F and -w . F, F = f_visc(w) - f_K(v) the force applied.
+  sum_implicit_forces(b, w, false, implicit_force_);
+  if (with_stiffness) {
+    for (std::size_t i = 0; i < nodes; ++i) implicit_force_[i] -= stiffness_force_[i];
+  }
   v_dot_cw -= dot(v, implicit_force_);
   w_dot_cw -= dot(w, implicit_force_);
   return converged && std::isfinite(rz);
@@ -254,7 +286,7 @@ void ExplicitIntegrator<dim>::start() {
     if (!implicit_terms_[b].empty()) {
       double v_dot_cw = 0.0;
       double w_dot_cw = 0.0;
-      if (!implicit_kick(b, half, body.v, spare_v_[b], v_dot_cw, w_dot_cw)) {
+      if (!implicit_kick(b, half, state_.dt, body.v, spare_v_[b], v_dot_cw, w_dot_cw)) {
         throw SimulationFailure("the implicit viscosity's conjugate gradients did not converge in " +
                                     std::to_string(options_.implicit_max_iterations) + " iterations at t = 0",
                                 0, state_.time);
@@ -266,6 +298,7 @@ void ExplicitIntegrator<dim>::start() {
       });
       std::swap(body.v, spare_v_[b]);
       pending_implicit_dissipation_ += half * w_dot_cw;
+      previous_kick_ = half;
       continue;
     }
 #pragma omp parallel for schedule(static) if (body.x.size() > kParallelThreshold)
@@ -358,10 +391,12 @@ void ExplicitIntegrator<dim>::step() {
       if (implicit_terms_[b].empty()) continue;
       double v_dot_cw = 0.0;
       double w_dot_cw = 0.0;
-      implicit_converged = implicit_kick(b, kick, state_.bodies[b].v, spare_v_[b], v_dot_cw, w_dot_cw) && implicit_converged;
+      implicit_converged =
+          implicit_kick(b, kick, next_dt, state_.bodies[b].v, spare_v_[b], v_dot_cw, w_dot_cw) && implicit_converged;
       implicit_work += 0.5 * kick * v_dot_cw;
       pending_implicit_dissipation_ += 0.5 * kick * w_dot_cw;
     }
+    previous_kick_ = kick;
   }
   for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
     BodyState<dim>& body = state_.bodies[b];
@@ -469,8 +504,18 @@ void ExplicitIntegrator<dim>::step() {
 
 template <int dim>
 IntegratorState ExplicitIntegrator<dim>::saved_state() const {
-  return {ledger_,           limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
-          initial_binding_dt_, pending_implicit_dissipation_};
+  IntegratorState saved{ledger_,           limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
+                        initial_binding_dt_, pending_implicit_dissipation_, 0.0, {}};
+  if (options_.implicit_extrapolation && previous_kick_ > 0.0) {
+    // The spare velocity buffer of a body with implicit terms holds v^(n-1/2), the extrapolation's
+    // v_prev (the kick swapped it out).
+    saved.previous_kick = previous_kick_;
+    saved.previous_velocities.resize(state_.bodies.size());
+    for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+      if (!implicit_terms_[b].empty()) saved.previous_velocities[b] = flatten_vectors<dim>(spare_v_[b]);
+    }
+  }
+  return saved;
 }
 
 template <int dim>
@@ -488,6 +533,23 @@ void ExplicitIntegrator<dim>::resume(const IntegratorState& saved) {
   steps_since_limits_ = saved.steps_since_limits;
   initial_binding_dt_ = saved.initial_binding_dt;
   pending_implicit_dissipation_ = saved.pending_implicit_dissipation;
+  // Without the previous velocities (extrapolation off when saved, or an older checkpoint) the
+  // next kick starts from v, as the first kick of a run does.
+  previous_kick_ = 0.0;
+  if (options_.implicit_extrapolation && saved.previous_kick > 0.0 &&
+      saved.previous_velocities.size() == state_.bodies.size()) {
+    bool complete = true;
+    for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+      const std::size_t expected = implicit_terms_[b].empty() ? 0 : state_.bodies[b].x.size() * dim;
+      complete = complete && saved.previous_velocities[b].size() == expected;
+    }
+    if (complete) {
+      for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
+        if (!implicit_terms_[b].empty()) spare_v_[b] = unflatten_vectors<dim>(saved.previous_velocities[b]);
+      }
+      previous_kick_ = saved.previous_kick;
+    }
+  }
 }
 
 template class ExplicitIntegrator<2>;

@@ -9,6 +9,12 @@
 //   (M + k C(x^(n+1))) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1),   k = (dt_n + dt_(n+1))/2,
 // solved by Jacobi-preconditioned conjugate gradients from v^(n+1/2); backward Euler in the
 // viscosity has no stability limit, so those terms drop their viscous limit.
+// With IntegratorOptions::implicit_bulk the terms' stiff parts K(x) (the cell's bulk) are
+// corrected implicitly too, Newmark's beta = theta, gamma = 1/2 in the leapfrog's form:
+//   (M + k C + k theta dt_(n+1) K) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1) + k theta dt_(n+1) K v^(n+1/2),
+// i.e. the force f(x^(n+1)) is taken at x^(n+1) + theta (x^(n+2) - 2 x^(n+1) + x^n) to first order:
+// unconditionally stable for a linear K when theta >= 1/4, no numerical damping (gamma = 1/2),
+// the acoustic modes' periods lengthened instead; those terms drop their acoustic limit.
 // The step is fixed or safety x the smallest critical step of all terms; every step is checked
 // for non-finite values, inverted elements and energy growth, and a failure names the step,
 // time, dt, body and element while the last good state is kept for output.
@@ -47,6 +53,17 @@ struct IntegratorOptions {
   /// this fraction of the right-hand side's; a run fails if it takes more than max_iterations.
   double implicit_tolerance = 1e-9;
   int implicit_max_iterations = 500;
+  /// Also correct the ImplicitViscosity terms' stiff parts implicitly (Newmark, see the file
+  /// comment); needs implicit_viscosity (the same conjugate gradients solve both).
+  bool implicit_bulk = false;
+  /// Newmark's beta for implicit_bulk: 1/4 is the stability bound for the exact tangent; 1/2
+  /// leaves room for the tangent's approximations (the geometric part p dB is left out, and K is
+  /// taken at x^(n+1)).
+  double implicit_bulk_theta = 0.5;
+  /// Start the implicit kick's conjugate gradients from the last kick's velocity change carried
+  /// forward, v + (k / k_prev) (v - v_prev), instead of from v: the same solution to the
+  /// tolerance, fewer iterations. The previous velocity and kick are checkpointed.
+  bool implicit_extrapolation = false;
 };
 
 /// The energy ledger after the current step, J (J per metre of depth in 2D).
@@ -73,6 +90,10 @@ struct IntegratorState {
   double initial_binding_dt = 0.0;   ///< s, the binding critical step at t = 0
   /// J: half the last implicit kick's viscous work k w.C w, booked at the next step
   double pending_implicit_dissipation = 0.0;
+  /// implicit_extrapolation: the last kick's k (s; 0 = none yet) and, per body, the velocities
+  /// before it, v^(n-1/2) (dim doubles per node; empty for a body without implicit terms)
+  double previous_kick = 0.0;
+  std::vector<std::vector<double>> previous_velocities;
 };
 
 /// A run that cannot go on. what() is the one-line message for the user.
@@ -136,13 +157,15 @@ class ExplicitIntegrator {
   double choose_dt() const;
   void update_energies(double dt_taken);
   [[noreturn]] void fail(const std::string& what, int body, int element);
-  /// The implicit kick of body b: w solves (M + k C) w = M v + k f on the free components
-  /// (forces_[b] holds f), w starting from v. Returns false if the iterations ran out; adds
-  /// v.C w and w.C w (W) to the two sums the ledger books.
-  bool implicit_kick(std::size_t b, double k, const std::vector<Vec<dim>>& v, std::vector<Vec<dim>>& w,
-                     double& v_dot_cw, double& w_dot_cw);
-  /// -sum of the body's implicit terms' C w, into implicit_force_.
-  void implicit_viscous_forces(std::size_t b, const std::vector<Vec<dim>>& w);
+  /// The implicit kick of body b: w solves (M + k C + k w_K K) w = M v + k f + k w_K K v on the
+  /// free components (forces_[b] holds f; w_K = theta drift_dt with implicit_bulk, else 0), w
+  /// starting from v. Returns false if the iterations ran out; adds -v.F and -w.F (W) to the two
+  /// sums the ledger books, F = -C w - w_K K (w - v) the implicit force the kick applied.
+  bool implicit_kick(std::size_t b, double k, double drift_dt, const std::vector<Vec<dim>>& v,
+                     std::vector<Vec<dim>>& w, double& v_dot_cw, double& w_dot_cw);
+  /// -sum of the body's implicit terms' (C + w_K K) w, or of their w_K K w alone, into `into`.
+  void sum_implicit_forces(std::size_t b, const std::vector<Vec<dim>>& w, bool stiffness_only,
+                           std::vector<Vec<dim>>& into);
 
   SystemState<dim>& state_;
   ForceTerms<dim>& terms_;
@@ -162,8 +185,9 @@ class ExplicitIntegrator {
   // Implicit viscosity: the terms per body, and the conjugate-gradient buffers (one body's size).
   std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
   std::vector<Vec<dim>> implicit_force_, implicit_part_, cg_residual_, cg_direction_, cg_preconditioned_,
-      cg_product_, cg_diagonal_;
+      cg_product_, cg_diagonal_, stiffness_force_;
   double pending_implicit_dissipation_ = 0.0;  // J
+  double previous_kick_ = 0.0;  // s, the last kick's k (0: none yet; implicit_extrapolation)
   int implicit_iterations_ = 0;
 };
 

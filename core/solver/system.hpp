@@ -157,6 +157,10 @@ using ForceTerms = std::vector<std::unique_ptr<ForceTerm<dim>>>;
 /// take_viscosity_implicitly(), the term's add_forces_and_evaluate leaves that part out of its
 /// forces and dissipation and its step_limits drop the explicit limit that part imposes; the
 /// integrator applies it through viscous_forces.
+/// A term may also hand over a stiff part K(x) of its position-dependent forces, the material
+/// tangent -df/dx of a stiff potential (the fluid's bulk kappa ln J; IntegratorOptions::
+/// implicit_bulk): the operator then is C + w_K K with the weight w_K = theta dt the integrator
+/// passes, and the kick's Newmark correction is -w_K K (w - v) (explicit_integrator.hpp).
 template <int dim>
 class ImplicitViscosity {
  public:
@@ -164,11 +168,20 @@ class ImplicitViscosity {
   /// The body whose velocities C acts on.
   virtual int viscous_body() const = 0;
   virtual void take_viscosity_implicitly() = 0;
-  /// Sets C up at the body's current positions and writes its diagonal per node and component,
-  /// N s/m (N s/m^2 in 2D), over `diagonal`.
-  virtual void prepare_viscous_operator(const SystemState<dim>& state, std::span<Vec<dim>> diagonal) = 0;
-  /// -C(x) w at the positions of the last prepare_viscous_operator, N (N/m in 2D), written over f.
+  /// Accepts the implicit stiffness; after it the term's step_limits drop the explicit limit K
+  /// imposes. False for a term without a stiff part (nothing changes).
+  virtual bool take_stiffness_implicitly() { return false; }
+  /// Sets C + stiffness_weight K up at the body's current positions (K only after
+  /// take_stiffness_implicitly; stiffness_weight in s, >= 0) and writes its diagonal per node
+  /// and component, N s/m (N s/m^2 in 2D), over `diagonal`.
+  virtual void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
+                                        std::span<Vec<dim>> diagonal) = 0;
+  /// -(C + w_K K) w at the positions of the last prepare_viscous_operator, N (N/m in 2D), written over f.
   virtual void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) = 0;
+  /// The stiffness part -w_K K w alone, written over f (zeros for a term without one).
+  virtual void stiffness_forces(std::span<const Vec<dim>> /*w*/, std::span<Vec<dim>> f) {
+    for (Vec<dim>& value : f) value.setZero();
+  }
 };
 
 }  // namespace cellspread
