@@ -47,14 +47,15 @@ const std::vector<RunCase>& run_cases() {
        "--set time.t_end=2.4e-6 --set interface.actin_on_time=1.6e-6", 1e-6,
        "3D contact-band switching and rezones over 8,000 steps amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
-      // The fast settings (IMEX, weak compressibility / 128, CG tolerance 1e-6, no director,
-      // far-field adhesion) on the quick meshes: the scene-level path of each shortcut. At the
-      // default safety 0.5: on these meshes 0.75 and 0.95 invert a contact-line element at
-      // touch-down (2.0-2.2 us; studies/speed/fig7_9_fast.toml).
+      // The fast settings (IMEX with the implicit bulk and the extrapolated start, weak
+      // compressibility / 128, CG tolerance 1e-4, no director, far-field adhesion) on the quick
+      // meshes: the scene-level path of each shortcut. At safety 0.35: on these meshes the
+      // implicit bulk's steps invert a contact-line element at 0.5 (2.1 us) and 0.25 (6.2 us)
+      // (studies/speed/wp_spreading3d_quick.toml, n4_fast_ib).
       {"fig7_9_fast_quick_mesh", "speed/fig7_9_fast.toml",
        "--set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 --set mesh.substrate_core_cells=8 "
        "--set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2 --set time.t_end=2.4e-6 "
-       "--set interface.actin_on_time=1.6e-6 --set time.safety=0.5",
+       "--set interface.actin_on_time=1.6e-6 --set time.safety=0.35",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
   };

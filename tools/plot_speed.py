@@ -112,7 +112,9 @@ def short_status(run):
 def failure_kind(status):
     for key, label in (("inverted element", "inverted element"), ("non-finite", "non-finite state"),
                        ("kinetic energy grew", "kinetic-energy bound"), ("energy grew", "energy-balance bound"),
-                       ("critical step collapsed", "critical step collapsed"), ("non-finite energy", "non-finite energy")):
+                       ("critical step collapsed", "critical step collapsed"), ("non-finite energy", "non-finite energy"),
+                       ("velocities flip sign", "sign-flipping velocities"),
+                       ("conjugate gradients did not converge", "implicit solve diverged")):
         if key in status:
             return label
     return status.split(":")[0]
