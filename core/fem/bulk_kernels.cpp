@@ -829,8 +829,7 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
   if (w.size() != static_cast<std::size_t>(node_count_) || f.size() != w.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "w or f", w.size(), node_count_));
   }
-  int hourglass_modes = 0;
-  for (int k = 3; k < n; ++k) hourglass_modes += Q1<dim>::is_hourglass_mode(k) ? 1 : 0;
+  constexpr int hourglass_modes = Q1<dim>::hourglass_mode_count;
   const double two_mu = 2.0 * fluid_.viscosity;
   const bool with_bulk = viscous_cache_has_bulk_;
 #pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
@@ -844,7 +843,7 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
     }
     Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
     if (with_bulk) stress_volume.diagonal().array() += cache.bulk * L.trace();
-    std::array<Vec<dim>, Element::mode_count> hourglass_velocities;
+    std::array<Vec<dim>, hourglass_modes> hourglass_velocities;
     for (int k = 0; k < hourglass_modes; ++k) {
       Vec<dim> q = Vec<dim>::Zero();
       for (int a = 0; a < n; ++a) q += cache.hourglass[k][a] * velocities[a];

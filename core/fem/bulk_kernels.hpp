@@ -303,7 +303,9 @@ class CellFluidKernel {
   /// The implicit viscosity's operator at fixed x (prepare_viscous_operator), per element.
   struct ViscousElement {
     std::array<Vec<dim>, Element::node_count> gradients;  ///< B_a = b_a / V, VTK corner order, 1/m
-    std::array<std::array<double, Element::node_count>, Element::mode_count> hourglass;  ///< gamma_a^k, k < hourglass_modes
+    /// gamma_a^k of the hourglass modes only (4 in 3D, 1 in 2D): the conjugate gradients stream
+    /// this cache once per iteration, so it holds nothing unused
+    std::array<std::array<double, Element::node_count>, Q1<dim>::hourglass_mode_count> hourglass;
     double volume;                                        ///< V, m^3
     double bulk;                                          ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
   };

@@ -63,6 +63,8 @@ struct Q1 {
 
   /// True for the hourglass patterns: monomials of degree >= 2 (xi eta, ..., xi eta zeta).
   static constexpr bool is_hourglass_mode(int k) { return std::popcount(static_cast<unsigned>(k)) >= 2; }
+  /// How many of the modes are hourglass modes: all but the constant and the dim linear ones.
+  static constexpr int hourglass_mode_count = (1 << dim) - dim - 1;
 
   /// N_a(xi) = prod_d (1 + xi_{a,d} xi_d) / 2.
   static NodalValues shape_functions(const Point& xi) {
