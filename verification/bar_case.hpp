@@ -97,6 +97,17 @@ double fundamental_amplitude(const cellspread::BodyState<dim>& body, double leng
   return projection / norm;
 }
 
+/// Moves the bar's nodes to the fundamental mode shape u_x = amplitude sin(pi X / (2 L)) (m),
+/// velocities untouched.
+template <int dim>
+void displace_to_fundamental(Bar<dim>& bar, double length, double amplitude) {
+  cellspread::BodyState<dim>& body = bar.state.bodies[0];
+  for (std::size_t i = 0; i < body.x.size(); ++i) {
+    const double X = body.reference.nodes[i][0];
+    body.x[i][0] = X + amplitude * std::sin(std::numbers::pi * X / (2.0 * length));
+  }
+}
+
 /// The result of measure_fundamental.
 struct PeriodMeasurement {
   double omega;  ///< measured angular frequency, rad/s
@@ -155,9 +166,7 @@ PeriodMeasurement measure_fundamental(Bar<dim>& bar, double length, double ampli
   using namespace cellspread;
   constexpr double pi = std::numbers::pi;
   BodyState<dim>& body = bar.state.bodies[0];
-  for (std::size_t i = 0; i < body.x.size(); ++i) {
-    body.x[i][0] = body.reference.nodes[i][0] + amplitude * std::sin(pi * body.reference.nodes[i][0] / (2.0 * length));
-  }
+  displace_to_fundamental<dim>(bar, length, amplitude);
   ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
   integrator.initialize();
   const double dt = bar.state.dt;

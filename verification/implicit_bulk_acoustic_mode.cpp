@@ -70,10 +70,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
                   "one discrete mode: CG tolerance, the omitted geometric tangent (~2e-8), round-off");
   // The energy ledger over a few periods at the same step: closed to the solver's tolerance.
   verification::Bar<dim> ledger_bar = verification::make_fluid_bar<dim>(length, cells, fluid, density);
-  BodyState<dim>& body = ledger_bar.state.bodies[0];
-  for (std::size_t i = 0; i < body.x.size(); ++i) {
-    body.x[i][0] = body.reference.nodes[i][0] + amplitude * std::sin(pi * body.reference.nodes[i][0] / (2.0 * length));
-  }
+  verification::displace_to_fundamental<dim>(ledger_bar, length, amplitude);
   ExplicitIntegrator<dim> integrator(ledger_bar.state, ledger_bar.terms, options);
   integrator.initialize();
   const double initial = integrator.energies().initial_total;
@@ -93,11 +90,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
 
   // Explicit leapfrog at the same step: caught, not silent.
   verification::Bar<dim> explicit_bar = verification::make_fluid_bar<dim>(length, cells, fluid, density);
-  BodyState<dim>& explicit_body = explicit_bar.state.bodies[0];
-  for (std::size_t i = 0; i < explicit_body.x.size(); ++i) {
-    explicit_body.x[i][0] =
-        explicit_body.reference.nodes[i][0] + amplitude * std::sin(pi * explicit_body.reference.nodes[i][0] / (2.0 * length));
-  }
+  verification::displace_to_fundamental<dim>(explicit_bar, length, amplitude);
   IntegratorOptions explicit_options;
   explicit_options.fixed_dt = options.fixed_dt;
   explicit_options.allow_unstable = true;
