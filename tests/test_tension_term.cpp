@@ -405,6 +405,54 @@ TEST(TensionTerm, BitwiseEqualForOneAndTwoThreads) {
   check_thread_independence<3>(8);   // 384 outer quads
 }
 
+// The damped capillary step (time.damped_capillary_limit): half of the damped leapfrog bound
+// (gamma + sqrt(gamma^2 + 4 omega^2)) / omega^2 of the wave k = (2 pi)^(1/3) / h, omega^2 =
+// tension k^3 / rho, gamma = mu k^2 / rho; the undamped step bit for bit at mu = 0, and
+// continuous there; about gamma / omega^2 = mu h / ((2 pi)^(1/3) tension) when overdamped.
+TEST(CapillaryWaveStep, DampedStepMatchesItsLimits) {
+  const double rho = 1000.0;
+  const double h = 0.2 * micron;
+  const double tension = 0.0728;
+  const double undamped = std::sqrt(rho * h * h * h / (2.0 * std::numbers::pi * tension));
+  EXPECT_EQ(capillary_wave_critical_step(rho, h, tension, 0.0), undamped);
+  // mu -> 0: the root moves by gamma / (2 omega) relative, 1e-9 for mu = 1e-12 Pa s here.
+  EXPECT_NEAR(capillary_wave_critical_step(rho, h, tension, 1e-12), undamped, 1e-9 * undamped);
+  // Overdamped, mu = 10 Pa s (gamma / omega ~ 3e3): gamma / omega^2 to (omega / gamma)^2 ~ 1e-7.
+  const double k = std::cbrt(2.0 * std::numbers::pi) / h;
+  const double mu = 10.0;
+  EXPECT_NEAR(capillary_wave_critical_step(rho, h, tension, mu), mu * h / (std::cbrt(2.0 * std::numbers::pi) * tension),
+              1e-6 * mu * h / tension);
+  // The paper's cell, mu = 0.01 Pa s: the closed form of the quadratic's root, to round-off.
+  const double omega = std::sqrt(tension * k * k * k / rho);
+  const double gamma = 0.01 / rho * k * k;
+  const double expected = 0.5 * (gamma + std::sqrt(gamma * gamma + 4.0 * omega * omega)) / (omega * omega);
+  EXPECT_NEAR(capillary_wave_critical_step(rho, h, tension, 0.01), expected, 1e-13 * expected);
+  EXPECT_GT(expected / undamped, 3.0);  // 3-4x on the paper's cell (the header's claim)
+  // The bound itself: the root z = -1 of (1 + g) z^2 - (2 + g - W^2) z + 1 at dt_crit.
+  const double dt = damped_leapfrog_critical_step(omega, gamma);
+  const double g = gamma * dt;
+  const double W2 = omega * omega * dt * dt;
+  EXPECT_NEAR((1.0 + g) + (2.0 + g - W2) + 1.0, 0.0, 1e-12 * W2);
+  EXPECT_EQ(damped_leapfrog_critical_step(omega, 0.0), 2.0 / omega);
+  EXPECT_TRUE(std::isinf(damped_leapfrog_critical_step(0.0, gamma)));
+}
+
+TEST(CapillaryWaveStep, TermReportsTheDampedStepWithImplicitViscosity) {
+  const SystemState<3> state = resting_cell<3>(4, 2, 0.05 * micron, 51, false);
+  const auto& outer = state.bodies[0].reference.face_sets.at("outer");
+  const TensionParams params = test_params();
+  const TensionTerm<3> undamped(0, outer, -1, {}, params, 1000.0);
+  const TensionTerm<3> damped(0, outer, -1, {}, params, 1000.0, 0.01);
+  const double plain = undamped.step_limits(state)[0].dt;
+  const double gamma_max = std::max({params.gamma_cm, params.gamma_cs, params.gamma_ms + params.gamma_actin});
+  // Recover the shortest edge from the undamped step, then the damped step of that edge.
+  const double h = std::cbrt(plain * plain * 2.0 * std::numbers::pi * gamma_max / 1000.0);
+  EXPECT_NEAR(damped.step_limits(state)[0].dt, capillary_wave_critical_step(1000.0, h, gamma_max, 0.01),
+              1e-12 * plain);
+  EXPECT_EQ(damped.step_limits(state)[0].mechanism, "capillary_wave");
+  EXPECT_GT(damped.step_limits(state)[0].dt, plain);
+}
+
 TEST(TensionTerm, RejectsBadInput) {
   const SystemState<2> state = resting_cell<2>(4, 1, 0.0, 1, true);
   const auto& outer = state.bodies[0].reference.face_sets.at("outer");
@@ -421,6 +469,8 @@ TEST(TensionTerm, RejectsBadInput) {
   EXPECT_THROW(TensionTerm<2>(0, outer, -1, top, test_params(), 1000.0), std::invalid_argument);
   EXPECT_THROW(TensionTerm<2>(0, outer, 1, {}, test_params(), 1000.0), std::invalid_argument);
   EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, test_params(), 0.0), std::invalid_argument);
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, test_params(), 1000.0, -0.01), std::invalid_argument);
+  EXPECT_THROW(TensionTerm<2>(0, outer, 1, top, test_params(), 1000.0, std::nan("")), std::invalid_argument);
   TensionTerm<2> wrong_body(2, outer, 1, top, test_params(), 1000.0);
   EXPECT_THROW(wrong_body.energy(state), std::invalid_argument);
 }

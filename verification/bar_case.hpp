@@ -84,17 +84,26 @@ Bar<dim> make_fluid_bar(double length, int cells, const cellspread::CellFluid& f
   });
 }
 
-/// Modal amplitude of the fundamental: q = sum m u_x phi / sum m phi^2, phi = sin(pi X / 2L).
-template <int dim>
-double fundamental_amplitude(const cellspread::BodyState<dim>& body, double length) {
+/// Modal amplitude of the axial mode shape phi(X) (phi(reference position) -> value):
+/// q = sum m u_x phi / sum m phi^2, m.
+template <int dim, typename Shape>
+double modal_amplitude(const cellspread::BodyState<dim>& body, Shape&& shape) {
   double projection = 0.0;
   double norm = 0.0;
   for (std::size_t i = 0; i < body.x.size(); ++i) {
-    const double shape = std::sin(std::numbers::pi * body.reference.nodes[i][0] / (2.0 * length));
-    projection += body.mass[i] * (body.x[i][0] - body.reference.nodes[i][0]) * shape;
-    norm += body.mass[i] * shape * shape;
+    const double phi = shape(body.reference.nodes[i]);
+    projection += body.mass[i] * (body.x[i][0] - body.reference.nodes[i][0]) * phi;
+    norm += body.mass[i] * phi * phi;
   }
   return projection / norm;
+}
+
+/// Modal amplitude of the fundamental, phi = sin(pi X / 2L).
+template <int dim>
+double fundamental_amplitude(const cellspread::BodyState<dim>& body, double length) {
+  return modal_amplitude<dim>(body, [length](const cellspread::Vec<dim>& X) {
+    return std::sin(std::numbers::pi * X[0] / (2.0 * length));
+  });
 }
 
 /// Moves the bar's nodes to the fundamental mode shape u_x = amplitude sin(pi X / (2 L)) (m),

@@ -20,11 +20,12 @@ namespace {
 constexpr int kParallelElements = 512;
 constexpr int kParallelNodes = 4096;
 // The hot loops (fluid forces, its implicit operator and products, the SVK force pass, the nodal
-// gather) take dynamic chunks of 64 elements (256 nodes): every element or node writes only its
-// own slot, so the result does not depend on the schedule (bitwise 1 vs 2 threads, tested), and
-// threads on cores of unequal speed no longer wait for the slower one's fixed half (on this
-// project's 2-vCPU machine, one vCPU 22 % slower: the fast Figs. 7-9 run on 2 threads 92.8 s ->
-// 84.6 s; BENCHMARKS.md, "Far-field adhesion and the fast settings").
+// gather) split the elements (nodes) in fixed halves (schedule(static)): every element or node
+// writes only its own slot, so the result does not depend on the schedule (bitwise 1 vs 2
+// threads, tested), and each thread finds its elements' cached operator rows and force slots
+// where it left them at the last CG iteration. Dynamic chunks of 64 (session 7, for one vCPU 22 %
+// slower) moved them between cores on every call: fast settings to 4 us on two threads 6.01 s
+// wall, 9.36 s CPU, against 5.71 s and 8.09 s static (BENCHMARKS.md, "Two threads, session 9").
 
 // Note on [[gnu::always_inline]] below: GCC 12 declines to inline these element routines, and
 // forcing it was measured to cut the hex8 cell kernel from 137 to 117 ns and the substrate
@@ -224,7 +225,7 @@ template <int dim>
 void gather_nodal_forces(const NodeElementAdjacency& adjacency, const std::vector<Vec<dim>>& element_forces,
                          std::span<Vec<dim>> f) {
   const int node_count = static_cast<int>(f.size());
-#pragma omp parallel for schedule(dynamic, 256) if (node_count > kParallelNodes)
+#pragma omp parallel for schedule(static) if (node_count > kParallelNodes)
   for (int n = 0; n < node_count; ++n) {
     Vec<dim> sum = Vec<dim>::Zero();
     for (int i = adjacency.offsets[n]; i < adjacency.offsets[n + 1]; ++i) sum += element_forces[adjacency.slots[i]];
@@ -442,7 +443,7 @@ template <int dim>
 double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
   check_positions(x);
   const int element_count = this->element_count();
-#pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     double energy = 0.0;
     const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
@@ -680,7 +681,7 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
   {
     ElementMinimum local_mean;
     ElementMinimum local_corner;
-#pragma omp for schedule(dynamic, 64) nowait
+#pragma omp for schedule(static) nowait
     for (int e = 0; e < element_count; ++e) {
       const auto state = fluid_element_state<dim>(x, v, elements_[e]);
       const double mean_jacobian = state.volume / reference_volumes_[e];
@@ -776,7 +777,7 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
   constexpr int n = Element::node_count;
   const int element_count = this->element_count();
   viscous_cache_.resize(static_cast<std::size_t>(element_count));
-#pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
     typename FluidLanes<dim>::Modes position_modes;
@@ -832,7 +833,7 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
   constexpr int hourglass_modes = Q1<dim>::hourglass_mode_count;
   const double two_mu = 2.0 * fluid_.viscosity;
   const bool with_bulk = viscous_cache_has_bulk_;
-#pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
     std::array<Vec<dim>, n> velocities;
@@ -872,7 +873,7 @@ void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std
     std::fill(f.begin(), f.end(), Vec<dim>::Zero());
     return;
   }
-#pragma omp parallel for schedule(dynamic, 64) if (element_count > kParallelElements)
+#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
     const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
     double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s

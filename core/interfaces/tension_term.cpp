@@ -309,21 +309,33 @@ typename TensionTerm<dim>::SurfaceAdjacency TensionTerm<dim>::adjacency_of(const
   return adjacency;
 }
 
+double capillary_wave_critical_step(double density, double edge, double tension, double implicit_viscosity) {
+  const double undamped = std::sqrt(density * edge * edge * edge / (2.0 * std::numbers::pi * tension));
+  if (!(implicit_viscosity > 0.0)) return undamped;
+  const double wavenumber = std::cbrt(2.0 * std::numbers::pi) / edge;
+  const double damping_rate = implicit_viscosity / density * wavenumber * wavenumber;
+  return 0.5 * damped_leapfrog_critical_step(1.0 / undamped, damping_rate);
+}
+
 template <int dim>
 TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int substrate_body,
-                              std::vector<Face> substrate_faces, const TensionParams& params, double cell_density)
+                              std::vector<Face> substrate_faces, const TensionParams& params, double cell_density,
+                              double implicit_viscosity)
     : cell_body_(cell_body),
       substrate_body_(substrate_body),
       cell_faces_(std::move(cell_faces)),
       substrate_faces_(std::move(substrate_faces)),
       params_(params),
       cell_density_(cell_density),
+      implicit_viscosity_(implicit_viscosity),
       points_per_face_(0),
       locator_(substrate_faces_) {
   validate(params_);
   no_contact_height_ = params_.contact_gap + params_.contact_transition * (1.0 + 1e-6) +
                        1e-9 * std::fabs(params_.contact_gap);
   require(std::isfinite(cell_density_) && cell_density_ > 0.0, "tension: cell density must be finite and > 0 kg/m^3");
+  require(std::isfinite(implicit_viscosity_) && implicit_viscosity_ >= 0.0,
+          "tension: the implicit viscosity for the capillary step must be finite and >= 0 Pa s");
   require(cell_body_ >= 0, "tension: the cell body index must be >= 0");
   require(!cell_faces_.empty(), "tension: the cell has no outer faces");
   require(substrate_body_ >= -1, "tension: the substrate body index must be >= 0, or -1 for none");
@@ -485,8 +497,8 @@ std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& sta
   }
   const double gamma_max =
       std::max({params_.gamma_cm, params_.gamma_cs, params_.gamma_ms + params_.gamma_actin});
-  const double dt = std::sqrt(cell_density_ * shortest * shortest * shortest / (2.0 * std::numbers::pi * gamma_max));
-  return {StepLimit{"capillary_wave", dt, cell_body_, -1}};
+  return {StepLimit{"capillary_wave", capillary_wave_critical_step(cell_density_, shortest, gamma_max, implicit_viscosity_),
+                    cell_body_, -1}};
 }
 
 template <int dim>

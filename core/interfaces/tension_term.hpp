@@ -61,7 +61,9 @@
 // Critical step: capillary waves on the cell's surface, dt = sqrt(rho h^3 / (2 pi gamma_max))
 // with rho the cell density, h the smallest current edge of the cell's outer faces and
 // gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin) (gamma_actin whether on or
-// not, so the step does not jump when it switches on).
+// not, so the step does not jump when it switches on). With the cell's viscosity implicit
+// (IMEX) and time.damped_capillary_limit, the same wave counted with its viscous damping
+// (capillary_wave_critical_step below): 3-4x longer on the paper's cell.
 //
 // Determinism and cost: forces are computed per face into buffers owned by the term
 // (parallel over faces), then gathered per node over its faces in increasing face order
@@ -190,6 +192,20 @@ class TopSurfaceLocator {
   std::vector<std::array<int, 2 * (dim - 1)>> face_bins_;  ///< per face: first and last bin per axis
 };
 
+/// Critical step of the grid-scale capillary wave on a surface edge of length h (m), tension
+/// gamma (N/m), fluid density rho (kg/m^3), s. The wave of wavenumber k = (2 pi)^(1/3) / h has
+/// omega^2 = gamma k^3 / rho (Lamb, Hydrodynamics, Sec. 266), i.e. 1 / omega =
+/// sqrt(rho h^3 / (2 pi gamma)): the step reported without damping (half of leapfrog's 2 / omega:
+/// measured on the paper's free drop, the true limit is 1.3-1.6x this).
+/// implicit_viscosity mu (Pa s) > 0, when the fluid's viscosity is backward Euler in the kick:
+/// the wave is damped at the rate nu k^2 (nu = mu / rho; half Lamb's 2 nu k^2 for a free surface,
+/// Sec. 348: the discrete wave is damped less than the continuum's), and the step is half of
+/// damped_leapfrog_critical_step(omega, nu k^2) (solver/system.hpp), the same margin as without
+/// damping; it reduces to 1 / omega as mu -> 0. Measured on the paper's free drop
+/// (BENCHMARKS.md, "The damped capillary limit"): the true limit is 1.3-2.8x this step for mu =
+/// 1e-4 ... 1e-1 Pa s.
+double capillary_wave_critical_step(double density, double edge, double tension, double implicit_viscosity);
+
 /// The interface tensions as a force term (see the header comment for E and its gradient).
 template <int dim>
 class TensionTerm final : public ForceTerm<dim> {
@@ -199,16 +215,19 @@ class TensionTerm final : public ForceTerm<dim> {
 
   /// cell_faces: the cell's "outer" faces (node indices of body cell_body); substrate_faces:
   /// the substrate's "top" faces (body substrate_body), empty with substrate_body = -1 (a
-  /// free drop). cell_density rho in kg/m^3 (> 0) sets the capillary step. Throws
+  /// free drop). cell_density rho in kg/m^3 (> 0) sets the capillary step;
+  /// implicit_viscosity mu (Pa s, >= 0) counts the damping of the capillary wave in it when the
+  /// cell's viscosity is implicit (capillary_wave_critical_step; 0: the undamped step). Throws
   /// std::invalid_argument for invalid params (validate), a negative cell_body, an empty
   /// cell face list, or top faces given without a substrate body (or the reverse).
   TensionTerm(int cell_body, std::vector<Face> cell_faces, int substrate_body, std::vector<Face> substrate_faces,
-              const TensionParams& params, double cell_density);
+              const TensionParams& params, double cell_density, double implicit_viscosity = 0.0);
 
   std::string name() const override { return "interface_tension"; }
   /// Adds -dE/dx to the cell's outer nodes and the substrate's top nodes.
   void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
-  /// {"capillary_wave", sqrt(rho h^3 / (2 pi gamma_max)), cell body, element -1}.
+  /// {"capillary_wave", capillary_wave_critical_step(rho, shortest edge, gamma_max, mu), cell
+  /// body, element -1}.
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
   /// stored = E at state.time (gamma_actin(t)), dissipation 0.
   TermEnergy energy(const SystemState<dim>& state) const override;
@@ -281,6 +300,7 @@ class TensionTerm final : public ForceTerm<dim> {
   std::vector<Face> substrate_faces_;
   TensionParams params_;
   double cell_density_;
+  double implicit_viscosity_;  ///< Pa s: the capillary step's damping, 0 = undamped
   int points_per_face_;
   int max_cell_node_ = -1;
   int max_substrate_node_ = -1;

@@ -2,6 +2,7 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
+#include "interfaces/tension_term.hpp"
 #include "scene/initial_geometry.hpp"
 
 #include <algorithm>
@@ -107,9 +108,16 @@ DerivedPhysics derive_physics(const Parameters& p) {
   if (!p.time.implicit_viscosity) {  // backward Euler in the viscosity (IMEX) has no limit
     steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell), "h^2 / (2 d mu / rho_c)"});
   }
-  steps.push_back({"capillary_wave",
-                   std::sqrt(cell.density * std::pow(h_cell, 3) / (2.0 * std::numbers::pi * tension.gamma_cm)),
-                   "sqrt(rho_c h^3 / (2 pi gamma_cm))"});
+  if (p.time.damped_capillary_limit) {
+    steps.push_back({"capillary_wave",
+                     capillary_wave_critical_step(cell.density, h_cell, tension.gamma_cm, cell.viscosity),
+                     "damped: (r + sqrt(r^2 + 4 w^2)) / (2 w^2), w^2 = gamma_cm k^3 / rho_c, r = mu k^2 / rho_c, "
+                     "k = (2 pi)^(1/3) / h"});
+  } else {
+    steps.push_back({"capillary_wave",
+                     std::sqrt(cell.density * std::pow(h_cell, 3) / (2.0 * std::numbers::pi * tension.gamma_cm)),
+                     "sqrt(rho_c h^3 / (2 pi gamma_cm))"});
+  }
   if (p.nematic.enabled) {
     // A finite-difference estimate on the smallest characteristic length. The term itself
     // (nematic_term.hpp) computes each element's eigenvalue: higher on cubes (h^2 / (2 gamma)),

@@ -122,6 +122,11 @@ struct TimeParams {
   /// (v + (k / k_prev) (v - v_prev)) instead of from v: the same solution to the tolerance in
   /// fewer iterations; results move within implicit_tolerance, so off by default.
   bool implicit_extrapolation = false;
+  /// With implicit_viscosity: the capillary waves' step limit counts the damping the implicit
+  /// viscosity gives them (interfaces/tension_term.hpp, capillary_wave_critical_step): on the
+  /// paper's cell 3-4x the undamped limit, so the substrate's acoustic limit binds instead.
+  /// Off by default: it lengthens the step of every IMEX run that the capillary waves bind.
+  bool damped_capillary_limit = false;
 };
 
 /// [output] What a run writes.

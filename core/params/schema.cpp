@@ -230,6 +230,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(boolean("time.implicit_extrapolation", &TimeParams::implicit_extrapolation, &P::time,
                       "start the implicit kick's conjugate gradients from the last kick's velocity change carried "
                       "forward (fewer iterations; results move within time.implicit_tolerance)"));
+  s.push_back(boolean("time.damped_capillary_limit", &TimeParams::damped_capillary_limit, &P::time,
+                      "with time.implicit_viscosity: the capillary-wave step limit counts the waves' viscous "
+                      "damping (longer steps where the capillary waves bind)"));
 
   // [output]
   s.push_back(real("output.snapshot_interval", &OutputParams::snapshot_interval, &P::output, "s",

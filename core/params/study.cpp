@@ -465,6 +465,11 @@ void check_contradictions(const Study& study) {
                      "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
                      "): it starts the implicit kick's iterations");
   }
+  if (p.time.damped_capillary_limit && !p.time.implicit_viscosity) {
+    throw InputError(origin_of(study, "time.damped_capillary_limit") + ": time.damped_capillary_limit = true needs " +
+                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
+                     "): only a viscosity taken implicitly damps the capillary waves without a limit of its own");
+  }
 }
 
 /// Both entry points: the study named `source`, its text read by `load`, then the overrides.

@@ -477,7 +477,9 @@ Scene<dim> build_scene(const Parameters& p) {
     tension.contact_gap = p.interface.contact_gap_sigma0 * sigma0;
     tension.contact_transition = p.interface.contact_transition_sigma0 * sigma0;
     tension.quadrature_order = p.interface.quadrature_order;
-    auto term = std::make_unique<TensionTerm<dim>>(0, cell_faces, substrate_body, top_faces, tension, p.cell.density);
+    const double capillary_damping = p.time.damped_capillary_limit ? p.cell.viscosity : 0.0;
+    auto term = std::make_unique<TensionTerm<dim>>(0, cell_faces, substrate_body, top_faces, tension, p.cell.density,
+                                                   capillary_damping);
     scene.tension = term.get();
     scene.terms.push_back(std::move(term));
     // The director is held to the normal of the FREE surface only (nematic/nematic_term.hpp):

@@ -25,7 +25,9 @@ double deterministic_sum(std::size_t count, Term&& term) {
   std::array<double, kStackBlocks> stack_partial{};
   std::vector<double> heap_partial(blocks > kStackBlocks ? blocks : 0, 0.0);
   double* partial = blocks > kStackBlocks ? heap_partial.data() : stack_partial.data();
-#pragma omp parallel for schedule(static) if (blocks > 16)
+  // In parallel only above 128 blocks (32,768 items): below, the team's barrier, with the
+  // partial sums' cache lines crossing cores, costs more than the sum (solver/system.hpp).
+#pragma omp parallel for schedule(static) if (blocks > 128)
   for (std::size_t b = 0; b < blocks; ++b) {
     double sum = 0.0;
     const std::size_t end = (b + 1) * kBlock < count ? (b + 1) * kBlock : count;

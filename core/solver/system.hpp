@@ -5,6 +5,7 @@
 
 #include "mesh/mesh.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -16,9 +17,12 @@
 
 namespace cellspread {
 
-/// Loops over fewer items than this run on one thread: forking a team costs microseconds,
-/// more than a few thousand node updates.
-inline constexpr std::size_t kParallelThreshold = 4096;
+/// Loops over fewer items than this run on one thread: a team's fork and barrier cost
+/// microseconds, and the vectors a node loop writes must then cross to the other core before
+/// the element loops read them. On this 2-vCPU VM the paper's bodies (4,341 and 4,036 nodes)
+/// ran their CG node loops faster on one thread (fast settings to 4 us on two threads: 5.71 s
+/// with the node loops parallel from 4,096 nodes, 5.17 s serial; 5.36 s on one thread).
+inline constexpr std::size_t kParallelThreshold = 32768;
 
 /// The `fixed` mask of a node held in every component.
 inline constexpr std::uint8_t kAllComponents = 0x7;
@@ -63,6 +67,21 @@ struct StepLimit {
   int body = -1;
   int element = -1;
 };
+
+/// Critical step of the integrator's leapfrog (solver/explicit_integrator.hpp) for one linear
+/// mode of angular frequency omega (rad/s; its stiffness explicit) damped at the rate
+/// damping_rate = c / m (1/s; its viscosity backward Euler in the IMEX kick, 0 when there is
+/// none). Per step the mode's amplitude is multiplied by a root z of
+///   (1 + gamma dt) z^2 - (2 + gamma dt - (omega dt)^2) z + 1 = 0,
+/// which reaches z = -1 at (omega dt)^2 = 4 + 2 gamma dt:
+///   dt_crit = (gamma + sqrt(gamma^2 + 4 omega^2)) / omega^2,
+/// 2 / omega without damping (plain leapfrog), about 2 gamma / omega^2 once gamma >> omega (an
+/// overdamped mode is stable up to twice its relaxation time). Infinite for omega = 0.
+/// Verified on a damped fluid bar (verification/damped_leapfrog_stability_bound.cpp).
+inline double damped_leapfrog_critical_step(double omega, double damping_rate) {
+  if (!(omega > 0.0)) return std::numeric_limits<double>::infinity();
+  return (damping_rate + std::sqrt(damping_rate * damping_rate + 4.0 * omega * omega)) / (omega * omega);
+}
 
 /// Energy of one term: what it stores (J), the rate at which it dissipates (W), and the work
 /// done on the system so far by its explicit time dependence (J), e.g. the actin tension
