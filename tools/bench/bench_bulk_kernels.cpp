@@ -93,10 +93,35 @@ void CellFluidKernelForces(benchmark::State& state) {
   omp_set_num_threads(previous_threads);
 }
 
+/// The implicit kick's operator apply (one conjugate-gradient iteration's element pass plus
+/// nodal gather): viscous_forces_prepared after one prepare_viscous_operator, with the bulk's
+/// Newmark tangent in the cache as in the fast settings (weight 1e-9 s).
+template <int dim>
+void CellFluidViscousApply(benchmark::State& state) {
+  const int previous_threads = omp_get_max_threads();
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const Mesh<dim> mesh = paper_cell_mesh<dim>();
+  CellFluidKernel<dim> kernel(mesh, CellFluid{1.71875e6, 1.0e-2}, 0.1);
+  const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 2u);
+  const auto w = jittered<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 3u);
+  std::vector<Vec<dim>> diagonal(x.size());
+  kernel.prepare_viscous_operator(x, diagonal, 1e-9);
+  std::vector<Vec<dim>> f(x.size());
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    kernel.viscous_forces_prepared(w, f);
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  report_per_element(state, mesh.element_count(), Clock::now() - start);
+  omp_set_num_threads(previous_threads);
+}
+
 BENCHMARK_TEMPLATE(SvkKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(SvkKernelForces, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(CellFluidKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(CellFluidKernelForces, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
+BENCHMARK_TEMPLATE(CellFluidViscousApply, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 
 }  // namespace
 }  // namespace cellspread
