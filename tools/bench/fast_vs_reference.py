@@ -66,13 +66,15 @@ def main(argv):
         (w_ref, u_ref), (w_fast, u_fast) = cost["reference"], cost["fast"]
         lines += ["", f"Ratio reference / fast: CPU {u_ref / u_fast:.2f}x, wall {w_ref / w_fast:.2f}x, "
                   f"steps {ref['steps'] / fast['steps']:.2f}x (both runs side by side, one thread each).", ""]
-        two = read_case(os.path.join(out, "fast_2threads"))
-        w_two, u_two = read_time(os.path.join(out, "fast_2threads.time"))
-        if two is not None and two["status"] == "complete":
-            same = all(a == b for a, b in zip(area_at_instants(two)[1], a_fast))
-            lines += [f"The fast settings alone on two threads: {w_two:.1f} s wall, {u_two:.1f} s CPU, "
-                      f"{two['steps']} steps; A at the instants {'bitwise that of' if same else 'NOT equal to'} "
-                      f"the one-thread run; wall ratio to the one-thread reference {w_ref / w_two:.1f}x.", ""]
+        for name, label in (("fast_alone", "one thread"), ("fast_2threads", "two threads")):
+            again = read_case(os.path.join(out, name))
+            if again is None or again["status"] != "complete":
+                continue
+            w_again, u_again = read_time(os.path.join(out, name + ".time"))
+            same = all(a == b for a, b in zip(area_at_instants(again)[1], a_fast))
+            lines += [f"The fast settings alone on {label}: {w_again:.1f} s wall, {u_again:.1f} s CPU, "
+                      f"{again['steps']} steps; A at the instants {'bitwise that of' if same else 'NOT equal to'} "
+                      f"the run beside the reference; wall ratio to the one-thread reference {w_ref / w_again:.1f}x.", ""]
     else:
         lines += [f"Not compared: {', '.join(missing)} not complete.", ""]
     text = "\n".join(lines)
