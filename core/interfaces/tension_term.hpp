@@ -202,7 +202,7 @@ class TopSurfaceLocator {
 /// Sec. 348: the discrete wave is damped less than the continuum's), and the step is half of
 /// damped_leapfrog_critical_step(omega, nu k^2) (solver/system.hpp), the same margin as without
 /// damping; it reduces to 1 / omega as mu -> 0. Measured on the paper's free drop
-/// (BENCHMARKS.md, "The damped capillary limit"): the true limit is 1.3-2.8x this step for mu =
+/// (BENCHMARKS.md, "The damped capillary limit"): the true limit is 1.3-2.3x this step for mu =
 /// 1e-4 ... 1e-1 Pa s.
 double capillary_wave_critical_step(double density, double edge, double tension, double implicit_viscosity);
 
