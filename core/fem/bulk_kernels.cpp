@@ -25,7 +25,8 @@ constexpr int kParallelNodes = 4096;
 // threads, tested), and each thread finds its elements' cached operator rows and force slots
 // where it left them at the last CG iteration. Dynamic chunks of 64 (session 7, for one vCPU 22 %
 // slower) moved them between cores on every call: fast settings to 4 us on two threads 6.01 s
-// wall, 9.36 s CPU, against 5.71 s and 8.09 s static (BENCHMARKS.md, "Two threads, session 9").
+// wall, 9.36 s CPU, against 5.71 s and 8.09 s static (BENCHMARKS.md, "The damped capillary limit",
+// "Two threads on this VM").
 
 // Note on [[gnu::always_inline]] below: GCC 12 declines to inline these element routines, and
 // forcing it was measured to cut the hex8 cell kernel from 137 to 117 ns and the substrate

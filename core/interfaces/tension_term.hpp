@@ -194,16 +194,16 @@ class TopSurfaceLocator {
 
 /// Critical step of the grid-scale capillary wave on a surface edge of length h (m), tension
 /// gamma (N/m), fluid density rho (kg/m^3), s. The wave of wavenumber k = (2 pi)^(1/3) / h has
-/// omega^2 = gamma k^3 / rho (Lamb, Hydrodynamics, Sec. 266), i.e. 1 / omega =
-/// sqrt(rho h^3 / (2 pi gamma)): the step reported without damping (half of leapfrog's 2 / omega:
-/// measured on the paper's free drop, the true limit is 1.3-1.6x this).
+/// omega^2 = gamma k^3 / rho (capillary waves on deep liquid, Lamb's Hydrodynamics), i.e.
+/// 1 / omega = sqrt(rho h^3 / (2 pi gamma)): the step reported without damping (half of
+/// leapfrog's 2 / omega; measured on the paper's free drop, the true limit is 1.3-1.6x this).
 /// implicit_viscosity mu (Pa s) > 0, when the fluid's viscosity is backward Euler in the kick:
-/// the wave is damped at the rate nu k^2 (nu = mu / rho; half Lamb's 2 nu k^2 for a free surface,
-/// Sec. 348: the discrete wave is damped less than the continuum's), and the step is half of
-/// damped_leapfrog_critical_step(omega, nu k^2) (solver/system.hpp), the same margin as without
-/// damping; it reduces to 1 / omega as mu -> 0. Measured on the paper's free drop
-/// (BENCHMARKS.md, "The damped capillary limit"): the true limit is 1.3-2.3x this step for mu =
-/// 1e-4 ... 1e-1 Pa s.
+/// the wave is damped at the rate nu k^2 (nu = mu / rho; half the weak-damping rate 2 nu k^2 of
+/// a free-surface wave, Lamb's: the discrete wave is damped less than the continuum's), and the
+/// step is half of damped_leapfrog_critical_step(omega, nu k^2) (solver/system.hpp), the same
+/// margin as without damping; it reduces to 1 / omega as mu -> 0. Measured on the paper's free
+/// drop (BENCHMARKS.md, "The damped capillary limit"): the true limit is 1.3-2.3x this step for
+/// mu = 1e-4 ... 1e-1 Pa s.
 double capillary_wave_critical_step(double density, double edge, double tension, double implicit_viscosity);
 
 /// The interface tensions as a force term (see the header comment for E and its gradient).
