@@ -150,8 +150,9 @@ TEST(Dynamics, SubstrateOnRollersStaysAtRestUnderItsTopTension) {
 }
 
 TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
-  // The paper's meshes (4341 cell nodes: above the threads' threshold, so the conjugate
-  // gradients' vector loops and sums really run on two threads), all physics, a few steps.
+  // The paper's meshes (the cell's 4000 elements: above the 512 of the operator's partition, so
+  // the operator passes and the conjugate gradients' node loops and sums really run on two
+  // parts, util/thread_partition.hpp), all physics, a few steps.
   const ScratchFolder scratch("dyn-implicit-threads");
   const std::string common = "run '" + kStudies +
                              "fig7_9_spreading.toml' -q --set time.implicit_viscosity=true "

@@ -858,6 +858,58 @@ TYPED_TEST(KernelDeterminism, ForcesAreBitwiseEqualForOneAndTwoThreads) {
   EXPECT_EQ(steps_one.acoustic.element, steps_two.acoustic.element);
 }
 
+// The owner-computes partition (util/thread_partition.hpp) computes the elements on the border
+// of two parts twice and gathers each node from its part's own slots: the implicit operator's
+// diagonal, its apply and its bulk part, and the fused pass's energies, must be the same bits for
+// any team (3 threads: a partition of three parts on this 2-core machine, still one per thread).
+TYPED_TEST(KernelDeterminism, ImplicitOperatorIsBitwiseEqualForOneTwoAndThreeThreads) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> cell = paper_ball<dim>();
+  CellFluidKernel<dim> fluid(cell, paper_cell_fluid);
+  const auto x = randomly_perturbed<dim>(cell.nodes, 0.02e-6, 54u);
+  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 55u);
+  struct Results {
+    std::vector<Vec<dim>> diagonal, apply, bulk, forces;
+    double volumetric_energy, dissipation_rate;
+  };
+  std::vector<Results> results;
+  for (const int threads : {1, 2, 3}) {
+    results.push_back(with_threads(threads, [&] {
+      Results r{std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()),
+                std::vector<Vec<dim>>(x.size()), 0.0, 0.0};
+      fluid.prepare_viscous_operator(x, r.diagonal, 1e-9);
+      fluid.viscous_forces_prepared(w, r.apply);
+      fluid.bulk_forces_prepared(w, r.bulk);
+      const FluidEvaluation evaluation = fluid.internal_forces_and_energy(x, w, r.forces);
+      r.volumetric_energy = evaluation.volumetric_energy;
+      r.dissipation_rate = evaluation.dissipation_rate;
+      return r;
+    }));
+  }
+  for (std::size_t k = 1; k < results.size(); ++k) {
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].diagonal, results[k].diagonal)) << k + 1 << " threads";
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].apply, results[k].apply)) << k + 1 << " threads";
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].bulk, results[k].bulk)) << k + 1 << " threads";
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].forces, results[k].forces)) << k + 1 << " threads";
+    EXPECT_EQ(results[0].volumetric_energy, results[k].volumetric_energy) << k + 1 << " threads";
+    EXPECT_EQ(results[0].dissipation_rate, results[k].dissipation_rate) << k + 1 << " threads";
+  }
+  // A changed team rebuilds the partition (above 512 elements: the 3D ball) and discards the
+  // prepared operator.
+  const int prepared_parts = with_threads(3, [&] { return fluid.thread_partition().threads; });
+  const int new_parts = with_threads(2, [&] { return fluid.thread_partition().threads; });
+  std::vector<Vec<dim>> unused(x.size());
+  const auto apply = [&] {
+    fluid.viscous_forces_prepared(w, unused);
+    return 0;
+  };
+  if (new_parts != prepared_parts) {
+    EXPECT_THROW(with_threads(1, apply), std::logic_error);
+  } else {
+    EXPECT_NO_THROW(with_threads(1, apply));
+  }
+}
+
 template <typename T>
 class KernelMass : public ::testing::Test {};
 TYPED_TEST_SUITE(KernelMass, Dimensions, ElementName);

@@ -3,6 +3,7 @@
 #include "fem/q1_modes.hpp"
 
 #include <Eigen/Dense>
+#include <omp.h>
 
 #include <algorithm>
 #include <climits>
@@ -19,14 +20,12 @@ namespace {
 // descheduled thread stalls the barrier of a loop that would take less.
 constexpr int kParallelElements = 512;
 constexpr int kParallelNodes = 4096;
-// The hot loops (fluid forces, its implicit operator and products, the SVK force pass, the nodal
-// gather) split the elements (nodes) in fixed halves (schedule(static)): every element or node
-// writes only its own slot, so the result does not depend on the schedule (bitwise 1 vs 2
-// threads, tested), and each thread finds its elements' cached operator rows and force slots
-// where it left them at the last CG iteration. Dynamic chunks of 64 (session 7, for one vCPU 22 %
-// slower) moved them between cores on every call: fast settings to 4 us on two threads 6.01 s
-// wall, 9.36 s CPU, against 5.71 s and 8.09 s static (BENCHMARKS.md, "The damped capillary limit",
-// "Two threads on this VM").
+// The hot loops (the fluid's force passes, its implicit operator and products, the SVK force
+// pass, each with its gather) follow the kernel's owner-computes partition
+// (util/thread_partition.hpp): each part computes the elements around its nodes into its own
+// buffers and gathers its own nodes from them, so no cache line crosses between cores inside a
+// pass, and the conjugate gradients' node loops use the same node ranges. The other loops
+// (diagnostics, rezone, limits) keep schedule(static) halves.
 
 // Note on [[gnu::always_inline]] below: GCC 12 declines to inline these element routines, and
 // forcing it was measured to cut the hex8 cell kernel from 137 to 117 ns and the substrate
@@ -221,17 +220,51 @@ NodeElementAdjacency build_adjacency(const Mesh<dim>& mesh) {
   return adjacency;
 }
 
-/// f_n = sum over node n's slots of the element forces, in slot (element) order; overwrites f.
+/// f_n = sum over node n's slots of the element forces in slot (element) order, for the nodes
+/// `part` owns, from the part's own slots (util/thread_partition.hpp): the fixed summation order
+/// that makes the gather deterministic, whichever part computed the slots.
 template <int dim>
-void gather_nodal_forces(const NodeElementAdjacency& adjacency, const std::vector<Vec<dim>>& element_forces,
-                         std::span<Vec<dim>> f) {
-  const int node_count = static_cast<int>(f.size());
-#pragma omp parallel for schedule(static) if (node_count > kParallelNodes)
-  for (int n = 0; n < node_count; ++n) {
+void gather_part(const ThreadPartition& partition, int part, const std::vector<Vec<dim>>& part_forces,
+                 std::span<Vec<dim>> f) {
+  const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+  const int first = partition.node_begin[static_cast<std::size_t>(part)];
+  const int count = partition.node_begin[static_cast<std::size_t>(part) + 1] - first;
+  for (int i = 0; i < count; ++i) {
     Vec<dim> sum = Vec<dim>::Zero();
-    for (int i = adjacency.offsets[n]; i < adjacency.offsets[n + 1]; ++i) sum += element_forces[adjacency.slots[i]];
-    f[n] = sum;
+    for (int s = owned.slot_offsets[i]; s < owned.slot_offsets[i + 1]; ++s) sum += part_forces[owned.local_slots[s]];
+    f[first + i] = sum;
   }
+}
+
+/// One owner-computes pass: each part, in parallel, calls element_work(part, local, e, slots) for
+/// its elements (local: the index in the part's list; slots: the element's node_count force
+/// slots in the part's buffer, to be written), then gathers its own nodes into f.
+template <int dim, class ElementWork>
+void partitioned_pass(const ThreadPartition& partition, std::vector<std::vector<Vec<dim>>>& part_forces,
+                      std::span<Vec<dim>> f, ElementWork&& element_work) {
+  for_each_part(partition, [&](int part) {
+    const std::vector<int>& elements = partition.parts[static_cast<std::size_t>(part)].elements;
+    std::vector<Vec<dim>>& forces = part_forces[static_cast<std::size_t>(part)];
+    for (std::size_t local = 0; local < elements.size(); ++local) {
+      element_work(part, local, elements[local], forces.data() + local * nodes_per_element<dim>);
+    }
+    gather_part<dim>(partition, part, forces, f);
+  });
+}
+
+/// Rebuilds `partition` (and one force buffer per part) when the team size differs from the one
+/// it was built for; one part up to kParallelElements elements. Returns true if it rebuilt.
+template <int dim, std::size_t nodes_per_element>
+bool refresh_partition(ThreadPartition& partition, std::vector<std::vector<Vec<dim>>>& part_forces,
+                       const std::vector<std::array<int, nodes_per_element>>& elements, int node_count) {
+  const int threads = static_cast<int>(elements.size()) > kParallelElements ? omp_get_max_threads() : 1;
+  if (partition.threads == threads) return false;
+  partition = partition_mesh(elements, node_count, threads);
+  part_forces.assign(partition.parts.size(), {});
+  for (std::size_t t = 0; t < partition.parts.size(); ++t) {
+    part_forces[t].assign(partition.parts[t].elements.size() * nodes_per_element, Vec<dim>::Zero());
+  }
+  return true;
 }
 
 /// Sum in element order (serial, so the last bit does not depend on the thread count).
@@ -344,7 +377,6 @@ SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& materia
   }
   nodal_reference_volumes_ = nodal_reference_volumes(reference, who);
   adjacency_ = build_adjacency(reference);
-  element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
   element_values_.assign(element_count, 0.0);
 }
 
@@ -397,9 +429,8 @@ template <bool with_energy>
 double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
-  const int element_count = this->element_count();
-#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
-  for (int e = 0; e < element_count; ++e) {
+  const ThreadPartition& partition = thread_partition();
+  partitioned_pass<dim>(partition, part_forces_, f, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
     // Displacement and forces in monomial form (fem/q1.hpp): du/dxi at a Gauss point is a
     // combination of 2^(dim-1) mode vectors per axis instead of all 2^dim nodes, and one
     // synthesis at the end returns the nodal forces.
@@ -431,11 +462,12 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
     monomial_synthesis<dim>(reactions);
 #pragma GCC unroll 8
     for (int a = 0; a < Element::node_count; ++a) {
-      element_forces_[e * Element::node_count + a] = -reactions[binary_index<dim>(a)];
+      slots[a] = -reactions[binary_index<dim>(a)];
     }
-    if constexpr (with_energy) element_values_[e] = energy;
-  }
-  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+    if constexpr (with_energy) {
+      if (partition.parts[static_cast<std::size_t>(part)].owns_element[local]) element_values_[e] = energy;
+    }
+  });
   if constexpr (with_energy) return ordered_sum(element_values_);
   return 0.0;
 }
@@ -513,7 +545,6 @@ CellFluidKernel<dim>::CellFluidKernel(const Mesh<dim>& reference, const CellFlui
   }
   nodal_reference_volumes_ = nodal_reference_volumes(reference, who);
   adjacency_ = build_adjacency(reference);
-  element_forces_.assign(static_cast<std::size_t>(element_count) * Element::node_count, Vec<dim>::Zero());
   element_values_.assign(element_count, 0.0);
   element_dissipation_.assign(element_count, 0.0);
   element_slot_values_.assign(static_cast<std::size_t>(element_count) * Element::node_count, 0.0);
@@ -674,16 +705,17 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
   if (f.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "f", f.size(), x.size()));
   }
-  const int element_count = this->element_count();
   const bool evaluate = evaluation != nullptr;
   ElementMinimum mean_minimum;
   ElementMinimum corner_minimum;
-#pragma omp parallel if (element_count > kParallelElements)
-  {
+  const ThreadPartition& partition = thread_partition();
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& elements = partition.parts[static_cast<std::size_t>(part)];
+    std::vector<Vec<dim>>& part_forces = part_forces_[static_cast<std::size_t>(part)];
     ElementMinimum local_mean;
     ElementMinimum local_corner;
-#pragma omp for schedule(static) nowait
-    for (int e = 0; e < element_count; ++e) {
+    for (std::size_t local = 0; local < elements.elements.size(); ++local) {
+      const int e = elements.elements[local];
       const auto state = fluid_element_state<dim>(x, v, elements_[e]);
       const double mean_jacobian = state.volume / reference_volumes_[e];
       Tensor sigma = Tensor::Zero();
@@ -698,9 +730,9 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
       const auto forces = fluid_element_forces<dim>(state, sigma, with_hourglass ? hourglass_viscosity_[e] : 0.0);
 #pragma GCC unroll 8
       for (int a = 0; a < Element::node_count; ++a) {
-        element_forces_[e * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
+        part_forces[local * Element::node_count + a] = forces[binary_index<dim>(a)].template head<dim>();
       }
-      if (evaluate) {
+      if (evaluate && elements.owns_element[local]) {
         // The ledger's terms and the inversion check from the state the forces used, with the
         // formulas of volumetric_energy, dissipation_rate and min_jacobian.
         element_values_[e] = volumetric_energy_density(fluid_.bulk_modulus, mean_jacobian) * reference_volumes_[e];
@@ -720,8 +752,8 @@ void CellFluidKernel<dim>::compute_forces(std::span<const Vec<dim>> x, std::span
         corner_minimum.offer(local_corner.value, local_corner.element);
       }
     }
-  }
-  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+    gather_part<dim>(partition, part, part_forces, f);
+  });
   if (evaluate) {
     evaluation->volumetric_energy = ordered_sum(element_values_);
     evaluation->dissipation_rate = ordered_sum(element_dissipation_);
@@ -776,10 +808,10 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
   const bool with_bulk = bulk_weight > 0.0;
   viscous_cache_has_bulk_ = with_bulk;
   constexpr int n = Element::node_count;
-  const int element_count = this->element_count();
-  viscous_cache_.resize(static_cast<std::size_t>(element_count));
-#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
-  for (int e = 0; e < element_count; ++e) {
+  const ThreadPartition& partition = thread_partition();
+  viscous_cache_.resize(partition.parts.size());
+  for (std::size_t t = 0; t < partition.parts.size(); ++t) viscous_cache_[t].resize(partition.parts[t].elements.size());
+  partitioned_pass<dim>(partition, part_forces_, diagonal, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
     // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
     typename FluidLanes<dim>::Modes position_modes;
     const Vec<dim> origin = x[elements_[e][0]];
@@ -791,7 +823,7 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
     corner_gradients[0].setZero();
     corner_gradients[n - 1].setZero();
     monomial_synthesis<dim>(corner_gradients);
-    ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
+    ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
     cache.volume = volume;
     // d(V kappa ln J_bar) = kappa (1 + ln J_bar) dV at fixed V0: the material tangent. Below
     // J_bar = 1/e it would turn negative (the pressure's own softening); 0 keeps C + w_K K
@@ -815,17 +847,16 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
       const double shear = fluid_.viscosity * volume;
       Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
       entry += (shear + cache.bulk) * B.cwiseProduct(B);
-      element_forces_[e * n + a] = entry;
+      slots[a] = entry;
     }
-  }
-  gather_nodal_forces<dim>(adjacency_, element_forces_, diagonal);
+  });
+  viscous_cache_ready_ = true;
 }
 
 template <int dim>
 void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
   constexpr int n = Element::node_count;
-  const int element_count = this->element_count();
-  if (viscous_cache_.size() != static_cast<std::size_t>(element_count)) {
+  if (!viscous_cache_ready_) {
     throw std::logic_error("CellFluidKernel::viscous_forces_prepared: call prepare_viscous_operator first");
   }
   if (w.size() != static_cast<std::size_t>(node_count_) || f.size() != w.size()) {
@@ -834,9 +865,9 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
   constexpr int hourglass_modes = Q1<dim>::hourglass_mode_count;
   const double two_mu = 2.0 * fluid_.viscosity;
   const bool with_bulk = viscous_cache_has_bulk_;
-#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
-  for (int e = 0; e < element_count; ++e) {
-    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
+  const ThreadPartition& partition = partition_;  // as prepared: a rebuild would have cleared viscous_cache_ready_
+  partitioned_pass<dim>(partition, part_forces_, f, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
+    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
     std::array<Vec<dim>, n> velocities;
     Tensor L = Tensor::Zero();
     for (int a = 0; a < n; ++a) {
@@ -854,17 +885,15 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
     for (int a = 0; a < n; ++a) {
       Vec<dim> force = -(stress_volume * cache.gradients[a]);
       for (int k = 0; k < hourglass_modes; ++k) force -= cache.hourglass[k][a] * hourglass_velocities[k];
-      element_forces_[e * n + a] = force;
+      slots[a] = force;
     }
-  }
-  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+  });
 }
 
 template <int dim>
 void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
   constexpr int n = Element::node_count;
-  const int element_count = this->element_count();
-  if (viscous_cache_.size() != static_cast<std::size_t>(element_count)) {
+  if (!viscous_cache_ready_) {
     throw std::logic_error("CellFluidKernel::bulk_forces_prepared: call prepare_viscous_operator first");
   }
   if (w.size() != static_cast<std::size_t>(node_count_) || f.size() != w.size()) {
@@ -874,15 +903,14 @@ void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std
     std::fill(f.begin(), f.end(), Vec<dim>::Zero());
     return;
   }
-#pragma omp parallel for schedule(static) if (element_count > kParallelElements)
-  for (int e = 0; e < element_count; ++e) {
-    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(e)];
+  const ThreadPartition& partition = partition_;
+  partitioned_pass<dim>(partition, part_forces_, f, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
+    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
     double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
     for (int a = 0; a < n; ++a) divergence += cache.gradients[a].dot(w[elements_[e][a]]);
     const double pressure_volume = cache.bulk * divergence;  // zeta tr(L) V, N m
-    for (int a = 0; a < n; ++a) element_forces_[e * n + a] = -pressure_volume * cache.gradients[a];
-  }
-  gather_nodal_forces<dim>(adjacency_, element_forces_, f);
+    for (int a = 0; a < n; ++a) slots[a] = -pressure_volume * cache.gradients[a];
+  });
 }
 
 template <int dim>
@@ -1077,6 +1105,18 @@ void CellFluidKernel<dim>::restore_rezone_state(const std::vector<std::pair<std:
     for (int a = 0; a < Element::node_count; ++a) reference_corner_jacobians_[e][a] = corners[e * Element::node_count + a];
   }
   nodal_reference_volumes_ = find("nodal_reference_volumes_m3", nodal_reference_volumes_.size());
+}
+
+template <int dim>
+const ThreadPartition& SvkKernel<dim>::thread_partition() {
+  refresh_partition<dim>(partition_, part_forces_, elements_, node_count());
+  return partition_;
+}
+
+template <int dim>
+const ThreadPartition& CellFluidKernel<dim>::thread_partition() {
+  if (refresh_partition<dim>(partition_, part_forces_, elements_, node_count_)) viscous_cache_ready_ = false;
+  return partition_;
 }
 
 template class SvkKernel<2>;

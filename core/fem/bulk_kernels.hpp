@@ -25,6 +25,7 @@
 #include "materials/cell_fluid.hpp"
 #include "materials/st_venant_kirchhoff.hpp"
 #include "mesh/mesh.hpp"
+#include "util/thread_partition.hpp"
 
 #include <Eigen/Core>
 
@@ -97,6 +98,10 @@ class SvkKernel {
   int element_count() const { return static_cast<int>(elements_.size()); }
   /// Reference volume of element e, m^3 (m^2 in 2D).
   double reference_volume(int element) const { return reference_volumes_[element]; }
+  /// The owner-computes split of the mesh over the current OpenMP team that the force pass
+  /// follows (util/thread_partition.hpp; one part up to 512 elements). Rebuilt when the team
+  /// size changes; call outside a parallel region.
+  const ThreadPartition& thread_partition();
 
  private:
   /// What the force loop needs of one Gauss point of the reference mesh.
@@ -118,7 +123,8 @@ class SvkKernel {
   std::vector<double> reference_volumes_;              ///< per element, m^3
   std::vector<double> nodal_reference_volumes_;        ///< int N_a dV0 per node, m^3
   NodeElementAdjacency adjacency_;
-  std::vector<Vec<dim>> element_forces_;               ///< work buffer, per element slot
+  ThreadPartition partition_;
+  std::vector<std::vector<Vec<dim>>> part_forces_;     ///< work buffer per part, per local element slot
   std::vector<double> element_values_;                 ///< work buffer, per element
 };
 
@@ -278,6 +284,11 @@ class CellFluidKernel {
   int node_count() const { return node_count_; }
   int element_count() const { return static_cast<int>(elements_.size()); }
   double reference_volume(int element) const { return reference_volumes_[element]; }
+  /// The owner-computes split of the mesh over the current OpenMP team that the force passes and
+  /// the implicit operator follow, and the conjugate gradients' node loops with them
+  /// (util/thread_partition.hpp; one part up to 512 elements). Rebuilt when the team size
+  /// changes, which discards the implicit operator's cache; call outside a parallel region.
+  const ThreadPartition& thread_partition();
 
  private:
   void check_positions(std::span<const Vec<dim>> x) const;
@@ -296,7 +307,8 @@ class CellFluidKernel {
   std::vector<std::array<double, Element::node_count>> reference_corner_jacobians_;
   std::vector<double> nodal_reference_volumes_;
   NodeElementAdjacency adjacency_;
-  std::vector<Vec<dim>> element_forces_;
+  ThreadPartition partition_;
+  std::vector<std::vector<Vec<dim>>> part_forces_;  ///< work buffer per part, per local element slot
   std::vector<double> element_values_;
   std::vector<double> element_dissipation_;  ///< work buffer of the fused pass, per element
   std::vector<double> element_slot_values_;  ///< rezone work buffer, per element slot
@@ -309,7 +321,8 @@ class CellFluidKernel {
     double volume;                                        ///< V, m^3
     double bulk;                                          ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
   };
-  std::vector<ViscousElement> viscous_cache_;
+  std::vector<std::vector<ViscousElement>> viscous_cache_;  ///< per part, per local element
+  bool viscous_cache_ready_ = false;     ///< prepare_viscous_operator ran on the current partition
   bool viscous_cache_has_bulk_ = false;  ///< the last prepare_viscous_operator had bulk_weight > 0
 };
 

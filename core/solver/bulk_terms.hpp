@@ -63,6 +63,7 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
                                 std::span<Vec<dim>> diagonal) override;
   void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   void stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
+  const ThreadPartition* thread_partition() override { return &kernel_.thread_partition(); }
   bool viscosity_is_implicit() const { return implicit_viscosity_; }
   /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }

@@ -4,39 +4,76 @@
 // sums are added in order. Floating-point addition is not associative, so an ordinary
 // `reduction(+:...)` would change the last bits with the thread count.
 
+#include "util/thread_partition.hpp"
+
 #include <array>
 #include <cstddef>
 #include <vector>
 
 namespace cellspread {
 
+namespace deterministic_sum_detail {
+
+inline constexpr std::size_t kBlock = 256;
+
+/// The items of block b, summed in order.
 template <class Term>
-double deterministic_sum(std::size_t count, Term&& term) {
-  constexpr std::size_t kBlock = 256;
+double block_sum(std::size_t b, std::size_t count, Term& term) {
+  double sum = 0.0;
+  const std::size_t end = (b + 1) * kBlock < count ? (b + 1) * kBlock : count;
+  for (std::size_t i = b * kBlock; i < end; ++i) sum += term(i);
+  return sum;
+}
+
+/// One block: the items in order. More: fill_partials(partial, blocks) sets every
+/// partial[b] = block_sum(b, ...) (in parallel as it likes), then the partials are added in order.
+template <class Term, class FillPartials>
+double sum_of_blocks(std::size_t count, Term& term, FillPartials&& fill_partials) {
   const std::size_t blocks = (count + kBlock - 1) / kBlock;
-  if (blocks <= 1) {
-    double sum = 0.0;
-    for (std::size_t i = 0; i < count; ++i) sum += term(i);
-    return sum;
-  }
+  if (blocks <= 1) return block_sum(0, count, term);
   // Up to 64 blocks (16,384 items: every body of the paper's scene) the partial sums live on
   // the stack, so the per-step energy sums allocate nothing.
   constexpr std::size_t kStackBlocks = 64;
   std::array<double, kStackBlocks> stack_partial{};
   std::vector<double> heap_partial(blocks > kStackBlocks ? blocks : 0, 0.0);
   double* partial = blocks > kStackBlocks ? heap_partial.data() : stack_partial.data();
-  // In parallel only above 128 blocks (32,768 items): below, the team's barrier, with the
-  // partial sums' cache lines crossing cores, costs more than the sum (solver/system.hpp).
-#pragma omp parallel for schedule(static) if (blocks > 128)
-  for (std::size_t b = 0; b < blocks; ++b) {
-    double sum = 0.0;
-    const std::size_t end = (b + 1) * kBlock < count ? (b + 1) * kBlock : count;
-    for (std::size_t i = b * kBlock; i < end; ++i) sum += term(i);
-    partial[b] = sum;
-  }
+  fill_partials(partial, blocks);
   double total = 0.0;
   for (std::size_t b = 0; b < blocks; ++b) total += partial[b];
   return total;
+}
+
+}  // namespace deterministic_sum_detail
+
+template <class Term>
+double deterministic_sum(std::size_t count, Term&& term) {
+  using namespace deterministic_sum_detail;
+  return sum_of_blocks(count, term, [&](double* partial, std::size_t blocks) {
+    // In parallel only above 128 blocks (32,768 items): below, the team's barrier, with the
+    // partial sums' cache lines crossing cores, costs more than the sum (solver/system.hpp).
+#pragma omp parallel for schedule(static) if (blocks > 128)
+    for (std::size_t b = 0; b < blocks; ++b) partial[b] = block_sum(b, count, term);
+  });
+}
+
+/// deterministic_sum(count, term), each block summed by the part of `partition` whose node range
+/// holds the block's first item, so that a part reads the nodes it wrote (util/thread_partition.hpp):
+/// the same blocks in the same order, the same value. A partition of another size is ignored.
+template <class Term>
+double deterministic_sum(std::size_t count, const ThreadPartition& partition, Term&& term) {
+  using namespace deterministic_sum_detail;
+  if (partition.threads <= 1 || static_cast<std::size_t>(partition.node_begin.back()) != count) {
+    return deterministic_sum(count, term);
+  }
+  return sum_of_blocks(count, term, [&](double* partial, std::size_t /*blocks*/) {
+    for_each_part(partition, [&](int part) {
+      const auto first_block = [](int node) { return (static_cast<std::size_t>(node) + kBlock - 1) / kBlock; };
+      const std::size_t end_block = first_block(partition.node_begin[static_cast<std::size_t>(part) + 1]);
+      for (std::size_t b = first_block(partition.node_begin[static_cast<std::size_t>(part)]); b < end_block; ++b) {
+        partial[b] = block_sum(b, count, term);
+      }
+    });
+  });
 }
 
 }  // namespace cellspread

@@ -4,6 +4,7 @@
 // to any of them, reports its own critical time step, its stored energy and its dissipation.
 
 #include "mesh/mesh.hpp"
+#include "util/thread_partition.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -201,6 +202,10 @@ class ImplicitViscosity {
   virtual void stiffness_forces(std::span<const Vec<dim>> /*w*/, std::span<Vec<dim>> f) {
     for (Vec<dim>& value : f) value.setZero();
   }
+  /// The split of the body's nodes over the team that viscous_forces follows, for the solver's
+  /// node loops to follow too (util/thread_partition.hpp); valid until the next
+  /// prepare_viscous_operator. nullptr: the term has none (the loops then run on one thread).
+  virtual const ThreadPartition* thread_partition() { return nullptr; }
 };
 
 }  // namespace cellspread

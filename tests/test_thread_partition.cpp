@@ -1,0 +1,103 @@
+// The owner-computes partition (util/thread_partition.hpp) and the partitioned deterministic sum.
+
+#include "mesh/generators.hpp"
+#include "solver/deterministic_sum.hpp"
+#include "util/thread_partition.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace cellspread {
+namespace {
+
+// The paper's meshes: the cell (cube-sphere, 4000 hex8) and the substrate (2916 hex8).
+Mesh<3> paper_cell() { return make_ball<3>({5e-6, 10, 5, 0.358, 1.0}, Vec<3>(0.0, 0.0, 10e-6)); }
+Mesh<3> paper_substrate() { return make_substrate<3>({20e-6, 4.75e-6, 18, 9, 3, 0.428, 1.0}); }
+
+// Every node is owned by one part; a part lists exactly the elements touching its nodes; every
+// element is owned by one part; each owned node's local slots are its global (element, corner)
+// slots in element order.
+void expect_valid(const Mesh<3>& mesh, const ThreadPartition& partition, int threads) {
+  ASSERT_EQ(partition.threads, threads);
+  ASSERT_EQ(partition.node_begin.size(), static_cast<std::size_t>(threads) + 1);
+  EXPECT_EQ(partition.node_begin.front(), 0);
+  EXPECT_EQ(partition.node_begin.back(), mesh.node_count());
+  std::vector<int> owners(static_cast<std::size_t>(mesh.element_count()), 0);
+  for (int t = 0; t < threads; ++t) {
+    const ThreadPartition::Part& part = partition.parts[static_cast<std::size_t>(t)];
+    const int first = partition.node_begin[static_cast<std::size_t>(t)];
+    const int end = partition.node_begin[static_cast<std::size_t>(t) + 1];
+    ASSERT_LE(first, end);
+    std::vector<int> expected;
+    for (int e = 0; e < mesh.element_count(); ++e) {
+      for (int node : mesh.elements[static_cast<std::size_t>(e)]) {
+        if (node >= first && node < end) {
+          expected.push_back(e);
+          break;
+        }
+      }
+    }
+    ASSERT_EQ(part.elements, expected) << "part " << t;
+    ASSERT_EQ(part.owns_element.size(), part.elements.size());
+    for (std::size_t k = 0; k < part.elements.size(); ++k) owners[static_cast<std::size_t>(part.elements[k])] += part.owns_element[k];
+    ASSERT_EQ(part.slot_offsets.size(), static_cast<std::size_t>(end - first) + 1);
+    for (int n = first; n < end; ++n) {
+      std::vector<int> global;
+      for (int e = 0; e < mesh.element_count(); ++e) {
+        for (int a = 0; a < 8; ++a) {
+          if (mesh.elements[static_cast<std::size_t>(e)][static_cast<std::size_t>(a)] == n) global.push_back(e * 8 + a);
+        }
+      }
+      std::vector<int> mapped;
+      for (int s = part.slot_offsets[static_cast<std::size_t>(n - first)];
+           s < part.slot_offsets[static_cast<std::size_t>(n - first) + 1]; ++s) {
+        const int local = part.local_slots[static_cast<std::size_t>(s)];
+        mapped.push_back(part.elements[static_cast<std::size_t>(local / 8)] * 8 + local % 8);
+      }
+      ASSERT_EQ(mapped, global) << "node " << n;
+    }
+  }
+  for (int e = 0; e < mesh.element_count(); ++e) ASSERT_EQ(owners[static_cast<std::size_t>(e)], 1) << "element " << e;
+}
+
+TEST(ThreadPartition, CoversThePaperMeshesOnceForOneToFourParts) {
+  for (const Mesh<3>& mesh : {paper_cell(), paper_substrate()}) {
+    for (int threads = 1; threads <= 4; ++threads) {
+      expect_valid(mesh, partition_mesh(mesh.elements, mesh.node_count(), threads), threads);
+    }
+  }
+}
+
+// The cut balances the elements each part computes: on the cell the largest part computes at most
+// 65 % of the elements for two parts (measured 2,600 of 4,000, the border shell between the
+// index ranges counted twice: the nodes are numbered core first, then shell by shell) and one
+// part computes them all.
+TEST(ThreadPartition, BalancesTheElementsEachPartComputes) {
+  const Mesh<3> cell = paper_cell();
+  const auto one = partition_mesh(cell.elements, cell.node_count(), 1);
+  EXPECT_EQ(one.parts[0].elements.size(), static_cast<std::size_t>(cell.element_count()));
+  const auto two = partition_mesh(cell.elements, cell.node_count(), 2);
+  const std::size_t largest = std::max(two.parts[0].elements.size(), two.parts[1].elements.size());
+  EXPECT_LE(static_cast<double>(largest), 0.65 * cell.element_count());
+  EXPECT_GE(static_cast<double>(largest), 0.5 * cell.element_count());
+}
+
+TEST(ThreadPartition, PartitionedSumIsBitwiseThePlainOne) {
+  const Mesh<3> cell = paper_cell();
+  std::vector<double> values(static_cast<std::size_t>(cell.node_count()));
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = std::sin(1.0 + 0.37 * static_cast<double>(i)) * 1e-3;
+  const auto term = [&](std::size_t i) { return values[i]; };
+  const double plain = deterministic_sum(values.size(), term);
+  for (int threads = 1; threads <= 4; ++threads) {
+    const auto partition = partition_mesh(cell.elements, cell.node_count(), threads);
+    EXPECT_EQ(deterministic_sum(values.size(), partition, term), plain) << threads << " parts";
+  }
+  // A partition of another node count is ignored (the plain sum of the shorter range).
+  const auto partition = partition_mesh(cell.elements, cell.node_count(), 2);
+  EXPECT_EQ(deterministic_sum(values.size() - 1, partition, term), deterministic_sum(values.size() - 1, term));
+}
+
+}  // namespace
+}  // namespace cellspread
