@@ -56,24 +56,61 @@ double deterministic_sum(std::size_t count, Term&& term) {
   });
 }
 
+/// deterministic_sum over a node partition, in pieces, for a sum fused with the loop that writes
+/// its terms (solver/explicit_integrator.cpp): add_part(part, term) sums the blocks whose first
+/// item lies in the part's node range (util/thread_partition.hpp), and once every part has,
+/// total() adds the blocks in order. The same blocks in the same order as deterministic_sum, so
+/// the same value. The partition must cover exactly `count` items.
+class PartitionedSum {
+ public:
+  PartitionedSum(std::size_t count, const ThreadPartition& partition)
+      : count_(count),
+        blocks_((count + deterministic_sum_detail::kBlock - 1) / deterministic_sum_detail::kBlock),
+        partition_(partition),
+        heap_partial_(blocks_ > kStackBlocks ? blocks_ : 0, 0.0),
+        partial_(blocks_ > kStackBlocks ? heap_partial_.data() : stack_partial_.data()) {}
+  PartitionedSum(const PartitionedSum&) = delete;  // partial_ may point into the object
+  PartitionedSum& operator=(const PartitionedSum&) = delete;
+
+  template <class Term>
+  void add_part(int part, Term&& term) {
+    using deterministic_sum_detail::kBlock;
+    const auto first_block = [](int node) { return (static_cast<std::size_t>(node) + kBlock - 1) / kBlock; };
+    const std::size_t end_block = first_block(partition_.node_begin[static_cast<std::size_t>(part) + 1]);
+    for (std::size_t b = first_block(partition_.node_begin[static_cast<std::size_t>(part)]); b < end_block; ++b) {
+      partial_[b] = deterministic_sum_detail::block_sum(b, count_, term);
+    }
+  }
+
+  double total() const {
+    if (blocks_ == 0) return 0.0;
+    if (blocks_ == 1) return partial_[0];  // deterministic_sum's single block, not 0.0 + it
+    double total = 0.0;
+    for (std::size_t b = 0; b < blocks_; ++b) total += partial_[b];
+    return total;
+  }
+
+ private:
+  static constexpr std::size_t kStackBlocks = 64;
+  std::size_t count_;
+  std::size_t blocks_;
+  const ThreadPartition& partition_;
+  std::array<double, kStackBlocks> stack_partial_{};
+  std::vector<double> heap_partial_;
+  double* partial_;
+};
+
 /// deterministic_sum(count, term), each block summed by the part of `partition` whose node range
-/// holds the block's first item, so that a part reads the nodes it wrote (util/thread_partition.hpp):
-/// the same blocks in the same order, the same value. A partition of another size is ignored.
+/// holds the block's first item, so that a part reads the nodes it wrote: the same value. A
+/// partition of another size is ignored.
 template <class Term>
 double deterministic_sum(std::size_t count, const ThreadPartition& partition, Term&& term) {
-  using namespace deterministic_sum_detail;
   if (partition.threads <= 1 || static_cast<std::size_t>(partition.node_begin.back()) != count) {
     return deterministic_sum(count, term);
   }
-  return sum_of_blocks(count, term, [&](double* partial, std::size_t /*blocks*/) {
-    for_each_part(partition, [&](int part) {
-      const auto first_block = [](int node) { return (static_cast<std::size_t>(node) + kBlock - 1) / kBlock; };
-      const std::size_t end_block = first_block(partition.node_begin[static_cast<std::size_t>(part) + 1]);
-      for (std::size_t b = first_block(partition.node_begin[static_cast<std::size_t>(part)]); b < end_block; ++b) {
-        partial[b] = block_sum(b, count, term);
-      }
-    });
-  });
+  PartitionedSum sum(count, partition);
+  for_each_part(partition, [&](int part) { sum.add_part(part, term); });
+  return sum.total();
 }
 
 }  // namespace cellspread

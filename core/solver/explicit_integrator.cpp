@@ -98,7 +98,7 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
   // The node loops below follow the operator's owner-computes partition (util/thread_partition.hpp):
   // each thread updates the node vectors of the nodes whose forces it gathers, so the operator's
   // next pass reads what the same core wrote. Every node is computed alone and the dot products
-  // sum fixed blocks in order: the same bits for any team size.
+  // sum fixed blocks in order (PartitionedSum): the same bits for any team size.
   const ThreadPartition* partition = nullptr;
   for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
     const ThreadPartition* candidate = term->thread_partition();
@@ -107,100 +107,118 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
       break;
     }
   }
-  const auto for_nodes = [&](auto&& work) {
-    if (partition != nullptr) {
-      for_each_partitioned_node(*partition, [&](int i) { work(static_cast<std::size_t>(i)); });
-    } else {
-      for (std::size_t i = 0; i < nodes; ++i) work(i);
+  if (partition == nullptr) {
+    if (whole_body_.node_begin.size() != 2 || whole_body_.node_begin[1] != static_cast<int>(nodes)) {
+      whole_body_ = ThreadPartition{1, {0, static_cast<int>(nodes)}, {}};
+    }
+    partition = &whole_body_;
+  }
+  const auto node_range = [&](int part) {
+    return std::pair{static_cast<std::size_t>(partition->node_begin[static_cast<std::size_t>(part)]),
+                     static_cast<std::size_t>(partition->node_begin[static_cast<std::size_t>(part) + 1])};
+  };
+  // A loop over each part's nodes, then a dot product of what it wrote, in one parallel region.
+  const auto loop_then_dot = [&](auto&& loop, auto&& term) {
+    PartitionedSum sum(nodes, *partition);
+    for_each_part_twice(
+        *partition,
+        [&](int part) {
+          const auto [begin, end] = node_range(part);
+          loop(begin, end);
+        },
+        [&](int part) { sum.add_part(part, term); });
+    return sum.total();
+  };
+  const auto zero_fixed = [&](std::size_t i, Vec<dim>& value) {
+    for (int d = 0; d < dim; ++d) {
+      if (!free_component(i, d)) value[d] = 0.0;
     }
   };
+  // The Jacobi preconditioner z = r / diag(M + k C').
+  const auto precondition = [&](std::size_t i) {
+    const Vec<dim> diagonal = Vec<dim>::Constant(body.mass[i]) + k * cg_diagonal_[i];
+    cg_preconditioned_[i] = cg_residual_[i].cwiseQuotient(diagonal);
+  };
+  const auto residual_dot_preconditioned = [&](std::size_t i) { return cg_residual_[i].dot(cg_preconditioned_[i]); };
   // The Newmark correction's known part k w_K K v = -k f_K(v) joins the right-hand side; without
   // implicit_bulk f_K is zero and the kick is the viscosity's alone, bit for bit.
   const bool with_stiffness = stiffness_weight > 0.0;
   if (with_stiffness) sum_implicit_forces(b, v, true, stiffness_force_);
-  // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = M v + k f - A v = k (f + f_visc(v)).
-  const auto apply = [&](const std::vector<Vec<dim>>& p, std::vector<Vec<dim>>& product) {
-    sum_implicit_forces(b, p, false, implicit_force_);
-    for_nodes([&](std::size_t i) {
-      product[i] = body.mass[i] * p[i] - k * implicit_force_[i];
-      for (int d = 0; d < dim; ++d) {
-        if (!free_component(i, d)) product[i][d] = 0.0;
-      }
-    });
-  };
-  const auto dot = [&](const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& c) {
-    const auto term = [&](std::size_t i) { return a[i].dot(c[i]); };
-    return partition != nullptr ? deterministic_sum(nodes, *partition, term) : deterministic_sum(nodes, term);
-  };
-  const auto precondition = [&]() {
-    for_nodes([&](std::size_t i) {
-      const Vec<dim> diagonal = Vec<dim>::Constant(body.mass[i]) + k * cg_diagonal_[i];
-      cg_preconditioned_[i] = cg_residual_[i].cwiseQuotient(diagonal);
-    });
-  };
   // The initial guess: v, or with implicit_extrapolation v + (k / k_prev) (v - v_prev), the last
   // kick's velocity change scaled to this one (w holds v_prev on entry: the integrator's spare
-  // velocity buffer).
+  // velocity buffer). With it the right-hand side's preconditioned norm, for the stopping test.
   const bool extrapolate = options_.implicit_extrapolation && previous_kick_ > 0.0;
   const double ratio = extrapolate ? k / previous_kick_ : 0.0;
-  for_nodes([&](std::size_t i) {
-    w[i] = extrapolate ? Vec<dim>(v[i] + ratio * (v[i] - w[i])) : v[i];
-    for (int d = 0; d < dim; ++d) {
-      if (!free_component(i, d)) w[i][d] = 0.0;
-    }
-  });
-  // The right-hand side's preconditioned norm, for the stopping test.
-  for_nodes([&](std::size_t i) {
-    cg_residual_[i] = body.mass[i] * v[i] + k * forces_[b][i];
-    if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
-    for (int d = 0; d < dim; ++d) {
-      if (!free_component(i, d)) cg_residual_[i][d] = 0.0;
-    }
-  });
-  precondition();
-  const double rhs_norm_squared = dot(cg_residual_, cg_preconditioned_);
+  const double rhs_norm_squared = loop_then_dot(
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+          w[i] = extrapolate ? Vec<dim>(v[i] + ratio * (v[i] - w[i])) : v[i];
+          zero_fixed(i, w[i]);
+          cg_residual_[i] = body.mass[i] * v[i] + k * forces_[b][i];
+          if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
+          zero_fixed(i, cg_residual_[i]);
+          precondition(i);
+        }
+      },
+      residual_dot_preconditioned);
+  // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = rhs - A w0.
   sum_implicit_forces(b, w, false, implicit_force_);
-  for_nodes([&](std::size_t i) {
-    // r0 = rhs - A w0 = M (v - w0) + k (f + f_C'(w0) - f_K(v)), C' = C + w_K K; for w0 = v the
-    // stiffness parts cancel to k (f + f_C(v)).
-    cg_residual_[i] = k * (forces_[b][i] + implicit_force_[i]);
-    if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
-    if (extrapolate) cg_residual_[i] += body.mass[i] * (v[i] - w[i]);
-    for (int d = 0; d < dim; ++d) {
-      if (!free_component(i, d)) cg_residual_[i][d] = 0.0;
-    }
-  });
-  precondition();
-  double rz = dot(cg_residual_, cg_preconditioned_);
+  double rz = loop_then_dot(
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+          // r0 = M (v - w0) + k (f + f_C'(w0) - f_K(v)), C' = C + w_K K; for w0 = v the stiffness
+          // parts cancel to k (f + f_C(v)).
+          cg_residual_[i] = k * (forces_[b][i] + implicit_force_[i]);
+          if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
+          if (extrapolate) cg_residual_[i] += body.mass[i] * (v[i] - w[i]);
+          zero_fixed(i, cg_residual_[i]);
+          precondition(i);
+          cg_direction_[i] = cg_preconditioned_[i];
+        }
+      },
+      residual_dot_preconditioned);
   const double stop = options_.implicit_tolerance * options_.implicit_tolerance * rhs_norm_squared;
-  for_nodes([&](std::size_t i) { cg_direction_[i] = cg_preconditioned_[i]; });
   int iterations = 0;
   bool converged = !(rz > stop);
   while (!converged && iterations < options_.implicit_max_iterations) {
-    apply(cg_direction_, cg_product_);
-    const double curvature = dot(cg_direction_, cg_product_);
+    sum_implicit_forces(b, cg_direction_, false, implicit_force_);
+    const double curvature = loop_then_dot(
+        [&](std::size_t begin, std::size_t end) {
+          for (std::size_t i = begin; i < end; ++i) {
+            cg_product_[i] = body.mass[i] * cg_direction_[i] - k * implicit_force_[i];
+            zero_fixed(i, cg_product_[i]);
+          }
+        },
+        [&](std::size_t i) { return cg_direction_[i].dot(cg_product_[i]); });
     if (!(curvature > 0.0)) break;
     const double alpha = rz / curvature;
-    for_nodes([&](std::size_t i) {
-      w[i] += alpha * cg_direction_[i];
-      cg_residual_[i] -= alpha * cg_product_[i];
-    });
-    precondition();
-    const double rz_next = dot(cg_residual_, cg_preconditioned_);
+    const double rz_next = loop_then_dot(
+        [&](std::size_t begin, std::size_t end) {
+          for (std::size_t i = begin; i < end; ++i) {
+            w[i] += alpha * cg_direction_[i];
+            cg_residual_[i] -= alpha * cg_product_[i];
+            precondition(i);
+          }
+        },
+        residual_dot_preconditioned);
     ++iterations;
     converged = !(rz_next > stop);
     const double beta = rz_next / rz;
     rz = rz_next;
-    for_nodes([&](std::size_t i) { cg_direction_[i] = cg_preconditioned_[i] + beta * cg_direction_[i]; });
+    for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) cg_direction_[i] = cg_preconditioned_[i] + beta * cg_direction_[i];
+    });
   }
   implicit_iterations_ = std::max(implicit_iterations_, iterations);
   // The ledger's viscous work: -v . F and -w . F, F = f_visc(w) - f_K(v) the force applied.
   sum_implicit_forces(b, w, false, implicit_force_);
   if (with_stiffness) {
-    for_nodes([&](std::size_t i) { implicit_force_[i] -= stiffness_force_[i]; });
+    for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) implicit_force_[i] -= stiffness_force_[i];
+    });
   }
-  v_dot_cw -= dot(v, implicit_force_);
-  w_dot_cw -= dot(w, implicit_force_);
+  v_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return v[i].dot(implicit_force_[i]); });
+  w_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return w[i].dot(implicit_force_[i]); });
   return converged && std::isfinite(rz);
 }
 

@@ -186,6 +186,7 @@ class ExplicitIntegrator {
   std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
   std::vector<Vec<dim>> implicit_force_, implicit_part_, cg_residual_, cg_direction_, cg_preconditioned_,
       cg_product_, cg_diagonal_, stiffness_force_;
+  ThreadPartition whole_body_;  ///< one part over a body's nodes: the kick's loops without a term's partition
   double pending_implicit_dissipation_ = 0.0;  // J
   double previous_kick_ = 0.0;  // s, the last kick's k (0: none yet; implicit_extrapolation)
   int implicit_iterations_ = 0;

@@ -156,6 +156,37 @@ void for_each_part(const ThreadPartition& partition, Work&& work) {
   for (int part = omp_get_thread_num(); part < partition.threads; part += omp_get_num_threads()) work(part);
 }
 
+/// work(begin, end) for every part's node range, the parts in parallel: a plain loop inside
+/// work stays a plain (vectorisable) loop.
+template <class Work>
+void for_each_node_range(const ThreadPartition& partition, Work&& work) {
+  for_each_part(partition, [&](int part) {
+    work(static_cast<std::size_t>(partition.node_begin[static_cast<std::size_t>(part)]),
+         static_cast<std::size_t>(partition.node_begin[static_cast<std::size_t>(part) + 1]));
+  });
+}
+
+/// first(part) for every part, then, once every part's first is done, second(part) for every
+/// part: two passes in one parallel region with one barrier between them, for a pass that reads
+/// what the first pass wrote on the other side of a part's border (a fork and join cost about
+/// twice a barrier). first and second must not throw.
+template <class First, class Second>
+void for_each_part_twice(const ThreadPartition& partition, First&& first, Second&& second) {
+  if (partition.threads <= 1) {
+    first(0);
+    second(0);
+    return;
+  }
+#pragma omp parallel num_threads(partition.threads)
+  {
+    const int thread = omp_get_thread_num();
+    const int team = omp_get_num_threads();
+    for (int part = thread; part < partition.threads; part += team) first(part);
+#pragma omp barrier
+    for (int part = thread; part < partition.threads; part += team) second(part);
+  }
+}
+
 /// work(n) for every node, each by the part that owns it.
 template <class Work>
 void for_each_partitioned_node(const ThreadPartition& partition, Work&& work) {
