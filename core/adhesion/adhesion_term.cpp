@@ -15,6 +15,11 @@ namespace {
 /// a few microseconds, about a thousand pair evaluations.
 constexpr long long kParallelPointPairs = 8192;
 
+/// Faces per face-point loop above which it runs on the team: each face costs a bounding sphere
+/// and nq face points (about a microsecond with the order-2 rule), so a team pays from a few
+/// hundred faces (the paper's cell has 600 outer faces; serial, the loop was 2-3 % of a
+/// two-thread run, the other core idle).
+constexpr std::size_t kParallelFaces = 256;
 
 }  // namespace
 
@@ -157,7 +162,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
   search_.update(xc, xs);
 
   // Face points and bounding spheres at the current positions.
-#pragma omp parallel for schedule(static) if (x1_.size() > kParallelThreshold)
+#pragma omp parallel for schedule(static) if (faces1.size() > kParallelFaces)
   for (int f = 0; f < count1; ++f) {
     sphere1_[f] = face_bounding_sphere<dim>(faces1[f], xc);
     const FaceCorners<dim> corners = face_corners<dim>(xc, faces1[f]);
@@ -172,7 +177,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       area1_[f] = centre.area;
     }
   }
-#pragma omp parallel for schedule(static) if (x2_.size() > kParallelThreshold)
+#pragma omp parallel for schedule(static) if (faces2.size() > kParallelFaces)
   for (int f = 0; f < count2; ++f) {
     sphere2_[f] = face_bounding_sphere<dim>(faces2[f], xs);
     const FaceCorners<dim> corners = face_corners<dim>(xs, faces2[f]);
