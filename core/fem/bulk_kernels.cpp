@@ -236,22 +236,6 @@ void gather_part(const ThreadPartition& partition, int part, const std::vector<V
   }
 }
 
-/// One owner-computes pass: each part, in parallel, calls element_work(part, local, e, slots) for
-/// its elements (local: the index in the part's list; slots: the element's node_count force
-/// slots in the part's buffer, to be written), then gathers its own nodes into f.
-template <int dim, class ElementWork>
-void partitioned_pass(const ThreadPartition& partition, std::vector<std::vector<Vec<dim>>>& part_forces,
-                      std::span<Vec<dim>> f, ElementWork&& element_work) {
-  for_each_part(partition, [&](int part) {
-    const std::vector<int>& elements = partition.parts[static_cast<std::size_t>(part)].elements;
-    std::vector<Vec<dim>>& forces = part_forces[static_cast<std::size_t>(part)];
-    for (std::size_t local = 0; local < elements.size(); ++local) {
-      element_work(part, local, elements[local], forces.data() + local * nodes_per_element<dim>);
-    }
-    gather_part<dim>(partition, part, forces, f);
-  });
-}
-
 /// Rebuilds `partition` (and one force buffer per part) when the team size differs from the one
 /// it was built for; one part up to kParallelElements elements. Returns true if it rebuilt.
 template <int dim, std::size_t nodes_per_element>
@@ -430,43 +414,49 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
   const ThreadPartition& partition = thread_partition();
-  partitioned_pass<dim>(partition, part_forces_, f, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
-    // Displacement and forces in monomial form (fem/q1.hpp): du/dxi at a Gauss point is a
-    // combination of 2^(dim-1) mode vectors per axis instead of all 2^dim nodes, and one
-    // synthesis at the end returns the nodal forces.
-    const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
-    CornerVectors<dim> reactions;
-    for (auto& reaction : reactions) reaction.setZero();
-    double energy = 0.0;
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += Element::node_count) {
+      const int e = owned.elements[local];
+      // Displacement and forces in monomial form (fem/q1.hpp): du/dxi at a Gauss point is a
+      // combination of 2^(dim-1) mode vectors per axis instead of all 2^dim nodes, and one
+      // synthesis at the end returns the nodal forces.
+      const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
+      CornerVectors<dim> reactions;
+      for (auto& reaction : reactions) reaction.setZero();
+      double energy = 0.0;
 #pragma GCC unroll 8
-    for (int q = 0; q < Element::gauss_point_count; ++q) {
-      const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
-      const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-      Tensor P;
-      if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
-        const Tensor E = green_lagrange_strain<dim>(H);
-        // The same E and the same sum order as stored_energy: the energy is bit for bit its.
-        if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
-        const Tensor S = second_piola_kirchhoff<dim>(material_, E);
-        P = S + H * S;  // F S with F = I + H
-      } else {
-        const Tensor F = H + Tensor::Identity();
-        const double log_j = std::log(F.determinant());  // once for W and P (stored_energy forms it alike)
-        if constexpr (with_energy) energy += neo_hookean_energy_density<dim>(material_, F, log_j) * geometry.weighted_volume;
-        P = neo_hookean_first_piola<dim>(material_, F, log_j);
+      for (int q = 0; q < Element::gauss_point_count; ++q) {
+        const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
+        const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
+        Tensor P;
+        if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
+          const Tensor E = green_lagrange_strain<dim>(H);
+          // The same E and the same sum order as stored_energy: the energy is bit for bit its.
+          if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
+          const Tensor S = second_piola_kirchhoff<dim>(material_, E);
+          P = S + H * S;  // F S with F = I + H
+        } else {
+          const Tensor F = H + Tensor::Identity();
+          const double log_j = std::log(F.determinant());  // once for W and P (stored_energy forms it alike)
+          if constexpr (with_energy) energy += neo_hookean_energy_density<dim>(material_, F, log_j) * geometry.weighted_volume;
+          P = neo_hookean_first_piola<dim>(material_, F, log_j);
+        }
+        // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
+        const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
+        accumulate_modal_reactions<dim>(weighted, q, reactions);
       }
-      // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
-      const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
-      accumulate_modal_reactions<dim>(weighted, q, reactions);
-    }
-    monomial_synthesis<dim>(reactions);
+      monomial_synthesis<dim>(reactions);
 #pragma GCC unroll 8
-    for (int a = 0; a < Element::node_count; ++a) {
-      slots[a] = -reactions[binary_index<dim>(a)];
+      for (int a = 0; a < Element::node_count; ++a) {
+        slots[a] = -reactions[binary_index<dim>(a)];
+      }
+      if constexpr (with_energy) {
+        if (owned.owns_element[local]) element_values_[e] = energy;
+      }
     }
-    if constexpr (with_energy) {
-      if (partition.parts[static_cast<std::size_t>(part)].owns_element[local]) element_values_[e] = energy;
-    }
+    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });
   if constexpr (with_energy) return ordered_sum(element_values_);
   return 0.0;
@@ -811,44 +801,50 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
   const ThreadPartition& partition = thread_partition();
   viscous_cache_.resize(partition.parts.size());
   for (std::size_t t = 0; t < partition.parts.size(); ++t) viscous_cache_[t].resize(partition.parts[t].elements.size());
-  partitioned_pass<dim>(partition, part_forces_, diagonal, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
-    // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
-    typename FluidLanes<dim>::Modes position_modes;
-    const Vec<dim> origin = x[elements_[e][0]];
-    for (int a = 0; a < n; ++a) position_modes[binary_index<dim>(a)] = to_lanes<dim>(x[elements_[e][a]] - origin);
-    monomial_analysis<dim>(position_modes);
-    typename FluidLanes<dim>::Modes corner_gradients;  // -> b_a, binary order
-    const double volume = volume_gradient_modes<dim>(position_modes, corner_gradients);
-    for (auto& mode : corner_gradients) mode *= 1.0 / n;
-    corner_gradients[0].setZero();
-    corner_gradients[n - 1].setZero();
-    monomial_synthesis<dim>(corner_gradients);
-    ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
-    cache.volume = volume;
-    // d(V kappa ln J_bar) = kappa (1 + ln J_bar) dV at fixed V0: the material tangent. Below
-    // J_bar = 1/e it would turn negative (the pressure's own softening); 0 keeps C + w_K K
-    // positive semidefinite there (an element that compressed is caught as inverted long before).
-    cache.bulk = with_bulk ? bulk_weight * fluid_.bulk_modulus *
-                                 std::max(0.0, 1.0 + std::log(volume / reference_volumes_[e])) * volume
-                           : 0.0;
-    for (int a = 0; a < n; ++a) {
-      const int i = binary_index<dim>(a);
-      const Vec<dim> B = corner_gradients[i].template head<dim>() / volume;  // B_bar_a, 1/m
-      cache.gradients[a] = B;
-      double hourglass = 0.0;  // sum_k (gamma_a^k)^2, gamma_a^k = psi_k(a) - A_k . B_a
-      int mode = 0;
-      for (int k = 3; k < n; ++k) {
-        if (!Q1<dim>::is_hourglass_mode(k)) continue;
-        const double psi = (std::popcount(static_cast<unsigned>(k & ~i)) % 2 == 0) ? 1.0 : -1.0;
-        const double gamma = psi - position_modes[k].template head<dim>().dot(B);
-        cache.hourglass[mode++][a] = gamma;
-        hourglass += gamma * gamma;
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
+      const int e = owned.elements[local];
+      // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
+      typename FluidLanes<dim>::Modes position_modes;
+      const Vec<dim> origin = x[elements_[e][0]];
+      for (int a = 0; a < n; ++a) position_modes[binary_index<dim>(a)] = to_lanes<dim>(x[elements_[e][a]] - origin);
+      monomial_analysis<dim>(position_modes);
+      typename FluidLanes<dim>::Modes corner_gradients;  // -> b_a, binary order
+      const double volume = volume_gradient_modes<dim>(position_modes, corner_gradients);
+      for (auto& mode : corner_gradients) mode *= 1.0 / n;
+      corner_gradients[0].setZero();
+      corner_gradients[n - 1].setZero();
+      monomial_synthesis<dim>(corner_gradients);
+      ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
+      cache.volume = volume;
+      // d(V kappa ln J_bar) = kappa (1 + ln J_bar) dV at fixed V0: the material tangent. Below
+      // J_bar = 1/e it would turn negative (the pressure's own softening); 0 keeps C + w_K K
+      // positive semidefinite there (an element that compressed is caught as inverted long before).
+      cache.bulk = with_bulk ? bulk_weight * fluid_.bulk_modulus *
+                                   std::max(0.0, 1.0 + std::log(volume / reference_volumes_[e])) * volume
+                             : 0.0;
+      for (int a = 0; a < n; ++a) {
+        const int i = binary_index<dim>(a);
+        const Vec<dim> B = corner_gradients[i].template head<dim>() / volume;  // B_bar_a, 1/m
+        cache.gradients[a] = B;
+        double hourglass = 0.0;  // sum_k (gamma_a^k)^2, gamma_a^k = psi_k(a) - A_k . B_a
+        int mode = 0;
+        for (int k = 3; k < n; ++k) {
+          if (!Q1<dim>::is_hourglass_mode(k)) continue;
+          const double psi = (std::popcount(static_cast<unsigned>(k & ~i)) % 2 == 0) ? 1.0 : -1.0;
+          const double gamma = psi - position_modes[k].template head<dim>().dot(B);
+          cache.hourglass[mode++][a] = gamma;
+          hourglass += gamma * gamma;
+        }
+        const double shear = fluid_.viscosity * volume;
+        Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
+        entry += (shear + cache.bulk) * B.cwiseProduct(B);
+        slots[a] = entry;
       }
-      const double shear = fluid_.viscosity * volume;
-      Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
-      entry += (shear + cache.bulk) * B.cwiseProduct(B);
-      slots[a] = entry;
     }
+    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], diagonal);
   });
   viscous_cache_ready_ = true;
 }
@@ -866,27 +862,33 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
   const double two_mu = 2.0 * fluid_.viscosity;
   const bool with_bulk = viscous_cache_has_bulk_;
   const ThreadPartition& partition = partition_;  // as prepared: a rebuild would have cleared viscous_cache_ready_
-  partitioned_pass<dim>(partition, part_forces_, f, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
-    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
-    std::array<Vec<dim>, n> velocities;
-    Tensor L = Tensor::Zero();
-    for (int a = 0; a < n; ++a) {
-      velocities[a] = w[elements_[e][a]];
-      L.noalias() += velocities[a] * cache.gradients[a].transpose();
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
+      const int e = owned.elements[local];
+      const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
+      std::array<Vec<dim>, n> velocities;
+      Tensor L = Tensor::Zero();
+      for (int a = 0; a < n; ++a) {
+        velocities[a] = w[elements_[e][a]];
+        L.noalias() += velocities[a] * cache.gradients[a].transpose();
+      }
+      Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
+      if (with_bulk) stress_volume.diagonal().array() += cache.bulk * L.trace();
+      std::array<Vec<dim>, hourglass_modes> hourglass_velocities;
+      for (int k = 0; k < hourglass_modes; ++k) {
+        Vec<dim> q = Vec<dim>::Zero();
+        for (int a = 0; a < n; ++a) q += cache.hourglass[k][a] * velocities[a];
+        hourglass_velocities[k] = hourglass_viscosity_[e] * q;
+      }
+      for (int a = 0; a < n; ++a) {
+        Vec<dim> force = -(stress_volume * cache.gradients[a]);
+        for (int k = 0; k < hourglass_modes; ++k) force -= cache.hourglass[k][a] * hourglass_velocities[k];
+        slots[a] = force;
+      }
     }
-    Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
-    if (with_bulk) stress_volume.diagonal().array() += cache.bulk * L.trace();
-    std::array<Vec<dim>, hourglass_modes> hourglass_velocities;
-    for (int k = 0; k < hourglass_modes; ++k) {
-      Vec<dim> q = Vec<dim>::Zero();
-      for (int a = 0; a < n; ++a) q += cache.hourglass[k][a] * velocities[a];
-      hourglass_velocities[k] = hourglass_viscosity_[e] * q;
-    }
-    for (int a = 0; a < n; ++a) {
-      Vec<dim> force = -(stress_volume * cache.gradients[a]);
-      for (int k = 0; k < hourglass_modes; ++k) force -= cache.hourglass[k][a] * hourglass_velocities[k];
-      slots[a] = force;
-    }
+    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });
 }
 
@@ -904,12 +906,18 @@ void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std
     return;
   }
   const ThreadPartition& partition = partition_;
-  partitioned_pass<dim>(partition, part_forces_, f, [&](int part, std::size_t local, int e, Vec<dim>* slots) {
-    const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
-    double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
-    for (int a = 0; a < n; ++a) divergence += cache.gradients[a].dot(w[elements_[e][a]]);
-    const double pressure_volume = cache.bulk * divergence;  // zeta tr(L) V, N m
-    for (int a = 0; a < n; ++a) slots[a] = -pressure_volume * cache.gradients[a];
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
+      const int e = owned.elements[local];
+      const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
+      double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
+      for (int a = 0; a < n; ++a) divergence += cache.gradients[a].dot(w[elements_[e][a]]);
+      const double pressure_volume = cache.bulk * divergence;  // zeta tr(L) V, N m
+      for (int a = 0; a < n; ++a) slots[a] = -pressure_volume * cache.gradients[a];
+    }
+    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });
 }
 

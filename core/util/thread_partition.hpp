@@ -1,10 +1,11 @@
 #pragma once
 // One split of a body's mesh over the OpenMP team (owner computes), used by every hot loop of a
 // step that touches the body: part t owns the contiguous nodes [node_begin[t], node_begin[t + 1])
-// and computes every element that touches one of them, the few elements on the border between
-// two parts twice, each into the part's own buffers. A part then never writes a cache line the
-// other part reads: its element pass writes its own slots, its gather reads only those, and the
-// node loops of the conjugate gradients write only its own node range.
+// and computes every element that touches one of them (the elements on the border between two
+// parts by both), each into the part's own buffers. Inside a pass a part then writes no cache
+// line the other reads: its element pass writes its own slots, its gather reads only those, and
+// the conjugate gradients' node loops write only its own node range; what crosses is the border
+// nodes' values, read once per pass by the part that does not own them.
 //
 // Why: on the session-9/10 VM (2 vCPUs) a cache line written on one core and read on the other
 // costs about as much as the arithmetic of an element. With the element loops split by element
