@@ -23,8 +23,8 @@ constexpr int kParallelNodes = 4096;
 // The hot loops (the fluid's force passes, its implicit operator and products, the SVK force
 // pass, each with its gather) follow the kernel's owner-computes partition
 // (util/thread_partition.hpp): each part computes the elements around its nodes into its own
-// buffers and gathers its own nodes from them, so no cache line crosses between cores inside a
-// pass, and the conjugate gradients' node loops use the same node ranges. The other loops
+// buffers and gathers its own nodes from them, so inside a pass no thread writes a cache line the
+// other reads, and the conjugate gradients' node loops use the same node ranges. The other loops
 // (diagnostics, rezone, limits) keep schedule(static) halves.
 
 // Note on [[gnu::always_inline]] below: GCC 12 declines to inline these element routines, and
@@ -360,7 +360,6 @@ SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& materia
     }
   }
   nodal_reference_volumes_ = nodal_reference_volumes(reference, who);
-  adjacency_ = build_adjacency(reference);
   element_values_.assign(element_count, 0.0);
 }
 

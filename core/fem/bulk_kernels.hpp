@@ -64,7 +64,7 @@ class SvkKernel {
   /// Precomputes J0^-1 and w det J0 of every Gauss point (grad_X N_a = J0^-T grad_xi N_a, with
   /// grad_xi N_a the same for all elements: 10 doubles per point in 3D instead of the 25 of
   /// w det J0 grad_X N_a, so the substrate's 2916 elements need 1.9 MB, inside L2), element
-  /// reference volumes, nodal reference volumes and the node-to-element adjacency. Throws
+  /// reference volumes and nodal reference volumes (the threads' split is built on first use). Throws
   /// std::invalid_argument for a node index out of range or a Gauss point with det J0 <= 0.
   SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material);
 
@@ -122,7 +122,6 @@ class SvkKernel {
   std::vector<GaussPointGeometry> gauss_geometry_;     ///< element * gauss_point_count + q
   std::vector<double> reference_volumes_;              ///< per element, m^3
   std::vector<double> nodal_reference_volumes_;        ///< int N_a dV0 per node, m^3
-  NodeElementAdjacency adjacency_;
   ThreadPartition partition_;
   std::vector<std::vector<Vec<dim>>> part_forces_;     ///< work buffer per part, per local element slot
   std::vector<double> element_values_;                 ///< work buffer, per element
