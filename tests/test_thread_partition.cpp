@@ -70,10 +70,10 @@ TEST(ThreadPartition, CoversThePaperMeshesOnceForOneToFourParts) {
   }
 }
 
-// The cut balances the elements each part computes: on the cell the largest part computes at most
-// 65 % of the elements for two parts (measured 2,600 of 4,000, the border shell between the
-// index ranges counted twice: the nodes are numbered core first, then shell by shell) and one
-// part computes them all.
+// The cut balances the elements each part computes: on the cell, for two parts, the largest
+// computes 2,320 of the 4,000 elements (58 %: the 640 elements of the border shell are computed by
+// both, since the nodes are numbered core first, then shell by shell). The bound 65 % is where two
+// threads would fall under 1.5x on the element passes; one part computes them all.
 TEST(ThreadPartition, BalancesTheElementsEachPartComputes) {
   const Mesh<3> cell = paper_cell();
   const auto one = partition_mesh(cell.elements, cell.node_count(), 1);
