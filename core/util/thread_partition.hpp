@@ -188,13 +188,4 @@ void for_each_part_twice(const ThreadPartition& partition, First&& first, Second
   }
 }
 
-/// work(n) for every node, each by the part that owns it.
-template <class Work>
-void for_each_partitioned_node(const ThreadPartition& partition, Work&& work) {
-  for_each_part(partition, [&](int part) {
-    const int end = partition.node_begin[static_cast<std::size_t>(part) + 1];
-    for (int n = partition.node_begin[static_cast<std::size_t>(part)]; n < end; ++n) work(n);
-  });
-}
-
 }  // namespace cellspread
