@@ -48,7 +48,7 @@ const std::vector<RunCase>& run_cases() {
        "3D contact-band switching and rezones over 8,000 steps amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
       // The fast settings (IMEX with the implicit bulk and the extrapolated start, weak
-      // compressibility / 128, CG tolerance 1e-4, no director, far-field adhesion) on the quick
+      // compressibility / 128, CG tolerance 2e-3, no director, far-field adhesion) on the quick
       // meshes: the scene-level path of each shortcut. At safety 0.35: on these meshes the
       // implicit bulk's steps invert a contact-line element at 0.5 (2.1 us) and 0.25 (6.2 us)
       // (studies/speed/wp_spreading3d_quick.toml, n4_fast_ib).
