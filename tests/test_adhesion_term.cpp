@@ -185,38 +185,6 @@ TEST(AdhesionTermKernel, PairLoopKernelMatchesPureFunctions) {
               1e-9 * std::fabs(surface_kernel_derivative(lj, rc, 2)));
 }
 
-// The lane form the pair loop calls: exactly the values of the one-distance form (the same
-// operations in the same order: bit for bit, so the adhesion's results did not move when the
-// pair loop took it up), exact zeros at and beyond rc, for the unrolled count of 16 and others.
-template <int dim>
-void expect_lanes_equal_single_kernel(const CutoffSurfaceKernel<dim>& kernel, double rc) {
-  for (const int count : {16, 1, 5, 9, 256}) {
-    std::vector<double> s_sq(static_cast<std::size_t>(count)), k(s_sq.size()), dk(s_sq.size());
-    for (int i = 0; i < count; ++i) {
-      const double r = 0.5 + 3.0 * i / count;  // 0.5 to 3.5 sigma0: in and out of range
-      s_sq[static_cast<std::size_t>(i)] = (i == count - 1 ? rc * rc : r * r * s0 * s0);
-    }
-    kernel(s_sq.data(), count, k.data(), dk.data());
-    for (std::size_t i = 0; i < s_sq.size(); ++i) {
-      if (s_sq[i] >= rc * rc) {
-        EXPECT_EQ(k[i], 0.0) << dim << " " << count << " " << i;
-        EXPECT_EQ(dk[i], 0.0) << dim << " " << count << " " << i;
-        continue;
-      }
-      const KernelValue single = kernel(s_sq[i]);
-      EXPECT_EQ(k[i], single.k) << dim << " " << count << " " << i;
-      EXPECT_EQ(dk[i], single.dk_over_s) << dim << " " << count << " " << i;
-    }
-  }
-}
-
-TEST(AdhesionTermKernel, LaneFormIsTheSingleDistanceFormBitForBit) {
-  const LennardJones lj = test_law().lj;
-  const double rc = 3.0 * s0;
-  expect_lanes_equal_single_kernel(CutoffSurfaceKernel<2>(lj, rc), rc);
-  expect_lanes_equal_single_kernel(CutoffSurfaceKernel<3>(lj, rc), rc);
-}
-
 TEST(AdhesionTermKernel, PlaneStrainKernelReproducesFlatEnergyPerLength) {
   const FlatGapLaw law = test_law();
   for (const double r : {0.55, 0.637, 0.8, 1.2, 2.5}) {

@@ -3,7 +3,6 @@
 #include "fem/face.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -233,27 +232,6 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       Vec<dim> centre_flux = Vec<dim>::Zero();
       const int begin = search_.a_begin(f);
       const int end = search_.a_begin(f + 1);
-      // A face pair's point pairs in range, listed row by row (q1, then q2 ascending: the order
-      // of the sums), without a branch per pair; then their kernels all at once (the kernel's
-      // lane form: vector square roots and divisions).
-      std::array<double, CutoffSurfaceKernel<dim>::kMaxLanes> pair_s_sq, pair_k, pair_dk;
-      std::array<int, CutoffSurfaceKernel<dim>::kMaxLanes> pair_q2;
-      std::array<int, 17> row_begin;  // per q1 its first listed pair; nq <= 16
-      const auto point_kernels = [&](const Vec<dim>* x2) {
-        int listed = 0;
-        for (int q1 = 0; q1 < nq; ++q1) {
-          row_begin[q1] = listed;
-          for (int q2 = 0; q2 < nq; ++q2) {
-            const double s_sq = (x2[q2] - x1[q1]).squaredNorm();
-            pair_s_sq[listed] = s_sq;
-            pair_q2[listed] = q2;
-            listed += s_sq < rc_sq;
-          }
-        }
-        row_begin[nq] = listed;
-        kernel_(pair_s_sq.data(), listed, pair_k.data(), pair_dk.data());
-        in_range += listed;
-      };
       for (int p = begin; p < end; ++p) {
         const int g = search_.partner(p);
         // A listed pair whose current spheres are farther apart than rc has no point pair in
@@ -296,18 +274,20 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
             }
             const double near = 1.0 - w;
             double point_energy = 0.0;
-            point_kernels(x2);
             for (int q1 = 0; q1 < nq; ++q1) {
-              for (int pq = row_begin[q1]; pq < row_begin[q1 + 1]; ++pq) {
-                const int q2 = pair_q2[pq];
+              for (int q2 = 0; q2 < nq; ++q2) {
                 const Vec<dim> d = x2[q2] - x1[q1];
+                const double s_sq = d.squaredNorm();
+                if (s_sq >= rc_sq) continue;
+                const KernelValue k = kernel_(s_sq);
                 const double a_dot = a1[q1].dot(a2[q2]);
-                point_energy += pair_k[pq] * a_dot;
-                const Vec<dim> f12 = (near * pair_dk[pq] * a_dot) * d;
+                point_energy += k.k * a_dot;
+                ++in_range;
+                const Vec<dim> f12 = (near * k.dk_over_s * a_dot) * d;
                 force[q1] += f12;
                 force2[q2] -= f12;
-                flux[q1] += (near * pair_k[pq]) * a2[q2];
-                flux2[q2] += (near * pair_k[pq]) * a1[q1];
+                flux[q1] += (near * k.k) * a2[q2];
+                flux2[q2] += (near * k.k) * a1[q1];
               }
             }
             energy += w * centre_energy + near * point_energy;
@@ -317,22 +297,24 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
             continue;
           }
         }
-        point_kernels(x2);
         for (int q1 = 0; q1 < nq; ++q1) {
           const Vec<dim> x_q1 = x1[q1];
           const Vec<dim> a_q1 = a1[q1];
           Vec<dim> force_q1 = Vec<dim>::Zero();
           Vec<dim> flux_q1 = Vec<dim>::Zero();
-          for (int pq = row_begin[q1]; pq < row_begin[q1 + 1]; ++pq) {
-            const int q2 = pair_q2[pq];
+          for (int q2 = 0; q2 < nq; ++q2) {
             const Vec<dim> d = x2[q2] - x_q1;
+            const double s_sq = d.squaredNorm();
+            if (s_sq >= rc_sq) continue;
+            const KernelValue k = kernel_(s_sq);
             const double a_dot = a_q1.dot(a2[q2]);
-            energy += pair_k[pq] * a_dot;
-            const Vec<dim> f12 = (pair_dk[pq] * a_dot) * d;  // on q1, / (b1 b2)
+            energy += k.k * a_dot;
+            ++in_range;
+            const Vec<dim> f12 = (k.dk_over_s * a_dot) * d;  // on q1, / (b1 b2)
             force_q1 += f12;
             force2[q2] -= f12;
-            flux_q1 += pair_k[pq] * a2[q2];
-            flux2[q2] += pair_k[pq] * a_q1;
+            flux_q1 += k.k * a2[q2];
+            flux2[q2] += k.k * a_q1;
           }
           force[q1] += force_q1;
           flux[q1] += flux_q1;

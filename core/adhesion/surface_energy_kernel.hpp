@@ -50,8 +50,6 @@
 
 #include "adhesion/lennard_jones.hpp"
 
-#include <Eigen/Core>
-
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -155,49 +153,7 @@ class CutoffSurfaceKernel {
     return {k - k_rc_ - (s - cutoff_) * dk_rc_, dk_over_s - dk_rc_ * inv_s};
   }
 
-  /// The same for `count` distances at once, K_c into k and K_c'/s into dk_over_s, and exact
-  /// zeros where s^2 >= rc^2 (s^2 > 0 everywhere): the values of operator() bit for bit (the same
-  /// operations in the same order), but on vector lanes, square roots and divisions included.
-  /// The adhesion's pair loop lists a face pair's in-range point pairs first (without a branch
-  /// per pair: whether one is in range is a coin toss near the cutoff) and passes them here.
-  void operator()(const double* s_sq, int count, double* k, double* dk_over_s) const {
-    // The common case (order 2 in 3D: 16 point pairs) at a size known to the compiler, whose
-    // loops it then unrolls; any other count at run time.
-    if (count == 16) {
-      lanes<16>(s_sq, 16, k, dk_over_s);
-    } else {
-      lanes<Eigen::Dynamic>(s_sq, count, k, dk_over_s);
-    }
-  }
-
-  /// Most distances one call of the lane form takes: a face pair's point pairs at the largest
-  /// quadrature order (4 points per face direction: 16 x 16 in 3D).
-  static constexpr int kMaxLanes = 256;
-
  private:
-  template <int N>
-  void lanes(const double* s_sq, int count, double* k, double* dk_over_s) const {
-    using Lanes = Eigen::Array<double, N, 1, Eigen::ColMajor, N == Eigen::Dynamic ? kMaxLanes : N, 1>;
-    const Eigen::Map<const Lanes> distance_squared(s_sq, count);
-    Eigen::Map<Lanes> k_out(k, count);
-    Eigen::Map<Lanes> dk_out(dk_over_s, count);
-    const auto inside = distance_squared < cutoff_squared();
-    // Out-of-range lanes evaluate at rc (finite) and are then replaced by 0.
-    const Lanes s = inside.select(distance_squared, cutoff_squared()).sqrt();
-    const Lanes inv_s = s.inverse();
-    const Lanes x2 = s0_sq_ * (inv_s * inv_s);
-    const auto x4 = x2 * x2;
-    const auto x6 = x4 * x2;
-    if constexpr (dim == 3) {
-      k_out = inside.select(x4 * (k_low_ + k_high_ * x6) - k_rc_ - (s - cutoff_) * dk_rc_, 0.0);
-      dk_out = inside.select(x6 * (d_low_ + d_high_ * x6) - dk_rc_ * inv_s, 0.0);
-    } else {
-      const auto x = s0_ * inv_s;
-      k_out = inside.select(x2 * x * (k_low_ + k_high_ * x6) - k_rc_ - (s - cutoff_) * dk_rc_, 0.0);
-      dk_out = inside.select(x4 * x * (d_low_ + d_high_ * x6) - dk_rc_ * inv_s, 0.0);
-    }
-  }
-
   double s0_sq_;
   double s0_;
   double cutoff_;
