@@ -52,11 +52,12 @@ TEST(Dynamics, ShearDropRunWritesSeriesAndSnapshots) {
   EXPECT_LT(kinetic.data.back(), kinetic.data.front());
   EXPECT_TRUE(file.exists("/snapshots/000000/cell/coordinates"));
   EXPECT_TRUE(file.exists("/snapshots/000001/cell/velocity"));
-  // The step counter's last row is the steps the provenance reports.
   // The step series' last row (written at t_end) is the step count the provenance reports.
   const auto last_step = static_cast<std::int64_t>(file.read_dataset<double>("/series/step").data.back());
   expect_run_cost(file, last_step);
   EXPECT_EQ(file.read_attribute<std::int64_t>("/provenance", "steps"), last_step);
+  // An explicit run takes no implicit kicks: no iteration count is claimed.
+  EXPECT_FALSE(file.has_attribute("/provenance", "implicit_iterations_per_kick"));
 }
 
 TEST(Dynamics, FixedStepAboveTheCriticalStepIsRefusedBeforeOutput) {
@@ -174,6 +175,12 @@ TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
   for (const char* dataset : {"/series/energy_kinetic_J", "/series/energy_dissipated_J", "/series/spreading_area_m2"}) {
     EXPECT_EQ(a.read_dataset<double>(dataset).data, b.read_dataset<double>(dataset).data) << dataset;
   }
+  // The kicks' mean CG iterations: the same on both team sizes (the same iterates), at least one
+  // (every kick starts from v, a force acts) and below the default cap of 500 (none failed).
+  const double iterations = a.read_attribute<double>("/provenance", "implicit_iterations_per_kick");
+  EXPECT_EQ(iterations, b.read_attribute<double>("/provenance", "implicit_iterations_per_kick"));
+  EXPECT_GE(iterations, 1.0);
+  EXPECT_LT(iterations, 500.0);
 }
 
 TEST(Dynamics, OneAndTwoThreadsGiveBitwiseEqualResults) {

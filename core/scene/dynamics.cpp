@@ -354,7 +354,10 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     schedule.written();
   };
   const InterruptHandlers interrupts;
-  const auto write_run_cost = [&] { output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib()); };
+  const auto write_run_cost = [&] {
+    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(), integrator.implicit_kicks(),
+                           integrator.implicit_iterations_total());
+  };
 
   const std::vector<double> instants = snapshot_instants(p);
   ProgressBar progress(p.time.t_end, options.quiet);
@@ -400,6 +403,12 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
                 output->results_path().c_str());
     std::printf("cellspread: energy kinetic %.4g J, stored %.4g J, dissipated %.4g J, balance residual %.3g J\n",
                 e.kinetic, e.stored, e.dissipated, e.residual);
+    if (integrator.implicit_kicks() > 0) {
+      std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks\n",
+                  static_cast<double>(integrator.implicit_iterations_total()) /
+                      static_cast<double>(integrator.implicit_kicks()),
+                  integrator.implicit_kicks());
+    }
   }
   return 0;
 }

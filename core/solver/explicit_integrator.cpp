@@ -210,6 +210,8 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
     });
   }
   implicit_iterations_ = std::max(implicit_iterations_, iterations);
+  implicit_kicks_ += 1;
+  implicit_iterations_total_ += iterations;
   // The ledger's viscous work: -v . F and -w . F, F = f_visc(w) - f_K(v) the force applied.
   sum_implicit_forces(b, w, false, implicit_force_);
   if (with_stiffness) {

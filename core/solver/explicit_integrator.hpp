@@ -147,6 +147,10 @@ class ExplicitIntegrator {
   const BodyForces<dim>& forces() const { return forces_; }
   /// Conjugate-gradient iterations of the last implicit kick (0 without implicit viscosity).
   int implicit_iterations() const { return implicit_iterations_; }
+  /// Implicit kicks taken and their conjugate-gradient iterations in all, since construction
+  /// (a resumed run counts from its resume: the totals are not checkpointed).
+  long long implicit_kicks() const { return implicit_kicks_; }
+  long long implicit_iterations_total() const { return implicit_iterations_total_; }
 
  private:
   /// Forces, energies and inversion checks of every term at the current state, into forces_
@@ -190,6 +194,8 @@ class ExplicitIntegrator {
   double pending_implicit_dissipation_ = 0.0;  // J
   double previous_kick_ = 0.0;  // s, the last kick's k (0: none yet; implicit_extrapolation)
   int implicit_iterations_ = 0;
+  long long implicit_kicks_ = 0;
+  long long implicit_iterations_total_ = 0;
 };
 
 }  // namespace cellspread
