@@ -93,6 +93,8 @@ void write_integrator(H5File& file, const IntegratorState& state) {
   file.write_attribute(group, "initial_binding_dt", state.initial_binding_dt);
   file.write_attribute(group, "pending_implicit_dissipation", state.pending_implicit_dissipation);
   file.write_attribute(group, "previous_kick", state.previous_kick);
+  file.write_attribute(group, "implicit_kicks", static_cast<std::int64_t>(state.implicit_kicks));
+  file.write_attribute(group, "implicit_iterations_total", static_cast<std::int64_t>(state.implicit_iterations_total));
   file.write_attribute(group, "previous_velocity_bodies", static_cast<std::int64_t>(state.previous_velocities.size()));
   for (std::size_t b = 0; b < state.previous_velocities.size(); ++b) {
     write_array(file, group + "/previous_velocity/" + std::to_string(b), state.previous_velocities[b]);
@@ -140,6 +142,14 @@ IntegratorState read_integrator(const H5File& file) {
     }
     for (std::int64_t b = 0; b < bodies; ++b) {
       state.previous_velocities.push_back(read_array(file, group + "/previous_velocity/" + std::to_string(b)));
+    }
+  }
+  // Checkpoints written before the kicks were counted: the count starts at the resume.
+  if (file.has_attribute(group, "implicit_kicks")) {
+    state.implicit_kicks = file.read_attribute<std::int64_t>(group, "implicit_kicks");
+    state.implicit_iterations_total = file.read_attribute<std::int64_t>(group, "implicit_iterations_total");
+    if (state.implicit_kicks < 0 || state.implicit_iterations_total < 0) {
+      throw std::runtime_error(file.path().string() + ": " + group + ": negative implicit kick or iteration count");
     }
   }
   state.binding = read_limit(file, group + "/binding");

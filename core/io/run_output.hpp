@@ -69,7 +69,7 @@ class RunOutput {
   /// memory, getrusage ru_maxrss: a resumed run's last segment). Written by every way a run ends
   /// (complete, failed, interrupted), before finish().
   /// With implicit_kicks > 0 also the implicit kicks' mean conjugate-gradient iterations
-  /// (/provenance implicit_iterations_per_kick; over this segment of a resumed run).
+  /// (/provenance implicit_iterations_per_kick; over all segments of a resumed run).
   void write_run_cost(double wall_seconds, long long steps, double peak_rss_mib, long long implicit_kicks = 0,
                       long long implicit_iterations = 0);
 

@@ -55,7 +55,7 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
       }
     }
     for (auto* buffer : {&implicit_force_, &implicit_part_, &cg_residual_, &cg_direction_, &cg_preconditioned_,
-                         &cg_product_, &cg_diagonal_, &stiffness_force_}) {
+                         &cg_product_, &cg_diagonal_, &stiffness_force_, &applied_force_}) {
       buffer->assign(largest, Vec<dim>::Zero());
     }
   }
@@ -174,6 +174,7 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
           zero_fixed(i, cg_residual_[i]);
           precondition(i);
           cg_direction_[i] = cg_preconditioned_[i];
+          applied_force_[i] = implicit_force_[i];
         }
       },
       residual_dot_preconditioned);
@@ -196,6 +197,7 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
         [&](std::size_t begin, std::size_t end) {
           for (std::size_t i = begin; i < end; ++i) {
             w[i] += alpha * cg_direction_[i];
+            applied_force_[i] += alpha * implicit_force_[i];  // f_C'(w), as w is updated
             cg_residual_[i] -= alpha * cg_product_[i];
             precondition(i);
           }
@@ -212,15 +214,16 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
   implicit_iterations_ = std::max(implicit_iterations_, iterations);
   implicit_kicks_ += 1;
   implicit_iterations_total_ += iterations;
-  // The ledger's viscous work: -v . F and -w . F, F = f_visc(w) - f_K(v) the force applied.
-  sum_implicit_forces(b, w, false, implicit_force_);
+  // The ledger's viscous work: -v . F and -w . F, F = f_C'(w) - f_K(v) the force applied. The
+  // operator is linear, so f_C'(w) = f_C'(w0) + sum alpha f_C'(p) was accumulated alongside w
+  // (equal up to round-off, which only the ledger sees): no apply of its own.
   if (with_stiffness) {
     for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) implicit_force_[i] -= stiffness_force_[i];
+      for (std::size_t i = begin; i < end; ++i) applied_force_[i] -= stiffness_force_[i];
     });
   }
-  v_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return v[i].dot(implicit_force_[i]); });
-  w_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return w[i].dot(implicit_force_[i]); });
+  v_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return v[i].dot(applied_force_[i]); });
+  w_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return w[i].dot(applied_force_[i]); });
   return converged && std::isfinite(rz);
 }
 
@@ -540,7 +543,8 @@ void ExplicitIntegrator<dim>::step() {
 template <int dim>
 IntegratorState ExplicitIntegrator<dim>::saved_state() const {
   IntegratorState saved{ledger_,           limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
-                        initial_binding_dt_, pending_implicit_dissipation_, 0.0, {}};
+                        initial_binding_dt_, pending_implicit_dissipation_, 0.0, {}, implicit_kicks_,
+                        implicit_iterations_total_};
   if (options_.implicit_extrapolation && previous_kick_ > 0.0) {
     // The spare velocity buffer of a body with implicit terms holds v^(n-1/2), the extrapolation's
     // v_prev (the kick swapped it out).
@@ -568,6 +572,8 @@ void ExplicitIntegrator<dim>::resume(const IntegratorState& saved) {
   steps_since_limits_ = saved.steps_since_limits;
   initial_binding_dt_ = saved.initial_binding_dt;
   pending_implicit_dissipation_ = saved.pending_implicit_dissipation;
+  implicit_kicks_ = saved.implicit_kicks;
+  implicit_iterations_total_ = saved.implicit_iterations_total;
   // Without the previous velocities (extrapolation off when saved, or an older checkpoint) the
   // next kick starts from v, as the first kick of a run does.
   previous_kick_ = 0.0;

@@ -94,6 +94,8 @@ struct IntegratorState {
   /// before it, v^(n-1/2) (dim doubles per node; empty for a body without implicit terms)
   double previous_kick = 0.0;
   std::vector<std::vector<double>> previous_velocities;
+  long long implicit_kicks = 0;             ///< implicit kicks taken so far
+  long long implicit_iterations_total = 0;  ///< their conjugate-gradient iterations in all
 };
 
 /// A run that cannot go on. what() is the one-line message for the user.
@@ -147,8 +149,8 @@ class ExplicitIntegrator {
   const BodyForces<dim>& forces() const { return forces_; }
   /// Conjugate-gradient iterations of the last implicit kick (0 without implicit viscosity).
   int implicit_iterations() const { return implicit_iterations_; }
-  /// Implicit kicks taken and their conjugate-gradient iterations in all, since construction
-  /// (a resumed run counts from its resume: the totals are not checkpointed).
+  /// Implicit kicks taken and their conjugate-gradient iterations in all, since t = 0 (a resumed
+  /// run carries its checkpoint's totals on).
   long long implicit_kicks() const { return implicit_kicks_; }
   long long implicit_iterations_total() const { return implicit_iterations_total_; }
 
@@ -190,6 +192,7 @@ class ExplicitIntegrator {
   std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
   std::vector<Vec<dim>> implicit_force_, implicit_part_, cg_residual_, cg_direction_, cg_preconditioned_,
       cg_product_, cg_diagonal_, stiffness_force_;
+  std::vector<Vec<dim>> applied_force_;  ///< f_C'(w) accumulated through the kick's iterations
   ThreadPartition whole_body_;  ///< one part over a body's nodes: the kick's loops without a term's partition
   double pending_implicit_dissipation_ = 0.0;  // J
   double previous_kick_ = 0.0;  // s, the last kick's k (0: none yet; implicit_extrapolation)
