@@ -244,14 +244,13 @@ void RunOutput<dim>::write_contact_line(const ContactLineMeasures<dim>& measures
 }
 
 template <int dim>
-void RunOutput<dim>::write_run_cost(double wall_seconds, long long steps, double peak_rss_mib, long long implicit_kicks,
-                                    long long implicit_iterations) {
+void RunOutput<dim>::write_run_cost(double wall_seconds, long long steps, double peak_rss_mib,
+                                    std::optional<double> implicit_iterations_per_kick) {
   file_.write_attribute("/provenance", "wall_seconds", wall_seconds);
   file_.write_attribute("/provenance", "steps", static_cast<std::int64_t>(steps));
   file_.write_attribute("/provenance", "peak_rss_MiB", peak_rss_mib);
-  if (implicit_kicks > 0) {
-    file_.write_attribute("/provenance", "implicit_iterations_per_kick",
-                          static_cast<double>(implicit_iterations) / static_cast<double>(implicit_kicks));
+  if (implicit_iterations_per_kick) {
+    file_.write_attribute("/provenance", "implicit_iterations_per_kick", *implicit_iterations_per_kick);
   }
 }
 

@@ -16,6 +16,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -68,10 +69,10 @@ class RunOutput {
   /// run), steps (time steps taken, all segments) and peak_rss_MiB (this process's peak resident
   /// memory, getrusage ru_maxrss: a resumed run's last segment). Written by every way a run ends
   /// (complete, failed, interrupted), before finish().
-  /// With implicit_kicks > 0 also the implicit kicks' mean conjugate-gradient iterations
+  /// With implicit kicks also their mean conjugate-gradient iterations
   /// (/provenance implicit_iterations_per_kick; over all segments of a resumed run).
-  void write_run_cost(double wall_seconds, long long steps, double peak_rss_mib, long long implicit_kicks = 0,
-                      long long implicit_iterations = 0);
+  void write_run_cost(double wall_seconds, long long steps, double peak_rss_mib,
+                      std::optional<double> implicit_iterations_per_kick = std::nullopt);
 
   /// Marks the file complete (or failed, with the message), flushes and closes it.
   void finish(const std::string& status);

@@ -355,8 +355,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   };
   const InterruptHandlers interrupts;
   const auto write_run_cost = [&] {
-    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(), integrator.implicit_kicks(),
-                           integrator.implicit_iterations_total());
+    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(), integrator.implicit_iterations_per_kick());
   };
 
   const std::vector<double> instants = snapshot_instants(p);
@@ -403,10 +402,8 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
                 output->results_path().c_str());
     std::printf("cellspread: energy kinetic %.4g J, stored %.4g J, dissipated %.4g J, balance residual %.3g J\n",
                 e.kinetic, e.stored, e.dissipated, e.residual);
-    if (integrator.implicit_kicks() > 0) {
-      std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks\n",
-                  static_cast<double>(integrator.implicit_iterations_total()) /
-                      static_cast<double>(integrator.implicit_kicks()),
+    if (const std::optional<double> per_kick = integrator.implicit_iterations_per_kick()) {
+      std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks\n", *per_kick,
                   integrator.implicit_kicks());
     }
   }

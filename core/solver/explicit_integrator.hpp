@@ -21,6 +21,7 @@
 
 #include "solver/system.hpp"
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -153,6 +154,11 @@ class ExplicitIntegrator {
   /// run carries its checkpoint's totals on).
   long long implicit_kicks() const { return implicit_kicks_; }
   long long implicit_iterations_total() const { return implicit_iterations_total_; }
+  /// Mean conjugate-gradient iterations per implicit kick since t = 0; none without implicit kicks.
+  std::optional<double> implicit_iterations_per_kick() const {
+    if (implicit_kicks_ == 0) return std::nullopt;
+    return static_cast<double>(implicit_iterations_total_) / static_cast<double>(implicit_kicks_);
+  }
 
  private:
   /// Forces, energies and inversion checks of every term at the current state, into forces_
