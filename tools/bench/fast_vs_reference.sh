@@ -15,7 +15,11 @@ bin=build/release/cellspread
 [[ -x $bin ]] || { echo "fast_vs_reference: $bin not found: build the release preset first" >&2; exit 2; }
 mkdir -p "$out"
 rm -rf "$out"/{reference,fast,fast_alone,fast_2threads} "$out"/{reference,fast,fast_alone,fast_2threads}.{time,log}
-export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=passive
+# One thread each for the side-by-side pair (no team, so the wait policy plays no part). The
+# two-thread run alone, on an otherwise idle machine, keeps libgomp's default (spinning) wait, as a
+# user's run does: OMP_WAIT_POLICY=passive, set here before session 12, cost it 34.8 s against
+# 22-24 s with the default (session 11, BENCHMARKS.md).
+export OMP_NUM_THREADS=1
 run() {  # name study: bash's time writes "wall_s user_s" to OUT/name.time, the run's errors go to OUT/name.log
   local TIMEFORMAT='%R %U'
   { time "$bin" run "$2" -o "$out/$1" --quiet 2> "$out/$1.log"; } 2> "$out/$1.time"
