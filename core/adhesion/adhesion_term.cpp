@@ -92,6 +92,24 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   corner2_.resize(search_.faces_b().size());
   cell_nodes_ = face_set_nodes<dim>(search_.faces_a());
   substrate_nodes_ = face_set_nodes<dim>(search_.faces_b());
+  // Where each face corner's node sits in the sorted face-set nodes (the indexing of
+  // PairSearch's build positions).
+  const auto corner_slots = [](const std::vector<Face>& faces, const std::vector<int>& nodes) {
+    std::vector<int> slots;
+    slots.reserve(faces.size() * kCorners);
+    for (const Face& face : faces) {
+      for (const int node : face) {
+        slots.push_back(static_cast<int>(std::lower_bound(nodes.begin(), nodes.end(), node) - nodes.begin()));
+      }
+    }
+    return slots;
+  };
+  cell_corner_slot_ = corner_slots(search_.faces_a(), cell_nodes_);
+  substrate_corner_slot_ = corner_slots(search_.faces_b(), substrate_nodes_);
+  built_centre1_.resize(search_.faces_a().size());
+  built_centre2_.resize(search_.faces_b().size());
+  pair_begin_.resize(search_.faces_a().size() + 1);
+  far_begin_.resize(search_.faces_a().size() + 1);
   remembered_.resize(cell_nodes_.size() + substrate_nodes_.size());
 }
 
@@ -138,6 +156,52 @@ void AdhesionTerm<dim>::layout_chunks() const {
     if (hi >= 0) offset += static_cast<std::size_t>(hi - lo + 1) * points_per_face_;
   }
   chunk_offset_[kChunks] = offset;
+  // Each cell face's pairs in list order, a far-only one marked -1 - g (see the header), and its
+  // far-only partners alone. The centres are those of the build positions: a resumed run, whose
+  // list is rebuilt at the saved ones, marks its pairs as the uninterrupted run did.
+  const bool far = far_lo_ > 0.0;
+  if (far) {
+    const auto built_centres = [](const std::vector<Face>& faces, const std::vector<int>& slots,
+                                  const std::vector<Vec<dim>>& built, std::vector<Vec<dim>>& centres) {
+      for (std::size_t f = 0; f < faces.size(); ++f) {
+        Vec<dim> sum = Vec<dim>::Zero();
+        for (int a = 0; a < kCorners; ++a) sum += built[static_cast<std::size_t>(slots[f * kCorners + a])];
+        centres[f] = sum / static_cast<double>(kCorners);
+      }
+    };
+    built_centres(search_.faces_a(), cell_corner_slot_, search_.built_positions_a(), built_centre1_);
+    built_centres(search_.faces_b(), substrate_corner_slot_, search_.built_positions_b(), built_centre2_);
+  }
+  // A far-only pair contributes its centre pair alone, so one whose centres stay beyond rc adds
+  // nothing (a general pair's face points may come within rc when its centres do not). The
+  // factor 1 + 1e-9 keeps both tests on the safe side of round-off in the centres.
+  const double far_only_sq = (far_hi_ + search_.skin()) * (far_hi_ + search_.skin()) * (1.0 + 1e-9);
+  const double never_sq = (kernel_.cutoff() + search_.skin()) * (kernel_.cutoff() + search_.skin()) * (1.0 + 1e-9);
+  pair_partner_.resize(static_cast<std::size_t>(search_.pair_count()));
+  far_partner_.resize(static_cast<std::size_t>(search_.pair_count()));
+  std::size_t next = 0;
+  std::size_t next_far = 0;
+  std::array<std::size_t, kChunks> most_far{};
+  for (int c = 0; c < kChunks; ++c) {
+    for (int f = chunk_begin(c, count1); f < chunk_begin(c + 1, count1); ++f) {
+      pair_begin_[f] = static_cast<int>(next);
+      far_begin_[f] = static_cast<int>(next_far);
+      for (int p = search_.a_begin(f); p < search_.a_begin(f + 1); ++p) {
+        const int g = search_.partner(p);
+        const double distance_sq = far ? (built_centre2_[g] - built_centre1_[f]).squaredNorm() : 0.0;
+        const bool far_only = distance_sq >= far_only_sq;
+        if (far_only && distance_sq >= never_sq) continue;  // its centre pair stays beyond rc
+        pair_partner_[next++] = far_only ? -1 - g : g;
+        if (far_only) far_partner_[next_far++] = g;
+      }
+      most_far[c] = std::max(most_far[c], next_far - static_cast<std::size_t>(far_begin_[f]));
+    }
+  }
+  pair_begin_[count1] = static_cast<int>(next);
+  far_begin_[count1] = static_cast<int>(next_far);
+  for (int c = 0; c < kChunks; ++c) {
+    if (far_terms_[c].size() < most_far[c]) far_terms_[c].resize(most_far[c]);  // only when it grows
+  }
   if (chunk_force_.size() < offset) {  // only when a rebuilt list reaches farther
     chunk_force_.resize(offset);
     chunk_flux_.resize(offset);
@@ -230,10 +294,38 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       }
       Vec<dim> centre_force = Vec<dim>::Zero();
       Vec<dim> centre_flux = Vec<dim>::Zero();
-      const int begin = search_.a_begin(f);
-      const int end = search_.a_begin(f + 1);
-      for (int p = begin; p < end; ++p) {
-        const int g = search_.partner(p);
+      // The far-only pairs' centre pairs first (the general loop's w = 1 branch, without the
+      // tests before it), their substrate sums written as there; the face's sums take them below,
+      // in list order.
+      FarTerms* far_terms = far_terms_[c].data();
+      for (int k = far_begin_[f]; k < far_begin_[f + 1]; ++k) {
+        const int g = far_partner_[k];
+        FarTerms& terms = far_terms[k - far_begin_[f]];
+        const Vec<dim> dc = centre2_[g] - centre1_[f];
+        const double dc_sq = dc.squaredNorm();
+        terms.in_range = dc_sq < rc_sq;
+        if (!terms.in_range) continue;
+        const KernelValue k_c = kernel_(dc_sq);
+        const double a_dot = area1_[f].dot(area2_[g]);
+        terms.energy = k_c.k * a_dot;
+        terms.force = (k_c.dk_over_s * a_dot) * dc;
+        terms.flux = k_c.k * area2_[g];
+        chunk_centre_force[g - lo] -= terms.force;
+        chunk_centre_flux[g - lo] += k_c.k * area1_[f];
+      }
+      int far_seen = 0;
+      for (int p = pair_begin_[f]; p < pair_begin_[f + 1]; ++p) {
+        if (pair_partner_[p] < 0) {
+          const FarTerms& terms = far_terms[far_seen++];
+          if (terms.in_range) {
+            energy += terms.energy;
+            ++in_range;
+            centre_force += terms.force;
+            centre_flux += terms.flux;
+          }
+          continue;
+        }
+        const int g = pair_partner_[p];
         // A listed pair whose current spheres are farther apart than rc has no point pair in
         // range (s >= |c1 - c2| - r1 - r2): skip it. The factor 1 + 1e-9 keeps the test on the
         // safe side of round-off in the centres and radii, so the result is as without it.
@@ -325,7 +417,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       // Corner forces: -dPi/dx_i = b1 b2 sum_q [ N_i(q) f_q - d(a_q . C_q)/dx_i ].
       CornerForces& corner = corner1_[f];
       for (int a = 0; a < kCorners; ++a) corner[a].setZero();
-      if (end > begin) {
+      if (search_.a_begin(f + 1) > search_.a_begin(f)) {
         const FaceCorners<dim> corners = face_corners<dim>(xc, faces1[f]);
         for (int q = 0; q < nq; ++q) {
           const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);

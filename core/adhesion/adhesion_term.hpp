@@ -45,6 +45,13 @@
 // d < D < d_hi. The midpoint rule's relative error in a pair's energy is about (h/D)^2 for
 // faces of size h (K ~ D^-4), so d of a few face sizes keeps the change of Pi_ac small:
 // BENCHMARKS.md ("Far-field adhesion") gives the measured effect on the spreading runs.
+// Each list build marks a cell face's far-only pairs: those whose centres were at least
+// d_hi + skin apart at the build stay beyond d_hi until the next build (every node within skin/2
+// of its build position, so each centre too): w = 1, no sphere test, no blend. Their centre
+// pairs are evaluated first in a loop of their own and added to the face's sums where the pair
+// stands in the list, the terms and their order bit for bit those of the general loop, so the
+// result stays bitwise independent of the list's builds. Those of them at least rc + skin apart,
+// whose centres never come within rc, are left out.
 
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/pair_search.hpp"
@@ -124,7 +131,8 @@ class AdhesionTerm final : public ForceTerm<dim> {
   /// added chunk by chunk in order, so the result does not depend on the thread count.
   static constexpr int kChunks = 16;
 
-  /// Lays out the chunks' substrate copies for the current pair list.
+  /// Lays out the chunks' substrate copies for the current pair list and lists each cell face's
+  /// far-only pairs.
   void layout_chunks() const;
   /// First cell face of chunk c (c = kChunks: one past the last).
   static int chunk_begin(int c, int count) { return static_cast<int>(static_cast<long long>(count) * c / kChunks); }
@@ -154,6 +162,20 @@ class AdhesionTerm final : public ForceTerm<dim> {
   mutable std::vector<Vec<dim>> centre1_, area1_, centre2_, area2_;
   mutable std::vector<Vec<dim>> chunk_centre_force_, chunk_centre_flux_;
   mutable long long chunk_build_ = -1;                             // list build they were laid out for
+  // Per cell face f, the listed pairs that can reach rc, [pair_begin_[f], pair_begin_[f + 1]) of
+  // pair_partner_ in list order, a far-only one marked -1 - g; and its far-only partners alone,
+  // [far_begin_[f], far_begin_[f + 1]) of far_partner_, in the same order (see layout_chunks).
+  mutable std::vector<int> pair_begin_, pair_partner_, far_begin_, far_partner_;
+  mutable std::vector<Vec<dim>> built_centre1_, built_centre2_;    // face centres at the list's build
+  std::vector<int> cell_corner_slot_, substrate_corner_slot_;     // face corners' places in *_nodes_
+  /// A far-only pair's centre-pair terms, computed ahead and added in list order.
+  struct FarTerms {
+    double energy;
+    Vec<dim> force;  // on c1, / (b1 b2)
+    Vec<dim> flux;
+    bool in_range;
+  };
+  mutable std::array<std::vector<FarTerms>, kChunks> far_terms_;  // per chunk: one face's at a time
   mutable std::vector<FaceSphere<dim>> sphere1_, sphere2_;        // current bounding spheres
   mutable std::vector<double> face_energy_;                      // per cell face
   mutable std::vector<long long> face_point_pairs_;
