@@ -14,7 +14,8 @@
 // a copy moved by 1e-12 m (inside the skin: no list rebuild, but no caching either).
 // Counters: quadrature points of the cell's outer surface (faces x order^2), of the substrate's
 // top, ns per cell-surface point, and for the adhesion the point pairs inside the cutoff and
-// ns per pair. One thread (the figures of BENCHMARKS.md); OMP_NUM_THREADS sets others.
+// ns per pair (AdhesionFarField, the fast settings' far field: kernel evaluations, point pairs
+// and centre pairs). One thread (the figures of BENCHMARKS.md); OMP_NUM_THREADS sets others.
 #include "params/study.hpp"
 #include "adhesion/adhesion_term.hpp"
 #include "scene/dynamics.hpp"
@@ -29,7 +30,7 @@
 namespace cellspread {
 namespace {
 
-Scene<3> contact_scene(int core, bool grow) {
+Scene<3> contact_scene(int core, bool grow, double far_field_sigma0 = 0.0) {
   const double scale = grow ? core / 10.0 : 1.0;
   std::vector<std::string> overrides = {
       "cell.radius=" + std::to_string(5e-6 * scale),
@@ -42,6 +43,7 @@ Scene<3> contact_scene(int core, bool grow) {
       "nematic.enabled=false",
       "time.t_end=1e-9",
       "interface.actin_on_time=0",
+      "adhesion.far_field_sigma0=" + std::to_string(far_field_sigma0),
   };
   const Study study = load_study("embedded:presets/paper-calibrated.toml", overrides);
   return build_scene<3>(study.parameters);
@@ -54,9 +56,9 @@ ForceTerm<3>& term_named(Scene<3>& scene, const std::string& name) {
   throw std::runtime_error("no term " + name);
 }
 
-void InterfaceTerm(benchmark::State& state, const std::string& name) {
+void InterfaceTerm(benchmark::State& state, const std::string& name, double far_field_sigma0 = 0.0) {
   const int core = static_cast<int>(state.range(0));
-  Scene<3> scene = contact_scene(core, state.range(1) != 0);
+  Scene<3> scene = contact_scene(core, state.range(1) != 0, far_field_sigma0);
   ForceTerm<3>& term = term_named(scene, name);
   SystemState<3> moved = scene.state;
   for (auto& body : moved.bodies) {
@@ -88,6 +90,8 @@ void InterfaceTerm(benchmark::State& state, const std::string& name) {
 
 void Tension(benchmark::State& state) { InterfaceTerm(state, "interface_tension"); }
 void Adhesion(benchmark::State& state) { InterfaceTerm(state, "adhesion"); }
+/// The fast settings' far field (adhesion.far_field_sigma0 = 3: centre pairs beyond 3.75 sigma0).
+void AdhesionFarField(benchmark::State& state) { InterfaceTerm(state, "adhesion", 3.0); }
 
 void sizes(benchmark::internal::Benchmark* b) {
   for (const int core : {6, 8, 10, 14}) b->Args({core, 0});
@@ -97,6 +101,7 @@ void sizes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(Tension)->Apply(sizes);
 BENCHMARK(Adhesion)->Apply(sizes);
+BENCHMARK(AdhesionFarField)->Args({10, 0})->Args({14, 0})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
 }  // namespace cellspread
