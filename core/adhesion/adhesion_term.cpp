@@ -92,22 +92,6 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   corner2_.resize(search_.faces_b().size());
   cell_nodes_ = face_set_nodes<dim>(search_.faces_a());
   substrate_nodes_ = face_set_nodes<dim>(search_.faces_b());
-  // Where each face corner's node sits in the sorted face-set nodes (the indexing of
-  // PairSearch's build positions).
-  const auto corner_slots = [](const std::vector<Face>& faces, const std::vector<int>& nodes) {
-    std::vector<int> slots;
-    slots.reserve(faces.size() * kCorners);
-    for (const Face& face : faces) {
-      for (const int node : face) {
-        slots.push_back(static_cast<int>(std::lower_bound(nodes.begin(), nodes.end(), node) - nodes.begin()));
-      }
-    }
-    return slots;
-  };
-  cell_corner_slot_ = corner_slots(search_.faces_a(), cell_nodes_);
-  substrate_corner_slot_ = corner_slots(search_.faces_b(), substrate_nodes_);
-  built_centre1_.resize(search_.faces_a().size());
-  built_centre2_.resize(search_.faces_b().size());
   pair_begin_.resize(search_.faces_a().size() + 1);
   far_begin_.resize(search_.faces_a().size() + 1);
   remembered_.resize(cell_nodes_.size() + substrate_nodes_.size());
@@ -157,21 +141,12 @@ void AdhesionTerm<dim>::layout_chunks() const {
   }
   chunk_offset_[kChunks] = offset;
   // Each cell face's pairs in list order, a far-only one marked -1 - g (see the header), and its
-  // far-only partners alone. The centres are those of the build positions: a resumed run, whose
-  // list is rebuilt at the saved ones, marks its pairs as the uninterrupted run did.
+  // far-only partners alone, by the face centres at the list's build (the build's bounding
+  // spheres): a resumed run, whose list is rebuilt at the saved positions, marks its pairs as the
+  // uninterrupted run did.
   const bool far = far_lo_ > 0.0;
-  if (far) {
-    const auto built_centres = [](const std::vector<Face>& faces, const std::vector<int>& slots,
-                                  const std::vector<Vec<dim>>& built, std::vector<Vec<dim>>& centres) {
-      for (std::size_t f = 0; f < faces.size(); ++f) {
-        Vec<dim> sum = Vec<dim>::Zero();
-        for (int a = 0; a < kCorners; ++a) sum += built[static_cast<std::size_t>(slots[f * kCorners + a])];
-        centres[f] = sum / static_cast<double>(kCorners);
-      }
-    };
-    built_centres(search_.faces_a(), cell_corner_slot_, search_.built_positions_a(), built_centre1_);
-    built_centres(search_.faces_b(), substrate_corner_slot_, search_.built_positions_b(), built_centre2_);
-  }
+  const std::vector<FaceSphere<dim>>& built1 = search_.built_spheres_a();
+  const std::vector<FaceSphere<dim>>& built2 = search_.built_spheres_b();
   // A far-only pair contributes its centre pair alone, so one whose centres stay beyond rc adds
   // nothing (a general pair's face points may come within rc when its centres do not). The
   // factor 1 + 1e-9 keeps both tests on the safe side of round-off in the centres.
@@ -188,7 +163,7 @@ void AdhesionTerm<dim>::layout_chunks() const {
       far_begin_[f] = static_cast<int>(next_far);
       for (int p = search_.a_begin(f); p < search_.a_begin(f + 1); ++p) {
         const int g = search_.partner(p);
-        const double distance_sq = far ? (built_centre2_[g] - built_centre1_[f]).squaredNorm() : 0.0;
+        const double distance_sq = far ? (built2[g].centre - built1[f].centre).squaredNorm() : 0.0;
         const bool far_only = distance_sq >= far_only_sq;
         if (far_only && distance_sq >= never_sq) continue;  // its centre pair stays beyond rc
         pair_partner_[next++] = far_only ? -1 - g : g;

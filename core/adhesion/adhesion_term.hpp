@@ -166,8 +166,6 @@ class AdhesionTerm final : public ForceTerm<dim> {
   // pair_partner_ in list order, a far-only one marked -1 - g; and its far-only partners alone,
   // [far_begin_[f], far_begin_[f + 1]) of far_partner_, in the same order (see layout_chunks).
   mutable std::vector<int> pair_begin_, pair_partner_, far_begin_, far_partner_;
-  mutable std::vector<Vec<dim>> built_centre1_, built_centre2_;    // face centres at the list's build
-  std::vector<int> cell_corner_slot_, substrate_corner_slot_;     // face corners' places in *_nodes_
   /// A far-only pair's centre-pair terms, computed ahead and added in list order.
   struct FarTerms {
     double energy;

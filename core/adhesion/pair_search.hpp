@@ -72,6 +72,9 @@ class PairSearch {
   /// restoring them keeps the rebuild schedule, hence the list, of an uninterrupted run).
   const std::vector<Vec<dim>>& built_positions_a() const { return built_a_; }
   const std::vector<Vec<dim>>& built_positions_b() const { return built_b_; }
+  /// The faces' bounding spheres at the last build (centre: the mean of the corners).
+  const std::vector<FaceSphere<dim>>& built_spheres_a() const { return spheres_a_; }
+  const std::vector<FaceSphere<dim>>& built_spheres_b() const { return spheres_b_; }
   /// Rebuilds the list at those positions (sized like built_positions_a/b) and sets the build
   /// count. Throws std::invalid_argument for sizes that do not match.
   void restore_build(const std::vector<Vec<dim>>& built_a, const std::vector<Vec<dim>>& built_b, long long builds);
@@ -102,7 +105,7 @@ class PairSearch {
   long long builds_ = 0;
   std::vector<int> a_offsets_, partner_;            // CSR by a face
   std::vector<int> b_offsets_, b_pairs_;            // transposed: pair indices by b face
-  // Build buffers, kept to reuse their storage.
+  // Build buffers, kept to reuse their storage (the spheres: those of the last build).
   std::vector<FaceSphere<dim>> spheres_a_, spheres_b_;
   std::vector<int> bin_of_b_, bin_offsets_, bin_items_, fill_;
 };
