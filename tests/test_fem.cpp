@@ -126,6 +126,26 @@ std::vector<Vec<dim>> affine_map(const std::vector<Vec<dim>>& X, const Tensor<di
   return x;
 }
 
+/// max |diagonal_id + column_id| / max |column_id| over the operator's columns: apply(unit, column)
+/// writes -A e_id (a force, as the prepared operators do) for the unit vector e_id.
+template <int dim, typename Apply>
+double relative_diagonal_error(const std::vector<Vec<dim>>& diagonal, Apply&& apply) {
+  const std::size_t n = diagonal.size();
+  std::vector<Vec<dim>> unit(n, Vec<dim>::Zero()), column(n);
+  double largest = 0.0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < dim; ++d) {
+      unit[i][d] = 1.0;
+      apply(unit, column);
+      unit[i][d] = 0.0;
+      largest = std::max(largest, -column[i][d]);
+      worst = std::max(worst, std::abs(diagonal[i][d] + column[i][d]));
+    }
+  }
+  return worst / largest;
+}
+
 template <int dim>
 std::vector<Vec<dim>> randomly_perturbed(const std::vector<Vec<dim>>& X, double amplitude, unsigned seed) {
   std::mt19937 random(seed);
@@ -796,20 +816,97 @@ TYPED_TEST(FemEnergy, FluidBulkTangentIsTheVolumetricForcesDerivative) {
   for (const Vec<dim>& value : combined) combined_scale = std::max(combined_scale, value.cwiseAbs().maxCoeff());
   EXPECT_LT(split_error, 1e-12 * combined_scale);  // the same sums regrouped: round-off
   // The diagonal of C + w_K K against the operator's columns.
-  std::vector<Vec<dim>> unit(n, Vec<dim>::Zero()), column(n);
-  double largest = 0.0;
-  double worst = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int d = 0; d < dim; ++d) {
-      unit[i][d] = 1.0;
-      kernel.viscous_forces_prepared(unit, column);
-      unit[i][d] = 0.0;
-      largest = std::max(largest, -column[i][d]);
-      worst = std::max(worst, std::abs(diagonal[i][d] + column[i][d]));
-    }
+  const double diagonal_error = relative_diagonal_error<dim>(
+      diagonal, [&](const std::vector<Vec<dim>>& unit, std::vector<Vec<dim>>& column) {
+        kernel.viscous_forces_prepared(unit, column);
+      });
+  EXPECT_LT(diagonal_error, 1e-12);  // closed form against the operator: round-off only
+  record_measurement("bulk_diagonal_error", diagonal_error);
+}
+
+TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
+  // The implicit substrate bulk's operator (SvkKernel::prepare_volumetric_operator): -w_K K_lambda w
+  // must be w_K times the directional derivative along w of the lambda tr(E) part of the forces,
+  // f_lambda = f(lambda, mu) - f(0, mu) (both kernels on the same patch). At a rigidly rotated
+  // and shifted distorted patch E = 0, so the geometric part lambda tr(E) grad N . grad N that
+  // K_lambda leaves out is exactly zero and the operator is the whole derivative; F = R != I
+  // checks that the operator is formed in the current configuration. Then: K_lambda is
+  // symmetric, w . K_lambda w >= 0, and the diagonal is exact.
+  constexpr int dim = TypeParam::value;
+  const auto patch = distorted_patch<dim>(2, 0.25, 71u);
+  SvkMaterial no_lambda = paper_substrate_material;
+  no_lambda.lambda = 0.0;
+  SvkKernel<dim> kernel(patch.mesh, paper_substrate_material);
+  SvkKernel<dim> shear_only(patch.mesh, no_lambda);
+  Tensor<dim> rotation;
+  if constexpr (dim == 2) {
+    rotation = Eigen::Rotation2Dd(0.7).toRotationMatrix();
+  } else {
+    rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 2.0).normalized()).toRotationMatrix();
   }
-  EXPECT_LT(worst, 1e-12 * largest);  // closed form against the operator: round-off only
-  record_measurement("bulk_diagonal_error", worst / largest);
+  const std::vector<Vec<dim>> x = affine_map<dim>(patch.mesh.nodes, rotation, Vec<dim>::Constant(0.3 * patch.spacing));
+  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 72u);
+  const auto u = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 73u);
+  const std::size_t n = x.size();
+  const double weight = 1.0e-8;  // s: theta dt of the fast settings' steps
+  std::vector<Vec<dim>> diagonal(n), k_w(n), k_u(n), shifted(n), all(n), shear(n);
+  kernel.prepare_volumetric_operator(x, weight, diagonal);
+  kernel.volumetric_forces_prepared(w, k_w);
+  kernel.volumetric_forces_prepared(u, k_u);
+  // Central difference of f_lambda along w, step 1e-4 of the patch spacing.
+  const double epsilon = 1.0e-4 * patch.spacing;
+  std::vector<Vec<dim>> derivative(n, Vec<dim>::Zero());
+  for (const double sign : {1.0, -1.0}) {
+    for (std::size_t i = 0; i < n; ++i) shifted[i] = x[i] + sign * epsilon * w[i];
+    kernel.internal_forces(shifted, all);
+    shear_only.internal_forces(shifted, shear);
+    for (std::size_t i = 0; i < n; ++i) derivative[i] += sign * (all[i] - shear[i]) / (2.0 * epsilon);
+  }
+  double scale = 0.0;
+  double tangent_error = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    scale = std::max(scale, derivative[i].cwiseAbs().maxCoeff());
+    tangent_error = std::max(tangent_error, (k_w[i] / weight - derivative[i]).cwiseAbs().maxCoeff());
+  }
+  ASSERT_GT(scale, 0.0);
+  // f_lambda is cubic in x: central differences err by (epsilon |w| / h)^2 ~ 1e-8 relative; the
+  // difference of forces of size (lambda + 2 mu) h^(dim-1) over 2 epsilon loses 1e-16 / 1e-4 to round-off.
+  EXPECT_LT(tangent_error, 1e-6 * scale);
+  record_measurement("volumetric_tangent_error", tangent_error / scale);
+  // Symmetric and positive semidefinite: u . K w = w . K u, w . K w >= 0 (f = -w_K K w).
+  double u_k_w = 0.0, w_k_u = 0.0, w_k_w = 0.0, magnitude = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    u_k_w += u[i].dot(k_w[i]);
+    w_k_u += w[i].dot(k_u[i]);
+    w_k_w += w[i].dot(k_w[i]);
+    magnitude += std::abs(u[i].dot(k_w[i]));
+  }
+  EXPECT_NEAR(u_k_w, w_k_u, 1e-12 * magnitude);  // the same products summed in another order: round-off
+  EXPECT_LT(w_k_w, 0.0);                          // -w_K w . K w < 0 for a w that changes volumes
+  // The diagonal of w_K K_lambda against the operator's columns.
+  const double diagonal_error = relative_diagonal_error<dim>(
+      diagonal, [&](const std::vector<Vec<dim>>& unit, std::vector<Vec<dim>>& column) {
+        kernel.volumetric_forces_prepared(unit, column);
+      });
+  EXPECT_LT(diagonal_error, 1e-12);  // closed form against the operator: round-off only
+  record_measurement("volumetric_diagonal_error", diagonal_error);
+}
+
+TEST(KernelInput, VolumetricOperatorNeedsTheSvkLawAndPositiveLambda) {
+  // The operator is the St. Venant-Kirchhoff lambda part's tangent: another law or lambda <= 0
+  // (nu <= 0) is refused, and applying it before it is prepared is a logic error.
+  const auto patch = distorted_patch<3>(1, 0.0, 81u);
+  std::vector<Vec<3>> diagonal(patch.mesh.nodes.size()), f(patch.mesh.nodes.size());
+  SvkKernel<3> unprepared(patch.mesh, paper_substrate_material);
+  EXPECT_THROW(unprepared.volumetric_forces_prepared(patch.mesh.nodes, f), std::logic_error);
+  SvkMaterial neo_hookean = paper_substrate_material;
+  neo_hookean.law = SubstrateLaw::neo_hookean;
+  SvkKernel<3> other_law(patch.mesh, neo_hookean);
+  EXPECT_THROW(other_law.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal), std::invalid_argument);
+  SvkKernel<3> no_lambda(patch.mesh, svk_from_young_poisson(220e3, 0.0));
+  EXPECT_THROW(no_lambda.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal), std::invalid_argument);
+  SvkKernel<3> kernel(patch.mesh, paper_substrate_material);
+  EXPECT_THROW(kernel.prepare_volumetric_operator(patch.mesh.nodes, -1.0, diagonal), std::invalid_argument);
 }
 
 // ------------------------------------------------------------------------------------------

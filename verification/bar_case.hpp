@@ -17,6 +17,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <numbers>
 #include <utility>
 #include <vector>
@@ -210,6 +211,50 @@ PeriodMeasurement measure_fundamental(Bar<dim>& bar, double length, double ampli
   }
   const double period = 2.0 * covariance / variance;
   return {2.0 * pi / period, dt, bar.state.step, periods};
+}
+
+/// The largest |energy residual| over `steps` steps of `bar` started from its fundamental mode,
+/// with the starting total energy (J; J/m in 2D).
+struct LedgerMeasurement {
+  double initial_total;
+  double largest_residual;
+  double largest_dissipated;  ///< the largest |energy booked as dissipated| (an implicit correction's work)
+};
+
+template <int dim>
+LedgerMeasurement measure_ledger(Bar<dim>& bar, double length, double amplitude, long long steps,
+                                 const cellspread::IntegratorOptions& options) {
+  displace_to_fundamental<dim>(bar, length, amplitude);
+  cellspread::ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  integrator.initialize();
+  LedgerMeasurement ledger{integrator.energies().initial_total, 0.0, 0.0};
+  while (bar.state.step < steps) {
+    integrator.step();
+    ledger.largest_residual = std::max(ledger.largest_residual, std::fabs(integrator.energies().residual));
+    ledger.largest_dissipated = std::max(ledger.largest_dissipated, std::fabs(integrator.energies().dissipated));
+  }
+  return ledger;
+}
+
+/// Whether explicit leapfrog (no implicit part) at the fixed step dt fails within `steps` steps of
+/// `bar` started from its fundamental mode, caught by the engine; `message` gets its report.
+template <int dim>
+bool explicit_run_fails(Bar<dim>& bar, double length, double amplitude, double dt, long long steps,
+                        std::string& message) {
+  displace_to_fundamental<dim>(bar, length, amplitude);
+  cellspread::IntegratorOptions options;
+  options.fixed_dt = dt;
+  options.allow_unstable = true;
+  cellspread::ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  integrator.initialize();
+  try {
+    while (bar.state.step < steps) integrator.step();
+  } catch (const cellspread::SimulationFailure& failure) {
+    message = failure.what();
+    return true;
+  }
+  message = "ran through";
+  return false;
 }
 
 }  // namespace verification

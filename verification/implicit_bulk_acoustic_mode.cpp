@@ -68,43 +68,23 @@ void run_case(verification::Checks& checks, const char* element_name) {
   // blind to it). 1e-6 leaves room for all of them and is 6000x below leapfrog's difference.
   checks.relative(what + " omega vs Newmark beta = 1/2 omega", m.omega, omega_newmark, 1e-6,
                   "one discrete mode: CG tolerance, the omitted geometric tangent (~2e-8), round-off");
-  // The energy ledger over a few periods at the same step: closed to the solver's tolerance.
+  // The energy ledger over the same steps: closed to the solver's tolerance.
   verification::Bar<dim> ledger_bar = verification::make_fluid_bar<dim>(length, cells, fluid, density);
-  verification::displace_to_fundamental<dim>(ledger_bar, length, amplitude);
-  ExplicitIntegrator<dim> integrator(ledger_bar.state, ledger_bar.terms, options);
-  integrator.initialize();
-  const double initial = integrator.energies().initial_total;
-  double largest_residual = 0.0;
-  double largest_correction_work = 0.0;
-  while (ledger_bar.state.step < m.steps) {
-    integrator.step();
-    largest_residual = std::max(largest_residual, std::fabs(integrator.energies().residual));
-    largest_correction_work = std::max(largest_correction_work, std::fabs(integrator.energies().dissipated));
-  }
+  const verification::LedgerMeasurement ledger =
+      verification::measure_ledger<dim>(ledger_bar, length, amplitude, m.steps, options);
   std::printf("%s: ledger: energy %.4e J, largest |residual| %.3e J, largest |correction work| %.3e J\n",
-              element_name, initial, largest_residual, largest_correction_work);
+              element_name, ledger.initial_total, ledger.largest_residual, ledger.largest_dissipated);
   what = element_name;
-  checks.absolute(what + " |ledger residual| / energy", largest_residual / initial, 0.0, 1e-6,
+  checks.absolute(what + " |ledger residual| / energy", ledger.largest_residual / ledger.initial_total, 0.0, 1e-6,
                   "the correction's work is booked with the implicit kick's: exact for a linear system up to "
                   "the CG tolerance (1e-9)");
 
   // Explicit leapfrog at the same step: caught, not silent.
   verification::Bar<dim> explicit_bar = verification::make_fluid_bar<dim>(length, cells, fluid, density);
-  verification::displace_to_fundamental<dim>(explicit_bar, length, amplitude);
-  IntegratorOptions explicit_options;
-  explicit_options.fixed_dt = options.fixed_dt;
-  explicit_options.allow_unstable = true;
-  ExplicitIntegrator<dim> explicit_integrator(explicit_bar.state, explicit_bar.terms, explicit_options);
-  explicit_integrator.initialize();
-  bool failed = false;
   std::string message;
-  try {
-    while (explicit_bar.state.step < m.steps) explicit_integrator.step();
-  } catch (const SimulationFailure& failure) {
-    failed = true;
-    message = failure.what();
-  }
-  std::printf("%s: explicit at the same step: %s\n", element_name, failed ? message.c_str() : "ran through");
+  const bool failed =
+      verification::explicit_run_fails<dim>(explicit_bar, length, amplitude, options.fixed_dt, m.steps, message);
+  std::printf("%s: explicit at the same step: %s\n", element_name, message.c_str());
   what = element_name;
   checks.absolute(what + " explicit leapfrog at 4x its acoustic limit fails (1 = caught)", failed ? 1.0 : 0.0, 1.0,
                   0.0, "central differences are unstable beyond h / c; the engine must catch it, not run on");

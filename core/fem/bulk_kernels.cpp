@@ -322,6 +322,97 @@ double corner_edge_determinant(const CornerVectors<dim>& corners_vtk, int corner
   return edges.determinant();
 }
 
+/// modal_reference_gradient at all 2^dim Gauss points at once, one column d at a time, and its
+/// transpose accumulate_modal_reactions summed over the points (the implicit substrate bulk's
+/// operator applies it every conjugate-gradient iteration). Column d at point q is
+///   2^-dim sum_(T subset of the other axes) prod_(e in T) (s_(q,e) / sqrt 3) U_(d + T),
+/// s_(q,e) the sign of point q along e: it does not depend on s_(q,d), so the 2^(dim-1) distinct
+/// columns are one sign transform (a butterfly per other axis) of 2^(dim-1) scaled modes, about a
+/// quarter of the flops of 2^dim separate modal gradients; the reactions are its transpose.
+template <int dim>
+struct GaussPointSums {
+  static constexpr int points = Q1<dim>::gauss_point_count;
+  static constexpr int patterns = 1 << (dim - 1);
+  struct Tables {
+    std::array<std::array<int, points>, dim> pattern{};   ///< bit j: point q's sign along the j-th other axis is +
+    std::array<std::array<int, patterns>, dim> mode{};    ///< the mode index of d + T
+    std::array<double, patterns> scale{};                 ///< 2^-dim 3^(-|T| / 2)
+  };
+  static constexpr Tables make_tables() {
+    Tables tables;
+    for (int d = 0; d < dim; ++d) {
+      for (int q = 0; q < points; ++q) {
+        int bits = 0;
+        int j = 0;
+        for (int e = 0; e < dim; ++e) {
+          if (e == d) continue;
+          if (Q1<dim>::corner_sign(q, e) > 0) bits |= 1 << j;
+          ++j;
+        }
+        tables.pattern[d][q] = bits;
+      }
+      for (int subset = 0; subset < patterns; ++subset) {
+        int mode = 1 << d;
+        int j = 0;
+        for (int e = 0; e < dim; ++e) {
+          if (e == d) continue;
+          if (subset & (1 << j)) mode |= 1 << e;
+          ++j;
+        }
+        tables.mode[d][subset] = mode;
+      }
+    }
+    for (int subset = 0; subset < patterns; ++subset) {
+      double scale = 1.0 / points;
+      for (int j = 0; j < dim - 1; ++j) {
+        if (subset & (1 << j)) scale *= std::numbers::inv_sqrt3;
+      }
+      tables.scale[subset] = scale;
+    }
+    return tables;
+  }
+  static constexpr Tables tables = make_tables();
+
+  /// Column d of du/dxi at every Gauss point from the modes of u.
+  static std::array<Vec<dim>, points> column_at_points(const CornerVectors<dim>& modes, int d) {
+    std::array<Vec<dim>, patterns> values;
+    for (int subset = 0; subset < patterns; ++subset) values[subset] = tables.scale[subset] * modes[tables.mode[d][subset]];
+    for (int j = 0; j < dim - 1; ++j) {  // sign transform: index bit j set <-> sign + along the j-th other axis
+      const int bit = 1 << j;
+      for (int i = 0; i < patterns; ++i) {
+        if (i & bit) continue;
+        const Vec<dim> low = values[i];
+        const Vec<dim> high = values[i | bit];
+        values[i] = low - high;
+        values[i | bit] = low + high;
+      }
+    }
+    std::array<Vec<dim>, points> column;
+    for (int q = 0; q < points; ++q) column[q] = values[tables.pattern[d][q]];
+    return column;
+  }
+
+  /// reactions_k += sum_q slope(q, d, k) G_q e_d for the modes k containing d (the transpose of
+  /// column_at_points): what accumulate_modal_reactions adds for column d, over all points.
+  static void add_column_reactions(const std::array<typename Q1<dim>::Tensor, points>& G, int d,
+                                   CornerVectors<dim>& reactions) {
+    std::array<Vec<dim>, patterns> values;
+    for (auto& value : values) value.setZero();
+    for (int q = 0; q < points; ++q) values[tables.pattern[d][q]] += G[q].col(d);
+    for (int j = 0; j < dim - 1; ++j) {
+      const int bit = 1 << j;
+      for (int i = 0; i < patterns; ++i) {
+        if (i & bit) continue;
+        const Vec<dim> low = values[i];
+        const Vec<dim> high = values[i | bit];
+        values[i] = low + high;
+        values[i | bit] = high - low;
+      }
+    }
+    for (int subset = 0; subset < patterns; ++subset) reactions[tables.mode[d][subset]] += tables.scale[subset] * values[subset];
+  }
+};
+
 /// Monomial coefficients U_k = sum_a psi_k(a) u_a (binary order) of the displacement
 /// u = x - X of one element.
 template <int dim>
@@ -496,6 +587,109 @@ CriticalTimeStep SvkKernel<dim>::critical_time_step(std::span<const Vec<dim>> x,
     return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / wave_speed;
   });
   return {minimum.value, minimum.element};
+}
+
+template <int dim>
+CriticalTimeStep SvkKernel<dim>::critical_time_step_without_volumetric(std::span<const Vec<dim>> x,
+                                                                      double density) const {
+  check_positions(x);
+  if (!(density > 0.0)) throw std::invalid_argument("SvkKernel::critical_time_step: density must be > 0");
+  const double wave_speed = std::sqrt(2.0 * material_.mu / density);
+  const auto minimum = parallel_element_minimum(element_count(), [&](int e) {
+    return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / wave_speed;
+  });
+  return {minimum.value, minimum.element};
+}
+
+template <int dim>
+void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight,
+                                                 std::span<Vec<dim>> diagonal) {
+  check_positions(x);
+  if (diagonal.size() != x.size()) {
+    throw std::invalid_argument(describe_size_mismatch("SvkKernel", "diagonal", diagonal.size(), x.size()));
+  }
+  if (!(weight >= 0.0) || !std::isfinite(weight)) {
+    throw std::invalid_argument("SvkKernel::prepare_volumetric_operator: weight must be finite and >= 0");
+  }
+  if (material_.law != SubstrateLaw::st_venant_kirchhoff || !(material_.lambda > 0.0)) {
+    throw std::invalid_argument(
+        "SvkKernel::prepare_volumetric_operator: needs the St. Venant-Kirchhoff law with lambda > 0");
+  }
+  constexpr int n = Element::node_count;
+  constexpr int points = Element::gauss_point_count;
+  // grad_xi N_a at each Gauss point (VTK corner order), the same for every element.
+  static const std::array<typename Element::NodalGradients, points> shape_gradients = [] {
+    std::array<typename Element::NodalGradients, points> table;
+    for (int q = 0; q < points; ++q) table[q] = Element::reference_gradients(Element::gauss_point(q));
+    return table;
+  }();
+  const ThreadPartition& partition = thread_partition();
+  volumetric_cache_.resize(partition.parts.size());
+  for (std::size_t t = 0; t < partition.parts.size(); ++t) volumetric_cache_[t].resize(partition.parts[t].elements.size());
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
+      const int e = owned.elements[local];
+      const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
+      std::array<Tensor, points>& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
+      for (int a = 0; a < n; ++a) slots[a].setZero();
+      for (int q = 0; q < points; ++q) {
+        const auto& geometry = gauss_geometry_[e * points + q];
+        const Tensor F = Tensor::Identity() + modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
+        cache[q] = std::sqrt(weight * material_.lambda * geometry.weighted_volume) *
+                   (F * geometry.inverse_jacobian.transpose());
+        for (int a = 0; a < n; ++a) {
+          const Vec<dim> B = cache[q] * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) F grad_X N_a
+          slots[a] += B.cwiseProduct(B);
+        }
+      }
+    }
+    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], diagonal);
+  });
+  volumetric_cache_ready_ = true;
+}
+
+template <int dim>
+void SvkKernel<dim>::volumetric_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  if (!volumetric_cache_ready_) {
+    throw std::logic_error("SvkKernel::volumetric_forces_prepared: call prepare_volumetric_operator first");
+  }
+  if (w.size() != reference_positions_.size() || f.size() != w.size()) {
+    throw std::invalid_argument(describe_size_mismatch("SvkKernel", "w or f", w.size(), reference_positions_.size()));
+  }
+  constexpr int n = Element::node_count;
+  const ThreadPartition& partition = partition_;  // as prepared: a rebuild clears volumetric_cache_ready_
+  for_each_part(partition, [&](int part) {
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
+      const int e = owned.elements[local];
+      const std::array<Tensor, Element::gauss_point_count>& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
+      CornerVectors<dim> modes;
+#pragma GCC unroll 8
+      for (int a = 0; a < n; ++a) modes[binary_index<dim>(a)] = w[elements_[e][a]];
+      monomial_analysis<dim>(modes);
+      // dw/dxi at every Gauss point, column by column (GaussPointSums): then the dilatations
+      // d_q = (dw/dxi) : S_q, the point reactions d_q S_q, and their modal sums back.
+      std::array<Tensor, Element::gauss_point_count> point_values;
+      for (int d = 0; d < dim; ++d) {
+        const auto column = GaussPointSums<dim>::column_at_points(modes, d);
+        for (int q = 0; q < Element::gauss_point_count; ++q) point_values[q].col(d) = column[q];
+      }
+#pragma GCC unroll 8
+      for (int q = 0; q < Element::gauss_point_count; ++q) {
+        point_values[q] = (point_values[q].cwiseProduct(cache[q])).sum() * cache[q];
+      }
+      CornerVectors<dim> reactions;
+      for (auto& reaction : reactions) reaction.setZero();
+      for (int d = 0; d < dim; ++d) GaussPointSums<dim>::add_column_reactions(point_values, d, reactions);
+      monomial_synthesis<dim>(reactions);
+#pragma GCC unroll 8
+      for (int a = 0; a < n; ++a) slots[a] = -reactions[binary_index<dim>(a)];
+    }
+    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
+  });
 }
 
 // ------------------------------------------------------------------------------------------
@@ -1116,7 +1310,7 @@ void CellFluidKernel<dim>::restore_rezone_state(const std::vector<std::pair<std:
 
 template <int dim>
 const ThreadPartition& SvkKernel<dim>::thread_partition() {
-  refresh_partition<dim>(partition_, part_forces_, elements_, node_count());
+  if (refresh_partition<dim>(partition_, part_forces_, elements_, node_count())) volumetric_cache_ready_ = false;
   return partition_;
 }
 

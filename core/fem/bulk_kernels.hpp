@@ -88,6 +88,23 @@ class SvkKernel {
   /// mesh/quality.hpp) and c_p = sqrt((lambda + 2 mu) / rho) (svk_wave_speed).
   CriticalTimeStep critical_time_step(std::span<const Vec<dim>> x, double density) const;
 
+  /// As critical_time_step without the volumetric part of Eq. 31, for a substrate whose
+  /// lambda tr(E) part is Newmark-corrected (time.implicit_substrate_bulk): min_e l_e / c with
+  /// c = sqrt(2 mu / rho), the wave speed of the 2 mu E part alone (the law with lambda = 0).
+  CriticalTimeStep critical_time_step_without_volumetric(std::span<const Vec<dim>> x, double density) const;
+  /// The implicit step's volumetric operator (time.implicit_substrate_bulk; St. Venant-Kirchhoff
+  /// with lambda > 0 only): caches at positions x, per Gauss point, S_q = sqrt(w_K lambda w_q
+  /// det J0_q) F_q J0_q^-T, and writes the diagonal of w_K K_lambda per node and component over
+  /// `diagonal` (N s/m; N s/m^2 in 2D), where
+  ///   (K_lambda w)_a = lambda sum_q (F_q : grad_X w) F_q grad_X N_a w_q det J0_q
+  /// is the tangent of the forces of the lambda tr(E) part of Eq. 31 (P = lambda tr(E) F)
+  /// without their geometric term lambda tr(E) grad_X N_a . grad_X N_b: the term of order lambda
+  /// is kept, the one of order the pressure (|tr E| ~ p / lambda) dropped, so K_lambda is
+  /// symmetric positive semidefinite. weight w_K >= 0, s (theta dt: solver/explicit_integrator.hpp).
+  void prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight, std::span<Vec<dim>> diagonal);
+  /// -w_K K_lambda w at the positions of the last prepare_volumetric_operator, N (N/m in 2D),
+  /// written over f: per Gauss point d = (dw/dxi) : S_q, f_a -= d S_q grad_xi N_a (modal form).
+  void volumetric_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
   /// Deformation gradient F at Gauss point q of element e, exactly as the force loop forms it.
   Tensor deformation_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
   /// Second Piola-Kirchhoff stress S at Gauss point q of element e, Pa, as the force loop.
@@ -125,6 +142,9 @@ class SvkKernel {
   ThreadPartition partition_;
   std::vector<std::vector<Vec<dim>>> part_forces_;     ///< work buffer per part, per local element slot
   std::vector<double> element_values_;                 ///< work buffer, per element
+  /// prepare_volumetric_operator's S_q per part, per local element, per Gauss point.
+  std::vector<std::vector<std::array<Tensor, Element::gauss_point_count>>> volumetric_cache_;
+  bool volumetric_cache_ready_ = false;  ///< prepare_volumetric_operator ran on the current partition
 };
 
 /// CellFluidKernel's stability limits (each with its element).

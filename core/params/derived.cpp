@@ -137,8 +137,11 @@ DerivedPhysics derive_physics(const Parameters& p) {
   }
   if (d.substrate_mesh) {
     const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
-    steps.push_back({"substrate_acoustic", h_sub / d.substrate_p_wave_m_per_s,
-                     "h / sqrt((lambda + 2 mu) / rho_s)"});
+    if (p.time.implicit_substrate_bulk) {  // the Newmark-corrected lambda part has no limit
+      steps.push_back({"substrate_shear", h_sub / std::sqrt(2.0 * d.lame_mu_Pa / sub.density), "h / sqrt(2 mu / rho_s)"});
+    } else {
+      steps.push_back({"substrate_acoustic", h_sub / d.substrate_p_wave_m_per_s, "h / sqrt((lambda + 2 mu) / rho_s)"});
+    }
   }
   if (d.substrate_mesh && adhesion) {
     const double h_sub = d.substrate_mesh->quality.min_characteristic_length;

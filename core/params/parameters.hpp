@@ -118,6 +118,10 @@ struct TimeParams {
   /// solve (beta = 1/2, gamma = 1/2: solver/explicit_integrator.hpp); the cell's acoustic limit
   /// then no longer binds (the acoustic waves' periods lengthen instead).
   bool implicit_bulk = false;
+  /// With implicit_viscosity: the substrate's volumetric part (Eq. 31, lambda tr(E)) Newmark-
+  /// corrected in a kick of its own (solver/explicit_integrator.hpp); its P-wave limit then no
+  /// longer binds, the shear waves' does (h / sqrt(2 mu / rho_s)). St. Venant-Kirchhoff, nu > 0.
+  bool implicit_substrate_bulk = false;
   /// The implicit kick's iterations start from the last kick's velocity change carried forward
   /// (v + (k / k_prev) (v - v_prev)) instead of from v: the same solution to the tolerance in
   /// fewer iterations; results move within implicit_tolerance, so off by default.

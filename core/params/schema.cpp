@@ -227,6 +227,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(boolean("time.implicit_bulk", &TimeParams::implicit_bulk, &P::time,
                       "with time.implicit_viscosity: the cell's bulk (Eq. 25, kappa ln J) Newmark-corrected in the "
                       "same solve (beta = gamma = 1/2); its acoustic step limit then no longer binds"));
+  s.push_back(boolean("time.implicit_substrate_bulk", &TimeParams::implicit_substrate_bulk, &P::time,
+                      "with time.implicit_viscosity: the substrate's volumetric part (Eq. 31, lambda tr E) "
+                      "Newmark-corrected in a solve of its own; its P-wave step limit then no longer binds"));
   s.push_back(boolean("time.implicit_extrapolation", &TimeParams::implicit_extrapolation, &P::time,
                       "start the implicit kick's conjugate gradients from the last kick's velocity change carried "
                       "forward (fewer iterations; results move within time.implicit_tolerance)"));

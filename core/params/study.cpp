@@ -460,6 +460,16 @@ void check_contradictions(const Study& study) {
                      "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
                      "): the bulk's implicit correction is solved with the viscosity");
   }
+  if (p.time.implicit_substrate_bulk && !p.time.implicit_viscosity) {
+    throw InputError(origin_of(study, "time.implicit_substrate_bulk") + ": time.implicit_substrate_bulk = true needs " +
+                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
+                     "): the substrate's implicit correction is solved in the implicit kick");
+  }
+  if (p.time.implicit_substrate_bulk && (p.substrate.material != "st_venant_kirchhoff" || !(p.substrate.poisson_ratio > 0.0))) {
+    throw InputError(origin_of(study, "time.implicit_substrate_bulk") + ": time.implicit_substrate_bulk = true needs " +
+                     "substrate.material = \"st_venant_kirchhoff\" and substrate.poisson_ratio > 0 (lambda > 0; " +
+                     origin_of(study, "substrate.material") + ", " + origin_of(study, "substrate.poisson_ratio") + ")");
+  }
   if (p.time.implicit_extrapolation && !p.time.implicit_viscosity) {
     throw InputError(origin_of(study, "time.implicit_extrapolation") + ": time.implicit_extrapolation = true needs " +
                      "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +

@@ -173,6 +173,7 @@ IntegratorOptions integrator_options(const Parameters& p) {
   options.implicit_viscosity = p.time.implicit_viscosity;
   options.implicit_tolerance = p.time.implicit_tolerance;
   options.implicit_bulk = p.time.implicit_bulk;
+  options.implicit_substrate_bulk = p.time.implicit_substrate_bulk;
   options.implicit_extrapolation = p.time.implicit_extrapolation;
   return options;
 }

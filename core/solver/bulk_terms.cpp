@@ -33,8 +33,40 @@ TermEvaluation SubstrateElasticTerm<dim>::add_forces_and_evaluate(const SystemSt
 
 template <int dim>
 std::vector<StepLimit> SubstrateElasticTerm<dim>::step_limits(const SystemState<dim>& state) const {
+  if (implicit_volumetric_) {
+    // The Newmark-corrected lambda part has no limit (beta >= 1/4); the 2 mu E part keeps its.
+    const CriticalTimeStep limit = kernel_.critical_time_step_without_volumetric(state.bodies[body_].x, density_);
+    return {StepLimit{"substrate_shear", limit.time_step, body_, limit.element}};
+  }
   const CriticalTimeStep limit = kernel_.critical_time_step(state.bodies[body_].x, density_);
   return {StepLimit{"substrate_acoustic", limit.time_step, body_, limit.element}};
+}
+
+template <int dim>
+bool SubstrateElasticTerm<dim>::take_stiffness_implicitly() {
+  const SvkMaterial& material = kernel_.material();
+  if (material.law != SubstrateLaw::st_venant_kirchhoff || !(material.lambda > 0.0)) {
+    throw std::invalid_argument(
+        "SubstrateElasticTerm: the implicit volumetric part needs the St. Venant-Kirchhoff law with lambda > 0");
+  }
+  implicit_volumetric_ = true;
+  return true;
+}
+
+template <int dim>
+void SubstrateElasticTerm<dim>::prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
+                                                         std::span<Vec<dim>> diagonal) {
+  kernel_.prepare_volumetric_operator(state.bodies[body_].x, implicit_volumetric_ ? stiffness_weight : 0.0, diagonal);
+}
+
+template <int dim>
+void SubstrateElasticTerm<dim>::viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  kernel_.volumetric_forces_prepared(w, f);
+}
+
+template <int dim>
+void SubstrateElasticTerm<dim>::stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
+  kernel_.volumetric_forces_prepared(w, f);
 }
 
 template <int dim>

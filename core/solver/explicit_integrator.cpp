@@ -26,7 +26,10 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
   if (options_.implicit_bulk && !options_.implicit_viscosity) {
     throw std::invalid_argument("ExplicitIntegrator: implicit_bulk needs implicit_viscosity (one solve takes both)");
   }
-  if (options_.implicit_bulk && !(options_.implicit_bulk_theta >= 0.25)) {
+  if (options_.implicit_substrate_bulk && !options_.implicit_viscosity) {
+    throw std::invalid_argument("ExplicitIntegrator: implicit_substrate_bulk needs implicit_viscosity (the kick solves it)");
+  }
+  if ((options_.implicit_bulk || options_.implicit_substrate_bulk) && !(options_.implicit_bulk_theta >= 0.25)) {
     throw std::invalid_argument("ExplicitIntegrator: implicit_bulk_theta must be >= 1/4 (Newmark's stability bound)");
   }
   for (const auto& term : terms_) term_names_.push_back(term->name());
@@ -43,13 +46,20 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
   ledger_.stored_by_term.assign(terms_.size(), 0.0);
   evaluations_.assign(terms_.size(), TermEvaluation{});
   implicit_terms_.resize(bodies);
+  stiffness_implicit_.assign(bodies, 0);
   if (options_.implicit_viscosity) {
     std::size_t largest = 0;
     for (const auto& term : terms_) {
       if (auto* implicit = dynamic_cast<ImplicitViscosity<dim>*>(term.get())) {
-        implicit->take_viscosity_implicitly();
-        if (options_.implicit_bulk) (void)implicit->take_stiffness_implicitly();
         const auto body = static_cast<std::size_t>(implicit->viscous_body());
+        if (implicit->has_viscosity()) {
+          implicit->take_viscosity_implicitly();
+          if (options_.implicit_bulk && implicit->take_stiffness_implicitly()) stiffness_implicit_[body] = 1;
+        } else if (options_.implicit_substrate_bulk && implicit->take_stiffness_implicitly()) {
+          stiffness_implicit_[body] = 1;
+        } else {
+          continue;  // a stiffness-only term stays explicit unless its stiffness is asked for
+        }
         implicit_terms_[body].push_back(implicit);
         largest = std::max(largest, state_.bodies[body].x.size());
       }
@@ -89,7 +99,7 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
   const std::size_t nodes = body.x.size();
   const auto free_component = [&](std::size_t i, int d) { return !(body.fixed[i] & (1u << d)); };
   // C + w_K K at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k (C + w_K K).
-  const double stiffness_weight = options_.implicit_bulk ? options_.implicit_bulk_theta * drift_dt : 0.0;
+  const double stiffness_weight = stiffness_implicit_[b] ? options_.implicit_bulk_theta * drift_dt : 0.0;
   std::fill(cg_diagonal_.begin(), cg_diagonal_.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
   for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
     term->prepare_viscous_operator(state_, stiffness_weight, std::span<Vec<dim>>(implicit_part_.data(), nodes));

@@ -61,6 +61,11 @@ struct IntegratorOptions {
   /// leaves room for the tangent's approximations (the geometric part p dB is left out, and K is
   /// taken at x^(n+1)).
   double implicit_bulk_theta = 0.5;
+  /// Also correct the substrate's volumetric part (lambda tr(E) of Eq. 31) implicitly, the same
+  /// Newmark correction in a kick of the substrate's own (ImplicitViscosity terms without a
+  /// viscosity join only with it); needs implicit_viscosity. The substrate's P-wave limit then no
+  /// longer binds, its shear waves' does.
+  bool implicit_substrate_bulk = false;
   /// Start the implicit kick's conjugate gradients from the last kick's velocity change carried
   /// forward, v + (k / k_prev) (v - v_prev), instead of from v: the same solution to the
   /// tolerance, fewer iterations. The previous velocity and kick are checkpointed.
@@ -196,6 +201,7 @@ class ExplicitIntegrator {
   double initial_binding_dt_ = 0.0;  // s
   // Implicit viscosity: the terms per body, and the conjugate-gradient buffers (one body's size).
   std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
+  std::vector<char> stiffness_implicit_;  ///< per body: a term of it took its stiffness (w_K > 0)
   std::vector<Vec<dim>> implicit_force_, implicit_part_, cg_residual_, cg_direction_, cg_preconditioned_,
       cg_product_, cg_diagonal_, stiffness_force_;
   std::vector<Vec<dim>> applied_force_;  ///< f_C'(w) accumulated through the kick's iterations

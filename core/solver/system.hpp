@@ -181,12 +181,16 @@ using ForceTerms = std::vector<std::unique_ptr<ForceTerm<dim>>>;
 /// tangent -df/dx of a stiff potential (the fluid's bulk kappa ln J; IntegratorOptions::
 /// implicit_bulk): the operator then is C + w_K K with the weight w_K = theta dt the integrator
 /// passes, and the kick's Newmark correction is -w_K K (w - v) (explicit_integrator.hpp).
+/// A term with no viscosity (C = 0: the substrate's volumetric part, IntegratorOptions::
+/// implicit_substrate_bulk) joins the implicit kick only when its stiffness is asked for.
 template <int dim>
 class ImplicitViscosity {
  public:
   virtual ~ImplicitViscosity() = default;
   /// The body whose velocities C acts on.
   virtual int viscous_body() const = 0;
+  /// False for a stiffness-only term: C = 0 and take_viscosity_implicitly does nothing.
+  virtual bool has_viscosity() const { return true; }
   virtual void take_viscosity_implicitly() = 0;
   /// Accepts the implicit stiffness; after it the term's step_limits drop the explicit limit K
   /// imposes. False for a term without a stiff part (nothing changes).
