@@ -48,8 +48,9 @@ const std::vector<RunCase>& run_cases() {
        "3D contact-band switching and rezones over 8,000 steps amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
       // The fast settings (IMEX with the implicit bulk and the extrapolated start, weak
-      // compressibility / 128, CG tolerance 2e-3, no director, far-field adhesion) on the quick
-      // meshes: the scene-level path of each shortcut. At safety 0.35: on these meshes the
+      // compressibility / 128, the substrate's lambda part Newmark-corrected (session 13), CG
+      // tolerance 6e-3, no director, far-field adhesion) on the quick meshes: the scene-level
+      // path of each shortcut. At safety 0.35: on these meshes the
       // implicit bulk's steps invert a contact-line element at 0.5 (2.1 us) and 0.25 (6.2 us)
       // (studies/speed/wp_spreading3d_quick.toml, n4_fast_ib).
       {"fig7_9_fast_quick_mesh", "speed/fig7_9_fast.toml",
