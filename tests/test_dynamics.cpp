@@ -150,15 +150,16 @@ TEST(Dynamics, SubstrateOnRollersStaysAtRestUnderItsTopTension) {
   EXPECT_LT(released.side_outward, -1e-8);
 }
 
-TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
-  // The paper's meshes (the cell's 4000 elements: above the 512 of the operator's partition, so
-  // the operator passes and the conjugate gradients' node loops and sums really run on two
-  // parts, util/thread_partition.hpp), all physics, a few steps.
-  const ScratchFolder scratch("dyn-implicit-threads");
+/// Runs the paper's meshes (the cell's 4000 elements: above the 512 of the operator's partition,
+/// so the operator passes and the conjugate gradients' node loops and sums really run on two
+/// parts, util/thread_partition.hpp), all physics, a few steps, IMEX plus `extra`, on one and two
+/// threads, and asserts the series and the mean CG iterations bitwise equal.
+void expect_implicit_run_bitwise_equal_on_one_and_two_threads(const std::string& name, const std::string& extra) {
+  const ScratchFolder scratch(name);
   const std::string common = "run '" + kStudies +
                              "fig7_9_spreading.toml' -q --set time.implicit_viscosity=true "
                              "--set cell.bulk_modulus=1.375e7 --set interface.gamma_actin=0 "
-                             "--set time.t_end=6e-9 --set output.series_every_steps=1 --out '";
+                             "--set time.t_end=6e-9 --set output.series_every_steps=1 " + extra + " --out '";
   const auto one = scratch.path() / "one";
   const auto two = scratch.path() / "two";
   for (const auto& [threads, folder] : {std::pair{1, one}, std::pair{2, two}}) {
@@ -172,7 +173,8 @@ TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
   const auto dissipated = a.read_dataset<double>("/series/energy_dissipated_J").data;
   ASSERT_GE(dissipated.size(), 5u);
   EXPECT_GT(dissipated.back(), 0.0);  // the implicit viscosity's work is booked
-  for (const char* dataset : {"/series/energy_kinetic_J", "/series/energy_dissipated_J", "/series/spreading_area_m2"}) {
+  for (const char* dataset : {"/series/energy_kinetic_J", "/series/energy_stored_J", "/series/energy_dissipated_J",
+                              "/series/spreading_area_m2"}) {
     EXPECT_EQ(a.read_dataset<double>(dataset).data, b.read_dataset<double>(dataset).data) << dataset;
   }
   // The kicks' mean CG iterations: the same on both team sizes (the same iterates), at least one
@@ -181,6 +183,18 @@ TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
   EXPECT_EQ(iterations, b.read_attribute<double>("/provenance", "implicit_iterations_per_kick"));
   EXPECT_GE(iterations, 1.0);
   EXPECT_LT(iterations, 500.0);
+}
+
+TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
+  expect_implicit_run_bitwise_equal_on_one_and_two_threads("dyn-implicit-threads", "");
+}
+
+TEST(Dynamics, ImplicitSubstrateBulkIsBitwiseEqualOnOneAndTwoThreads) {
+  // Two bodies with implicit kicks: on two threads they run side by side, one thread each
+  // (ExplicitIntegrator::kick_implicit_bodies), on one in turn. The substrate starts compressed
+  // by 1e-3, so its kick has work to do (the cell is still 1 um above it).
+  expect_implicit_run_bitwise_equal_on_one_and_two_threads(
+      "dyn-implicit-substrate-threads", "--set time.implicit_substrate_bulk=true --set substrate.initial_compression=1e-3");
 }
 
 TEST(Dynamics, OneAndTwoThreadsGiveBitwiseEqualResults) {

@@ -2,9 +2,13 @@
 
 #include "solver/deterministic_sum.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <utility>
 
 namespace cellspread {
@@ -48,7 +52,6 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
   implicit_terms_.resize(bodies);
   stiffness_implicit_.assign(bodies, 0);
   if (options_.implicit_viscosity) {
-    std::size_t largest = 0;
     for (const auto& term : terms_) {
       if (auto* implicit = dynamic_cast<ImplicitViscosity<dim>*>(term.get())) {
         const auto body = static_cast<std::size_t>(implicit->viscous_body());
@@ -61,12 +64,17 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
           continue;  // a stiffness-only term stays explicit unless its stiffness is asked for
         }
         implicit_terms_[body].push_back(implicit);
-        largest = std::max(largest, state_.bodies[body].x.size());
       }
     }
-    for (auto* buffer : {&implicit_force_, &implicit_part_, &cg_residual_, &cg_direction_, &cg_preconditioned_,
-                         &cg_product_, &cg_diagonal_, &stiffness_force_, &applied_force_}) {
-      buffer->assign(largest, Vec<dim>::Zero());
+    kick_buffers_.resize(bodies);
+    for (std::size_t b = 0; b < bodies; ++b) {
+      if (implicit_terms_[b].empty()) continue;
+      KickBuffers& buffers = kick_buffers_[b];
+      for (auto* buffer : {&buffers.implicit_force, &buffers.implicit_part, &buffers.residual, &buffers.direction,
+                           &buffers.preconditioned, &buffers.product, &buffers.diagonal, &buffers.stiffness_force,
+                           &buffers.applied_force}) {
+        buffer->assign(state_.bodies[b].x.size(), Vec<dim>::Zero());
+      }
     }
   }
 }
@@ -77,7 +85,7 @@ void ExplicitIntegrator<dim>::sum_implicit_forces(std::size_t b, const std::vect
   const std::size_t nodes = state_.bodies[b].x.size();
   const std::span<const Vec<dim>> velocities(w.data(), nodes);
   const std::span<Vec<dim>> total(into.data(), nodes);
-  const std::span<Vec<dim>> part(implicit_part_.data(), nodes);
+  const std::span<Vec<dim>> part(kick_buffers_[b].implicit_part.data(), nodes);
   for (std::size_t t = 0; t < implicit_terms_[b].size(); ++t) {
     ImplicitViscosity<dim>& term = *implicit_terms_[b][t];
     const std::span<Vec<dim>> out = t == 0 ? total : part;
@@ -96,14 +104,15 @@ template <int dim>
 bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drift_dt, const std::vector<Vec<dim>>& v,
                                             std::vector<Vec<dim>>& w, double& v_dot_cw, double& w_dot_cw) {
   const BodyState<dim>& body = state_.bodies[b];
+  KickBuffers& buffers = kick_buffers_[b];
   const std::size_t nodes = body.x.size();
   const auto free_component = [&](std::size_t i, int d) { return !(body.fixed[i] & (1u << d)); };
   // C + w_K K at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k (C + w_K K).
   const double stiffness_weight = stiffness_implicit_[b] ? options_.implicit_bulk_theta * drift_dt : 0.0;
-  std::fill(cg_diagonal_.begin(), cg_diagonal_.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
+  std::fill(buffers.diagonal.begin(), buffers.diagonal.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
   for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
-    term->prepare_viscous_operator(state_, stiffness_weight, std::span<Vec<dim>>(implicit_part_.data(), nodes));
-    for (std::size_t i = 0; i < nodes; ++i) cg_diagonal_[i] += implicit_part_[i];
+    term->prepare_viscous_operator(state_, stiffness_weight, std::span<Vec<dim>>(buffers.implicit_part.data(), nodes));
+    for (std::size_t i = 0; i < nodes; ++i) buffers.diagonal[i] += buffers.implicit_part[i];
   }
   // The node loops below follow the operator's owner-computes partition (util/thread_partition.hpp):
   // each thread updates the node vectors of the nodes whose forces it gathers, so the operator's
@@ -118,10 +127,10 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
     }
   }
   if (partition == nullptr) {
-    if (whole_body_.node_begin.size() != 2 || whole_body_.node_begin[1] != static_cast<int>(nodes)) {
-      whole_body_ = ThreadPartition{1, {0, static_cast<int>(nodes)}, {}};
+    if (buffers.whole_body.node_begin.size() != 2 || buffers.whole_body.node_begin[1] != static_cast<int>(nodes)) {
+      buffers.whole_body = ThreadPartition{1, {0, static_cast<int>(nodes)}, {}};
     }
-    partition = &whole_body_;
+    partition = &buffers.whole_body;
   }
   const auto node_range = [&](int part) {
     return std::pair{static_cast<std::size_t>(partition->node_begin[static_cast<std::size_t>(part)]),
@@ -146,14 +155,14 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
   };
   // The Jacobi preconditioner z = r / diag(M + k C').
   const auto precondition = [&](std::size_t i) {
-    const Vec<dim> diagonal = Vec<dim>::Constant(body.mass[i]) + k * cg_diagonal_[i];
-    cg_preconditioned_[i] = cg_residual_[i].cwiseQuotient(diagonal);
+    const Vec<dim> diagonal = Vec<dim>::Constant(body.mass[i]) + k * buffers.diagonal[i];
+    buffers.preconditioned[i] = buffers.residual[i].cwiseQuotient(diagonal);
   };
-  const auto residual_dot_preconditioned = [&](std::size_t i) { return cg_residual_[i].dot(cg_preconditioned_[i]); };
+  const auto residual_dot_preconditioned = [&](std::size_t i) { return buffers.residual[i].dot(buffers.preconditioned[i]); };
   // The Newmark correction's known part k w_K K v = -k f_K(v) joins the right-hand side; without
   // implicit_bulk f_K is zero and the kick is the viscosity's alone, bit for bit.
   const bool with_stiffness = stiffness_weight > 0.0;
-  if (with_stiffness) sum_implicit_forces(b, v, true, stiffness_force_);
+  if (with_stiffness) sum_implicit_forces(b, v, true, buffers.stiffness_force);
   // The initial guess: v, or with implicit_extrapolation v + (k / k_prev) (v - v_prev), the last
   // kick's velocity change scaled to this one (w holds v_prev on entry: the integrator's spare
   // velocity buffer). With it the right-hand side's preconditioned norm, for the stopping test.
@@ -164,27 +173,27 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
         for (std::size_t i = begin; i < end; ++i) {
           w[i] = extrapolate ? Vec<dim>(v[i] + ratio * (v[i] - w[i])) : v[i];
           zero_fixed(i, w[i]);
-          cg_residual_[i] = body.mass[i] * v[i] + k * forces_[b][i];
-          if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
-          zero_fixed(i, cg_residual_[i]);
+          buffers.residual[i] = body.mass[i] * v[i] + k * forces_[b][i];
+          if (with_stiffness) buffers.residual[i] -= k * buffers.stiffness_force[i];
+          zero_fixed(i, buffers.residual[i]);
           precondition(i);
         }
       },
       residual_dot_preconditioned);
   // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = rhs - A w0.
-  sum_implicit_forces(b, w, false, implicit_force_);
+  sum_implicit_forces(b, w, false, buffers.implicit_force);
   double rz = loop_then_dot(
       [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i < end; ++i) {
           // r0 = M (v - w0) + k (f + f_C'(w0) - f_K(v)), C' = C + w_K K; for w0 = v the stiffness
           // parts cancel to k (f + f_C(v)).
-          cg_residual_[i] = k * (forces_[b][i] + implicit_force_[i]);
-          if (with_stiffness) cg_residual_[i] -= k * stiffness_force_[i];
-          if (extrapolate) cg_residual_[i] += body.mass[i] * (v[i] - w[i]);
-          zero_fixed(i, cg_residual_[i]);
+          buffers.residual[i] = k * (forces_[b][i] + buffers.implicit_force[i]);
+          if (with_stiffness) buffers.residual[i] -= k * buffers.stiffness_force[i];
+          if (extrapolate) buffers.residual[i] += body.mass[i] * (v[i] - w[i]);
+          zero_fixed(i, buffers.residual[i]);
           precondition(i);
-          cg_direction_[i] = cg_preconditioned_[i];
-          applied_force_[i] = implicit_force_[i];
+          buffers.direction[i] = buffers.preconditioned[i];
+          buffers.applied_force[i] = buffers.implicit_force[i];
         }
       },
       residual_dot_preconditioned);
@@ -192,23 +201,23 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
   int iterations = 0;
   bool converged = !(rz > stop);
   while (!converged && iterations < options_.implicit_max_iterations) {
-    sum_implicit_forces(b, cg_direction_, false, implicit_force_);
+    sum_implicit_forces(b, buffers.direction, false, buffers.implicit_force);
     const double curvature = loop_then_dot(
         [&](std::size_t begin, std::size_t end) {
           for (std::size_t i = begin; i < end; ++i) {
-            cg_product_[i] = body.mass[i] * cg_direction_[i] - k * implicit_force_[i];
-            zero_fixed(i, cg_product_[i]);
+            buffers.product[i] = body.mass[i] * buffers.direction[i] - k * buffers.implicit_force[i];
+            zero_fixed(i, buffers.product[i]);
           }
         },
-        [&](std::size_t i) { return cg_direction_[i].dot(cg_product_[i]); });
+        [&](std::size_t i) { return buffers.direction[i].dot(buffers.product[i]); });
     if (!(curvature > 0.0)) break;
     const double alpha = rz / curvature;
     const double rz_next = loop_then_dot(
         [&](std::size_t begin, std::size_t end) {
           for (std::size_t i = begin; i < end; ++i) {
-            w[i] += alpha * cg_direction_[i];
-            applied_force_[i] += alpha * implicit_force_[i];  // f_C'(w), as w is updated
-            cg_residual_[i] -= alpha * cg_product_[i];
+            w[i] += alpha * buffers.direction[i];
+            buffers.applied_force[i] += alpha * buffers.implicit_force[i];  // f_C'(w), as w is updated
+            buffers.residual[i] -= alpha * buffers.product[i];
             precondition(i);
           }
         },
@@ -218,23 +227,67 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
     const double beta = rz_next / rz;
     rz = rz_next;
     for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) cg_direction_[i] = cg_preconditioned_[i] + beta * cg_direction_[i];
+      for (std::size_t i = begin; i < end; ++i) buffers.direction[i] = buffers.preconditioned[i] + beta * buffers.direction[i];
     });
   }
-  implicit_iterations_ = std::max(implicit_iterations_, iterations);
-  implicit_kicks_ += 1;
-  implicit_iterations_total_ += iterations;
+  buffers.iterations = iterations;
   // The ledger's viscous work: -v . F and -w . F, F = f_C'(w) - f_K(v) the force applied. The
   // operator is linear, so f_C'(w) = f_C'(w0) + sum alpha f_C'(p) was accumulated alongside w
   // (equal up to round-off, which only the ledger sees): no apply of its own.
   if (with_stiffness) {
     for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) applied_force_[i] -= stiffness_force_[i];
+      for (std::size_t i = begin; i < end; ++i) buffers.applied_force[i] -= buffers.stiffness_force[i];
     });
   }
-  v_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return v[i].dot(applied_force_[i]); });
-  w_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return w[i].dot(applied_force_[i]); });
+  v_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return v[i].dot(buffers.applied_force[i]); });
+  w_dot_cw -= deterministic_sum(nodes, *partition, [&](std::size_t i) { return w[i].dot(buffers.applied_force[i]); });
   return converged && std::isfinite(rz);
+}
+
+template <int dim>
+bool ExplicitIntegrator<dim>::kick_implicit_bodies(double k, double drift_dt, std::vector<double>& v_dot_cw,
+                                                   std::vector<double>& w_dot_cw) {
+  const std::size_t bodies = state_.bodies.size();
+  v_dot_cw.assign(bodies, 0.0);
+  w_dot_cw.assign(bodies, 0.0);
+  std::array<std::size_t, 2> pair{};
+  std::size_t implicit_bodies = 0;
+  for (std::size_t b = 0; b < bodies; ++b) {
+    if (implicit_terms_[b].empty()) continue;
+    if (implicit_bodies < pair.size()) pair[implicit_bodies] = b;
+    ++implicit_bodies;
+  }
+  const auto kick_body = [&](std::size_t b) {
+    return implicit_kick(b, k, drift_dt, state_.bodies[b].v, spare_v_[b], v_dot_cw[b], w_dot_cw[b]);
+  };
+  // Side by side only where each kick's own parallel loops then run on its thread alone (nesting
+  // off): with nesting on they would each start a team of their own on the same two cores.
+  const bool side_by_side = implicit_bodies == 2 && omp_get_max_threads() >= 2 && !omp_in_parallel() &&
+                            omp_get_max_active_levels() <= 1;
+  if (!side_by_side) {
+    bool converged = true;
+    for (std::size_t b = 0; b < bodies; ++b) {
+      if (!implicit_terms_[b].empty()) converged = kick_body(b) && converged;
+    }
+    return converged;
+  }
+  std::array<bool, 2> converged{false, false};
+  std::array<std::exception_ptr, 2> errors{};
+#pragma omp parallel num_threads(2)
+  {
+    const int slot = omp_get_thread_num();
+    if (slot < 2) {
+      try {
+        converged[slot] = kick_body(pair[slot]);
+      } catch (...) {
+        errors[slot] = std::current_exception();
+      }
+    }
+  }
+  for (const std::exception_ptr& error : errors) {
+    if (error) std::rethrow_exception(error);
+  }
+  return converged[0] && converged[1];
 }
 
 template <int dim>
@@ -334,7 +387,11 @@ void ExplicitIntegrator<dim>::start() {
     if (!implicit_terms_[b].empty()) {
       double v_dot_cw = 0.0;
       double w_dot_cw = 0.0;
-      if (!implicit_kick(b, half, state_.dt, body.v, spare_v_[b], v_dot_cw, w_dot_cw)) {
+      const bool converged = implicit_kick(b, half, state_.dt, body.v, spare_v_[b], v_dot_cw, w_dot_cw);
+      implicit_iterations_ = std::max(implicit_iterations_, kick_buffers_[b].iterations);
+      implicit_kicks_ += 1;
+      implicit_iterations_total_ += kick_buffers_[b].iterations;
+      if (!converged) {
         throw SimulationFailure("the implicit viscosity's conjugate gradients did not converge in " +
                                     std::to_string(options_.implicit_max_iterations) + " iterations at t = 0",
                                 0, state_.time);
@@ -434,15 +491,17 @@ void ExplicitIntegrator<dim>::step() {
   if (options_.implicit_viscosity) {
     implicit_work = pending_implicit_dissipation_;
     pending_implicit_dissipation_ = 0.0;
+    std::vector<double>& v_dot_cw = kick_v_dot_cw_;
+    std::vector<double>& w_dot_cw = kick_w_dot_cw_;
+    implicit_converged = kick_implicit_bodies(kick, next_dt, v_dot_cw, w_dot_cw);
     implicit_iterations_ = 0;
     for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
       if (implicit_terms_[b].empty()) continue;
-      double v_dot_cw = 0.0;
-      double w_dot_cw = 0.0;
-      implicit_converged =
-          implicit_kick(b, kick, next_dt, state_.bodies[b].v, spare_v_[b], v_dot_cw, w_dot_cw) && implicit_converged;
-      implicit_work += 0.5 * kick * v_dot_cw;
-      pending_implicit_dissipation_ += 0.5 * kick * w_dot_cw;
+      implicit_iterations_ = std::max(implicit_iterations_, kick_buffers_[b].iterations);
+      implicit_kicks_ += 1;
+      implicit_iterations_total_ += kick_buffers_[b].iterations;
+      implicit_work += 0.5 * kick * v_dot_cw[b];
+      pending_implicit_dissipation_ += 0.5 * kick * w_dot_cw[b];
     }
     previous_kick_ = kick;
   }

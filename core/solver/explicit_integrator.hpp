@@ -183,6 +183,12 @@ class ExplicitIntegrator {
   /// -sum of the body's implicit terms' (C + w_K K) w, or of their w_K K w alone, into `into`.
   void sum_implicit_forces(std::size_t b, const std::vector<Vec<dim>>& w, bool stiffness_only,
                            std::vector<Vec<dim>>& into);
+  /// The implicit kicks of step(), one per body with implicit terms, into spare_v_; returns
+  /// whether all converged and adds each body's -v.F, -w.F to the sums in body order. Two such
+  /// bodies (the cell, the substrate with implicit_substrate_bulk) kick side by side, one thread
+  /// each, when the team has two threads and nesting is off: the kicks are independent solves, and
+  /// each runs its own node loops in the same order on one thread as on two (bitwise the same).
+  bool kick_implicit_bodies(double k, double drift_dt, std::vector<double>& v_dot_cw, std::vector<double>& w_dot_cw);
 
   SystemState<dim>& state_;
   ForceTerms<dim>& terms_;
@@ -202,10 +208,17 @@ class ExplicitIntegrator {
   // Implicit viscosity: the terms per body, and the conjugate-gradient buffers (one body's size).
   std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
   std::vector<char> stiffness_implicit_;  ///< per body: a term of it took its stiffness (w_K > 0)
-  std::vector<Vec<dim>> implicit_force_, implicit_part_, cg_residual_, cg_direction_, cg_preconditioned_,
-      cg_product_, cg_diagonal_, stiffness_force_;
-  std::vector<Vec<dim>> applied_force_;  ///< f_C'(w) accumulated through the kick's iterations
-  ThreadPartition whole_body_;  ///< one part over a body's nodes: the kick's loops without a term's partition
+  /// One body's conjugate-gradient buffers: each body with implicit terms has its own, so two
+  /// bodies' kicks can run side by side (kick_implicit_bodies).
+  struct KickBuffers {
+    std::vector<Vec<dim>> implicit_force, implicit_part, residual, direction, preconditioned, product, diagonal,
+        stiffness_force;
+    std::vector<Vec<dim>> applied_force;  ///< f_C'(w) accumulated through the kick's iterations
+    ThreadPartition whole_body;  ///< one part over the body's nodes: the kick's loops without a term's partition
+    int iterations = 0;          ///< the last kick's
+  };
+  std::vector<KickBuffers> kick_buffers_;  ///< per body (empty buffers for a body without implicit terms)
+  std::vector<double> kick_v_dot_cw_, kick_w_dot_cw_;  ///< per body, the kicks' ledger sums (no allocation per step)
   double pending_implicit_dissipation_ = 0.0;  // J
   double previous_kick_ = 0.0;  // s, the last kick's k (0: none yet; implicit_extrapolation)
   int implicit_iterations_ = 0;
