@@ -94,6 +94,8 @@ const std::vector<BadInput>& bad_inputs() {
        {"interface.actin_on_time", "time.t_end", "--set time.t_end=1e-6", "never switch on"}},
       {"implicit_bulk_without_implicit_viscosity", "[time]\nimplicit_bulk = true\n", "params {study}",
        {"study.toml:2", "time.implicit_bulk = true needs time.implicit_viscosity = true", "implicit_viscosity default"}},
+      {"rezones_in_time_and_in_steps", "[mesh]\ncell_smoothing_every_steps = 25\ncell_smoothing_interval = 2e-7\n",
+       "params {study}", {"study.toml:3", "study.toml:2", "counted in time or in steps, not both"}},
       {"implicit_substrate_bulk_without_implicit_viscosity", "[time]\nimplicit_substrate_bulk = true\n", "params {study}",
        {"study.toml:2", "time.implicit_substrate_bulk = true needs time.implicit_viscosity = true"}},
       {"implicit_substrate_bulk_with_neo_hookean",

@@ -197,6 +197,37 @@ TEST(Dynamics, ImplicitSubstrateBulkIsBitwiseEqualOnOneAndTwoThreads) {
       "dyn-implicit-substrate-threads", "--set time.implicit_substrate_bulk=true --set substrate.initial_compression=1e-3");
 }
 
+TEST(Dynamics, RezoneIntervalInTimeMatchesTheStepCountAtAFixedStep) {
+  // mesh.cell_smoothing_interval: a rezone after each step that crosses a multiple of it. At a
+  // fixed step dt an interval just under 10 dt (by 1e-9 of it, far above the accumulated time's
+  // round-off of ~100 ulp) rezones after the same steps as cell_smoothing_every_steps = 10: the
+  // runs must be bitwise equal, and differ from one without rezones (the rezones do something:
+  // the neighbour-mean target moves the sheared drop's graded interior).
+  const ScratchFolder scratch("dyn-rezone-interval");
+  const std::string common = "run '" + kStudies +
+                             "demo_shear_drop3d.toml' -q --set time.dt=5e-10 --set time.t_end=5e-8 "
+                             "--set mesh.cell_smoothing_target=neighbour_mean ";
+  const std::vector<std::pair<std::string, std::string>> runs = {
+      {"steps", "--set mesh.cell_smoothing_every_steps=10"},
+      {"time", "--set mesh.cell_smoothing_interval=4.99999999e-9"},
+      {"none", ""}};
+  for (const auto& [name, extra] : runs) {
+    ASSERT_EQ(std::system(("OMP_NUM_THREADS=1 '" + std::string(CELLSPREAD_EXE) + "' " + common + extra + " --out '" +
+                           (scratch.path() / name).string() + "' >/dev/null 2>&1")
+                              .c_str()),
+              0)
+        << name;
+  }
+  const auto steps = H5File::open_read_only(scratch.path() / "steps" / "results.h5");
+  const auto time = H5File::open_read_only(scratch.path() / "time" / "results.h5");
+  const auto none = H5File::open_read_only(scratch.path() / "none" / "results.h5");
+  for (const char* dataset : {"/series/min_scaled_jacobian", "/series/energy_kinetic_J", "/series/cell_extent_m"}) {
+    EXPECT_EQ(steps.read_dataset<double>(dataset).data, time.read_dataset<double>(dataset).data) << dataset;
+  }
+  EXPECT_NE(steps.read_dataset<double>("/series/min_scaled_jacobian").data,
+            none.read_dataset<double>("/series/min_scaled_jacobian").data);
+}
+
 TEST(Dynamics, OneAndTwoThreadsGiveBitwiseEqualResults) {
   const ScratchFolder scratch("dyn-threads");
   const std::string common = "run '" + kStudies + "demo_substrate_release3d.toml' -q --set time.t_end=2e-8 --out '";

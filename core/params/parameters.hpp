@@ -160,6 +160,11 @@ struct MeshParams {
   /// node off the outer surface moves `cell_smoothing_weight` of the way to its target
   /// (`cell_smoothing_target`), each element keeping its J_bar. 0 = off (purely Lagrangian).
   int cell_smoothing_every_steps = 0;
+  /// The rezone interval in time instead, s: a rezone after each step that crosses a multiple of
+  /// it (0 = use cell_smoothing_every_steps; not both). A step count ties the rezones to the step
+  /// length: longer steps rezone less often in time, and the contact line's elements then invert
+  /// at touch-down (BENCHMARKS.md, "The implicit substrate bulk"); an interval in time does not.
+  double cell_smoothing_interval = 0.0;
   double cell_smoothing_weight = 0.5;    ///< fraction of the way to the smoothing target, 0..1
   /// Where the smoothing moves a node: "neighbour_mean" (plain Laplacian, pulls the mesh towards
   /// uniform spacing) or "reference_shape" (the neighbour mean plus the node's reference offset

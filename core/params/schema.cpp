@@ -279,6 +279,10 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(integer("mesh.cell_smoothing_every_steps", &MeshParams::cell_smoothing_every_steps, &P::mesh,
                       Range::closed(0, 1e9),
                       "steps between rezones (smoothing) of the cell's interior nodes; 0 = off, Lagrangian"));
+  s.push_back(real("mesh.cell_smoothing_interval", &MeshParams::cell_smoothing_interval, &P::mesh, "s", "",
+                   Range::closed(0.0, 1.0),
+                   "time between rezones of the cell's interior nodes (a rezone after each step crossing a multiple); "
+                   "0 = count steps (mesh.cell_smoothing_every_steps) instead"));
   s.push_back(real("mesh.cell_smoothing_weight", &MeshParams::cell_smoothing_weight, &P::mesh, "-", "",
                    Range::closed(0.0, 1.0),
                    "fraction of the way each interior cell node moves to its smoothing target per rezone"));

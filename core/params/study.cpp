@@ -460,6 +460,11 @@ void check_contradictions(const Study& study) {
                      "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
                      "): the bulk's implicit correction is solved with the viscosity");
   }
+  if (p.mesh.cell_smoothing_interval > 0.0 && p.mesh.cell_smoothing_every_steps > 0) {
+    throw InputError(origin_of(study, "mesh.cell_smoothing_interval") + ": mesh.cell_smoothing_interval and " +
+                     "mesh.cell_smoothing_every_steps (" + origin_of(study, "mesh.cell_smoothing_every_steps") +
+                     ") both set: the rezones are counted in time or in steps, not both; set the other to 0");
+  }
   if (p.time.implicit_substrate_bulk && !p.time.implicit_viscosity) {
     throw InputError(origin_of(study, "time.implicit_substrate_bulk") + ": time.implicit_substrate_bulk = true needs " +
                      "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +

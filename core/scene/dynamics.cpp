@@ -326,7 +326,14 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   std::vector<Vec<dim>> positions_before_rezone;
   std::vector<double> face_contact_weights;  // per outer face, for the sliding contact patch
   const int smoothing_every = p.mesh.cell_smoothing_every_steps;
-  if (smoothing_every > 0) {
+  const double smoothing_interval = p.mesh.cell_smoothing_interval;
+  // A rezone after step n + 1 when it counts a multiple of the steps, or when t crossed a multiple
+  // of the interval (stateless: a resumed run rezones where the uninterrupted one does).
+  const auto rezone_due = [&](long long step, double time_before, double time_after) {
+    if (smoothing_interval > 0.0) return std::floor(time_after / smoothing_interval) > std::floor(time_before / smoothing_interval);
+    return step % smoothing_every == 0;
+  };
+  if (smoothing_every > 0 || smoothing_interval > 0.0) {
     const BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
     smoother.emplace(cell.reference, cell.fixed, p.mesh.cell_smoothing_weight,
                      smoothing_target_from_name(p.mesh.cell_smoothing_target));
@@ -367,8 +374,9 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       // Land exactly on the next snapshot instant (or t_end) by shortening the last step.
       const double target = instants[std::min(next_snapshot, instants.size() - 1)];
       if (scene.state.time + scene.state.dt > target) scene.state.dt = target - scene.state.time;
+      const double time_before = scene.state.time;
       integrator.step();
-      if (smoother && scene.state.step % smoothing_every == 0) rezone();
+      if (smoother && rezone_due(scene.state.step, time_before, scene.state.time)) rezone();
       const bool at_snapshot = scene.state.time >= target - time_tolerance && next_snapshot < instants.size();
       if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
       if (at_snapshot) ++next_snapshot;

@@ -159,8 +159,9 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
     buffers.preconditioned[i] = buffers.residual[i].cwiseQuotient(diagonal);
   };
   const auto residual_dot_preconditioned = [&](std::size_t i) { return buffers.residual[i].dot(buffers.preconditioned[i]); };
-  // The Newmark correction's known part k w_K K v = -k f_K(v) joins the right-hand side; without
-  // implicit_bulk f_K is zero and the kick is the viscosity's alone, bit for bit.
+  // The Newmark correction's known part k w_K K v = -k f_K(v) joins the right-hand side; for a
+  // body whose stiffness is not taken implicitly f_K is zero and the kick is the viscosity's
+  // alone, bit for bit.
   const bool with_stiffness = stiffness_weight > 0.0;
   if (with_stiffness) sum_implicit_forces(b, v, true, buffers.stiffness_force);
   // The initial guess: v, or with implicit_extrapolation v + (k / k_prev) (v - v_prev), the last

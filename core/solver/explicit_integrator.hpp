@@ -9,7 +9,8 @@
 //   (M + k C(x^(n+1))) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1),   k = (dt_n + dt_(n+1))/2,
 // solved by Jacobi-preconditioned conjugate gradients from v^(n+1/2); backward Euler in the
 // viscosity has no stability limit, so those terms drop their viscous limit.
-// With IntegratorOptions::implicit_bulk the terms' stiff parts K(x) (the cell's bulk) are
+// With IntegratorOptions::implicit_bulk the terms' stiff parts K(x) (the cell's bulk; with
+// implicit_substrate_bulk also the substrate's lambda part, in a kick of its own) are
 // corrected implicitly too, Newmark's beta = theta, gamma = 1/2 in the leapfrog's form:
 //   (M + k C + k theta dt_(n+1) K) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1) + k theta dt_(n+1) K v^(n+1/2),
 // i.e. the force f(x^(n+1)) is taken at x^(n+1) + theta (x^(n+2) - 2 x^(n+1) + x^n) to first order:
@@ -175,7 +176,8 @@ class ExplicitIntegrator {
   void update_energies(double dt_taken);
   [[noreturn]] void fail(const std::string& what, int body, int element);
   /// The implicit kick of body b: w solves (M + k C + k w_K K) w = M v + k f + k w_K K v on the
-  /// free components (forces_[b] holds f; w_K = theta drift_dt with implicit_bulk, else 0), w
+  /// free components (forces_[b] holds f; w_K = theta drift_dt where a term of b took its
+  /// stiffness implicitly, else 0; the iterations into kick_buffers_[b].iterations), w
   /// starting from v. Returns false if the iterations ran out; adds -v.F and -w.F (W) to the two
   /// sums the ledger books, F = -C w - w_K K (w - v) the implicit force the kick applied.
   bool implicit_kick(std::size_t b, double k, double drift_dt, const std::vector<Vec<dim>>& v,
