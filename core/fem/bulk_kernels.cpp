@@ -580,21 +580,22 @@ std::vector<double> SvkKernel<dim>::lumped_masses(double density) const {
 
 template <int dim>
 CriticalTimeStep SvkKernel<dim>::critical_time_step(std::span<const Vec<dim>> x, double density) const {
-  check_positions(x);
   if (!(density > 0.0)) throw std::invalid_argument("SvkKernel::critical_time_step: density must be > 0");
-  const double wave_speed = svk_wave_speed(material_, density);
-  const auto minimum = parallel_element_minimum(element_count(), [&](int e) {
-    return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / wave_speed;
-  });
-  return {minimum.value, minimum.element};
+  return smallest_transit_time(x, svk_wave_speed(material_, density));
 }
 
 template <int dim>
 CriticalTimeStep SvkKernel<dim>::critical_time_step_without_volumetric(std::span<const Vec<dim>> x,
                                                                       double density) const {
+  if (!(density > 0.0)) {
+    throw std::invalid_argument("SvkKernel::critical_time_step_without_volumetric: density must be > 0");
+  }
+  return smallest_transit_time(x, std::sqrt(2.0 * material_.mu / density));
+}
+
+template <int dim>
+CriticalTimeStep SvkKernel<dim>::smallest_transit_time(std::span<const Vec<dim>> x, double wave_speed) const {
   check_positions(x);
-  if (!(density > 0.0)) throw std::invalid_argument("SvkKernel::critical_time_step: density must be > 0");
-  const double wave_speed = std::sqrt(2.0 * material_.mu / density);
   const auto minimum = parallel_element_minimum(element_count(), [&](int e) {
     return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / wave_speed;
   });

@@ -128,6 +128,8 @@ class SvkKernel {
   };
 
   void check_positions(std::span<const Vec<dim>> x) const;
+  /// min_e l_e / wave_speed (the two critical steps), with its element.
+  CriticalTimeStep smallest_transit_time(std::span<const Vec<dim>> x, double wave_speed) const;
   /// The force pass; with_energy also sums the stored energy (returned, else 0).
   template <bool with_energy>
   double force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);

@@ -455,36 +455,27 @@ void check_contradictions(const Study& study) {
                      "move actin_on_time before t_end or set gamma_actin = 0");
   }
   // The bulk's Newmark correction is solved by the implicit viscosity's conjugate gradients.
-  if (p.time.implicit_bulk && !p.time.implicit_viscosity) {
-    throw InputError(origin_of(study, "time.implicit_bulk") + ": time.implicit_bulk = true needs " +
-                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
-                     "): the bulk's implicit correction is solved with the viscosity");
-  }
+  // The options that work through the implicit kick, each refused without it.
+  const auto needs_implicit_viscosity = [&](bool asked, const std::string& key, const std::string& why) {
+    if (asked && !p.time.implicit_viscosity) {
+      throw InputError(origin_of(study, key) + ": " + key + " = true needs time.implicit_viscosity = true (" +
+                       origin_of(study, "time.implicit_viscosity") + "): " + why);
+    }
+  };
+  needs_implicit_viscosity(p.time.implicit_bulk, "time.implicit_bulk", "the bulk's implicit correction is solved with the viscosity");
   if (p.mesh.cell_smoothing_interval > 0.0 && p.mesh.cell_smoothing_every_steps > 0) {
     throw InputError(origin_of(study, "mesh.cell_smoothing_interval") + ": mesh.cell_smoothing_interval and " +
                      "mesh.cell_smoothing_every_steps (" + origin_of(study, "mesh.cell_smoothing_every_steps") +
                      ") both set: the rezones are counted in time or in steps, not both; set the other to 0");
   }
-  if (p.time.implicit_substrate_bulk && !p.time.implicit_viscosity) {
-    throw InputError(origin_of(study, "time.implicit_substrate_bulk") + ": time.implicit_substrate_bulk = true needs " +
-                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
-                     "): the substrate's implicit correction is solved in the implicit kick");
-  }
+  needs_implicit_viscosity(p.time.implicit_substrate_bulk, "time.implicit_substrate_bulk", "the substrate's implicit correction is solved in the implicit kick");
   if (p.time.implicit_substrate_bulk && (p.substrate.material != "st_venant_kirchhoff" || !(p.substrate.poisson_ratio > 0.0))) {
     throw InputError(origin_of(study, "time.implicit_substrate_bulk") + ": time.implicit_substrate_bulk = true needs " +
                      "substrate.material = \"st_venant_kirchhoff\" and substrate.poisson_ratio > 0 (lambda > 0; " +
                      origin_of(study, "substrate.material") + ", " + origin_of(study, "substrate.poisson_ratio") + ")");
   }
-  if (p.time.implicit_extrapolation && !p.time.implicit_viscosity) {
-    throw InputError(origin_of(study, "time.implicit_extrapolation") + ": time.implicit_extrapolation = true needs " +
-                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
-                     "): it starts the implicit kick's iterations");
-  }
-  if (p.time.damped_capillary_limit && !p.time.implicit_viscosity) {
-    throw InputError(origin_of(study, "time.damped_capillary_limit") + ": time.damped_capillary_limit = true needs " +
-                     "time.implicit_viscosity = true (" + origin_of(study, "time.implicit_viscosity") +
-                     "): only a viscosity taken implicitly damps the capillary waves without a limit of its own");
-  }
+  needs_implicit_viscosity(p.time.implicit_extrapolation, "time.implicit_extrapolation", "it starts the implicit kick's iterations");
+  needs_implicit_viscosity(p.time.damped_capillary_limit, "time.damped_capillary_limit", "only a viscosity taken implicitly damps the capillary waves without a limit of its own");
 }
 
 /// Both entry points: the study named `source`, its text read by `load`, then the overrides.
