@@ -197,6 +197,53 @@ TEST(Dynamics, ImplicitSubstrateBulkIsBitwiseEqualOnOneAndTwoThreads) {
       "dyn-implicit-substrate-threads", "--set time.implicit_substrate_bulk=true --set substrate.initial_compression=1e-3");
 }
 
+TEST(Dynamics, NodalBlockPreconditionerIsBitwiseEqualOnOneAndTwoThreads) {
+  // time.implicit_preconditioner = nodal_block on both implicit bodies (the cell with its bulk,
+  // the compressed substrate): the inverse blocks are per node, so the team size changes nothing.
+  expect_implicit_run_bitwise_equal_on_one_and_two_threads(
+      "dyn-nodal-block-threads", "--set time.implicit_substrate_bulk=true --set time.implicit_bulk=true "
+                                 "--set substrate.initial_compression=1e-3 --set time.implicit_preconditioner=nodal_block");
+}
+
+TEST(Dynamics, NodalBlockAndDiagonalPreconditionersSolveTheSameKicks) {
+  // Both preconditioners solve the same kick equations; at a CG tolerance of 1e-11 the runs must
+  // agree far below what any output reads. The kicks' error is ~1e-11 of the right-hand side
+  // times the operator's condition number (M + k C' at these steps: < 1e3): 1e-8 relative at
+  // most, so the series agree to 1e-7 of their scale.
+  const ScratchFolder scratch("dyn-preconditioners");
+  const std::string common = "run '" + kStudies +
+                             "fig7_9_spreading.toml' -q --set time.implicit_viscosity=true --set time.implicit_bulk=true "
+                             "--set time.implicit_substrate_bulk=true --set substrate.initial_compression=1e-3 "
+                             "--set cell.bulk_modulus=1.375e7 --set interface.gamma_actin=0 --set time.implicit_tolerance=1e-11 "
+                             "--set time.t_end=6e-9 --set output.series_every_steps=1 ";
+  for (const std::string name : {"diagonal", "nodal_block"}) {
+    ASSERT_EQ(std::system(("OMP_NUM_THREADS=2 '" + std::string(CELLSPREAD_EXE) + "' " + common +
+                           "--set time.implicit_preconditioner=" + name + " --out '" + (scratch.path() / name).string() +
+                           "' >/dev/null 2>&1")
+                              .c_str()),
+              0)
+        << name;
+  }
+  const auto diagonal = H5File::open_read_only(scratch.path() / "diagonal" / "results.h5");
+  const auto block = H5File::open_read_only(scratch.path() / "nodal_block" / "results.h5");
+  for (const char* dataset : {"/series/energy_kinetic_J", "/series/energy_stored_J", "/series/cell_extent_m"}) {
+    const auto a = diagonal.read_dataset<double>(dataset).data;
+    const auto b = block.read_dataset<double>(dataset).data;
+    ASSERT_EQ(a.size(), b.size()) << dataset;
+    double scale = 0.0, difference = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      scale = std::max(scale, std::abs(a[i]));
+      difference = std::max(difference, std::abs(a[i] - b[i]));
+    }
+    ASSERT_GT(scale, 0.0) << dataset;
+    EXPECT_LT(difference, 1e-7 * scale) << dataset;
+    // Other iterates: the option does something (the kinetic energy reads the velocities' last bits).
+    if (std::string(dataset) == "/series/energy_kinetic_J") {
+      EXPECT_GT(difference, 0.0);
+    }
+  }
+}
+
 TEST(Dynamics, RezoneIntervalInTimeMatchesTheStepCountAtAFixedStep) {
   // mesh.cell_smoothing_interval: a rezone after each step that crosses a multiple of it. At a
   // fixed step dt an interval just under 10 dt (by 1e-9 of it, far above the accumulated time's

@@ -3,6 +3,7 @@
 // forces against finite differences of the energies, thread-count determinism, masses,
 // rigid motions, hourglass control and the critical time steps.
 #include "fem/bulk_kernels.hpp"
+#include "fem/nodal_block.hpp"
 #include "fem/q1.hpp"
 #include "materials/cell_fluid.hpp"
 #include "materials/st_venant_kirchhoff.hpp"
@@ -126,21 +127,26 @@ std::vector<Vec<dim>> affine_map(const std::vector<Vec<dim>>& X, const Tensor<di
   return x;
 }
 
-/// max |diagonal_id + column_id| / max |column_id| over the operator's columns: apply(unit, column)
-/// writes -A e_id (a force, as the prepared operators do) for the unit vector e_id.
+/// Largest difference between the closed-form nodal blocks of an operator A (diagonal and
+/// off-diagonal entries, fem/nodal_block.hpp) and A's own entries at each node, probed column by
+/// column (apply(w, f) writes f = -A w), over the largest diagonal entry.
 template <int dim, typename Apply>
-double relative_diagonal_error(const std::vector<Vec<dim>>& diagonal, Apply&& apply) {
+double relative_block_error(const std::vector<Vec<dim>>& diagonal, const std::vector<Vec<dim>>& off_diagonal,
+                            Apply&& apply) {
   const std::size_t n = diagonal.size();
   std::vector<Vec<dim>> unit(n, Vec<dim>::Zero()), column(n);
   double largest = 0.0;
   double worst = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
+    const auto block = SymmetricBlock<dim>{diagonal[i], off_diagonal[i]}.matrix();
+    if constexpr (dim == 2) worst = std::max(worst, std::abs(off_diagonal[i][1]));  // the unused slot stays 0
     for (int d = 0; d < dim; ++d) {
       unit[i][d] = 1.0;
       apply(unit, column);
       unit[i][d] = 0.0;
-      largest = std::max(largest, -column[i][d]);
-      worst = std::max(worst, std::abs(diagonal[i][d] + column[i][d]));
+      const Vec<dim> probed = -column[i];  // A_(i., id)
+      largest = std::max(largest, probed[d]);
+      worst = std::max(worst, (block.col(d) - probed).cwiseAbs().maxCoeff());
     }
   }
   return worst / largest;
@@ -815,13 +821,17 @@ TYPED_TEST(FemEnergy, FluidBulkTangentIsTheVolumetricForcesDerivative) {
   double combined_scale = 0.0;
   for (const Vec<dim>& value : combined) combined_scale = std::max(combined_scale, value.cwiseAbs().maxCoeff());
   EXPECT_LT(split_error, 1e-12 * combined_scale);  // the same sums regrouped: round-off
-  // The diagonal of C + w_K K against the operator's columns.
-  const double diagonal_error = relative_diagonal_error<dim>(
-      diagonal, [&](const std::vector<Vec<dim>>& unit, std::vector<Vec<dim>>& column) {
+  // The nodal blocks of C + w_K K (the nodal-block preconditioner's) against the operator's
+  // columns; asking for the off-diagonals leaves the diagonal bit for bit the same.
+  std::vector<Vec<dim>> block_diagonal(n), off_diagonal(n);
+  kernel.prepare_viscous_operator(x, block_diagonal, weight, off_diagonal);
+  EXPECT_EQ(block_diagonal, diagonal);
+  const double block_error = relative_block_error<dim>(
+      diagonal, off_diagonal, [&](const std::vector<Vec<dim>>& unit, std::vector<Vec<dim>>& column) {
         kernel.viscous_forces_prepared(unit, column);
       });
-  EXPECT_LT(diagonal_error, 1e-12);  // closed form against the operator: round-off only
-  record_measurement("bulk_diagonal_error", diagonal_error);
+  EXPECT_LT(block_error, 1e-12);  // closed form against the operator: round-off only
+  record_measurement("bulk_block_error", block_error);
 }
 
 TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
@@ -883,13 +893,17 @@ TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
   }
   EXPECT_NEAR(u_k_w, w_k_u, 1e-12 * magnitude);  // the same products summed in another order: round-off
   EXPECT_LT(w_k_w, 0.0);                          // -w_K w . K w < 0 for a w that changes volumes
-  // The diagonal of w_K K_lambda against the operator's columns.
-  const double diagonal_error = relative_diagonal_error<dim>(
-      diagonal, [&](const std::vector<Vec<dim>>& unit, std::vector<Vec<dim>>& column) {
+  // The nodal blocks of w_K K_lambda against the operator's columns; asking for the
+  // off-diagonals leaves the diagonal bit for bit the same.
+  std::vector<Vec<dim>> block_diagonal(n), off_diagonal(n);
+  kernel.prepare_volumetric_operator(x, weight, block_diagonal, off_diagonal);
+  EXPECT_EQ(block_diagonal, diagonal);
+  const double block_error = relative_block_error<dim>(
+      diagonal, off_diagonal, [&](const std::vector<Vec<dim>>& unit, std::vector<Vec<dim>>& column) {
         kernel.volumetric_forces_prepared(unit, column);
       });
-  EXPECT_LT(diagonal_error, 1e-12);  // closed form against the operator: round-off only
-  record_measurement("volumetric_diagonal_error", diagonal_error);
+  EXPECT_LT(block_error, 1e-12);  // closed form against the operator: round-off only
+  record_measurement("volumetric_block_error", block_error);
 }
 
 TEST(KernelInput, VolumetricOperatorNeedsTheSvkLawAndPositiveLambda) {
@@ -907,6 +921,49 @@ TEST(KernelInput, VolumetricOperatorNeedsTheSvkLawAndPositiveLambda) {
   EXPECT_THROW(no_lambda.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal), std::invalid_argument);
   SvkKernel<3> kernel(patch.mesh, paper_substrate_material);
   EXPECT_THROW(kernel.prepare_volumetric_operator(patch.mesh.nodes, -1.0, diagonal), std::invalid_argument);
+}
+
+TEST(NodalBlock, InverseAndRestrictionOfASymmetricPositiveDefiniteBlock) {
+  // The nodal-block preconditioner's algebra (fem/nodal_block.hpp): the closed-form inverse of a
+  // random symmetric positive definite block times the block is the identity, and the block
+  // restricted to a node's free components maps a residual that is zero on the fixed ones to a
+  // correction that is zero there, and on the free ones solves the free rows.
+  std::mt19937 random(91u);
+  std::uniform_real_distribution<double> entry(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    Eigen::Matrix3d root;
+    for (int i = 0; i < 9; ++i) root(i / 3, i % 3) = entry(random);
+    const Eigen::Matrix3d product = root * root.transpose() + 0.1 * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d spd = 0.5 * (product + product.transpose());  // symmetric to the bit
+    const SymmetricBlock<3> block{spd.diagonal(), Vec<3>(spd(0, 1), spd(0, 2), spd(1, 2))};
+    EXPECT_EQ(block.matrix(), spd);  // the layout, exactly
+    const SymmetricBlock<3> inverse = block.inverse();
+    // cond(spd) <= ~100 here: the identity to 1e-13, a few hundred ulps.
+    EXPECT_LT((inverse.matrix() * spd - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-13);
+    const Vec<3> r(entry(random), entry(random), entry(random));
+    EXPECT_LT((inverse.apply(r) - inverse.matrix() * r).cwiseAbs().maxCoeff(), 1e-15);
+    // Component 1 fixed (free mask 0b101): r_1 = 0 gives z_1 = 0, and z solves rows 0 and 2.
+    const Vec<3> r_free(r[0], 0.0, r[2]);
+    const Vec<3> z = block.restricted_to(0b101u).inverse().apply(r_free);
+    EXPECT_EQ(z[1], 0.0);
+    const Eigen::Vector2d free_rows(spd(0, 0) * z[0] + spd(0, 2) * z[2], spd(2, 0) * z[0] + spd(2, 2) * z[2]);
+    EXPECT_LT((free_rows - Eigen::Vector2d(r[0], r[2])).cwiseAbs().maxCoeff(), 1e-13 * (1.0 + r.norm()));
+    // All fixed: the identity, so the zero residual stays zero.
+    EXPECT_EQ(block.restricted_to(0u).inverse().apply(Vec<3>::Zero()), Vec<3>::Zero());
+  }
+  for (int trial = 0; trial < 20; ++trial) {
+    Eigen::Matrix2d root;
+    for (int i = 0; i < 4; ++i) root(i / 2, i % 2) = entry(random);
+    const Eigen::Matrix2d product = root * root.transpose() + 0.1 * Eigen::Matrix2d::Identity();
+    const Eigen::Matrix2d spd = 0.5 * (product + product.transpose());  // symmetric to the bit
+    const SymmetricBlock<2> block{spd.diagonal(), Vec<2>(spd(0, 1), 0.0)};
+    const SymmetricBlock<2> inverse = block.inverse();
+    EXPECT_LT((inverse.matrix() * spd - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff(), 1e-13);
+    EXPECT_EQ(inverse.off[1], 0.0);  // the unused slot stays 0
+    const Vec<2> z = block.restricted_to(0b01u).inverse().apply(Vec<2>(1.0, 0.0));
+    EXPECT_EQ(z[1], 0.0);
+    EXPECT_NEAR(z[0], 1.0 / spd(0, 0), 1e-15 / spd(0, 0));
+  }
 }
 
 // ------------------------------------------------------------------------------------------

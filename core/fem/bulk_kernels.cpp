@@ -1,5 +1,6 @@
 #include "fem/bulk_kernels.hpp"
 
+#include "fem/nodal_block.hpp"
 #include "fem/q1_modes.hpp"
 
 #include <Eigen/Dense>
@@ -234,6 +235,22 @@ void gather_part(const ThreadPartition& partition, int part, const std::vector<V
     for (int s = owned.slot_offsets[i]; s < owned.slot_offsets[i + 1]; ++s) sum += part_forces[owned.local_slots[s]];
     f[first + i] = sum;
   }
+}
+
+/// The nodal blocks' off-diagonal slot buffers shaped like the force buffers (allocates only
+/// after the partition changed), and the size check of an off-diagonal output: empty (not
+/// wanted) or one entry per node. Returns whether the blocks are wanted.
+template <int dim>
+bool prepare_off_diagonal_slots(const std::vector<std::vector<Vec<dim>>>& part_forces,
+                                std::vector<std::vector<Vec<dim>>>& part_off_diagonals,
+                                std::span<Vec<dim>> off_diagonal, std::size_t node_count, const char* kernel) {
+  if (off_diagonal.empty()) return false;
+  if (off_diagonal.size() != node_count) {
+    throw std::invalid_argument(describe_size_mismatch(kernel, "off_diagonal", off_diagonal.size(), node_count));
+  }
+  part_off_diagonals.resize(part_forces.size());
+  for (std::size_t t = 0; t < part_forces.size(); ++t) part_off_diagonals[t].resize(part_forces[t].size());
+  return true;
 }
 
 /// Rebuilds `partition` (and one force buffer per part) when the team size differs from the one
@@ -604,7 +621,7 @@ CriticalTimeStep SvkKernel<dim>::smallest_transit_time(std::span<const Vec<dim>>
 
 template <int dim>
 void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight,
-                                                 std::span<Vec<dim>> diagonal) {
+                                                 std::span<Vec<dim>> diagonal, std::span<Vec<dim>> off_diagonal) {
   check_positions(x);
   if (diagonal.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("SvkKernel", "diagonal", diagonal.size(), x.size()));
@@ -625,16 +642,22 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
     return table;
   }();
   const ThreadPartition& partition = thread_partition();
+  const bool with_blocks =
+      prepare_off_diagonal_slots<dim>(part_forces_, part_off_diagonals_, off_diagonal, x.size(), "SvkKernel");
   volumetric_cache_.resize(partition.parts.size());
   for (std::size_t t = 0; t < partition.parts.size(); ++t) volumetric_cache_[t].resize(partition.parts[t].elements.size());
   for_each_part(partition, [&](int part) {
     const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    Vec<dim>* off_slots = with_blocks ? part_off_diagonals_[static_cast<std::size_t>(part)].data() : nullptr;
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
       std::array<Tensor, points>& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
       for (int a = 0; a < n; ++a) slots[a].setZero();
+      if (with_blocks) {
+        for (int a = 0; a < n; ++a) off_slots[a].setZero();
+      }
       for (int q = 0; q < points; ++q) {
         const auto& geometry = gauss_geometry_[e * points + q];
         const Tensor F = Tensor::Identity() + modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
@@ -643,10 +666,13 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
         for (int a = 0; a < n; ++a) {
           const Vec<dim> B = cache[q] * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) F grad_X N_a
           slots[a] += B.cwiseProduct(B);
+          if (with_blocks) off_slots[a] += outer_off_diagonal<dim>(B);
         }
       }
+      if (with_blocks) off_slots += n;
     }
     gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], diagonal);
+    if (with_blocks) gather_part<dim>(partition, part, part_off_diagonals_[static_cast<std::size_t>(part)], off_diagonal);
   });
   volumetric_cache_ready_ = true;
 }
@@ -981,7 +1007,7 @@ void CellFluidKernel<dim>::viscous_forces(std::span<const Vec<dim>> x, std::span
 
 template <int dim>
 void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal,
-                                                    double bulk_weight) {
+                                                    double bulk_weight, std::span<Vec<dim>> off_diagonal) {
   check_positions(x);
   if (diagonal.size() != x.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "diagonal", diagonal.size(), x.size()));
@@ -993,11 +1019,14 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
   viscous_cache_has_bulk_ = with_bulk;
   constexpr int n = Element::node_count;
   const ThreadPartition& partition = thread_partition();
+  const bool with_blocks =
+      prepare_off_diagonal_slots<dim>(part_forces_, part_off_diagonals_, off_diagonal, x.size(), "CellFluidKernel");
   viscous_cache_.resize(partition.parts.size());
   for (std::size_t t = 0; t < partition.parts.size(); ++t) viscous_cache_[t].resize(partition.parts[t].elements.size());
   for_each_part(partition, [&](int part) {
     const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
+    Vec<dim>* off_slots = with_blocks ? part_off_diagonals_[static_cast<std::size_t>(part)].data() : nullptr;
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
@@ -1036,9 +1065,12 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
         Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
         entry += (shear + cache.bulk) * B.cwiseProduct(B);
         slots[a] = entry;
+        if (with_blocks) off_slots[a] = (shear + cache.bulk) * outer_off_diagonal<dim>(B);
       }
+      if (with_blocks) off_slots += n;
     }
     gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], diagonal);
+    if (with_blocks) gather_part<dim>(partition, part, part_off_diagonals_[static_cast<std::size_t>(part)], off_diagonal);
   });
   viscous_cache_ready_ = true;
 }

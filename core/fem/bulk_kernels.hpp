@@ -101,7 +101,10 @@ class SvkKernel {
   /// without their geometric term lambda tr(E) grad_X N_a . grad_X N_b: the term of order lambda
   /// is kept, the one of order the pressure (|tr E| ~ p / lambda) dropped, so K_lambda is
   /// symmetric positive semidefinite. weight w_K >= 0, s (theta dt: solver/explicit_integrator.hpp).
-  void prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight, std::span<Vec<dim>> diagonal);
+  /// A non-empty `off_diagonal` (sized node_count) also receives the off-diagonal entries of each
+  /// node's dim x dim block (fem/nodal_block.hpp: the nodal-block preconditioner).
+  void prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight, std::span<Vec<dim>> diagonal,
+                                   std::span<Vec<dim>> off_diagonal = {});
   /// -w_K K_lambda w at the positions of the last prepare_volumetric_operator, N (N/m in 2D),
   /// written over f: per Gauss point d = (dw/dxi) : S_q, f_a -= d S_q grad_xi N_a (modal form).
   void volumetric_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
@@ -143,6 +146,7 @@ class SvkKernel {
   std::vector<double> nodal_reference_volumes_;        ///< int N_a dV0 per node, m^3
   ThreadPartition partition_;
   std::vector<std::vector<Vec<dim>>> part_forces_;     ///< work buffer per part, per local element slot
+  std::vector<std::vector<Vec<dim>>> part_off_diagonals_;  ///< the same for the nodal blocks' off-diagonals
   std::vector<double> element_values_;                 ///< work buffer, per element
   /// prepare_volumetric_operator's S_q per part, per local element, per Gauss point.
   std::vector<std::vector<std::array<Tensor, Element::gauss_point_count>>> volumetric_cache_;
@@ -243,7 +247,11 @@ class CellFluidKernel {
   /// a bulk viscosity zeta = w_K kappa (1 + ln J_bar) (clamped at 0) in the same sym(L) pass; its
   /// diagonal adds zeta V B_ai^2. With w_K = theta dt it is the Newmark correction of an implicit
   /// bulk (explicit_integrator.hpp); w_K = 0 leaves the operator bit for bit that of the viscosity.
-  void prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal, double bulk_weight = 0.0);
+  /// A non-empty `off_diagonal` (sized node_count) also receives the off-diagonal entries of each
+  /// node's dim x dim block, (mu V + zeta V) B_a B_a^T's (fem/nodal_block.hpp: the nodal-block
+  /// preconditioner; the hourglass part is isotropic per node).
+  void prepare_viscous_operator(std::span<const Vec<dim>> x, std::span<Vec<dim>> diagonal, double bulk_weight = 0.0,
+                                std::span<Vec<dim>> off_diagonal = {});
 
   /// viscous_forces at the positions of the last prepare_viscous_operator, from its cache:
   ///   L = sum_a w_a (x) B_a,  f_a = -2 mu V sym(L) B_a - c_hg mu l sum_k gamma_a^k (sum_b gamma_b^k . w_b),
@@ -330,6 +338,7 @@ class CellFluidKernel {
   NodeElementAdjacency adjacency_;
   ThreadPartition partition_;
   std::vector<std::vector<Vec<dim>>> part_forces_;  ///< work buffer per part, per local element slot
+  std::vector<std::vector<Vec<dim>>> part_off_diagonals_;  ///< the same for the nodal blocks' off-diagonals
   std::vector<double> element_values_;
   std::vector<double> element_dissipation_;  ///< work buffer of the fused pass, per element
   std::vector<double> element_slot_values_;  ///< rezone work buffer, per element slot

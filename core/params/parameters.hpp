@@ -126,6 +126,10 @@ struct TimeParams {
   /// (v + (k / k_prev) (v - v_prev)) instead of from v: the same solution to the tolerance in
   /// fewer iterations; results move within implicit_tolerance, so off by default.
   bool implicit_extrapolation = false;
+  /// The implicit kick's preconditioner: "diagonal" (Jacobi: the diagonal of M + k (C + w_K K))
+  /// or "nodal_block" (each node's dim x dim block of it inverted: fem/nodal_block.hpp). The
+  /// same solution to the tolerance; results move within implicit_tolerance.
+  std::string implicit_preconditioner = "diagonal";
   /// With implicit_viscosity: the capillary waves' step limit counts the damping the implicit
   /// viscosity gives them (interfaces/tension_term.hpp, capillary_wave_critical_step): on the
   /// paper's cell 3-4x the undamped limit, so the substrate's acoustic limit binds instead.

@@ -233,6 +233,11 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(boolean("time.implicit_extrapolation", &TimeParams::implicit_extrapolation, &P::time,
                       "start the implicit kick's conjugate gradients from the last kick's velocity change carried "
                       "forward (fewer iterations; results move within time.implicit_tolerance)"));
+  s.push_back(text("time.implicit_preconditioner", &TimeParams::implicit_preconditioner, &P::time,
+                   {"diagonal", "nodal_block"},
+                   "with time.implicit_viscosity: the implicit kick's preconditioner, diagonal (Jacobi) or "
+                   "nodal_block (each node's dim x dim block inverted; fewer iterations where elements are turned "
+                   "against the axes)"));
   s.push_back(boolean("time.damped_capillary_limit", &TimeParams::damped_capillary_limit, &P::time,
                       "with time.implicit_viscosity: the capillary-wave step limit counts the waves' viscous "
                       "damping (longer steps where the capillary waves bind)"));

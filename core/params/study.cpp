@@ -475,6 +475,11 @@ void check_contradictions(const Study& study) {
                      origin_of(study, "substrate.material") + ", " + origin_of(study, "substrate.poisson_ratio") + ")");
   }
   needs_implicit_viscosity(p.time.implicit_extrapolation, "time.implicit_extrapolation", "it starts the implicit kick's iterations");
+  if (p.time.implicit_preconditioner != "diagonal" && !p.time.implicit_viscosity) {
+    throw InputError(origin_of(study, "time.implicit_preconditioner") + ": time.implicit_preconditioner = \"" +
+                     p.time.implicit_preconditioner + "\" needs time.implicit_viscosity = true (" +
+                     origin_of(study, "time.implicit_viscosity") + "): it preconditions the implicit kick");
+  }
   needs_implicit_viscosity(p.time.damped_capillary_limit, "time.damped_capillary_limit", "only a viscosity taken implicitly damps the capillary waves without a limit of its own");
 }
 

@@ -175,6 +175,7 @@ IntegratorOptions integrator_options(const Parameters& p) {
   options.implicit_bulk = p.time.implicit_bulk;
   options.implicit_substrate_bulk = p.time.implicit_substrate_bulk;
   options.implicit_extrapolation = p.time.implicit_extrapolation;
+  options.implicit_block_preconditioner = p.time.implicit_preconditioner == "nodal_block";
   return options;
 }
 

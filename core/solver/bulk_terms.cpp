@@ -55,8 +55,9 @@ bool SubstrateElasticTerm<dim>::take_stiffness_implicitly() {
 
 template <int dim>
 void SubstrateElasticTerm<dim>::prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
-                                                         std::span<Vec<dim>> diagonal) {
-  kernel_.prepare_volumetric_operator(state.bodies[body_].x, implicit_volumetric_ ? stiffness_weight : 0.0, diagonal);
+                                                         std::span<Vec<dim>> diagonal, std::span<Vec<dim>> off_diagonal) {
+  kernel_.prepare_volumetric_operator(state.bodies[body_].x, implicit_volumetric_ ? stiffness_weight : 0.0, diagonal,
+                                      off_diagonal);
 }
 
 template <int dim>
@@ -134,8 +135,9 @@ std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& s
 
 template <int dim>
 void CellFluidTerm<dim>::prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
-                                                  std::span<Vec<dim>> diagonal) {
-  kernel_.prepare_viscous_operator(state.bodies[body_].x, diagonal, implicit_bulk_ ? stiffness_weight : 0.0);
+                                                  std::span<Vec<dim>> diagonal, std::span<Vec<dim>> off_diagonal) {
+  kernel_.prepare_viscous_operator(state.bodies[body_].x, diagonal, implicit_bulk_ ? stiffness_weight : 0.0,
+                                   off_diagonal);
 }
 
 template <int dim>

@@ -33,8 +33,8 @@ class SubstrateElasticTerm final : public ForceTerm<dim>, public ImplicitViscosi
   /// The operator w_K K_lambda (SvkKernel::prepare_volumetric_operator): the law must be
   /// St. Venant-Kirchhoff with lambda > 0 (std::invalid_argument otherwise).
   bool take_stiffness_implicitly() override;
-  void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
-                                std::span<Vec<dim>> diagonal) override;
+  void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight, std::span<Vec<dim>> diagonal,
+                                std::span<Vec<dim>> off_diagonal) override;
   /// -w_K K_lambda w: the operator is the stiffness alone.
   void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   void stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
@@ -75,8 +75,8 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
     implicit_bulk_ = true;
     return true;
   }
-  void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
-                                std::span<Vec<dim>> diagonal) override;
+  void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight, std::span<Vec<dim>> diagonal,
+                                std::span<Vec<dim>> off_diagonal) override;
   void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   void stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   const ThreadPartition* thread_partition() override { return &kernel_.thread_partition(); }

@@ -1,5 +1,6 @@
 #include "solver/explicit_integrator.hpp"
 
+#include "fem/nodal_block.hpp"
 #include "solver/deterministic_sum.hpp"
 
 #include <omp.h>
@@ -75,6 +76,11 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
                            &buffers.applied_force}) {
         buffer->assign(state_.bodies[b].x.size(), Vec<dim>::Zero());
       }
+      if (options_.implicit_block_preconditioner) {
+        for (auto* buffer : {&buffers.off_diagonal, &buffers.off_part, &buffers.inverse_diagonal, &buffers.inverse_off}) {
+          buffer->assign(state_.bodies[b].x.size(), Vec<dim>::Zero());
+        }
+      }
     }
   }
 }
@@ -107,12 +113,19 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
   KickBuffers& buffers = kick_buffers_[b];
   const std::size_t nodes = body.x.size();
   const auto free_component = [&](std::size_t i, int d) { return !(body.fixed[i] & (1u << d)); };
-  // C + w_K K at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k (C + w_K K).
+  // C + w_K K at x^(n+1), and the Jacobi preconditioner: the diagonal of M + k (C + w_K K) (with
+  // implicit_block_preconditioner each node's block of it).
   const double stiffness_weight = stiffness_implicit_[b] ? options_.implicit_bulk_theta * drift_dt : 0.0;
+  const bool blocks = options_.implicit_block_preconditioner;
   std::fill(buffers.diagonal.begin(), buffers.diagonal.begin() + static_cast<std::ptrdiff_t>(nodes), Vec<dim>::Zero());
+  if (blocks) std::fill(buffers.off_diagonal.begin(), buffers.off_diagonal.end(), Vec<dim>::Zero());
   for (ImplicitViscosity<dim>* term : implicit_terms_[b]) {
-    term->prepare_viscous_operator(state_, stiffness_weight, std::span<Vec<dim>>(buffers.implicit_part.data(), nodes));
+    term->prepare_viscous_operator(state_, stiffness_weight, std::span<Vec<dim>>(buffers.implicit_part.data(), nodes),
+                                   blocks ? std::span<Vec<dim>>(buffers.off_part.data(), nodes) : std::span<Vec<dim>>());
     for (std::size_t i = 0; i < nodes; ++i) buffers.diagonal[i] += buffers.implicit_part[i];
+    if (blocks) {
+      for (std::size_t i = 0; i < nodes; ++i) buffers.off_diagonal[i] += buffers.off_part[i];
+    }
   }
   // The node loops below follow the operator's owner-computes partition (util/thread_partition.hpp):
   // each thread updates the node vectors of the nodes whose forces it gathers, so the operator's
@@ -153,8 +166,24 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
       if (!free_component(i, d)) value[d] = 0.0;
     }
   };
-  // The Jacobi preconditioner z = r / diag(M + k C').
+  // The Jacobi preconditioner z = r / diag(M + k C'), or z = B^-1 r with B node i's block of
+  // M + k C' (on a node's free components: its fixed ones keep a zero residual).
+  if (blocks) {
+    constexpr unsigned all_components = (1u << dim) - 1u;
+    for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        const SymmetricBlock<dim> block{Vec<dim>::Constant(body.mass[i]) + k * buffers.diagonal[i], k * buffers.off_diagonal[i]};
+        const SymmetricBlock<dim> inverse = block.restricted_to(~static_cast<unsigned>(body.fixed[i]) & all_components).inverse();
+        buffers.inverse_diagonal[i] = inverse.diagonal;
+        buffers.inverse_off[i] = inverse.off;
+      }
+    });
+  }
   const auto precondition = [&](std::size_t i) {
+    if (blocks) {
+      buffers.preconditioned[i] = SymmetricBlock<dim>{buffers.inverse_diagonal[i], buffers.inverse_off[i]}.apply(buffers.residual[i]);
+      return;
+    }
     const Vec<dim> diagonal = Vec<dim>::Constant(body.mass[i]) + k * buffers.diagonal[i];
     buffers.preconditioned[i] = buffers.residual[i].cwiseQuotient(diagonal);
   };

@@ -71,6 +71,10 @@ struct IntegratorOptions {
   /// forward, v + (k / k_prev) (v - v_prev), instead of from v: the same solution to the
   /// tolerance, fewer iterations. The previous velocity and kick are checkpointed.
   bool implicit_extrapolation = false;
+  /// Precondition the implicit kick's conjugate gradients with the inverse of each node's
+  /// dim x dim block of M + k (C + w_K K) instead of its diagonal (fem/nodal_block.hpp): the
+  /// grad-div blocks of elements turned against the axes couple a node's components.
+  bool implicit_block_preconditioner = false;
 };
 
 /// The energy ledger after the current step, J (J per metre of depth in 2D).
@@ -216,6 +220,9 @@ class ExplicitIntegrator {
     std::vector<Vec<dim>> implicit_force, implicit_part, residual, direction, preconditioned, product, diagonal,
         stiffness_force;
     std::vector<Vec<dim>> applied_force;  ///< f_C'(w) accumulated through the kick's iterations
+    /// implicit_block_preconditioner: the operator's nodal off-diagonals (summed, one term's),
+    /// and the inverse blocks of M + k (C + w_K K) (fem/nodal_block.hpp's layout)
+    std::vector<Vec<dim>> off_diagonal, off_part, inverse_diagonal, inverse_off;
     ThreadPartition whole_body;  ///< one part over the body's nodes: the kick's loops without a term's partition
     int iterations = 0;          ///< the last kick's
   };

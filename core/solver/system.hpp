@@ -197,9 +197,10 @@ class ImplicitViscosity {
   virtual bool take_stiffness_implicitly() { return false; }
   /// Sets C + stiffness_weight K up at the body's current positions (K only after
   /// take_stiffness_implicitly; stiffness_weight in s, >= 0) and writes its diagonal per node
-  /// and component, N s/m (N s/m^2 in 2D), over `diagonal`.
+  /// and component, N s/m (N s/m^2 in 2D), over `diagonal`; a non-empty `off_diagonal` also
+  /// receives the off-diagonal entries of each node's dim x dim block (fem/nodal_block.hpp).
   virtual void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight,
-                                        std::span<Vec<dim>> diagonal) = 0;
+                                        std::span<Vec<dim>> diagonal, std::span<Vec<dim>> off_diagonal) = 0;
   /// -(C + w_K K) w at the positions of the last prepare_viscous_operator, N (N/m in 2D), written over f.
   virtual void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) = 0;
   /// The stiffness part -w_K K w alone, written over f (zeros for a term without one).
