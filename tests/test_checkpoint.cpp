@@ -354,6 +354,16 @@ TEST(CheckpointResumeImplicit, ExtrapolatedImplicitKicksResumeBitwise) {
     const H5File file = H5File::open_read_only(reference / "checkpoint.h5");
     EXPECT_GT(file.read_attribute<double>("/checkpoint/integrator", "previous_kick"), 0.0);
     EXPECT_EQ(file.kind("/checkpoint/integrator/previous_velocity/0"), ObjectKind::dataset);
+    EXPECT_EQ(file.kind("/checkpoint/integrator/implicit_iterations_by_body"), ObjectKind::dataset);
+  }
+  {
+    // Only the cell has implicit kicks here: its own mean is the run's. The comparison below
+    // covers it (every /provenance attribute but the timings), so a resume must carry the
+    // per-body counts on.
+    const H5File file = H5File::open_read_only(reference / "results.h5");
+    EXPECT_EQ(file.read_attribute<double>("/provenance", "implicit_iterations_per_kick_cell"),
+              file.read_attribute<double>("/provenance", "implicit_iterations_per_kick"));
+    EXPECT_FALSE(file.has_attribute("/provenance", "implicit_iterations_per_kick_substrate"));
   }
   interrupt_resume_and_compare(arguments(scratch.path() / "run"), scratch.path(), reference);
 }

@@ -183,6 +183,14 @@ void expect_implicit_run_bitwise_equal_on_one_and_two_threads(const std::string&
   EXPECT_EQ(iterations, b.read_attribute<double>("/provenance", "implicit_iterations_per_kick"));
   EXPECT_GE(iterations, 1.0);
   EXPECT_LT(iterations, 500.0);
+  // The same per body (the cell always kicks implicitly here; the substrate with its bulk).
+  ASSERT_TRUE(a.has_attribute("/provenance", "implicit_iterations_per_kick_cell"));
+  for (const char* body : {"implicit_iterations_per_kick_cell", "implicit_iterations_per_kick_substrate"}) {
+    ASSERT_EQ(a.has_attribute("/provenance", body), b.has_attribute("/provenance", body)) << body;
+    if (a.has_attribute("/provenance", body)) {
+      EXPECT_EQ(a.read_attribute<double>("/provenance", body), b.read_attribute<double>("/provenance", body)) << body;
+    }
+  }
 }
 
 TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {

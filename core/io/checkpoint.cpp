@@ -3,6 +3,7 @@
 #include "io/atomic_file.hpp"
 #include "io/results.hpp"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace cellspread::io {
@@ -95,6 +96,12 @@ void write_integrator(H5File& file, const IntegratorState& state) {
   file.write_attribute(group, "previous_kick", state.previous_kick);
   file.write_attribute(group, "implicit_kicks", static_cast<std::int64_t>(state.implicit_kicks));
   file.write_attribute(group, "implicit_iterations_total", static_cast<std::int64_t>(state.implicit_iterations_total));
+  if (!state.implicit_kicks_by_body.empty()) {
+    // Counts below 2^53, so doubles hold them exactly.
+    const auto as_doubles = [](const std::vector<long long>& counts) { return std::vector<double>(counts.begin(), counts.end()); };
+    write_array(file, group + "/implicit_kicks_by_body", as_doubles(state.implicit_kicks_by_body));
+    write_array(file, group + "/implicit_iterations_by_body", as_doubles(state.implicit_iterations_by_body));
+  }
   file.write_attribute(group, "previous_velocity_bodies", static_cast<std::int64_t>(state.previous_velocities.size()));
   for (std::size_t b = 0; b < state.previous_velocities.size(); ++b) {
     write_array(file, group + "/previous_velocity/" + std::to_string(b), state.previous_velocities[b]);
@@ -150,6 +157,24 @@ IntegratorState read_integrator(const H5File& file) {
     state.implicit_iterations_total = file.read_attribute<std::int64_t>(group, "implicit_iterations_total");
     if (state.implicit_kicks < 0 || state.implicit_iterations_total < 0) {
       throw std::runtime_error(file.path().string() + ": " + group + ": negative implicit kick or iteration count");
+    }
+  }
+  // Checkpoints written before the per-body counts: the resumed run reports only the totals.
+  {
+    const auto as_counts = [&](const std::string& name) {
+      std::vector<long long> counts;
+      for (const double value : read_array(file, group + "/" + name)) {
+        if (!(value >= 0.0 && value < 9.007199254740992e15 && value == std::floor(value))) {
+          throw std::runtime_error(file.path().string() + ": " + group + "/" + name + ": not a count");
+        }
+        counts.push_back(static_cast<long long>(value));
+      }
+      return counts;
+    };
+    state.implicit_kicks_by_body = as_counts("implicit_kicks_by_body");
+    state.implicit_iterations_by_body = as_counts("implicit_iterations_by_body");
+    if (state.implicit_kicks_by_body.size() != state.implicit_iterations_by_body.size()) {
+      throw std::runtime_error(file.path().string() + ": " + group + ": per-body kick and iteration counts differ in length");
     }
   }
   state.binding = read_limit(file, group + "/binding");

@@ -245,12 +245,16 @@ void RunOutput<dim>::write_contact_line(const ContactLineMeasures<dim>& measures
 
 template <int dim>
 void RunOutput<dim>::write_run_cost(double wall_seconds, long long steps, double peak_rss_mib,
-                                    std::optional<double> implicit_iterations_per_kick) {
+                                    std::optional<double> implicit_iterations_per_kick,
+                                    const std::vector<std::pair<std::string, double>>& per_kick_by_body) {
   file_.write_attribute("/provenance", "wall_seconds", wall_seconds);
   file_.write_attribute("/provenance", "steps", static_cast<std::int64_t>(steps));
   file_.write_attribute("/provenance", "peak_rss_MiB", peak_rss_mib);
   if (implicit_iterations_per_kick) {
     file_.write_attribute("/provenance", "implicit_iterations_per_kick", *implicit_iterations_per_kick);
+  }
+  for (const auto& [body, per_kick] : per_kick_by_body) {
+    file_.write_attribute("/provenance", "implicit_iterations_per_kick_" + body, per_kick);
   }
 }
 

@@ -70,9 +70,11 @@ class RunOutput {
   /// memory, getrusage ru_maxrss: a resumed run's last segment). Written by every way a run ends
   /// (complete, failed, interrupted), before finish().
   /// With implicit kicks also their mean conjugate-gradient iterations
-  /// (/provenance implicit_iterations_per_kick; over all segments of a resumed run).
+  /// (/provenance implicit_iterations_per_kick; over all segments of a resumed run), and per body
+  /// (implicit_iterations_per_kick_<body name>, one per (name, mean) given).
   void write_run_cost(double wall_seconds, long long steps, double peak_rss_mib,
-                      std::optional<double> implicit_iterations_per_kick = std::nullopt);
+                      std::optional<double> implicit_iterations_per_kick = std::nullopt,
+                      const std::vector<std::pair<std::string, double>>& per_kick_by_body = {});
 
   /// Marks the file complete (or failed, with the message), flushes and closes it.
   void finish(const std::string& status);

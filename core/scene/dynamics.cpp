@@ -363,8 +363,18 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     schedule.written();
   };
   const InterruptHandlers interrupts;
+  // The implicit kicks' mean iterations per body, named: the cell's and the substrate's solves differ.
+  const auto per_kick_by_body = [&] {
+    std::vector<std::pair<std::string, double>> named;
+    const auto means = integrator.implicit_iterations_per_kick_by_body();
+    for (std::size_t b = 0; b < means.size(); ++b) {
+      if (means[b]) named.emplace_back(scene.state.bodies[b].name, *means[b]);
+    }
+    return named;
+  };
   const auto write_run_cost = [&] {
-    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(), integrator.implicit_iterations_per_kick());
+    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(), integrator.implicit_iterations_per_kick(),
+                           per_kick_by_body());
   };
 
   const std::vector<double> instants = snapshot_instants(p);
@@ -413,8 +423,15 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     std::printf("cellspread: energy kinetic %.4g J, stored %.4g J, dissipated %.4g J, balance residual %.3g J\n",
                 e.kinetic, e.stored, e.dissipated, e.residual);
     if (const std::optional<double> per_kick = integrator.implicit_iterations_per_kick()) {
-      std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks\n", *per_kick,
-                  integrator.implicit_kicks());
+      std::string by_body;
+      for (const auto& [body, mean] : per_kick_by_body()) {
+        char entry[96];
+        std::snprintf(entry, sizeof entry, "%s%s %.1f", by_body.empty() ? " (" : ", ", body.c_str(), mean);
+        by_body += entry;
+      }
+      if (!by_body.empty()) by_body += ")";
+      std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks%s\n", *per_kick,
+                  integrator.implicit_kicks(), by_body.c_str());
     }
   }
   return 0;

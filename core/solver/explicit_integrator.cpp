@@ -52,6 +52,8 @@ ExplicitIntegrator<dim>::ExplicitIntegrator(SystemState<dim>& state, ForceTerms<
   evaluations_.assign(terms_.size(), TermEvaluation{});
   implicit_terms_.resize(bodies);
   stiffness_implicit_.assign(bodies, 0);
+  implicit_kicks_by_body_.assign(bodies, 0);
+  implicit_iterations_by_body_.assign(bodies, 0);
   if (options_.implicit_viscosity) {
     for (const auto& term : terms_) {
       if (auto* implicit = dynamic_cast<ImplicitViscosity<dim>*>(term.get())) {
@@ -418,9 +420,7 @@ void ExplicitIntegrator<dim>::start() {
       double v_dot_cw = 0.0;
       double w_dot_cw = 0.0;
       const bool converged = implicit_kick(b, half, state_.dt, body.v, spare_v_[b], v_dot_cw, w_dot_cw);
-      implicit_iterations_ = std::max(implicit_iterations_, kick_buffers_[b].iterations);
-      implicit_kicks_ += 1;
-      implicit_iterations_total_ += kick_buffers_[b].iterations;
+      count_kick(b);
       if (!converged) {
         throw SimulationFailure("the implicit viscosity's conjugate gradients did not converge in " +
                                     std::to_string(options_.implicit_max_iterations) + " iterations at t = 0",
@@ -527,9 +527,7 @@ void ExplicitIntegrator<dim>::step() {
     implicit_iterations_ = 0;
     for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
       if (implicit_terms_[b].empty()) continue;
-      implicit_iterations_ = std::max(implicit_iterations_, kick_buffers_[b].iterations);
-      implicit_kicks_ += 1;
-      implicit_iterations_total_ += kick_buffers_[b].iterations;
+      count_kick(b);
       implicit_work += 0.5 * kick * v_dot_cw[b];
       pending_implicit_dissipation_ += 0.5 * kick * w_dot_cw[b];
     }
@@ -640,10 +638,36 @@ void ExplicitIntegrator<dim>::step() {
 }
 
 template <int dim>
+void ExplicitIntegrator<dim>::count_kick(std::size_t b) {
+  const int iterations = kick_buffers_[b].iterations;
+  implicit_iterations_ = std::max(implicit_iterations_, iterations);
+  implicit_kicks_ += 1;
+  implicit_iterations_total_ += iterations;
+  implicit_kicks_by_body_[b] += 1;
+  implicit_iterations_by_body_[b] += iterations;
+}
+
+template <int dim>
+std::vector<std::optional<double>> ExplicitIntegrator<dim>::implicit_iterations_per_kick_by_body() const {
+  if (!by_body_counts_cover_run_) return {};
+  std::vector<std::optional<double>> means(implicit_kicks_by_body_.size());
+  for (std::size_t b = 0; b < means.size(); ++b) {
+    if (implicit_kicks_by_body_[b] > 0) {
+      means[b] = static_cast<double>(implicit_iterations_by_body_[b]) / static_cast<double>(implicit_kicks_by_body_[b]);
+    }
+  }
+  return means;
+}
+
+template <int dim>
 IntegratorState ExplicitIntegrator<dim>::saved_state() const {
   IntegratorState saved{ledger_,           limits_, binding_, initial_scale_, previous_dissipation_rate_, steps_since_limits_,
                         initial_binding_dt_, pending_implicit_dissipation_, 0.0, {}, implicit_kicks_,
-                        implicit_iterations_total_};
+                        implicit_iterations_total_, {}, {}};
+  if (by_body_counts_cover_run_) {
+    saved.implicit_kicks_by_body = implicit_kicks_by_body_;
+    saved.implicit_iterations_by_body = implicit_iterations_by_body_;
+  }
   if (options_.implicit_extrapolation && previous_kick_ > 0.0) {
     // The spare velocity buffer of a body with implicit terms holds v^(n-1/2), the extrapolation's
     // v_prev (the kick swapped it out).
@@ -673,6 +697,15 @@ void ExplicitIntegrator<dim>::resume(const IntegratorState& saved) {
   pending_implicit_dissipation_ = saved.pending_implicit_dissipation;
   implicit_kicks_ = saved.implicit_kicks;
   implicit_iterations_total_ = saved.implicit_iterations_total;
+  by_body_counts_cover_run_ = saved.implicit_kicks_by_body.size() == state_.bodies.size() &&
+                              saved.implicit_iterations_by_body.size() == state_.bodies.size();
+  if (by_body_counts_cover_run_) {
+    implicit_kicks_by_body_ = saved.implicit_kicks_by_body;
+    implicit_iterations_by_body_ = saved.implicit_iterations_by_body;
+  } else {
+    std::fill(implicit_kicks_by_body_.begin(), implicit_kicks_by_body_.end(), 0);
+    std::fill(implicit_iterations_by_body_.begin(), implicit_iterations_by_body_.end(), 0);
+  }
   // Without the previous velocities (extrapolation off when saved, or an older checkpoint) the
   // next kick starts from v, as the first kick of a run does.
   previous_kick_ = 0.0;

@@ -107,6 +107,8 @@ struct IntegratorState {
   std::vector<std::vector<double>> previous_velocities;
   long long implicit_kicks = 0;             ///< implicit kicks taken so far
   long long implicit_iterations_total = 0;  ///< their conjugate-gradient iterations in all
+  /// The same two counts per body (empty: a checkpoint written before they were kept).
+  std::vector<long long> implicit_kicks_by_body, implicit_iterations_by_body;
 };
 
 /// A run that cannot go on. what() is the one-line message for the user.
@@ -169,6 +171,10 @@ class ExplicitIntegrator {
     if (implicit_kicks_ == 0) return std::nullopt;
     return static_cast<double>(implicit_iterations_total_) / static_cast<double>(implicit_kicks_);
   }
+  /// The same mean per body (the cell's and the substrate's kicks solve different operators):
+  /// none for a body without implicit kicks, and none at all for a run resumed from a checkpoint
+  /// that did not keep the per-body counts (they would cover only part of the run).
+  std::vector<std::optional<double>> implicit_iterations_per_kick_by_body() const;
 
  private:
   /// Forces, energies and inversion checks of every term at the current state, into forces_
@@ -233,6 +239,10 @@ class ExplicitIntegrator {
   int implicit_iterations_ = 0;
   long long implicit_kicks_ = 0;
   long long implicit_iterations_total_ = 0;
+  std::vector<long long> implicit_kicks_by_body_, implicit_iterations_by_body_;
+  bool by_body_counts_cover_run_ = true;  ///< false after resuming from a checkpoint without them
+  /// Books body b's last implicit kick in the counts above.
+  void count_kick(std::size_t b);
 };
 
 }  // namespace cellspread
