@@ -10,7 +10,6 @@
 #include <climits>
 #include <cmath>
 #include <limits>
-#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -339,97 +338,6 @@ double corner_edge_determinant(const CornerVectors<dim>& corners_vtk, int corner
   return edges.determinant();
 }
 
-/// modal_reference_gradient at all 2^dim Gauss points at once, one column d at a time, and its
-/// transpose accumulate_modal_reactions summed over the points (the implicit substrate bulk's
-/// operator applies it every conjugate-gradient iteration). Column d at point q is
-///   2^-dim sum_(T subset of the other axes) prod_(e in T) (s_(q,e) / sqrt 3) U_(d + T),
-/// s_(q,e) the sign of point q along e: it does not depend on s_(q,d), so the 2^(dim-1) distinct
-/// columns are one sign transform (a butterfly per other axis) of 2^(dim-1) scaled modes, about a
-/// quarter of the flops of 2^dim separate modal gradients; the reactions are its transpose.
-template <int dim>
-struct GaussPointSums {
-  static constexpr int points = Q1<dim>::gauss_point_count;
-  static constexpr int patterns = 1 << (dim - 1);
-  struct Tables {
-    std::array<std::array<int, points>, dim> pattern{};   ///< bit j: point q's sign along the j-th other axis is +
-    std::array<std::array<int, patterns>, dim> mode{};    ///< the mode index of d + T
-    std::array<double, patterns> scale{};                 ///< 2^-dim 3^(-|T| / 2)
-  };
-  static constexpr Tables make_tables() {
-    Tables tables;
-    for (int d = 0; d < dim; ++d) {
-      for (int q = 0; q < points; ++q) {
-        int bits = 0;
-        int j = 0;
-        for (int e = 0; e < dim; ++e) {
-          if (e == d) continue;
-          if (Q1<dim>::corner_sign(q, e) > 0) bits |= 1 << j;
-          ++j;
-        }
-        tables.pattern[d][q] = bits;
-      }
-      for (int subset = 0; subset < patterns; ++subset) {
-        int mode = 1 << d;
-        int j = 0;
-        for (int e = 0; e < dim; ++e) {
-          if (e == d) continue;
-          if (subset & (1 << j)) mode |= 1 << e;
-          ++j;
-        }
-        tables.mode[d][subset] = mode;
-      }
-    }
-    for (int subset = 0; subset < patterns; ++subset) {
-      double scale = 1.0 / points;
-      for (int j = 0; j < dim - 1; ++j) {
-        if (subset & (1 << j)) scale *= std::numbers::inv_sqrt3;
-      }
-      tables.scale[subset] = scale;
-    }
-    return tables;
-  }
-  static constexpr Tables tables = make_tables();
-
-  /// Column d of du/dxi at every Gauss point from the modes of u.
-  static std::array<Vec<dim>, points> column_at_points(const CornerVectors<dim>& modes, int d) {
-    std::array<Vec<dim>, patterns> values;
-    for (int subset = 0; subset < patterns; ++subset) values[subset] = tables.scale[subset] * modes[tables.mode[d][subset]];
-    for (int j = 0; j < dim - 1; ++j) {  // sign transform: index bit j set <-> sign + along the j-th other axis
-      const int bit = 1 << j;
-      for (int i = 0; i < patterns; ++i) {
-        if (i & bit) continue;
-        const Vec<dim> low = values[i];
-        const Vec<dim> high = values[i | bit];
-        values[i] = low - high;
-        values[i | bit] = low + high;
-      }
-    }
-    std::array<Vec<dim>, points> column;
-    for (int q = 0; q < points; ++q) column[q] = values[tables.pattern[d][q]];
-    return column;
-  }
-
-  /// reactions_k += sum_q slope(q, d, k) G_q e_d for the modes k containing d (the transpose of
-  /// column_at_points): what accumulate_modal_reactions adds for column d, over all points.
-  static void add_column_reactions(const std::array<typename Q1<dim>::Tensor, points>& G, int d,
-                                   CornerVectors<dim>& reactions) {
-    std::array<Vec<dim>, patterns> values;
-    for (auto& value : values) value.setZero();
-    for (int q = 0; q < points; ++q) values[tables.pattern[d][q]] += G[q].col(d);
-    for (int j = 0; j < dim - 1; ++j) {
-      const int bit = 1 << j;
-      for (int i = 0; i < patterns; ++i) {
-        if (i & bit) continue;
-        const Vec<dim> low = values[i];
-        const Vec<dim> high = values[i | bit];
-        values[i] = low + high;
-        values[i | bit] = high - low;
-      }
-    }
-    for (int subset = 0; subset < patterns; ++subset) reactions[tables.mode[d][subset]] += tables.scale[subset] * values[subset];
-  }
-};
-
 /// Monomial coefficients U_k = sum_a psi_k(a) u_a (binary order) of the displacement
 /// u = x - X of one element.
 template <int dim>
@@ -653,7 +561,7 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
-      std::array<Tensor, points>& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
+      VolumetricOperator& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
       for (int a = 0; a < n; ++a) slots[a].setZero();
       if (with_blocks) {
         for (int a = 0; a < n; ++a) off_slots[a].setZero();
@@ -661,10 +569,11 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
       for (int q = 0; q < points; ++q) {
         const auto& geometry = gauss_geometry_[e * points + q];
         const Tensor F = Tensor::Identity() + modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-        cache[q] = std::sqrt(weight * material_.lambda * geometry.weighted_volume) *
-                   (F * geometry.inverse_jacobian.transpose());
+        const Tensor S = std::sqrt(weight * material_.lambda * geometry.weighted_volume) *
+                         (F * geometry.inverse_jacobian.transpose());
         for (int a = 0; a < n; ++a) {
-          const Vec<dim> B = cache[q] * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) F grad_X N_a
+          const Vec<dim> B = S * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) F grad_X N_a
+          cache.row(q).template segment<dim>(dim * a) = B.transpose();
           slots[a] += B.cwiseProduct(B);
           if (with_blocks) off_slots[a] += outer_off_diagonal<dim>(B);
         }
@@ -692,28 +601,14 @@ void SvkKernel<dim>::volumetric_forces_prepared(std::span<const Vec<dim>> w, std
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
-      const std::array<Tensor, Element::gauss_point_count>& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
-      CornerVectors<dim> modes;
+      const VolumetricOperator& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
+      Eigen::Matrix<double, n * dim, 1> velocities;
 #pragma GCC unroll 8
-      for (int a = 0; a < n; ++a) modes[binary_index<dim>(a)] = w[elements_[e][a]];
-      monomial_analysis<dim>(modes);
-      // dw/dxi at every Gauss point, column by column (GaussPointSums): then the dilatations
-      // d_q = (dw/dxi) : S_q, the point reactions d_q S_q, and their modal sums back.
-      std::array<Tensor, Element::gauss_point_count> point_values;
-      for (int d = 0; d < dim; ++d) {
-        const auto column = GaussPointSums<dim>::column_at_points(modes, d);
-        for (int q = 0; q < Element::gauss_point_count; ++q) point_values[q].col(d) = column[q];
-      }
+      for (int a = 0; a < n; ++a) velocities.template segment<dim>(dim * a) = w[elements_[e][a]];
+      const Eigen::Matrix<double, Element::gauss_point_count, 1> dilatations = cache * velocities;
+      const Eigen::Matrix<double, n * dim, 1> reactions = cache.transpose() * dilatations;
 #pragma GCC unroll 8
-      for (int q = 0; q < Element::gauss_point_count; ++q) {
-        point_values[q] = (point_values[q].cwiseProduct(cache[q])).sum() * cache[q];
-      }
-      CornerVectors<dim> reactions;
-      for (auto& reaction : reactions) reaction.setZero();
-      for (int d = 0; d < dim; ++d) GaussPointSums<dim>::add_column_reactions(point_values, d, reactions);
-      monomial_synthesis<dim>(reactions);
-#pragma GCC unroll 8
-      for (int a = 0; a < n; ++a) slots[a] = -reactions[binary_index<dim>(a)];
+      for (int a = 0; a < n; ++a) slots[a] = -reactions.template segment<dim>(dim * a);
     }
     gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });

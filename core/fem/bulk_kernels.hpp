@@ -106,7 +106,8 @@ class SvkKernel {
   void prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight, std::span<Vec<dim>> diagonal,
                                    std::span<Vec<dim>> off_diagonal = {});
   /// -w_K K_lambda w at the positions of the last prepare_volumetric_operator, N (N/m in 2D),
-  /// written over f: per Gauss point d = (dw/dxi) : S_q, f_a -= d S_q grad_xi N_a (modal form).
+  /// written over f: per element d = G w and f = -G^T d, G_(q, (a, i)) the i-th component of
+  /// S_q grad_xi N_a (so d_q = sqrt(w_K lambda w_q det J0_q) F_q : grad_X w at point q).
   void volumetric_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
   /// Deformation gradient F at Gauss point q of element e, exactly as the force loop forms it.
   Tensor deformation_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
@@ -148,8 +149,12 @@ class SvkKernel {
   std::vector<std::vector<Vec<dim>>> part_forces_;     ///< work buffer per part, per local element slot
   std::vector<std::vector<Vec<dim>>> part_off_diagonals_;  ///< the same for the nodal blocks' off-diagonals
   std::vector<double> element_values_;                 ///< work buffer, per element
-  /// prepare_volumetric_operator's S_q per part, per local element, per Gauss point.
-  std::vector<std::vector<std::array<Tensor, Element::gauss_point_count>>> volumetric_cache_;
+  /// prepare_volumetric_operator's G per part, per local element: 2^dim points x (2^dim nodes x
+  /// dim) (1.5 KB per hex8), the two matrix-vector products of an apply read it once each. The
+  /// sum-factorised form it replaces (S_q per point, 576 bytes) did a third of the flops in
+  /// table-indexed shuffles and ran 3.3x the SSE2 flop bound (BENCHMARKS.md, "Session 14").
+  using VolumetricOperator = Eigen::Matrix<double, Element::gauss_point_count, Element::node_count * dim>;
+  std::vector<std::vector<VolumetricOperator>> volumetric_cache_;
   bool volumetric_cache_ready_ = false;  ///< prepare_volumetric_operator ran on the current partition
 };
 

@@ -117,11 +117,36 @@ void CellFluidViscousApply(benchmark::State& state) {
   omp_set_num_threads(previous_threads);
 }
 
+/// The implicit substrate bulk's operator apply (time.implicit_substrate_bulk: one CG iteration
+/// of the substrate's kick): volumetric_forces_prepared after one prepare_volumetric_operator at
+/// a deformed state, weight theta dt of the fast settings' steps (1e-8 s).
+template <int dim>
+void SvkVolumetricApply(benchmark::State& state) {
+  const int previous_threads = omp_get_max_threads();
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const Mesh<dim> mesh = paper_substrate_mesh<dim>();
+  SvkKernel<dim> kernel(mesh, svk_from_young_poisson(220e3, 0.493));
+  const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 4u);
+  const auto w = jittered<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 5u);
+  std::vector<Vec<dim>> diagonal(x.size());
+  kernel.prepare_volumetric_operator(x, 1e-8, diagonal);
+  std::vector<Vec<dim>> f(x.size());
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    kernel.volumetric_forces_prepared(w, f);
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  report_per_element(state, mesh.element_count(), Clock::now() - start);
+  omp_set_num_threads(previous_threads);
+}
+
 BENCHMARK_TEMPLATE(SvkKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(SvkKernelForces, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(CellFluidKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(CellFluidKernelForces, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 BENCHMARK_TEMPLATE(CellFluidViscousApply, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
+BENCHMARK_TEMPLATE(SvkVolumetricApply, 3)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
 
 }  // namespace
 }  // namespace cellspread
