@@ -56,6 +56,19 @@ void report_per_element(benchmark::State& state, int element_count, Clock::durat
   state.counters["ns_per_element"] = std::chrono::duration<double, std::nano>(loop_time).count() / element_steps;
 }
 
+/// Times `pass` (one kernel call writing f) over the benchmark's iterations and reports it per
+/// element (report_per_element).
+template <int dim, typename Pass>
+void time_per_element(benchmark::State& state, int element_count, std::vector<Vec<dim>>& f, Pass&& pass) {
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    pass();
+    benchmark::DoNotOptimize(f.data());
+    benchmark::ClobberMemory();
+  }
+  report_per_element(state, element_count, Clock::now() - start);
+}
+
 template <int dim>
 void SvkKernelForces(benchmark::State& state) {
   const int previous_threads = omp_get_max_threads();
@@ -64,13 +77,7 @@ void SvkKernelForces(benchmark::State& state) {
   SvkKernel<dim> kernel(mesh, svk_from_young_poisson(220e3, 0.493));
   const auto x = jittered<dim>(mesh.nodes, 0.05e-6, 1u);
   std::vector<Vec<dim>> f(x.size());
-  const auto start = Clock::now();
-  for (auto _ : state) {
-    kernel.internal_forces(x, f);
-    benchmark::DoNotOptimize(f.data());
-    benchmark::ClobberMemory();
-  }
-  report_per_element(state, mesh.element_count(), Clock::now() - start);
+  time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.internal_forces(x, f); });
   omp_set_num_threads(previous_threads);
 }
 
@@ -83,13 +90,7 @@ void CellFluidKernelForces(benchmark::State& state) {
   const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 2u);
   const auto v = jittered<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 3u);
   std::vector<Vec<dim>> f(x.size());
-  const auto start = Clock::now();
-  for (auto _ : state) {
-    kernel.internal_forces(x, v, f);
-    benchmark::DoNotOptimize(f.data());
-    benchmark::ClobberMemory();
-  }
-  report_per_element(state, mesh.element_count(), Clock::now() - start);
+  time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.internal_forces(x, v, f); });
   omp_set_num_threads(previous_threads);
 }
 
@@ -107,13 +108,7 @@ void CellFluidViscousApply(benchmark::State& state) {
   std::vector<Vec<dim>> diagonal(x.size());
   kernel.prepare_viscous_operator(x, diagonal, 1e-9);
   std::vector<Vec<dim>> f(x.size());
-  const auto start = Clock::now();
-  for (auto _ : state) {
-    kernel.viscous_forces_prepared(w, f);
-    benchmark::DoNotOptimize(f.data());
-    benchmark::ClobberMemory();
-  }
-  report_per_element(state, mesh.element_count(), Clock::now() - start);
+  time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.viscous_forces_prepared(w, f); });
   omp_set_num_threads(previous_threads);
 }
 
@@ -131,13 +126,7 @@ void SvkVolumetricApply(benchmark::State& state) {
   std::vector<Vec<dim>> diagonal(x.size());
   kernel.prepare_volumetric_operator(x, 1e-8, diagonal);
   std::vector<Vec<dim>> f(x.size());
-  const auto start = Clock::now();
-  for (auto _ : state) {
-    kernel.volumetric_forces_prepared(w, f);
-    benchmark::DoNotOptimize(f.data());
-    benchmark::ClobberMemory();
-  }
-  report_per_element(state, mesh.element_count(), Clock::now() - start);
+  time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.volumetric_forces_prepared(w, f); });
   omp_set_num_threads(previous_threads);
 }
 
