@@ -151,8 +151,8 @@ class SvkKernel {
   std::vector<double> element_values_;                 ///< work buffer, per element
   /// prepare_volumetric_operator's G per part, per local element: 2^dim points x (2^dim nodes x
   /// dim) (1.5 KB per hex8), the two matrix-vector products of an apply read it once each. The
-  /// sum-factorised form it replaces (S_q per point, 576 bytes) did a third of the flops in
-  /// table-indexed shuffles and ran 3.3x the SSE2 flop bound (BENCHMARKS.md, "Session 14").
+  /// sum-factorised form it replaces (S_q per point, 576 bytes) spent its time in table-indexed
+  /// shuffles of half-filled 3-vectors, at 3.3x the SSE2 flop bound (BENCHMARKS.md, "Session 14").
   using VolumetricOperator = Eigen::Matrix<double, Element::gauss_point_count, Element::node_count * dim>;
   std::vector<std::vector<VolumetricOperator>> volumetric_cache_;
   bool volumetric_cache_ready_ = false;  ///< prepare_volumetric_operator ran on the current partition
