@@ -456,9 +456,11 @@ void check_contradictions(const Study& study) {
   }
   // The bulk's Newmark correction is solved by the implicit viscosity's conjugate gradients.
   // The options that work through the implicit kick, each refused without it.
-  const auto needs_implicit_viscosity = [&](bool asked, const std::string& key, const std::string& why) {
+  // `value` is the setting as the message shows it (true, or a quoted choice).
+  const auto needs_implicit_viscosity = [&](bool asked, const std::string& key, const std::string& why,
+                                            const std::string& value = "true") {
     if (asked && !p.time.implicit_viscosity) {
-      throw InputError(origin_of(study, key) + ": " + key + " = true needs time.implicit_viscosity = true (" +
+      throw InputError(origin_of(study, key) + ": " + key + " = " + value + " needs time.implicit_viscosity = true (" +
                        origin_of(study, "time.implicit_viscosity") + "): " + why);
     }
   };
@@ -475,11 +477,8 @@ void check_contradictions(const Study& study) {
                      origin_of(study, "substrate.material") + ", " + origin_of(study, "substrate.poisson_ratio") + ")");
   }
   needs_implicit_viscosity(p.time.implicit_extrapolation, "time.implicit_extrapolation", "it starts the implicit kick's iterations");
-  if (p.time.implicit_preconditioner != "diagonal" && !p.time.implicit_viscosity) {
-    throw InputError(origin_of(study, "time.implicit_preconditioner") + ": time.implicit_preconditioner = \"" +
-                     p.time.implicit_preconditioner + "\" needs time.implicit_viscosity = true (" +
-                     origin_of(study, "time.implicit_viscosity") + "): it preconditions the implicit kick");
-  }
+  needs_implicit_viscosity(p.time.implicit_preconditioner != "diagonal", "time.implicit_preconditioner",
+                           "it preconditions the implicit kick", "\"" + p.time.implicit_preconditioner + "\"");
   needs_implicit_viscosity(p.time.damped_capillary_limit, "time.damped_capillary_limit", "only a viscosity taken implicitly damps the capillary waves without a limit of its own");
 }
 

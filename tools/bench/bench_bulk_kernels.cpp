@@ -56,6 +56,21 @@ void report_per_element(benchmark::State& state, int element_count, Clock::durat
   state.counters["ns_per_element"] = std::chrono::duration<double, std::nano>(loop_time).count() / element_steps;
 }
 
+/// The OpenMP team size state.range(0) for one benchmark, the previous one restored after (the
+/// kernels build their thread split for the team they first see, so it is set before them).
+class TeamSize {
+ public:
+  explicit TeamSize(const benchmark::State& state) : previous_(omp_get_max_threads()) {
+    omp_set_num_threads(static_cast<int>(state.range(0)));
+  }
+  ~TeamSize() { omp_set_num_threads(previous_); }
+  TeamSize(const TeamSize&) = delete;
+  TeamSize& operator=(const TeamSize&) = delete;
+
+ private:
+  int previous_;
+};
+
 /// Times `pass` (one kernel call writing f) over the benchmark's iterations and reports it per
 /// element (report_per_element).
 template <int dim, typename Pass>
@@ -71,27 +86,23 @@ void time_per_element(benchmark::State& state, int element_count, std::vector<Ve
 
 template <int dim>
 void SvkKernelForces(benchmark::State& state) {
-  const int previous_threads = omp_get_max_threads();
-  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const TeamSize team(state);
   const Mesh<dim> mesh = paper_substrate_mesh<dim>();
   SvkKernel<dim> kernel(mesh, svk_from_young_poisson(220e3, 0.493));
   const auto x = jittered<dim>(mesh.nodes, 0.05e-6, 1u);
   std::vector<Vec<dim>> f(x.size());
   time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.internal_forces(x, f); });
-  omp_set_num_threads(previous_threads);
 }
 
 template <int dim>
 void CellFluidKernelForces(benchmark::State& state) {
-  const int previous_threads = omp_get_max_threads();
-  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const TeamSize team(state);
   const Mesh<dim> mesh = paper_cell_mesh<dim>();
   CellFluidKernel<dim> kernel(mesh, CellFluid{2.2e8, 1.0e-2}, 0.1);
   const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 2u);
   const auto v = jittered<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 3u);
   std::vector<Vec<dim>> f(x.size());
   time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.internal_forces(x, v, f); });
-  omp_set_num_threads(previous_threads);
 }
 
 /// The implicit kick's operator apply (one conjugate-gradient iteration's element pass plus
@@ -99,8 +110,7 @@ void CellFluidKernelForces(benchmark::State& state) {
 /// Newmark tangent in the cache as in the fast settings (weight 1e-9 s).
 template <int dim>
 void CellFluidViscousApply(benchmark::State& state) {
-  const int previous_threads = omp_get_max_threads();
-  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const TeamSize team(state);
   const Mesh<dim> mesh = paper_cell_mesh<dim>();
   CellFluidKernel<dim> kernel(mesh, CellFluid{1.71875e6, 1.0e-2}, 0.1);
   const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 2u);
@@ -109,7 +119,6 @@ void CellFluidViscousApply(benchmark::State& state) {
   kernel.prepare_viscous_operator(x, diagonal, 1e-9);
   std::vector<Vec<dim>> f(x.size());
   time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.viscous_forces_prepared(w, f); });
-  omp_set_num_threads(previous_threads);
 }
 
 /// The implicit substrate bulk's operator apply (time.implicit_substrate_bulk: one CG iteration
@@ -117,8 +126,7 @@ void CellFluidViscousApply(benchmark::State& state) {
 /// a deformed state, weight theta dt of the fast settings' steps (1e-8 s).
 template <int dim>
 void SvkVolumetricApply(benchmark::State& state) {
-  const int previous_threads = omp_get_max_threads();
-  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const TeamSize team(state);
   const Mesh<dim> mesh = paper_substrate_mesh<dim>();
   SvkKernel<dim> kernel(mesh, svk_from_young_poisson(220e3, 0.493));
   const auto x = jittered<dim>(mesh.nodes, 0.02e-6, 4u);
@@ -127,7 +135,6 @@ void SvkVolumetricApply(benchmark::State& state) {
   kernel.prepare_volumetric_operator(x, 1e-8, diagonal);
   std::vector<Vec<dim>> f(x.size());
   time_per_element<dim>(state, mesh.element_count(), f, [&] { kernel.volumetric_forces_prepared(w, f); });
-  omp_set_num_threads(previous_threads);
 }
 
 BENCHMARK_TEMPLATE(SvkKernelForces, 2)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime();
