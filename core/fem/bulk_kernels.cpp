@@ -2,6 +2,7 @@
 
 #include "fem/nodal_block.hpp"
 #include "fem/q1_modes.hpp"
+#include "util/simd.hpp"
 
 #include <Eigen/Dense>
 #include <omp.h>
@@ -233,6 +234,110 @@ void gather_part(const ThreadPartition& partition, int part, const std::vector<V
     Vec<dim> sum = Vec<dim>::Zero();
     for (int s = owned.slot_offsets[i]; s < owned.slot_offsets[i + 1]; ++s) sum += part_forces[owned.local_slots[s]];
     f[first + i] = sum;
+  }
+}
+
+/// One conjugate-gradient apply of the implicit substrate bulk's operator on one batch of four
+/// elements (SvkKernel::VolumetricBatch), added into f for the nodes first <= node < last:
+/// d = G w (one dilatation rate per Gauss point), f = -G^T d, each quantity four elements' values
+/// side by side (util/simd.hpp). The additions into f go in element order, the order gather_part
+/// sums a node's slots in, so the result does not depend on how the nodes are split over threads.
+template <int dim, class Batch>
+CELLSPREAD_SIMD_CLONES void apply_volumetric_batch(const Batch& batch, std::span<const Vec<dim>> w, int first,
+                                                   int last, std::span<Vec<dim>> f) {
+  constexpr int corners = Batch::corners;
+  constexpr int points = Batch::points;
+  constexpr int columns = corners * dim;
+  Lanes4 velocity[columns];
+  for (int a = 0; a < corners; ++a) {
+    for (int i = 0; i < dim; ++i) {
+      velocity[dim * a + i] = Lanes4{w[batch.nodes[0][a]][i], w[batch.nodes[1][a]][i], w[batch.nodes[2][a]][i],
+                                     w[batch.nodes[3][a]][i]};
+    }
+  }
+  Lanes4 dilatation[points];
+  for (int q = 0; q < points; ++q) {
+    Lanes4 sum = batch.operator_rows[q][0] * velocity[0];
+    for (int c = 1; c < columns; ++c) sum += batch.operator_rows[q][c] * velocity[c];
+    dilatation[q] = sum;
+  }
+  Lanes4 reaction[columns];
+  for (int c = 0; c < columns; ++c) {
+    Lanes4 sum = batch.operator_rows[0][c] * dilatation[0];
+    for (int q = 1; q < points; ++q) sum += batch.operator_rows[q][c] * dilatation[q];
+    reaction[c] = sum;
+  }
+  // Element by element (lane-major): a node two elements of the batch share receives them in
+  // element order.
+  for (int l = 0; l < batch.count; ++l) {
+    for (int a = 0; a < corners; ++a) {
+      const int node = batch.nodes[l][a];
+      if (node < first || node >= last) continue;
+      for (int i = 0; i < dim; ++i) f[node][i] -= reaction[dim * a + i][l];
+    }
+  }
+}
+
+/// One conjugate-gradient apply of the implicit viscosity's operator on one batch of four
+/// elements (CellFluidKernel::ViscousBatch), added into f for the nodes first <= node < last:
+///   L = sum_a w_a (x) B_a,  f_a = -(2 mu V sym(L) + zeta V tr(L) 1) B_a - sum_k gamma_a^k c_hg mu l q_k,
+///   q_k = sum_b gamma_b^k w_b,
+/// each quantity four elements' values side by side (util/simd.hpp). The additions into f go in
+/// element order, the order gather_part sums a node's slots in, so the result does not depend on
+/// how the nodes are split over threads.
+template <int dim, class Batch>
+CELLSPREAD_SIMD_CLONES void apply_viscous_batch(const Batch& batch, std::span<const Vec<dim>> w, bool with_bulk,
+                                                int first, int last, std::span<Vec<dim>> f) {
+  constexpr int corners = Batch::corners;
+  constexpr int modes = Batch::modes;
+  Lanes4 velocity[corners][dim];
+  for (int a = 0; a < corners; ++a) {
+    for (int i = 0; i < dim; ++i) {
+      velocity[a][i] = Lanes4{w[batch.nodes[0][a]][i], w[batch.nodes[1][a]][i], w[batch.nodes[2][a]][i],
+                              w[batch.nodes[3][a]][i]};
+    }
+  }
+  Lanes4 L[dim][dim];  // velocity gradient, 1/s
+  for (int i = 0; i < dim; ++i) {
+    for (int j = 0; j < dim; ++j) {
+      L[i][j] = velocity[0][i] * batch.gradients[0][j];
+      for (int a = 1; a < corners; ++a) L[i][j] += velocity[a][i] * batch.gradients[a][j];
+    }
+  }
+  Lanes4 stress[dim][dim];  // (2 mu sym(L) + zeta tr(L) 1) V, N m
+  for (int i = 0; i < dim; ++i) {
+    for (int j = 0; j < dim; ++j) stress[i][j] = batch.shear * (0.5 * (L[i][j] + L[j][i]));
+  }
+  if (with_bulk) {
+    Lanes4 trace = L[0][0];
+    for (int i = 1; i < dim; ++i) trace += L[i][i];
+    for (int i = 0; i < dim; ++i) stress[i][i] += batch.bulk * trace;
+  }
+  Lanes4 hourglass_force[modes][dim];  // c_hg mu l q_k, N (N/m in 2D)
+  for (int k = 0; k < modes; ++k) {
+    for (int i = 0; i < dim; ++i) {
+      Lanes4 q = batch.hourglass[k][0] * velocity[0][i];
+      for (int a = 1; a < corners; ++a) q += batch.hourglass[k][a] * velocity[a][i];
+      hourglass_force[k][i] = batch.hourglass_viscosity * q;
+    }
+  }
+  Lanes4 force[corners][dim];
+  for (int a = 0; a < corners; ++a) {
+    for (int i = 0; i < dim; ++i) {
+      Lanes4 sum = stress[i][0] * batch.gradients[a][0];
+      for (int j = 1; j < dim; ++j) sum += stress[i][j] * batch.gradients[a][j];
+      force[a][i] = -sum;
+      for (int k = 0; k < modes; ++k) force[a][i] -= batch.hourglass[k][a] * hourglass_force[k][i];
+    }
+  }
+  // Element by element (lane-major): a node two elements of the batch share receives them in
+  // element order.
+  for (int l = 0; l < batch.count; ++l) {
+    for (int a = 0; a < corners; ++a) {
+      const int node = batch.nodes[l][a];
+      if (node < first || node >= last) continue;
+      for (int i = 0; i < dim; ++i) f[node][i] += force[a][i][l];
+    }
   }
 }
 
@@ -552,16 +657,24 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
   const ThreadPartition& partition = thread_partition();
   const bool with_blocks =
       prepare_off_diagonal_slots<dim>(part_forces_, part_off_diagonals_, off_diagonal, x.size(), "SvkKernel");
+  constexpr int lanes = VolumetricBatch::lanes;
   volumetric_cache_.resize(partition.parts.size());
-  for (std::size_t t = 0; t < partition.parts.size(); ++t) volumetric_cache_[t].resize(partition.parts[t].elements.size());
+  for (std::size_t t = 0; t < partition.parts.size(); ++t) {
+    volumetric_cache_[t].resize((partition.parts[t].elements.size() + lanes - 1) / lanes);
+  }
   for_each_part(partition, [&](int part) {
     const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
     Vec<dim>* off_slots = with_blocks ? part_off_diagonals_[static_cast<std::size_t>(part)].data() : nullptr;
+    std::vector<VolumetricBatch>& batches = volumetric_cache_[static_cast<std::size_t>(part)];
+    for (VolumetricBatch& batch : batches) batch = VolumetricBatch{};
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
-      VolumetricOperator& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
+      VolumetricBatch& batch = batches[local / lanes];
+      const int lane = static_cast<int>(local % lanes);
+      batch.count = lane + 1;
+      for (int a = 0; a < n; ++a) batch.nodes[lane][a] = elements_[e][a];
       for (int a = 0; a < n; ++a) slots[a].setZero();
       if (with_blocks) {
         for (int a = 0; a < n; ++a) off_slots[a].setZero();
@@ -573,12 +686,18 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
                          (F * geometry.inverse_jacobian.transpose());
         for (int a = 0; a < n; ++a) {
           const Vec<dim> B = S * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) F grad_X N_a
-          cache.row(q).template segment<dim>(dim * a) = B.transpose();
+          for (int i = 0; i < dim; ++i) batch.operator_rows[q][dim * a + i][lane] = B[i];
           slots[a] += B.cwiseProduct(B);
           if (with_blocks) off_slots[a] += outer_off_diagonal<dim>(B);
         }
       }
       if (with_blocks) off_slots += n;
+    }
+    // Unused lanes read lane 0's nodes (valid indices) with an all-zero G.
+    for (VolumetricBatch& batch : batches) {
+      for (int lane = batch.count; lane < lanes; ++lane) {
+        for (int a = 0; a < n; ++a) batch.nodes[lane][a] = batch.nodes[0][a];
+      }
     }
     gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], diagonal);
     if (with_blocks) gather_part<dim>(partition, part, part_off_diagonals_[static_cast<std::size_t>(part)], off_diagonal);
@@ -594,23 +713,14 @@ void SvkKernel<dim>::volumetric_forces_prepared(std::span<const Vec<dim>> w, std
   if (w.size() != reference_positions_.size() || f.size() != w.size()) {
     throw std::invalid_argument(describe_size_mismatch("SvkKernel", "w or f", w.size(), reference_positions_.size()));
   }
-  constexpr int n = Element::node_count;
   const ThreadPartition& partition = partition_;  // as prepared: a rebuild clears volumetric_cache_ready_
   for_each_part(partition, [&](int part) {
-    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
-    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
-    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
-      const int e = owned.elements[local];
-      const VolumetricOperator& cache = volumetric_cache_[static_cast<std::size_t>(part)][local];
-      Eigen::Matrix<double, n * dim, 1> velocities;
-#pragma GCC unroll 8
-      for (int a = 0; a < n; ++a) velocities.template segment<dim>(dim * a) = w[elements_[e][a]];
-      const Eigen::Matrix<double, Element::gauss_point_count, 1> dilatations = cache * velocities;
-      const Eigen::Matrix<double, n * dim, 1> reactions = cache.transpose() * dilatations;
-#pragma GCC unroll 8
-      for (int a = 0; a < n; ++a) slots[a] = -reactions.template segment<dim>(dim * a);
+    const int first = partition.node_begin[static_cast<std::size_t>(part)];
+    const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
+    for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
+    for (const VolumetricBatch& batch : volumetric_cache_[static_cast<std::size_t>(part)]) {
+      apply_volumetric_batch<dim>(batch, w, first, last, f);
     }
-    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });
 }
 
@@ -916,12 +1026,17 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
   const ThreadPartition& partition = thread_partition();
   const bool with_blocks =
       prepare_off_diagonal_slots<dim>(part_forces_, part_off_diagonals_, off_diagonal, x.size(), "CellFluidKernel");
+  constexpr int lanes = ViscousBatch::lanes;
   viscous_cache_.resize(partition.parts.size());
-  for (std::size_t t = 0; t < partition.parts.size(); ++t) viscous_cache_[t].resize(partition.parts[t].elements.size());
+  for (std::size_t t = 0; t < partition.parts.size(); ++t) {
+    viscous_cache_[t].resize((partition.parts[t].elements.size() + lanes - 1) / lanes);
+  }
   for_each_part(partition, [&](int part) {
     const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
     Vec<dim>* off_slots = with_blocks ? part_off_diagonals_[static_cast<std::size_t>(part)].data() : nullptr;
+    std::vector<ViscousBatch>& batches = viscous_cache_[static_cast<std::size_t>(part)];
+    for (ViscousBatch& batch : batches) batch = ViscousBatch{};
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
@@ -935,34 +1050,45 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
       corner_gradients[0].setZero();
       corner_gradients[n - 1].setZero();
       monomial_synthesis<dim>(corner_gradients);
-      ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
-      cache.volume = volume;
+      ViscousBatch& batch = batches[local / lanes];
+      const int lane = static_cast<int>(local % lanes);
+      batch.count = lane + 1;
+      batch.shear[lane] = 2.0 * fluid_.viscosity * volume;
+      batch.hourglass_viscosity[lane] = hourglass_viscosity_[e];
       // d(V kappa ln J_bar) = kappa (1 + ln J_bar) dV at fixed V0: the material tangent. Below
       // J_bar = 1/e it would turn negative (the pressure's own softening); 0 keeps C + w_K K
       // positive semidefinite there (an element that compressed is caught as inverted long before).
-      cache.bulk = with_bulk ? bulk_weight * fluid_.bulk_modulus *
-                                   std::max(0.0, 1.0 + std::log(volume / reference_volumes_[e])) * volume
-                             : 0.0;
+      const double bulk = with_bulk ? bulk_weight * fluid_.bulk_modulus *
+                                          std::max(0.0, 1.0 + std::log(volume / reference_volumes_[e])) * volume
+                                    : 0.0;
+      batch.bulk[lane] = bulk;
       for (int a = 0; a < n; ++a) {
         const int i = binary_index<dim>(a);
         const Vec<dim> B = corner_gradients[i].template head<dim>() / volume;  // B_bar_a, 1/m
-        cache.gradients[a] = B;
+        for (int d = 0; d < dim; ++d) batch.gradients[a][d][lane] = B[d];
+        batch.nodes[lane][a] = elements_[e][a];
         double hourglass = 0.0;  // sum_k (gamma_a^k)^2, gamma_a^k = psi_k(a) - A_k . B_a
         int mode = 0;
         for (int k = 3; k < n; ++k) {
           if (!Q1<dim>::is_hourglass_mode(k)) continue;
           const double psi = (std::popcount(static_cast<unsigned>(k & ~i)) % 2 == 0) ? 1.0 : -1.0;
           const double gamma = psi - position_modes[k].template head<dim>().dot(B);
-          cache.hourglass[mode++][a] = gamma;
+          batch.hourglass[mode++][a][lane] = gamma;
           hourglass += gamma * gamma;
         }
         const double shear = fluid_.viscosity * volume;
         Vec<dim> entry = Vec<dim>::Constant(shear * B.squaredNorm() + hourglass_viscosity_[e] * hourglass);
-        entry += (shear + cache.bulk) * B.cwiseProduct(B);
+        entry += (shear + bulk) * B.cwiseProduct(B);
         slots[a] = entry;
-        if (with_blocks) off_slots[a] = (shear + cache.bulk) * outer_off_diagonal<dim>(B);
+        if (with_blocks) off_slots[a] = (shear + bulk) * outer_off_diagonal<dim>(B);
       }
       if (with_blocks) off_slots += n;
+    }
+    // Unused lanes read lane 0's nodes (valid indices) with all-zero coefficients.
+    for (ViscousBatch& batch : batches) {
+      for (int lane = batch.count; lane < lanes; ++lane) {
+        for (int a = 0; a < n; ++a) batch.nodes[lane][a] = batch.nodes[0][a];
+      }
     }
     gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], diagonal);
     if (with_blocks) gather_part<dim>(partition, part, part_off_diagonals_[static_cast<std::size_t>(part)], off_diagonal);
@@ -972,44 +1098,21 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
 
 template <int dim>
 void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
-  constexpr int n = Element::node_count;
   if (!viscous_cache_ready_) {
     throw std::logic_error("CellFluidKernel::viscous_forces_prepared: call prepare_viscous_operator first");
   }
   if (w.size() != static_cast<std::size_t>(node_count_) || f.size() != w.size()) {
     throw std::invalid_argument(describe_size_mismatch("CellFluidKernel", "w or f", w.size(), node_count_));
   }
-  constexpr int hourglass_modes = Q1<dim>::hourglass_mode_count;
-  const double two_mu = 2.0 * fluid_.viscosity;
   const bool with_bulk = viscous_cache_has_bulk_;
   const ThreadPartition& partition = partition_;  // as prepared: a rebuild would have cleared viscous_cache_ready_
   for_each_part(partition, [&](int part) {
-    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
-    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
-    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
-      const int e = owned.elements[local];
-      const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
-      std::array<Vec<dim>, n> velocities;
-      Tensor L = Tensor::Zero();
-      for (int a = 0; a < n; ++a) {
-        velocities[a] = w[elements_[e][a]];
-        L.noalias() += velocities[a] * cache.gradients[a].transpose();
-      }
-      Tensor stress_volume = (two_mu * cache.volume) * (0.5 * (L + L.transpose()));
-      if (with_bulk) stress_volume.diagonal().array() += cache.bulk * L.trace();
-      std::array<Vec<dim>, hourglass_modes> hourglass_velocities;
-      for (int k = 0; k < hourglass_modes; ++k) {
-        Vec<dim> q = Vec<dim>::Zero();
-        for (int a = 0; a < n; ++a) q += cache.hourglass[k][a] * velocities[a];
-        hourglass_velocities[k] = hourglass_viscosity_[e] * q;
-      }
-      for (int a = 0; a < n; ++a) {
-        Vec<dim> force = -(stress_volume * cache.gradients[a]);
-        for (int k = 0; k < hourglass_modes; ++k) force -= cache.hourglass[k][a] * hourglass_velocities[k];
-        slots[a] = force;
-      }
+    const int first = partition.node_begin[static_cast<std::size_t>(part)];
+    const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
+    for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
+    for (const ViscousBatch& batch : viscous_cache_[static_cast<std::size_t>(part)]) {
+      apply_viscous_batch<dim>(batch, w, with_bulk, first, last, f);
     }
-    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });
 }
 
@@ -1028,17 +1131,23 @@ void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std
   }
   const ThreadPartition& partition = partition_;
   for_each_part(partition, [&](int part) {
-    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
-    Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
-    for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
-      const int e = owned.elements[local];
-      const ViscousElement& cache = viscous_cache_[static_cast<std::size_t>(part)][local];
-      double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
-      for (int a = 0; a < n; ++a) divergence += cache.gradients[a].dot(w[elements_[e][a]]);
-      const double pressure_volume = cache.bulk * divergence;  // zeta tr(L) V, N m
-      for (int a = 0; a < n; ++a) slots[a] = -pressure_volume * cache.gradients[a];
+    const int first = partition.node_begin[static_cast<std::size_t>(part)];
+    const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
+    for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
+    for (const ViscousBatch& batch : viscous_cache_[static_cast<std::size_t>(part)]) {
+      for (int lane = 0; lane < batch.count; ++lane) {
+        double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
+        for (int a = 0; a < n; ++a) {
+          for (int d = 0; d < dim; ++d) divergence += batch.gradients[a][d][lane] * w[batch.nodes[lane][a]][d];
+        }
+        const double pressure_volume = batch.bulk[lane] * divergence;  // zeta tr(L) V, N m
+        for (int a = 0; a < n; ++a) {
+          const int node = batch.nodes[lane][a];
+          if (node < first || node >= last) continue;
+          for (int d = 0; d < dim; ++d) f[node][d] -= pressure_volume * batch.gradients[a][d][lane];
+        }
+      }
     }
-    gather_part<dim>(partition, part, part_forces_[static_cast<std::size_t>(part)], f);
   });
 }
 

@@ -14,7 +14,10 @@
 // Determinism: each call first computes every element's nodal forces into a buffer owned by
 // the kernel (parallel over elements), then sums per node over its adjacent elements in
 // increasing element order (parallel over nodes). The result does not depend on the number
-// of OpenMP threads, bit for bit; no atomics and no allocation per call. The buffers make the
+// of OpenMP threads, bit for bit; no atomics and no allocation per call. The implicit
+// operators' applies (viscous_forces_prepared, volumetric_forces_prepared: the conjugate
+// gradients' inner loop) skip the buffer: each part adds its elements' forces straight into the
+// nodes it owns, in increasing element order, which is the same sum in the same order. The buffers make the
 // force and energy methods non-const: one kernel object must not be called from two threads
 // at once (each call is itself parallel).
 //
@@ -25,6 +28,7 @@
 #include "materials/cell_fluid.hpp"
 #include "materials/st_venant_kirchhoff.hpp"
 #include "mesh/mesh.hpp"
+#include "util/simd.hpp"
 #include "util/thread_partition.hpp"
 
 #include <Eigen/Core>
@@ -149,12 +153,21 @@ class SvkKernel {
   std::vector<std::vector<Vec<dim>>> part_forces_;     ///< work buffer per part, per local element slot
   std::vector<std::vector<Vec<dim>>> part_off_diagonals_;  ///< the same for the nodal blocks' off-diagonals
   std::vector<double> element_values_;                 ///< work buffer, per element
-  /// prepare_volumetric_operator's G per part, per local element: 2^dim points x (2^dim nodes x
-  /// dim) (1.5 KB per hex8), the two matrix-vector products of an apply read it once each. The
-  /// sum-factorised form it replaces (S_q per point, 576 bytes) spent its time in table-indexed
-  /// shuffles of half-filled 3-vectors, at 3.3x the SSE2 flop bound (BENCHMARKS.md, "Session 14").
-  using VolumetricOperator = Eigen::Matrix<double, Element::gauss_point_count, Element::node_count * dim>;
-  std::vector<std::vector<VolumetricOperator>> volumetric_cache_;
+  /// prepare_volumetric_operator's G for four consecutive elements of a part, side by side
+  /// (structure of arrays, lane l = element 4 b + l of the part; unused lanes of a part's last
+  /// batch all zero): 2^dim points x (2^dim nodes x dim) per element (1.5 KB per hex8), which the
+  /// two matrix-vector products of an apply read once each, four elements per SIMD pass. The
+  /// sum-factorised form (S_q per point, 576 bytes) costs 3.4x the flops and spent its time in
+  /// table-indexed shuffles (BENCHMARKS.md, "Session 14").
+  struct VolumetricBatch {
+    static constexpr int lanes = 4;
+    static constexpr int corners = Element::node_count;
+    static constexpr int points = Element::gauss_point_count;
+    Lanes4 operator_rows[points][corners * dim];  ///< G_(q, (a, i)), (N s / m)^(1/2)
+    int nodes[lanes][corners];  ///< the elements' nodes (unused lanes: lane 0's)
+    int count;                  ///< lanes in use, 1 ... 4
+  };
+  std::vector<std::vector<VolumetricBatch>> volumetric_cache_;  ///< per part, per four local elements
   bool volumetric_cache_ready_ = false;  ///< prepare_volumetric_operator ran on the current partition
 };
 
@@ -347,16 +360,25 @@ class CellFluidKernel {
   std::vector<double> element_values_;
   std::vector<double> element_dissipation_;  ///< work buffer of the fused pass, per element
   std::vector<double> element_slot_values_;  ///< rezone work buffer, per element slot
-  /// The implicit viscosity's operator at fixed x (prepare_viscous_operator), per element.
-  struct ViscousElement {
-    std::array<Vec<dim>, Element::node_count> gradients;  ///< B_a = b_a / V, VTK corner order, 1/m
-    /// gamma_a^k of the hourglass modes only (4 in 3D, 1 in 2D): the conjugate gradients stream
-    /// this cache once per iteration, so it holds nothing unused
-    std::array<std::array<double, Element::node_count>, Q1<dim>::hourglass_mode_count> hourglass;
-    double volume;                                        ///< V, m^3
-    double bulk;                                          ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
+  /// The implicit viscosity's operator at fixed x (prepare_viscous_operator) for four
+  /// consecutive elements of a part, side by side (structure of arrays, lane l = element 4 b + l
+  /// of the part; a part's last batch may have fewer, its unused lanes all zero): the conjugate
+  /// gradients' apply computes four elements in one pass (util/simd.hpp: one AVX2 or two SSE2
+  /// registers per quantity). Every array holds only what the
+  /// apply reads, once per iteration.
+  struct ViscousBatch {
+    static constexpr int lanes = 4;
+    static constexpr int corners = Element::node_count;
+    static constexpr int modes = Q1<dim>::hourglass_mode_count;  ///< 4 in 3D, 1 in 2D
+    Lanes4 gradients[corners][dim];         ///< B_a = b_a / V, VTK corner order, 1/m
+    Lanes4 hourglass[modes][corners];       ///< gamma_a^k of the hourglass modes
+    Lanes4 shear;                           ///< 2 mu V, N s
+    Lanes4 bulk;                            ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
+    Lanes4 hourglass_viscosity;             ///< c_hg mu l, N s/m (N s/m^2 in 2D)
+    int nodes[lanes][corners];                          ///< the elements' nodes (unused lanes: lane 0's)
+    int count;                                          ///< lanes in use, 1 ... 4
   };
-  std::vector<std::vector<ViscousElement>> viscous_cache_;  ///< per part, per local element
+  std::vector<std::vector<ViscousBatch>> viscous_cache_;  ///< per part, per four local elements
   bool viscous_cache_ready_ = false;     ///< prepare_viscous_operator ran on the current partition
   bool viscous_cache_has_bulk_ = false;  ///< the last prepare_viscous_operator had bulk_weight > 0
 };
