@@ -278,6 +278,30 @@ CELLSPREAD_SIMD_CLONES void apply_volumetric_batch(const Batch& batch, std::span
   }
 }
 
+/// The bulk part alone of apply_viscous_batch (CellFluidKernel::bulk_forces_prepared):
+/// f_a -= zeta V tr(L) B_a, tr(L) = sum_a B_a . w_a, for the nodes first <= node < last, in
+/// element order.
+template <int dim, class Batch>
+CELLSPREAD_SIMD_CLONES void apply_bulk_batch(const Batch& batch, std::span<const Vec<dim>> w, int first, int last,
+                                             std::span<Vec<dim>> f) {
+  constexpr int corners = Batch::corners;
+  Lanes4 divergence = {};  // 1/s
+  for (int a = 0; a < corners; ++a) {
+    for (int i = 0; i < dim; ++i) {
+      divergence += batch.gradients[a][i] * Lanes4{w[batch.nodes[0][a]][i], w[batch.nodes[1][a]][i],
+                                                   w[batch.nodes[2][a]][i], w[batch.nodes[3][a]][i]};
+    }
+  }
+  const Lanes4 pressure_volume = batch.bulk * divergence;  // zeta tr(L) V, N m
+  for (int l = 0; l < batch.count; ++l) {
+    for (int a = 0; a < corners; ++a) {
+      const int node = batch.nodes[l][a];
+      if (node < first || node >= last) continue;
+      for (int i = 0; i < dim; ++i) f[node][i] -= pressure_volume[l] * batch.gradients[a][i][l];
+    }
+  }
+}
+
 /// One conjugate-gradient apply of the implicit viscosity's operator on one batch of four
 /// elements (CellFluidKernel::ViscousBatch), added into f for the nodes first <= node < last:
 ///   L = sum_a w_a (x) B_a,  f_a = -(2 mu V sym(L) + zeta V tr(L) 1) B_a - sum_k gamma_a^k c_hg mu l q_k,
@@ -667,7 +691,8 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
     Vec<dim>* off_slots = with_blocks ? part_off_diagonals_[static_cast<std::size_t>(part)].data() : nullptr;
     std::vector<VolumetricBatch>& batches = volumetric_cache_[static_cast<std::size_t>(part)];
-    for (VolumetricBatch& batch : batches) batch = VolumetricBatch{};
+    // Every used lane's entries are written below; only the last batch can have unused ones.
+    if (!batches.empty()) batches.back() = VolumetricBatch{};
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       const auto modes = displacement_modes<dim>(x, reference_positions_, elements_[e]);
@@ -1036,7 +1061,8 @@ void CellFluidKernel<dim>::prepare_viscous_operator(std::span<const Vec<dim>> x,
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
     Vec<dim>* off_slots = with_blocks ? part_off_diagonals_[static_cast<std::size_t>(part)].data() : nullptr;
     std::vector<ViscousBatch>& batches = viscous_cache_[static_cast<std::size_t>(part)];
-    for (ViscousBatch& batch : batches) batch = ViscousBatch{};
+    // Every used lane's entries are written below; only the last batch can have unused ones.
+    if (!batches.empty()) batches.back() = ViscousBatch{};
     for (std::size_t local = 0; local < owned.elements.size(); ++local, slots += n) {
       const int e = owned.elements[local];
       // A_k, g_k and V from the positions; b_a = (1/n) sum_k psi_k(a) g_k (g_0 = g_(n-1) = 0).
@@ -1118,7 +1144,6 @@ void CellFluidKernel<dim>::viscous_forces_prepared(std::span<const Vec<dim>> w, 
 
 template <int dim>
 void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) {
-  constexpr int n = Element::node_count;
   if (!viscous_cache_ready_) {
     throw std::logic_error("CellFluidKernel::bulk_forces_prepared: call prepare_viscous_operator first");
   }
@@ -1135,18 +1160,7 @@ void CellFluidKernel<dim>::bulk_forces_prepared(std::span<const Vec<dim>> w, std
     const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
     for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
     for (const ViscousBatch& batch : viscous_cache_[static_cast<std::size_t>(part)]) {
-      for (int lane = 0; lane < batch.count; ++lane) {
-        double divergence = 0.0;  // tr(L) = sum_a B_a . w_a, 1/s
-        for (int a = 0; a < n; ++a) {
-          for (int d = 0; d < dim; ++d) divergence += batch.gradients[a][d][lane] * w[batch.nodes[lane][a]][d];
-        }
-        const double pressure_volume = batch.bulk[lane] * divergence;  // zeta tr(L) V, N m
-        for (int a = 0; a < n; ++a) {
-          const int node = batch.nodes[lane][a];
-          if (node < first || node >= last) continue;
-          for (int d = 0; d < dim; ++d) f[node][d] -= pressure_volume * batch.gradients[a][d][lane];
-        }
-      }
+      apply_bulk_batch<dim>(batch, w, first, last, f);
     }
   });
 }
