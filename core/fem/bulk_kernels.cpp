@@ -237,6 +237,119 @@ void gather_part(const ThreadPartition& partition, int part, const std::vector<V
   }
 }
 
+/// The St. Venant-Kirchhoff force pass (SvkKernel::internal_forces, Eq. 30-31) on one batch of
+/// four elements (SvkKernel::ForceBatch), each quantity four elements' values side by side
+/// (util/simd.hpp), added into f for the nodes first <= node < last in element order; with
+/// with_energy each owned element's stored energy goes to element_values[e]. Per element the
+/// formulas are the scalar forms' (fem/q1_modes.hpp, materials/st_venant_kirchhoff.hpp): monomial
+/// modes of u = x - X, per Gauss point H = (du/dxi) J0^-1, E = (H + H^T + H^T H) / 2,
+/// W = lambda/2 tr(E)^2 + mu tr(E^2), S = lambda tr(E) 1 + 2 mu E, P = S + H S, reactions of
+/// w det J0 P J0^-T; Eigen's small products may sum in another order, so they agree to round-off.
+/// Without with_forces only the energy: SvkKernel::stored_energy calls it so, which keeps the
+/// force pass's energy the energy pass's bit for bit.
+template <int dim, bool with_forces, bool with_energy, class Batch>
+CELLSPREAD_SIMD_CLONES void svk_batch_forces(const Batch& batch, std::span<const Vec<dim>> x, double lambda, double mu,
+                                             int first, int last, std::span<Vec<dim>> f, double* element_values) {
+  constexpr int corners = Batch::corners;
+  constexpr int points = Batch::points;
+  std::array<LaneVector<dim>, corners> modes;  // binary order
+  for (int a = 0; a < corners; ++a) {
+    const int i = binary_index<dim>(a);
+    for (int c = 0; c < dim; ++c) {
+      modes[i].component[c] = Lanes4{x[batch.nodes[0][a]][c], x[batch.nodes[1][a]][c], x[batch.nodes[2][a]][c],
+                                     x[batch.nodes[3][a]][c]} -
+                              batch.reference[i][c];
+    }
+  }
+  monomial_analysis<dim>(modes);
+  std::array<LaneVector<dim>, corners> reactions{};
+  Lanes4 energy = {};
+  for (int q = 0; q < points; ++q) {
+    Lanes4 gradient[dim][dim] = {};  // du/dxi: row = component, column = axis
+    for (int d = 0; d < dim; ++d) {
+      for (int k = 1; k < corners; ++k) {
+        if (!(k & (1 << d))) continue;
+        for (int c = 0; c < dim; ++c) gradient[c][d] += mode_slopes<dim>[q][d][k] * modes[k].component[c];
+      }
+    }
+    const auto& J = batch.inverse_jacobian[q];
+    Lanes4 H[dim][dim];
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) {
+        Lanes4 sum = gradient[i][0] * J[0][j];
+        for (int k = 1; k < dim; ++k) sum += gradient[i][k] * J[k][j];
+        H[i][j] = sum;
+      }
+    }
+    Lanes4 E[dim][dim];
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) {
+        Lanes4 htH = H[0][i] * H[0][j];
+        for (int k = 1; k < dim; ++k) htH += H[k][i] * H[k][j];
+        E[i][j] = 0.5 * ((H[i][j] + H[j][i]) + htH);
+      }
+    }
+    Lanes4 trace = E[0][0];
+    for (int i = 1; i < dim; ++i) trace += E[i][i];
+    if constexpr (with_energy) {
+      Lanes4 trace_e2 = {};
+      for (int i = 0; i < dim; ++i) {
+        Lanes4 diagonal = E[i][0] * E[0][i];
+        for (int k = 1; k < dim; ++k) diagonal += E[i][k] * E[k][i];
+        trace_e2 = i == 0 ? diagonal : trace_e2 + diagonal;
+      }
+      energy += (0.5 * lambda * trace * trace + mu * trace_e2) * batch.weighted_volume[q];
+    }
+    if constexpr (!with_forces) continue;
+    Lanes4 S[dim][dim];
+    const Lanes4 pressure = lambda * trace;
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) S[i][j] = (2.0 * mu) * E[i][j];
+      S[i][i] += pressure;
+    }
+    Lanes4 P[dim][dim];
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) {
+        Lanes4 hs = H[i][0] * S[0][j];
+        for (int k = 1; k < dim; ++k) hs += H[i][k] * S[k][j];
+        P[i][j] = S[i][j] + hs;
+      }
+    }
+    Lanes4 weighted[dim][dim];  // w det J0 P J0^-T
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) {
+        Lanes4 sum = P[i][0] * J[j][0];
+        for (int k = 1; k < dim; ++k) sum += P[i][k] * J[j][k];
+        weighted[i][j] = batch.weighted_volume[q] * sum;
+      }
+    }
+    for (int d = 0; d < dim; ++d) {  // accumulate_modal_reactions (fem/q1_modes.hpp)
+      for (int k = 1; k < corners; ++k) {
+        if (!(k & (1 << d))) continue;
+        for (int c = 0; c < dim; ++c) reactions[k].component[c] += mode_slopes<dim>[q][d][k] * weighted[c][d];
+      }
+    }
+  }
+  if constexpr (!with_forces) {
+    for (int l = 0; l < batch.count; ++l) {
+      if (batch.owned[l]) element_values[batch.elements[l]] = energy[l];
+    }
+    return;
+  }
+  monomial_synthesis<dim>(reactions);
+  for (int l = 0; l < batch.count; ++l) {
+    if constexpr (with_energy) {
+      if (batch.owned[l]) element_values[batch.elements[l]] = energy[l];
+    }
+    for (int a = 0; a < corners; ++a) {
+      const int node = batch.nodes[l][a];
+      if (node < first || node >= last) continue;
+      const int i = binary_index<dim>(a);
+      for (int c = 0; c < dim; ++c) f[node][c] += -reactions[i].component[c][l];
+    }
+  }
+}
+
 /// One conjugate-gradient apply of the implicit substrate bulk's operator on one batch of four
 /// elements (SvkKernel::VolumetricBatch), added into f for the nodes first <= node < last:
 /// d = G w (one dilatation rate per Gauss point), f = -G^T d, each quantity four elements' values
@@ -558,6 +671,19 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
   const ThreadPartition& partition = thread_partition();
+  if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
+    for_each_part(partition, [&](int part) {
+      const int first = partition.node_begin[static_cast<std::size_t>(part)];
+      const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
+      for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
+      for (const ForceBatch& batch : force_batches_[static_cast<std::size_t>(part)]) {
+        svk_batch_forces<dim, true, with_energy>(batch, x, material_.lambda, material_.mu, first, last, f,
+                                           element_values_.data());
+      }
+    });
+    if constexpr (with_energy) return ordered_sum(element_values_);
+    return 0.0;
+  }
   for_each_part(partition, [&](int part) {
     const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
@@ -609,6 +735,15 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
 template <int dim>
 double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
   check_positions(x);
+  if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
+    const ThreadPartition& partition = thread_partition();
+    for_each_part(partition, [&](int part) {
+      for (const ForceBatch& batch : force_batches_[static_cast<std::size_t>(part)]) {
+        svk_batch_forces<dim, false, true>(batch, x, material_.lambda, material_.mu, 0, 0, {}, element_values_.data());
+      }
+    });
+    return ordered_sum(element_values_);
+  }
   const int element_count = this->element_count();
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
@@ -1361,8 +1496,50 @@ void CellFluidKernel<dim>::restore_rezone_state(const std::vector<std::pair<std:
 
 template <int dim>
 const ThreadPartition& SvkKernel<dim>::thread_partition() {
-  if (refresh_partition<dim>(partition_, part_forces_, elements_, node_count())) volumetric_cache_ready_ = false;
+  if (refresh_partition<dim>(partition_, part_forces_, elements_, node_count()) || force_batches_.empty()) {
+    volumetric_cache_ready_ = false;
+    build_force_batches();
+  }
   return partition_;
+}
+
+template <int dim>
+void SvkKernel<dim>::build_force_batches() {
+  constexpr int lanes = ForceBatch::lanes;
+  constexpr int n = Element::node_count;
+  constexpr int points = Element::gauss_point_count;
+  force_batches_.assign(partition_.parts.size(), {});
+  for (std::size_t t = 0; t < partition_.parts.size(); ++t) {
+    const ThreadPartition::Part& owned = partition_.parts[t];
+    std::vector<ForceBatch>& batches = force_batches_[t];
+    batches.assign((owned.elements.size() + lanes - 1) / lanes, ForceBatch{});
+    for (std::size_t local = 0; local < owned.elements.size(); ++local) {
+      const int e = owned.elements[local];
+      ForceBatch& batch = batches[local / lanes];
+      const int lane = static_cast<int>(local % lanes);
+      batch.count = lane + 1;
+      batch.elements[lane] = e;
+      batch.owned[lane] = owned.owns_element[local] != 0;
+      for (int a = 0; a < n; ++a) {
+        batch.nodes[lane][a] = elements_[e][a];
+        for (int d = 0; d < dim; ++d) batch.reference[binary_index<dim>(a)][d][lane] = reference_positions_[elements_[e][a]][d];
+      }
+      for (int q = 0; q < points; ++q) {
+        const GaussPointGeometry& geometry = gauss_geometry_[e * points + q];
+        batch.weighted_volume[q][lane] = geometry.weighted_volume;
+        for (int i = 0; i < dim; ++i) {
+          for (int j = 0; j < dim; ++j) batch.inverse_jacobian[q][i][j][lane] = geometry.inverse_jacobian(i, j);
+        }
+      }
+    }
+    for (ForceBatch& batch : batches) {
+      for (int lane = batch.count; lane < lanes; ++lane) {
+        batch.elements[lane] = batch.elements[0];
+        batch.owned[lane] = false;
+        for (int a = 0; a < n; ++a) batch.nodes[lane][a] = batch.nodes[0][a];
+      }
+    }
+  }
 }
 
 template <int dim>

@@ -142,6 +142,8 @@ class SvkKernel {
   template <bool with_energy>
   double force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
   Tensor displacement_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
+  /// force_batches_ for the current partition_.
+  void build_force_batches();
 
   SvkMaterial material_;
   std::vector<typename Mesh<dim>::Element> elements_;
@@ -168,6 +170,23 @@ class SvkKernel {
     int count;                  ///< lanes in use, 1 ... 4
   };
   std::vector<std::vector<VolumetricBatch>> volumetric_cache_;  ///< per part, per four local elements
+  /// What the force pass reads of four consecutive elements of a part, side by side (lane l =
+  /// element 4 b + l of the part; unused lanes of a part's last batch all zero), for the St.
+  /// Venant-Kirchhoff law: the pass computes four elements at a time (util/simd.hpp). Built with
+  /// the partition (the reference geometry does not change).
+  struct ForceBatch {
+    static constexpr int lanes = 4;
+    static constexpr int corners = Element::node_count;
+    static constexpr int points = Element::gauss_point_count;
+    Lanes4 inverse_jacobian[points][dim][dim];  ///< J0^-1 = dxi/dX per Gauss point, 1/m
+    Lanes4 weighted_volume[points];             ///< w_q det J0_q, m^3 (m^2 in 2D)
+    Lanes4 reference[corners][dim];             ///< X of the corners (binary order), m
+    int nodes[lanes][corners];                  ///< VTK corner order (unused lanes: lane 0's)
+    int elements[lanes];                        ///< element indices (unused lanes: lane 0's)
+    bool owned[lanes];                          ///< this part owns the element (its energy)
+    int count;                                  ///< lanes in use, 1 ... 4
+  };
+  std::vector<std::vector<ForceBatch>> force_batches_;  ///< per part, built with partition_
   bool volumetric_cache_ready_ = false;  ///< prepare_volumetric_operator ran on the current partition
 };
 

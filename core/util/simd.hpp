@@ -21,6 +21,27 @@ namespace cellspread {
 using Lanes4 = double __attribute__((vector_size(4 * sizeof(double)), aligned(4 * sizeof(double))));
 static_assert(alignof(Lanes4) == 4 * sizeof(double));
 
+/// A dim-vector of four elements side by side, with the + and - the monomial transforms use
+/// (fem/q1_modes.hpp: monomial_analysis, monomial_synthesis take any such value).
+template <int dim>
+struct LaneVector {
+  Lanes4 component[dim];
+};
+
+template <int dim>
+[[gnu::always_inline]] inline LaneVector<dim> operator+(const LaneVector<dim>& a, const LaneVector<dim>& b) {
+  LaneVector<dim> sum;
+  for (int c = 0; c < dim; ++c) sum.component[c] = a.component[c] + b.component[c];
+  return sum;
+}
+
+template <int dim>
+[[gnu::always_inline]] inline LaneVector<dim> operator-(const LaneVector<dim>& a, const LaneVector<dim>& b) {
+  LaneVector<dim> difference;
+  for (int c = 0; c < dim; ++c) difference.component[c] = a.component[c] - b.component[c];
+  return difference;
+}
+
 }  // namespace cellspread
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX2__)
