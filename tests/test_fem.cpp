@@ -1064,6 +1064,41 @@ TYPED_TEST(KernelDeterminism, ImplicitOperatorIsBitwiseEqualForOneTwoAndThreeThr
   }
 }
 
+// The substrate's batched kernels (four elements side by side, util/simd.hpp) on a partition of
+// one, two and three parts: the parts' element lists, and so their batches and unused lanes,
+// differ, while every node's sum runs over the same elements in the same order. Forces, the
+// stored energy, and the implicit bulk operator's diagonal and apply must be the same bits.
+TYPED_TEST(KernelDeterminism, SubstrateBatchesAreBitwiseEqualForOneTwoAndThreeThreads) {
+  constexpr int dim = TypeParam::value;
+  const Mesh<dim> substrate = paper_substrate<dim>();
+  SvkKernel<dim> svk(substrate, paper_substrate_material);
+  const auto x = randomly_perturbed<dim>(substrate.nodes, 0.05e-6, 56u);
+  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 57u);
+  struct Results {
+    std::vector<Vec<dim>> forces, diagonal, apply;
+    double fused_energy, energy;
+  };
+  std::vector<Results> results;
+  for (const int threads : {1, 2, 3}) {
+    results.push_back(with_threads(threads, [&] {
+      Results r{std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()),
+                0.0, 0.0};
+      r.fused_energy = svk.internal_forces_and_energy(x, r.forces);
+      r.energy = svk.stored_energy(x);
+      svk.prepare_volumetric_operator(x, 1e-8, r.diagonal);
+      svk.volumetric_forces_prepared(w, r.apply);
+      return r;
+    }));
+  }
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    EXPECT_EQ(results[k].fused_energy, results[k].energy) << k + 1 << " threads";  // the same function
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].forces, results[k].forces)) << k + 1 << " threads";
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].diagonal, results[k].diagonal)) << k + 1 << " threads";
+    EXPECT_TRUE(bitwise_equal<dim>(results[0].apply, results[k].apply)) << k + 1 << " threads";
+    EXPECT_EQ(results[0].energy, results[k].energy) << k + 1 << " threads";
+  }
+}
+
 template <typename T>
 class KernelMass : public ::testing::Test {};
 TYPED_TEST_SUITE(KernelMass, Dimensions, ElementName);

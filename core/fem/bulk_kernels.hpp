@@ -14,12 +14,13 @@
 // Determinism: each call first computes every element's nodal forces into a buffer owned by
 // the kernel (parallel over elements), then sums per node over its adjacent elements in
 // increasing element order (parallel over nodes). The result does not depend on the number
-// of OpenMP threads, bit for bit; no atomics and no allocation per call. The implicit
-// operators' applies (viscous_forces_prepared, volumetric_forces_prepared: the conjugate
-// gradients' inner loop) skip the buffer: each part adds its elements' forces straight into the
-// nodes it owns, in increasing element order, which is the same sum in the same order. The buffers make the
-// force and energy methods non-const: one kernel object must not be called from two threads
-// at once (each call is itself parallel).
+// of OpenMP threads, bit for bit; no atomics and no allocation per call. The kernels that
+// compute four elements side by side (util/simd.hpp: the implicit operators' applies, the
+// conjugate gradients' inner loop, and the St. Venant-Kirchhoff force pass) skip the buffer:
+// each part adds its elements' forces straight into the nodes it owns, in increasing element
+// order, which is the same sum in the same order. The buffers make the force and energy methods
+// non-const: one kernel object must not be called from two threads at once (each call is itself
+// parallel).
 //
 // The kernels know nothing of time integration: no boundary conditions, no gravity, no
 // solver state.
@@ -113,9 +114,10 @@ class SvkKernel {
   /// written over f: per element d = G w and f = -G^T d, G_(q, (a, i)) the i-th component of
   /// S_q grad_xi N_a (so d_q = sqrt(w_K lambda w_q det J0_q) F_q : grad_X w at point q).
   void volumetric_forces_prepared(std::span<const Vec<dim>> w, std::span<Vec<dim>> f);
-  /// Deformation gradient F at Gauss point q of element e, exactly as the force loop forms it.
+  /// Deformation gradient F at Gauss point q of element e, as the force loop forms it (the
+  /// batched St. Venant-Kirchhoff pass sums Eigen's small products in its own order: round-off).
   Tensor deformation_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
-  /// Second Piola-Kirchhoff stress S at Gauss point q of element e, Pa, as the force loop.
+  /// Second Piola-Kirchhoff stress S at Gauss point q of element e, Pa, as the force loop (to round-off).
   Tensor second_piola_kirchhoff_stress(std::span<const Vec<dim>> x, int element, int gauss_point) const;
 
   const SvkMaterial& material() const { return material_; }
@@ -383,19 +385,18 @@ class CellFluidKernel {
   /// consecutive elements of a part, side by side (structure of arrays, lane l = element 4 b + l
   /// of the part; a part's last batch may have fewer, its unused lanes all zero): the conjugate
   /// gradients' apply computes four elements in one pass (util/simd.hpp: one AVX2 or two SSE2
-  /// registers per quantity). Every array holds only what the
-  /// apply reads, once per iteration.
+  /// registers per quantity). Every array holds only what the apply reads, once per iteration.
   struct ViscousBatch {
     static constexpr int lanes = 4;
     static constexpr int corners = Element::node_count;
     static constexpr int modes = Q1<dim>::hourglass_mode_count;  ///< 4 in 3D, 1 in 2D
-    Lanes4 gradients[corners][dim];         ///< B_a = b_a / V, VTK corner order, 1/m
-    Lanes4 hourglass[modes][corners];       ///< gamma_a^k of the hourglass modes
-    Lanes4 shear;                           ///< 2 mu V, N s
-    Lanes4 bulk;                            ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
-    Lanes4 hourglass_viscosity;             ///< c_hg mu l, N s/m (N s/m^2 in 2D)
-    int nodes[lanes][corners];                          ///< the elements' nodes (unused lanes: lane 0's)
-    int count;                                          ///< lanes in use, 1 ... 4
+    Lanes4 gradients[corners][dim];    ///< B_a = b_a / V, VTK corner order, 1/m
+    Lanes4 hourglass[modes][corners];  ///< gamma_a^k of the hourglass modes
+    Lanes4 shear;                      ///< 2 mu V, N s
+    Lanes4 bulk;                       ///< zeta V = w_K kappa (1 + ln J_bar) V, N s m
+    Lanes4 hourglass_viscosity;        ///< c_hg mu l, N s/m (N s/m^2 in 2D)
+    int nodes[lanes][corners];         ///< the elements' nodes (unused lanes: lane 0's)
+    int count;                         ///< lanes in use, 1 ... 4
   };
   std::vector<std::vector<ViscousBatch>> viscous_cache_;  ///< per part, per four local elements
   bool viscous_cache_ready_ = false;     ///< prepare_viscous_operator ran on the current partition
