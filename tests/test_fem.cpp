@@ -982,6 +982,14 @@ auto with_threads(int threads, Compute&& compute) {
   return result;
 }
 
+/// compute() on a team of one, two and three threads: its three results in that order.
+template <typename Compute>
+auto on_one_two_and_three_threads(Compute&& compute) {
+  std::vector<decltype(compute())> results;
+  for (const int threads : {1, 2, 3}) results.push_back(with_threads(threads, compute));
+  return results;
+}
+
 template <int dim>
 bool bitwise_equal(const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec<dim>)) == 0;
@@ -1026,20 +1034,17 @@ TYPED_TEST(KernelDeterminism, ImplicitOperatorIsBitwiseEqualForOneTwoAndThreeThr
     std::vector<Vec<dim>> diagonal, apply, bulk, forces;
     double volumetric_energy, dissipation_rate;
   };
-  std::vector<Results> results;
-  for (const int threads : {1, 2, 3}) {
-    results.push_back(with_threads(threads, [&] {
-      Results r{std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()),
-                std::vector<Vec<dim>>(x.size()), 0.0, 0.0};
-      fluid.prepare_viscous_operator(x, r.diagonal, 1e-9);
-      fluid.viscous_forces_prepared(w, r.apply);
-      fluid.bulk_forces_prepared(w, r.bulk);
-      const FluidEvaluation evaluation = fluid.internal_forces_and_energy(x, w, r.forces);
-      r.volumetric_energy = evaluation.volumetric_energy;
-      r.dissipation_rate = evaluation.dissipation_rate;
-      return r;
-    }));
-  }
+  const auto results = on_one_two_and_three_threads([&] {
+    Results r{std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()),
+              std::vector<Vec<dim>>(x.size()), 0.0, 0.0};
+    fluid.prepare_viscous_operator(x, r.diagonal, 1e-9);
+    fluid.viscous_forces_prepared(w, r.apply);
+    fluid.bulk_forces_prepared(w, r.bulk);
+    const FluidEvaluation evaluation = fluid.internal_forces_and_energy(x, w, r.forces);
+    r.volumetric_energy = evaluation.volumetric_energy;
+    r.dissipation_rate = evaluation.dissipation_rate;
+    return r;
+  });
   for (std::size_t k = 1; k < results.size(); ++k) {
     EXPECT_TRUE(bitwise_equal<dim>(results[0].diagonal, results[k].diagonal)) << k + 1 << " threads";
     EXPECT_TRUE(bitwise_equal<dim>(results[0].apply, results[k].apply)) << k + 1 << " threads";
@@ -1078,18 +1083,15 @@ TYPED_TEST(KernelDeterminism, SubstrateBatchesAreBitwiseEqualForOneTwoAndThreeTh
     std::vector<Vec<dim>> forces, diagonal, apply;
     double fused_energy, energy;
   };
-  std::vector<Results> results;
-  for (const int threads : {1, 2, 3}) {
-    results.push_back(with_threads(threads, [&] {
-      Results r{std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()),
-                0.0, 0.0};
-      r.fused_energy = svk.internal_forces_and_energy(x, r.forces);
-      r.energy = svk.stored_energy(x);
-      svk.prepare_volumetric_operator(x, 1e-8, r.diagonal);
-      svk.volumetric_forces_prepared(w, r.apply);
-      return r;
-    }));
-  }
+  const auto results = on_one_two_and_three_threads([&] {
+    Results r{std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()), std::vector<Vec<dim>>(x.size()),
+              0.0, 0.0};
+    r.fused_energy = svk.internal_forces_and_energy(x, r.forces);
+    r.energy = svk.stored_energy(x);
+    svk.prepare_volumetric_operator(x, 1e-8, r.diagonal);
+    svk.volumetric_forces_prepared(w, r.apply);
+    return r;
+  });
   for (std::size_t k = 0; k < results.size(); ++k) {
     EXPECT_EQ(results[k].fused_energy, results[k].energy) << k + 1 << " threads";  // the same function
     EXPECT_TRUE(bitwise_equal<dim>(results[0].forces, results[k].forces)) << k + 1 << " threads";
