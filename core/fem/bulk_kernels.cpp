@@ -237,6 +237,15 @@ void gather_part(const ThreadPartition& partition, int part, const std::vector<V
   }
 }
 
+/// Component i of the nodal vector v at corner a of a batch's four elements, side by side, into
+/// lanes (lane l from batch.nodes[l][a]; an unused lane repeats lane 0's node). An out-parameter:
+/// returning a 32-byte vector from a function compiled for SSE2 changes the ABI (GCC -Wpsabi).
+template <int dim, class Batch>
+[[gnu::always_inline]] inline void gather_lanes(const Batch& batch, std::span<const Vec<dim>> v, int a, int i,
+                                                Lanes4& lanes) {
+  lanes = Lanes4{v[batch.nodes[0][a]][i], v[batch.nodes[1][a]][i], v[batch.nodes[2][a]][i], v[batch.nodes[3][a]][i]};
+}
+
 /// The St. Venant-Kirchhoff force pass (SvkKernel::internal_forces, Eq. 30-31) on one batch of
 /// four elements (SvkKernel::ForceBatch), each quantity four elements' values side by side
 /// (util/simd.hpp), added into f for the nodes first <= node < last in element order; with
@@ -256,9 +265,8 @@ CELLSPREAD_SIMD_CLONES void svk_batch_forces(const Batch& batch, std::span<const
   for (int a = 0; a < corners; ++a) {
     const int i = binary_index<dim>(a);
     for (int c = 0; c < dim; ++c) {
-      modes[i].component[c] = Lanes4{x[batch.nodes[0][a]][c], x[batch.nodes[1][a]][c], x[batch.nodes[2][a]][c],
-                                     x[batch.nodes[3][a]][c]} -
-                              batch.reference[i][c];
+      gather_lanes<dim>(batch, x, a, c, modes[i].component[c]);
+      modes[i].component[c] -= batch.reference[i][c];
     }
   }
   monomial_analysis<dim>(modes);
@@ -364,8 +372,7 @@ CELLSPREAD_SIMD_CLONES void apply_volumetric_batch(const Batch& batch, std::span
   Lanes4 velocity[columns];
   for (int a = 0; a < corners; ++a) {
     for (int i = 0; i < dim; ++i) {
-      velocity[dim * a + i] = Lanes4{w[batch.nodes[0][a]][i], w[batch.nodes[1][a]][i], w[batch.nodes[2][a]][i],
-                                     w[batch.nodes[3][a]][i]};
+      gather_lanes<dim>(batch, w, a, i, velocity[dim * a + i]);
     }
   }
   Lanes4 dilatation[points];
@@ -401,8 +408,9 @@ CELLSPREAD_SIMD_CLONES void apply_bulk_batch(const Batch& batch, std::span<const
   Lanes4 divergence = {};  // 1/s
   for (int a = 0; a < corners; ++a) {
     for (int i = 0; i < dim; ++i) {
-      divergence += batch.gradients[a][i] * Lanes4{w[batch.nodes[0][a]][i], w[batch.nodes[1][a]][i],
-                                                   w[batch.nodes[2][a]][i], w[batch.nodes[3][a]][i]};
+      Lanes4 velocity;
+      gather_lanes<dim>(batch, w, a, i, velocity);
+      divergence += batch.gradients[a][i] * velocity;
     }
   }
   const Lanes4 pressure_volume = batch.bulk * divergence;  // zeta tr(L) V, N m
@@ -430,8 +438,7 @@ CELLSPREAD_SIMD_CLONES void apply_viscous_batch(const Batch& batch, std::span<co
   Lanes4 velocity[corners][dim];
   for (int a = 0; a < corners; ++a) {
     for (int i = 0; i < dim; ++i) {
-      velocity[a][i] = Lanes4{w[batch.nodes[0][a]][i], w[batch.nodes[1][a]][i], w[batch.nodes[2][a]][i],
-                              w[batch.nodes[3][a]][i]};
+      gather_lanes<dim>(batch, w, a, i, velocity[a][i]);
     }
   }
   Lanes4 L[dim][dim];  // velocity gradient, 1/s
