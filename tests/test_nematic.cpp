@@ -488,7 +488,8 @@ TEST(Nematic, SubstepsAfterForcesReuseTheGeometryOfTheStep) {
   state.bodies[0].x = x;
   const auto h0 = jittered<3>(std::vector<Vec<3>>(mesh.nodes.size(), Vec<3>::UnitZ()), 0.3, 7u);
   BodyForces<3> forces(1, std::vector<Vec<3>>(mesh.nodes.size(), Vec<3>::Zero()));
-  for (const int substeps : {4, NematicTerm<3>::kElementMatrixSubsteps + 1}) {
+  static_assert(NematicTerm<3>::kElementMatrixSubsteps >= 3, "the modal route below needs 2 substeps or more");
+  for (const int substeps : {NematicTerm<3>::kElementMatrixSubsteps - 1, NematicTerm<3>::kElementMatrixSubsteps + 1}) {
     std::vector<std::vector<Vec<3>>> directors;
     for (const int threads : {1, 2}) {
       const int previous = omp_get_max_threads();

@@ -1,5 +1,6 @@
 #include "fem/bulk_kernels.hpp"
 
+#include "fem/element_lanes.hpp"
 #include "fem/nodal_block.hpp"
 #include "fem/q1_modes.hpp"
 #include "util/simd.hpp"
@@ -235,15 +236,6 @@ void gather_part(const ThreadPartition& partition, int part, const std::vector<V
     for (int s = owned.slot_offsets[i]; s < owned.slot_offsets[i + 1]; ++s) sum += part_forces[owned.local_slots[s]];
     f[first + i] = sum;
   }
-}
-
-/// Component i of the nodal vector v at corner a of a batch's four elements, side by side, into
-/// lanes (lane l from batch.nodes[l][a]; an unused lane repeats lane 0's node). An out-parameter:
-/// returning a 32-byte vector from a function compiled for SSE2 changes the ABI (GCC -Wpsabi).
-template <int dim, class Batch>
-[[gnu::always_inline]] inline void gather_lanes(const Batch& batch, std::span<const Vec<dim>> v, int a, int i,
-                                                Lanes4& lanes) {
-  lanes = Lanes4{v[batch.nodes[0][a]][i], v[batch.nodes[1][a]][i], v[batch.nodes[2][a]][i], v[batch.nodes[3][a]][i]};
 }
 
 /// The St. Venant-Kirchhoff force pass (SvkKernel::internal_forces, Eq. 30-31) on one batch of

@@ -54,20 +54,12 @@ GaussGeometry<dim> gauss_geometry(const typename Q1<dim>::NodalVectors& x,
 }
 
 /// Monomial modes (binary order, fem/q1_modes.hpp) of the element's positions about its
-/// corner 0 (the transforms then subtract numbers of the element's size) and of a nodal field.
+/// corner 0 (the transforms then subtract numbers of the element's size).
 template <int dim>
 [[gnu::always_inline]] inline CornerVectors<dim> position_modes(std::span<const Vec<dim>> x, const typename Mesh<dim>::Element& element) {
   CornerVectors<dim> modes;
   const Vec<dim> origin = x[element[0]];
   for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = x[element[a]] - origin;
-  monomial_analysis<dim>(modes);
-  return modes;
-}
-
-template <int dim>
-[[gnu::always_inline]] inline CornerVectors<dim> field_modes(std::span<const Vec<dim>> u, const typename Mesh<dim>::Element& element) {
-  CornerVectors<dim> modes;
-  for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = u[element[a]];
   monomial_analysis<dim>(modes);
   return modes;
 }
@@ -96,14 +88,172 @@ template <int dim>
   return nodal;
 }
 
-/// One Gauss point's share of the stiffness reactions: (K h)_a += sum over the point of
-/// w grad_h grad N_a = (w grad_h J^-T) grad_xi N_a, grad_h = (dh/dxi) J^-1.
-template <int dim>
-[[gnu::always_inline]] inline void accumulate_stiffness_reactions(const CornerVectors<dim>& h_modes,
-                                                                  const CurrentGaussPoint<dim>& g, int q,
-                                                                  CornerVectors<dim>& reactions) {
-  const typename Q1<dim>::Tensor grad_h = modal_reference_gradient<dim>(h_modes, q) * g.inverse_jacobian;  // dh_i/dx_j
-  accumulate_modal_reactions<dim>(g.weighted_volume * (grad_h * g.inverse_jacobian.transpose()), q, reactions);
+/// The nodal vectors of a batch's modal reactions (their synthesis) into slot_vectors, element
+/// e's corner a at e 2^dim + a, for the lanes in use.
+template <int dim, class Batch>
+[[gnu::always_inline]] inline void store_reactions(const Batch& batch, LaneModes<dim>& reactions,
+                                                   Vec<dim>* slot_vectors) {
+  constexpr int n = nodes_per_element<dim>;
+  monomial_synthesis<dim>(reactions);
+  for (int l = 0; l < batch.count; ++l) {
+    const int slot = (batch.first + l) * n;
+    for (int a = 0; a < n; ++a) {
+      const int i = binary_index<dim>(a);
+      for (int c = 0; c < dim; ++c) slot_vectors[slot + a][c] = reactions[i].component[c][l];
+    }
+  }
+}
+
+/// The director's Laplacian pass on four elements side by side (NematicTerm::laplacian_pass,
+/// fem/element_lanes.hpp): with with_geometry J^-1 and w det J at the positions x into geometry
+/// and the lumped masses M_e,a = sum_q w_q N_a(q) into slot_masses; then, with the geometry it
+/// holds, the stiffness reactions (K h)_e,a = sum_q (w grad_h J^-T) grad_xi N_a(q),
+/// grad_h = (dh/dxi) J^-1, into slot_vectors (element e's corner a at e 2^dim + a). Both
+/// routes read the same geometry, so the stiffness of a pass that reuses it is bit for bit
+/// that of the pass that computed it.
+template <int dim, bool with_geometry, class Batch, class Geometry, class ShapeValues>
+CELLSPREAD_SIMD_CLONES void director_stiffness_batch(const Batch& batch, std::span<const Vec<dim>> x,
+                                                     std::span<const Vec<dim>> h, const ShapeValues& shape_values,
+                                                     Geometry& geometry, Vec<dim>* slot_vectors, double* slot_masses) {
+  constexpr int n = nodes_per_element<dim>;
+  constexpr int points = Q1<dim>::gauss_point_count;
+  Lanes4 masses[n] = {};
+  if constexpr (with_geometry) {
+    LaneModes<dim> x_modes;
+    gather_modes<dim, true>(batch, x, x_modes);
+    for (int q = 0; q < points; ++q) {
+      LaneTensor<dim> jacobian;
+      lane_reference_gradient<dim>(x_modes, q, jacobian);
+      Lanes4 determinant;
+      lane_inverse<dim>(jacobian, geometry.inverse_jacobian[q], determinant);
+      geometry.weighted_volume[q] = determinant * Q1<dim>::gauss_weight;
+      for (int a = 0; a < n; ++a) masses[a] += geometry.weighted_volume[q] * shape_values[q][a];
+    }
+  }
+  LaneModes<dim> h_modes;
+  gather_modes<dim, false>(batch, h, h_modes);
+  LaneModes<dim> reactions{};
+  for (int q = 0; q < points; ++q) {
+    const LaneTensor<dim>& inverse = geometry.inverse_jacobian[q];
+    LaneTensor<dim> dh_dxi, grad_h, weighted;
+    lane_reference_gradient<dim>(h_modes, q, dh_dxi);
+    lane_product<dim>(dh_dxi, inverse, grad_h);             // dh_i/dx_j
+    lane_product_transposed<dim>(grad_h, inverse, weighted);  // grad_h J^-T
+    lane_scale<dim>(weighted, geometry.weighted_volume[q]);
+    lane_accumulate_reactions<dim>(weighted, q, reactions);
+  }
+  store_reactions<dim>(batch, reactions, slot_vectors);
+  if constexpr (with_geometry) {
+    for (int l = 0; l < batch.count; ++l) {
+      for (int a = 0; a < n; ++a) slot_masses[(batch.first + l) * n + a] = masses[a][l];
+    }
+  }
+}
+
+/// The nematic stress's reactions on four elements side by side (NematicTerm::stress_pass, the
+/// arithmetic of stress_forces_of per lane): at each Gauss point h_q = sum_a N_a h_a,
+/// s_q = sum_a N_a s_a, sigma = nematic_stress(h_q, s_q) (Eq. 25 terms 3-5, the full asymmetric
+/// tensor), f_a = -sum_q (w sigma J^-T) grad_xi N_a(q), into slot_vectors.
+template <int dim, class Batch, class Geometry, class ShapeValues>
+CELLSPREAD_SIMD_CLONES void director_stress_batch(const Batch& batch, std::span<const Vec<dim>> h,
+                                                  std::span<const Vec<dim>> s, const ShapeValues& shape_values,
+                                                  const Geometry& geometry, const NematicConstants& constants,
+                                                  Vec<dim>* slot_vectors) {
+  constexpr int n = nodes_per_element<dim>;
+  constexpr int points = Q1<dim>::gauss_point_count;
+  Lanes4 corner_h[n][dim], corner_s[n][dim];
+  for (int a = 0; a < n; ++a) {
+    for (int c = 0; c < dim; ++c) {
+      gather_lanes<dim>(batch, h, a, c, corner_h[a][c]);
+      gather_lanes<dim>(batch, s, a, c, corner_s[a][c]);
+    }
+  }
+  const double symmetric = 0.5 * constants.lambda;
+  LaneModes<dim> reactions{};
+  for (int q = 0; q < points; ++q) {
+    Lanes4 h_q[dim], s_q[dim];
+    for (int c = 0; c < dim; ++c) {
+      h_q[c] = shape_values[q][0] * corner_h[0][c];
+      s_q[c] = shape_values[q][0] * corner_s[0][c];
+      for (int a = 1; a < n; ++a) {
+        h_q[c] += shape_values[q][a] * corner_h[a][c];
+        s_q[c] += shape_values[q][a] * corner_s[a][c];
+      }
+    }
+    LaneTensor<dim> sigma, weighted;
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) {
+        const Lanes4 hs = h_q[i] * s_q[j];
+        const Lanes4 sh = h_q[j] * s_q[i];
+        sigma.entry[i][j] = symmetric * (hs + sh) - 0.5 * (hs - sh) - constants.xi * (h_q[i] * h_q[j]);
+      }
+    }
+    lane_product_transposed<dim>(sigma, geometry.inverse_jacobian[q], weighted);  // sigma J^-T
+    lane_scale<dim>(weighted, -geometry.weighted_volume[q]);
+    lane_accumulate_reactions<dim>(weighted, q, reactions);
+  }
+  store_reactions<dim>(batch, reactions, slot_vectors);
+}
+
+/// The director's element stiffness matrices on four elements side by side
+/// (NematicTerm::assemble_element_stiffness_matrices): K_e,ab = sum_q w det J grad N_a . grad N_b
+/// at the cached Gauss geometry (grad N = J^-T grad_xi N), the upper triangle (a <= b) summed
+/// over q, column by column, into matrices.upper.
+template <int dim, class Geometry, class ReferenceGradients, class MatrixBatch>
+CELLSPREAD_SIMD_CLONES void director_element_matrices_batch(const Geometry& geometry,
+                                                            const ReferenceGradients& reference_gradients,
+                                                            MatrixBatch& matrices) {
+  constexpr int n = nodes_per_element<dim>;
+  constexpr int points = Q1<dim>::gauss_point_count;
+  for (Lanes4& entry : matrices.upper) entry = Lanes4{};
+  for (int q = 0; q < points; ++q) {
+    const LaneTensor<dim>& inverse = geometry.inverse_jacobian[q];
+    Lanes4 gradients[n][dim];  // grad N_a = J^-T grad_xi N_a, 1/m
+    for (int a = 0; a < n; ++a) {
+      for (int c = 0; c < dim; ++c) {
+        Lanes4 sum = inverse.entry[0][c] * reference_gradients[q](0, a);
+        for (int k = 1; k < dim; ++k) sum += inverse.entry[k][c] * reference_gradients[q](k, a);
+        gradients[a][c] = sum;
+      }
+    }
+    int index = 0;
+    for (int b = 0; b < n; ++b) {
+      Lanes4 weighted[dim];
+      for (int c = 0; c < dim; ++c) weighted[c] = geometry.weighted_volume[q] * gradients[b][c];
+      for (int a = 0; a <= b; ++a) {
+        Lanes4 dot = gradients[a][0] * weighted[0];
+        for (int c = 1; c < dim; ++c) dot += gradients[a][c] * weighted[c];
+        matrices.upper[index++] += dot;
+      }
+    }
+  }
+}
+
+/// (K h)_e,a = sum_b K_e,ab h_b on four elements side by side from the upper triangles
+/// (NematicTerm::stiffness_pass_element_matrices), into slot_vectors.
+template <int dim, class Batch, class MatrixBatch>
+CELLSPREAD_SIMD_CLONES void director_element_matrices_apply(const Batch& batch, const MatrixBatch& matrices,
+                                                            std::span<const Vec<dim>> h, Vec<dim>* slot_vectors) {
+  constexpr int n = nodes_per_element<dim>;
+  Lanes4 corner_h[n][dim];
+  for (int b = 0; b < n; ++b) {
+    for (int c = 0; c < dim; ++c) gather_lanes<dim>(batch, h, b, c, corner_h[b][c]);
+  }
+  const auto upper_index = [](int a, int b) { return a <= b ? b * (b + 1) / 2 + a : a * (a + 1) / 2 + b; };
+  Lanes4 product[n][dim];
+  for (int a = 0; a < n; ++a) {
+    for (int c = 0; c < dim; ++c) {
+      Lanes4 sum = matrices.upper[upper_index(a, 0)] * corner_h[0][c];
+      for (int b = 1; b < n; ++b) sum += matrices.upper[upper_index(a, b)] * corner_h[b][c];
+      product[a][c] = sum;
+    }
+  }
+  for (int l = 0; l < batch.count; ++l) {
+    const int slot = (batch.first + l) * n;
+    for (int a = 0; a < n; ++a) {
+      for (int c = 0; c < dim; ++c) slot_vectors[slot + a][c] = product[a][c][l];
+    }
+  }
 }
 
 void require(bool condition, const std::string& message) {
@@ -172,12 +322,23 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   stiffness_h_.assign(nodes, Vec<dim>::Zero());
   mass_.assign(nodes, 0.0);
   nodal_velocity_gradient_.assign(nodes, Tensor::Zero());
+  nodal_rotation_.assign(nodes, Tensor::Identity());
   molecular_.assign(nodes, Vec<dim>::Zero());
   midpoint_.assign(nodes, Vec<dim>::Zero());
   next_h_.assign(nodes, Vec<dim>::Zero());
   forces_.assign(nodes, Vec<dim>::Zero());
-  gauss_inverse_jacobians_.assign(slots, Tensor::Zero());
-  gauss_weighted_volumes_.assign(slots, 0.0);
+  constexpr int lanes = ElementBatch::lanes;
+  batches_.resize((elements_.size() + lanes - 1) / lanes);
+  for (std::size_t b = 0; b < batches_.size(); ++b) {
+    ElementBatch& batch = batches_[b];
+    batch.first = static_cast<int>(b) * lanes;
+    batch.count = std::min(lanes, element_count() - batch.first);
+    for (int l = 0; l < lanes; ++l) {
+      const auto& element = elements_[batch.first + (l < batch.count ? l : 0)];
+      for (int a = 0; a < corners<dim>; ++a) batch.nodes[l][a] = element[a];
+    }
+  }
+  batch_geometry_.resize(batches_.size());
   anchored_normals_.assign(anchored_nodes_.size(), Vec<dim>::Zero());
   face_is_free_.assign(anchored_faces_.size(), 1);
   node_is_anchored_.assign(anchored_nodes_.size(), 1);
@@ -216,30 +377,13 @@ void NematicTerm<dim>::check_nodal(std::span<const Vec<dim>> values, const char*
 
 template <int dim>
 void NematicTerm<dim>::laplacian_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h) {
-  const int count = element_count();
-  constexpr int points = Element::gauss_point_count;
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    const auto& element = elements_[e];
-    const CornerVectors<dim> x_modes = position_modes<dim>(x, element);
-    const CornerVectors<dim> h_modes = field_modes<dim>(h, element);
-    CornerVectors<dim> reactions;
-    for (auto& reaction : reactions) reaction.setZero();
-    typename Element::NodalValues masses = Element::NodalValues::Zero();
-    for (int q = 0; q < points; ++q) {
-      const CurrentGaussPoint<dim> g = current_gauss_point<dim>(x_modes, q);
-      // Kept for the stress pass of the same add_forces and the director substeps (same x):
-      // 10 doubles a point.
-      gauss_inverse_jacobians_[e * points + q] = g.inverse_jacobian;
-      gauss_weighted_volumes_[e * points + q] = g.weighted_volume;
-      accumulate_stiffness_reactions<dim>(h_modes, g, q, reactions);
-      masses += g.weighted_volume * shape_values_[q];
-    }
-    const NodalVectors stiffness = nodal_from_reactions<dim>(reactions);
-    for (int a = 0; a < corners<dim>; ++a) {
-      slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
-      slot_masses_[e * corners<dim> + a] = masses[a];
-    }
+  const int batches = static_cast<int>(batches_.size());
+#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
+  for (int b = 0; b < batches; ++b) {
+    // The Gauss geometry is kept for the stress pass of the same add_forces and the director
+    // substeps (same x).
+    director_stiffness_batch<dim, true>(batches_[b], x, h, shape_values_, batch_geometry_[b], slot_vectors_.data(),
+                                        slot_masses_.data());
   }
   const int nodes = static_cast<int>(h_.size());
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
@@ -260,57 +404,30 @@ void NematicTerm<dim>::stiffness_pass_cached_geometry(std::span<const Vec<dim>> 
   // The arithmetic of laplacian_pass with its J^-1 and w det J read back instead of
   // recomputed: bit for bit the K h a full pass at the same positions gives. M is a function
   // of the positions alone, so mass_ and slot_masses_ stay.
-  const int count = element_count();
-  constexpr int points = Element::gauss_point_count;
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    const CornerVectors<dim> h_modes = field_modes<dim>(h, elements_[e]);
-    CornerVectors<dim> reactions;
-    for (auto& reaction : reactions) reaction.setZero();
-    for (int q = 0; q < points; ++q) {
-      const CurrentGaussPoint<dim> g{gauss_inverse_jacobians_[e * points + q], gauss_weighted_volumes_[e * points + q]};
-      accumulate_stiffness_reactions<dim>(h_modes, g, q, reactions);
-    }
-    const NodalVectors stiffness = nodal_from_reactions<dim>(reactions);
-    for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
+  const int batches = static_cast<int>(batches_.size());
+#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
+  for (int b = 0; b < batches; ++b) {
+    director_stiffness_batch<dim, false>(batches_[b], std::span<const Vec<dim>>(), h, shape_values_,
+                                         batch_geometry_[b], slot_vectors_.data(), nullptr);
   }
   gather_slot_vectors(std::span<Vec<dim>>(stiffness_h_));
 }
 
 template <int dim>
 void NematicTerm<dim>::assemble_element_stiffness_matrices() {
-  // K_e,ab = sum_q w det J grad N_a . grad N_b at the cached Gauss geometry (grad N = J^-T
-  // grad_xi N), the upper triangle summed over q, then mirrored: the matrix is symmetric bit
-  // for bit.
-  const int count = element_count();
-  constexpr int points = Element::gauss_point_count;
-  constexpr int n = corners<dim>;
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    ElementMatrix& stiffness = element_stiffness_[e];
-    stiffness.setZero();
-    for (int q = 0; q < points; ++q) {
-      const typename Element::NodalGradients gradients =
-          gauss_inverse_jacobians_[e * points + q].transpose() * reference_gradients_[q];
-      const double weight = gauss_weighted_volumes_[e * points + q];
-      for (int b = 0; b < n; ++b) {
-        const Vec<dim> weighted = weight * gradients.col(b);
-        for (int a = 0; a <= b; ++a) stiffness(a, b) += gradients.col(a).dot(weighted);
-      }
-    }
-    for (int b = 0; b < n; ++b) {
-      for (int a = b + 1; a < n; ++a) stiffness(a, b) = stiffness(b, a);
-    }
+  const int batches = static_cast<int>(batches_.size());
+#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
+  for (int b = 0; b < batches; ++b) {
+    director_element_matrices_batch<dim>(batch_geometry_[b], reference_gradients_, element_stiffness_[b]);
   }
 }
 
 template <int dim>
 void NematicTerm<dim>::stiffness_pass_element_matrices(std::span<const Vec<dim>> h) {
-  const int count = element_count();
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    const NodalVectors stiffness = gather_corners<dim>(h, elements_[e]) * element_stiffness_[e];
-    for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = stiffness.col(a);
+  const int batches = static_cast<int>(batches_.size());
+#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
+  for (int b = 0; b < batches; ++b) {
+    director_element_matrices_apply<dim>(batches_[b], element_stiffness_[b], h, slot_vectors_.data());
   }
   gather_slot_vectors(std::span<Vec<dim>>(stiffness_h_));
 }
@@ -479,21 +596,21 @@ void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<con
 template <int dim>
 void NematicTerm<dim>::stress_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
                                    std::span<const Vec<dim>> s, std::span<Vec<dim>> f, bool geometry_cached) {
-  const int count = element_count();
-  constexpr int points = Element::gauss_point_count;
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    NodalVectors forces;
-    if (geometry_cached) {
-      // The laplacian pass's J^-1 and w at these positions: bit for bit what element_forces
-      // computes again.
-      forces = stress_forces_of(e, h, s, [&](int q) {
-        return CurrentGaussPoint<dim>{gauss_inverse_jacobians_[e * points + q], gauss_weighted_volumes_[e * points + q]};
-      });
-    } else {
-      forces = element_forces(x, h, s, e);
+  if (geometry_cached) {
+    // The laplacian pass's J^-1 and w at these positions, four elements side by side.
+    const int batches = static_cast<int>(batches_.size());
+#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
+    for (int b = 0; b < batches; ++b) {
+      director_stress_batch<dim>(batches_[b], h, s, shape_values_, batch_geometry_[b], constants_,
+                                 slot_vectors_.data());
     }
-    for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = forces.col(a);
+  } else {
+    const int count = element_count();
+#pragma omp parallel for schedule(static) if (count > kParallelElements)
+    for (int e = 0; e < count; ++e) {
+      const NodalVectors forces = element_forces(x, h, s, e);
+      for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = forces.col(a);
+    }
   }
   gather_slot_vectors(f);
 }
@@ -631,9 +748,11 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
       }
       const Vec<dim> laplacian = -stiffness_h_[n] / mass_[n];
       const Tensor& l = nodal_velocity_gradient_[n];
-      const Tensor spin = 0.5 * (l - l.transpose());
+      // The rotation depends on l and sub_dt alone, both fixed within the step: the first
+      // substep computes it (a 3x3 inverse), the later ones read it back.
+      if (k == 0) nodal_rotation_[n] = cayley_rotation<dim>(0.5 * (l - l.transpose()), sub_dt);
       const Vec<dim> predicted = h_[n] + sub_dt * director_rate_without_spin<dim>(h_[n], laplacian, l, constants_);
-      next_h_[n] = cayley_rotation<dim>(spin, sub_dt) * predicted;
+      next_h_[n] = nodal_rotation_[n] * predicted;
     }
     std::swap(h_, next_h_);
     apply_anchoring(body.x);
@@ -651,8 +770,8 @@ template <int dim>
 void NematicTerm<dim>::set_max_substeps(int max_substeps) {
   require(max_substeps >= 1, "max_substeps must be at least 1");
   max_substeps_ = max_substeps;
-  // The element matrices of the substeps (64 doubles per element), allocated here, never per step.
-  if (max_substeps_ > 1 && element_stiffness_.size() != elements_.size()) element_stiffness_.resize(elements_.size());
+  // The element matrices of the substeps (36 doubles per element), allocated here, never per step.
+  if (max_substeps_ > 1 && element_stiffness_.size() != batches_.size()) element_stiffness_.resize(batches_.size());
 }
 
 template <int dim>

@@ -60,9 +60,10 @@
 // anchoring set and Laplacian geometry. Within the step the Laplacian is a fixed linear
 // operator (positions x^n), so a substep after the first only evaluates K h again: with the
 // Gauss geometry (J^-1, w det J) and M the pass at x^n cached (stiffness_pass_cached_geometry,
-// bit for bit what a full pass at x^n gives; about half its cost), or, from kElementMatrixSubsteps
+// bit for bit what a full pass at x^n gives), or, from kElementMatrixSubsteps
 // substeps on, with per-element matrices K_e assembled once per step (one 3x8 by 8x8 product
-// per element and substep; equal to round-off, not bit for bit).
+// per element and substep, from the 36 entries of its upper triangle; equal to round-off, not
+// bit for bit).
 // Why: on the paper's mesh the fixed printed dt = 1.25e-10 s exceeds this limit once the
 // contact-line elements flatten (measured 5.0e-11 s at 0.075 t0, Lagrangian), while the
 // mechanical limits stay above dt.
@@ -93,9 +94,15 @@
 // gather them in element order (parallel over nodes): results do not depend on the thread
 // count, bit for bit.
 //
+// Batches. The Laplacian, stress and element-matrix passes compute four consecutive elements
+// side by side (one SIMD lane each, util/simd.hpp, fem/element_lanes.hpp), each lane the
+// element's own arithmetic; the Jacobian's inverse by cofactors. The per-element forms
+// (element_forces, element_dipoles, the diffusion bound) use Eigen and agree to round-off.
+//
 // Rezone: the term itself assumes Lagrangian nodes; after an ALE rezone (solver/mesh_smoothing.hpp)
 // the scene remaps h to the moved nodes (scene/dynamics.cpp, remap_director_after_rezone).
 
+#include "fem/element_lanes.hpp"
 #include "fem/q1.hpp"
 #include "mesh/mesh.hpp"
 #include "nematic/director.hpp"
@@ -228,9 +235,10 @@ class NematicTerm final : public ForceTerm<dim> {
   static constexpr double kSubstepFraction = 0.8;
   /// From this many substeps on, the substeps after the first apply per-element matrices K_e
   /// (assembled once per step from the cached geometry) instead of the modal pass: measured on
-  /// the paper cell (BENCHMARKS.md), the assembly costs about two cached-geometry substeps and
-  /// a substep with K_e about 0.3 of one, so K_e pays from 5 substeps on (a tie at 4).
-  static constexpr int kElementMatrixSubsteps = 5;
+  /// the paper cell with the passes four elements side by side (BENCHMARKS.md, session 16), the
+  /// assembly costs 0.24 ms, a substep with K_e 0.16 ms and a cached-geometry one 0.36 ms, so K_e
+  /// pays from 3 substeps on (a tie at 2).
+  static constexpr int kElementMatrixSubsteps = 3;
   int body() const { return body_; }
   int element_count() const { return static_cast<int>(elements_.size()); }
 
@@ -242,7 +250,13 @@ class NematicTerm final : public ForceTerm<dim> {
   void stiffness_pass_cached_geometry(std::span<const Vec<dim>> h);
   /// Nodal sums of slot_vectors_ in element order (the deterministic gather) into nodal.
   void gather_slot_vectors(std::span<Vec<dim>> nodal) const;
-  using ElementMatrix = Eigen::Matrix<double, Element::node_count, Element::node_count>;
+  /// K_e of four elements side by side, its upper triangle (a <= b) column by column: 36 of the
+  /// 64 entries of a hex8's (1.2 MB on the paper cell, where the full matrices would not fit L2).
+  struct ElementMatrixBatch {
+    static constexpr int corners = Element::node_count;
+    static constexpr int entries = corners * (corners + 1) / 2;
+    Lanes4 upper[entries];  ///< (a, b) at b (b + 1) / 2 + a, m (m^0 in 2D)
+  };
   /// K_e = int grad N^T grad N dV per element at the cached Gauss geometry, into element_stiffness_.
   void assemble_element_stiffness_matrices();
   /// K h into stiffness_h_ from element_stiffness_ (the same operator as the modal pass, summed
@@ -308,17 +322,31 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<double> mass_;              ///< M_a
   bool laplacian_cached_ = false;         ///< stiffness_h_, mass_ hold (x^n, h^n) from add_forces
   std::vector<Tensor> nodal_velocity_gradient_;  ///< l_a
+  std::vector<Tensor> nodal_rotation_;  ///< the Cayley rotation R(w_a, dt / substeps) of the current step
   std::vector<Vec<dim>> molecular_;       ///< s_a
   std::vector<Vec<dim>> midpoint_;        ///< x^(n+1/2)
   std::vector<Vec<dim>> next_h_;
   std::vector<Vec<dim>> forces_;
-  /// Per Gauss point (element * 2^dim + q), from the last laplacian_pass: J^-1 and w det J at
-  /// its positions, reused by the stress pass of the same add_forces and by the director
-  /// substeps of the next advance() (2.6 MB on the paper cell; it saves the Jacobian and its
-  /// inverse at every point of the later passes).
-  std::vector<Tensor> gauss_inverse_jacobians_;
-  std::vector<double> gauss_weighted_volumes_;
-  std::vector<ElementMatrix> element_stiffness_;  ///< K_e per element (max_substeps > 1 only)
+  /// The element passes run four consecutive elements side by side (util/simd.hpp, one SIMD
+  /// lane each): element first + l in lane l; the last batch's unused lanes repeat lane 0's
+  /// nodes (computed, never written).
+  struct ElementBatch {
+    static constexpr int lanes = 4;
+    int nodes[lanes][Element::node_count];  ///< VTK corner order
+    int first;                              ///< element of lane 0
+    int count;                              ///< lanes in use, 1 ... 4
+  };
+  std::vector<ElementBatch> batches_;
+  /// Per batch, from the last laplacian_pass: J^-1 and w det J at each Gauss point at its
+  /// positions, reused by the stress pass of the same add_forces and by the director substeps of
+  /// the next advance() (2.6 MB on the paper cell; it saves the Jacobian and its inverse at
+  /// every point of the later passes).
+  struct BatchGeometry {
+    LaneTensor<dim> inverse_jacobian[Element::gauss_point_count];  ///< dxi/dx, 1/m
+    Lanes4 weighted_volume[Element::gauss_point_count];            ///< w_q det J_q, m^3 (m^2 in 2D)
+  };
+  std::vector<BatchGeometry> batch_geometry_;
+  std::vector<ElementMatrixBatch> element_stiffness_;  ///< K_e per batch (max_substeps > 1 only)
   std::vector<Vec<dim>> anchored_normals_;  ///< work buffer of apply_anchoring
   /// Free-surface anchoring: the source of the faces' contact weights (empty: all free), per
   /// anchored face 1 while free, per candidate node 1 while anchored, and the weights' buffer.
