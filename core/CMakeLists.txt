@@ -24,6 +24,12 @@ set_property(SOURCE util/version.cpp APPEND PROPERTY COMPILE_DEFINITIONS
 # util/fpe.cpp: enable_fpe_traps() traps FE_INVALID | FE_DIVBYZERO only with this option on.
 set_property(SOURCE util/fpe.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   CELLSPREAD_TRAP_FPE=$<BOOL:${CELLSPREAD_TRAP_FPE}>)
+# adhesion/adhesion_term.cpp: without errno from sqrt its four-lane pair loop's square roots
+# compile to one vector instruction instead of four calls (the values are the same: IEEE sqrt is
+# correctly rounded either way; nothing reads errno).
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_property(SOURCE adhesion/adhesion_term.cpp APPEND PROPERTY COMPILE_OPTIONS -fno-math-errno)
+endif()
 set_target_properties(cellspread_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Compile every study of studies/ into the program, so `cellspread run` has its default study

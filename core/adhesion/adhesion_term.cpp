@@ -1,6 +1,7 @@
 #include "adhesion/adhesion_term.hpp"
 
 #include "fem/face.hpp"
+#include "util/simd.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,6 +21,60 @@ constexpr long long kParallelPointPairs = 8192;
 /// hundred faces (the paper's cell has 600 outer faces; serial, the loop was 2-3 % of a
 /// two-thread run, the other core idle).
 constexpr std::size_t kParallelFaces = 256;
+
+/// The point pairs of one face pair of four points each (quadrature order 2 in 3D), four
+/// substrate points side by side (util/simd.hpp): the general loop of AdhesionTerm::evaluate
+/// with each lane the scalar arithmetic (Eigen's 3-vector sums associate left, as written here).
+/// A lane out of range (s >= rc) adds -0.0 to the sums (x + -0.0 = x for every x) and subtracts
+/// +0.0 (x - +0.0 = x), so every sum is bit for bit the scalar loop's, which skips such a pair.
+template <int dim>
+CELLSPREAD_SIMD_CLONES void four_by_four_point_pairs(const Vec<dim>* x1, const Vec<dim>* a1, const Vec<dim>* x2,
+                                                     const Vec<dim>* a2, const CutoffSurfaceKernel<dim>& kernel,
+                                                     double rc_sq, Vec<dim>* force1, Vec<dim>* flux1,
+                                                     Vec<dim>* force2, Vec<dim>* flux2, double& energy,
+                                                     long long& in_range) {
+  Lanes4 x2_lanes[dim], a2_lanes[dim];
+  for (int c = 0; c < dim; ++c) {
+    x2_lanes[c] = Lanes4{x2[0][c], x2[1][c], x2[2][c], x2[3][c]};
+    a2_lanes[c] = Lanes4{a2[0][c], a2[1][c], a2[2][c], a2[3][c]};
+  }
+  const Lanes4 add_nothing = {-0.0, -0.0, -0.0, -0.0};
+  const Lanes4 subtract_nothing = {};
+  for (int q1 = 0; q1 < 4; ++q1) {
+    Lanes4 d[dim];
+    for (int c = 0; c < dim; ++c) d[c] = x2_lanes[c] - x1[q1][c];
+    Lanes4 s_sq = d[0] * d[0];
+    for (int c = 1; c < dim; ++c) s_sq += d[c] * d[c];
+    const auto inside = s_sq < rc_sq;  // -1 in range, 0 not
+    const long long count = -(inside[0] + inside[1] + inside[2] + inside[3]);
+    if (count == 0) continue;
+    in_range += count;
+    Lanes4 k, dk_over_s;
+    kernel.lanes(s_sq, k, dk_over_s);
+    Lanes4 a_dot = a1[q1][0] * a2_lanes[0];
+    for (int c = 1; c < dim; ++c) a_dot += a1[q1][c] * a2_lanes[c];
+    const Lanes4 pair_energy = inside ? k * a_dot : add_nothing;
+    const Lanes4 scale = dk_over_s * a_dot;
+    for (int l = 0; l < 4; ++l) energy += pair_energy[l];
+    for (int c = 0; c < dim; ++c) {
+      const Lanes4 f12 = scale * d[c];  // on q1, / (b1 b2)
+      const Lanes4 added = inside ? f12 : add_nothing;
+      const Lanes4 subtracted = inside ? f12 : subtract_nothing;
+      const Lanes4 flux_q1 = inside ? k * a2_lanes[c] : add_nothing;
+      const Lanes4 flux_q2 = inside ? k * a1[q1][c] : add_nothing;
+      double force_sum = 0.0;
+      double flux_sum = 0.0;
+      for (int l = 0; l < 4; ++l) {
+        force_sum += added[l];
+        flux_sum += flux_q1[l];
+        force2[l][c] -= subtracted[l];
+        flux2[l][c] += flux_q2[l];
+      }
+      force1[q1][c] += force_sum;
+      flux1[q1][c] += flux_sum;
+    }
+  }
+}
 
 }  // namespace
 
@@ -363,6 +418,10 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
             chunk_centre_force[g - lo] -= blend;
             continue;
           }
+        }
+        if (nq == 4) {
+          four_by_four_point_pairs<dim>(x1, a1, x2, a2, kernel_, rc_sq, force, flux, force2, flux2, energy, in_range);
+          continue;
         }
         for (int q1 = 0; q1 < nq; ++q1) {
           const Vec<dim> x_q1 = x1[q1];

@@ -49,6 +49,7 @@
 // give the energy, traction, equilibrium gap and work of adhesion of the cutoff kernel.
 
 #include "adhesion/lennard_jones.hpp"
+#include "util/simd.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -151,6 +152,29 @@ class CutoffSurfaceKernel {
       dk_over_s = x4 * x * (d_low_ + d_high_ * x6);
     }
     return {k - k_rc_ - (s - cutoff_) * dk_rc_, dk_over_s - dk_rc_ * inv_s};
+  }
+
+  /// operator() on four squared distances side by side (util/simd.hpp), each lane operation
+  /// for operation the scalar arithmetic, so bit for bit its values (the four-lane pair loop of
+  /// adhesion/adhesion_term.cpp). The square roots compile to one vector instruction where the
+  /// translation unit is built without errno from sqrt (-fno-math-errno), else to four calls.
+  [[gnu::always_inline]] void lanes(const Lanes4& s_sq, Lanes4& k, Lanes4& dk_over_s) const {
+    Lanes4 s;
+    for (int l = 0; l < 4; ++l) s[l] = std::sqrt(s_sq[l]);
+    const Lanes4 inv_s = 1.0 / s;
+    const Lanes4 x2 = s0_sq_ * (inv_s * inv_s);
+    const Lanes4 x4 = x2 * x2;
+    const Lanes4 x6 = x4 * x2;
+    if constexpr (dim == 3) {
+      k = x4 * (k_low_ + k_high_ * x6);
+      dk_over_s = x6 * (d_low_ + d_high_ * x6);
+    } else {
+      const Lanes4 x = s0_ * inv_s;
+      k = x2 * x * (k_low_ + k_high_ * x6);
+      dk_over_s = x4 * x * (d_low_ + d_high_ * x6);
+    }
+    k = k - k_rc_ - (s - cutoff_) * dk_rc_;
+    dk_over_s = dk_over_s - dk_rc_ * inv_s;
   }
 
  private:
