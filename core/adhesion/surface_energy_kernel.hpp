@@ -136,22 +136,9 @@ class CutoffSurfaceKernel {
   /// Multiplications only, besides the square root and 1/s: the constants' divisions are done
   /// once in the constructor.
   KernelValue operator()(double s_sq) const {
-    const double s = std::sqrt(s_sq);
-    const double inv_s = 1.0 / s;
-    const double x2 = s0_sq_ * (inv_s * inv_s);
-    const double x4 = x2 * x2;
-    const double x6 = x4 * x2;
-    double k;
-    double dk_over_s;
-    if constexpr (dim == 3) {
-      k = x4 * (k_low_ + k_high_ * x6);
-      dk_over_s = x6 * (d_low_ + d_high_ * x6);
-    } else {
-      const double x = s0_ * inv_s;
-      k = x2 * x * (k_low_ + k_high_ * x6);
-      dk_over_s = x4 * x * (d_low_ + d_high_ * x6);
-    }
-    return {k - k_rc_ - (s - cutoff_) * dk_rc_, dk_over_s - dk_rc_ * inv_s};
+    KernelValue value;
+    evaluate(s_sq, value.k, value.dk_over_s);
+    return value;
   }
 
   /// operator() on four squared distances side by side (util/simd.hpp), each lane operation
@@ -159,17 +146,30 @@ class CutoffSurfaceKernel {
   /// adhesion/adhesion_term.cpp). The square roots compile to one vector instruction where the
   /// translation unit is built without errno from sqrt (-fno-math-errno), else to four calls.
   [[gnu::always_inline]] void lanes(const Lanes4& s_sq, Lanes4& k, Lanes4& dk_over_s) const {
-    Lanes4 s;
-    for (int l = 0; l < 4; ++l) s[l] = std::sqrt(s_sq[l]);
-    const Lanes4 inv_s = 1.0 / s;
-    const Lanes4 x2 = s0_sq_ * (inv_s * inv_s);
-    const Lanes4 x4 = x2 * x2;
-    const Lanes4 x6 = x4 * x2;
+    evaluate(s_sq, k, dk_over_s);
+  }
+
+ private:
+  // Out-parameters: a 32-byte vector returned from a function compiled for SSE2 changes the ABI.
+  [[gnu::always_inline]] static void square_root(double value, double& root) { root = std::sqrt(value); }
+  [[gnu::always_inline]] static void square_root(const Lanes4& value, Lanes4& root) {
+    for (int l = 0; l < 4; ++l) root[l] = std::sqrt(value[l]);
+  }
+
+  /// K_c(s) and K_c'(s)/s from s^2, on a double or on four lanes (the same operations).
+  template <typename Value>
+  [[gnu::always_inline]] void evaluate(const Value& s_sq, Value& k, Value& dk_over_s) const {
+    Value s;
+    square_root(s_sq, s);
+    const Value inv_s = 1.0 / s;
+    const Value x2 = s0_sq_ * (inv_s * inv_s);
+    const Value x4 = x2 * x2;
+    const Value x6 = x4 * x2;
     if constexpr (dim == 3) {
       k = x4 * (k_low_ + k_high_ * x6);
       dk_over_s = x6 * (d_low_ + d_high_ * x6);
     } else {
-      const Lanes4 x = s0_ * inv_s;
+      const Value x = s0_ * inv_s;
       k = x2 * x * (k_low_ + k_high_ * x6);
       dk_over_s = x4 * x * (d_low_ + d_high_ * x6);
     }
@@ -177,7 +177,6 @@ class CutoffSurfaceKernel {
     dk_over_s = dk_over_s - dk_rc_ * inv_s;
   }
 
- private:
   double s0_sq_;
   double s0_;
   double cutoff_;
