@@ -98,6 +98,7 @@ TopSurfaceLocator<dim>::TopSurfaceLocator(const std::vector<Face>& faces) {
   for (int d = 0; d < dim - 1; ++d) bins *= bins_per_axis_;
   bin_offsets_.assign(static_cast<std::size_t>(bins) + 1, 0);
   face_bins_.resize(faces_.size());
+  face_boxes_.resize(faces_.size());
   // A face of a regular grid overlaps up to 2^(dim-1) bins: room for that before any growth.
   bin_faces_.reserve(faces_.size() * (dim == 2 ? 2 : 4));
 }
@@ -166,6 +167,12 @@ void TopSurfaceLocator<dim>::rebuild() {
       }
       range[2 * d] = bin_along(d, lo - padding_);
       range[2 * d + 1] = bin_along(d, hi + padding_);
+      // A foot's shape functions are >= -1e-12 (the parametric tolerance) and sum to 1, so its
+      // horizontal position lies within the corners' box widened by a few 1e-12 of its width:
+      // padded to 1e-9 of the width plus the round-off, a point outside cannot have a foot here.
+      const double widening = 1e-9 * (hi - lo) + padding_;
+      face_boxes_[f][2 * d] = lo - widening;
+      face_boxes_[f][2 * d + 1] = hi + widening;
     }
     face_bins_[f] = range;
     if constexpr (dim == 2) {
@@ -277,7 +284,14 @@ typename TopSurfaceLocator<dim>::Foot TopSurfaceLocator<dim>::locate(const Vec<d
     stride *= bins_per_axis_;
   }
   for (int k = bin_offsets_[bin]; k < bin_offsets_[bin + 1]; ++k) {
-    if (invert(bin_faces_[k], point, foot)) return foot;
+    const int face = bin_faces_[k];
+    // The face's box first: most candidates of a bin are rejected without the Newton solve
+    // (the same answer, since invert() fails for every point outside it).
+    bool inside = true;
+    for (int d = 0; d < dim - 1; ++d) {
+      inside = inside && point[d] >= face_boxes_[face][2 * d] && point[d] <= face_boxes_[face][2 * d + 1];
+    }
+    if (inside && invert(face, point, foot)) return foot;
   }
   return Foot{};
 }

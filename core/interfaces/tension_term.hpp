@@ -190,6 +190,9 @@ class TopSurfaceLocator {
   std::vector<int> bin_offsets_;         ///< bin b holds bin_faces_[bin_offsets_[b] .. [b + 1])
   std::vector<int> bin_faces_;
   std::vector<std::array<int, 2 * (dim - 1)>> face_bins_;  ///< per face: first and last bin per axis
+  /// Per face: its corners' horizontal box (lower, upper per axis), widened past the parametric
+  /// tolerance, m: a point outside has no foot on the face.
+  std::vector<std::array<double, 2 * (dim - 1)>> face_boxes_;
 };
 
 /// Critical step of the grid-scale capillary wave on a surface edge of length h (m), tension
