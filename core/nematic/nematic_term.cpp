@@ -256,6 +256,40 @@ CELLSPREAD_SIMD_CLONES void director_element_matrices_apply(const Batch& batch, 
   }
 }
 
+/// The velocity gradient at the centres of four elements side by side
+/// (NematicTerm::velocity_gradient_pass, Eq. 27): at xi = 0 only the linear modes have a slope,
+/// du/dxi_d = U_(2^d) / 2^dim, so J = dx/dxi and dv/dxi come from the modes directly and
+/// l = (dv/dxi) J^-1 = sum_b v_b (x) grad N_b; written weighted by the centre-point volume share
+/// det J into element_velocity_gradients, det J into element_weights.
+template <int dim, class Batch, class Tensor>
+CELLSPREAD_SIMD_CLONES void director_velocity_gradient_batch(const Batch& batch, std::span<const Vec<dim>> x,
+                                                             std::span<const Vec<dim>> v,
+                                                             Tensor* element_velocity_gradients,
+                                                             double* element_weights) {
+  constexpr int n = nodes_per_element<dim>;
+  LaneModes<dim> x_modes, v_modes;
+  gather_modes<dim, true>(batch, x, x_modes);
+  gather_modes<dim, false>(batch, v, v_modes);
+  LaneTensor<dim> jacobian, dv_dxi, inverse, l;
+  for (int c = 0; c < dim; ++c) {
+    for (int d = 0; d < dim; ++d) {
+      jacobian.entry[c][d] = x_modes[1 << d].component[c] * (1.0 / n);
+      dv_dxi.entry[c][d] = v_modes[1 << d].component[c] * (1.0 / n);
+    }
+  }
+  Lanes4 determinant;
+  lane_inverse<dim>(jacobian, inverse, determinant);
+  lane_product<dim>(dv_dxi, inverse, l);
+  const Lanes4 weight = determinant * Q1<dim>::gauss_weight;
+  for (int lane = 0; lane < batch.count; ++lane) {
+    const int e = batch.first + lane;
+    element_weights[e] = weight[lane];
+    for (int i = 0; i < dim; ++i) {
+      for (int j = 0; j < dim; ++j) element_velocity_gradients[e](i, j) = weight[lane] * l.entry[i][j][lane];
+    }
+  }
+}
+
 void require(bool condition, const std::string& message) {
   if (!condition) throw std::invalid_argument("NematicTerm: " + message);
 }
@@ -292,7 +326,6 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
     reference_gradients_[q] = Element::reference_gradients(Element::gauss_point(q));
     shape_values_[q] = Element::shape_functions(Element::gauss_point(q));
   }
-  centre_gradients_ = Element::reference_gradients(Vec<dim>::Zero());
   const std::span<const Vec<dim>> x0(reference.nodes);
   for (int e = 0; e < element_count(); ++e) {
     const NodalVectors corners_x = gather_corners<dim>(x0, elements_[e]);
@@ -445,15 +478,13 @@ void NematicTerm<dim>::gather_slot_vectors(std::span<Vec<dim>> nodal) const {
 
 template <int dim>
 void NematicTerm<dim>::velocity_gradient_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v) {
-  const int count = element_count();
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    const auto& element = elements_[e];
-    const GaussGeometry<dim> g = gauss_geometry<dim>(gather_corners<dim>(x, element), centre_gradients_);
-    // l = sum_b v_b (x) grad N_b at the centre (Eq. 27), weighted by the centre-point volume
-    // share det J of each corner.
-    element_weights_[e] = g.weighted_volume;
-    element_velocity_gradients_[e] = g.weighted_volume * (gather_corners<dim>(v, element) * g.gradients.transpose());
+  // l = sum_b v_b (x) grad N_b at each element's centre (Eq. 27), weighted by the centre-point
+  // volume share det J of each corner.
+  const int batches = static_cast<int>(batches_.size());
+#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
+  for (int b = 0; b < batches; ++b) {
+    director_velocity_gradient_batch<dim>(batches_[b], x, v, element_velocity_gradients_.data(),
+                                          element_weights_.data());
   }
   const int nodes = static_cast<int>(h_.size());
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))

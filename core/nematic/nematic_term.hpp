@@ -296,7 +296,6 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<int> anchored_slot_;                ///< per node: index in anchored_nodes_ or -1
   std::array<typename Element::NodalGradients, Element::gauss_point_count> reference_gradients_;
   std::array<typename Element::NodalValues, Element::gauss_point_count> shape_values_;
-  typename Element::NodalGradients centre_gradients_;  ///< grad_xi N_a at xi = 0
   std::vector<int> adjacency_offsets_;  ///< node n owns adjacency_slots_[offsets[n] .. offsets[n+1])
   std::vector<int> adjacency_slots_;    ///< element * 2^dim + corner, sorted by element
   std::vector<Vec<dim>> reference_nodes_;  ///< X, m (for the element rotations R of the output)
