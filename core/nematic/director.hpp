@@ -78,11 +78,36 @@ DirectorVector<dim> molecular_field(const DirectorVector<dim>& laplacian_h, doub
 /// with (a (x) b)_ij = a_i b_j. Asymmetric: its antisymmetric part -1/2 (h (x) s - s (x) h)
 /// has the dipole moment m = s x h (Eq. 43). The fluid part kappa ln J 1 + 2 mu d
 /// (materials/cell_fluid.hpp) is symmetric and adds nothing to m.
+/// Entry by entry, on doubles or on four elements side by side (util/simd.hpp: the batched
+/// stress pass of nematic/nematic_term.cpp), the same operations either way.
+template <int dim, typename Value>
+[[gnu::always_inline]] inline void nematic_stress_entries(const Value (&h)[dim], const Value (&s)[dim],
+                                                          const NematicConstants& c, Value (&sigma)[dim][dim]) {
+  const double symmetric = 0.5 * c.lambda;
+  for (int i = 0; i < dim; ++i) {
+    for (int j = 0; j < dim; ++j) {
+      const Value hs = h[i] * s[j];
+      const Value sh = h[j] * s[i];
+      sigma[i][j] = symmetric * (hs + sh) - 0.5 * (hs - sh) - c.xi * (h[i] * h[j]);
+    }
+  }
+}
+
+/// nematic_stress_entries as a tensor.
 template <int dim>
 [[gnu::always_inline]] inline NematicTensor<dim> nematic_stress(const DirectorVector<dim>& h, const DirectorVector<dim>& s,
                                   const NematicConstants& c) {
-  const NematicTensor<dim> hs = h * s.transpose();
-  return (0.5 * c.lambda) * (hs + hs.transpose()) - 0.5 * (hs - hs.transpose()) - c.xi * (h * h.transpose());
+  double h_entries[dim], s_entries[dim], sigma[dim][dim];
+  for (int i = 0; i < dim; ++i) {
+    h_entries[i] = h[i];
+    s_entries[i] = s[i];
+  }
+  nematic_stress_entries<dim>(h_entries, s_entries, c, sigma);
+  NematicTensor<dim> tensor;
+  for (int i = 0; i < dim; ++i) {
+    for (int j = 0; j < dim; ++j) tensor(i, j) = sigma[i][j];
+  }
+  return tensor;
 }
 
 /// Eq. 26 with the rate of Eq. 29, solved for the material rate Dh/Dt, 1/s:

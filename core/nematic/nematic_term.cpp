@@ -168,7 +168,6 @@ CELLSPREAD_SIMD_CLONES void director_stress_batch(const Batch& batch, std::span<
       gather_lanes<dim>(batch, s, a, c, corner_s[a][c]);
     }
   }
-  const double symmetric = 0.5 * constants.lambda;
   LaneModes<dim> reactions{};
   for (int q = 0; q < points; ++q) {
     Lanes4 h_q[dim], s_q[dim];
@@ -181,13 +180,7 @@ CELLSPREAD_SIMD_CLONES void director_stress_batch(const Batch& batch, std::span<
       }
     }
     LaneTensor<dim> sigma, weighted;
-    for (int i = 0; i < dim; ++i) {
-      for (int j = 0; j < dim; ++j) {
-        const Lanes4 hs = h_q[i] * s_q[j];
-        const Lanes4 sh = h_q[j] * s_q[i];
-        sigma.entry[i][j] = symmetric * (hs + sh) - 0.5 * (hs - sh) - constants.xi * (h_q[i] * h_q[j]);
-      }
-    }
+    nematic_stress_entries<dim>(h_q, s_q, constants, sigma.entry);
     lane_product_transposed<dim>(sigma, geometry.inverse_jacobian[q], weighted);  // sigma J^-T
     lane_scale<dim>(weighted, -geometry.weighted_volume[q]);
     lane_accumulate_reactions<dim>(weighted, q, reactions);
