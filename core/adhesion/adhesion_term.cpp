@@ -40,6 +40,13 @@ CELLSPREAD_SIMD_CLONES void four_by_four_point_pairs(const Vec<dim>* x1, const V
   }
   const Lanes4 add_nothing = {-0.0, -0.0, -0.0, -0.0};
   const Lanes4 subtract_nothing = {};
+  // The substrate points' sums as lanes for the whole face pair: each lane receives its pairs in
+  // q1 order, the scalar loop's order, and is stored back once at the end.
+  Lanes4 force2_lanes[dim], flux2_lanes[dim];
+  for (int c = 0; c < dim; ++c) {
+    force2_lanes[c] = Lanes4{force2[0][c], force2[1][c], force2[2][c], force2[3][c]};
+    flux2_lanes[c] = Lanes4{flux2[0][c], flux2[1][c], flux2[2][c], flux2[3][c]};
+  }
   for (int q1 = 0; q1 < 4; ++q1) {
     Lanes4 d[dim];
     for (int c = 0; c < dim; ++c) d[c] = x2_lanes[c] - x1[q1][c];
@@ -62,16 +69,22 @@ CELLSPREAD_SIMD_CLONES void four_by_four_point_pairs(const Vec<dim>* x1, const V
       const Lanes4 subtracted = inside ? f12 : subtract_nothing;
       const Lanes4 flux_q1 = inside ? k * a2_lanes[c] : add_nothing;
       const Lanes4 flux_q2 = inside ? k * a1[q1][c] : add_nothing;
+      force2_lanes[c] -= subtracted;
+      flux2_lanes[c] += flux_q2;
       double force_sum = 0.0;
       double flux_sum = 0.0;
       for (int l = 0; l < 4; ++l) {
         force_sum += added[l];
         flux_sum += flux_q1[l];
-        force2[l][c] -= subtracted[l];
-        flux2[l][c] += flux_q2[l];
       }
       force1[q1][c] += force_sum;
       flux1[q1][c] += flux_sum;
+    }
+  }
+  for (int l = 0; l < 4; ++l) {
+    for (int c = 0; c < dim; ++c) {
+      force2[l][c] = force2_lanes[c][l];
+      flux2[l][c] = flux2_lanes[c][l];
     }
   }
 }
