@@ -253,7 +253,7 @@ CELLSPREAD_SIMD_CLONES void svk_batch_forces(const Batch& batch, std::span<const
                                              int first, int last, std::span<Vec<dim>> f, double* element_values) {
   constexpr int corners = Batch::corners;
   constexpr int points = Batch::points;
-  std::array<LaneVector<dim>, corners> modes;  // binary order
+  LaneModes<dim> modes;  // binary order
   for (int a = 0; a < corners; ++a) {
     const int i = binary_index<dim>(a);
     for (int c = 0; c < dim; ++c) {
@@ -262,22 +262,17 @@ CELLSPREAD_SIMD_CLONES void svk_batch_forces(const Batch& batch, std::span<const
     }
   }
   monomial_analysis<dim>(modes);
-  std::array<LaneVector<dim>, corners> reactions{};
+  LaneModes<dim> reactions{};
   Lanes4 energy = {};
   for (int q = 0; q < points; ++q) {
-    Lanes4 gradient[dim][dim] = {};  // du/dxi: row = component, column = axis
-    for (int d = 0; d < dim; ++d) {
-      for (int k = 1; k < corners; ++k) {
-        if (!(k & (1 << d))) continue;
-        for (int c = 0; c < dim; ++c) gradient[c][d] += mode_slopes<dim>[q][d][k] * modes[k].component[c];
-      }
-    }
+    LaneTensor<dim> gradient;  // du/dxi: row = component, column = axis
+    lane_reference_gradient<dim>(modes, q, gradient);
     const auto& J = batch.inverse_jacobian[q];
     Lanes4 H[dim][dim];
     for (int i = 0; i < dim; ++i) {
       for (int j = 0; j < dim; ++j) {
-        Lanes4 sum = gradient[i][0] * J[0][j];
-        for (int k = 1; k < dim; ++k) sum += gradient[i][k] * J[k][j];
+        Lanes4 sum = gradient.entry[i][0] * J[0][j];
+        for (int k = 1; k < dim; ++k) sum += gradient.entry[i][k] * J[k][j];
         H[i][j] = sum;
       }
     }
@@ -315,20 +310,15 @@ CELLSPREAD_SIMD_CLONES void svk_batch_forces(const Batch& batch, std::span<const
         P[i][j] = S[i][j] + hs;
       }
     }
-    Lanes4 weighted[dim][dim];  // w det J0 P J0^-T
+    LaneTensor<dim> weighted;  // w det J0 P J0^-T
     for (int i = 0; i < dim; ++i) {
       for (int j = 0; j < dim; ++j) {
         Lanes4 sum = P[i][0] * J[j][0];
         for (int k = 1; k < dim; ++k) sum += P[i][k] * J[j][k];
-        weighted[i][j] = batch.weighted_volume[q] * sum;
+        weighted.entry[i][j] = batch.weighted_volume[q] * sum;
       }
     }
-    for (int d = 0; d < dim; ++d) {  // accumulate_modal_reactions (fem/q1_modes.hpp)
-      for (int k = 1; k < corners; ++k) {
-        if (!(k & (1 << d))) continue;
-        for (int c = 0; c < dim; ++c) reactions[k].component[c] += mode_slopes<dim>[q][d][k] * weighted[c][d];
-      }
-    }
+    lane_accumulate_reactions<dim>(weighted, q, reactions);
   }
   if constexpr (!with_forces) {
     for (int l = 0; l < batch.count; ++l) {
