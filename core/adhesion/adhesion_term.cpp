@@ -22,70 +22,76 @@ constexpr long long kParallelPointPairs = 8192;
 /// two-thread run, the other core idle).
 constexpr std::size_t kParallelFaces = 256;
 
-/// The point pairs of one face pair of four points each (quadrature order 2 in 3D), four
-/// substrate points side by side (util/simd.hpp): the general loop of AdhesionTerm::evaluate
-/// with each lane the scalar arithmetic (Eigen's 3-vector sums associate left, as written here).
-/// A lane out of range (s >= rc) adds -0.0 to the sums (x + -0.0 = x for every x) and subtracts
-/// +0.0 (x - +0.0 = x), so every sum is bit for bit the scalar loop's, which skips such a pair.
+/// What a comparison of two Lanes4 gives: per lane -1 (true) or 0 (false), 64-bit integers.
+using LaneMask4 = decltype(Lanes4{} < Lanes4{});
+
+/// sums[q] = ((v[q][0] + v[q][1]) + v[q][2]) + v[q][3]: the four vectors' own lane sums, lane
+/// by lane in the order a scalar loop adds them, by a 4 x 4 transpose and three vertical adds.
+[[gnu::always_inline]] inline void sum_each_vector_lanes(const Lanes4 (&v)[4], Lanes4& sums) {
+  const LaneMask4 even = {0, 4, 2, 6}, odd = {1, 5, 3, 7}, low = {0, 1, 4, 5}, high = {2, 3, 6, 7};
+  const Lanes4 t0 = __builtin_shuffle(v[0], v[1], even);  // v00 v10 v02 v12
+  const Lanes4 t1 = __builtin_shuffle(v[0], v[1], odd);   // v01 v11 v03 v13
+  const Lanes4 t2 = __builtin_shuffle(v[2], v[3], even);
+  const Lanes4 t3 = __builtin_shuffle(v[2], v[3], odd);
+  sums = ((__builtin_shuffle(t0, t2, low) + __builtin_shuffle(t1, t3, low)) + __builtin_shuffle(t0, t2, high)) +
+         __builtin_shuffle(t1, t3, high);
+}
+
+/// The 16 point pairs of one face pair of four points each (quadrature order 2 in 3D), as four
+/// vectors of four (lanes: the substrate face's points q2, one vector per cell point q1): the
+/// general loop of AdhesionTerm::evaluate with each lane the scalar arithmetic (Eigen's 3-vector
+/// sums associate left, as written here). The sums stay lanes: the substrate face's over its
+/// points (sums2, each lane receiving its pairs in q1 order) and the cell face's over its points
+/// (sums1, each lane the sum over q2 in order, by sum_each_vector_lanes), so the forces are bit
+/// for bit those of the scalar loop. A pair out of range (s >= rc) enters with K_c and K_c'/s set
+/// to 0, i.e. as a signed zero, which leaves every sum as it is (a sum that starts at +0.0 never
+/// becomes -0.0, and x + (+-0.0) = x otherwise): the scalar loop skips such a pair. The energy
+/// is summed in lanes (per cell point), a different order than the scalar loop's: it agrees
+/// with it to round-off, not bit for bit. in_range_negated counts -1 per pair in range.
 template <int dim>
-CELLSPREAD_SIMD_CLONES void four_by_four_point_pairs(const Vec<dim>* x1, const Vec<dim>* a1, const Vec<dim>* x2,
-                                                     const Vec<dim>* a2, const CutoffSurfaceKernel<dim>& kernel,
-                                                     double rc_sq, Vec<dim>* force1, Vec<dim>* flux1,
-                                                     Vec<dim>* force2, Vec<dim>* flux2, double& energy,
-                                                     long long& in_range) {
-  Lanes4 x2_lanes[dim], a2_lanes[dim];
-  for (int c = 0; c < dim; ++c) {
-    x2_lanes[c] = Lanes4{x2[0][c], x2[1][c], x2[2][c], x2[3][c]};
-    a2_lanes[c] = Lanes4{a2[0][c], a2[1][c], a2[2][c], a2[3][c]};
-  }
-  const Lanes4 add_nothing = {-0.0, -0.0, -0.0, -0.0};
-  const Lanes4 subtract_nothing = {};
-  // The substrate points' sums as lanes for the whole face pair: each lane receives its pairs in
-  // q1 order, the scalar loop's order, and is stored back once at the end.
-  Lanes4 force2_lanes[dim], flux2_lanes[dim];
-  for (int c = 0; c < dim; ++c) {
-    force2_lanes[c] = Lanes4{force2[0][c], force2[1][c], force2[2][c], force2[3][c]};
-    flux2_lanes[c] = Lanes4{flux2[0][c], flux2[1][c], flux2[2][c], flux2[3][c]};
-  }
+CELLSPREAD_SIMD_CLONES void four_point_face_pair(const Vec<dim>* x1, const Vec<dim>* a1,
+                                                 const AdhesionFourPoints<dim>& points2,
+                                                 const CutoffSurfaceKernel<dim>& kernel, double rc_sq,
+                                                 AdhesionFourPointSums<dim>& sums1,
+                                                 AdhesionFourPointSums<dim>& sums2, Lanes4& energy,
+                                                 LaneMask4& in_range_negated) {
+  Lanes4 d[4][dim];
+  Lanes4 s_sq[4];
+  LaneMask4 inside[4];
   for (int q1 = 0; q1 < 4; ++q1) {
-    Lanes4 d[dim];
-    for (int c = 0; c < dim; ++c) d[c] = x2_lanes[c] - x1[q1][c];
-    Lanes4 s_sq = d[0] * d[0];
-    for (int c = 1; c < dim; ++c) s_sq += d[c] * d[c];
-    const auto inside = s_sq < rc_sq;  // -1 in range, 0 not
-    const long long count = -(inside[0] + inside[1] + inside[2] + inside[3]);
-    if (count == 0) continue;
-    in_range += count;
+    for (int c = 0; c < dim; ++c) d[q1][c] = points2.x[c] - x1[q1][c];
+    s_sq[q1] = d[q1][0] * d[q1][0];
+    for (int c = 1; c < dim; ++c) s_sq[q1] += d[q1][c] * d[q1][c];
+    inside[q1] = s_sq[q1] < rc_sq;
+  }
+  const LaneMask4 any = (inside[0] | inside[1]) | (inside[2] | inside[3]);
+  if ((any[0] | any[1] | any[2] | any[3]) == 0) return;
+  const Lanes4 zero = {};
+  Lanes4 force1[dim][4], flux1[dim][4];  // [component][q1], lanes q2
+#pragma GCC unroll 4
+  for (int q1 = 0; q1 < 4; ++q1) {
+    in_range_negated += inside[q1];
     Lanes4 k, dk_over_s;
-    kernel.lanes(s_sq, k, dk_over_s);
-    Lanes4 a_dot = a1[q1][0] * a2_lanes[0];
-    for (int c = 1; c < dim; ++c) a_dot += a1[q1][c] * a2_lanes[c];
-    const Lanes4 pair_energy = inside ? k * a_dot : add_nothing;
-    const Lanes4 scale = dk_over_s * a_dot;
-    for (int l = 0; l < 4; ++l) energy += pair_energy[l];
+    kernel.lanes(s_sq[q1], k, dk_over_s);
+    Lanes4 a_dot = a1[q1][0] * points2.a[0];
+    for (int c = 1; c < dim; ++c) a_dot += a1[q1][c] * points2.a[c];
+    const Lanes4 k_in = inside[q1] ? k : zero;
+    const Lanes4 scale = inside[q1] ? dk_over_s * a_dot : zero;
+    energy += k_in * a_dot;
     for (int c = 0; c < dim; ++c) {
-      const Lanes4 f12 = scale * d[c];  // on q1, / (b1 b2)
-      const Lanes4 added = inside ? f12 : add_nothing;
-      const Lanes4 subtracted = inside ? f12 : subtract_nothing;
-      const Lanes4 flux_q1 = inside ? k * a2_lanes[c] : add_nothing;
-      const Lanes4 flux_q2 = inside ? k * a1[q1][c] : add_nothing;
-      force2_lanes[c] -= subtracted;
-      flux2_lanes[c] += flux_q2;
-      double force_sum = 0.0;
-      double flux_sum = 0.0;
-      for (int l = 0; l < 4; ++l) {
-        force_sum += added[l];
-        flux_sum += flux_q1[l];
-      }
-      force1[q1][c] += force_sum;
-      flux1[q1][c] += flux_sum;
+      const Lanes4 f12 = scale * d[q1][c];  // on q1, / (b1 b2)
+      sums2.force[c] -= f12;
+      sums2.flux[c] += k_in * a1[q1][c];
+      force1[c][q1] = f12;
+      flux1[c][q1] = k_in * points2.a[c];
     }
   }
-  for (int l = 0; l < 4; ++l) {
-    for (int c = 0; c < dim; ++c) {
-      force2[l][c] = force2_lanes[c][l];
-      flux2[l][c] = flux2_lanes[c][l];
-    }
+  for (int c = 0; c < dim; ++c) {
+    Lanes4 force_sums, flux_sums;
+    sum_each_vector_lanes(force1[c], force_sums);
+    sum_each_vector_lanes(flux1[c], flux_sums);
+    sums1.force[c] += force_sums;
+    sums1.flux[c] += flux_sums;
   }
 }
 
@@ -146,6 +152,7 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   flux1_.resize(n1);
   x2_.resize(n2);
   a2_.resize(n2);
+  if (points_per_face_ == 4) points2_.resize(search_.faces_b().size());
   force2_.resize(n2);
   flux2_.resize(n2);
   sphere1_.resize(search_.faces_a().size());
@@ -245,13 +252,15 @@ void AdhesionTerm<dim>::layout_chunks() const {
   for (int c = 0; c < kChunks; ++c) {
     if (far_terms_[c].size() < most_far[c]) far_terms_[c].resize(most_far[c]);  // only when it grows
   }
-  if (chunk_force_.size() < offset) {  // only when a rebuilt list reaches farther
+  if (points_per_face_ == 4) {
+    if (chunk_sums_.size() < offset / 4) chunk_sums_.resize(offset / 4);  // only when it grows
+  } else if (chunk_force_.size() < offset) {  // only when a rebuilt list reaches farther
     chunk_force_.resize(offset);
     chunk_flux_.resize(offset);
-    if (far_lo_ > 0.0) {
-      chunk_centre_force_.resize(offset / points_per_face_);
-      chunk_centre_flux_.resize(offset / points_per_face_);
-    }
+  }
+  if (far_lo_ > 0.0 && chunk_centre_force_.size() < offset / points_per_face_) {
+    chunk_centre_force_.resize(offset / points_per_face_);
+    chunk_centre_flux_.resize(offset / points_per_face_);
   }
   chunk_build_ = search_.build_count();
 }
@@ -266,6 +275,7 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
   const int count2 = static_cast<int>(faces2.size());
   const int nq = points_per_face_;
   const bool far = far_lo_ > 0.0;
+  const bool four = nq == 4;  // the four-lane face pairs (four_point_face_pair)
   search_.update(xc, xs);
 
   // Face points and bounding spheres at the current positions.
@@ -292,6 +302,12 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       const FacePoint<dim> point = face_point<dim>(corners, order_, q);
       x2_[f * nq + q] = point.x;
       a2_[f * nq + q] = point.area;
+      if (four) {
+        for (int c = 0; c < dim; ++c) {
+          points2_[f].x[c][q] = point.x[c];
+          points2_[f].a[c][q] = point.area[c];
+        }
+      }
     }
     if (far) {
       const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
@@ -310,10 +326,18 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
 #pragma omp parallel for schedule(dynamic, 1) if (work > kParallelPointPairs)
   for (int c = 0; c < kChunks; ++c) {
     const int lo = chunk_lo_[c];
-    Vec<dim>* chunk_force = chunk_force_.data() + chunk_offset_[c];
-    Vec<dim>* chunk_flux = chunk_flux_.data() + chunk_offset_[c];
-    std::fill(chunk_force, chunk_force + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
-    std::fill(chunk_flux, chunk_flux + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
+    Vec<dim>* chunk_force = nullptr;
+    Vec<dim>* chunk_flux = nullptr;
+    AdhesionFourPointSums<dim>* chunk_sums = nullptr;
+    if (four) {
+      chunk_sums = chunk_sums_.data() + chunk_offset_[c] / 4;
+      std::fill(chunk_sums, chunk_sums + (chunk_offset_[c + 1] - chunk_offset_[c]) / 4, AdhesionFourPointSums<dim>{});
+    } else {
+      chunk_force = chunk_force_.data() + chunk_offset_[c];
+      chunk_flux = chunk_flux_.data() + chunk_offset_[c];
+      std::fill(chunk_force, chunk_force + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
+      std::fill(chunk_flux, chunk_flux + (chunk_offset_[c + 1] - chunk_offset_[c]), Vec<dim>::Zero());
+    }
     Vec<dim>* chunk_centre_force = nullptr;
     Vec<dim>* chunk_centre_flux = nullptr;
     if (far) {
@@ -335,6 +359,11 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
         force[q].setZero();
         flux[q].setZero();
       }
+      // Four points: the face's point sums as lanes (lane q1), and the four-lane pairs' energy
+      // and count of pairs in range.
+      AdhesionFourPointSums<dim> sums1{};
+      Lanes4 energy_lanes = {};
+      LaneMask4 in_range_negated = {};
       Vec<dim> centre_force = Vec<dim>::Zero();
       Vec<dim> centre_flux = Vec<dim>::Zero();
       // The far-only pairs' centre pairs first (the general loop's w = 1 branch, without the
@@ -376,8 +405,9 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
         if ((sphere1_[f].centre - sphere2_[g].centre).squaredNorm() >= reach * reach * (1.0 + 1e-9)) continue;
         const Vec<dim>* x2 = &x2_[static_cast<std::size_t>(g) * nq];
         const Vec<dim>* a2 = &a2_[static_cast<std::size_t>(g) * nq];
-        Vec<dim>* force2 = chunk_force + static_cast<std::size_t>(g - lo) * nq;
-        Vec<dim>* flux2 = chunk_flux + static_cast<std::size_t>(g - lo) * nq;
+        Vec<dim>* force2 = four ? nullptr : chunk_force + static_cast<std::size_t>(g - lo) * nq;
+        Vec<dim>* flux2 = four ? nullptr : chunk_flux + static_cast<std::size_t>(g - lo) * nq;
+        AdhesionFourPointSums<dim>* sums2 = four ? chunk_sums + (g - lo) : nullptr;
         if (far) {
           const Vec<dim> dc = centre2_[g] - centre1_[f];
           const double dc_sq = dc.squaredNorm();
@@ -419,10 +449,21 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
                 point_energy += k.k * a_dot;
                 ++in_range;
                 const Vec<dim> f12 = (near * k.dk_over_s * a_dot) * d;
-                force[q1] += f12;
-                force2[q2] -= f12;
-                flux[q1] += (near * k.k) * a2[q2];
-                flux2[q2] += (near * k.k) * a1[q1];
+                const Vec<dim> flux12 = (near * k.k) * a2[q2];
+                const Vec<dim> flux21 = (near * k.k) * a1[q1];
+                if (four) {
+                  for (int i = 0; i < dim; ++i) {
+                    sums1.force[i][q1] += f12[i];
+                    sums2->force[i][q2] -= f12[i];
+                    sums1.flux[i][q1] += flux12[i];
+                    sums2->flux[i][q2] += flux21[i];
+                  }
+                } else {
+                  force[q1] += f12;
+                  force2[q2] -= f12;
+                  flux[q1] += flux12;
+                  flux2[q2] += flux21;
+                }
               }
             }
             energy += w * centre_energy + near * point_energy;
@@ -432,8 +473,8 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
             continue;
           }
         }
-        if (nq == 4) {
-          four_by_four_point_pairs<dim>(x1, a1, x2, a2, kernel_, rc_sq, force, flux, force2, flux2, energy, in_range);
+        if (four) {
+          four_point_face_pair<dim>(x1, a1, points2_[g], kernel_, rc_sq, sums1, *sums2, energy_lanes, in_range_negated);
           continue;
         }
         for (int q1 = 0; q1 < nq; ++q1) {
@@ -458,6 +499,16 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
           force[q1] += force_q1;
           flux[q1] += flux_q1;
         }
+      }
+      if (four) {
+        for (int q = 0; q < 4; ++q) {
+          for (int i = 0; i < dim; ++i) {
+            force[q][i] = sums1.force[i][q];
+            flux[q][i] = sums1.flux[i][q];
+          }
+        }
+        energy += ((energy_lanes[0] + energy_lanes[1]) + energy_lanes[2]) + energy_lanes[3];
+        in_range -= ((in_range_negated[0] + in_range_negated[1]) + in_range_negated[2]) + in_range_negated[3];
       }
       face_energy_[f] = energy;
       face_point_pairs_[f] = in_range;
@@ -495,9 +546,19 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
     for (int c = 0; c < kChunks; ++c) {
       if (g < chunk_lo_[c] || g > chunk_hi_[c]) continue;
       const std::size_t at = chunk_offset_[c] + static_cast<std::size_t>(g - chunk_lo_[c]) * nq;
-      for (int q = 0; q < nq; ++q) {
-        force[q] += chunk_force_[at + q];
-        flux[q] += chunk_flux_[at + q];
+      if (four) {
+        const AdhesionFourPointSums<dim>& sums = chunk_sums_[at / 4];
+        for (int q = 0; q < 4; ++q) {
+          for (int i = 0; i < dim; ++i) {
+            force[q][i] += sums.force[i][q];
+            flux[q][i] += sums.flux[i][q];
+          }
+        }
+      } else {
+        for (int q = 0; q < nq; ++q) {
+          force[q] += chunk_force_[at + q];
+          flux[q] += chunk_flux_[at + q];
+        }
       }
       if (far) {
         centre_force += chunk_centre_force_[at / nq];

@@ -30,7 +30,10 @@
 // point in chunk order, and nodal forces are scattered serially in face order. The result is
 // bitwise independent of the thread count and of when the list was rebuilt (extra listed
 // pairs add exact zeros). Buffers are sized at construction or when a rebuilt list reaches
-// farther; add_forces allocates nothing per step.
+// farther; add_forces allocates nothing per step. With four points per face (order 2 in 3D) a
+// face pair's 16 point pairs run as four vectors of four, every sum held as lanes (the .cpp's
+// four_point_face_pair): the forces bit for bit those of the scalar loop, the energy summed in
+// another order (per cell point), equal to round-off.
 //
 // Far field (optional, off unless far_field_distance > 0). Most point pairs within rc lie
 // between faces many face sizes apart, where K_c varies little across either face: such a
@@ -57,6 +60,7 @@
 #include "adhesion/pair_search.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
 #include "solver/system.hpp"
+#include "util/simd.hpp"
 
 #include <array>
 #include <string>
@@ -70,6 +74,20 @@ namespace cellspread {
 /// two-mass oscillator limit uses it.
 template <int dim>
 double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order);
+
+/// A face's four quadrature points side by side (lane q = point q): positions and area vectors.
+template <int dim>
+struct AdhesionFourPoints {
+  Lanes4 x[dim];
+  Lanes4 a[dim];
+};
+
+/// A face's four points' sums f_q and C_q side by side (lane q = point q).
+template <int dim>
+struct AdhesionFourPointSums {
+  Lanes4 force[dim];
+  Lanes4 flux[dim];
+};
 
 template <int dim>
 class AdhesionTerm final : public ForceTerm<dim> {
@@ -157,6 +175,10 @@ class AdhesionTerm final : public ForceTerm<dim> {
   mutable std::array<int, kChunks> chunk_lo_{}, chunk_hi_{};
   mutable std::array<std::size_t, kChunks + 1> chunk_offset_{};
   mutable std::vector<Vec<dim>> chunk_force_, chunk_flux_;
+  // Four points per face (quadrature order 2 in 3D): the substrate faces' points side by side,
+  // and the chunks' copies of the substrate sums in that form (in place of chunk_force_, _flux_).
+  mutable std::vector<AdhesionFourPoints<dim>> points2_;
+  mutable std::vector<AdhesionFourPointSums<dim>> chunk_sums_;
   // Far field: per face its centre and total area vector; per chunk its copy of the substrate
   // centres' sums f_c, C_c (offset chunk_offset_[c] / points per face).
   mutable std::vector<Vec<dim>> centre1_, area1_, centre2_, area2_;
