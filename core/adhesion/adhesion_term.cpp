@@ -55,19 +55,23 @@ CELLSPREAD_SIMD_CLONES void four_point_face_pair(const Vec<dim>* x1, const Vec<d
                                                  AdhesionFourPointSums<dim>& sums1,
                                                  AdhesionFourPointSums<dim>& sums2, Lanes4& energy,
                                                  LaneMask4& in_range_negated) {
-  Lanes4 d[4][dim];
+  // In three passes, so that few vectors are live at a time: the distances and the range test;
+  // the kernel per cell point; then per component the pair forces and fluxes, summed at once.
   Lanes4 s_sq[4];
   LaneMask4 inside[4];
   for (int q1 = 0; q1 < 4; ++q1) {
-    for (int c = 0; c < dim; ++c) d[q1][c] = points2.x[c] - x1[q1][c];
-    s_sq[q1] = d[q1][0] * d[q1][0];
-    for (int c = 1; c < dim; ++c) s_sq[q1] += d[q1][c] * d[q1][c];
+    const Lanes4 d0 = points2.x[0] - x1[q1][0];
+    s_sq[q1] = d0 * d0;
+    for (int c = 1; c < dim; ++c) {
+      const Lanes4 d = points2.x[c] - x1[q1][c];
+      s_sq[q1] += d * d;
+    }
     inside[q1] = s_sq[q1] < rc_sq;
   }
   const LaneMask4 any = (inside[0] | inside[1]) | (inside[2] | inside[3]);
   if ((any[0] | any[1] | any[2] | any[3]) == 0) return;
   const Lanes4 zero = {};
-  Lanes4 force1[dim][4], flux1[dim][4];  // [component][q1], lanes q2
+  Lanes4 k_in[4], scale[4];  // per cell point, lanes q2: K_c and (K_c'/s)(a_q1 . a_q2), 0 out of range
 #pragma GCC unroll 4
   for (int q1 = 0; q1 < 4; ++q1) {
     in_range_negated += inside[q1];
@@ -75,21 +79,22 @@ CELLSPREAD_SIMD_CLONES void four_point_face_pair(const Vec<dim>* x1, const Vec<d
     kernel.lanes(s_sq[q1], k, dk_over_s);
     Lanes4 a_dot = a1[q1][0] * points2.a[0];
     for (int c = 1; c < dim; ++c) a_dot += a1[q1][c] * points2.a[c];
-    const Lanes4 k_in = inside[q1] ? k : zero;
-    const Lanes4 scale = inside[q1] ? dk_over_s * a_dot : zero;
-    energy += k_in * a_dot;
-    for (int c = 0; c < dim; ++c) {
-      const Lanes4 f12 = scale * d[q1][c];  // on q1, / (b1 b2)
-      sums2.force[c] -= f12;
-      sums2.flux[c] += k_in * a1[q1][c];
-      force1[c][q1] = f12;
-      flux1[c][q1] = k_in * points2.a[c];
-    }
+    k_in[q1] = inside[q1] ? k : zero;
+    scale[q1] = inside[q1] ? dk_over_s * a_dot : zero;
+    energy += k_in[q1] * a_dot;
   }
   for (int c = 0; c < dim; ++c) {
+    Lanes4 force1[4], flux1[4];  // per cell point, lanes q2
+#pragma GCC unroll 4
+    for (int q1 = 0; q1 < 4; ++q1) {
+      force1[q1] = scale[q1] * (points2.x[c] - x1[q1][c]);  // on q1, / (b1 b2)
+      sums2.force[c] -= force1[q1];
+      sums2.flux[c] += k_in[q1] * a1[q1][c];
+      flux1[q1] = k_in[q1] * points2.a[c];
+    }
     Lanes4 force_sums, flux_sums;
-    sum_each_vector_lanes(force1[c], force_sums);
-    sum_each_vector_lanes(flux1[c], flux_sums);
+    sum_each_vector_lanes(force1, force_sums);
+    sum_each_vector_lanes(flux1, flux_sums);
     sums1.force[c] += force_sums;
     sums1.flux[c] += flux_sums;
   }
