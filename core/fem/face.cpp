@@ -57,9 +57,21 @@ namespace {
 template <int dim>
 using ReferencePoint = FaceReferencePoint<dim>;
 
+/// face_reference_point from a table built once (the rules of orders 1 to 4): the face-point
+/// functions below run per face and point every step, the rule's shape functions need not.
 template <int dim>
-ReferencePoint<dim> reference_point(int order, int q) {
-  return face_reference_point<dim>(order, q);
+const ReferencePoint<dim>& reference_point(int order, int q) {
+  static const auto table = [] {
+    std::array<std::array<ReferencePoint<dim>, 16>, 4> points{};
+    for (int rule = 1; rule <= 4; ++rule) {
+      for (int point = 0; point < face_point_count<dim>(rule); ++point) {
+        points[rule - 1][point] = face_reference_point<dim>(rule, point);
+      }
+    }
+    return points;
+  }();
+  if (order < 1 || order > 4) throw std::invalid_argument("face quadrature order must be 1 to 4");
+  return table[order - 1][q];
 }
 
 template <int dim>
@@ -81,7 +93,7 @@ Vec<dim> area_of(const FaceCorners<dim>& corners, const ReferencePoint<dim>& p, 
 
 template <int dim>
 FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q) {
-  const ReferencePoint<dim> p = reference_point<dim>(order, q);
+  const ReferencePoint<dim>& p = reference_point<dim>(order, q);
   FacePoint<dim> point;
   Vec<dim> x_xi, x_eta;
   point.area = area_of<dim>(corners, p, x_xi, x_eta);
@@ -91,11 +103,12 @@ FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q) {
   return point;
 }
 
+namespace {
+
+/// d (c . a) / d x_a at the point p whose tangents x_xi, x_eta area_of gave.
 template <int dim>
-FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order, int q, const Vec<dim>& c) {
-  const ReferencePoint<dim> p = reference_point<dim>(order, q);
-  Vec<dim> x_xi, x_eta;
-  area_of<dim>(corners, p, x_xi, x_eta);
+FaceGradient<dim> flux_gradient_from_tangents(const ReferencePoint<dim>& p, const Vec<dim>& x_xi,
+                                              const Vec<dim>& x_eta, const Vec<dim>& c) {
   FaceGradient<dim> gradient;
   for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) {
     if constexpr (dim == 2) {
@@ -109,14 +122,24 @@ FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order,
   return gradient;
 }
 
+}  // namespace
+
+template <int dim>
+FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order, int q, const Vec<dim>& c) {
+  const ReferencePoint<dim>& p = reference_point<dim>(order, q);
+  Vec<dim> x_xi, x_eta;
+  area_of<dim>(corners, p, x_xi, x_eta);
+  return flux_gradient_from_tangents<dim>(p, x_xi, x_eta, c);
+}
+
 template <int dim>
 FaceGradient<dim> area_length_gradient(const FaceCorners<dim>& corners, int order, int q) {
-  const ReferencePoint<dim> p = reference_point<dim>(order, q);
+  const ReferencePoint<dim>& p = reference_point<dim>(order, q);
   Vec<dim> x_xi, x_eta;
   const Vec<dim> area = area_of<dim>(corners, p, x_xi, x_eta);
   const double length = area.norm();
   // d|a| = n . da with n = a / |a|: the flux gradient with c = n.
-  return area_flux_gradient<dim>(corners, order, q, length > 0.0 ? Vec<dim>(area / length) : Vec<dim>::Zero());
+  return flux_gradient_from_tangents<dim>(p, x_xi, x_eta, length > 0.0 ? Vec<dim>(area / length) : Vec<dim>::Zero());
 }
 
 template FaceReferencePoint<2> face_reference_point<2>(int, int);

@@ -126,7 +126,7 @@ std::vector<ParameterInfo> build_schema() {
                    "active stress -xi h(x)h (positive: contractile sign as printed)"));
   s.push_back(real("nematic.lambda", &NematicParams::lambda, &P::nematic, "-", "Eq. 25",
                    non_negative, "flow-alignment coupling lambda/2 (h(x)s + s(x)h); not printed"));
-  s.push_back(integer("nematic.max_substeps", &NematicParams::max_substeps, &P::nematic, Range::closed(1, 64),
+  s.push_back(integer("nematic.max_substeps", &NematicParams::max_substeps, &P::nematic, Range::closed(1, 1024),
                       "most director substeps per step (1: the director diffusion limit binds dt)"));
 
   // [substrate]
