@@ -522,6 +522,79 @@ TEST(Nematic, SubstepsAfterForcesReuseTheGeometryOfTheStep) {
   }
 }
 
+// Implicit diffusion (nematic.implicit_diffusion) on a box of cubes with the natural condition
+// and v = 0: the mode alternating along x, h = delta (-1)^i e_x, is an eigenvector of M^-1 K
+// with eigenvalue 4 / a^2 (as above), and the rate without diffusion, -gamma r(h), scales it
+// alike at every node, so one backward-Euler step is analytic:
+//     h^(n+1) = h* / (1 + dt gamma 4 / a^2),   h* = h^n + dt r_0(h^n).
+// At dt = 50 times the explicit limit a^2 / (2 gamma) (the factor 1/101), where plain steps blow
+// up. Tolerance 1e-8 of |h*|: the solve stops at a residual of 1e-10 |b|
+// (kDiffusionTolerance), and the error is at most the condition number (<= 1 + dt gamma 4 / a^2
+// = 101) times that. The step reports no diffusion limit, only Landau-Ginzburg's.
+TEST(Nematic, ImplicitDiffusionDampsTheAlternatingModeAsBackwardEuler) {
+  std::array<int, 3> cells;
+  cells.fill(6);
+  const double side = 3.0 * micron;
+  const double a = side / 6;
+  const Mesh<3> mesh = make_box<3>(Vec<3>::Zero(), Vec<3>::Constant(side), cells);
+  const NematicConstants c = paper_constants();
+  const double delta = 0.1;
+  std::vector<Vec<3>> h0(mesh.nodes.size());
+  for (std::size_t n = 0; n < h0.size(); ++n) {
+    const long i = std::lround(mesh.nodes[n][0] / a);
+    h0[n] = (i % 2 == 0 ? delta : -delta) * Vec<3>::UnitX();
+  }
+  const SystemState<3> state = single_body(mesh);
+  NematicTerm<3> term(0, mesh, {}, c, h0);
+  term.set_implicit_diffusion(true);
+  const auto limits = term.step_limits(state);
+  ASSERT_EQ(limits.size(), 1u);
+  EXPECT_EQ(limits[0].mechanism, "landau_ginzburg");
+  const double dt = 50.0 * a * a / (2.0 * c.gamma);
+  term.advance(state, dt);
+  EXPECT_GT(term.last_diffusion_iterations(), 0);
+  const double factor = 1.0 / (1.0 + dt * c.gamma * 4.0 / (a * a));
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    const Vec<3> explicit_part = h0[n] + dt * director_rate_without_spin<3>(h0[n], Vec<3>::Zero(), Eigen::Matrix3d::Zero(), c);
+    const Vec<3> expected = factor * explicit_part;
+    ASSERT_LE((term.director()[n] - expected).norm(), 1e-8 * explicit_part.norm()) << "node " << n;
+  }
+  // Substeps and the implicit diffusion exclude each other.
+  EXPECT_THROW(term.set_max_substeps(4), std::invalid_argument);
+}
+
+// The implicit diffusion on the paper's cell mesh (above the parallel thresholds), anchored on
+// its outer faces and moving, at dt = 1e-9 s (about 8 times the director's explicit limit on
+// it): the director bit for bit the same on 1 and 2 threads (the solve's dot products are
+// serial sums in node order), |h| bounded (diffusion and rotation do not amplify it) and the
+// held nodes on the unit normals.
+TEST(Nematic, ImplicitDiffusionIsTheSameOnOneAndTwoThreads) {
+  const Mesh<3> mesh = make_ball<3>({5.0 * micron, 10, 5, 0.358, 1.0}, Vec<3>::Zero());
+  const auto compute = [&](int threads) {
+    const int previous = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    NematicTerm<3> term(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
+                        NematicTerm<3>::radial_director(mesh.nodes, Vec<3>::Zero()));
+    term.set_implicit_diffusion(true);
+    SystemState<3> state = moving_state(mesh);
+    run_steps(term, state, 3, 1e-9);
+    omp_set_num_threads(previous);
+    EXPECT_GT(term.diffusion_iterations_total(), 0);
+    std::vector<Vec<3>> director = term.director();
+    for (int n = 0; n < mesh.node_count(); ++n) {
+      EXPECT_LE(director[n].norm(), 1.0 + 1e-6) << "node " << n;  // radial unit start; 1e-6: the Landau and rate terms over 3 ns
+      if (term.is_anchored(n)) {
+        EXPECT_NEAR(director[n].norm(), 1.0, 1e-12) << "held node " << n;
+      }
+    }
+    return director;
+  };
+  const auto one = compute(1);
+  const auto two = compute(2);
+  ASSERT_EQ(one.size(), two.size());
+  for (std::size_t n = 0; n < one.size(); ++n) ASSERT_EQ(one[n], two[n]) << "node " << n;
+}
+
 // The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its
 // director_diffusion limit (each element's eigenvalue: 1.90e-10 s on the flat corner shell
 // elements) stays above the printed dt = 1.25e-10 s and above the finite-difference estimate

@@ -4,6 +4,7 @@
 #include "fem/q1_modes.hpp"
 #include "mesh/quality.hpp"
 #include "solver/deterministic_sum.hpp"
+#include "solver/explicit_integrator.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -668,7 +669,7 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
   check_nodal(x, "positions");
   StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1};
-  for (int e = 0; e < element_count(); ++e) {
+  for (int e = 0; e < element_count() && !implicit_diffusion_; ++e) {  // implicit: no limit
     const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
     if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e};
   }
@@ -686,6 +687,7 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
   const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
   const StepLimit landau{"landau_ginzburg",
                          2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};
+  if (implicit_diffusion_) return {landau};
   return {diffusion, landau};
 }
 
@@ -742,6 +744,11 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
   // evolves from h^n (its last normal) and a node re-entering the free surface is reset. A
   // function of the state alone, so a resumed run rebuilds the same set bit for bit.
   update_free_faces(state);
+  if (implicit_diffusion_) {
+    advance_implicit_diffusion(state, dt);
+    laplacian_cached_ = false;
+    return;
+  }
   // Substeps (max_substeps > 1): dt / substeps <= kSubstepFraction of the diffusion limit,
   // with l, the anchored normals and the Laplacian's geometry those of the whole step (x^n).
   const int substeps = substep_count(dt);
@@ -785,6 +792,112 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
 }
 
 template <int dim>
+void NematicTerm<dim>::diffusion_operator(std::span<const Vec<dim>> y, double weight, std::vector<Vec<dim>>& product) {
+  stiffness_pass_element_matrices(y);
+  const int nodes = static_cast<int>(h_.size());
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    product[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(mass_[n] * y[n] + weight * stiffness_h_[n]);
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state, double dt) {
+  const std::vector<Vec<dim>>& x = state.bodies[body_].x;
+  const int nodes = static_cast<int>(h_.size());
+  last_substeps_ = 1;
+  // K_e and M of x^n: the Gauss geometry and M of the Laplacian pass at x^n are in the buffers
+  // (advance() made sure), as for the substeps.
+  assemble_element_stiffness_matrices();
+  const double weight = dt * constants_.gamma;  // m^2
+  // The Jacobi preconditioner: M_a + dt gamma K_aa, K_aa from the corners' diagonal entries.
+  constexpr int n_corners = corners<dim>;
+  for (int n = 0; n < nodes; ++n) {
+    double diagonal = 0.0;
+    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) {
+      const int e = adjacency_slots_[k] / n_corners;
+      const int a = adjacency_slots_[k] % n_corners;
+      diagonal += element_stiffness_[e / ElementBatch::lanes].upper[a * (a + 1) / 2 + a][e % ElementBatch::lanes];
+    }
+    diffusion_diagonal_[n] = mass_[n] + weight * diagonal;
+  }
+  // h* = h^n + dt r_0 at the free nodes (the start of the iterations), the rotation of the step,
+  // and the held nodes' values: the normals at x^(n+1).
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) {
+    if (is_anchored(n)) continue;
+    const Tensor& l = nodal_velocity_gradient_[n];
+    nodal_rotation_[n] = cayley_rotation<dim>(0.5 * (l - l.transpose()), dt);
+    next_h_[n] = h_[n] + dt * director_rate_without_spin<dim>(h_[n], Vec<dim>::Zero(), l, constants_);
+    diffusion_rhs_[n] = mass_[n] * next_h_[n];
+  }
+  if (!anchored_nodes_.empty()) {
+    anchored_normals_into(x, anchored_normals_);
+    for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) {
+      if (node_is_anchored_[i]) next_h_[anchored_nodes_[i]] = anchored_normals_[i];
+    }
+  }
+  // Preconditioned conjugate gradients on the free nodes (the held ones stay as set).
+  const auto dot = [&](const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& b) {
+    double sum = 0.0;  // serial, in node order
+    for (int n = 0; n < nodes; ++n) sum += a[n].dot(b[n]);
+    return sum;
+  };
+  double rhs_squared = 0.0;
+  for (int n = 0; n < nodes; ++n) {
+    if (!is_anchored(n)) rhs_squared += diffusion_rhs_[n].squaredNorm();
+  }
+  const double stop_squared = kDiffusionTolerance * kDiffusionTolerance * rhs_squared;
+  diffusion_operator(next_h_, weight, diffusion_product_);
+  for (int n = 0; n < nodes; ++n) {
+    diffusion_residual_[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(diffusion_rhs_[n] - diffusion_product_[n]);
+    diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n];
+  }
+  double residual_dot = dot(diffusion_residual_, diffusion_direction_);
+  int iterations = 0;
+  while (dot(diffusion_residual_, diffusion_residual_) > stop_squared) {
+    if (iterations == kDiffusionMaxIterations) {
+      throw SimulationFailure("the director diffusion's conjugate gradients did not converge in " +
+                                  std::to_string(kDiffusionMaxIterations) + " iterations",
+                              state.step, state.time);
+    }
+    ++iterations;
+    diffusion_operator(diffusion_direction_, weight, diffusion_product_);
+    const double alpha = residual_dot / dot(diffusion_direction_, diffusion_product_);
+    double next_residual_dot = 0.0;
+    for (int n = 0; n < nodes; ++n) {
+      next_h_[n] += alpha * diffusion_direction_[n];
+      diffusion_residual_[n] -= alpha * diffusion_product_[n];
+      next_residual_dot += diffusion_residual_[n].squaredNorm() / diffusion_diagonal_[n];
+    }
+    const double beta = next_residual_dot / residual_dot;
+    residual_dot = next_residual_dot;
+    for (int n = 0; n < nodes; ++n) {
+      diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n] + beta * diffusion_direction_[n];
+    }
+  }
+  last_diffusion_iterations_ = iterations;
+  diffusion_iterations_total_ += iterations;
+  // h^(n+1) = R y at the free nodes; the held ones are the normals already.
+#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
+  for (int n = 0; n < nodes; ++n) h_[n] = is_anchored(n) ? next_h_[n] : Vec<dim>(nodal_rotation_[n] * next_h_[n]);
+}
+
+template <int dim>
+void NematicTerm<dim>::set_implicit_diffusion(bool implicit) {
+  require(!implicit || max_substeps_ == 1, "implicit diffusion excludes substeps (max_substeps 1)");
+  implicit_diffusion_ = implicit;
+  if (!implicit) return;
+  // Allocated here, never per step.
+  if (element_stiffness_.size() != batches_.size()) element_stiffness_.resize(batches_.size());
+  const std::size_t nodes = h_.size();
+  for (auto* buffer : {&diffusion_rhs_, &diffusion_residual_, &diffusion_direction_, &diffusion_product_}) {
+    buffer->assign(nodes, Vec<dim>::Zero());
+  }
+  diffusion_diagonal_.assign(nodes, 0.0);
+}
+
+template <int dim>
 int NematicTerm<dim>::substep_count(double dt) const {
   if (max_substeps_ <= 1 || !std::isfinite(diffusion_limit_) || diffusion_limit_ <= 0.0) return 1;
   return std::max(1, static_cast<int>(std::ceil(dt / (kSubstepFraction * diffusion_limit_))));
@@ -793,6 +906,7 @@ int NematicTerm<dim>::substep_count(double dt) const {
 template <int dim>
 void NematicTerm<dim>::set_max_substeps(int max_substeps) {
   require(max_substeps >= 1, "max_substeps must be at least 1");
+  require(max_substeps == 1 || !implicit_diffusion_, "substeps exclude the implicit diffusion");
   max_substeps_ = max_substeps;
   // The element matrices of the substeps (36 doubles per element), allocated here, never per step.
   if (max_substeps_ > 1 && element_stiffness_.size() != batches_.size()) element_stiffness_.resize(batches_.size());

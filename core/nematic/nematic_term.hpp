@@ -68,6 +68,18 @@
 // contact-line elements flatten (measured 5.0e-11 s at 0.075 t0, Lagrangian), while the
 // mechanical limits stay above dt.
 //
+// Implicit diffusion (nematic.implicit_diffusion, off by default; excludes substeps). The
+// diffusion term of Eq. 26 backward Euler, the rest forward Euler, the spin by the rotation:
+//     h* = h^n + dt r_0(h^n, l),   (M + dt gamma K) y = M h*,   h^(n+1) = R y,
+// r_0 the rate without spin and without gamma lap h (director_rate_without_spin with lap h = 0),
+// K and M those of x^n (the element matrices K_e, as the substeps use), the held nodes' y the
+// normals at x^(n+1) (Dirichlet rows). M + dt gamma K is symmetric positive definite on the
+// free nodes: conjugate gradients with the Jacobi preconditioner, the dot products summed
+// serially in node order (the result independent of the thread count), to kDiffusionTolerance.
+// Unconditionally stable for the diffusion (the mode of eigenvalue lambda of M^-1 K decays by
+// 1 / (1 + dt gamma lambda) per step), first order in dt like the substeps; the iterations grow
+// as sqrt(dt / limit) instead of the substeps' dt / limit.
+//
 // Stress and forces (add_forces, at x^(n+1) with h^(n+1)): at each Gauss point q,
 // h_q = sum_a N_a h_a, s_q = sum_a N_a s_a, sigma_q = nematic_stress(h_q, s_q) (Eq. 25 terms
 // 3-5, asymmetric), and f_a = -sum_q sigma_q grad N_a(q) w_q det J_q, i.e.
@@ -239,6 +251,20 @@ class NematicTerm final : public ForceTerm<dim> {
   /// assembly costs 0.24 ms, a substep with K_e 0.16 ms and a cached-geometry one 0.36 ms, so K_e
   /// pays from 3 substeps on (a tie at 2).
   static constexpr int kElementMatrixSubsteps = 3;
+  /// Implicit director diffusion (see the header comment; off by default): each advance() takes
+  /// the diffusion backward Euler in one linear solve, the other terms of Eq. 26 forward Euler,
+  /// and step_limits reports no diffusion limit. Excludes substeps (max_substeps 1).
+  void set_implicit_diffusion(bool implicit);
+  bool implicit_diffusion() const { return implicit_diffusion_; }
+  /// Conjugate-gradient iterations of the last advance()'s diffusion solve (0 without it), and
+  /// their total over the advances since construction.
+  int last_diffusion_iterations() const { return last_diffusion_iterations_; }
+  long long diffusion_iterations_total() const { return diffusion_iterations_total_; }
+  /// The diffusion solve stops at |r| <= kDiffusionTolerance |b| (Euclidean norms over the free
+  /// nodes' components, b = M h*): far below the scheme's own O(dt) error.
+  static constexpr double kDiffusionTolerance = 1e-10;
+  /// More iterations than this fail the run (SimulationFailure).
+  static constexpr int kDiffusionMaxIterations = 1000;
   int body() const { return body_; }
   int element_count() const { return static_cast<int>(elements_.size()); }
 
@@ -283,6 +309,10 @@ class NematicTerm final : public ForceTerm<dim> {
                                                  std::span<const Vec<dim>> s, std::vector<Tensor>* stresses) const;
   void check_nodal(std::span<const Vec<dim>> values, const char* what) const;
   int substep_count(double dt) const;
+  /// The implicit diffusion's update of h (advance() with implicit_diffusion_), positions x^(n+1).
+  void advance_implicit_diffusion(const SystemState<dim>& state, double dt);
+  /// (M + w K) y into product at the free nodes, 0 at the held ones (K from element_stiffness_).
+  void diffusion_operator(std::span<const Vec<dim>> y, double weight, std::vector<Vec<dim>>& product);
   /// lambda_max(M_e^-1 K_e) of element e at positions x (lumped element masses), 1/m^2.
   double element_diffusion_eigenvalue_bound(std::span<const Vec<dim>> x, int element) const;
   /// R of the polar decomposition F = R U at the centre of element e (F from X to x).
@@ -306,6 +336,12 @@ class NematicTerm final : public ForceTerm<dim> {
   double work_ = 0.0;                     ///< cumulative work of the forces on the nodes, J
   int max_substeps_ = 1;
   int last_substeps_ = 1;
+  bool implicit_diffusion_ = false;
+  int last_diffusion_iterations_ = 0;
+  long long diffusion_iterations_total_ = 0;
+  // The diffusion solve's vectors (implicit_diffusion_ only; allocated once).
+  std::vector<Vec<dim>> diffusion_rhs_, diffusion_residual_, diffusion_direction_, diffusion_product_;
+  std::vector<double> diffusion_diagonal_;
   /// The director's own diffusion limit at the last step_limits (s); sizes the substeps.
   mutable double diffusion_limit_ = std::numeric_limits<double>::infinity();
   bool has_previous_ = false;

@@ -122,7 +122,9 @@ DerivedPhysics derive_physics(const Parameters& p) {
     // A finite-difference estimate on the smallest characteristic length. The term itself
     // (nematic_term.hpp) computes each element's eigenvalue: higher on cubes (h^2 / (2 gamma)),
     // 1.90e-10 s against 1.267e-10 s here on the calibrated cell's flat corner elements.
-    if (p.nematic.max_substeps > 1) {
+    if (p.nematic.implicit_diffusion) {
+      // Backward Euler: no diffusion limit (nematic_term.hpp).
+    } else if (p.nematic.max_substeps > 1) {
       // With substeps the term reports max_substeps * 0.8 (kSubstepFraction) of its own limit.
       steps.push_back({"director_diffusion_substepped",
                        p.nematic.max_substeps * 0.8 * h_cell * h_cell / (2.0 * dim * p.nematic.gamma),

@@ -37,6 +37,9 @@ struct NematicParams {
   /// diffusion limit no longer binds dt: each step takes as many substeps as that limit asks
   /// (nematic/nematic_term.hpp), at most this many while dt stays below the limit it reports.
   int max_substeps = 1;
+  /// The director's diffusion backward Euler, one linear solve per step (nematic_term.hpp):
+  /// no diffusion limit on dt and no substeps (needs max_substeps = 1). Off: explicit.
+  bool implicit_diffusion = false;
 };
 
 /// [substrate] The extracellular matrix: a St. Venant-Kirchhoff cylinder, bottom fixed.

@@ -128,6 +128,9 @@ std::vector<ParameterInfo> build_schema() {
                    non_negative, "flow-alignment coupling lambda/2 (h(x)s + s(x)h); not printed"));
   s.push_back(integer("nematic.max_substeps", &NematicParams::max_substeps, &P::nematic, Range::closed(1, 1024),
                       "most director substeps per step (1: the director diffusion limit binds dt)"));
+  s.push_back(boolean("nematic.implicit_diffusion", &NematicParams::implicit_diffusion, &P::nematic,
+                      "the director's diffusion backward Euler in one linear solve per step: no diffusion "
+                      "limit on dt (needs nematic.max_substeps = 1)"));
 
   // [substrate]
   s.push_back(boolean("substrate.enabled", &SubstrateParams::enabled, &P::substrate,

@@ -464,6 +464,12 @@ void check_contradictions(const Study& study) {
                        origin_of(study, "time.implicit_viscosity") + "): " + why);
     }
   };
+  if (p.nematic.implicit_diffusion && p.nematic.max_substeps > 1) {
+    throw InputError(origin_of(study, "nematic.implicit_diffusion") + ": nematic.implicit_diffusion = true and " +
+                     "nematic.max_substeps = " + std::to_string(p.nematic.max_substeps) + " (" +
+                     origin_of(study, "nematic.max_substeps") +
+                     ") both set: the implicit diffusion replaces the substeps; set nematic.max_substeps = 1");
+  }
   needs_implicit_viscosity(p.time.implicit_bulk, "time.implicit_bulk", "the bulk's implicit correction is solved with the viscosity");
   if (p.mesh.cell_smoothing_interval > 0.0 && p.mesh.cell_smoothing_every_steps > 0) {
     throw InputError(origin_of(study, "mesh.cell_smoothing_interval") + ": mesh.cell_smoothing_interval and " +

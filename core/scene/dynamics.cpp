@@ -470,6 +470,7 @@ Scene<dim> build_scene(const Parameters& p) {
       auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
                                                         constants, NematicTerm<dim>::radial_director(cell.x, center));
       nematic->set_max_substeps(p.nematic.max_substeps);
+      nematic->set_implicit_diffusion(p.nematic.implicit_diffusion);
       scene.nematic = nematic.get();
       scene.terms.push_back(std::move(nematic));
     }
