@@ -367,24 +367,39 @@ bool bitwise_equal(const std::vector<Vec<3>>& a, const std::vector<Vec<3>>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec<3>)) == 0;
 }
 
+/// Three steps of dt of the term on the paper's cell mesh, anchored on its outer faces and moving,
+/// on `threads` threads: the last forces, the director, which nodes were held, and the diffusion
+/// solve's iterations (implicit_diffusion only).
+struct PaperCellSteps {
+  std::vector<Vec<3>> forces, director;
+  std::vector<char> held;
+  long long diffusion_iterations = 0;
+};
+
+PaperCellSteps paper_cell_steps(const Mesh<3>& mesh, int threads, double dt, bool implicit_diffusion) {
+  const int previous = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  NematicTerm<3> term(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
+                      NematicTerm<3>::radial_director(mesh.nodes, Vec<3>::Zero()));
+  term.set_implicit_diffusion(implicit_diffusion);
+  SystemState<3> state = moving_state(mesh);
+  PaperCellSteps steps;
+  steps.forces = run_steps(term, state, 3, dt);
+  omp_set_num_threads(previous);
+  steps.director = term.director();
+  for (int n = 0; n < mesh.node_count(); ++n) steps.held.push_back(term.is_anchored(n) ? 1 : 0);
+  steps.diffusion_iterations = term.diffusion_iterations_total();
+  return steps;
+}
+
 // The paper's cell mesh (4000 hex8, above the parallel thresholds): forces and director the
 // same bit for bit with 1 and 2 threads.
 TEST(Nematic, SameForcesAndDirectorForOneAndTwoThreads) {
   const Mesh<3> mesh = make_ball<3>({5.0 * micron, 10, 5, 0.358, 1.0}, Vec<3>::Zero());
-  const auto compute = [&](int threads) {
-    const int previous = omp_get_max_threads();
-    omp_set_num_threads(threads);
-    NematicTerm<3> term(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
-                        NematicTerm<3>::radial_director(mesh.nodes, Vec<3>::Zero()));
-    SystemState<3> state = moving_state(mesh);
-    auto forces = run_steps(term, state, 3, 1e-10);
-    omp_set_num_threads(previous);
-    return std::pair{forces, term.director()};
-  };
-  const auto one = compute(1);
-  const auto two = compute(2);
-  EXPECT_TRUE(bitwise_equal(one.first, two.first));
-  EXPECT_TRUE(bitwise_equal(one.second, two.second));
+  const auto one = paper_cell_steps(mesh, 1, 1e-10, false);
+  const auto two = paper_cell_steps(mesh, 2, 1e-10, false);
+  EXPECT_TRUE(bitwise_equal(one.forces, two.forces));
+  EXPECT_TRUE(bitwise_equal(one.director, two.director));
 }
 
 // internal_state() holds all the term needs: a fresh term restored from it continues bit for bit.
@@ -570,29 +585,18 @@ TEST(Nematic, ImplicitDiffusionDampsTheAlternatingModeAsBackwardEuler) {
 // held nodes on the unit normals.
 TEST(Nematic, ImplicitDiffusionIsTheSameOnOneAndTwoThreads) {
   const Mesh<3> mesh = make_ball<3>({5.0 * micron, 10, 5, 0.358, 1.0}, Vec<3>::Zero());
-  const auto compute = [&](int threads) {
-    const int previous = omp_get_max_threads();
-    omp_set_num_threads(threads);
-    NematicTerm<3> term(0, mesh, mesh.face_sets.at("outer"), paper_constants(),
-                        NematicTerm<3>::radial_director(mesh.nodes, Vec<3>::Zero()));
-    term.set_implicit_diffusion(true);
-    SystemState<3> state = moving_state(mesh);
-    run_steps(term, state, 3, 1e-9);
-    omp_set_num_threads(previous);
-    EXPECT_GT(term.diffusion_iterations_total(), 0);
-    std::vector<Vec<3>> director = term.director();
-    for (int n = 0; n < mesh.node_count(); ++n) {
-      EXPECT_LE(director[n].norm(), 1.0 + 1e-6) << "node " << n;  // radial unit start; 1e-6: the Landau and rate terms over 3 ns
-      if (term.is_anchored(n)) {
-        EXPECT_NEAR(director[n].norm(), 1.0, 1e-12) << "held node " << n;
-      }
+  const auto one = paper_cell_steps(mesh, 1, 1e-9, true);
+  const auto two = paper_cell_steps(mesh, 2, 1e-9, true);
+  EXPECT_GT(one.diffusion_iterations, 0);
+  EXPECT_TRUE(bitwise_equal(one.director, two.director));
+  EXPECT_TRUE(bitwise_equal(one.forces, two.forces));
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    // The radial unit start: 1e-6 allows the Landau and flow terms over the 3 ns.
+    EXPECT_LE(one.director[n].norm(), 1.0 + 1e-6) << "node " << n;
+    if (one.held[n]) {
+      EXPECT_NEAR(one.director[n].norm(), 1.0, 1e-12) << "held node " << n;
     }
-    return director;
-  };
-  const auto one = compute(1);
-  const auto two = compute(2);
-  ASSERT_EQ(one.size(), two.size());
-  for (std::size_t n = 0; n < one.size(); ++n) ASSERT_EQ(one[n], two[n]) << "node " << n;
+  }
 }
 
 // The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its
