@@ -59,6 +59,17 @@ const std::vector<RunCase>& run_cases() {
        "--set interface.actin_on_time=1.6e-6 --set time.safety=0.35",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
+      // All physics with the director's diffusion backward Euler (session 17), on the quick
+      // meshes: the scene-level path of nematic.implicit_diffusion. The cell's bulk explicit here:
+      // on these meshes the implicit bulk's steps invert a contact-line element about 0.35 us after
+      // the actin tension switches on, at safety 0.4, 0.3 and 0.2 alike, with the director
+      // substepped or off as well (measured 2026-12-23); the paper meshes run (the study's header).
+      {"fig7_9_implicit_director_quick_mesh", "speed/fig7_9_implicit_director.toml",
+       "--set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 --set mesh.substrate_core_cells=8 "
+       "--set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2 --set time.t_end=2.4e-6 "
+       "--set interface.actin_on_time=1.6e-6 --set time.implicit_bulk=false",
+       1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
+       {0.8e-6, 1.6e-6, 2.4e-6}},
   };
   return cases;
 }

@@ -878,6 +878,7 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
   }
   last_diffusion_iterations_ = iterations;
   diffusion_iterations_total_ += iterations;
+  ++diffusion_solves_;
   // h^(n+1) = R y at the free nodes; the held ones are the normals already.
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
   for (int n = 0; n < nodes; ++n) h_[n] = is_anchored(n) ? next_h_[n] : Vec<dim>(nodal_rotation_[n] * next_h_[n]);

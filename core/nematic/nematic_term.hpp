@@ -257,9 +257,10 @@ class NematicTerm final : public ForceTerm<dim> {
   void set_implicit_diffusion(bool implicit);
   bool implicit_diffusion() const { return implicit_diffusion_; }
   /// Conjugate-gradient iterations of the last advance()'s diffusion solve (0 without it), and
-  /// their total over the advances since construction.
+  /// their total over the advances (solves) since construction.
   int last_diffusion_iterations() const { return last_diffusion_iterations_; }
   long long diffusion_iterations_total() const { return diffusion_iterations_total_; }
+  long long diffusion_solves() const { return diffusion_solves_; }
   /// The diffusion solve stops at |r| <= kDiffusionTolerance |b| (Euclidean norms over the free
   /// nodes' components, b = M h*): far below the scheme's own O(dt) error.
   static constexpr double kDiffusionTolerance = 1e-10;
@@ -339,6 +340,7 @@ class NematicTerm final : public ForceTerm<dim> {
   bool implicit_diffusion_ = false;
   int last_diffusion_iterations_ = 0;
   long long diffusion_iterations_total_ = 0;
+  long long diffusion_solves_ = 0;
   // The diffusion solve's vectors (implicit_diffusion_ only; allocated once).
   std::vector<Vec<dim>> diffusion_rhs_, diffusion_residual_, diffusion_direction_, diffusion_product_;
   std::vector<double> diffusion_diagonal_;

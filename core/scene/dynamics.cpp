@@ -433,6 +433,12 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks%s\n", *per_kick,
                   integrator.implicit_kicks(), by_body.c_str());
     }
+    if (scene.nematic && scene.nematic->diffusion_solves() > 0) {
+      std::printf("cellspread: director diffusion: %.1f conjugate-gradient iterations per step over the %lld steps "
+                  "of this process\n",
+                  static_cast<double>(scene.nematic->diffusion_iterations_total()) / scene.nematic->diffusion_solves(),
+                  scene.nematic->diffusion_solves());
+    }
   }
   return 0;
 }
