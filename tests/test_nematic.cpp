@@ -543,9 +543,9 @@ TEST(Nematic, SubstepsAfterForcesReuseTheGeometryOfTheStep) {
 // alike at every node, so one backward-Euler step is analytic:
 //     h^(n+1) = h* / (1 + dt gamma 4 / a^2),   h* = h^n + dt r_0(h^n).
 // At dt = 50 times the explicit limit a^2 / (2 gamma) (the factor 1/101), where plain steps blow
-// up. Tolerance 1e-8 of |h*|: the solve stops at a residual of 1e-10 |b|
-// (kDiffusionTolerance), and the error is at most the condition number (<= 1 + dt gamma 4 / a^2
-// = 101) times that. The step reports no diffusion limit, only Landau-Ginzburg's.
+// up. Tolerance: the solve stops at a residual of kDiffusionTolerance |b|, and the error is at
+// most the condition number (<= 1 + dt gamma 4 / a^2 = 101) times that, relative to |h*|. The
+// step reports no diffusion limit, only Landau-Ginzburg's.
 TEST(Nematic, ImplicitDiffusionDampsTheAlternatingModeAsBackwardEuler) {
   std::array<int, 3> cells;
   cells.fill(6);
@@ -569,10 +569,11 @@ TEST(Nematic, ImplicitDiffusionDampsTheAlternatingModeAsBackwardEuler) {
   term.advance(state, dt);
   EXPECT_GT(term.last_diffusion_iterations(), 0);
   const double factor = 1.0 / (1.0 + dt * c.gamma * 4.0 / (a * a));
+  const double tolerance = NematicTerm<3>::kDiffusionTolerance / factor;  // condition number x stop
   for (int n = 0; n < mesh.node_count(); ++n) {
     const Vec<3> explicit_part = h0[n] + dt * director_rate_without_spin<3>(h0[n], Vec<3>::Zero(), Eigen::Matrix3d::Zero(), c);
     const Vec<3> expected = factor * explicit_part;
-    ASSERT_LE((term.director()[n] - expected).norm(), 1e-8 * explicit_part.norm()) << "node " << n;
+    ASSERT_LE((term.director()[n] - expected).norm(), tolerance * explicit_part.norm()) << "node " << n;
   }
   // Substeps and the implicit diffusion exclude each other.
   EXPECT_THROW(term.set_max_substeps(4), std::invalid_argument);
