@@ -205,7 +205,8 @@ def spreading_chart(runs, figures, lines):
     groups = (("mesh n", lambda n: n.startswith("n") and n[1:].isdigit(), "o-"),
               ("time.safety", lambda n: "_s" in n and not n.startswith("ref_"), "s"),
               ("step-lengthening options", lambda n: any(k in n for k in ("bulk", "rho", "sub", "nodir", "far")), "D"),
-              ("fast settings (all shortcuts)", lambda n: n.endswith("_fast"), "*"))
+              ("fast settings (all shortcuts)", lambda n: "_fast" in n, "*"),
+              ("all physics, every limit implicit", lambda n: n.endswith("_impdir"), "^"))
     for ax, against, title in ((axes[0], ref, "against the finest run"), (axes[1], base_ref, "against the same mesh")):
         for label, member, style in groups:
             pts = sorted((r for n, r in runs.items() if member(n) and math.isfinite(error(r, against))),
@@ -230,7 +231,9 @@ def spreading_chart(runs, figures, lines):
               f"{ref['name'] if ref else '(missing)'} (finest mesh, smallest step; left) and against "
               f"{base_ref['name'] if base_ref else '(missing)'} (the options' mesh at the smallest step; right), against "
               "the run's wall time; mesh resolutions, step factors, the step-lengthening options and far-field "
-              "adhesion one at a time, and the fast settings (studies/speed/fig7_9_fast.toml) together.*", "",
+              "adhesion one at a time, the fast settings (studies/speed/fig7_9_fast.toml) together, and all "
+              "physics with every limit but the capillary waves' implicit, the director's diffusion too "
+              "(*_impdir; studies/speed/fig7_9_implicit_director.toml).*", "",
               f"| case | status | steps | wall (s) | peak MiB | A/A0 at t/t0 = {instants} | err vs {ref['name'] if ref else 'ref'} "
               f"| err vs {base_ref['name'] if base_ref else 'same-mesh ref'} | settings |",
               "|---|---|---|---|---|---|---|---|---|"]
