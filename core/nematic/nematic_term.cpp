@@ -373,7 +373,7 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   previous_positions_.assign(nodes, Vec<dim>::Zero());
 
   // Sec. 2.4: h(x, 0) = n on the surface; m0 and the initial axis of Eq. 46 from that state.
-  apply_anchoring(x0);
+  apply_anchoring(x0, h_);
   initial_axis_.resize(elements_.size());
   for (int e = 0; e < element_count(); ++e) {
     const Vec<dim> mean = gather_corners<dim>(std::span<const Vec<dim>>(h_), elements_[e]).rowwise().mean();
@@ -668,8 +668,19 @@ template <int dim>
 std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
   check_nodal(x, "positions");
+  double largest_squared = 0.0;
+  for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
+  // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
+  // it is taken at |h| = 1 (eps^2 / gamma), the bound params/derived.cpp reports.
+  const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
+  const StepLimit landau{"landau_ginzburg",
+                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};
   StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1};
-  for (int e = 0; e < element_count() && !implicit_diffusion_; ++e) {  // implicit: no limit
+  if (implicit_diffusion_) {  // backward Euler: no diffusion limit, no substeps to size
+    diffusion_limit_ = diffusion.dt;
+    return {landau};
+  }
+  for (int e = 0; e < element_count(); ++e) {
     const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
     if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e};
   }
@@ -680,14 +691,6 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
     diffusion.mechanism = "director_diffusion_substepped";
     diffusion.dt *= max_substeps_ * kSubstepFraction;
   }
-  double largest_squared = 0.0;
-  for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
-  // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
-  // it is taken at |h| = 1 (eps^2 / gamma), the bound params/derived.cpp reports.
-  const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
-  const StepLimit landau{"landau_ginzburg",
-                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};
-  if (implicit_diffusion_) return {landau};
   return {diffusion, landau};
 }
 
@@ -786,7 +789,7 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
       next_h_[n] = nodal_rotation_[n] * predicted;
     }
     std::swap(h_, next_h_);
-    apply_anchoring(body.x);
+    apply_anchoring(body.x, h_);
   }
   laplacian_cached_ = false;
 }
@@ -831,12 +834,7 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
     next_h_[n] = h_[n] + dt * director_rate_without_spin<dim>(h_[n], Vec<dim>::Zero(), l, constants_);
     diffusion_rhs_[n] = mass_[n] * next_h_[n];
   }
-  if (!anchored_nodes_.empty()) {
-    anchored_normals_into(x, anchored_normals_);
-    for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) {
-      if (node_is_anchored_[i]) next_h_[anchored_nodes_[i]] = anchored_normals_[i];
-    }
-  }
+  apply_anchoring(x, next_h_);
   // Preconditioned conjugate gradients on the free nodes (the held ones stay as set). Their sums
   // run serially in node order (the same on any thread count): measured on two threads, sums
   // over 16 fixed node chunks on the team, and the vector updates there, were slower (25.8
@@ -947,11 +945,11 @@ void NematicTerm<dim>::anchored_normals_into(std::span<const Vec<dim>> x, std::v
 }
 
 template <int dim>
-void NematicTerm<dim>::apply_anchoring(std::span<const Vec<dim>> x) {
+void NematicTerm<dim>::apply_anchoring(std::span<const Vec<dim>> x, std::vector<Vec<dim>>& field) {
   if (anchored_nodes_.empty()) return;
   anchored_normals_into(x, anchored_normals_);  // a member buffer: no allocation per step
   for (std::size_t i = 0; i < anchored_nodes_.size(); ++i) {
-    if (node_is_anchored_[i]) h_[anchored_nodes_[i]] = anchored_normals_[i];
+    if (node_is_anchored_[i]) field[anchored_nodes_[i]] = anchored_normals_[i];
   }
 }
 

@@ -303,7 +303,9 @@ class NematicTerm final : public ForceTerm<dim> {
   void velocity_gradient_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> v);
   void laplacian_at(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
   void molecular_field_into(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h);
-  void apply_anchoring(std::span<const Vec<dim>> x);
+  /// Sets the held nodes of a nodal field (h_, or the implicit diffusion's Dirichlet values) to
+  /// the normals at x.
+  void apply_anchoring(std::span<const Vec<dim>> x, std::vector<Vec<dim>>& field);
   /// Replaces the values of a nodal bulk field at the held nodes by the mean over the free
   /// corners of their elements (the reason in molecular_field_into's body).
   void extend_bulk_field_to_anchored_nodes(std::vector<Vec<dim>>& field) const;
