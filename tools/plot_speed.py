@@ -17,6 +17,7 @@ its chart is not drawn; the exit code is 0 unless a chart fails to draw.
 import argparse
 import math
 import os
+import re
 import sys
 
 os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")  # runs may still be writing
@@ -188,8 +189,11 @@ def spreading_chart(runs, figures, lines):
     if not runs:
         lines += ["(no runs of studies/speed/wp_spreading3d*.toml in data/speed: not drawn)", ""]
         return
+    # Left panel's reference: the finest run, ref_*. Right panel's: the options' mesh under its finest
+    # scheme, *_ref (paper fidelity: n10_ref) or else at the smallest step, *_s0.25 (quick: n4_s0.25).
     ref = next((r for n, r in runs.items() if n.startswith("ref_")), None)
-    base_ref = next((r for n, r in runs.items() if n.endswith("_s0.25") and not n.startswith("ref_")), None)
+    base_ref = next((r for n, r in runs.items() if n.endswith("_ref")), None) or \
+        next((r for n, r in runs.items() if n.endswith("_s0.25") and not n.startswith("ref_")), None)
     for r in runs.values():
         r["instants"], r["areas"] = area_at_instants(r)
 
@@ -199,22 +203,35 @@ def spreading_chart(runs, figures, lines):
         rel = np.abs(r["areas"] - against["areas"]) / against["areas"]
         return float(np.max(rel)) if np.all(np.isfinite(rel)) else math.nan
 
-    # Left: against the finest run (mesh + step + scheme error); right: against the same mesh at
-    # the smallest step (the scheme's own error: the step factor and the step-lengthening options).
+    # Left: against the finest run (mesh + step + scheme error); right: against the same mesh under
+    # its finest scheme (the scheme's own error: the step factor and the step-lengthening options).
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.8))
     groups = (("mesh n", lambda n: n.startswith("n") and n[1:].isdigit(), "o-"),
-              ("time.safety", lambda n: "_s" in n and not n.startswith("ref_"), "s"),
+              ("mesh n, the cell's bulk explicit", lambda n: re.fullmatch(r"n\d+_eb", n), "o--"),
+              ("the reference scheme on this mesh", lambda n: n.endswith("_ref"), "X"),
+              ("time.safety", lambda n: re.search(r"_s[0-9.]+$", n) and not n.startswith("ref_"), "s"),
               ("step-lengthening options", lambda n: any(k in n for k in ("bulk", "rho", "sub", "nodir", "far")), "D"),
               ("fast settings (all shortcuts)", lambda n: "_fast" in n, "*"),
               ("all physics, every limit implicit", lambda n: n.endswith("_impdir"), "^"))
+    def named_left(name):
+        return re.fullmatch(r"n\d+(_eb)?", name) or name.endswith("_ref") or "_fast" in name
+
     for ax, against, title in ((axes[0], ref, "against the finest run"), (axes[1], base_ref, "against the same mesh")):
-        for label, member, style in groups:
-            pts = sorted((r for n, r in runs.items() if member(n) and math.isfinite(error(r, against))),
+        # The right panel holds the runs on its reference's mesh (the same element count) only.
+        same_mesh = (lambda r: True) if ax is axes[0] else (lambda r: against is not None and r["elements"] == against["elements"])
+        for index, (label, member, style) in enumerate(groups):
+            pts = sorted((r for n, r in runs.items() if member(n) and same_mesh(r) and math.isfinite(error(r, against))),
                          key=lambda r: r["wall"])
             if not pts:
                 continue
-            ax.loglog([r["wall"] for r in pts], [max(error(r, against), 1e-6) for r in pts], style, label=label)
+            ax.loglog([r["wall"] for r in pts], [max(error(r, against), 1e-6) for r in pts], style, label=label,
+                      color=f"C{index}")  # one colour per group on both panels
             for r in pts:
+                # Against the finest run the options on one mesh share its mesh error and crowd
+                # together: there only the mesh series, the reference scheme and the fast settings
+                # are named (the table names every point).
+                if ax is axes[0] and not named_left(r["name"]):
+                    continue
                 ax.annotate(r["name"], (r["wall"], max(error(r, against), 1e-6)), fontsize=7, xytext=(3, 3),
                             textcoords="offset points")
         ax.set_xlabel("wall time of the run (s, one thread)")
@@ -228,12 +245,13 @@ def spreading_chart(runs, figures, lines):
     lines += ["![work-precision 3D](figures/speed_wp_spreading3d.png)", "",
               "*Work-precision of the 3D spreading (studies/speed/wp_spreading3d*.toml): the largest relative error "
               f"of the spreading area A at t/t0 = {instants} against the reference run "
-              f"{ref['name'] if ref else '(missing)'} (finest mesh, smallest step; left) and against "
-              f"{base_ref['name'] if base_ref else '(missing)'} (the options' mesh at the smallest step; right), against "
-              "the run's wall time; mesh resolutions, step factors, the step-lengthening options and far-field "
-              "adhesion one at a time, the fast settings (studies/speed/fig7_9_fast.toml) together, and all "
-              "physics with every limit but the capillary waves' implicit, the director's diffusion too "
-              "(*_impdir; studies/speed/fig7_9_implicit_director.toml).*", "",
+              f"{ref['name'] if ref else '(missing)'} (the finest run; left) and against "
+              f"{base_ref['name'] if base_ref else '(missing)'} (the options' mesh under its finest scheme; right), "
+              "against the run's wall time; mesh resolutions, step factors, the step-lengthening options and "
+              "far-field adhesion one at a time, the fast settings (studies/speed/fig7_9_fast.toml) together, and "
+              "all physics with every limit but the capillary waves' implicit, the director's diffusion too "
+              "(studies/speed/fig7_9_implicit_director.toml: *_impdir in the quick study, the mesh sweep and step "
+              "factors in the paper one). Each case's settings are in the table.*", "",
               f"| case | status | steps | wall (s) | peak MiB | A/A0 at t/t0 = {instants} | err vs {ref['name'] if ref else 'ref'} "
               f"| err vs {base_ref['name'] if base_ref else 'same-mesh ref'} | settings |",
               "|---|---|---|---|---|---|---|---|---|"]
