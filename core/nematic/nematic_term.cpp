@@ -856,8 +856,9 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
     diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n];
   }
   double residual_dot = dot(diffusion_residual_, diffusion_direction_);
+  double residual_squared = dot(diffusion_residual_, diffusion_residual_);
   int iterations = 0;
-  while (dot(diffusion_residual_, diffusion_residual_) > stop_squared) {
+  while (residual_squared > stop_squared) {
     if (iterations == kDiffusionMaxIterations) {
       throw SimulationFailure("the director diffusion's conjugate gradients did not converge in " +
                                   std::to_string(kDiffusionMaxIterations) + " iterations",
@@ -866,11 +867,14 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
     ++iterations;
     diffusion_operator(diffusion_direction_, weight, diffusion_product_);
     const double alpha = residual_dot / dot(diffusion_direction_, diffusion_product_);
+    // Both residual sums in the update's pass, in node order as dot() would sum them.
     double next_residual_dot = 0.0;
+    residual_squared = 0.0;
     for (int n = 0; n < nodes; ++n) {
       next_h_[n] += alpha * diffusion_direction_[n];
       diffusion_residual_[n] -= alpha * diffusion_product_[n];
       next_residual_dot += diffusion_residual_[n].squaredNorm() / diffusion_diagonal_[n];
+      residual_squared += diffusion_residual_[n].dot(diffusion_residual_[n]);
     }
     const double beta = next_residual_dot / residual_dot;
     residual_dot = next_residual_dot;
