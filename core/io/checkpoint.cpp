@@ -2,13 +2,48 @@
 
 #include "io/atomic_file.hpp"
 #include "io/results.hpp"
+#include "params/schema.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 namespace cellspread::io {
 
 namespace {
+
+/// FNV-1a 64 over typed values; every value is preceded by its size, so no two different
+/// sequences of values feed the same bytes. Any one changed byte changes the digest.
+class Digest {
+ public:
+  void bytes(const void* data, std::size_t size) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < size; ++i) {
+      hash_ ^= p[i];
+      hash_ *= 1099511628211ull;
+    }
+  }
+  void add(double value) { bytes(&value, sizeof value); }
+  void add(std::int64_t value) { bytes(&value, sizeof value); }
+  void add(const std::string& text) {
+    add(static_cast<std::int64_t>(text.size()));
+    bytes(text.data(), text.size());
+  }
+  void add(const std::vector<double>& values) {
+    add(static_cast<std::int64_t>(values.size()));
+    bytes(values.data(), values.size() * sizeof(double));
+  }
+  void add(const StepLimit& limit) {
+    add(limit.mechanism);
+    add(limit.dt);
+    add(static_cast<std::int64_t>(limit.body));
+    add(static_cast<std::int64_t>(limit.element));
+  }
+  std::uint64_t value() const { return hash_; }
+
+ private:
+  std::uint64_t hash_ = 14695981039346656037ull;
+};
 
 // Names are joined with newlines: mechanism and term names contain no newline (nor commas,
 // but a newline keeps any future name safe).
@@ -185,9 +220,11 @@ IntegratorState read_integrator(const H5File& file) {
   return state;
 }
 
-void write_contents(H5File& file, const Checkpoint& c) {
+void write_contents(H5File& file, const Checkpoint& c, const Parameters& parameters) {
   const std::string root = "/checkpoint";
   file.create_group(root);
+  file.write_attribute(root, "format_version", static_cast<std::int64_t>(kCheckpointFormatVersion));
+  file.write_attribute(root, "digest", std::string_view(hash_hex(checkpoint_digest(c, parameters))));
   file.write_attribute(root, "dim", static_cast<std::int64_t>(c.dim));
   file.write_attribute(root, "step", static_cast<std::int64_t>(c.step));
   file.write_attribute(root, "time", c.time);
@@ -233,6 +270,70 @@ void write_contents(H5File& file, const Checkpoint& c) {
 
 }  // namespace
 
+std::uint64_t checkpoint_digest(const Checkpoint& c, const Parameters& parameters) {
+  Digest digest;
+  digest.add(static_cast<std::int64_t>(c.dim));
+  digest.add(static_cast<std::int64_t>(c.step));
+  digest.add(c.time);
+  digest.add(c.dt);
+  digest.add(static_cast<std::int64_t>(c.next_snapshot));
+  digest.add(c.wall_seconds);
+  digest.add(static_cast<std::int64_t>(c.bodies.size()));
+  for (const CheckpointBody& body : c.bodies) {
+    digest.add(body.name);
+    digest.add(body.x);
+    digest.add(body.v);
+    digest.add(body.mass);
+  }
+  const IntegratorState& s = c.integrator;
+  for (const double value : {s.ledger.kinetic, s.ledger.stored, s.ledger.dissipated, s.ledger.external_work,
+                             s.ledger.initial_total, s.ledger.residual, s.ledger.scale, s.initial_scale,
+                             s.previous_dissipation_rate, s.initial_binding_dt, s.pending_implicit_dissipation,
+                             s.previous_kick}) {
+    digest.add(value);
+  }
+  digest.add(s.ledger.stored_by_term);
+  digest.add(static_cast<std::int64_t>(s.steps_since_limits));
+  digest.add(static_cast<std::int64_t>(s.implicit_kicks));
+  digest.add(static_cast<std::int64_t>(s.implicit_iterations_total));
+  digest.add(std::vector<double>(s.implicit_kicks_by_body.begin(), s.implicit_kicks_by_body.end()));
+  digest.add(std::vector<double>(s.implicit_iterations_by_body.begin(), s.implicit_iterations_by_body.end()));
+  digest.add(static_cast<std::int64_t>(s.previous_velocities.size()));
+  for (const std::vector<double>& velocities : s.previous_velocities) digest.add(velocities);
+  digest.add(s.binding);
+  digest.add(static_cast<std::int64_t>(s.limits.size()));
+  for (const StepLimit& limit : s.limits) digest.add(limit);
+  digest.add(static_cast<std::int64_t>(c.terms.size()));
+  for (const CheckpointTerm& term : c.terms) {
+    digest.add(term.name);
+    digest.add(static_cast<std::int64_t>(term.arrays.size()));
+    for (const auto& [name, values] : term.arrays) {
+      digest.add(name);
+      digest.add(values);
+    }
+  }
+  digest.add(static_cast<std::int64_t>(c.output.series_rows));
+  digest.add(static_cast<std::int64_t>(c.output.measure_rows));
+  digest.add(c.output.snapshot_times);
+  digest.add(static_cast<std::int64_t>(c.output.binding_names.size()));
+  for (const std::string& name : c.output.binding_names) digest.add(name);
+  for (const ParameterInfo& info : parameter_schema()) {
+    digest.add(info.name);
+    std::visit(
+        [&](const auto& value) {
+          using T = std::decay_t<decltype(value)>;
+          if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::string> ||
+                        std::is_same_v<T, std::vector<double>>) {
+            digest.add(value);
+          } else {
+            digest.add(static_cast<std::int64_t>(value));  // long long, bool
+          }
+        },
+        info.get(parameters));
+  }
+  return digest.value();
+}
+
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, const Study& study,
                       const DerivedPhysics& derived) {
   AtomicOutput output(path);
@@ -240,7 +341,7 @@ void write_checkpoint(const std::filesystem::path& path, const Checkpoint& check
     H5File file = H5File::create(output.temporary());
     write_study_metadata(file, study, derived);
     file.write_attribute("/provenance", "status", "checkpoint");
-    write_contents(file, checkpoint);
+    write_contents(file, checkpoint, study.parameters);
     file.close();
   }
   output.commit();
@@ -290,6 +391,22 @@ Checkpoint read_checkpoint(const H5File& file) {
 
   c.output.snapshot_times = read_array(file, root + "/output/snapshot_times");
   c.output.binding_names = read_names(file, root + "/output", "binding_names");
+
+  if (!file.has_attribute(root, "format_version")) {
+    c.format_version = 1;
+    return c;
+  }
+  const std::int64_t format = file.read_attribute<std::int64_t>(root, "format_version");
+  if (format != kCheckpointFormatVersion) {
+    throw std::runtime_error(file.path().string() + ": checkpoint format " + std::to_string(format) +
+                             ", this cellspread reads format " + std::to_string(kCheckpointFormatVersion));
+  }
+  const std::string stored = file.read_attribute<std::string>(root, "digest");
+  const std::string computed = hash_hex(checkpoint_digest(c, read_study_metadata(file).parameters));
+  if (stored != computed) {
+    throw std::runtime_error(file.path().string() + ": damaged: its digest " + stored + " does not match its contents (" +
+                             computed + ")");
+  }
   return c;
 }
 

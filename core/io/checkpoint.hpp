@@ -16,6 +16,10 @@
 //                                       name, "arrays": the array names in order)
 //   /checkpoint/output                  snapshot_times (the snapshots written so far) and the
 //                                       binding-mechanism names the series index
+//   /checkpoint attributes format_version (kCheckpointFormatVersion) and digest: FNV-1a 64
+//                                       over every value above and the resolved parameters,
+//                                       as 16 hex digits; read_checkpoint recomputes it, so
+//                                       one flipped bit in the state or the study is refused
 // The reference meshes are not stored: the rezone moves x and remaps the fluid's reference
 // volumes (a term's state) but leaves BodyState::reference as built, so the resumed scene is
 // built from the parameters. The file is written to a temporary sibling, closed, fsynced and
@@ -55,7 +59,11 @@ struct OutputCounters {
   std::vector<std::string> binding_names;  ///< /series/dt_binding_mechanism indexes these
 };
 
+/// The layout version write_checkpoint writes; 1 = written before the digest existed.
+inline constexpr int kCheckpointFormatVersion = 2;
+
 struct Checkpoint {
+  int format_version = kCheckpointFormatVersion;  ///< as read: 1 for a checkpoint without a digest
   int dim = 0;
   long long step = 0;
   double time = 0.0;  ///< s
@@ -75,8 +83,14 @@ inline constexpr const char* kCheckpointFileName = "checkpoint.h5";
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, const Study& study,
                       const DerivedPhysics& derived);
 
-/// Reads the /checkpoint part of a checkpoint file. Throws std::runtime_error naming the file
-/// and the object for a file that is not a checkpoint or is damaged.
+/// Reads the /checkpoint part of a checkpoint file and verifies its digest against what was
+/// read and the file's /parameters. Throws std::runtime_error naming the file and the object for
+/// a file that is not a checkpoint, is damaged or whose digest does not match. A checkpoint of
+/// format 1 (no digest) is read unverified, with format_version = 1.
 Checkpoint read_checkpoint(const H5File& file);
+
+/// The digest write_checkpoint stores: FNV-1a 64 over every value of `checkpoint` and the
+/// resolved parameters.
+std::uint64_t checkpoint_digest(const Checkpoint& checkpoint, const Parameters& parameters);
 
 }  // namespace cellspread::io

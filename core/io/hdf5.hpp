@@ -75,6 +75,8 @@ class H5File {
   /// Opens an existing file for reading and writing.
   static H5File open_read_write(const std::filesystem::path& path);
 
+  /// No file (is_open() false); assign one of the factories' results to it.
+  H5File() = default;
   H5File(const H5File&) = delete;
   H5File& operator=(const H5File&) = delete;
   H5File(H5File&& other) noexcept;

@@ -1,6 +1,10 @@
 #include "io/run_output.hpp"
 
+#include "io/atomic_file.hpp"
 #include "io/results.hpp"
+#include "util/errors.hpp"
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -44,6 +48,21 @@ std::string snapshot_group(int index) {
   return name;
 }
 
+/// The run's own working file beside results.h5 (removed when it is published or abandoned;
+/// one left by a killed process is removed by the next owner of the folder).
+std::filesystem::path working_file(const std::filesystem::path& folder) {
+  return folder / (".results.h5.work." + std::to_string(::getpid()));
+}
+
+/// Copies `from` to a temporary sibling of `to`, syncs it and renames it over `to`.
+void publish_copy(const std::filesystem::path& from, const std::filesystem::path& to) {
+  AtomicOutput output(to);
+  std::error_code error;
+  std::filesystem::copy_file(from, output.temporary(), std::filesystem::copy_options::overwrite_existing, error);
+  if (error) throw std::runtime_error("cannot copy " + from.string() + " to " + output.temporary().string() + ": " + error.message());
+  output.commit();
+}
+
 template <int dim>
 std::span<const double> flat(const std::vector<Vec<dim>>& vectors) {
   return {vectors.empty() ? nullptr : vectors.front().data(), vectors.size() * dim};
@@ -84,8 +103,10 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
                           const std::vector<std::string>& term_names, std::vector<SnapshotField> snapshot_fields)
     : folder_(folder),
       results_path_(folder / "results.h5"),
-      file_(H5File::create(results_path_)),
+      working_path_(working_file(folder)),
       snapshot_fields_(std::move(snapshot_fields)) {
+  guarded("create", [&] { file_ = H5File::create(working_path_); });
+  guarded("write", [&] {
   write_study_metadata(file_, study, derived);
   file_.write_attribute("/provenance", "status", "running");
   for (const BodyState<dim>& body : state.bodies) {
@@ -111,33 +132,83 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
   }
   extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
   file_.write_attribute("/series/cell_extent_m", "units", "m");
-  file_.flush();
+  });
+}
+
+template <int dim>
+template <class Action>
+void RunOutput<dim>::guarded(const char* what, Action&& action) {
+  try {
+    action();
+  } catch (const OutputFailure&) {
+    throw;
+  } catch (const std::runtime_error& error) {
+    throw OutputFailure(std::string("cannot ") + what + " " + results_path_.string() + ": " + error.what());
+  }
+}
+
+template <int dim>
+void RunOutput<dim>::publish() {
+  guarded("publish", [&] {
+    file_.flush();
+    publish_copy(working_path_, results_path_);
+    write_index();
+  });
+  published_ = true;
+  last_publish_ = std::chrono::steady_clock::now();
+}
+
+template <int dim>
+void RunOutput<dim>::publish_if_due(double interval_s) {
+  if (std::chrono::duration<double>(std::chrono::steady_clock::now() - last_publish_).count() >= interval_s) publish();
+}
+
+template <int dim>
+RunOutput<dim>::~RunOutput() {
+  // Unfinished (an exception on the way out): the working file is no result of its own; the
+  // published results.h5 and the checkpoint are what the run leaves.
+  if (file_.is_open() || !working_path_.empty()) {
+    scalar_series_.clear();
+    stored_by_term_.reset();
+    binding_mechanism_.reset();
+    measure_series_.clear();
+    extent_.reset();
+    try {
+      file_.close();
+    } catch (const std::exception&) {
+    }
+    std::error_code ignored;
+    if (!working_path_.empty()) std::filesystem::remove(working_path_, ignored);
+  }
 }
 
 template <int dim>
 void RunOutput<dim>::append_series(const SystemState<dim>& state, const EnergyLedger& energies,
                                    const StepLimit& binding) {
-  const double row[] = {state.time,          static_cast<double>(state.step), state.dt,
-                        energies.kinetic,    energies.stored,                 energies.dissipated,
-                        energies.external_work, energies.residual,            binding.dt};
-  for (std::size_t i = 0; i < scalar_series_.size(); ++i) scalar_series_[i].append(row[i]);
-  const auto known = std::find(binding_names_.begin(), binding_names_.end(), binding.mechanism);
-  if (known == binding_names_.end()) binding_names_.push_back(binding.mechanism);
-  binding_mechanism_->append(
-      static_cast<std::int64_t>(std::find(binding_names_.begin(), binding_names_.end(), binding.mechanism) -
-                                binding_names_.begin()));
-  std::vector<double> by_term = energies.stored_by_term;
-  by_term.resize(stored_by_term_->row_width(), 0.0);
-  stored_by_term_->append(std::span<const double>(by_term));
-  file_.flush();
+  guarded("write", [&] {
+    const double row[] = {state.time,          static_cast<double>(state.step), state.dt,
+                          energies.kinetic,    energies.stored,                 energies.dissipated,
+                          energies.external_work, energies.residual,            binding.dt};
+    for (std::size_t i = 0; i < scalar_series_.size(); ++i) scalar_series_[i].append(row[i]);
+    const auto known = std::find(binding_names_.begin(), binding_names_.end(), binding.mechanism);
+    if (known == binding_names_.end()) binding_names_.push_back(binding.mechanism);
+    binding_mechanism_->append(
+        static_cast<std::int64_t>(std::find(binding_names_.begin(), binding_names_.end(), binding.mechanism) -
+                                  binding_names_.begin()));
+    std::vector<double> by_term = energies.stored_by_term;
+    by_term.resize(stored_by_term_->row_width(), 0.0);
+    stored_by_term_->append(std::span<const double>(by_term));
+  });
 }
 
 template <int dim>
 void RunOutput<dim>::append_measures(const ContactLineMeasures<dim>& m, double min_scaled_jacobian) {
-  const double row[] = {m.contact_radius_m, m.spreading_area_m2, m.contact_face_area_m2, m.contact_angle_deg,
-                        min_scaled_jacobian};
-  for (std::size_t i = 0; i < measure_series_.size(); ++i) measure_series_[i].append(row[i]);
-  extent_->append(std::span<const double>(m.extent_m.data(), dim));
+  guarded("write", [&] {
+    const double row[] = {m.contact_radius_m, m.spreading_area_m2, m.contact_face_area_m2, m.contact_angle_deg,
+                          min_scaled_jacobian};
+    for (std::size_t i = 0; i < measure_series_.size(); ++i) measure_series_[i].append(row[i]);
+    extent_->append(std::span<const double>(m.extent_m.data(), dim));
+  });
 }
 
 template <int dim>
@@ -157,31 +228,31 @@ void RunOutput<dim>::write_snapshot(const SystemState<dim>& state, std::span<con
   }
   const int index = static_cast<int>(snapshots_.size());
   const std::string group = snapshot_group(index);
-  file_.create_group(group);
-  file_.write_attribute(group, "time", state.time);
-  file_.write_attribute(group, "step", static_cast<std::int64_t>(state.step));
-  for (const BodyState<dim>& body : state.bodies) {
-    const std::string body_group = group + "/" + body.name;
-    const std::uint64_t nodes = body.x.size();
-    file_.write_dataset(body_group + "/coordinates", flat(body.x), {nodes, static_cast<std::uint64_t>(dim)});
-    file_.write_dataset(body_group + "/velocity", flat(body.v), {nodes, static_cast<std::uint64_t>(dim)});
-  }
-  for (std::size_t i = 0; i < snapshot_fields_.size(); ++i) {
-    const SnapshotField& field = snapshot_fields_[i];
-    const BodyState<dim>& body = state.bodies[field.body];
-    const std::string dataset = group + "/" + body.name + "/" + field.name;
-    const std::uint64_t rows = field.on_nodes ? body.x.size() : body.reference.elements.size();
-    if (field.components == 1) {
-      file_.write_dataset(dataset, std::span<const double>(field_values[i]), {rows});
-    } else {
-      file_.write_dataset(dataset, std::span<const double>(field_values[i]),
-                          {rows, static_cast<std::uint64_t>(field.components)});
+  guarded("write", [&] {
+    file_.create_group(group);
+    file_.write_attribute(group, "time", state.time);
+    file_.write_attribute(group, "step", static_cast<std::int64_t>(state.step));
+    for (const BodyState<dim>& body : state.bodies) {
+      const std::string body_group = group + "/" + body.name;
+      const std::uint64_t nodes = body.x.size();
+      file_.write_dataset(body_group + "/coordinates", flat(body.x), {nodes, static_cast<std::uint64_t>(dim)});
+      file_.write_dataset(body_group + "/velocity", flat(body.v), {nodes, static_cast<std::uint64_t>(dim)});
     }
-    file_.write_attribute(dataset, "units", std::string_view(field.unit));
-  }
-  file_.flush();
+    for (std::size_t i = 0; i < snapshot_fields_.size(); ++i) {
+      const SnapshotField& field = snapshot_fields_[i];
+      const BodyState<dim>& body = state.bodies[field.body];
+      const std::string dataset = group + "/" + body.name + "/" + field.name;
+      const std::uint64_t rows = field.on_nodes ? body.x.size() : body.reference.elements.size();
+      if (field.components == 1) {
+        file_.write_dataset(dataset, std::span<const double>(field_values[i]), {rows});
+      } else {
+        file_.write_dataset(dataset, std::span<const double>(field_values[i]),
+                            {rows, static_cast<std::uint64_t>(field.components)});
+      }
+      file_.write_attribute(dataset, "units", std::string_view(field.unit));
+    }
+  });
   snapshots_.push_back(xdmf_entry(index, state.time, state, snapshot_fields_));
-  write_index();
 }
 
 template <int dim>
@@ -190,13 +261,7 @@ void RunOutput<dim>::write_index() const {
 }
 
 template <int dim>
-RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state,
-                          const OutputCounters& resume_from, std::vector<SnapshotField> snapshot_fields)
-    : folder_(folder),
-      results_path_(folder / "results.h5"),
-      file_(H5File::open_read_write(results_path_)),
-      snapshot_fields_(std::move(snapshot_fields)) {
-  file_.write_attribute("/provenance", "status", "running");
+void RunOutput<dim>::open_series() {
   for (const auto& [name, unit] : scalar_series_names()) scalar_series_.emplace_back(file_, "/series/" + name);
   const Dims by_term = file_.dataset_dims("/series/energy_stored_by_term_J");
   stored_by_term_ = std::make_unique<SeriesAppender>(file_, "/series/energy_stored_by_term_J",
@@ -204,15 +269,60 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
   binding_mechanism_ = std::make_unique<IntSeriesAppender>(file_, "/series/dt_binding_mechanism");
   for (const auto& [name, unit] : measure_series_names()) measure_series_.emplace_back(file_, "/series/" + name);
   extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
-  // Rows written after the checkpoint (a run killed later than it) are dropped: the resumed
-  // run writes them again, bitwise the same.
+}
+
+template <int dim>
+RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state,
+                          const OutputCounters& resume_from, std::vector<SnapshotField> snapshot_fields)
+    : folder_(folder),
+      results_path_(folder / "results.h5"),
+      working_path_(working_file(folder)),
+      published_(true),
+      snapshot_fields_(std::move(snapshot_fields)) {
+  {
+    std::error_code error;
+    std::filesystem::copy_file(results_path_, working_path_, std::filesystem::copy_options::overwrite_existing, error);
+    if (error) {
+      throw OutputFailure("cannot copy " + results_path_.string() + " to continue it (" + error.message() + ")");
+    }
+  }
+  file_ = H5File::open_read_write(working_path_);
+  open_series();
+  // Rows written after the checkpoint (results published later than it) are dropped: the
+  // resumed run writes them again, bitwise the same.
+  const auto short_of = [&](std::uint64_t rows, std::uint64_t wanted, const std::string& what) {
+    if (rows < wanted) {
+      throw std::runtime_error(what + " holds " + std::to_string(rows) + " rows, the checkpoint counts " +
+                               std::to_string(wanted));
+    }
+  };
+  for (const SeriesAppender& series : scalar_series_) short_of(series.rows(), resume_from.series_rows, series.dataset_path());
+  short_of(stored_by_term_->rows(), resume_from.series_rows, stored_by_term_->dataset_path());
+  short_of(binding_mechanism_->rows(), resume_from.series_rows, binding_mechanism_->dataset_path());
+  for (const SeriesAppender& series : measure_series_) short_of(series.rows(), resume_from.measure_rows, series.dataset_path());
+  short_of(extent_->rows(), resume_from.measure_rows, extent_->dataset_path());
+  const std::size_t kept = resume_from.snapshot_times.size();
+  std::size_t present = 0;
+  if (file_.kind("/snapshots") == ObjectKind::group) {
+    for (const std::string& name : file_.children("/snapshots")) {
+      char* end = nullptr;
+      const unsigned long index = std::strtoul(name.c_str(), &end, 10);
+      if (name.empty() || *end != '\0') throw std::runtime_error("/snapshots/" + name + ": not a snapshot");
+      if (index < kept) ++present;
+    }
+  }
+  if (present != kept) {
+    throw std::runtime_error("/snapshots holds " + std::to_string(present) + " of the checkpoint's " +
+                             std::to_string(kept) + " snapshots");
+  }
+
+  file_.write_attribute("/provenance", "status", "running");
   for (SeriesAppender& series : scalar_series_) series.truncate(resume_from.series_rows);
   stored_by_term_->truncate(resume_from.series_rows);
   binding_mechanism_->truncate(resume_from.series_rows);
   for (SeriesAppender& series : measure_series_) series.truncate(resume_from.measure_rows);
   extent_->truncate(resume_from.measure_rows);
   binding_names_ = resume_from.binding_names;
-  const std::size_t kept = resume_from.snapshot_times.size();
   if (file_.kind("/snapshots") == ObjectKind::group) {
     for (const std::string& name : file_.children("/snapshots")) {
       if (std::stoul(name) >= kept) file_.remove("/snapshots/" + name);
@@ -221,8 +331,6 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
   for (std::size_t i = 0; i < kept; ++i) {
     snapshots_.push_back(xdmf_entry(static_cast<int>(i), resume_from.snapshot_times[i], state, snapshot_fields_));
   }
-  file_.flush();
-  write_index();
 }
 
 template <int dim>
@@ -240,38 +348,90 @@ void RunOutput<dim>::write_contact_line(const ContactLineMeasures<dim>& measures
   if (snapshots_.empty()) return;
   const std::string group = snapshot_group(static_cast<int>(snapshots_.size()) - 1) + "/cell";
   std::vector<std::int64_t> nodes(measures.mcl_nodes.begin(), measures.mcl_nodes.end());
-  file_.write_dataset(group + "/mcl_nodes", std::span<const std::int64_t>(nodes), {nodes.size()});
+  guarded("write", [&] { file_.write_dataset(group + "/mcl_nodes", std::span<const std::int64_t>(nodes), {nodes.size()}); });
 }
 
 template <int dim>
 void RunOutput<dim>::write_run_cost(double wall_seconds, long long steps, double peak_rss_mib,
                                     std::optional<double> implicit_iterations_per_kick,
                                     const std::vector<std::pair<std::string, double>>& per_kick_by_body) {
-  file_.write_attribute("/provenance", "wall_seconds", wall_seconds);
-  file_.write_attribute("/provenance", "steps", static_cast<std::int64_t>(steps));
-  file_.write_attribute("/provenance", "peak_rss_MiB", peak_rss_mib);
-  if (implicit_iterations_per_kick) {
-    file_.write_attribute("/provenance", "implicit_iterations_per_kick", *implicit_iterations_per_kick);
-  }
-  for (const auto& [body, per_kick] : per_kick_by_body) {
-    file_.write_attribute("/provenance", "implicit_iterations_per_kick_" + body, per_kick);
-  }
+  guarded("write", [&] {
+    file_.write_attribute("/provenance", "wall_seconds", wall_seconds);
+    file_.write_attribute("/provenance", "steps", static_cast<std::int64_t>(steps));
+    file_.write_attribute("/provenance", "peak_rss_MiB", peak_rss_mib);
+    if (implicit_iterations_per_kick) {
+      file_.write_attribute("/provenance", "implicit_iterations_per_kick", *implicit_iterations_per_kick);
+    }
+    for (const auto& [body, per_kick] : per_kick_by_body) {
+      file_.write_attribute("/provenance", "implicit_iterations_per_kick_" + body, per_kick);
+    }
+  });
 }
 
 template <int dim>
 void RunOutput<dim>::finish(const std::string& status) {
-  file_.write_attribute("/provenance", "status", std::string_view(status));
-  file_.write_attribute("/provenance", "snapshots", static_cast<std::int64_t>(snapshots_.size()));
-  std::string names;
-  for (const std::string& name : binding_names_) names += (names.empty() ? "" : ",") + name;
-  // Which term set the critical step at each row: /series/dt_binding_mechanism indexes this list.
-  file_.write_attribute("/series/dt_binding_mechanism", "mechanisms", std::string_view(names));
+  guarded("finish", [&] {
+    file_.write_attribute("/provenance", "status", std::string_view(status));
+    file_.write_attribute("/provenance", "snapshots", static_cast<std::int64_t>(snapshots_.size()));
+    std::string names;
+    for (const std::string& name : binding_names_) names += (names.empty() ? "" : ",") + name;
+    // Which term set the critical step at each row: /series/dt_binding_mechanism indexes this list.
+    file_.write_attribute("/series/dt_binding_mechanism", "mechanisms", std::string_view(names));
+    scalar_series_.clear();
+    stored_by_term_.reset();
+    binding_mechanism_.reset();
+    measure_series_.clear();
+    extent_.reset();
+    file_.close();
+    detail::fsync_path(working_path_, false);
+    atomic_rename(working_path_, results_path_);
+    working_path_.clear();
+    write_index();
+  });
+  published_ = true;
+}
+
+template <int dim>
+void RunOutput<dim>::append_code_version(const std::string& version) {
+  guarded("write", [&] {
+    std::string versions;
+    if (file_.has_attribute("/provenance", "code_versions")) {
+      versions = file_.read_attribute<std::string>("/provenance", "code_versions");
+    } else {
+      versions = file_.read_attribute<std::string>("/provenance", "version") + " (git " +
+                 file_.read_attribute<std::string>("/provenance", "git_hash") + ")";
+    }
+    file_.write_attribute("/provenance", "code_versions", std::string_view(versions + "\n" + version));
+  });
+}
+
+template <int dim>
+void RunOutput<dim>::abandon(const std::string& why) noexcept {
   scalar_series_.clear();
   stored_by_term_.reset();
   binding_mechanism_.reset();
   measure_series_.clear();
   extent_.reset();
-  file_.close();
+  try {
+    file_.close();
+  } catch (const std::exception&) {
+  }
+  std::error_code ignored;
+  if (!working_path_.empty()) std::filesystem::remove(working_path_, ignored);
+  working_path_.clear();
+  if (!published_) return;
+  try {
+    AtomicOutput marked(results_path_);
+    std::filesystem::copy_file(results_path_, marked.temporary(), std::filesystem::copy_options::overwrite_existing);
+    {
+      H5File file = H5File::open_read_write(marked.temporary());
+      file.write_attribute("/provenance", "status", std::string_view("failed: " + why));
+      file.close();
+    }
+    marked.commit();
+  } catch (const std::exception&) {
+    // No room even for that: the published file stays as it was ("running").
+  }
 }
 
 template class RunOutput<2>;

@@ -1,10 +1,16 @@
 #pragma once
-// The results of a time-dependent run, written as the run goes: DIR/results.h5 holds the
-// metadata (io/results.hpp), the reference meshes, the time series under /series (appended
-// and flushed at every output, so a killed run leaves a readable file), and snapshots under
-// /snapshots/NNNNNN/<body>/{coordinates,velocity}; DIR/results.xdmf indexes the snapshots
-// written so far and is replaced atomically each time. /provenance/status says "running",
-// "complete" or "failed: <message>".
+// The results of a time-dependent run. The run writes into a working file of its own,
+// DIR/.results.h5.work.<pid>, and publishes it at DIR/results.h5 only as a whole file: a copy
+// renamed over the previous one (at the start, at each checkpoint and at most once a minute at a
+// snapshot), and the working file itself renamed there when the run ends. So results.h5 is
+// always a complete, readable HDF5 file that no process holds open for writing (h5py and
+// `cellspread params` read it while the run goes on), and a run killed at any moment leaves the
+// last published one. DIR/results.xdmf indexes the published snapshots and is replaced with it.
+//
+// Layout: the metadata (io/results.hpp), the reference meshes, the time series under /series,
+// snapshots under /snapshots/NNNNNN/<body>/{coordinates,velocity,...}. /provenance/status says
+// "running", "complete", "interrupted at step N" or "failed: <message>". Every write that fails
+// (a full disk, a quota) throws OutputFailure.
 
 #include "io/checkpoint.hpp"
 #include "io/hdf5.hpp"
@@ -14,6 +20,7 @@
 #include "params/study.hpp"
 #include "solver/explicit_integrator.hpp"
 
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -40,10 +47,12 @@ class RunOutput {
   RunOutput(const std::filesystem::path& folder, const Study& study, const DerivedPhysics& derived,
             const SystemState<dim>& state, const std::vector<std::string>& term_names,
             std::vector<SnapshotField> snapshot_fields = {});
-  /// Reopens the results of an interrupted run at a checkpoint: every series is truncated to
-  /// the checkpoint's rows, later snapshots are removed, the status is "running" again, and
-  /// writing continues as in the uninterrupted run. `state` gives the bodies' names and sizes.
-  /// `snapshot_fields` must be those the interrupted run was started with.
+  /// Continues the published results of an interrupted run at a checkpoint: a working copy of
+  /// DIR/results.h5 whose every series is truncated to the checkpoint's rows, later snapshots
+  /// removed, the status "running" again; writing continues as in the uninterrupted run and
+  /// DIR/results.h5 is untouched until the next publish. `state` gives the bodies' names and
+  /// sizes. `snapshot_fields` must be those the interrupted run was started with. Throws
+  /// std::runtime_error when the results do not hold what the checkpoint counts.
   RunOutput(const std::filesystem::path& folder, const SystemState<dim>& state, const OutputCounters& resume_from,
             std::vector<SnapshotField> snapshot_fields = {});
 
@@ -59,9 +68,11 @@ class RunOutput {
   void write_snapshot(const SystemState<dim>& state, std::span<const std::vector<double>> field_values = {});
   /// The moving-contact-line nodes of the cell into the latest snapshot (/snapshots/N/cell/mcl_nodes).
   void write_contact_line(const ContactLineMeasures<dim>& measures);
-  /// Writes every buffered row and object to disk (H5Fflush): a killed run leaves the file
-  /// readable up to here.
-  void flush() { file_.flush(); }
+  /// Publishes the working file as DIR/results.h5 (a complete copy, renamed into place) with
+  /// its XDMF index.
+  void publish();
+  /// publish() when the last one is at least `interval_s` of wall-clock time ago.
+  void publish_if_due(double interval_s);
   /// The rows, snapshots and mechanism names written so far (for a checkpoint).
   OutputCounters counters() const;
 
@@ -76,18 +87,38 @@ class RunOutput {
                       std::optional<double> implicit_iterations_per_kick = std::nullopt,
                       const std::vector<std::pair<std::string, double>>& per_kick_by_body = {});
 
-  /// Marks the file complete (or failed, with the message), flushes and closes it.
+  /// Marks the file complete (or failed or interrupted, with the message), closes it and
+  /// renames it to DIR/results.h5.
   void finish(const std::string& status);
+  /// After an OutputFailure: closes the working file (errors ignored) and, where the disk still
+  /// allows a copy, marks the published results.h5 "failed: <why>" (through a copy renamed into
+  /// place, so the published file is never left half-written). Never throws.
+  void abandon(const std::string& why) noexcept;
+  /// Appends `version` to /provenance code_versions (created with the file's own version): a
+  /// resume by another code version than the one that started the run.
+  void append_code_version(const std::string& version);
+  /// Whether this run has published a results.h5 of its own (a resumed run: always).
+  bool published() const { return published_; }
+
+  ~RunOutput();
+  RunOutput(const RunOutput&) = delete;
+  RunOutput& operator=(const RunOutput&) = delete;
 
   int snapshot_count() const { return static_cast<int>(snapshots_.size()); }
   const std::filesystem::path& results_path() const { return results_path_; }
 
  private:
   void write_index() const;
+  void open_series();
+  template <class Action>
+  void guarded(const char* what, Action&& action);
 
   std::filesystem::path folder_;
   std::filesystem::path results_path_;
+  std::filesystem::path working_path_;
   H5File file_;
+  bool published_ = false;
+  std::chrono::steady_clock::time_point last_publish_ = std::chrono::steady_clock::now();
   std::vector<SeriesAppender> scalar_series_;
   std::unique_ptr<SeriesAppender> stored_by_term_;
   std::unique_ptr<IntSeriesAppender> binding_mechanism_;  // index into binding_names_

@@ -359,9 +359,18 @@ class StudyLoader {
         throw InputError(sweep_case.where + ": sweep.name: '" + sweep_case.name +
                          "': expected letters, digits, '_', '-' or '.' (it names the case's folder)");
       }
+      // The case's folder and its log, <name>.log, are names in one folder: each at most 255 bytes.
+      if (sweep_case.name.size() > 251) {
+        throw InputError(sweep_case.where + ": sweep.name: " + std::to_string(sweep_case.name.size()) +
+                         " characters, at most 251 (the case's log <name>.log is a file name of at most 255)");
+      }
       for (const SweepCase& other : study_.sweep) {
         if (other.name == sweep_case.name) {
           throw InputError(sweep_case.where + ": sweep.name: '" + sweep_case.name + "' is already a case at " + other.where);
+        }
+        if (other.name + ".log" == sweep_case.name || sweep_case.name + ".log" == other.name) {
+          throw InputError(sweep_case.where + ": sweep.name: '" + sweep_case.name + "' and the case '" + other.name +
+                           "' at " + other.where + ": one's folder would be the other's log");
         }
       }
       study_.sweep.push_back(std::move(sweep_case));
@@ -507,6 +516,25 @@ Study load_study_with(const std::string& source, const std::vector<std::string>&
 }
 
 }  // namespace
+
+void check_stored_study(const Study& study, const std::string& where) {
+  for (const ParameterInfo& info : parameter_schema()) {
+    const ParameterValue value = info.get(study.parameters);
+    const auto not_finite = [](double number) { return !std::isfinite(number); };
+    bool finite = true;
+    if (const double* real = std::get_if<double>(&value)) finite = !not_finite(*real);
+    if (const auto* list = std::get_if<std::vector<double>>(&value)) finite = std::none_of(list->begin(), list->end(), not_finite);
+    if (!finite) throw InputError(where + ": stored parameter " + info.name + " is not a finite number");
+    if (std::string problem = range_violation(info, value); !problem.empty()) {
+      throw InputError(where + ": stored parameter " + info.name + " = " + format_value(value) + ": " + problem);
+    }
+  }
+  try {
+    check_contradictions(study);
+  } catch (const InputError& error) {
+    throw InputError(where + ": stored parameters contradict each other: " + error.what());
+  }
+}
 
 Study load_study(const std::string& path, const std::vector<std::string>& overrides) {
   return load_study_with(path, overrides, [&](StudyLoader& loader) { loader.load_file(path, 0); });

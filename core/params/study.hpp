@@ -45,6 +45,11 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
 Study load_study_text(const std::string& text, const std::string& name,
                       const std::vector<std::string>& overrides = {});
 
+/// Checks a study read back from a results or checkpoint file as load_study checks a study
+/// file: every value finite where it must be, in its range and among its choices, and no two
+/// values contradicting each other. `where` names the file in the message. Throws InputError.
+void check_stored_study(const Study& study, const std::string& where);
+
 /// The study `cellspread run` uses when given none.
 std::string default_study_name();
 

@@ -290,25 +290,39 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   };
 
   std::size_t next_snapshot = 1;
-  if (options.resume) {
-    restore_checkpoint(scene, integrator, *options.resume, (folder / io::kCheckpointFileName).string());
-    try {
-      output.emplace(folder, scene.state, options.resume->output, field_layout);
-    } catch (const std::runtime_error& error) {
-      throw InputError((folder / "results.h5").string() + ": cannot continue it from the checkpoint: " + error.what());
-    }
-    next_snapshot = static_cast<std::size_t>(options.resume->next_snapshot);
-  } else {
+  if (options.resume) restore_checkpoint(scene, integrator, *options.resume, (folder / io::kCheckpointFileName).string());
+  if (!options.resume) {
     try {
       integrator.prepare();
     } catch (const UnstableStepError& error) {
       throw InputError(study.source + ": " + error.what());
     }
+  }
+  // Every check has passed: from here on the run writes into its folder.
+  if (const int signal_number = requested_interrupt()) {
+    std::fprintf(stderr, "cellspread: interrupted by signal %d before the run started; nothing was written to %s\n",
+                 signal_number, folder.string().c_str());
+    return interrupted_exit_code(signal_number);
+  }
+  if (options.before_first_output) options.before_first_output();
+  if (options.resume) {
+    try {
+      output.emplace(folder, scene.state, options.resume->output, field_layout);
+    } catch (const OutputFailure&) {
+      throw;
+    } catch (const std::runtime_error& error) {
+      throw InputError((folder / "results.h5").string() + ": cannot continue it from the checkpoint: " + error.what());
+    }
+    if (!options.code_version_change.empty()) output->append_code_version(options.code_version_change);
+    next_snapshot = static_cast<std::size_t>(options.resume->next_snapshot);
+  } else {
     output.emplace(folder, study, derived, scene.state, integrator.term_names(), field_layout);
     write_snapshot();
     output->write_contact_line(measure_cell(scene, p).first);
     integrator.start();
     record(false);
+    output->publish();
+    if (options.after_first_publish) options.after_first_publish();
   }
 
   if (!options.quiet) {
@@ -356,13 +370,20 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
 
   const fs::path checkpoint_path = folder / io::kCheckpointFileName;
   CheckpointSchedule schedule(p.output);
+  long long last_checkpoint_step = options.resume ? options.resume->step : -1;
   const auto write_checkpoint = [&] {
-    output->flush();  // results.h5 readable up to this step whatever happens next
-    io::write_checkpoint(checkpoint_path, capture_checkpoint(scene, integrator, *output, next_snapshot, wall_seconds()), study,
-                         derived);
+    // results.h5 first: a crash between the two leaves results that hold at least what the
+    // (older) checkpoint counts, so a resume still fits them.
+    output->publish();
+    try {
+      io::write_checkpoint(checkpoint_path, capture_checkpoint(scene, integrator, *output, next_snapshot, wall_seconds()),
+                           study, derived);
+    } catch (const std::runtime_error& error) {
+      throw OutputFailure("cannot write " + checkpoint_path.string() + ": " + error.what());
+    }
+    last_checkpoint_step = scene.state.step;
     schedule.written();
   };
-  const InterruptHandlers interrupts;
   // The implicit kicks' mean iterations per body, named: the cell's and the substrate's solves differ.
   const auto per_kick_by_body = [&] {
     std::vector<std::pair<std::string, double>> named;
@@ -380,41 +401,61 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   const std::vector<double> instants = snapshot_instants(p);
   ProgressBar progress(p.time.t_end, options.quiet);
   const double time_tolerance = 1e-9 * p.time.t_end;  // round-off in accumulated time
+  // How often a snapshot also publishes results.h5 (wall clock): often enough to follow a run
+  // in ParaView, seldom enough that copying the file costs little.
+  constexpr double kPublishInterval_s = 60.0;
   try {
-    while (scene.state.time < p.time.t_end - time_tolerance) {
-      // Land exactly on the next snapshot instant (or t_end) by shortening the last step.
-      const double target = instants[std::min(next_snapshot, instants.size() - 1)];
-      if (scene.state.time + scene.state.dt > target) scene.state.dt = target - scene.state.time;
-      const double time_before = scene.state.time;
-      integrator.step();
-      if (smoother && rezone_due(scene.state.step, time_before, scene.state.time)) rezone();
-      const bool at_snapshot = scene.state.time >= target - time_tolerance && next_snapshot < instants.size();
-      if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
-      if (at_snapshot) ++next_snapshot;
-      progress.update(scene.state.step, scene.state.time);
-      if (const int signal_number = interrupts.requested()) {
-        write_checkpoint();
-        progress.finish(scene.state.step, scene.state.time);
-        write_run_cost();
-        output->finish("interrupted at step " + std::to_string(scene.state.step));
-        std::fprintf(stderr, "cellspread: interrupted at step %lld (t = %.6g s); resume with: cellspread run --resume %s\n",
-                     scene.state.step, scene.state.time, folder.string().c_str());
-        return interrupted_exit_code(signal_number);
+    try {
+      while (scene.state.time < p.time.t_end - time_tolerance) {
+        // Land exactly on the next snapshot instant (or t_end) by shortening the last step.
+        const double target = instants[std::min(next_snapshot, instants.size() - 1)];
+        if (scene.state.time + scene.state.dt > target) scene.state.dt = target - scene.state.time;
+        const double time_before = scene.state.time;
+        integrator.step();
+        if (!(scene.state.time > time_before)) {
+          char text[128];
+          std::snprintf(text, sizeof text, "a step that no longer advances time (dt = %.4g s at t = %.6g s)",
+                        scene.state.dt, time_before);
+          throw SimulationFailure(text, scene.state.step, scene.state.time);
+        }
+        if (smoother && rezone_due(scene.state.step, time_before, scene.state.time)) rezone();
+        const bool at_snapshot = scene.state.time >= target - time_tolerance && next_snapshot < instants.size();
+        if (at_snapshot || scene.state.step % p.output.series_every_steps == 0) record(at_snapshot);
+        if (at_snapshot) {
+          ++next_snapshot;
+          output->publish_if_due(kPublishInterval_s);
+        }
+        progress.update(scene.state.step, scene.state.time);
+        if (const int signal_number = requested_interrupt()) {
+          write_checkpoint();
+          progress.finish(scene.state.step, scene.state.time);
+          write_run_cost();
+          output->finish("interrupted at step " + std::to_string(scene.state.step));
+          std::fprintf(stderr, "cellspread: interrupted at step %lld (t = %.6g s); resume with: cellspread run --resume %s\n",
+                       scene.state.step, scene.state.time, folder.string().c_str());
+          return interrupted_exit_code(signal_number);
+        }
+        if (schedule.due(scene.state.step)) write_checkpoint();
       }
-      if (schedule.due(scene.state.step)) write_checkpoint();
+    } catch (const SimulationFailure& failure) {
+      progress.finish(scene.state.step, scene.state.time);
+      output->write_snapshot(scene.state, snapshot_field_values_or_nan(scene, field_layout));
+      write_run_cost();
+      output->finish(std::string("failed: ") + failure.what());
+      std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s\n",
+                   failure.what(), scene.state.step, scene.state.time, output->results_path().c_str());
+      return 4;
     }
-  } catch (const SimulationFailure& failure) {
     progress.finish(scene.state.step, scene.state.time);
-    output->write_snapshot(scene.state, snapshot_field_values_or_nan(scene, field_layout));
     write_run_cost();
-    output->finish(std::string("failed: ") + failure.what());
-    std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s\n",
-                 failure.what(), scene.state.step, scene.state.time, output->results_path().c_str());
-    return 4;
+    output->finish("complete");
+  } catch (const OutputFailure& failure) {
+    output->abandon(first_line(failure.what()));
+    throw OutputFailure(std::string(failure.what()) +
+                        (last_checkpoint_step >= 0 ? "; the checkpoint of step " + std::to_string(last_checkpoint_step) +
+                                                         " is intact: resume with cellspread run --resume " + folder.string()
+                                                   : std::string("; no checkpoint was written yet")));
   }
-  progress.finish(scene.state.step, scene.state.time);
-  write_run_cost();
-  output->finish("complete");
   if (!options.quiet) {
     const EnergyLedger& e = integrator.energies();
     std::printf("cellspread: reached t = %.4g s in %lld steps, %.2f s wall; %d snapshots in %s\n",

@@ -12,6 +12,8 @@
 #include "solver/system.hpp"
 
 #include <filesystem>
+#include <functional>
+#include <string>
 
 namespace cellspread {
 
@@ -19,6 +21,13 @@ struct DynamicsOptions {
   bool quiet = false;
   /// Continue from this checkpoint (its folder's results.h5 is reopened) instead of t = 0.
   const io::Checkpoint* resume = nullptr;
+  /// Called once every check has passed, just before the first file is written.
+  std::function<void()> before_first_output;
+  /// Called once the run's first results.h5 is published (a fresh run).
+  std::function<void()> after_first_publish;
+  /// A resume by another code version than the checkpoint's: this version, appended to the
+  /// results' /provenance code_versions.
+  std::string code_version_change;
 };
 
 /// The scene's bodies at t = 0 with masses, Dirichlet nodes (the substrate's bottom) and the
@@ -35,13 +44,15 @@ struct Scene {
 template <int dim>
 Scene<dim> build_scene(const Parameters& parameters);
 
-/// Runs the study's time loop into `folder` (which must exist). Returns the exit code: 0 when
-/// the run reached t_end, 4 when it failed (message on stderr, last good state written),
-/// 128 + signal number when SIGINT or SIGTERM stopped it (checkpoint written, see
-/// scene/interrupt.hpp). Writes DIR/checkpoint.h5 every output.checkpoint_every_steps steps
-/// and every output.checkpoint_interval_s of wall-clock time. Throws InputError for a fixed
-/// dt above a critical step before any output exists, or a checkpoint that does not fit the
-/// scene its parameters build.
+/// Runs the study's time loop into `folder` (which must exist and be locked by the caller).
+/// Returns the exit code: 0 when the run reached t_end, 4 when it failed (message on stderr,
+/// last good state written), 128 + signal number when SIGINT or SIGTERM stopped it (checkpoint
+/// written, see scene/interrupt.hpp; nothing written when stopped before the first output).
+/// Writes DIR/checkpoint.h5 every output.checkpoint_every_steps steps and every
+/// output.checkpoint_interval_s of wall-clock time, publishing results.h5 first. Throws
+/// InputError for a fixed dt above a critical step before any output exists, or a checkpoint
+/// that does not fit the scene its parameters build; OutputFailure when a write fails (the
+/// last checkpoint and published results intact).
 int run_dynamics(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
                  const DynamicsOptions& options);
 

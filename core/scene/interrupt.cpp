@@ -38,6 +38,8 @@ InterruptHandlers::~InterruptHandlers() {
 
 int InterruptHandlers::requested() const { return g_requested_signal; }
 
+int requested_interrupt() { return g_requested_signal; }
+
 int interrupted_exit_code(int signal_number) { return 128 + signal_number; }
 
 }  // namespace cellspread

@@ -1,8 +1,9 @@
 #pragma once
-// SIGINT and SIGTERM during `cellspread run`: the handler only records which signal came; the
-// time loop polls it between steps, writes a checkpoint, flushes the results and exits with
-// 128 + the signal number (130 for SIGINT, 143 for SIGTERM), as a shell reports a process
-// killed by that signal.
+// SIGINT and SIGTERM during `cellspread run`: the handler only records which signal came. The
+// CLI installs it as soon as the command line is read, before any output exists; the run polls
+// it before it writes its first file (stopped there, it leaves nothing) and between steps
+// (stopped there, it writes a checkpoint and the results), and exits with 128 + the signal
+// number (130 for SIGINT, 143 for SIGTERM), as a shell reports a process killed by that signal.
 
 #include <signal.h>
 
@@ -24,6 +25,10 @@ class InterruptHandlers {
   struct sigaction previous_interrupt_ {};
   struct sigaction previous_terminate_ {};
 };
+
+/// The signal that asked the process to stop since the handlers were installed, or 0 (also
+/// when none are installed).
+int requested_interrupt();
 
 /// The process exit code for a run stopped by `signal_number`: 128 + signal_number.
 int interrupted_exit_code(int signal_number);

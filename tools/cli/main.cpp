@@ -2,15 +2,18 @@
 //   cellspread --version
 //   cellspread params [STUDY [--case NAME]] [--set section.key=value]... [--json] [--describe] [--list]
 //   cellspread params DIR/results.h5 | DIR/checkpoint.h5   (what produced a run)
-//   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--quiet]
-//   cellspread run --resume DIR [STUDY [--set ...]] [--quiet]
+//   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--overwrite] [--force] [--quiet]
+//   cellspread run --resume DIR [STUDY [--set ...]] [--allow-version-change] [--quiet]
 //   cellspread run SWEEP_STUDY [-j N] [--out DIR]   (every [[sweep]] case into DIR/<case>)
 //   cellspread run SWEEP_STUDY --case NAME [...]    (one case, as the sweep runs it)
 //   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N] [--only all|paper|speed]   (Figs. 8-12, speed charts, REPORT.md)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
-// line on stderr naming file, line and key), 4 a run that failed (its last good state
-// written), 130 / 143 a run stopped by SIGINT / SIGTERM (checkpoint written; 128 + signal
-// number, as a shell reports it), 1 an internal error.
+// line on stderr naming file, line and key; also an output folder another process owns, or
+// one that holds a run and no --overwrite), 4 a run that failed (its last good state
+// written), 5 writing the results failed (a full disk, a quota: the last checkpoint and
+// published results.h5 intact), 130 / 143 a run stopped by SIGINT / SIGTERM (checkpoint
+// written, or nothing when stopped before its first output; 128 + signal number, as a shell
+// reports it), 1 an internal error.
 
 #include "io/hdf5.hpp"
 #include "io/report.hpp"
@@ -18,6 +21,7 @@
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "scene/figures.hpp"
+#include "scene/interrupt.hpp"
 #include "scene/run.hpp"
 #include "scene/sweep.hpp"
 #include "util/errors.hpp"
@@ -26,7 +30,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -99,10 +105,23 @@ int print_stored_study(const StudyArguments& arguments, bool as_json) {
   return 0;
 }
 
+/// One line on stderr, every control character escaped: what every refusal and failure prints.
+void print_error(const char* kind, const char* message) {
+  std::fprintf(stderr, "cellspread: %s: %s\n", kind, cellspread::one_line(message).c_str());
+}
+
+/// Whether an option was given on the command line with an empty value (`--out ''`).
+bool given_empty(const CLI::App& command, const std::string& option, const std::string& value) {
+  return command.count(option) > 0 && value.empty();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   cellspread::enable_fpe_traps();  // Debug builds (CELLSPREAD_TRAP_FPE): SIGFPE on 0/0, x/0
+  // A file-size limit (ulimit -f) then fails the write (EFBIG), which the run reports, instead
+  // of killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"cellspread: explicit Lagrangian finite elements for cell spreading on elastic "
                "substrates (Fan & Li model). Units are SI."};
   app.set_version_flag("--version", cellspread::version_string());
@@ -121,6 +140,8 @@ int main(int argc, char** argv) {
   std::string params_case_name;
   params->add_option("--case", params_case_name, "the study with one [[sweep]] case's overrides applied")
       ->type_name("NAME");
+  bool params_force = false;
+  params->add_flag("--force", params_force, "build meshes larger than this machine's memory allows");
 
   StudyArguments run_arguments;
   cellspread::RunOptions run_options;
@@ -129,6 +150,12 @@ int main(int argc, char** argv) {
   run->add_option("--out,-o", run_options.output_folder, "output folder (default runs/<study name>)")
       ->type_name("DIR");
   run->add_flag("--quiet,-q", run_options.quiet, "no progress output");
+  run->add_flag("--overwrite", run_options.overwrite,
+                "reuse an output folder that holds a complete run or a checkpoint (its files are replaced)");
+  run->add_flag("--force", run_options.force,
+                "run past the resource checks (memory, disk, more than 1e8 steps or 1e5 snapshots)");
+  run->add_flag("--allow-version-change", run_options.allow_version_change,
+                "resume a checkpoint written by another cellspread version (recorded in provenance)");
   std::string case_name;
   run->add_option("--case", case_name, "run one [[sweep]] case of the study (what a sweep's processes run)")
       ->type_name("NAME");
@@ -174,9 +201,13 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "cellspread: error: %s (see cellspread --help)\n", e.what());
+    print_error("error", (std::string(e.what()) + " (see cellspread --help)").c_str());
     return 2;
   }
+  // From here on SIGINT / SIGTERM only ask a run to stop: before its first output it leaves
+  // nothing, after it a checkpoint (scene/interrupt.hpp).
+  std::optional<cellspread::InterruptHandlers> interrupts;
+  if (run->parsed()) interrupts.emplace();
 
   try {
     if (params->parsed()) {
@@ -193,6 +224,7 @@ int main(int argc, char** argv) {
       }
       const cellspread::Study study =
           params_case_name.empty() ? load(params_arguments) : load_case(params_arguments, params_case_name);
+      cellspread::check_mesh_memory(study, params_force);
       const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
       if (as_json) {
         std::cout << cellspread::io::study_report_json(study, derived).dump();
@@ -208,6 +240,12 @@ int main(int argc, char** argv) {
       figures_options.executable = std::filesystem::read_symlink("/proc/self/exe", error).string();
       if (error) figures_options.executable = argv[0];
       return cellspread::make_figures(figures_options);
+    }
+    if (run->parsed() && given_empty(*run, "--out", run_options.output_folder)) {
+      throw cellspread::InputError("--out '': an empty output folder name");
+    }
+    if (run->parsed() && given_empty(*run, "--resume", resume_folder)) {
+      throw cellspread::InputError("--resume '': an empty run folder name");
     }
     if (run->parsed() && !resume_folder.empty()) {
       if (!run_options.output_folder.empty()) {
@@ -240,10 +278,18 @@ int main(int argc, char** argv) {
       return cellspread::run_study(study, run_options);
     }
   } catch (const cellspread::InputError& e) {
-    std::fprintf(stderr, "cellspread: error: %s\n", e.what());
+    print_error("error", e.what());
     return 2;
+  } catch (const cellspread::OutputFailure& e) {
+    print_error("error", e.what());
+    // Leave without HDF5's exit-time clean-up: after a failed write its caches still hold the
+    // data it could not write, and flushing them again at exit may crash. The results and the
+    // checkpoint on disk are the complete files the run published.
+    std::fflush(stdout);
+    std::fflush(stderr);
+    std::_Exit(5);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "cellspread: internal error: %s\n", e.what());
+    print_error("internal error", e.what());
     return 1;
   }
   return 0;
