@@ -35,11 +35,21 @@ herr_t innermost_description(unsigned n, const H5E_error2_t* error, void* client
 }
 
 /// The most specific message on HDF5's error stack (then clears it); empty if there is none.
+/// A failed system call's message (HDF5 writes "... errno = 28, error message = 'No space left
+/// on device', buf = ..." over several lines) is cut to the system's own words.
 std::string hdf5_reason() {
   std::string reason;
   H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost_description, &reason);
   H5Eclear2(H5E_DEFAULT);
-  return reason;
+  const std::string marker = "error message = '";
+  if (const std::size_t at = reason.find(marker); at != std::string::npos) {
+    const std::size_t start = at + marker.size();
+    const std::size_t end = reason.find('\'', start);
+    const std::size_t colon = reason.find(':');
+    const std::string operation = colon == std::string::npos ? std::string("system call failed") : reason.substr(0, colon);
+    return operation + ": " + reason.substr(start, end == std::string::npos ? std::string::npos : end - start);
+  }
+  return reason.substr(0, reason.find_first_of("\r\n"));
 }
 
 [[noreturn]] void fail(const std::filesystem::path& file, std::string_view object,

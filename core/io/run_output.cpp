@@ -425,7 +425,7 @@ void RunOutput<dim>::abandon(const std::string& why) noexcept {
     std::filesystem::copy_file(results_path_, marked.temporary(), std::filesystem::copy_options::overwrite_existing);
     {
       H5File file = H5File::open_read_write(marked.temporary());
-      file.write_attribute("/provenance", "status", std::string_view("failed: " + why));
+      file.write_attribute("/provenance", "status", std::string_view(kOutputFailureStatus + why));
       file.close();
     }
     marked.commit();

@@ -41,6 +41,10 @@ struct SnapshotField {
   std::string unit;        ///< written as the dataset's "units" attribute
 };
 
+/// The status prefix of results whose writing failed (abandon): not a failed run, so a sweep
+/// that keeps failed runs as measurements resumes these from their checkpoint.
+inline constexpr const char* kOutputFailureStatus = "failed: output: ";
+
 template <int dim>
 class RunOutput {
  public:
@@ -91,7 +95,7 @@ class RunOutput {
   /// renames it to DIR/results.h5.
   void finish(const std::string& status);
   /// After an OutputFailure: closes the working file (errors ignored) and, where the disk still
-  /// allows a copy, marks the published results.h5 "failed: <why>" (through a copy renamed into
+  /// allows a copy, marks the published results.h5 "failed: output: <why>" (through a copy renamed into
   /// place, so the published file is never left half-written). Never throws.
   void abandon(const std::string& why) noexcept;
   /// Appends `version` to /provenance code_versions (created with the file's own version): a

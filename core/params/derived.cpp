@@ -1,5 +1,7 @@
 #include "params/derived.hpp"
 
+#include "util/errors.hpp"
+
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
 #include "interfaces/tension_term.hpp"
@@ -47,7 +49,9 @@ void summarise_meshes(const Parameters& p, DerivedPhysics& d) {
 
 }  // namespace
 
-DerivedPhysics derive_physics(const Parameters& p) {
+namespace {
+
+DerivedPhysics derive_physics_of(const Parameters& p) {
   DerivedPhysics d;
   const InterfaceParams& tension = p.interface;
   const bool actin = tension.gamma_actin > 0.0;
@@ -202,6 +206,19 @@ DerivedPhysics derive_physics(const Parameters& p) {
                        " s is not before time.t_end: the actin tension never acts");
   }
   return d;
+}
+
+}  // namespace
+
+DerivedPhysics derive_physics(const Parameters& p) {
+  try {
+    return derive_physics_of(p);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::runtime_error& error) {
+    // Every value was in range, yet together they describe nothing that can be built or solved.
+    throw InputError(std::string("the parameters describe no scene that can be built: ") + error.what());
+  }
 }
 
 }  // namespace cellspread

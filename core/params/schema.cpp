@@ -88,6 +88,10 @@ std::vector<ParameterInfo> build_schema() {
   using P = Parameters;
   const Range positive = Range::positive();
   const Range non_negative = Range::non_negative();
+  // Lengths of a scene: from a nanometre to a metre. Beyond, the meshes' and the time steps'
+  // arithmetic degenerates (a radius of 1e-300 m has no critical step; 1e300 m overflows its
+  // volume), so such values are refused as input, not met as failures inside a run.
+  const Range body_length = Range::closed(1e-9, 1.0);
   std::vector<ParameterInfo> s;
 
   // [cell]
@@ -97,9 +101,9 @@ std::vector<ParameterInfo> build_schema() {
                    "cell shear viscosity mu (stress 2 mu d)"));
   s.push_back(real("cell.bulk_modulus", &CellParams::bulk_modulus, &P::cell, "Pa", "Eq. 25",
                    positive, "cell bulk modulus kappa (stress kappa ln J)"));
-  s.push_back(real("cell.radius", &CellParams::radius, &P::cell, "m", "Sec. 3.1", positive,
+  s.push_back(real("cell.radius", &CellParams::radius, &P::cell, "m", "Sec. 3.1", body_length,
                    "initial cell radius r; the paper's area unit is A0 = pi r^2"));
-  s.push_back(real("cell.initial_gap", &CellParams::initial_gap, &P::cell, "m", "", non_negative,
+  s.push_back(real("cell.initial_gap", &CellParams::initial_gap, &P::cell, "m", "", Range::closed(0.0, 1.0),
                    "initial gap between the cell's lowest point and the substrate top"));
   s.push_back(real("cell.initial_aspect_ratio", &CellParams::initial_aspect_ratio, &P::cell, "-",
                    "", Range::closed(0.2, 5.0),
@@ -142,9 +146,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("substrate.poisson_ratio", &SubstrateParams::poisson_ratio, &P::substrate, "-",
                    "Eq. 47-48", Range::open(-1.0, 0.5), "substrate Poisson's ratio nu"));
   s.push_back(real("substrate.radius", &SubstrateParams::radius, &P::substrate, "m", "Sec. 3.1",
-                   positive, "substrate cylinder radius R (2D: half-width)"));
+                   body_length, "substrate cylinder radius R (2D: half-width)"));
   s.push_back(real("substrate.thickness", &SubstrateParams::thickness, &P::substrate, "m",
-                   "Sec. 3.1", positive, "substrate thickness H; its bottom is fixed"));
+                   "Sec. 3.1", body_length, "substrate thickness H; its bottom is fixed"));
   s.push_back(real("substrate.initial_compression", &SubstrateParams::initial_compression, &P::substrate,
                    "-", "", Range{-0.5, 0.5, false, false},
                    "initial vertical displacement -c z, released at t = 0 (a vibration demo)"));
@@ -196,7 +200,7 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("adhesion.epsilon", &AdhesionParams::epsilon, &P::adhesion, "J", "Eq. 6, 11",
                    positive, "Lennard-Jones potential well epsilon"));
   s.push_back(real("adhesion.sigma0", &AdhesionParams::sigma0, &P::adhesion, "m", "Eq. 6, 11",
-                   positive, "Lennard-Jones steady-state distance sigma_0"));
+                   Range::closed(1e-12, 1e-3), "Lennard-Jones steady-state distance sigma_0"));
   s.push_back(boolean("adhesion.enabled", &AdhesionParams::enabled, &P::adhesion,
                       "include the cell-substrate adhesion (Eq. 9-12)"));
   s.push_back(real("adhesion.cutoff_sigma0", &AdhesionParams::cutoff_sigma0, &P::adhesion, "-", "",

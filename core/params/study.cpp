@@ -255,6 +255,12 @@ class StudyLoader {
         read_sweep(text, section_node, depth);
         continue;
       }
+      const auto& known_sections = parameter_sections();
+      if (section_node.is_array_of_tables() &&
+          std::find(known_sections.begin(), known_sections.end(), section) != known_sections.end()) {
+        throw InputError(location(text.name, section_node) + ": [[" + section + "]]: a section is a single table; write [" +
+                         section + "] ([[...]] is only for [[sweep]] cases)");
+      }
       if (!section_node.is_table()) {
         // A top-level key: either a misplaced parameter or something unknown.
         throw InputError(location(text.name, section_node) + ": " + section +
@@ -393,6 +399,9 @@ class StudyLoader {
     }
     const std::filesystem::path resolved = (from.folder / preset).lexically_normal();
     std::error_code error;
+    if (std::filesystem::is_directory(resolved, error)) {
+      throw InputError(where + ": preset: " + resolved.string() + " is a folder, not a study file");
+    }
     if (!std::filesystem::is_regular_file(resolved, error)) {
       throw InputError(where + ": preset: " + resolved.string() + " not found");
     }

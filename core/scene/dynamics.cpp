@@ -27,6 +27,7 @@
 #include <cstdio>
 #include <numbers>
 #include <optional>
+#include <type_traits>
 
 namespace cellspread {
 
@@ -596,6 +597,26 @@ Scene<dim> build_scene(const Parameters& p) {
     }
   }
   return scene;
+}
+
+void check_time_step(const Study& study) {
+  const Parameters& p = study.parameters;
+  if (!(p.time.dt > 0.0) || p.time.allow_unstable || !(p.time.t_end > 0.0)) return;
+  const auto check = [&](auto dimension) {
+    constexpr int dim = decltype(dimension)::value;
+    Scene<dim> scene = build_scene<dim>(p);
+    ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
+    try {
+      integrator.prepare();
+    } catch (const UnstableStepError& error) {
+      throw InputError(study.source + ": " + error.what());
+    }
+  };
+  if (p.mesh.dim == 2) {
+    check(std::integral_constant<int, 2>{});
+  } else {
+    check(std::integral_constant<int, 3>{});
+  }
 }
 
 int run_dynamics(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,

@@ -44,6 +44,11 @@ struct Scene {
 template <int dim>
 Scene<dim> build_scene(const Parameters& parameters);
 
+/// The check a run makes before its first output, made alone: a fixed time.dt above a critical
+/// step of the scene's terms (unless time.allow_unstable) is refused with InputError. Builds
+/// the scene only when time.dt is fixed.
+void check_time_step(const Study& study);
+
 /// Runs the study's time loop into `folder` (which must exist and be locked by the caller).
 /// Returns the exit code: 0 when the run reached t_end, 4 when it failed (message on stderr,
 /// last good state written), 128 + signal number when SIGINT or SIGTERM stopped it (checkpoint

@@ -213,6 +213,23 @@ int make_figures(const FiguresOptions& options) {
     if (!fs::is_regular_file(study)) throw InputError(study.string() + ": study not found (is the source tree there?)");
   }
   std::error_code error;
+  if (options.draw_only) {
+    // Nothing to draw from: say so and write nothing (no report of blank figures).
+    bool any_results = false;
+    if (fs::is_directory(data, error)) {
+      for (auto it = fs::recursive_directory_iterator(data, error); !error && it != fs::recursive_directory_iterator();
+           it.increment(error)) {
+        if (it->path().filename() == "results.h5") {
+          any_results = true;
+          break;
+        }
+      }
+    }
+    if (!any_results) {
+      throw InputError(data.string() + ": no runs to draw from (no results.h5 below it); run cellspread figures " +
+                       "without --draw-only first");
+    }
+  }
   fs::create_directories(data, error);
   fs::create_directories(figures, error);
   if (error) throw InputError(out.string() + ": cannot create output folders (" + error.message() + ")");

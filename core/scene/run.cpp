@@ -42,33 +42,6 @@ fs::path existing_ancestor(const fs::path& folder) {
   return existing;
 }
 
-/// Refuses an output folder that cannot be created or written, before anything is written.
-void check_output_folder(const fs::path& folder) {
-  std::error_code error;
-  const fs::file_status link = fs::symlink_status(folder, error);
-  if (fs::is_symlink(link) && !fs::exists(folder, error)) {
-    throw InputError(folder.string() + ": is a symbolic link to nothing (" + fs::read_symlink(folder, error).string() +
-                     "); remove it or choose another output folder");
-  }
-  if (fs::exists(folder, error) && !fs::is_directory(folder, error)) {
-    throw InputError(folder.string() + ": exists and is not a folder; choose another output folder");
-  }
-  const fs::path existing = existing_ancestor(folder);
-  if (!fs::is_directory(existing, error)) {
-    throw InputError(folder.string() + ": cannot create output folder (" + existing.string() + " is not a folder)");
-  }
-  if (::access(existing.c_str(), W_OK | X_OK) != 0) {
-    throw InputError(folder.string() + ": output folder is not writable (no write permission on " +
-                     existing.string() + ")");
-  }
-  for (const auto& part : fs::absolute(folder, error)) {
-    if (part.string().size() > 255) {
-      throw InputError(folder.string() + ": a folder name longer than 255 characters (" +
-                       std::to_string(part.string().size()) + ")");
-    }
-  }
-}
-
 /// Creates `folder` and the parents it lacks; returns those it created, outermost first, so
 /// that a refused run can remove them again.
 std::vector<fs::path> create_folder(const fs::path& folder) {
@@ -275,6 +248,32 @@ int interrupted_before_start(int signal_number, const fs::path& folder) {
 }
 
 }  // namespace
+
+void check_output_folder(const fs::path& folder) {
+  std::error_code error;
+  const fs::file_status link = fs::symlink_status(folder, error);
+  if (fs::is_symlink(link) && !fs::exists(folder, error)) {
+    throw InputError(folder.string() + ": is a symbolic link to nothing (" + fs::read_symlink(folder, error).string() +
+                     "); remove it or choose another output folder");
+  }
+  if (fs::exists(folder, error) && !fs::is_directory(folder, error)) {
+    throw InputError(folder.string() + ": exists and is not a folder; choose another output folder");
+  }
+  const fs::path existing = existing_ancestor(folder);
+  if (!fs::is_directory(existing, error)) {
+    throw InputError(folder.string() + ": cannot create output folder (" + existing.string() + " is not a folder)");
+  }
+  if (::access(existing.c_str(), W_OK | X_OK) != 0) {
+    throw InputError(folder.string() + ": output folder is not writable (no write permission on " +
+                     existing.string() + ")");
+  }
+  for (const auto& part : fs::absolute(folder, error)) {
+    if (part.string().size() > 255) {
+      throw InputError(folder.string() + ": a folder name longer than 255 characters (" +
+                       std::to_string(part.string().size()) + ")");
+    }
+  }
+}
 
 void check_mesh_memory(const Study& study, bool force) {
   const MeshCounts counts = mesh_counts(study.parameters);

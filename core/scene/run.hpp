@@ -35,6 +35,10 @@ struct RunOptions {
 inline constexpr double kMaxRunSteps = 1e8;
 inline constexpr double kMaxRunSnapshots = 1e5;
 
+/// Refuses (InputError) an output folder that cannot be created or written (a file, a dangling
+/// link, a read-only parent, a name over 255 bytes), before anything is written.
+void check_output_folder(const std::filesystem::path& folder);
+
 /// Refuses (InputError) a study whose meshes cannot fit this machine's memory, estimated
 /// from the mesh counts before anything is built. What `params` and `run` check first.
 void check_mesh_memory(const Study& study, bool force);

@@ -1,6 +1,10 @@
 #include "scene/sweep.hpp"
 
 #include "io/checkpoint.hpp"
+#include "io/folder_lock.hpp"
+#include "io/run_output.hpp"
+#include "params/derived.hpp"
+#include "scene/dynamics.hpp"
 #include "scene/interrupt.hpp"
 #include "scene/run.hpp"
 #include "util/errors.hpp"
@@ -15,6 +19,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <thread>
 
@@ -60,22 +65,27 @@ std::vector<std::string> sweep_case_arguments(const SweepOptions& options, const
     arguments.insert(arguments.end(), {options.study_path, "--case", sweep_case.name});
   }
   for (const std::string& assignment : options.overrides) arguments.insert(arguments.end(), {"--set", assignment});
+  if (options.force) arguments.push_back("--force");
   arguments.push_back("--quiet");
   return arguments;
 }
 
 /// Starts one case with stdout and stderr into `log`. Returns its pid.
 pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& log) {
+  // Opened here, not by the child: a log that cannot be written is named as such.
+  const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log_fd < 0) throw InputError(log.string() + ": cannot open the case's log (" + std::strerror(errno) + ")");
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, log_fd, STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, log_fd, STDERR_FILENO);
   std::vector<char*> argv;
   for (const std::string& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
   argv.push_back(nullptr);
   pid_t pid = 0;
   const int error = posix_spawn(&pid, arguments[0].c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
+  ::close(log_fd);
   if (error != 0) throw std::runtime_error("cannot start " + arguments[0] + ": " + std::strerror(error));
   return pid;
 }
@@ -90,34 +100,69 @@ CaseAction sweep_case_action(const std::string& case_folder, bool keep_failed) {
   const fs::path folder(case_folder);
   const std::string status = results_status(folder / "results.h5");
   if (status == "complete") return CaseAction::skip_complete;
-  if (keep_failed && status.rfind("failed", 0) == 0) return CaseAction::skip_failed;
+  if (keep_failed && status.rfind("failed", 0) == 0 && status.rfind(io::kOutputFailureStatus, 0) != 0) {
+    return CaseAction::skip_failed;
+  }
   std::error_code error;
   if (fs::is_regular_file(folder / io::kCheckpointFileName, error)) return CaseAction::resume;
   return CaseAction::start;
 }
 
+namespace {
+
+/// The last non-empty line of a case's log: what it said when it stopped.
+std::string last_log_line(const fs::path& log) {
+  std::ifstream in(log);
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+  }
+  return last;
+}
+
+/// Whether a case's exit code means it could not run at all (its inputs, its folder, the
+/// program), rather than a run that failed (4) or was stopped (128 + signal).
+bool cannot_start(int code) { return code == 1 || code == 2 || code == 5 || code == 127; }
+
+}  // namespace
+
 int run_sweep(const Study& study, const SweepOptions& options) {
   if (study.sweep.empty()) throw InputError(study.source + ": no [[sweep]] cases to run");
   if (options.jobs < 1) throw InputError("-j " + std::to_string(options.jobs) + ": expected at least 1");
-  // Every case must load before any runs: a typo in the last case costs nothing.
+  const fs::path folder = options.output_folder.empty() ? fs::path(default_output_folder(study)) : fs::path(options.output_folder);
+  check_output_folder(folder);
+  // Every case is checked as its run will check it before any runs: a mistake in the last case
+  // costs nothing.
   for (const SweepCase& sweep_case : study.sweep) {
     std::vector<std::string> overrides = options.overrides;
     overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
     try {
-      (void)load_study(options.study_path, overrides);
+      const Study case_study = load_study(options.study_path, overrides);
+      const fs::path case_folder = folder / sweep_case.name;
+      check_output_folder(case_folder);
+      if (sweep_case_action(case_folder.string()) == CaseAction::start) {
+        check_mesh_memory(case_study, options.force);
+        const DerivedPhysics derived = derive_physics(case_study.parameters);
+        check_run_resources(case_study, derived, case_folder, options.force);
+        check_time_step(case_study);
+      }
+      if (const pid_t holder = io::folder_lock_holder(case_folder)) {
+        throw InputError(case_folder.string() + ": in use by another cellspread process (pid " +
+                         (holder > 0 ? std::to_string(holder) : std::string("unknown")) + ")");
+      }
     } catch (const InputError& error) {
       throw InputError(std::string(error.what()) + " (sweep case '" + sweep_case.name + "' at " + sweep_case.where + ")");
     }
   }
-  const fs::path folder = options.output_folder.empty() ? fs::path(default_output_folder(study)) : fs::path(options.output_folder);
   std::error_code error;
   fs::create_directories(folder, error);
   if (error) throw InputError(folder.string() + ": cannot create output folder (" + error.message() + ")");
+  const io::FolderLock lock(folder);
 
-  InterruptHandlers interrupts;
   std::map<pid_t, RunningCase> running;
   std::vector<int> exit_codes(study.sweep.size(), -1);
   std::size_t next = 0;
+  std::optional<std::size_t> stopped_by;  // the case that could not start
   const auto start_time = std::chrono::steady_clock::now();
   const auto say = [&](const char* format, auto... values) {
     if (!options.quiet) {
@@ -125,11 +170,15 @@ int run_sweep(const Study& study, const SweepOptions& options) {
       std::fflush(stdout);
     }
   };
+  const auto stop_the_others = [&] {
+    for (const auto& [child, info] : running) kill(child, SIGTERM);
+  };
   say("cellspread: sweep of %zu cases into %s, %d at a time (logs: %s/<case>.log)\n", study.sweep.size(),
       folder.string().c_str(), options.jobs, folder.string().c_str());
 
   while (next < study.sweep.size() || !running.empty()) {
-    while (!interrupts.requested() && next < study.sweep.size() && static_cast<int>(running.size()) < options.jobs) {
+    while (!requested_interrupt() && !stopped_by && next < study.sweep.size() &&
+           static_cast<int>(running.size()) < options.jobs) {
       const SweepCase& sweep_case = study.sweep[next];
       const fs::path case_folder = folder / sweep_case.name;
       const CaseAction action = sweep_case_action(case_folder.string());
@@ -138,9 +187,17 @@ int run_sweep(const Study& study, const SweepOptions& options) {
         exit_codes[next++] = 0;
         continue;
       }
-      const pid_t pid = spawn_logged(sweep_case_arguments(options, sweep_case, case_folder, action),
-                                   folder / (sweep_case.name + ".log"));
-      running[pid] = RunningCase{next++, action, std::chrono::steady_clock::now()};
+      try {
+        const pid_t pid = spawn_logged(sweep_case_arguments(options, sweep_case, case_folder, action),
+                                       folder / (sweep_case.name + ".log"));
+        running[pid] = RunningCase{next, action, std::chrono::steady_clock::now()};
+      } catch (const std::runtime_error& problem) {
+        std::fprintf(stderr, "cellspread: sweep case '%s': %s\n", sweep_case.name.c_str(), one_line(problem.what()).c_str());
+        exit_codes[next] = 2;
+        stopped_by = next;
+        stop_the_others();
+      }
+      ++next;
     }
     if (running.empty()) break;
     int status = 0;
@@ -148,7 +205,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
     if (pid < 0) {
       if (errno == EINTR) {
         // SIGTERM sent to the sweep alone: pass it on (a terminal's SIGINT reached them already).
-        for (const auto& [child, info] : running) kill(child, interrupts.requested());
+        for (const auto& [child, info] : running) kill(child, requested_interrupt());
         continue;
       }
       throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
@@ -161,18 +218,33 @@ int run_sweep(const Study& study, const SweepOptions& options) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - info.started).count();
     say("  %s: exit %d after %.1f s%s\n", study.sweep[info.index].name.c_str(), exit_codes[info.index], seconds,
         exit_codes[info.index] == 0 ? "" : " (see its log)");
+    if (cannot_start(exit_codes[info.index]) && !stopped_by) {
+      stopped_by = info.index;
+      stop_the_others();
+    }
   }
 
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  if (stopped_by) {
+    const SweepCase& sweep_case = study.sweep[*stopped_by];
+    const fs::path log = folder / (sweep_case.name + ".log");
+    const std::string said = last_log_line(log);
+    std::fprintf(stderr,
+                 "cellspread: error: sweep stopped after %.1f s: case '%s' could not run (exit %d; %s%s%s); the other "
+                 "running cases were stopped with their checkpoints, the same command goes on\n",
+                 total, sweep_case.name.c_str(), exit_codes[*stopped_by], log.string().c_str(),
+                 said.empty() ? "" : ": ", one_line(said).c_str());
+    return exit_codes[*stopped_by];
+  }
   int failed = 0, unfinished = 0;
   for (const int code : exit_codes) {
     if (code < 0 || code >= 128) ++unfinished;
     else if (code != 0) ++failed;
   }
-  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
-  if (interrupts.requested() || unfinished > 0) {
+  if (requested_interrupt() || unfinished > 0) {
     std::printf("cellspread: sweep interrupted after %.1f s (%d cases unfinished); the same command resumes it\n", total,
                 unfinished);
-    return interrupted_exit_code(interrupts.requested() ? interrupts.requested() : SIGINT);
+    return interrupted_exit_code(requested_interrupt() ? requested_interrupt() : SIGINT);
   }
   say("cellspread: sweep done in %.1f s: %zu cases, %d failed\n", total, study.sweep.size(), failed);
   return failed > 0 ? 4 : 0;

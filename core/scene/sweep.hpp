@@ -1,10 +1,15 @@
 #pragma once
 // Sweeps: a study that declares [[sweep]] cases runs each case as its own `cellspread run`
 // process (up to `jobs` at once), each into OUT/<case>/ with its log in OUT/<case>.log.
+// Every case is checked before any starts (its parameters, resources and fixed step, its
+// folder and log names, OUT itself); the sweep holds OUT's lock, each case its own folder's.
 // Restartable: a case whose results.h5 says "complete" is not rerun, a case with a checkpoint
-// is resumed from it (`run --resume`), anything else starts afresh. SIGINT/SIGTERM reach the
-// running cases (same process group), which write their checkpoints; the sweep waits for them
-// and says how to go on: the same command again.
+// is resumed from it (`run --resume`), anything else starts afresh. A case that cannot start
+// (exit 1, 2 or 5: refused, an internal error, no room to write) stops the sweep: no further
+// case starts, the running ones get SIGTERM (they checkpoint), and the sweep exits with that
+// case's code naming it and its log. SIGINT/SIGTERM reach the running cases (same process
+// group), which write their checkpoints; the sweep waits for them and says how to go on: the
+// same command again.
 
 #include "params/study.hpp"
 
@@ -23,6 +28,7 @@ struct SweepOptions {
   std::string output_folder;       ///< empty: runs/<study name>
   int jobs = 1;                    ///< cases running at once
   bool quiet = false;
+  bool force = false;              ///< past the resource checks (--force), for every case
 };
 
 /// What the sweep found or did with one case.
@@ -43,15 +49,16 @@ std::vector<std::string> sweep_case_arguments(const SweepOptions& options, const
                                               const std::filesystem::path& case_folder, CaseAction action);
 
 /// Starts arguments[0] with `arguments` as its argv, stdout and stderr appended to `log`. Returns
-/// its pid; throws std::runtime_error when it cannot start.
+/// its pid; throws InputError naming the log when it cannot be opened, std::runtime_error
+/// when the program cannot start.
 pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log);
 
 /// A child's exit code as a shell reports it (128 + signal for a killed child).
 int exit_code_of(int wait_status);
 
-/// Checks every case (loading the study with its overrides: bad input throws InputError before
-/// anything runs), then runs them. Returns 0 when every case completed, 4 when some failed,
-/// 128 + signal when interrupted.
+/// Checks every case (bad input throws InputError before anything runs), then runs them.
+/// Returns 0 when every case completed, 4 when some failed, the failing case's code when one
+/// could not start (1, 2 or 5), 128 + signal when interrupted.
 int run_sweep(const Study& study, const SweepOptions& options);
 
 }  // namespace cellspread

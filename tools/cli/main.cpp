@@ -222,6 +222,11 @@ int main(int argc, char** argv) {
       if (!params_arguments.study.empty() && cellspread::io::is_hdf5_file(params_arguments.study)) {
         return print_stored_study(params_arguments, as_json);
       }
+      if (params_arguments.study.size() > 3 &&
+          params_arguments.study.compare(params_arguments.study.size() - 3, 3, ".h5") == 0) {
+        throw cellspread::InputError(params_arguments.study + ": not an HDF5 file (a results.h5 or checkpoint.h5 " +
+                                     "that was damaged or never finished?)");
+      }
       const cellspread::Study study =
           params_case_name.empty() ? load(params_arguments) : load_case(params_arguments, params_case_name);
       cellspread::check_mesh_memory(study, params_force);
@@ -271,6 +276,7 @@ int main(int argc, char** argv) {
         sweep.output_folder = run_options.output_folder;
         sweep.jobs = jobs;
         sweep.quiet = run_options.quiet;
+        sweep.force = run_options.force;
         return cellspread::run_sweep(study, sweep);
       }
       // A deliberately unstable run blows up into inf/NaN, which the integrator catches.
