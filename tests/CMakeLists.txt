@@ -22,7 +22,12 @@ add_dependencies(cellspread_unit_tests cellspread series_reader)
 # against central differences of their energies, and the contact line's Young balance assert
 # analytic values: they carry the `verification` label, everything else `unit`.
 set(CELLSPREAD_VERIFICATION_TESTS "FemPatch/*:*.ForcesAreMinusEnergyGradient*:TensionContactLine.*")
-gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-${CELLSPREAD_VERIFICATION_TESTS}"
+# What a user computed is never lost (test_reliability.cpp: races, full disks, damaged and
+# foreign checkpoints, signals, sweeps): the `reliability` label.
+set(CELLSPREAD_RELIABILITY_TESTS "Reliability*.*")
+gtest_discover_tests(cellspread_unit_tests TEST_FILTER "${CELLSPREAD_RELIABILITY_TESTS}" TEST_PREFIX "reliability."
+  NO_PRETTY_TYPES PROPERTIES LABELS reliability ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-${CELLSPREAD_VERIFICATION_TESTS}:${CELLSPREAD_RELIABILITY_TESTS}"
   NO_PRETTY_TYPES PROPERTIES LABELS unit ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
 gtest_discover_tests(cellspread_unit_tests TEST_FILTER "${CELLSPREAD_VERIFICATION_TESTS}" TEST_PREFIX "verify."
   NO_PRETTY_TYPES PROPERTIES LABELS verification ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)

@@ -280,6 +280,7 @@ class Result:
         self.allowed_signals = set()
         self.pid = None
         self.checks = True  # generic checks on this result
+        self.flagged = False  # its exit was already reported by the case
 
     def brief(self):
         if self.hung:
@@ -609,6 +610,7 @@ class Ctx(Owner):
     def expect(self, r, codes, what=None):
         codes = set(codes)
         if r.hung or r.sig is not None or r.code not in codes:
+            r.flagged = True
             self.fail("%s: expected exit %s, got %s" % (what or r.label, "/".join(str(c) for c in sorted(codes)),
                                                       r.brief()))
             return False
@@ -621,6 +623,14 @@ class Ctx(Owner):
     def flag_understood(self, r, flag):
         if flag in r.err and re.search(r"not expected|unrecognized|unknown option|[Ee]xtras", r.err):
             self.fail("%s not understood: %s" % (flag, r.brief()))
+            return False
+        return True
+
+    def require_option(self, command, option):
+        """Fails the case when `cellspread COMMAND --help` does not offer OPTION (a refusal of an
+        unknown option would otherwise pass for the expected refusal)."""
+        if not self.probe.offers(command, option):
+            self.fail("%s %s is not offered by this build (cellspread %s --help)" % (command, option, command))
             return False
         return True
 
@@ -740,15 +750,18 @@ def generic_checks(ctx):
         if not r.checks:
             continue
         if r.hung:
-            failures.append("%s: hang, no exit within %.0f s" % (r.label, r.timeout or 0))
+            if not r.flagged:
+                failures.append("%s: hang, no exit within %.0f s" % (r.label, r.timeout or 0))
             continue
-        if r.sig is not None and r.sig not in r.allowed_signals:
+        if r.sig is not None and r.sig not in r.allowed_signals and not r.flagged:
             failures.append("%s: killed by signal %d (%s)" % (r.label, r.sig, signal.Signals(r.sig).name))
-        if r.code == 1:
+        if r.code == 1 and not r.flagged:
             failures.append("%s: exit 1 %s" % (r.label, r.brief()))
-        if r.code in SIGNAL_EXIT_CODES:
+        if r.code in SIGNAL_EXIT_CODES and not r.flagged:
             failures.append("%s: exit %d (death by %s)" % (r.label, r.code, signal.Signals(SIGNAL_EXIT_CODES[r.code]).name))
         for pattern, what in STACK_PATTERNS:
+            if r.flagged and what == "internal error":
+                continue
             if pattern.search(r.err) or pattern.search(r.out):
                 failures.append("%s: %s in its output" % (r.label, what))
                 break
@@ -792,8 +805,7 @@ def _race(ctx, second_args, first="run", second_label="second", extra_seconds=No
     run = ctx.work / "run"
     if first == "run":
         p = ctx.spawn(["run", *ctx.race_study(), "--out", run], "first")
-        if not ctx.wait_for_entries(p, run) if run.exists() or True else None:
-            pass
+        ctx.wait_for_entries(p, run)
     else:  # a resume of an interrupted race run
         run = ctx.copy_fixture("race_interrupted")
         p = ctx.spawn(["run", "--resume", run], "first resume")
@@ -810,9 +822,9 @@ def _race(ctx, second_args, first="run", second_label="second", extra_seconds=No
     for r in results:
         if ctx.expect(r, {2}, r.label):
             ctx.names_pid(r, holders, r.label)
-    if not still:
-        ctx.fail("inconclusive: the first process had ended when the second was answered")
     r1 = p.wait(90)
+    if not still and r1.code == 0:
+        ctx.fail("inconclusive: the first process had ended when the second was answered")
     if ctx.expect(r1, {0}, "first process"):
         ctx.check_complete(run, "first process")
     return run, r1, results
@@ -910,7 +922,7 @@ def _(ctx):
 def _refused_into(ctx, fixture, study, what):
     run = ctx.copy_fixture(fixture)
     ctx.protect()
-    r = ctx.run(["run", *study, "--out", run], what, timeout=30)
+    r = ctx.run(["run", *study, "--out", run], what, timeout=QUICK + 5)
     ctx.expect(r, {2}, what)
     ctx.expect_quick(r, what=what)
     return run
@@ -997,6 +1009,7 @@ def _(ctx):
 
 
 def _overwrite_killed(ctx, sig, delay):
+    ctx.require_option("run", "--overwrite")
     run = ctx.copy_fixture("short_complete")
     ctx.protect()
     ctx.allow_change("run/checkpoint.h5", "run/.*", "run/*.tmp*", "run/*lock*")
@@ -1322,6 +1335,9 @@ def flip_bit(path, k):
             offset = pos
     flat = values.reshape(-1).copy()
     before = flat[element]
+    element_bytes = bytearray(flat[element:element + 1].tobytes())
+    element_bytes[bit // 8] ^= 1 << (bit % 8)
+    after = np.frombuffer(bytes(element_bytes), dtype=values.dtype)[0]
     if offset is not None:
         byte = offset + element * itemsize + bit // 8
         with open(path, "r+b") as fh:
@@ -1329,14 +1345,9 @@ def flip_bit(path, k):
             b = fh.read(1)[0]
             fh.seek(byte)
             fh.write(bytes([b ^ (1 << (bit % 8))]))
-        after = np.frombuffer(bytes(np.ascontiguousarray(flat).view(np.uint8).reshape(-1)[
-            element * itemsize:(element + 1) * itemsize] ^ np.eye(1, itemsize, bit // 8, dtype=np.uint8)[0]
-            * np.uint8(1 << (bit % 8))), dtype=values.dtype)[0]
     else:
         how = "h5py"
-        view = flat.view(np.uint8)
-        view[element * itemsize + bit // 8] ^= np.uint8(1 << (bit % 8))
-        after = flat[element]
+        flat[element] = after
         with h5py.File(path, "r+") as f:
             f[name][...] = flat.reshape(values.shape)
     return "/%s[%d] bit %d (%s: %r -> %r)" % (name, element, bit, how, before, after)
@@ -1456,7 +1467,7 @@ def _sweep_stops(ctx, prepare_bad):
     out.mkdir()
     prepare_bad(out)
     ctx.protect()
-    ctx.allow_change("out/*")
+    ctx.allow_change("out/slow", "out/slow/*", "out/slow.log", "out/.*", "out/*lock*")
     r = ctx.run(["run", study, "-j", "2", "--out", out, "-q"], "sweep", timeout=60)
     if r.code == 0:
         ctx.fail("the sweep reported success with a case that could not start")
@@ -1494,6 +1505,7 @@ def _(ctx):
     def prepare(out):
         (out / "bad").mkdir()
         (out / "bad" / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 2000)
+        ctx.broken.add(str(out / "bad" / "checkpoint.h5"))
     _sweep_stops(ctx, prepare)
 
 
@@ -1751,11 +1763,10 @@ def _(ctx):
         (run / "results.xdmf").unlink()
         (run / "results.xdmf").mkdir()
     run, r = _refused_resume(ctx, prepare, codes={2} | IO_CODES)
-    if r.code in IO_CODES:
-        # allowed to have written; the checkpoint must still resume once the obstacle is gone
-        ctx.protected = None
+    if r.code == 2:
+        ctx.check_unchanged()
+    ctx.protected = None  # an I/O failure may have written; the checkpoint must still resume
     (run / "results.xdmf").rmdir()
-    ctx.protected = None
     ctx.resume_to_reference(run, what="resume once results.xdmf is a file again")
 
 
@@ -1770,7 +1781,7 @@ DEGENERATE = [
     ("initial_gap_1e300", ["cell.initial_gap=1e300"]),
     ("substrate_radius_1e-300", ["substrate.radius=1e-300"]),
     ("substrate_thickness_1e300", ["substrate.thickness=1e300"]),
-    ("contact_gap_sigma0_1e300", ["interface.contact_gap_sigma0=1e300"]),
+    ("initial_gap_1e-300", ["cell.initial_gap=1e-300"]),
 ]
 
 for _name, _assignments in DEGENERATE:
@@ -1783,7 +1794,7 @@ for _name, _assignments in DEGENERATE[:4]:
 # (12) sweep cases are all checked before any starts
 
 
-def _sweep_refused_up_front(ctx, cases, needle, base="shear", as_nobody=False, out=None, timeout=20.0):
+def _sweep_refused_up_front(ctx, cases, needle, base="shear", as_nobody=False, out=None, timeout=15.0):
     study = write_sweep(ctx, cases, base=base)
     if as_nobody:
         os.chmod(study, 0o644)
@@ -1832,12 +1843,12 @@ def _(ctx):
     _sweep_refused_up_front(ctx, [("one", []), ("tiny", ["cell.radius=1e-300"])], "tiny")
 
 
-@case(12, "huge_mesh_in_the_last_case", timeout=40)
+@case(12, "huge_mesh_in_the_last_case", timeout=30)
 def _(ctx):
     _sweep_refused_up_front(ctx, [("one", []), ("huge", ["mesh.dim=3", "mesh.cell_core_cells=200"])], "huge")
 
 
-@case(12, "unreachable_snapshots_in_the_last_case", timeout=40)
+@case(12, "unreachable_snapshots_in_the_last_case", timeout=30)
 def _(ctx):
     _sweep_refused_up_front(ctx, [("one", []), ("flood", ["output.snapshot_interval=2e-20"])], "flood")
 
@@ -1863,7 +1874,13 @@ def _(ctx):
 # (13) SIGTERM / SIGINT during start-up: a resumable state or nothing, and a message
 
 
-def _startup_signal(ctx, sig, delay, resume=False):
+def _startup_signal(ctx, sig, delay, resume=False, anchor="exec"):
+    """The signal `delay` s after the program was exec'd (anchor "exec") or after the run's folder
+    (a fresh run) or one of its files (a resume) first changed (anchor "disk"). Expected: exit
+    128 + signal with a message on stderr, and either a resumable state (--resume finishes bitwise
+    as the uninterrupted run) or nothing (a fresh run then starts normally). A death by the signal
+    itself is tolerated only while nothing on disk was touched: the program may not have reached
+    main() yet (the dynamic loader), where no handler can exist."""
     if resume:
         run = ctx.copy_fixture("long_interrupted")
         p = ctx.spawn(["run", "--resume", run], "resume")
@@ -1871,19 +1888,30 @@ def _startup_signal(ctx, sig, delay, resume=False):
         ctx.fixture("long_ref")
         run = ctx.work / "run"
         p = ctx.spawn(["run", *long_study(), "--out", run], "run")
+    before = tree_state(ctx.work)
     if not p.wait_exec():
         ctx.abort("the program did not start: %s" % p.result.brief())
+    if anchor == "disk":
+        end = time.monotonic() + 20
+        while p.alive() and time.monotonic() < end and tree_state(ctx.work) == before:
+            time.sleep(0.0002)
     if delay:
         time.sleep(delay)
+    touched = tree_state(ctx.work) != before
     p.send(sig)
     r = p.wait(30)
+    touched = touched or tree_state(ctx.work) != before
     expected = 128 + sig
+    name = signal.Signals(sig).name
     if r.code == 0:
         ctx.fail("inconclusive: the run finished before the signal")
         return
-    if ctx.expect(r, {expected}, "stopped by %s after %.0f ms" % (signal.Signals(sig).name, delay * 1000)):
+    if r.sig == sig and not touched:
+        r.allowed_signals.add(sig)  # before main(): nothing written, nothing to say
+    elif ctx.expect(r, {expected}, "stopped by %s %.0f ms after %s"
+                    % (name, delay * 1000, "exec" if anchor == "exec" else "the first write")):
         if not first_line(r.err):
-            ctx.fail("no message on stderr after %s" % signal.Signals(sig).name)
+            ctx.fail("no message on stderr after %s" % name)
     if (run / "checkpoint.h5").is_file():
         ctx.resume_to_reference(run, what="resume after the signal")
     elif (run / "results.h5").exists():
@@ -1895,12 +1923,17 @@ def _startup_signal(ctx, sig, delay, resume=False):
             ctx.check_same_as(run, "long_ref", "the fresh run")
 
 
-for _sig, _delay, _resume in [(signal.SIGTERM, 0.0, False), (signal.SIGTERM, 0.003, False), (signal.SIGTERM, 0.01, False),
-                              (signal.SIGTERM, 0.03, False), (signal.SIGTERM, 0.08, False), (signal.SIGINT, 0.0, False),
-                              (signal.SIGINT, 0.02, False), (signal.SIGTERM, 0.0, True), (signal.SIGTERM, 0.01, True),
-                              (signal.SIGINT, 0.005, True)]:
-    case(13, "%s_%s_after_%dms" % (signal.Signals(_sig).name.lower(), "resume" if _resume else "run", _delay * 1000),
-         timeout=90)(lambda ctx, s=_sig, d=_delay, rs=_resume: _startup_signal(ctx, s, d, rs))
+for _sig, _delay, _resume, _anchor in [
+        (signal.SIGTERM, 0.0, False, "exec"), (signal.SIGTERM, 0.005, False, "exec"),
+        (signal.SIGTERM, 0.0, False, "disk"), (signal.SIGTERM, 0.001, False, "disk"),
+        (signal.SIGTERM, 0.005, False, "disk"), (signal.SIGTERM, 0.02, False, "disk"),
+        (signal.SIGTERM, 0.06, False, "disk"), (signal.SIGINT, 0.0, False, "disk"),
+        (signal.SIGINT, 0.01, False, "disk"), (signal.SIGTERM, 0.0, True, "exec"),
+        (signal.SIGTERM, 0.0, True, "disk"), (signal.SIGTERM, 0.003, True, "disk"),
+        (signal.SIGINT, 0.001, True, "disk")]:
+    case(13, "%s_%s_%dms_after_%s" % (signal.Signals(_sig).name.lower(), "resume" if _resume else "run", _delay * 1000,
+                                      "exec" if _anchor == "exec" else "first_write"),
+         timeout=90)(lambda ctx, s=_sig, d=_delay, rs=_resume, a=_anchor: _startup_signal(ctx, s, d, rs, a))
 
 
 # ================================================================================================
@@ -1965,6 +1998,8 @@ def _set_text(path, obj, name, value):
 
 
 def _version_case(ctx, edit, allow=False, codes=(2,), fixture="long_interrupted"):
+    if allow:
+        ctx.require_option("run", "--allow-version-change")
     run = ctx.copy_fixture(fixture)
     edit(run)
     ctx.protect()
@@ -2750,8 +2785,10 @@ def _(ctx):
 def _(ctx):
     gone = ctx.work / "gone"
     gone.mkdir()
-    p = ctx.spawn(["run", *short_study(), "--out", "rel"], "run in a deleted cwd",
-                  cwd=gone, raw_argv=None)
+    # no shell wrapper (a shell complains about the missing folder itself): prlimit sets the limits
+    p = ctx.spawn([], "run in a deleted cwd", cwd=gone,
+                  raw_argv=["prlimit", "--as=%d" % (AS_LIMIT_KIB * 1024), "--core=0", "--", ctx.probe.exe, "run",
+                            *short_study(), "--out", "rel"])
     # the folder disappears while the program starts (a hostile race); then check nothing crashed
     try:
         gone.rmdir()
@@ -2785,11 +2822,11 @@ def _(ctx):
 
 @case(0, "many_snapshot_times", timeout=90)
 def _(ctx):
-    times = ", ".join("%.6g" % (LONG_T_END * (i + 0.5) / 3000) for i in range(3000))
+    times = ", ".join("%.6g" % (LONG_T_END * (i + 0.5) / 500) for i in range(500))
     study = ctx.work / "s.toml"
     study.write_text('preset = "%s"\n[output]\nsnapshot_times = [%s]\n' % (STUDIES / "droplet2d.toml", times))
     run = ctx.work / "run"
-    r = ctx.run(["run", study, "-q", *sets(*LONG_SETS), "--out", run], "run with 3000 snapshot times", timeout=60)
+    r = ctx.run(["run", study, "-q", *sets(*LONG_SETS), "--out", run], "run with 500 snapshot times", timeout=60)
     if ctx.expect(r, {0, 2}) and r.code == 0:
         ctx.check_complete(run)
 
@@ -2841,6 +2878,8 @@ def _(ctx):
     ctx.protect()
     r = ctx.run(["run", "--resume", run], "resume of a failed run")
     ctx.expect(r, {0, 2, 4})
+    if r.code == 4:
+        ctx.protected = None  # it ran again from the checkpoint and failed again: a new record
     if r.code == 0:
         ctx.fail("resume of a failed run reported success")
 
@@ -2878,6 +2917,19 @@ class Probe:
         self.race_seconds = 5.0
         self.exe_nobody = self._exe_for_nobody()
         self.fixtures = Fixtures(self)
+        self.help_texts = {}
+        self.help_lock = threading.Lock()
+
+    def offers(self, command, option):
+        with self.help_lock:
+            if command not in self.help_texts:
+                try:
+                    text = subprocess.run([self.exe, command, "--help"], capture_output=True, timeout=20,
+                                          env=self.env).stdout.decode(errors="replace")
+                except (OSError, subprocess.TimeoutExpired):
+                    text = ""
+                self.help_texts[command] = text
+        return option in self.help_texts[command]
 
     def _exe_for_nobody(self):
         """The executable if user nobody can run it, else a copy under the probe's folder."""

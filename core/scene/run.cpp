@@ -295,9 +295,10 @@ void check_run_resources(const Study& study, const DerivedPhysics& derived, cons
   char text[200];
   const double dt = derived.dt_used_s;
   if (!(dt > 0.0) || !std::isfinite(dt) || p.time.t_end + dt == p.time.t_end) {
-    std::snprintf(text, sizeof text, "its step dt = %.4g s cannot advance time to time.t_end = %.4g s", dt, p.time.t_end);
+    std::snprintf(text, sizeof text, "its step dt = %.4g s (%s) cannot advance time to time.t_end = %.4g s", dt,
+                  p.time.dt > 0.0 ? "time.dt" : derived.binding_mechanism.c_str(), p.time.t_end);
     add(text);  // not forceable: the loop could never end
-    throw InputError(study.source + ": " + problems);
+    throw InputError(study.source + ": the run cannot end: " + problems);
   }
   const double steps = p.time.t_end / dt;
   if (steps > kMaxRunSteps) {
