@@ -54,7 +54,7 @@ FolderLock::FolderLock(const fs::path& folder) : folder_(folder) {
   for (int attempt = 0; attempt < 1000; ++attempt) {
     const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
-      throw std::runtime_error(path.string() + ": cannot create the folder's lock file (" + std::strerror(errno) + ")");
+      throw OutputFailure(path.string() + ": cannot create the folder's lock file (" + std::strerror(errno) + ")");
     }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int error = errno;
@@ -76,7 +76,7 @@ FolderLock::FolderLock(const fs::path& folder) : folder_(folder) {
       const int error = errno;
       ::unlink(path.c_str());
       ::close(fd);
-      throw std::runtime_error(path.string() + ": cannot write the lock file (" + std::strerror(error) + ")");
+      throw OutputFailure(path.string() + ": cannot write the lock file (" + std::strerror(error) + ")");
     }
     fd_ = fd;
     return;

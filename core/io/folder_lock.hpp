@@ -23,7 +23,8 @@ class FolderLock {
  public:
   FolderLock() = default;
   /// Locks `folder` (which must exist). Throws InputError naming the holder's pid when another
-  /// process holds it, std::runtime_error when the lock file cannot be created.
+  /// process holds it, OutputFailure when the lock file cannot be created or written (a full
+  /// disk, a read-only file system), std::runtime_error for any other failure to lock.
   explicit FolderLock(const std::filesystem::path& folder);
   FolderLock(const FolderLock&) = delete;
   FolderLock& operator=(const FolderLock&) = delete;

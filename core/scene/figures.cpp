@@ -1,5 +1,6 @@
 #include "scene/figures.hpp"
 
+#include "io/folder_lock.hpp"
 #include "params/study.hpp"
 #include "scene/interrupt.hpp"
 #include "scene/sweep.hpp"
@@ -233,6 +234,8 @@ int make_figures(const FiguresOptions& options) {
   fs::create_directories(data, error);
   fs::create_directories(figures, error);
   if (error) throw InputError(out.string() + ": cannot create output folders (" + error.message() + ")");
+  // One figures command per folder: two would draw into the same figures and REPORT.md.
+  const io::FolderLock lock(out);
   // Each run on one thread: -j N runs share N cores, and OpenMP teams on a shared core spin at
   // every barrier (BENCHMARKS.md: 20x slowdowns). A caller's explicit setting wins.
   setenv("OMP_NUM_THREADS", "1", 0);

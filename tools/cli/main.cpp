@@ -96,6 +96,10 @@ int print_stored_study(const StudyArguments& arguments, bool as_json) {
   } catch (const std::runtime_error& error) {
     throw cellspread::InputError(arguments.study + ": not a cellspread results or checkpoint file (" + error.what() + ")");
   }
+  // A stored study is checked as a study file is: a damaged or forged file cannot make this
+  // command build meshes the machine cannot hold.
+  cellspread::check_stored_study(study, arguments.study);
+  cellspread::check_mesh_memory(study, false);
   const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
   if (as_json) {
     std::cout << cellspread::io::study_report_json(study, derived).dump();
