@@ -167,19 +167,29 @@ template <int dim>
 RunOutput<dim>::~RunOutput() {
   // Unfinished (an exception on the way out): the working file is no result of its own; the
   // published results.h5 and the checkpoint are what the run leaves.
-  if (file_.is_open() || !working_path_.empty()) {
-    scalar_series_.clear();
-    stored_by_term_.reset();
-    binding_mechanism_.reset();
-    measure_series_.clear();
-    extent_.reset();
-    try {
-      file_.close();
-    } catch (const std::exception&) {
-    }
-    std::error_code ignored;
-    if (!working_path_.empty()) std::filesystem::remove(working_path_, ignored);
+  discard_working_file();
+}
+
+template <int dim>
+void RunOutput<dim>::close_series() noexcept {
+  scalar_series_.clear();
+  stored_by_term_.reset();
+  binding_mechanism_.reset();
+  measure_series_.clear();
+  extent_.reset();
+}
+
+template <int dim>
+void RunOutput<dim>::discard_working_file() noexcept {
+  close_series();
+  try {
+    file_.close();
+  } catch (const std::exception&) {
+    // A file that cannot be closed (its last writes failed) is removed all the same.
   }
+  std::error_code ignored;
+  if (!working_path_.empty()) std::filesystem::remove(working_path_, ignored);
+  working_path_.clear();
 }
 
 template <int dim>
@@ -377,11 +387,7 @@ void RunOutput<dim>::finish(const std::string& status) {
     for (const std::string& name : binding_names_) names += (names.empty() ? "" : ",") + name;
     // Which term set the critical step at each row: /series/dt_binding_mechanism indexes this list.
     file_.write_attribute("/series/dt_binding_mechanism", "mechanisms", std::string_view(names));
-    scalar_series_.clear();
-    stored_by_term_.reset();
-    binding_mechanism_.reset();
-    measure_series_.clear();
-    extent_.reset();
+    close_series();
     file_.close();
     detail::fsync_path(working_path_, false);
     atomic_rename(working_path_, results_path_);
@@ -407,18 +413,7 @@ void RunOutput<dim>::append_code_version(const std::string& version) {
 
 template <int dim>
 void RunOutput<dim>::abandon(const std::string& why) noexcept {
-  scalar_series_.clear();
-  stored_by_term_.reset();
-  binding_mechanism_.reset();
-  measure_series_.clear();
-  extent_.reset();
-  try {
-    file_.close();
-  } catch (const std::exception&) {
-  }
-  std::error_code ignored;
-  if (!working_path_.empty()) std::filesystem::remove(working_path_, ignored);
-  working_path_.clear();
+  discard_working_file();
   if (!published_) return;
   try {
     AtomicOutput marked(results_path_);

@@ -114,6 +114,9 @@ class RunOutput {
  private:
   void write_index() const;
   void open_series();
+  void close_series() noexcept;
+  /// Closes the working file (errors ignored) and removes it.
+  void discard_working_file() noexcept;
   template <class Action>
   void guarded(const char* what, Action&& action);
 
