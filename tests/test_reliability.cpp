@@ -570,3 +570,18 @@ TEST(ReliabilitySweep, EveryCaseIsCheckedBeforeAnyStarts) {
     ::chmod(locked.c_str(), 0755);
   }
 }
+
+// A study path that is a device or a pipe is refused at once, not read without end.
+TEST(ReliabilityMessages, AStudyThatIsADeviceOrAPipeIsRefused) {
+  const ScratchFolder scratch("reliability-device");
+  const fs::path pipe = scratch.path() / "pipe.toml";
+  ASSERT_EQ(::mkfifo(pipe.c_str(), 0644), 0);
+  for (const std::string& study : {std::string("/dev/zero"), pipe.string()}) {
+    for (const std::string& command : {std::string("params"), "run --out '" + (scratch.path() / "out").string() + "'"}) {
+      const auto refused = run_cli(command + " '" + study + "'", scratch.path());
+      EXPECT_EQ(refused.exit_code, 2) << command << " " << study;
+      EXPECT_NE(refused.err.find("not a regular file"), std::string::npos) << refused.err;
+      expect_one_line(refused.err);
+    }
+  }
+}

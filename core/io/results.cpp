@@ -154,6 +154,8 @@ Study read_study_metadata(const H5File& file) {
 }
 
 bool is_hdf5_file(const std::filesystem::path& path) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) return false;  // a pipe would block the open
   std::ifstream in(path, std::ios::binary);
   char signature[8] = {};
   if (!in.read(signature, sizeof signature)) return false;

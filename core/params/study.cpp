@@ -71,6 +71,15 @@ StudyText read_study_text(const std::string& path) {
   if (std::filesystem::is_directory(path, error)) {
     throw InputError(path + ": is a folder, not a study file");
   }
+  // A study is a small text file: a device, a pipe or a file of many megabytes is refused
+  // rather than read without end.
+  constexpr std::uintmax_t kLargestStudyBytes = 16u << 20;
+  if (!std::filesystem::is_regular_file(path, error)) {
+    throw InputError(path + ": not a regular file (a study is a TOML text file)");
+  }
+  if (const std::uintmax_t size = std::filesystem::file_size(path, error); !error && size > kLargestStudyBytes) {
+    throw InputError(path + ": " + std::to_string(size) + " bytes, more than a study file's 16 MiB");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open study file");
   std::ostringstream buffer;
