@@ -267,6 +267,12 @@ void check_output_folder(const fs::path& folder) {
     throw InputError(folder.string() + ": output folder is not writable (no write permission on " +
                      existing.string() + ")");
   }
+  for (const char* name : {"results.h5", "results.xdmf", io::kCheckpointFileName}) {
+    const fs::path file = folder / name;
+    if (fs::exists(fs::symlink_status(file, error)) && !fs::is_regular_file(fs::symlink_status(file, error))) {
+      throw InputError(file.string() + ": exists and is not a regular file; move it away or choose another folder");
+    }
+  }
   for (const auto& part : fs::absolute(folder, error)) {
     if (part.string().size() > 255) {
       throw InputError(folder.string() + ": a folder name longer than 255 characters (" +
@@ -319,8 +325,8 @@ void check_run_resources(const Study& study, const DerivedPhysics& derived, cons
   const double rows = std::min(steps, kMaxRunSteps * 10.0) / std::max(1, p.output.series_every_steps);
   const double disk = 2.0 * (std::min(snapshots, kMaxRunSnapshots * 10.0) * nodes * 12.0 * 8.0 + rows * 24.0 * 8.0);
   struct statvfs space {};
-  const fs::path existing = existing_ancestor(folder);
-  if (::statvfs(existing.c_str(), &space) == 0) {
+  const fs::path existing = folder.empty() ? fs::path() : existing_ancestor(folder);
+  if (!existing.empty() && ::statvfs(existing.c_str(), &space) == 0) {
     const double free_bytes = static_cast<double>(space.f_bavail) * static_cast<double>(space.f_frsize);
     if (disk > free_bytes) {
       add("its results need about " + mib(disk) + " of disk, " + existing.string() + " has " + mib(free_bytes) + " free");
@@ -409,9 +415,7 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
   const fs::path folder(folder_text);
   std::error_code error;
   if (!fs::is_directory(folder, error)) throw InputError(folder_text + ": no such run folder to resume");
-  if (::access(folder.c_str(), W_OK | X_OK) != 0) {
-    throw InputError(folder_text + ": the run folder is not writable (no write permission)");
-  }
+  check_output_folder(folder);
   io::FolderLock lock(folder);
   const fs::path checkpoint_path = folder / io::kCheckpointFileName;
   const fs::path results = folder / "results.h5";

@@ -36,7 +36,8 @@ inline constexpr double kMaxRunSteps = 1e8;
 inline constexpr double kMaxRunSnapshots = 1e5;
 
 /// Refuses (InputError) an output folder that cannot be created or written (a file, a dangling
-/// link, a read-only parent, a name over 255 bytes), before anything is written.
+/// link, a read-only parent, a name over 255 bytes, a results.h5, results.xdmf or
+/// checkpoint.h5 in it that is not a regular file), before anything is written.
 void check_output_folder(const std::filesystem::path& folder);
 
 /// Refuses (InputError) a study whose meshes cannot fit this machine's memory, estimated
@@ -45,7 +46,8 @@ void check_mesh_memory(const Study& study, bool force);
 
 /// Refuses (InputError) a run that cannot end or fit: a step that cannot advance time, more
 /// than kMaxRunSteps steps or kMaxRunSnapshots snapshots, or results larger than the free
-/// space of the output folder's file system. The message states each estimate.
+/// space of the output folder's file system (not checked for an empty `folder`). The message
+/// states each estimate.
 void check_run_resources(const Study& study, const DerivedPhysics& derived, const std::filesystem::path& folder,
                          bool force);
 

@@ -30,6 +30,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -121,7 +125,22 @@ bool given_empty(const CLI::App& command, const std::string& option, const std::
 
 }  // namespace
 
+/// Opens /dev/null on any of stdin, stdout and stderr that the caller closed: otherwise the
+/// results file opened next would get that descriptor, and progress output would be written
+/// into it.
+void ensure_standard_streams() {
+  for (int fd = 0; fd <= 2; ++fd) {
+    if (::fcntl(fd, F_GETFD) >= 0 || errno != EBADF) continue;
+    const int opened = ::open("/dev/null", fd == 0 ? O_RDONLY : O_WRONLY);
+    if (opened >= 0 && opened != fd) {
+      ::dup2(opened, fd);
+      ::close(opened);
+    }
+  }
+}
+
 int main(int argc, char** argv) {
+  ensure_standard_streams();
   cellspread::enable_fpe_traps();  // Debug builds (CELLSPREAD_TRAP_FPE): SIGFPE on 0/0, x/0
   // A file-size limit (ulimit -f) then fails the write (EFBIG), which the run reports, instead
   // of killing the process mid-write.
@@ -145,7 +164,8 @@ int main(int argc, char** argv) {
   params->add_option("--case", params_case_name, "the study with one [[sweep]] case's overrides applied")
       ->type_name("NAME");
   bool params_force = false;
-  params->add_flag("--force", params_force, "build meshes larger than this machine's memory allows");
+  params->add_flag("--force", params_force,
+                   "report a study past the resource checks (memory, more than 1e8 steps or 1e5 snapshots)");
 
   StudyArguments run_arguments;
   cellspread::RunOptions run_options;
@@ -210,10 +230,22 @@ int main(int argc, char** argv) {
   }
   // From here on SIGINT / SIGTERM only ask a run to stop: before its first output it leaves
   // nothing, after it a checkpoint (scene/interrupt.hpp).
-  std::optional<cellspread::InterruptHandlers> interrupts;
-  if (run->parsed()) interrupts.emplace();
+  // Kept until the process exits (never destroyed): a late signal after the run has written its
+  // checkpoint must not kill it with the default action.
+  if (run->parsed()) {
+    [[maybe_unused]] static const auto* const interrupts = new cellspread::InterruptHandlers();
+  }
 
   try {
+    for (CLI::App* command : {params, run}) {
+      if (command->parsed() && given_empty(*command, "study", command == params ? params_arguments.study : run_arguments.study)) {
+        throw cellspread::InputError("'': an empty study file name");
+      }
+    }
+    if ((params->parsed() && given_empty(*params, "--case", params_case_name)) ||
+        (run->parsed() && given_empty(*run, "--case", case_name))) {
+      throw cellspread::InputError("--case '': an empty case name");
+    }
     if (params->parsed()) {
       if (describe) {
         std::cout << cellspread::io::describe_parameters();
@@ -235,6 +267,7 @@ int main(int argc, char** argv) {
           params_case_name.empty() ? load(params_arguments) : load_case(params_arguments, params_case_name);
       cellspread::check_mesh_memory(study, params_force);
       const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
+      cellspread::check_run_resources(study, derived, {}, params_force);
       if (as_json) {
         std::cout << cellspread::io::study_report_json(study, derived).dump();
       } else {
