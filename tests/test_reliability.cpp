@@ -262,6 +262,31 @@ TEST(ReliabilityRefusal, AKilledRerunDoesNotReplaceACompleteResult) {
   }
   EXPECT_EQ(changed_files(before, after), std::vector<std::string>{});
   EXPECT_EQ(status_of(out / "results.h5"), "complete");
+
+  // Stopped by SIGTERM well into the run (past several of its checkpoint steps): a run that
+  // replaces a complete one writes neither results nor checkpoints until it ends.
+  const pid_t stopped = spawn_shell(short_run(out, "--overwrite --set time.t_end=4e-6"), scratch.path(), "stopped");
+  ASSERT_TRUE(wait_for(out / ".cellspread.lock", std::chrono::seconds(30)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ::kill(stopped, SIGTERM);
+  const int code = wait_exit(stopped);
+  const std::string err = cli_test::read_text(scratch.path() / "stopped.err");
+  if (code == 0) GTEST_SKIP() << "the replacing run ended before the signal";
+  EXPECT_EQ(code, 143) << err;
+  EXPECT_NE(err.find("still holds the complete run this one was to replace"), std::string::npos) << err;
+  expect_one_line(err);
+  EXPECT_EQ(changed_files(before, snapshot_of(out)), std::vector<std::string>{});
+
+  // A replacing run that fails (a fixed step 50x its critical one, allowed to blow up) writes
+  // its last good state beside the complete run, not over it.
+  const auto failed = run_cli(short_run(out, "--overwrite --set time.t_end=4e-6 --set time.dt=1.5e-8 --set time.allow_unstable=true"),
+                              scratch.path());
+  EXPECT_EQ(failed.exit_code, 4) << failed.err;
+  EXPECT_NE(failed.err.find("results.failed.h5"), std::string::npos) << failed.err;
+  std::map<std::string, std::string> with_failed = snapshot_of(out);
+  ASSERT_EQ(with_failed.erase("results.failed.h5"), 1u);
+  EXPECT_EQ(changed_files(before, with_failed), std::vector<std::string>{});
+  EXPECT_EQ(status_of(out / "results.failed.h5").rfind("failed: ", 0), 0u);
 }
 
 // --- a full disk ----------------------------------------------------------------------------------

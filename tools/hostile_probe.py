@@ -261,6 +261,37 @@ def procs_under(root):
     return found
 
 
+def wait_checkpoints(proc, folder, count, timeout=60.0):
+    """Until `proc` has replaced folder/checkpoint.h5 `count` times (0: until the folder holds
+    anything). A moment tied to the run's progress, not to the machine's speed. False if the
+    process ended first."""
+    folder = Path(folder)
+    end = time.monotonic() + timeout
+    seen, last = 0, None
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            return False
+        if count == 0:
+            try:
+                if any(folder.iterdir()):
+                    return True
+            except OSError:
+                pass
+        else:
+            try:
+                st = os.stat(folder / "checkpoint.h5")
+                key = (st.st_ino, st.st_mtime_ns, st.st_size)
+            except OSError:
+                key = None
+            if key is not None and key != last:
+                last = key
+                seen += 1
+                if seen >= count:
+                    return True
+        time.sleep(0.0002)
+    return False
+
+
 # ----------------------------------------------------------------------------------------------
 # child processes
 
@@ -476,16 +507,12 @@ class Fixtures:
             raise FixtureError("the run did not complete: %s" % r.brief())
         return run, r
 
-    def _interrupt(self, name, study, delay=0.0):
-        """A run stopped by SIGTERM once its first checkpoint exists (plus `delay` seconds)."""
+    def _interrupt(self, name, study, checkpoints=1):
+        """A run stopped by SIGTERM once it has written `checkpoints` checkpoints."""
         owner, folder = self._owner(name)
         run = folder / "run"
         p = Proc(owner, ["run", *study, "--out", run], name, cwd=folder)
-        end = time.monotonic() + 60
-        while not (run / "checkpoint.h5").exists() and p.alive() and time.monotonic() < end:
-            time.sleep(0.001)
-        if delay:
-            time.sleep(delay)
+        wait_checkpoints(p, run, checkpoints)
         p.send(signal.SIGTERM)
         r = p.wait(60)
         status = status_of(run / "results.h5") or ""
@@ -508,7 +535,7 @@ class Fixtures:
 
     def make_long_interrupted_late(self):
         self.get("long_ref")
-        return self._interrupt("long_interrupted_late", long_study(), delay=0.3 * self.probe.long_seconds)
+        return self._interrupt("long_interrupted_late", long_study(), checkpoints=15)
 
     def make_long_visc_interrupted(self):
         return self._interrupt("long_visc_interrupted", long_study("cell.viscosity=0.02"))
@@ -626,6 +653,10 @@ class Ctx(Owner):
             return False
         return True
 
+    def message(self, r):
+        """r's stderr with the case's folder taken out (its name must not satisfy a needle)."""
+        return r.err.replace(str(self.root), "<case>")
+
     def require_option(self, command, option):
         """Fails the case when `cellspread COMMAND --help` does not offer OPTION (a refusal of an
         unknown option would otherwise pass for the expected refusal)."""
@@ -636,7 +667,7 @@ class Ctx(Owner):
 
     def names_pid(self, r, pids, what):
         pids = [p for p in pids if p]
-        if not any(re.search(r"(?<!\d)%d(?!\d)" % p, r.err) for p in pids):
+        if not any(re.search(r"(?<!\d)%d(?!\d)" % p, self.message(r)) for p in pids):
             self.fail("%s: refusal does not name the holder's pid %s: %s" % (what, pids[0] if pids else "?", r.brief()))
 
     # -- fixtures and files
@@ -799,7 +830,7 @@ def generic_checks(ctx):
 # (1) two processes in one output folder
 
 
-def _race(ctx, second_args, first="run", second_label="second", extra_seconds=None, alias=None):
+def _race(ctx, second_args, first="run", second_label="second"):
     """Starts the first process, then the second while it runs: second exit 2 naming the pid,
     the first finishes complete."""
     run = ctx.work / "run"
@@ -1093,7 +1124,8 @@ def _(ctx):
 
 def _after_io_failure(ctx, run, r, what):
     """Exit 3/5, the last checkpoint intact (it resumes to the uninterrupted result), status not
-    left 'running'."""
+    left 'running' unless the message says there was no room to mark it (the issue: "failed:
+    <why>" where it can still be written)."""
     if r.code == 0:
         ctx.fail("%s: the limit was never reached (exit 0); the probe's limit is too large" % what)
         return
@@ -1101,7 +1133,7 @@ def _after_io_failure(ctx, run, r, what):
     results = run / "results.h5"
     if results.is_file() and h5_problem(results) is None:
         status = status_of(results)
-        if status == "running":
+        if status == "running" and "no room to mark it" not in r.err:
             ctx.fail("%s: results.h5 status left 'running'" % what)
     checkpoint = run / "checkpoint.h5"
     if checkpoint.is_file():
@@ -1457,12 +1489,12 @@ def write_sweep(ctx, cases, base="shear", t_end=None, name="study.toml", extra="
 
 
 def _sweep_stops(ctx, prepare_bad):
-    """-j 2: a long case 'slow' and a case 'bad' that cannot start. The sweep must stop: its exit
+    """-j 2: a long case 'slow' and a case 'nogo' that cannot start. The sweep must stop: its exit
     code and one line naming the case (and its log when it ran); 'slow' stopped (SIGTERM, not
     completed), nothing left running."""
     race = ctx.fixture("race_calibration")
     slow_t = race * 2
-    study = write_sweep(ctx, [("slow", ["time.t_end=%.3g" % slow_t]), ("bad", [])], t_end=2e-8)
+    study = write_sweep(ctx, [("slow", ["time.t_end=%.3g" % slow_t]), ("nogo", [])], t_end=2e-8)
     out = ctx.work / "out"
     out.mkdir()
     prepare_bad(out)
@@ -1473,9 +1505,9 @@ def _sweep_stops(ctx, prepare_bad):
         ctx.fail("the sweep reported success with a case that could not start")
     else:
         ctx.expect(r, {2, 4} | IO_CODES, "sweep")
-        if "bad" not in r.err:
-            ctx.fail("the sweep's message does not name the failing case 'bad': %s" % r.brief())
-        if (out / "bad.log").is_file() and "bad.log" not in r.err:
+        if "nogo" not in ctx.message(r):
+            ctx.fail("the sweep's message does not name the failing case 'nogo': %s" % r.brief())
+        if (out / "nogo.log").is_file() and "nogo.log" not in ctx.message(r):
             ctx.fail("the sweep's message does not name the failing case's log: %s" % r.brief())
     slow_seconds = ctx.probe.race_seconds * 2
     if r.elapsed > 0.6 * slow_seconds + 2:
@@ -1491,27 +1523,27 @@ def _sweep_stops(ctx, prepare_bad):
 
 @case(8, "sweep_case_folder_is_a_file", timeout=90)
 def _(ctx):
-    _sweep_stops(ctx, lambda out: (out / "bad").write_text("a file where the case's folder goes\n"))
+    _sweep_stops(ctx, lambda out: (out / "nogo").write_text("a file where the case's folder goes\n"))
 
 
 @case(8, "sweep_case_folder_holds_foreign_checkpoint", timeout=90)
 def _(ctx):
     src = ctx.fixture("long_interrupted")
-    _sweep_stops(ctx, lambda out: shutil.copytree(src, out / "bad"))
+    _sweep_stops(ctx, lambda out: shutil.copytree(src, out / "nogo"))
 
 
 @case(8, "sweep_case_folder_holds_garbage_checkpoint", timeout=90)
 def _(ctx):
     def prepare(out):
-        (out / "bad").mkdir()
-        (out / "bad" / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 2000)
-        ctx.broken.add(str(out / "bad" / "checkpoint.h5"))
+        (out / "nogo").mkdir()
+        (out / "nogo" / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 2000)
+        ctx.broken.add(str(out / "nogo" / "checkpoint.h5"))
     _sweep_stops(ctx, prepare)
 
 
 @case(8, "sweep_case_log_is_a_folder", timeout=90)
 def _(ctx):
-    _sweep_stops(ctx, lambda out: (out / "bad.log").mkdir())
+    _sweep_stops(ctx, lambda out: (out / "nogo.log").mkdir())
 
 
 @case(8, "sweep_sigterm_to_the_sweep_then_same_command_resumes", timeout=150)
@@ -1571,10 +1603,10 @@ def _(ctx):
 
 @case(8, "sweep_with_a_failing_case_names_it", timeout=90)
 def _(ctx):
-    study = write_sweep(ctx, [("ok", []), ("unstable", ["time.dt=1e-8", "time.allow_unstable=true"])], t_end=2e-7)
+    study = write_sweep(ctx, [("ok", []), ("blowup", ["time.dt=1e-8", "time.allow_unstable=true"])], t_end=2e-7)
     out = ctx.work / "out"
     r = ctx.run(["run", study, "-j", "2", "--out", out, "-q"], "sweep", timeout=60)
-    if ctx.expect(r, {4}, "sweep with a case that fails") and "unstable" not in r.err + r.out:
+    if ctx.expect(r, {4}, "sweep with a case that fails") and "blowup" not in ctx.message(r) + r.out:
         ctx.fail("the sweep's output does not name the failed case")
     ctx.check_complete(out / "ok", "case ok")
 
@@ -1729,8 +1761,9 @@ def _(ctx):
         with h5py.File(run / "results.h5", "r+") as f:
             for name in f["/series"]:
                 d = f["/series/" + name]
-                if d.maxshape[0] is None and d.shape[0] > 1:
-                    d.resize(1, axis=0)
+                # Shorter than any checkpoint counts (it always counts the t = 0 row at least).
+                if d.maxshape[0] is None and d.shape[0] > 0:
+                    d.resize(0, axis=0)
     _refused_resume(ctx, prepare)
 
 
@@ -1781,7 +1814,7 @@ DEGENERATE = [
     ("initial_gap_1e300", ["cell.initial_gap=1e300"]),
     ("substrate_radius_1e-300", ["substrate.radius=1e-300"]),
     ("substrate_thickness_1e300", ["substrate.thickness=1e300"]),
-    ("initial_gap_1e-300", ["cell.initial_gap=1e-300"]),
+    # Not here: cell.initial_gap = 1e-300 m is a touching start, as legal as 0 (the range [0, 1] m).
 ]
 
 for _name, _assignments in DEGENERATE:
@@ -1803,7 +1836,7 @@ def _sweep_refused_up_front(ctx, cases, needle, base="shear", as_nobody=False, o
     r = ctx.run(["run", study, "-j", "2", "--out", out, "-q"], "sweep", timeout=timeout, as_nobody=as_nobody)
     ctx.expect(r, {2}, "sweep")
     ctx.expect_quick(r, seconds=timeout)
-    if r.code == 2 and needle and needle not in r.err:
+    if r.code == 2 and needle and needle not in ctx.message(r):
         ctx.fail("the refusal does not name %r: %s" % (needle, r.brief()))
     if out.exists() and any(out.iterdir()):
         ctx.fail("cases started before the refusal: %s holds %s" % (out.name, sorted(p.name for p in out.iterdir())[:4]))
@@ -1835,7 +1868,7 @@ def _(ctx):
     ro = ctx.work / "ro"
     ro.mkdir()
     os.chmod(ro, 0o755)  # root's: not writable by nobody
-    _sweep_refused_up_front(ctx, [("ok", []), ("two", [])], "ro", as_nobody=True, out=ro / "out")
+    _sweep_refused_up_front(ctx, [("ok", []), ("two", [])], "/ro", as_nobody=True, out=ro / "out")
 
 
 @case(12, "degenerate_geometry_in_the_last_case")
@@ -1866,8 +1899,8 @@ def _(ctx):
 @case(12, "two_thousand_cases_last_one_bad", timeout=60)
 def _(ctx):
     cases = [("c%04d" % i, ["cell.viscosity=%g" % (0.01 + i * 1e-6)]) for i in range(1999)]
-    cases.append(("last", ["cell.viscosity=-1"]))
-    _sweep_refused_up_front(ctx, cases, "last", timeout=40)
+    cases.append(("final_case", ["cell.viscosity=-1"]))
+    _sweep_refused_up_front(ctx, cases, "final_case", timeout=40)
 
 
 # ================================================================================================
@@ -2088,7 +2121,7 @@ def _one_line_refusal(ctx, args, label, timeout=QUICK, needle=None, forbid=None,
     r = ctx.run(args, label, timeout=timeout, as_nobody=as_nobody)
     ctx.expect(r, {2})
     ctx.expect_quick(r, seconds=timeout)
-    message = first_line(r.err)
+    message = first_line(ctx.message(r))
     if r.code == 2 and needle and not re.search(needle, message):
         ctx.fail("misleading message (expected /%s/): %s" % (needle, short(message)))
     if r.code == 2 and forbid and re.search(forbid, message):
@@ -2204,7 +2237,8 @@ def _(ctx):
     if ctx.expect(r, {0, 2}):
         if r.code == 0:
             ctx.check_complete(link)
-        elif not re.search(r"link", first_line(r.err)):
+        elif not re.search(r"symlink|symbolic link|dangling|broken link|points to",
+                           first_line(ctx.message(r)).replace("link", "")):
             ctx.fail("misleading message for a dangling symlink: %s" % short(first_line(r.err)))
 
 
@@ -2578,14 +2612,21 @@ def _(ctx):
     ctx.resume_to_reference(run)
 
 
-def _sigkill_then_resume(ctx, fraction):
+def _signal_at(ctx, p, run, checkpoints, seed):
+    """Waits for the run's `checkpoints`-th checkpoint plus a random 0-2 ms; False (and a failure)
+    if the run ended first."""
+    if not wait_checkpoints(p, run, checkpoints):
+        ctx.fail("inconclusive: the run ended before its checkpoint %d (%s)" % (checkpoints, p.result.brief()))
+        return False
+    time.sleep(random.Random(seed).uniform(0.0, 0.002))
+    return True
+
+
+def _sigkill_then_resume(ctx, checkpoints):
     ctx.fixture("long_ref")
     run = ctx.work / "run"
     p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    p.wait_exec()
-    time.sleep(fraction * ctx.probe.long_seconds)
-    if not p.alive():
-        ctx.fail("inconclusive: the run ended before the SIGKILL (%s)" % p.result.brief())
+    if not _signal_at(ctx, p, run, checkpoints, checkpoints):
         return
     p.send(signal.SIGKILL)
     p.wait(10)
@@ -2605,17 +2646,17 @@ def _sigkill_then_resume(ctx, fraction):
             ctx.check_same_as(run, "long_ref", "the fresh run")
 
 
-for _i, _fraction in enumerate([0.02, 0.1, 0.25, 0.4, 0.55, 0.7, 0.85]):
-    case(0, "sigkill_at_%02d_percent_then_resume" % int(_fraction * 100), timeout=90)(
-        lambda ctx, fr=_fraction: _sigkill_then_resume(ctx, fr))
+for _checkpoints in [0, 1, 3, 8, 15, 25, 40]:
+    case(0, "sigkill_after_checkpoint_%02d_then_resume" % _checkpoints, timeout=90)(
+        lambda ctx, n=_checkpoints: _sigkill_then_resume(ctx, n))
 
 
 @case(0, "sigkill_during_resume_then_resume_again", timeout=90)
 def _(ctx):
     run = ctx.copy_fixture("long_interrupted")
     p = ctx.spawn(["run", "--resume", run], "resume")
-    p.wait_exec()
-    time.sleep(0.3 * ctx.probe.long_seconds)
+    if not _signal_at(ctx, p, run, 5, 1):
+        return
     p.send(signal.SIGKILL)
     p.wait(10)
     ctx.resume_to_reference(run, what="second resume")
@@ -2626,8 +2667,8 @@ def _(ctx):
     ctx.fixture("long_ref")
     run = ctx.work / "run"
     p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    p.wait_exec()
-    time.sleep(0.15 * ctx.probe.long_seconds)
+    if not _signal_at(ctx, p, run, 4, 2):
+        return
     p.send(signal.SIGINT)
     time.sleep(0.002)
     p.send(signal.SIGINT)
@@ -2641,8 +2682,8 @@ def _(ctx):
     ctx.fixture("long_ref")
     run = ctx.work / "run"
     p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    p.wait_exec()
-    time.sleep(0.15 * ctx.probe.long_seconds)
+    if not _signal_at(ctx, p, run, 4, 3):
+        return
     for _ in range(30):
         p.send(signal.SIGTERM)
         time.sleep(0.001)
@@ -2656,8 +2697,8 @@ def _(ctx):
     ctx.fixture("long_ref")
     run = ctx.work / "run"
     p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    p.wait_exec()
-    time.sleep(0.2 * ctx.probe.long_seconds)
+    if not _signal_at(ctx, p, run, 6, 4):
+        return
     p.send(signal.SIGTERM)
     time.sleep(0.002)
     p.send(signal.SIGKILL)
@@ -2671,8 +2712,8 @@ def _(ctx):
     ctx.fixture("long_ref")
     run = ctx.work / "run"
     p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    p.wait_exec()
-    time.sleep(0.1 * ctx.probe.long_seconds)
+    if not _signal_at(ctx, p, run, 3, 5):
+        return
     p.send(signal.SIGSTOP)
     time.sleep(1.0)
     p.send(signal.SIGCONT)
@@ -2863,6 +2904,7 @@ def _(ctx):
 
 @case(0, "overwrite_with_resume_is_refused_or_ignored")
 def _(ctx):
+    ctx.require_option("run", "--overwrite")
     run = ctx.copy_fixture("long_interrupted")
     ctx.protect()
     r = ctx.run(["run", "--resume", run, "--overwrite"], "resume --overwrite")

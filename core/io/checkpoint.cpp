@@ -199,7 +199,7 @@ IntegratorState read_integrator(const H5File& file) {
     const auto as_counts = [&](const std::string& name) {
       std::vector<long long> counts;
       for (const double value : read_array(file, group + "/" + name)) {
-        if (!(value >= 0.0 && value < 9.007199254740992e15 && value == std::floor(value))) {
+        if (!(value >= 0.0 && value < 9.007199254740992e15 && value == std::floor(value)) || std::signbit(value)) {
           throw std::runtime_error(file.path().string() + ": " + group + "/" + name + ": not a count");
         }
         counts.push_back(static_cast<long long>(value));

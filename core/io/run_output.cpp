@@ -149,6 +149,7 @@ void RunOutput<dim>::guarded(const char* what, Action&& action) {
 
 template <int dim>
 void RunOutput<dim>::publish() {
+  if (publish_only_when_finished_) return;
   guarded("publish", [&] {
     file_.flush();
     publish_copy(working_path_, results_path_);
@@ -379,7 +380,7 @@ void RunOutput<dim>::write_run_cost(double wall_seconds, long long steps, double
 }
 
 template <int dim>
-void RunOutput<dim>::finish(const std::string& status) {
+void RunOutput<dim>::finish(const std::string& status, const std::filesystem::path& elsewhere) {
   guarded("finish", [&] {
     file_.write_attribute("/provenance", "status", std::string_view(status));
     file_.write_attribute("/provenance", "snapshots", static_cast<std::int64_t>(snapshots_.size()));
@@ -390,9 +391,9 @@ void RunOutput<dim>::finish(const std::string& status) {
     close_series();
     file_.close();
     detail::fsync_path(working_path_, false);
-    atomic_rename(working_path_, results_path_);
+    atomic_rename(working_path_, elsewhere.empty() ? results_path_ : elsewhere);
     working_path_.clear();
-    write_index();
+    if (elsewhere.empty()) write_index();
   });
   published_ = true;
 }
@@ -412,9 +413,9 @@ void RunOutput<dim>::append_code_version(const std::string& version) {
 }
 
 template <int dim>
-void RunOutput<dim>::abandon(const std::string& why) noexcept {
+bool RunOutput<dim>::abandon(const std::string& why) noexcept {
   discard_working_file();
-  if (!published_) return;
+  if (!published_) return false;
   try {
     AtomicOutput marked(results_path_);
     std::filesystem::copy_file(results_path_, marked.temporary(), std::filesystem::copy_options::overwrite_existing);
@@ -424,8 +425,9 @@ void RunOutput<dim>::abandon(const std::string& why) noexcept {
       file.close();
     }
     marked.commit();
+    return true;
   } catch (const std::exception&) {
-    // No room even for that: the published file stays as it was ("running").
+    return false;  // no room even for that: the published file stays as it was ("running")
   }
 }
 

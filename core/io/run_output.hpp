@@ -77,6 +77,9 @@ class RunOutput {
   void publish();
   /// publish() when the last one is at least `interval_s` of wall-clock time ago.
   void publish_if_due(double interval_s);
+  /// From now on publish() does nothing: the run appears only when finish() renames it into
+  /// place (a run that replaces a complete one, which must never be replaced by a partial one).
+  void publish_only_when_finished() { publish_only_when_finished_ = true; }
   /// The rows, snapshots and mechanism names written so far (for a checkpoint).
   OutputCounters counters() const;
 
@@ -92,12 +95,13 @@ class RunOutput {
                       const std::vector<std::pair<std::string, double>>& per_kick_by_body = {});
 
   /// Marks the file complete (or failed or interrupted, with the message), closes it and
-  /// renames it to DIR/results.h5.
-  void finish(const std::string& status);
+  /// renames it to DIR/results.h5 (with its index), or to `elsewhere` when given (no index).
+  void finish(const std::string& status, const std::filesystem::path& elsewhere = {});
   /// After an OutputFailure: closes the working file (errors ignored) and, where the disk still
   /// allows a copy, marks the published results.h5 "failed: output: <why>" (through a copy renamed into
-  /// place, so the published file is never left half-written). Never throws.
-  void abandon(const std::string& why) noexcept;
+  /// place, so the published file is never left half-written). Never throws. Returns whether
+  /// the published file says so; false when there was no room even for that, or none was published.
+  bool abandon(const std::string& why) noexcept;
   /// Appends `version` to /provenance code_versions (created with the file's own version): a
   /// resume by another code version than the one that started the run.
   void append_code_version(const std::string& version);
@@ -125,6 +129,7 @@ class RunOutput {
   std::filesystem::path working_path_;
   H5File file_;
   bool published_ = false;
+  bool publish_only_when_finished_ = false;
   std::chrono::steady_clock::time_point last_publish_ = std::chrono::steady_clock::now();
   std::vector<SeriesAppender> scalar_series_;
   std::unique_ptr<SeriesAppender> stored_by_term_;

@@ -376,7 +376,8 @@ class StudyLoader {
       }
       // The case's folder and its log, <name>.log, are names in one folder: each at most 255 bytes.
       if (sweep_case.name.size() > 251) {
-        throw InputError(sweep_case.where + ": sweep.name: " + std::to_string(sweep_case.name.size()) +
+        throw InputError(sweep_case.where + ": sweep.name: '" + sweep_case.name.substr(0, 40) + "...' has " +
+                         std::to_string(sweep_case.name.size()) +
                          " characters, at most 251 (the case's log <name>.log is a file name of at most 255)");
       }
       for (const SweepCase& other : study_.sweep) {

@@ -318,12 +318,13 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     next_snapshot = static_cast<std::size_t>(options.resume->next_snapshot);
   } else {
     output.emplace(folder, study, derived, scene.state, integrator.term_names(), field_layout);
+    if (options.replaces_complete_run) output->publish_only_when_finished();
     write_snapshot();
     output->write_contact_line(measure_cell(scene, p).first);
     integrator.start();
     record(false);
     output->publish();
-    if (options.after_first_publish) options.after_first_publish();
+    if (options.after_first_publish && !options.replaces_complete_run) options.after_first_publish();
   }
 
   if (!options.quiet) {
@@ -373,6 +374,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   CheckpointSchedule schedule(p.output);
   long long last_checkpoint_step = options.resume ? options.resume->step : -1;
   const auto write_checkpoint = [&] {
+    if (options.replaces_complete_run) return;
     // results.h5 first: a crash between the two leaves results that hold at least what the
     // (older) checkpoint counts, so a resume still fits them.
     output->publish();
@@ -428,6 +430,15 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
         }
         progress.update(scene.state.step, scene.state.time);
         if (const int signal_number = requested_interrupt()) {
+          if (options.replaces_complete_run) {
+            progress.finish(scene.state.step, scene.state.time);
+            output.reset();  // the working file goes; the complete run in the folder stays as it was
+            std::fprintf(stderr,
+                         "cellspread: interrupted at step %lld (t = %.6g s); %s still holds the complete run this one "
+                         "was to replace (a replacing run is published only when it ends)\n",
+                         scene.state.step, scene.state.time, folder.string().c_str());
+            return interrupted_exit_code(signal_number);
+          }
           write_checkpoint();
           progress.finish(scene.state.step, scene.state.time);
           write_run_cost();
@@ -442,17 +453,22 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       progress.finish(scene.state.step, scene.state.time);
       output->write_snapshot(scene.state, snapshot_field_values_or_nan(scene, field_layout));
       write_run_cost();
-      output->finish(std::string("failed: ") + failure.what());
-      std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s\n",
-                   failure.what(), scene.state.step, scene.state.time, output->results_path().c_str());
+      // A failed run does not replace a complete one: its results go beside it.
+      const fs::path written = options.replaces_complete_run ? folder / "results.failed.h5" : output->results_path();
+      output->finish(std::string("failed: ") + failure.what(), options.replaces_complete_run ? written : fs::path());
+      std::fprintf(stderr, "cellspread: run failed at %s; last good state (step %lld, t = %.4g s) written to %s%s\n",
+                   failure.what(), scene.state.step, scene.state.time, written.c_str(),
+                   options.replaces_complete_run ? " (results.h5 still holds the complete run this one was to replace)" : "");
       return 4;
     }
     progress.finish(scene.state.step, scene.state.time);
     write_run_cost();
     output->finish("complete");
+    if (options.after_first_publish && options.replaces_complete_run) options.after_first_publish();
   } catch (const OutputFailure& failure) {
-    output->abandon(first_line(failure.what()));
+    const bool marked = output->abandon(first_line(failure.what()));
     throw OutputFailure(std::string(failure.what()) +
+                        (marked ? "; results.h5 marked failed" : "; results.h5 left as last published (no room to mark it)") +
                         (last_checkpoint_step >= 0 ? "; the checkpoint of step " + std::to_string(last_checkpoint_step) +
                                                          " is intact: resume with cellspread run --resume " + folder.string()
                                                    : std::string("; no checkpoint was written yet")));

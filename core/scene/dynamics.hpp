@@ -25,6 +25,11 @@ struct DynamicsOptions {
   std::function<void()> before_first_output;
   /// Called once the run's first results.h5 is published (a fresh run).
   std::function<void()> after_first_publish;
+  /// The folder holds a complete run this one replaces (--overwrite): publish results.h5 only
+  /// when the run has ended, and write no checkpoint meanwhile (a checkpoint would need results
+  /// beside it); a signal then stops the run leaving the complete one as it was, and a failed
+  /// run writes its last good state to DIR/results.failed.h5 beside it.
+  bool replaces_complete_run = false;
   /// A resume by another code version than the checkpoint's: this version, appended to the
   /// results' /provenance code_versions.
   std::string code_version_change;

@@ -188,6 +188,14 @@ std::string stored_code_version(const io::H5File& file) {
   return provenance_or(file, "version") + " (git " + provenance_or(file, "git_hash") + ")";
 }
 
+/// The code version that wrote a results file last: the last of /provenance code_versions (a
+/// run resumed across versions), else the version that started it.
+std::string last_code_version(const io::H5File& file) {
+  if (!file.has_attribute("/provenance", "code_versions")) return stored_code_version(file);
+  const std::string versions = file.read_attribute<std::string>("/provenance", "code_versions");
+  return versions.substr(versions.rfind('\n') + 1);
+}
+
 std::string running_code_version() {
   const BuildInfo& build = build_info();
   return build.version + " (git " + build.git_hash + ")";
@@ -253,8 +261,8 @@ void check_output_folder(const fs::path& folder) {
   std::error_code error;
   const fs::file_status link = fs::symlink_status(folder, error);
   if (fs::is_symlink(link) && !fs::exists(folder, error)) {
-    throw InputError(folder.string() + ": is a symbolic link to nothing (" + fs::read_symlink(folder, error).string() +
-                     "); remove it or choose another output folder");
+    throw InputError(folder.string() + ": is a dangling symbolic link (to " + fs::read_symlink(folder, error).string() +
+                     ", which does not exist); remove it or choose another output folder");
   }
   if (fs::exists(folder, error) && !fs::is_directory(folder, error)) {
     throw InputError(folder.string() + ": exists and is not a folder; choose another output folder");
@@ -375,6 +383,7 @@ int run_study(const Study& study, const RunOptions& options) {
     if (p.time.t_end > 0.0) {
       DynamicsOptions dynamics;
       dynamics.quiet = options.quiet;
+      dynamics.replaces_complete_run = results_status(folder / "results.h5") == "complete";
       dynamics.before_first_output = [&] {
         remove_stale_temporaries(folder);
       };
@@ -465,9 +474,9 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
       throw InputError(where + ": checkpoint of another run than results.h5 beside it (study hash " +
                        checkpoint_study_hash + " against " + provenance_or(file, "study_hash") + ")");
     }
-    if (stored_code_version(file) != checkpoint_version) {
+    if (last_code_version(file) != checkpoint_version && !options.allow_version_change) {
       throw InputError(where + ": written by cellspread " + checkpoint_version + ", results.h5 beside it by " +
-                       stored_code_version(file));
+                       last_code_version(file) + "; --allow-version-change resumes it");
     }
   } catch (const InputError&) {
     throw;

@@ -4,6 +4,7 @@
 #include "io/folder_lock.hpp"
 #include "io/run_output.hpp"
 #include "params/derived.hpp"
+#include "params/schema.hpp"
 #include "scene/dynamics.hpp"
 #include "scene/interrupt.hpp"
 #include "scene/run.hpp"
@@ -21,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <thread>
 
 extern char** environ;
@@ -120,6 +122,23 @@ std::string last_log_line(const fs::path& log) {
   return last;
 }
 
+/// The resolved parameters as text that differs whenever one value does (reals in hex).
+std::string exact_key(const Parameters& parameters) {
+  std::string key;
+  for (const ParameterInfo& info : parameter_schema()) {
+    const ParameterValue value = info.get(parameters);
+    if (const double* real = std::get_if<double>(&value)) {
+      char text[40];
+      std::snprintf(text, sizeof text, "%a", *real);
+      key += text;
+    } else {
+      key += format_value(value);
+    }
+    key += '\n';
+  }
+  return key;
+}
+
 /// Whether a case's exit code means it could not run at all (its inputs, its folder, the
 /// program), rather than a run that failed (4) or was stopped (128 + signal).
 bool cannot_start(int code) { return code == 1 || code == 2 || code == 5 || code == 127; }
@@ -133,6 +152,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
   check_output_folder(folder);
   // Every case is checked as its run will check it before any runs: a mistake in the last case
   // costs nothing.
+  std::set<std::string> checked;
   for (const SweepCase& sweep_case : study.sweep) {
     std::vector<std::string> overrides = options.overrides;
     overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
@@ -140,7 +160,10 @@ int run_sweep(const Study& study, const SweepOptions& options) {
       const Study case_study = load_study(options.study_path, overrides);
       const fs::path case_folder = folder / sweep_case.name;
       check_output_folder(case_folder);
-      if (sweep_case_action(case_folder.string()) == CaseAction::start) {
+      // Cases with the same resolved parameters (the same study, a sweep of seeds or names) are
+      // checked once: deriving the physics builds the meshes.
+      const std::string parameters = exact_key(case_study.parameters);
+      if (sweep_case_action(case_folder.string()) == CaseAction::start && checked.insert(parameters).second) {
         check_mesh_memory(case_study, options.force);
         const DerivedPhysics derived = derive_physics(case_study.parameters);
         check_run_resources(case_study, derived, case_folder, options.force);
@@ -163,6 +186,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
   std::vector<int> exit_codes(study.sweep.size(), -1);
   std::size_t next = 0;
   std::optional<std::size_t> stopped_by;  // the case that could not start
+  std::string start_problem;              // why it could not be started, when the sweep could not start it
   const auto start_time = std::chrono::steady_clock::now();
   const auto say = [&](const char* format, auto... values) {
     if (!options.quiet) {
@@ -192,9 +216,9 @@ int run_sweep(const Study& study, const SweepOptions& options) {
                                        folder / (sweep_case.name + ".log"));
         running[pid] = RunningCase{next, action, std::chrono::steady_clock::now()};
       } catch (const std::runtime_error& problem) {
-        std::fprintf(stderr, "cellspread: sweep case '%s': %s\n", sweep_case.name.c_str(), one_line(problem.what()).c_str());
         exit_codes[next] = 2;
         stopped_by = next;
+        start_problem = problem.what();
         stop_the_others();
       }
       ++next;
@@ -228,7 +252,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
   if (stopped_by) {
     const SweepCase& sweep_case = study.sweep[*stopped_by];
     const fs::path log = folder / (sweep_case.name + ".log");
-    const std::string said = last_log_line(log);
+    const std::string said = start_problem.empty() ? last_log_line(log) : start_problem;
     std::fprintf(stderr,
                  "cellspread: error: sweep stopped after %.1f s: case '%s' could not run (exit %d; %s%s%s); the other "
                  "running cases were stopped with their checkpoints, the same command goes on\n",
@@ -237,9 +261,15 @@ int run_sweep(const Study& study, const SweepOptions& options) {
     return exit_codes[*stopped_by];
   }
   int failed = 0, unfinished = 0;
-  for (const int code : exit_codes) {
-    if (code < 0 || code >= 128) ++unfinished;
-    else if (code != 0) ++failed;
+  std::string failed_names;
+  for (std::size_t i = 0; i < exit_codes.size(); ++i) {
+    const int code = exit_codes[i];
+    if (code < 0 || code >= 128) {
+      ++unfinished;
+    } else if (code != 0) {
+      ++failed;
+      failed_names += (failed_names.empty() ? "" : ", ") + study.sweep[i].name;
+    }
   }
   if (requested_interrupt() || unfinished > 0) {
     std::printf("cellspread: sweep interrupted after %.1f s (%d cases unfinished); the same command resumes it\n", total,
@@ -247,6 +277,11 @@ int run_sweep(const Study& study, const SweepOptions& options) {
     return interrupted_exit_code(requested_interrupt() ? requested_interrupt() : SIGINT);
   }
   say("cellspread: sweep done in %.1f s: %zu cases, %d failed\n", total, study.sweep.size(), failed);
+  if (failed > 0) {
+    // On stderr even with --quiet: which runs failed, and where each says why.
+    std::fprintf(stderr, "cellspread: sweep: %d of %zu cases failed (exit 4): %s; see %s/<case>.log\n", failed,
+                 study.sweep.size(), failed_names.c_str(), folder.string().c_str());
+  }
   return failed > 0 ? 4 : 0;
 }
 
