@@ -1044,7 +1044,8 @@ def _overwrite_killed(ctx, sig, delay):
     run = ctx.copy_fixture("short_complete")
     ctx.protect()
     ctx.allow_change("run/checkpoint.h5", "run/.*", "run/*.tmp*", "run/*lock*")
-    p = ctx.spawn(["run", *ctx.race_study(), "--out", run, "--overwrite"], "rerun --overwrite")
+    # Four times the calibrated race length: the signal must find the run going.
+    p = ctx.spawn(["run", *ctx.race_study(factor=4.0), "--out", run, "--overwrite"], "rerun --overwrite")
     p.wait_exec()
     time.sleep(delay)
     alive = p.alive()

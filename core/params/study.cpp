@@ -555,6 +555,18 @@ void check_stored_study(const Study& study, const std::string& where) {
   }
 }
 
+Study with_overrides(const Study& base, const std::vector<std::string>& overrides) {
+  Study study = base;
+  StudyLoader loader(study);
+  for (const std::string& assignment : overrides) {
+    loader.apply_override(assignment);
+    study.overrides.push_back(assignment);
+  }
+  resolve_derived_parameters(study);
+  check_contradictions(study);
+  return study;
+}
+
 Study load_study(const std::string& path, const std::vector<std::string>& overrides) {
   return load_study_with(path, overrides, [&](StudyLoader& loader) { loader.load_file(path, 0); });
 }

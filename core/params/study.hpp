@@ -45,6 +45,11 @@ Study load_study(const std::string& path, const std::vector<std::string>& overri
 Study load_study_text(const std::string& text, const std::string& name,
                       const std::vector<std::string>& overrides = {});
 
+/// `base` (a loaded study) with more overrides applied after its own, checked as load_study
+/// checks: what load_study(base's file, base's overrides + `overrides`) gives, without reading
+/// the file again (a sweep of thousands of cases checks each against one parse). Throws InputError.
+Study with_overrides(const Study& base, const std::vector<std::string>& overrides);
+
 /// Checks a study read back from a results or checkpoint file as load_study checks a study
 /// file: every value finite where it must be, in its range and among its choices, and no two
 /// values contradicting each other. `where` names the file in the message. Throws InputError.

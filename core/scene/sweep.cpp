@@ -154,10 +154,8 @@ int run_sweep(const Study& study, const SweepOptions& options) {
   // costs nothing.
   std::set<std::string> checked;
   for (const SweepCase& sweep_case : study.sweep) {
-    std::vector<std::string> overrides = options.overrides;
-    overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
     try {
-      const Study case_study = load_study(options.study_path, overrides);
+      const Study case_study = with_overrides(study, sweep_case.overrides);
       const fs::path case_folder = folder / sweep_case.name;
       check_output_folder(case_folder);
       // Cases with the same resolved parameters (the same study, a sweep of seeds or names) are
