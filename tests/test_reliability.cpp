@@ -610,3 +610,65 @@ TEST(ReliabilityMessages, AStudyThatIsADeviceOrAPipeIsRefused) {
     }
   }
 }
+
+// Degenerate geometry is bad input, refused before a folder exists (it was an internal error that
+// left an empty folder).
+TEST(ReliabilityMessages, DegenerateGeometryIsRefusedWithoutLeavingAFolder) {
+  const ScratchFolder scratch("reliability-degenerate");
+  const fs::path out = scratch.path() / "new";
+  for (const char* assignment : {"cell.radius=1e-300", "cell.radius=1e300", "adhesion.sigma0=1e-300",
+                                 "adhesion.sigma0=1e300", "cell.initial_gap=1e300", "substrate.radius=1e-300",
+                                 "substrate.thickness=1e300"}) {
+    const auto refused = run_cli(long_run(out, std::string("--set ") + assignment), scratch.path());
+    EXPECT_EQ(refused.exit_code, 2) << assignment << ": " << refused.err;
+    EXPECT_NE(refused.err.find("outside the allowed range"), std::string::npos) << refused.err;
+    expect_one_line(refused.err);
+    EXPECT_FALSE(fs::exists(out)) << assignment;
+  }
+}
+
+// Every refusal is one line that names the real cause: control characters in echoed keys and
+// values escaped, and the causes that were named wrongly before.
+TEST(ReliabilityMessages, RefusalsAreOneLineAndNameTheRealCause) {
+  const ScratchFolder scratch("reliability-messages");
+  scratch.write("presets/keep.txt", "");
+  const auto folder_preset = scratch.write("folder_preset.toml", "preset = \"presets\"\n");
+  const auto array_section = scratch.write("array_section.toml", "[[cell]]\ndensity = 1000\n");
+  const auto text_results = scratch.write("run/results.h5", "not HDF5 at all\n");
+  fs::create_symlink(scratch.path() / "nowhere" / "target", scratch.path() / "dangling");
+  struct Case {
+    std::string arguments;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      // printf in the shell puts the control characters into the argument.
+      {"params --set \"$(printf 'cell.den\\nsity=1')\"", "cell.den\\nsity"},
+      {"params --set \"$(printf 'cell.density=\\0331')\"", "\\x1b"},
+      {"params '" + folder_preset.string() + "'", "is a folder, not a study file"},
+      {"params '" + array_section.string() + "'", "[[cell]]: a section is a single table; write [cell]"},
+      {"params '" + text_results.string() + "'", "not an HDF5 file"},
+      {short_run(scratch.path() / "dangling"), "is a dangling symbolic link"},
+  };
+  for (const Case& c : cases) {
+    const auto refused = run_cli(c.arguments, scratch.path());
+    EXPECT_EQ(refused.exit_code, 2) << c.arguments << ": " << refused.err;
+    EXPECT_NE(refused.err.find(c.expected), std::string::npos) << c.arguments << ": " << refused.err;
+    expect_one_line(refused.err);
+    for (const char ch : refused.err.substr(0, refused.err.size() - 1)) {
+      EXPECT_GE(static_cast<unsigned char>(ch), 0x20) << c.arguments << ": a raw control character in " << refused.err;
+    }
+  }
+}
+
+// `figures --draw-only` with no runs to draw from says so and writes nothing (it exited 4 and
+// wrote a REPORT.md of blank figures).
+TEST(ReliabilityMessages, DrawingFromNoRunsIsRefusedAndWritesNothing) {
+  const ScratchFolder scratch("reliability-draw-only");
+  const fs::path out = scratch.path() / "empty";
+  fs::create_directories(out);
+  const auto refused = run_cli("figures --draw-only --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("no runs to draw from"), std::string::npos) << refused.err;
+  expect_one_line(refused.err);
+  EXPECT_TRUE(fs::is_empty(out));
+}

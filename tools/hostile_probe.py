@@ -1,12 +1,11 @@
 #!/usr/bin/env python3
-"""Hostile-user probe of cellspread's run and output code (the reliability issue).
+"""Hostile-user probe of cellspread's run and output code: nothing a user computed is lost.
 
     python3 tools/hostile_probe.py --exe PATH [--only SUBSTRING] [--jobs N] [--keep] [--list]
 
-The issue's acceptance: "A hostile-user probe of more than 100 cases beyond the test suite finds
-no case that loses or corrupts data, crashes, hangs, leaks memory without bound, or exits 1."
-Case names start with the issue's class number (c01_ ... c17_; x_ for the cases added beyond
-its list).
+What it holds cellspread to: no case loses or corrupts data, crashes, hangs, grows memory
+without bound, or exits 1. Case names start with the number of the class of accident they try
+(c01_ ... c17_, listed at each class's heading below; x_ for the others).
 
 Every case runs in its own folder under /tmp (removed afterwards unless --keep), each child under
 a hard timeout (a hang is a failure) and an address-space limit (ulimit -v, 8 GiB: a memory
@@ -21,7 +20,7 @@ blow-up is a failure, not a crashed machine). Checks made on EVERY case besides 
   * no process left whose command line or working folder lies inside the case's folder;
   * no child's peak resident memory above 3 GiB.
 The expectations are the FIXED behaviour: exit 2 for refusals, 3 or 5 for an I/O failure, and
-where the issue leaves the choice open either a refusal or success is accepted.
+where both are sound either a refusal or success is accepted.
 
 Standard library + h5py + numpy (Debian's /usr/bin/python3). Needs root for the cases that drop
 to user nobody (read-only folders) and mount a small tmpfs in a private mount namespace (disk
@@ -1125,8 +1124,8 @@ def _(ctx):
 
 def _after_io_failure(ctx, run, r, what):
     """Exit 3/5, the last checkpoint intact (it resumes to the uninterrupted result), status not
-    left 'running' unless the message says there was no room to mark it (the issue: "failed:
-    <why>" where it can still be written)."""
+    left 'running' unless the message says there was no room to mark it ("failed:
+    output: <why>" where it can still be written)."""
     if r.code == 0:
         ctx.fail("%s: the limit was never reached (exit 0); the probe's limit is too large" % what)
         return
@@ -2454,7 +2453,7 @@ def _(ctx):
 
 
 # ================================================================================================
-# beyond the issue's list
+# beyond the seventeen classes
 
 
 @case(0, "out_is_a_regular_file")
