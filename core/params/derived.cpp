@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <numbers>
 
@@ -163,7 +164,8 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
                                          [](const CriticalStep& a, const CriticalStep& b) { return a.dt < b.dt; });
   d.binding_mechanism = smallest->mechanism;
   d.dt_used_s = p.time.dt > 0.0 ? p.time.dt : p.time.safety * smallest->dt;
-  d.steps_to_end = p.time.t_end / d.dt_used_s;
+  // A step that underflows to 0 (a density of 1e-300 kg/m^3) takes forever: the run refuses it.
+  d.steps_to_end = d.dt_used_s > 0.0 ? p.time.t_end / d.dt_used_s : std::numeric_limits<double>::infinity();
 
   // Every way the set cannot hold.
   auto& warnings = d.warnings;

@@ -38,6 +38,12 @@ InterruptHandlers::~InterruptHandlers() {
 
 int InterruptHandlers::requested() const { return g_requested_signal; }
 
+void install_interrupt_handlers_for_process() {
+  g_requested_signal = 0;
+  install(SIGINT);
+  install(SIGTERM);
+}
+
 int requested_interrupt() { return g_requested_signal; }
 
 int interrupted_exit_code(int signal_number) { return 128 + signal_number; }

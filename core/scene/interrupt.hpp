@@ -26,6 +26,10 @@ class InterruptHandlers {
   struct sigaction previous_terminate_ {};
 };
 
+/// Installs the handlers for the rest of the process (never restored): what the CLI does, so
+/// that a signal arriving while the process exits cannot kill it with the default action.
+void install_interrupt_handlers_for_process();
+
 /// The signal that asked the process to stop since the handlers were installed, or 0 (also
 /// when none are installed).
 int requested_interrupt();

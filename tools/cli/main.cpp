@@ -230,11 +230,9 @@ int main(int argc, char** argv) {
   }
   // From here on SIGINT / SIGTERM only ask a run to stop: before its first output it leaves
   // nothing, after it a checkpoint (scene/interrupt.hpp).
-  // Kept until the process exits (never destroyed): a late signal after the run has written its
-  // checkpoint must not kill it with the default action.
-  if (run->parsed()) {
-    [[maybe_unused]] static const auto* const interrupts = new cellspread::InterruptHandlers();
-  }
+  // Kept until the process exits: a late signal after the run has written its checkpoint must
+  // not kill it with the default action.
+  if (run->parsed()) cellspread::install_interrupt_handlers_for_process();
 
   try {
     for (CLI::App* command : {params, run}) {
