@@ -516,6 +516,17 @@ void check_contradictions(const Study& study) {
   needs_implicit_viscosity(p.time.damped_capillary_limit, "time.damped_capillary_limit", "only a viscosity taken implicitly damps the capillary waves without a limit of its own");
 }
 
+/// The command line's overrides after the files, then what every loaded study gets: the derived
+/// parameters and the contradictions check.
+void apply_overrides_and_check(Study& study, StudyLoader& loader, const std::vector<std::string>& overrides) {
+  for (const std::string& assignment : overrides) {
+    loader.apply_override(assignment);
+    study.overrides.push_back(assignment);
+  }
+  resolve_derived_parameters(study);
+  check_contradictions(study);
+}
+
 /// Both entry points: the study named `source`, its text read by `load`, then the overrides.
 template <typename Load>
 Study load_study_with(const std::string& source, const std::vector<std::string>& overrides, Load&& load) {
@@ -525,12 +536,7 @@ Study load_study_with(const std::string& source, const std::vector<std::string>&
   for (const ParameterInfo& info : parameter_schema()) study.origin[info.name] = "default";
   StudyLoader loader(study);
   load(loader);
-  for (const std::string& assignment : overrides) {
-    loader.apply_override(assignment);
-    study.overrides.push_back(assignment);
-  }
-  resolve_derived_parameters(study);
-  check_contradictions(study);
+  apply_overrides_and_check(study, loader, overrides);
   return study;
 }
 
@@ -558,12 +564,7 @@ void check_stored_study(const Study& study, const std::string& where) {
 Study with_overrides(const Study& base, const std::vector<std::string>& overrides) {
   Study study = base;
   StudyLoader loader(study);
-  for (const std::string& assignment : overrides) {
-    loader.apply_override(assignment);
-    study.overrides.push_back(assignment);
-  }
-  resolve_derived_parameters(study);
-  check_contradictions(study);
+  apply_overrides_and_check(study, loader, overrides);
   return study;
 }
 
