@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -671,4 +672,31 @@ TEST(ReliabilityMessages, DrawingFromNoRunsIsRefusedAndWritesNothing) {
   EXPECT_NE(refused.err.find("no runs to draw from"), std::string::npos) << refused.err;
   expect_one_line(refused.err);
   EXPECT_TRUE(fs::is_empty(out));
+}
+
+// While a run goes, its published results.h5 is a whole file no process holds open for writing:
+// read with HDF5's file locking on (no environment variable) and by `params`, at any moment.
+TEST(ReliabilityOwner, ThePublishedResultsAreReadableWhileTheRunGoesOn) {
+  const ScratchFolder scratch("reliability-readable");
+  ASSERT_EQ(std::getenv("HDF5_USE_FILE_LOCKING"), nullptr) << "the test must read with HDF5's locks on";
+  const fs::path out = scratch.path() / "run";
+  // Ten times the long run's length: a checkpoint (and so a publish) every 50 steps meanwhile.
+  const pid_t child = spawn_shell(long_run(out, "--set time.t_end=1.2e-5 --set interface.actin_on_time=1e-5"),
+                                  scratch.path(), "running");
+  ASSERT_TRUE(wait_for(out / "results.h5", std::chrono::seconds(30)));
+  int reads = 0;
+  for (int i = 0; i < 20; ++i) {
+    {
+      const H5File file = H5File::open_read_only(out / "results.h5");
+      EXPECT_FALSE(file.read_dataset<double>("/series/time").data.empty());
+    }
+    const auto params = run_cli("params '" + (out / "results.h5").string() + "'", scratch.path());
+    EXPECT_EQ(params.exit_code, 0) << params.err;
+    ++reads;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(child, SIGTERM);
+  const int code = wait_exit(child);
+  EXPECT_TRUE(code == 143 || code == 0 || code == 4) << code;  // stopped, or ended first
+  EXPECT_EQ(reads, 20);
 }
