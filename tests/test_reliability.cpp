@@ -274,7 +274,10 @@ TEST(ReliabilityRefusal, AKilledRerunDoesNotReplaceACompleteResult) {
   const std::string err = cli_test::read_text(scratch.path() / "stopped.err");
   if (code == 0) GTEST_SKIP() << "the replacing run ended before the signal";
   EXPECT_EQ(code, 143) << err;
-  EXPECT_NE(err.find("still holds the complete run this one was to replace"), std::string::npos) << err;
+  // Stopped in its loop, or (a slow machine) still in its set-up: either way nothing replaced.
+  EXPECT_TRUE(err.find("still holds the complete run this one was to replace") != std::string::npos ||
+              err.find("before the run started; nothing was written") != std::string::npos)
+      << err;
   expect_one_line(err);
   EXPECT_EQ(changed_files(before, snapshot_of(out)), std::vector<std::string>{});
 
@@ -556,7 +559,12 @@ TEST(ReliabilitySweep, ACaseThatCannotStartStopsTheSweepAndItsSiblings) {
   EXPECT_NE(result.err.find("cell.viscosity = 0.02"), std::string::npos) << result.err;  // the case's own refusal
   expect_one_line(result.err);
   EXPECT_FALSE(fs::exists(out / "later")) << "a case started after the sweep stopped";
-  EXPECT_TRUE(fs::exists(out / "slow" / "checkpoint.h5")) << "the sibling was not stopped with a checkpoint";
+  // The sibling stopped by SIGTERM: with a checkpoint, or (stopped before its first output) with
+  // nothing; never results without a checkpoint.
+  if (fs::exists(out / "slow" / "results.h5")) {
+    EXPECT_TRUE(fs::exists(out / "slow" / "checkpoint.h5")) << "the sibling was not stopped with a checkpoint";
+  }
+  EXPECT_NE(cli_test::read_text(out / "slow.log").find("interrupted"), std::string::npos) << cli_test::read_text(out / "slow.log");
   EXPECT_LT(seconds, 30.0);
   // No case process outlives the sweep: the sibling's folder is free.
   EXPECT_FALSE(fs::exists(out / "slow" / ".cellspread.lock"));
