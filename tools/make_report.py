@@ -447,8 +447,11 @@ def main(argv=None):
     differences_section(fits, cases, args.fidelity, lines)
     equation_table(args.source, lines)
     out = os.path.join(args.out_dir, "REPORT.md")
-    with open(out, "w") as handle:
+    # Replaced whole: a reader (or a drawing beside it) never sees half a report.
+    partial = f"{out}.tmp.{os.getpid()}"
+    with open(partial, "w") as handle:
         handle.write("\n".join(lines))
+    os.replace(partial, out)
     print(f"make_report: wrote {out}")
     return 0
 

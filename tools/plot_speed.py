@@ -385,8 +385,11 @@ def main(argv=None):
         chart(read_study(args.data, stem + suffix), args.figures, lines)
     os.makedirs(args.data, exist_ok=True)
     out = os.path.join(args.data, "speed_tables.md")
-    with open(out, "w") as handle:
+    # Replaced whole: the report that includes it never reads half a table.
+    partial = f"{out}.tmp.{os.getpid()}"
+    with open(partial, "w") as handle:
         handle.write("\n".join(lines) + "\n")
+    os.replace(partial, out)
     print(f"plot_speed: wrote {out}")
     return 0
 

@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 extern char** environ;
@@ -234,14 +235,18 @@ int make_figures(const FiguresOptions& options) {
   fs::create_directories(data, error);
   fs::create_directories(figures, error);
   if (error) throw InputError(out.string() + ": cannot create output folders (" + error.message() + ")");
-  // One figures command per folder: two would draw into the same figures and REPORT.md.
-  const io::FolderLock lock(out);
+  // One figures command that runs per folder: two would run the same cases and draw into the
+  // same figures. Drawing alone (--draw-only) reads published results only and may go beside a
+  // running one; the report and tables are replaced whole.
+  std::optional<io::FolderLock> lock;
+  if (!options.draw_only) lock.emplace(out);
   // Each run on one thread: -j N runs share N cores, and OpenMP teams on a shared core spin at
   // every barrier (BENCHMARKS.md: 20x slowdowns). A caller's explicit setting wins.
   setenv("OMP_NUM_THREADS", "1", 0);
   setenv("OMP_WAIT_POLICY", "passive", 0);
-  // The drawing scripts read results.h5 files that a run may still be writing (--draw-only beside
-  // a running sweep): HDF5's file locks would refuse them. The scripts use the rows all series have.
+  // The drawing scripts read published results.h5 files, which no run holds open; results of an
+  // older cellspread may still be open for writing by a run, and HDF5's file locks would refuse
+  // them. The scripts use the rows all series have.
   setenv("HDF5_USE_FILE_LOCKING", "FALSE", 0);
 
   const char* fidelity_name = options.fidelity == Fidelity::paper ? "paper" : "quick";
