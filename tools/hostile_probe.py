@@ -1043,8 +1043,9 @@ def _overwrite_killed(ctx, sig, delay):
     run = ctx.copy_fixture("short_complete")
     ctx.protect()
     ctx.allow_change("run/checkpoint.h5", "run/.*", "run/*.tmp*", "run/*lock*")
-    # Four times the calibrated race length: the signal must find the run going.
-    p = ctx.spawn(["run", *ctx.race_study(factor=4.0), "--out", run, "--overwrite"], "rerun --overwrite")
+    # A run of several seconds (the shear drop to 20 us, about 66,000 steps): the signal must find
+    # it going.
+    p = ctx.spawn(["run", *short_study("time.t_end=2e-5"), "--out", run, "--overwrite"], "rerun --overwrite")
     p.wait_exec()
     time.sleep(delay)
     alive = p.alive()
