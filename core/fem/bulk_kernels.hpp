@@ -162,7 +162,7 @@ class SvkKernel {
   /// batch all zero): 2^dim points x (2^dim nodes x dim) per element (1.5 KB per hex8), which the
   /// two matrix-vector products of an apply read once each, four elements per SIMD pass. The
   /// sum-factorised form (S_q per point, 576 bytes) costs 3.4x the flops and spent its time in
-  /// table-indexed shuffles (BENCHMARKS.md, "Session 14").
+  /// table-indexed shuffles (BENCHMARKS.md).
   struct VolumetricBatch {
     static constexpr int lanes = 4;
     static constexpr int corners = Element::node_count;

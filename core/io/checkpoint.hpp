@@ -1,6 +1,6 @@
 #pragma once
 // Checkpoints of a time-dependent run: DIR/checkpoint.h5 holds everything `cellspread run
-// --resume DIR` needs to continue bit for bit (issue 6):
+// --resume DIR` needs to continue bit for bit:
 //   /parameters, /units, /derived, /report, /provenance   as in results.h5 (io/results.hpp):
 //                                       the resolved study a resume runs, and what produced it
 //   /checkpoint                         attributes dim, step, time, dt, next_snapshot,

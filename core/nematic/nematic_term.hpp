@@ -247,7 +247,7 @@ class NematicTerm final : public ForceTerm<dim> {
   static constexpr double kSubstepFraction = 0.8;
   /// From this many substeps on, the substeps after the first apply per-element matrices K_e
   /// (assembled once per step from the cached geometry) instead of the modal pass: measured on
-  /// the paper cell with the passes four elements side by side (BENCHMARKS.md, session 16), the
+  /// the paper cell with the passes four elements side by side (BENCHMARKS.md), the
   /// assembly costs 0.24 ms, a substep with K_e 0.16 ms and a cached-geometry one 0.36 ms, so K_e
   /// pays from 3 substeps on (a tie at 2).
   static constexpr int kElementMatrixSubsteps = 3;

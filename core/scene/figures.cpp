@@ -198,7 +198,7 @@ int make_figures(const FiguresOptions& options) {
   const fs::path stiffness_study = source / "studies" / studies.stiffness;
   const bool paper_part = options.only != FiguresPart::speed;
   const bool speed_part = options.only != FiguresPart::paper;
-  // The sweep studies: Figs. 10-12, then the speed charts' (issue 8), each case one task.
+  // The sweep studies: Figs. 10-12, then the speed charts', each case one task.
   std::vector<SweepStudy> sweep_studies;
   if (paper_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false});
   if (speed_part) {

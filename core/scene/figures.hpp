@@ -1,11 +1,11 @@
 #pragma once
-// `cellspread figures`: the paper's figures and paper/REPORT.md from one command (issue 7).
+// `cellspread figures`: the paper's figures and paper/REPORT.md from one command.
 // Runs the Fig. 7-9 study and the Fig. 10-12 sweep of the chosen fidelity into OUT/data/ as
 // child `cellspread run` processes (the sweep's own machinery: a complete run is skipped, a
 // checkpointed one resumed, so a rerun only redraws), then draws OUT/figures/ with the python
 // scripts of the source tree (tools/plot_spreading.py, tools/plot_stiffness.py,
 // tools/plot_young.py) and writes OUT/REPORT.md (tools/make_report.py).
-// Issue 8: also the speed charts' sweep studies (studies/speed/: work-precision of the 2D
+// Also the speed charts' sweep studies (studies/speed/: work-precision of the 2D
 // droplet and the 3D spreading, the stability map, the scaling) into OUT/data/speed/<study>/,
 // drawn by tools/plot_speed.py into OUT/figures/speed_*.png and tables the report includes.
 // Their failed cases are results (kept, not rerun). --only speed / paper runs one part.
@@ -23,7 +23,7 @@ enum class Fidelity { quick, paper };
 Fidelity parse_fidelity(const std::string& name);
 
 /// Which part of the figures to make: everything, the paper's figures (Figs. 7-12) or the speed
-/// charts (issue 8).
+/// charts.
 enum class FiguresPart { all, paper, speed };
 
 /// "all" / "paper" / "speed" -> FiguresPart; anything else throws InputError.
@@ -45,7 +45,7 @@ struct FiguresOptions {
 struct FigureStudies {
   std::string spreading;   ///< Figs. 7-9 (its own run: E = 220 kPa, not a case of the stiffness sweep)
   std::string stiffness;   ///< Figs. 10-12 (a sweep)
-  std::vector<std::string> speed;  ///< the speed charts' sweeps (studies/speed/), issue 8
+  std::vector<std::string> speed;  ///< the speed charts' sweeps (studies/speed/)
 };
 FigureStudies figure_studies(Fidelity fidelity);
 

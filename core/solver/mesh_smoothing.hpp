@@ -1,5 +1,5 @@
 #pragma once
-// ALE rezone of the cell's fluid mesh (issue 4, item 5): a Lagrangian mesh of a spreading
+// ALE rezone of the cell's fluid mesh: a Lagrangian mesh of a spreading
 // droplet shears where the contact line moves, its scaled Jacobians fall and the explicit
 // step with them. Every N steps (mesh.cell_smoothing_every_steps) the time loop calls
 // CellMeshSmoother::rezone between two steps:
