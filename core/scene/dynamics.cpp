@@ -300,11 +300,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     }
   }
   // Every check has passed: from here on the run writes into its folder.
-  if (const int signal_number = requested_interrupt()) {
-    std::fprintf(stderr, "cellspread: interrupted by signal %d before the run started; nothing was written to %s\n",
-                 signal_number, folder.string().c_str());
-    return interrupted_exit_code(signal_number);
-  }
+  if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder.c_str());
   if (options.before_first_output) options.before_first_output();
   if (options.resume) {
     try {

@@ -1,6 +1,7 @@
 #include "scene/interrupt.hpp"
 
 #include <csignal>
+#include <cstdio>
 
 namespace cellspread {
 
@@ -47,5 +48,11 @@ void install_interrupt_handlers_for_process() {
 int requested_interrupt() { return g_requested_signal; }
 
 int interrupted_exit_code(int signal_number) { return 128 + signal_number; }
+
+int interrupted_before_start(int signal_number, const char* folder) {
+  std::fprintf(stderr, "cellspread: interrupted by signal %d before the run started; nothing was written to %s\n",
+               signal_number, folder);
+  return interrupted_exit_code(signal_number);
+}
 
 }  // namespace cellspread

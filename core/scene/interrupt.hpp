@@ -34,6 +34,10 @@ void install_interrupt_handlers_for_process();
 /// when none are installed).
 int requested_interrupt();
 
+/// A run stopped by `signal_number` before it wrote anything into `folder`: says so on stderr
+/// (one line) and returns the exit code, 128 + signal_number.
+int interrupted_before_start(int signal_number, const char* folder);
+
 /// The process exit code for a run stopped by `signal_number`: 128 + signal_number.
 int interrupted_exit_code(int signal_number);
 

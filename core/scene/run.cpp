@@ -248,12 +248,6 @@ void check_restored_values(const io::Checkpoint& c, const Parameters& p, const s
   }
 }
 
-/// A run that set up but was stopped by SIGINT/SIGTERM before it wrote anything.
-int interrupted_before_start(int signal_number, const fs::path& folder) {
-  std::fprintf(stderr, "cellspread: interrupted by signal %d before the run started; nothing was written to %s\n",
-               signal_number, folder.string().c_str());
-  return interrupted_exit_code(signal_number);
-}
 
 }  // namespace
 
@@ -371,7 +365,7 @@ int run_study(const Study& study, const RunOptions& options) {
   check_mesh_memory(study, options.force);
   const DerivedPhysics derived = derive_physics(p);
   check_run_resources(study, derived, folder, options.force);
-  if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder);
+  if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder.c_str());
 
   const std::vector<fs::path> created = create_folder(folder);
   int code = 0;
@@ -495,7 +489,7 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
   // As in a fresh run: a deliberately unstable run blows up into inf/NaN, which the integrator catches.
   if (stored.parameters.time.allow_unstable) disable_fpe_traps();
   const DerivedPhysics derived = derive_physics(stored.parameters);
-  if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder);
+  if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder.c_str());
   DynamicsOptions dynamics;
   dynamics.quiet = options.quiet;
   dynamics.resume = &checkpoint;
