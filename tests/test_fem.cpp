@@ -2,13 +2,14 @@
 // patch tests on distorted meshes, homogeneous finite deformation against the closed form,
 // forces against finite differences of the energies, thread-count determinism, masses,
 // rigid motions, hourglass control and the critical time steps.
-#include "fem/bulk_kernels.hpp"
+#include "cell/fluid_kernel.hpp"
+#include "cell/fluid_law.hpp"
 #include "fem/nodal_block.hpp"
 #include "fem/q1.hpp"
-#include "materials/cell_fluid.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
+#include "substrate/elastic_kernel.hpp"
+#include "substrate/svk_law.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>

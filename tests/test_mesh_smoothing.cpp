@@ -1,9 +1,9 @@
-// ALE rezone of the cell mesh (solver/mesh_smoothing.hpp): interior smoothing raises the
+// ALE rezone of the cell mesh (cell/rezone.hpp): interior smoothing raises the
 // worst scaled Jacobian, keeps the surface, keeps every element's J_bar and nearly the mass.
 
-#include "solver/mesh_smoothing.hpp"
+#include "cell/rezone.hpp"
 
-#include "fem/bulk_kernels.hpp"
+#include "cell/fluid_kernel.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
 
@@ -167,7 +167,7 @@ TYPED_TEST(MeshSmoothing, FixedNodesAndZeroWeightStay) {
   EXPECT_THROW(CellMeshSmoother<dim>(mesh, fixed, 1.5), std::invalid_argument);
 }
 
-// The quality guard (solver/mesh_smoothing.hpp): on heavily distorted balls (many elements
+// The quality guard (cell/rezone.hpp): on heavily distorted balls (many elements
 // below kFloor), one pass leaves every element at or above min(kFloor, the worst element
 // sharing a node with it before the pass), so the mesh's worst Jacobian never falls, and the
 // worst element itself is repaired: the guard lets a better neighbour lose a little for it.

@@ -1,18 +1,19 @@
-// Surface elasticity and surface viscosity (core/interfaces/surface_elasticity_term.hpp,
+// Surface elasticity and surface viscosity (core/substrate/surface_elasticity_term.hpp,
 // Eq. 33-41): forces against central differences of the energy (and of the Rayleigh function),
 // rigid motions, the analytic surface stress of a uniformly stretched flat surface, the
 // viscous power against the dissipation rate, the critical steps against the largest
 // eigenvalues of the discrete operators, bad input, and build_scene's default.
 
-#include "interfaces/surface_elasticity_term.hpp"
-#include "materials/cell_fluid.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
+#include "cell/fluid_law.hpp"
+#include "cell/fluid_term.hpp"
 #include "mesh/box.hpp"
 #include "mesh/generators.hpp"
 #include "params/parameters.hpp"
 #include "params/schema.hpp"
 #include "scene/dynamics.hpp"
-#include "solver/bulk_terms.hpp"
+#include "substrate/elastic_term.hpp"
+#include "substrate/surface_elasticity_term.hpp"
+#include "substrate/svk_law.hpp"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>

@@ -36,11 +36,12 @@
 
 #include "adhesion/adhesion_term.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
+#include "cell/fluid_term.hpp"
 #include "check.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
 #include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
+#include "substrate/elastic_term.hpp"
+#include "substrate/svk_law.hpp"
 
 #include <omp.h>
 

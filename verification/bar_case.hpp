@@ -6,10 +6,11 @@
 // mode sin(pi X / (2 L)) and measure that mode's frequency from the zero crossings of its
 // modal amplitude. Header-only; the programs that include it describe the analysis.
 
-#include "materials/st_venant_kirchhoff.hpp"
+#include "cell/fluid_term.hpp"
 #include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
+#include "substrate/elastic_term.hpp"
+#include "substrate/svk_law.hpp"
 
 #include <algorithm>
 #include <array>

@@ -143,7 +143,7 @@ void run_studies(verification::Checks& checks, const char* element_name) {
 
 int main() {
   // Bars of at most 80 elements: a thread team costs more than it saves, and the kernels'
-  // results do not depend on the thread count (fem/bulk_kernels.hpp).
+  // results do not depend on the thread count (fem/element_assembly.hpp).
   omp_set_num_threads(1);
   verification::Checks checks("convergence_order (fundamental mode of the fixed-free bar, lumped Q1 + leapfrog)");
   run_studies<2>(checks, "quad4");

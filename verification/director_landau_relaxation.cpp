@@ -1,5 +1,5 @@
 // Verification: a uniform director under the Landau-Ginzburg penalty alone relaxes its length
-// to 1 at the analytic rate (Eq. 26, 28, 29; core/nematic/nematic_term.hpp), ball meshes
+// to 1 at the analytic rate (Eq. 26, 28, 29; core/cell/nematic_term.hpp), ball meshes
 // (quad4 disk and hex8 cube-sphere), no flow, no anchoring.
 //
 // For a uniform h the Laplacian vanishes and, with v = 0, Eq. 26 with Eq. 29 is
@@ -20,9 +20,9 @@
 // program integrates that error equation (RK4, fine steps) and allows twice its prediction
 // (the factor 2 covers the O(dt^2) remainder, which at k dt = 1e-3 is ~1e-3 of the leading term).
 
+#include "cell/nematic_term.hpp"
 #include "check.hpp"
 #include "mesh/generators.hpp"
-#include "nematic/nematic_term.hpp"
 
 #include <cmath>
 #include <cstdio>

@@ -1,6 +1,6 @@
 // Verification: a uniform director produces no molecular field and no torque, and rigid
 // rotations carry the nematic stress, the dipole and the director without creating a dipole
-// (Eq. 25, 29, 43-44; core/nematic/nematic_term.hpp). hex8 cube-sphere, n = 4, L = 2,
+// (Eq. 25, 29, 43-44; core/cell/nematic_term.hpp). hex8 cube-sphere, n = 4, L = 2,
 // r = 5 um, the paper's nematic constants.
 //
 // 1. Uniform h: lap h = 0, so s = -eta lap h = 0 and the only stress is -xi h (x) h, which is
@@ -18,10 +18,10 @@
 // Scales for the round-off tolerances: eta / l^2 (l the smallest element) is the size of each
 // term that (K h)_a / M_a sums; |sigma| the largest element stress of case 2.
 
+#include "cell/nematic_term.hpp"
 #include "check.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
-#include "nematic/nematic_term.hpp"
 
 #include <Eigen/Geometry>
 

@@ -26,11 +26,12 @@
 // runs at 1/100 of the amplitude (near-linear) must conserve the ledger to round-off: that
 // separates an integrator error from the nonlinear physics.
 
+#include "cell/fluid_term.hpp"
 #include "check.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
 #include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
+#include "substrate/elastic_term.hpp"
+#include "substrate/svk_law.hpp"
 
 #include <omp.h>
 
@@ -168,7 +169,7 @@ void report(const char* name, const DriftResult& r) {
 int main() {
   // Blocks of 64 elements: a thread team costs more than it saves, and on a loaded machine a
   // descheduled team member stalls every one of the 1e5 steps. The kernels' results do not
-  // depend on the thread count (fem/bulk_kernels.hpp), so this changes only the run time.
+  // depend on the thread count (fem/element_assembly.hpp), so this changes only the run time.
   omp_set_num_threads(1);
   verification::Checks checks("elastic_energy_drift (SVK block, fixed side, leapfrog at 0.5 x critical step, 1e5 steps)");
   const long long steps = 100000;

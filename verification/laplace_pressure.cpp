@@ -27,13 +27,14 @@
 // ~1e6 1/s (viscous rate nu / R^2 times mode factors, Ohnesorge 0.5): the pressure settles
 // to 1e-5 in about 8 us (2D) and 15 us (3D), some 7000 and 13000 steps.
 
+#include "cell/fluid_law.hpp"
+#include "cell/fluid_term.hpp"
 #include "check.hpp"
 #include "interfaces/tension_term.hpp"
-#include "materials/cell_fluid.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
+#include "substrate/elastic_term.hpp"
 
 #include <omp.h>
 

@@ -1,5 +1,5 @@
 // Verification: the antisymmetric part of the stress the nematic term assembles into nodal
-// forces equals that of Eq. 25's terms (core/nematic/nematic_term.hpp), quad4 and hex8.
+// forces equals that of Eq. 25's terms (core/cell/nematic_term.hpp), quad4 and hex8.
 //
 // Why the torque measures it. For any element, sum_a x_a (x) grad N_a = 1 at every point
 // (isoparametric), so the element's nodal forces f_a = -int sigma grad N_a dV have the net
@@ -22,10 +22,10 @@
 // Tolerance: relative to max |m| over the samples, 1e-10: (K h)_a cancels terms ~(L/dx)^2 = 36
 // times larger than M_a lap(h)_a, so the molecular field carries ~1e-14 relative round-off.
 
+#include "cell/nematic_term.hpp"
 #include "check.hpp"
 #include "mesh/box.hpp"
 #include "mesh/quality.hpp"
-#include "nematic/nematic_term.hpp"
 
 #include <Eigen/Geometry>
 

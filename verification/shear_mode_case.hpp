@@ -5,10 +5,11 @@
 // shear mode v_x = U sin(pi y / L), rollers in y on the x-sides (they supply the traction
 // sigma_xy e_y there). Header-only; the programs that include it describe the analysis.
 
-#include "materials/cell_fluid.hpp"
+#include "cell/fluid_law.hpp"
+#include "cell/fluid_term.hpp"
 #include "mesh/box.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/system.hpp"
+#include "substrate/elastic_term.hpp"
 
 #include <array>
 #include <cmath>

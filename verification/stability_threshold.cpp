@@ -279,7 +279,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
 
 int main() {
   // Bars of 40 elements: a thread team costs more than it saves over 1e5 steps, and the
-  // kernels' results do not depend on the thread count (fem/bulk_kernels.hpp).
+  // kernels' results do not depend on the thread count (fem/element_assembly.hpp).
   omp_set_num_threads(1);
   verification::Checks checks("stability_threshold (fixed-free bar on rollers at 0.9 and 1.1 x the critical step)");
   run_case<2>(checks, "quad4");

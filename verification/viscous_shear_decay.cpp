@@ -167,7 +167,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
 
 int main() {
   // A few hundred nodes: a thread team costs more than it saves here, and the kernels' results
-  // do not depend on the thread count (fem/bulk_kernels.hpp), so only the run time changes.
+  // do not depend on the thread count (fem/element_assembly.hpp), so only the run time changes.
   omp_set_num_threads(1);
   verification::Checks checks("viscous_shear_decay (cell fluid shear mode v_x = U sin(pi y / L), rate nu k^2)");
   run_case<2>(checks, "quad4");

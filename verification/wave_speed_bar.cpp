@@ -96,7 +96,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
 
 int main() {
   // Bars of 40 elements: a thread team costs more than it saves, and the kernels' results do
-  // not depend on the thread count (fem/bulk_kernels.hpp).
+  // not depend on the thread count (fem/element_assembly.hpp).
   omp_set_num_threads(1);
   verification::Checks checks("wave_speed_bar (c_p = sqrt((lambda + 2 mu) / rho), fixed-free bar on rollers)");
   run_case<2>(checks, "quad4");

@@ -54,7 +54,7 @@
 //
 // Elsewhere: the surface Lame constants lambda^S, mu^S of Eq. 35-37 and the surface viscosity
 // mu_S of Eq. 33/38 (the paper prints no values; default 0, off) are SurfaceElasticityTerm in
-// interfaces/surface_elasticity_term.hpp: with the gamma_ms |a_q| of the substrate loop here
+// substrate/surface_elasticity_term.hpp: with the gamma_ms |a_q| of the substrate loop here
 // they linearise to Eq. 37. Not implemented: the grad_S gamma (Marangoni) terms of Eq. 33/38,
 // which vanish for the uniform tensions here.
 //

@@ -35,7 +35,7 @@ struct NematicParams {
   double lambda = 1.0;       ///< lambda, -: flow-alignment coupling (Eq. 25); not printed
   /// Most director substeps per mechanical step (1: none). Above 1 the director's explicit
   /// diffusion limit no longer binds dt: each step takes as many substeps as that limit asks
-  /// (nematic/nematic_term.hpp), at most this many while dt stays below the limit it reports.
+  /// (cell/nematic_term.hpp), at most this many while dt stays below the limit it reports.
   int max_substeps = 1;
   /// The director's diffusion backward Euler, one linear solve per step (nematic_term.hpp):
   /// no diffusion limit on dt and no substeps (needs max_substeps = 1). Off: explicit.
@@ -57,10 +57,10 @@ struct SubstrateParams {
   /// free (the rim then moves inward by ~ gamma_ms / E x R / H: 3.4 um at E = 40 kPa).
   std::string side_support = "roller";
   /// Strain energy law: "st_venant_kirchhoff" (Eq. 30-31, the paper's) or "neo_hookean" (the
-  /// same lambda, mu; no compressive limit point, see materials/st_venant_kirchhoff.hpp).
+  /// same lambda, mu; no compressive limit point, see substrate/svk_law.hpp).
   std::string material = "st_venant_kirchhoff";
   /// Surface Lame constants lambda^S, mu^S of the top's Gurtin-Murdoch elasticity, N/m
-  /// (Eq. 35-37); not printed, so 0 (off). Non-zero adds interfaces/surface_elasticity_term.hpp.
+  /// (Eq. 35-37); not printed, so 0 (off). Non-zero adds substrate/surface_elasticity_term.hpp.
   double surface_lame_lambda = 0.0;
   double surface_lame_mu = 0.0;
 };
@@ -82,7 +82,7 @@ struct InterfaceParams {
   double contact_transition_sigma0 = 1.5;
   int quadrature_order = 2;               ///< Gauss points per face direction for the tensions
   /// Surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (Eq. 33); not printed,
-  /// so 0 (off). Non-zero adds interfaces/surface_elasticity_term.hpp.
+  /// so 0 (off). Non-zero adds substrate/surface_elasticity_term.hpp.
   double surface_viscosity = 0.0;
 };
 
@@ -163,7 +163,7 @@ struct MeshParams {
   int substrate_layers = 3;           ///< T: element layers through the thickness
   double substrate_core_fraction = 0.428;  ///< core square half-width over the substrate radius (0.428 maximises the smallest element)
   double substrate_ring_grading = 1.0;   ///< outermost over innermost ring thickness
-  /// ALE rezone of the cell's interior nodes (solver/mesh_smoothing.hpp): every N steps each
+  /// ALE rezone of the cell's interior nodes (cell/rezone.hpp): every N steps each
   /// node off the outer surface moves `cell_smoothing_weight` of the way to its target
   /// (`cell_smoothing_target`), each element keeping its J_bar. 0 = off (purely Lagrangian).
   int cell_smoothing_every_steps = 0;
@@ -179,7 +179,7 @@ struct MeshParams {
   /// reference mesh and any affine map of it).
   std::string cell_smoothing_target = "neighbour_mean";
   /// Let the rezone also even out the flat contact patch's surface nodes, in its plane
-  /// (solver/mesh_smoothing.hpp); the contact line's nodes stay Lagrangian.
+  /// (cell/rezone.hpp); the contact line's nodes stay Lagrangian.
   bool cell_smoothing_contact_patch = false;
 };
 

@@ -2,18 +2,19 @@
 
 #include "adhesion/adhesion_term.hpp"
 #include "adhesion/local_gap_adhesion.hpp"
-#include "interfaces/surface_elasticity_term.hpp"
+#include "cell/fluid_term.hpp"
+#include "cell/nematic_term.hpp"
+#include "cell/rezone.hpp"
 #include "fem/q1.hpp"
 #include "io/run_output.hpp"
 #include "mesh/quality.hpp"
-#include "nematic/nematic_term.hpp"
 #include "observe/contact_line.hpp"
-#include "materials/st_venant_kirchhoff.hpp"
 #include "scene/initial_geometry.hpp"
 #include "scene/interrupt.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/explicit_integrator.hpp"
-#include "solver/mesh_smoothing.hpp"
+#include "substrate/elastic_term.hpp"
+#include "substrate/surface_elasticity_term.hpp"
+#include "substrate/svk_law.hpp"
 #include "util/errors.hpp"
 #include "util/progress.hpp"
 
@@ -78,7 +79,7 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
 }
 
 /// The fields each snapshot stores beyond coordinates and velocity: with the director on, the
-/// cell's nodal h and the element fields of Eq. 43-46 (nematic/nematic_term.hpp).
+/// cell's nodal h and the element fields of Eq. 43-46 (cell/nematic_term.hpp).
 template <int dim>
 std::vector<io::SnapshotField> snapshot_field_layout(const Scene<dim>& scene) {
   if (!scene.nematic) return {};
@@ -127,7 +128,7 @@ std::vector<std::vector<double>> snapshot_field_values_or_nan(Scene<dim>& scene,
   }
 }
 
-/// Carries the director through an ALE rezone (solver/mesh_smoothing.hpp). The rezone moves
+/// Carries the director through an ALE rezone (cell/rezone.hpp). The rezone moves
 /// interior nodes from x_old to x_new through the material, so a node's h must become the
 /// field's value at its new place: h_a <- h_a + G_a (x_new,a - x_old,a), G_a the
 /// volume-weighted mean over the node's elements of grad h at the element centre on the old
@@ -576,7 +577,7 @@ Scene<dim> build_scene(const Parameters& p) {
                                                    capillary_damping);
     scene.tension = term.get();
     scene.terms.push_back(std::move(term));
-    // The director is held to the normal of the FREE surface only (nematic/nematic_term.hpp):
+    // The director is held to the normal of the FREE surface only (cell/nematic_term.hpp):
     // the tension term's faces are the same "outer" set, in the same order, as the director's.
     if (scene.nematic && substrate_body >= 0) {
       const TensionTerm<dim>* contact = scene.tension;

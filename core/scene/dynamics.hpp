@@ -3,13 +3,14 @@
 // study asks for, the explicit integrator, output at the series and snapshot instants, a
 // progress bar, and failure handling (the last good state is written, the status says why).
 
+#include "cell/fluid_term.hpp"
+#include "cell/nematic_term.hpp"
+#include "interfaces/tension_term.hpp"
 #include "io/checkpoint.hpp"
 #include "params/derived.hpp"
 #include "params/study.hpp"
-#include "interfaces/tension_term.hpp"
-#include "nematic/nematic_term.hpp"
-#include "solver/bulk_terms.hpp"
 #include "solver/system.hpp"
+#include "substrate/elastic_term.hpp"
 
 #include <filesystem>
 #include <functional>

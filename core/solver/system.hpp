@@ -25,6 +25,13 @@ namespace cellspread {
 /// with the node loops parallel from 4,096 nodes, 5.17 s serial; 5.36 s on one thread).
 inline constexpr std::size_t kParallelThreshold = 32768;
 
+/// total += part, node by node (a term adding its body's forces into the step's sum).
+template <int dim>
+void add_into(std::vector<Vec<dim>>& total, const std::vector<Vec<dim>>& part) {
+#pragma omp parallel for schedule(static) if (total.size() > kParallelThreshold)
+  for (std::size_t i = 0; i < total.size(); ++i) total[i] += part[i];
+}
+
 /// The `fixed` mask of a node held in every component.
 inline constexpr std::uint8_t kAllComponents = 0x7;
 

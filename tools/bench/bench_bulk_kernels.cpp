@@ -6,8 +6,9 @@
 // gather); items = elements, so items_per_second is element-steps per second and the
 // ns_per_element counter is its inverse in ns. Wall-clock time, since the work is threaded;
 // on a loaded machine the 2-thread rows suffer most (a descheduled thread stalls the barrier).
-#include "fem/bulk_kernels.hpp"
+#include "cell/fluid_kernel.hpp"
 #include "mesh/generators.hpp"
+#include "substrate/elastic_kernel.hpp"
 
 #include <benchmark/benchmark.h>
 #include <omp.h>

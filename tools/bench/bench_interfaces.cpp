@@ -16,8 +16,8 @@
 // top, ns per cell-surface point, and for the adhesion the point pairs inside the cutoff and
 // ns per pair (AdhesionFarField, the fast settings' far field: kernel evaluations, point pairs
 // and centre pairs). One thread (the figures of BENCHMARKS.md); OMP_NUM_THREADS sets others.
-#include "params/study.hpp"
 #include "adhesion/adhesion_term.hpp"
+#include "params/study.hpp"
 #include "scene/dynamics.hpp"
 
 #include <benchmark/benchmark.h>

@@ -1,4 +1,4 @@
-// Cost per element and step of the nematic term (core/nematic/nematic_term.hpp) on the paper's
+// Cost per element and step of the nematic term (core/cell/nematic_term.hpp) on the paper's
 // cell mesh (Fan & Li, Sec. 3.1: cube-sphere n = 10, L = 5, r = 5 um, 4000 hex8 / 4341 nodes;
 // core_fraction 0.358 of the calibrated preset), and the 2D analogue, for 1 and 2 OpenMP
 // threads. Three rows per case:
@@ -14,8 +14,8 @@
 // inverse in ns. Wall-clock time, since the work is threaded; cpu_ns_per_element is the CPU
 // time of the measuring (main) thread per element-step, the figure to compare on a loaded
 // machine.
+#include "cell/nematic_term.hpp"
 #include "mesh/generators.hpp"
-#include "nematic/nematic_term.hpp"
 
 #include <benchmark/benchmark.h>
 #include <omp.h>

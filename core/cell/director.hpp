@@ -2,7 +2,7 @@
 // Point physics of the cell's active nematic director h (Fan & Li, Sec. 2.3.1 and 2.4,
 // Eq. 25-29 and 43-46): pure functions on fixed-size Eigen types, dim = 3, or dim = 2 (plane
 // strain: h, l and sigma are the in-plane blocks). The assembly over the mesh lives in
-// nematic/nematic_term.hpp.
+// cell/nematic_term.hpp.
 //
 // Units (reference/calibration.md, "Units of the nematic constants"): h is dimensionless;
 // gamma m^2/s (a diffusivity), epsilon m, eta N, xi Pa, nu1, nu2, lambda dimensionless. Then
@@ -77,9 +77,9 @@ DirectorVector<dim> molecular_field(const DirectorVector<dim>& laplacian_h, doub
 ///   sigma_n = lambda/2 (h (x) s + s (x) h) - 1/2 (h (x) s - s (x) h) - xi h (x) h,
 /// with (a (x) b)_ij = a_i b_j. Asymmetric: its antisymmetric part -1/2 (h (x) s - s (x) h)
 /// has the dipole moment m = s x h (Eq. 43). The fluid part kappa ln J 1 + 2 mu d
-/// (materials/cell_fluid.hpp) is symmetric and adds nothing to m.
+/// (cell/fluid_law.hpp) is symmetric and adds nothing to m.
 /// Entry by entry, on doubles or on four elements side by side (util/simd.hpp: the batched
-/// stress pass of nematic/nematic_term.cpp), the same operations either way.
+/// stress pass of cell/nematic_term.cpp), the same operations either way.
 template <int dim, typename Value>
 [[gnu::always_inline]] inline void nematic_stress_entries(const Value (&h)[dim], const Value (&s)[dim],
                                                           const NematicConstants& c, Value (&sigma)[dim][dim]) {

@@ -74,7 +74,7 @@
 //      itself diffusive. The half-step velocity v^(n+1/2) is simply the next drift's.
 // All work buffers are sized at construction: a rezone allocates nothing.
 
-#include "fem/bulk_kernels.hpp"
+#include "cell/fluid_kernel.hpp"
 #include "solver/system.hpp"
 
 #include <cstdint>

@@ -1,52 +1,14 @@
 #pragma once
-// The bulk laws as force terms of the integrator: the substrate's St. Venant-Kirchhoff solid
-// (Eq. 30-31) and the cell's fluid, sigma = kappa ln J 1 + 2 mu d (Eq. 25, first two terms).
-// The quadrature-point physics and assembly live in fem/bulk_kernels.hpp; these adapters only
-// connect a kernel to one body of the SystemState.
+// The cell's fluid, sigma = kappa ln J 1 + 2 mu d (Eq. 25, first two terms), as a force term of the
+// integrator: the kernel (cell/fluid_kernel.hpp) connected to one body of the SystemState.
 
-#include "fem/bulk_kernels.hpp"
+#include "cell/fluid_kernel.hpp"
 #include "solver/system.hpp"
 
 #include <string>
 #include <vector>
 
 namespace cellspread {
-
-/// Its volumetric part (lambda tr(E) of Eq. 31) can be Newmark-corrected in the implicit kick
-/// (ImplicitViscosity without a viscosity; take_stiffness_implicitly): the P waves' limit then no
-/// longer binds, that of the 2 mu E part does (substrate_shear), and the shear waves stay explicit.
-template <int dim>
-class SubstrateElasticTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim> {
- public:
-  SubstrateElasticTerm(int body, const Mesh<dim>& reference, const SvkMaterial& material, double density);
-  std::string name() const override { return "substrate_elastic"; }
-  void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
-  std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
-  TermEnergy energy(const SystemState<dim>& state) const override;
-  std::optional<ElementFailure> inverted_element(const SystemState<dim>& state) const override;
-  /// Forces and stored energy in one pass (bit for bit those of add_forces and energy).
-  TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) override;
-  std::vector<double> lumped_masses() const { return kernel_.lumped_masses(density_); }
-  int viscous_body() const override { return body_; }
-  bool has_viscosity() const override { return false; }
-  void take_viscosity_implicitly() override {}
-  /// The operator w_K K_lambda (SvkKernel::prepare_volumetric_operator): the law must be
-  /// St. Venant-Kirchhoff with lambda > 0 (std::invalid_argument otherwise).
-  bool take_stiffness_implicitly() override;
-  void prepare_viscous_operator(const SystemState<dim>& state, double stiffness_weight, std::span<Vec<dim>> diagonal,
-                                std::span<Vec<dim>> off_diagonal) override;
-  /// -w_K K_lambda w: the operator is the stiffness alone.
-  void viscous_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
-  void stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
-  const ThreadPartition* thread_partition() override { return &kernel_.thread_partition(); }
-
- private:
-  int body_;
-  double density_;
-  mutable SvkKernel<dim> kernel_;  // holds work buffers only; its results depend on x alone
-  std::vector<Vec<dim>> scratch_;
-  bool implicit_volumetric_ = false;
-};
 
 /// The cell fluid; its viscous parts (2 mu d and the hourglass control) can be taken
 /// implicitly (ImplicitViscosity), leaving kappa ln J_bar explicit, and the bulk's tangent too
@@ -81,7 +43,7 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
   void stiffness_forces(std::span<const Vec<dim>> w, std::span<Vec<dim>> f) override;
   const ThreadPartition* thread_partition() override { return &kernel_.thread_partition(); }
   bool viscosity_is_implicit() const { return implicit_viscosity_; }
-  /// The kernel, for an ALE rezone of its reference volumes (solver/mesh_smoothing.hpp).
+  /// The kernel, for an ALE rezone of its reference volumes (cell/rezone.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }
   double density() const { return density_; }
   int body() const { return body_; }

@@ -1,4 +1,4 @@
-#include "solver/mesh_smoothing.hpp"
+#include "cell/rezone.hpp"
 
 #include "mesh/quality.hpp"
 

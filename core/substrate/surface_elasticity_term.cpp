@@ -1,4 +1,4 @@
-#include "interfaces/surface_elasticity_term.hpp"
+#include "substrate/surface_elasticity_term.hpp"
 
 #include <Eigen/Geometry>
 

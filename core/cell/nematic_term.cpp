@@ -1,4 +1,4 @@
-#include "nematic/nematic_term.hpp"
+#include "cell/nematic_term.hpp"
 
 
 #include "fem/q1_modes.hpp"
@@ -22,7 +22,7 @@ namespace cellspread {
 
 namespace {
 
-// Below these sizes a loop runs on one thread (as fem/bulk_kernels.cpp): forking a team costs
+// Below these sizes a loop runs on one thread (as fem/element_assembly.hpp): forking a team costs
 // microseconds, more than a few hundred element updates.
 constexpr int kParallelElements = 512;
 

@@ -1,6 +1,6 @@
 #pragma once
 // The cell's active nematic director field and its stresses as one force term (Fan & Li,
-// Eq. 25-29, 43-46; point physics in nematic/director.hpp).
+// Eq. 25-29, 43-46; point physics in cell/director.hpp).
 //
 // Field. h is a nodal Q1 vector field on the cell (dimensionless), owned by this term and
 // advanced in advance() once per step. On the nodes of the anchored faces (the cell's "outer"
@@ -111,13 +111,13 @@
 // element's own arithmetic; the Jacobian's inverse by cofactors. The per-element forms
 // (element_forces, element_dipoles, the diffusion bound) use Eigen and agree to round-off.
 //
-// Rezone: the term itself assumes Lagrangian nodes; after an ALE rezone (solver/mesh_smoothing.hpp)
+// Rezone: the term itself assumes Lagrangian nodes; after an ALE rezone (cell/rezone.hpp)
 // the scene remaps h to the moved nodes (scene/dynamics.cpp, remap_director_after_rezone).
 
+#include "cell/director.hpp"
 #include "fem/element_lanes.hpp"
 #include "fem/q1.hpp"
 #include "mesh/mesh.hpp"
-#include "nematic/director.hpp"
 #include "solver/system.hpp"
 
 #include <array>
