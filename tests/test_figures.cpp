@@ -4,7 +4,7 @@
 
 #include "cli_runner.hpp"
 #include "params/study.hpp"
-#include "scene/figures.hpp"
+#include "cli/figures.hpp"
 #include "util/errors.hpp"
 
 #include <gtest/gtest.h>

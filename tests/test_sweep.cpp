@@ -1,9 +1,9 @@
-// Sweeps (core/scene/sweep.hpp): a study's [[sweep]] cases run as separate processes into
+// Sweeps (tools/cli/sweep.hpp): a study's [[sweep]] cases run as separate processes into
 // OUT/<case>, a finished case is not rerun, a bad case is refused before anything runs.
 
 #include "cli_runner.hpp"
 #include "params/study.hpp"
-#include "scene/sweep.hpp"
+#include "cli/sweep.hpp"
 #include "util/errors.hpp"
 
 #include <gtest/gtest.h>

@@ -14,30 +14,15 @@ volatile std::sig_atomic_t g_requested_signal = 0;
 
 extern "C" void record_signal(int signal_number) { g_requested_signal = signal_number; }
 
-struct sigaction install(int signal_number) {
+void install(int signal_number) {
   struct sigaction handler {};
   handler.sa_handler = record_signal;
   sigemptyset(&handler.sa_mask);
   handler.sa_flags = 0;  // no SA_RESTART: a blocking write returns early, the loop checks soon
-  struct sigaction previous {};
-  sigaction(signal_number, &handler, &previous);
-  return previous;
+  sigaction(signal_number, &handler, nullptr);
 }
 
 }  // namespace
-
-InterruptHandlers::InterruptHandlers() {
-  g_requested_signal = 0;
-  previous_interrupt_ = install(SIGINT);
-  previous_terminate_ = install(SIGTERM);
-}
-
-InterruptHandlers::~InterruptHandlers() {
-  sigaction(SIGINT, &previous_interrupt_, nullptr);
-  sigaction(SIGTERM, &previous_terminate_, nullptr);
-}
-
-int InterruptHandlers::requested() const { return g_requested_signal; }
 
 void install_interrupt_handlers_for_process() {
   g_requested_signal = 0;

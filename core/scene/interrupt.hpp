@@ -9,23 +9,6 @@
 
 namespace cellspread {
 
-/// Installs the handlers for its lifetime (and clears any earlier request); the previous
-/// handlers come back on destruction. One at a time.
-class InterruptHandlers {
- public:
-  InterruptHandlers();
-  ~InterruptHandlers();
-  InterruptHandlers(const InterruptHandlers&) = delete;
-  InterruptHandlers& operator=(const InterruptHandlers&) = delete;
-
-  /// The signal that asked the run to stop, or 0.
-  int requested() const;
-
- private:
-  struct sigaction previous_interrupt_ {};
-  struct sigaction previous_terminate_ {};
-};
-
 /// Installs the handlers for the rest of the process (never restored): what the CLI does, so
 /// that a signal arriving while the process exits cannot kill it with the default action.
 void install_interrupt_handlers_for_process();

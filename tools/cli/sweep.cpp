@@ -1,4 +1,6 @@
-#include "scene/sweep.hpp"
+#include "cli/sweep.hpp"
+
+#include "cli/process_pool.hpp"
 
 #include "io/checkpoint.hpp"
 #include "io/folder_lock.hpp"
@@ -10,9 +12,6 @@
 #include "scene/run.hpp"
 #include "util/errors.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -25,21 +24,9 @@
 #include <set>
 #include <thread>
 
-extern char** environ;
-
 namespace cellspread {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-struct RunningCase {
-  std::size_t index = 0;
-  CaseAction action = CaseAction::start;
-  std::chrono::steady_clock::time_point started;
-};
-
-}  // namespace
 
 const char* case_action_name(CaseAction action) {
   switch (action) {
@@ -70,32 +57,6 @@ std::vector<std::string> sweep_case_arguments(const SweepOptions& options, const
   if (options.force) arguments.push_back("--force");
   arguments.push_back("--quiet");
   return arguments;
-}
-
-/// Starts one case with stdout and stderr into `log`. Returns its pid.
-pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& log) {
-  // Opened here, not by the child: a log that cannot be written is named as such.
-  const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw InputError(log.string() + ": cannot open the case's log (" + std::strerror(errno) + ")");
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, log_fd, STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, log_fd, STDERR_FILENO);
-  std::vector<char*> argv;
-  for (const std::string& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int error = posix_spawn(&pid, arguments[0].c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  ::close(log_fd);
-  if (error != 0) throw std::runtime_error("cannot start " + arguments[0] + ": " + std::strerror(error));
-  return pid;
-}
-
-int exit_code_of(int wait_status) {
-  if (WIFEXITED(wait_status)) return WEXITSTATUS(wait_status);
-  if (WIFSIGNALED(wait_status)) return 128 + WTERMSIG(wait_status);
-  return 1;
 }
 
 CaseAction sweep_case_action(const std::string& case_folder, bool keep_failed) {
@@ -180,9 +141,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
   if (error) throw InputError(folder.string() + ": cannot create output folder (" + error.message() + ")");
   const io::FolderLock lock(folder);
 
-  std::map<pid_t, RunningCase> running;
   std::vector<int> exit_codes(study.sweep.size(), -1);
-  std::size_t next = 0;
   std::optional<std::size_t> stopped_by;  // the case that could not start
   std::string start_problem;              // why it could not be started, when the sweep could not start it
   const auto start_time = std::chrono::steady_clock::now();
@@ -192,59 +151,39 @@ int run_sweep(const Study& study, const SweepOptions& options) {
       std::fflush(stdout);
     }
   };
-  const auto stop_the_others = [&] {
-    for (const auto& [child, info] : running) kill(child, SIGTERM);
-  };
   say("cellspread: sweep of %zu cases into %s, %d at a time (logs: %s/<case>.log)\n", study.sweep.size(),
       folder.string().c_str(), options.jobs, folder.string().c_str());
 
-  while (next < study.sweep.size() || !running.empty()) {
-    while (!requested_interrupt() && !stopped_by && next < study.sweep.size() &&
-           static_cast<int>(running.size()) < options.jobs) {
-      const SweepCase& sweep_case = study.sweep[next];
-      const fs::path case_folder = folder / sweep_case.name;
-      const CaseAction action = sweep_case_action(case_folder.string());
-      say("  [%zu/%zu] %s: %s\n", next + 1, study.sweep.size(), sweep_case.name.c_str(), case_action_name(action));
-      if (action == CaseAction::skip_complete) {
-        exit_codes[next++] = 0;
-        continue;
-      }
-      try {
-        const pid_t pid = spawn_logged(sweep_case_arguments(options, sweep_case, case_folder, action),
-                                       folder / (sweep_case.name + ".log"));
-        running[pid] = RunningCase{next, action, std::chrono::steady_clock::now()};
-      } catch (const std::runtime_error& problem) {
-        exit_codes[next] = 2;
-        stopped_by = next;
-        start_problem = problem.what();
-        stop_the_others();
-      }
-      ++next;
+  PoolCallbacks callbacks;
+  callbacks.launch = [&](std::size_t index) -> std::optional<ChildLaunch> {
+    const SweepCase& sweep_case = study.sweep[index];
+    const fs::path case_folder = folder / sweep_case.name;
+    const CaseAction action = sweep_case_action(case_folder.string());
+    say("  [%zu/%zu] %s: %s\n", index + 1, study.sweep.size(), sweep_case.name.c_str(), case_action_name(action));
+    if (action == CaseAction::skip_complete) {
+      exit_codes[index] = 0;
+      return std::nullopt;
     }
-    if (running.empty()) break;
-    int status = 0;
-    const pid_t pid = waitpid(-1, &status, 0);
-    if (pid < 0) {
-      if (errno == EINTR) {
-        // SIGTERM sent to the sweep alone: pass it on (a terminal's SIGINT reached them already).
-        for (const auto& [child, info] : running) kill(child, requested_interrupt());
-        continue;
-      }
-      throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+    return ChildLaunch{sweep_case_arguments(options, sweep_case, case_folder, action),
+                       folder / (sweep_case.name + ".log")};
+  };
+  callbacks.not_started = [&](std::size_t index, const std::string& why) {
+    exit_codes[index] = 2;
+    stopped_by = index;
+    start_problem = why;
+    return true;
+  };
+  callbacks.finished = [&](std::size_t index, int code, double seconds) {
+    exit_codes[index] = code;
+    say("  %s: exit %d after %.1f s%s\n", study.sweep[index].name.c_str(), code, seconds,
+        code == 0 ? "" : " (see its log)");
+    if (cannot_start(code) && !stopped_by) {
+      stopped_by = index;
+      return true;
     }
-    const auto found = running.find(pid);
-    if (found == running.end()) continue;
-    const RunningCase info = found->second;
-    running.erase(found);
-    exit_codes[info.index] = exit_code_of(status);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - info.started).count();
-    say("  %s: exit %d after %.1f s%s\n", study.sweep[info.index].name.c_str(), exit_codes[info.index], seconds,
-        exit_codes[info.index] == 0 ? "" : " (see its log)");
-    if (cannot_start(exit_codes[info.index]) && !stopped_by) {
-      stopped_by = info.index;
-      stop_the_others();
-    }
-  }
+    return false;
+  };
+  run_process_pool(study.sweep.size(), options.jobs, callbacks);
 
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   if (stopped_by) {

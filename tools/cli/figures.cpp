@@ -1,9 +1,11 @@
-#include "scene/figures.hpp"
+#include "cli/figures.hpp"
+
+#include "cli/process_pool.hpp"
+#include "cli/sweep.hpp"
 
 #include "io/folder_lock.hpp"
 #include "params/study.hpp"
 #include "scene/interrupt.hpp"
-#include "scene/sweep.hpp"
 #include "util/errors.hpp"
 
 #include <spawn.h>
@@ -97,44 +99,28 @@ std::vector<RunTask> sweep_study_tasks(const FiguresOptions& options, const Swee
   return tasks;
 }
 
-/// Runs the tasks `jobs` at a time. Returns the number that failed; `interrupted` is set to the
-/// signal when SIGINT/SIGTERM arrived (the runs got it too and wrote their checkpoints).
+/// Runs the tasks `jobs` at a time (cli/process_pool.hpp). Returns the number that failed;
+/// `interrupted` is set to the signal when SIGINT/SIGTERM arrived (the runs got it too and wrote
+/// their checkpoints).
 int run_tasks(const std::vector<RunTask>& tasks, int jobs, int& interrupted) {
-  InterruptHandlers interrupts;
-  std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>> running;
-  std::size_t next = 0;
   int failed = 0;
-  while (next < tasks.size() || !running.empty()) {
-    while (!interrupts.requested() && next < tasks.size() && static_cast<int>(running.size()) < jobs) {
-      std::printf("  %s: running (log %s)\n", tasks[next].label.c_str(), tasks[next].log.string().c_str());
-      std::fflush(stdout);
-      const pid_t pid = spawn_logged(tasks[next].arguments, tasks[next].log);
-      running[pid] = {next++, std::chrono::steady_clock::now()};
-    }
-    if (running.empty()) break;
-    int status = 0;
-    const pid_t pid = waitpid(-1, &status, 0);
-    if (pid < 0) {
-      if (errno == EINTR) {
-        for (const auto& [child, info] : running) kill(child, interrupts.requested());
-        continue;
-      }
-      throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
-    }
-    const auto found = running.find(pid);
-    if (found == running.end()) continue;
-    const int code = exit_code_of(status);
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - found->second.second).count();
-    const RunTask& task = tasks[found->second.first];
+  PoolCallbacks callbacks;
+  callbacks.launch = [&](std::size_t index) -> std::optional<ChildLaunch> {
+    std::printf("  %s: running (log %s)\n", tasks[index].label.c_str(), tasks[index].log.string().c_str());
+    std::fflush(stdout);
+    return ChildLaunch{tasks[index].arguments, tasks[index].log};
+  };
+  callbacks.finished = [&](std::size_t index, int code, double seconds) {
+    const RunTask& task = tasks[index];
     const bool expected = code == 4 && task.failure_expected;
     std::printf("  %s: exit %d after %.1f s%s\n", task.label.c_str(), code, seconds,
                 code == 0 ? "" : expected ? " (the run failed: a measurement of this study)" : " (see its log)");
     std::fflush(stdout);
     if (code != 0 && !expected) ++failed;
-    running.erase(found);
-  }
-  interrupted = interrupts.requested();
+    return false;
+  };
+  run_process_pool(tasks.size(), jobs, callbacks);
+  interrupted = requested_interrupt();
   return failed;
 }
 

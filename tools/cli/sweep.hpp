@@ -13,8 +13,6 @@
 
 #include "params/study.hpp"
 
-#include <sys/types.h>
-
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -47,14 +45,6 @@ const char* case_action_name(CaseAction action);
 /// command line's, or a resume of its folder (the figures command runs cases with it too).
 std::vector<std::string> sweep_case_arguments(const SweepOptions& options, const SweepCase& sweep_case,
                                               const std::filesystem::path& case_folder, CaseAction action);
-
-/// Starts arguments[0] with `arguments` as its argv, stdout and stderr appended to `log`. Returns
-/// its pid; throws InputError naming the log when it cannot be opened, std::runtime_error
-/// when the program cannot start.
-pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log);
-
-/// A child's exit code as a shell reports it (128 + signal for a killed child).
-int exit_code_of(int wait_status);
 
 /// Checks every case (bad input throws InputError before anything runs), then runs them.
 /// Returns 0 when every case completed, 4 when some failed, the failing case's code when one
