@@ -9,7 +9,7 @@ add_executable(cellspread_unit_tests ${CELLSPREAD_UNIT_TESTS})
 # A second process for the tests that read an HDF5 file while it is being written.
 add_executable(series_reader helpers/series_reader.cpp)
 target_link_libraries(series_reader PRIVATE cellspread_fpe_traps cellspread_core cellspread_warnings)
-target_link_libraries(cellspread_unit_tests PRIVATE cellspread_fpe_traps cellspread_core GSL::gsl GTest::gtest_main
+target_link_libraries(cellspread_unit_tests PRIVATE cellspread_fpe_traps cellspread_cli cellspread_core GSL::gsl GTest::gtest_main
   cellspread_warnings)
 target_compile_definitions(cellspread_unit_tests PRIVATE
   CELLSPREAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -31,3 +31,11 @@ gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-${CELLSPREAD_VERIFICATI
   NO_PRETTY_TYPES PROPERTIES LABELS unit ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
 gtest_discover_tests(cellspread_unit_tests TEST_FILTER "${CELLSPREAD_VERIFICATION_TESTS}" TEST_PREFIX "verify."
   NO_PRETTY_TYPES PROPERTIES LABELS verification ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
+# The Python results loader (tools/cellspread_results.py) against a tiny 2D run of the built
+# binary, in a scratch folder under the build tree; skipped (exit 77) where /usr/bin/python3 has
+# no h5py or numpy.
+add_test(NAME python.results_loader
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_results_loader.py $<TARGET_FILE:cellspread>
+          ${CMAKE_CURRENT_BINARY_DIR}/results_loader_scratch)
+set_tests_properties(python.results_loader PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 300
+  ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")

@@ -11,7 +11,9 @@ stability[_quick], scaling[_quick]), one results.h5 per case inside. Writes
   FIGURES_DIR/speed_scaling.png         wall time per step against elements and contact faces
 and DATA_SPEED_DIR/speed_tables.md: a caption line and a table per chart (every point's settings),
 which tools/make_report.py puts into REPORT.md. A study with no data is reported as missing and
-its chart is not drawn; the exit code is 0 unless a chart fails to draw.
+its chart is not drawn; the exit code is 0 unless a chart fails to draw. The charts label the
+cases in words (case_words: 'n4_bulk16' -> 'mesh n = 4, bulk modulus / 16'); the tables give
+each case's folder name with its words and its settings.
 """
 
 import argparse
@@ -22,14 +24,14 @@ import sys
 
 os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")  # runs may still be writing
 
-import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from plot_stiffness import decode  # noqa: E402  (bytes attributes -> str; this script's folder is on sys.path)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cellspread_results import ResultsError, load  # noqa: E402
 
 T0 = 20e-6  # s, the paper's time unit
 
@@ -42,30 +44,30 @@ def save(fig, figures, name):
 
 
 def read_case(folder):
-    """One case's results.h5: provenance cost, the series, the case's settings. None when absent."""
+    """One case's results.h5: provenance cost, the series, the case's settings. None when absent
+    or unreadable (said on stdout)."""
     path = os.path.join(folder, "results.h5")
     if not os.path.isfile(path):
         return None
     try:
-        with h5py.File(path, "r") as f:
-            prov = f["/provenance"].attrs
+        with load(path, allow_running=True) as r:
+            prov = r.provenance
+            snapshot_times = r.parameters["output"].get("snapshot_times", [])
             run = {
                 "name": os.path.basename(folder),
-                "status": decode(prov.get("status", "unknown")),
+                "status": r.status or "unknown",
                 "wall": float(prov["wall_seconds"]) if "wall_seconds" in prov else math.nan,
                 "steps": int(prov["steps"]) if "steps" in prov else -1,
                 "rss": float(prov["peak_rss_MiB"]) if "peak_rss_MiB" in prov else math.nan,
-                "overrides": [s for s in decode(prov.get("overrides", "")).split("\n") if s],
-                "series": {k: f["/series/" + k][()] for k in f["/series"].keys()},
-                "derived": {k: decode(v) for k, v in f["/derived"].attrs.items()},
-                "t_end": float(f["/parameters/time"].attrs["t_end"]),
-                "dt_fixed": float(f["/parameters/time"].attrs["dt"]),
-                "snapshot_times": np.atleast_1d(f["/parameters/output"].attrs["snapshot_times"][()]).astype(float)
-                if f["/parameters/output"].attrs["snapshot_times"].shape != (0,) and
-                f["/parameters/output"].attrs["snapshot_times"].size else np.array([]),
-                "elements": sum(int(f["/mesh/" + b].attrs["element_count"]) for b in f["/mesh"].keys()),
-                "faces": (f["/mesh/cell/face_sets/outer"].shape[0] if "/mesh/cell/face_sets/outer" in f else 0) +
-                         (f["/mesh/substrate/face_sets/top"].shape[0] if "/mesh/substrate/face_sets/top" in f else 0),
+                "overrides": r.overrides,
+                "series": r.series,
+                "derived": r.derived,
+                "t_end": float(r.parameter("time.t_end")),
+                "dt_fixed": float(r.parameter("time.dt")),
+                "snapshot_times": np.atleast_1d(np.asarray(snapshot_times, dtype=float)),
+                "elements": sum(r.mesh(b).element_count for b in r.bodies),
+                "faces": sum(len(r.mesh(b).face_sets.get(s, ())) for b, s in (("cell", "outer"), ("substrate", "top"))
+                             if b in r.bodies),
             }
             # A silent failure: a run that says complete but wrote non-finite numbers. The contact
             # angle and radius are NaN by design while there is no contact; every other series and
@@ -73,17 +75,77 @@ def read_case(folder):
             bad = [k for k, v in run["series"].items()
                    if k not in ("contact_angle_deg", "contact_radius_m") and np.issubdtype(np.asarray(v).dtype, np.floating)
                    and not np.all(np.isfinite(v))]
-            snaps = sorted(f["/snapshots"].keys()) if "/snapshots" in f else []
-            if snaps:
-                for body in f["/snapshots/" + snaps[-1]].keys():
-                    xyz = f[f"/snapshots/{snaps[-1]}/{body}/coordinates"][()]
-                    if not np.all(np.isfinite(xyz)):
-                        bad.append(f"snapshot {snaps[-1]} {body} coordinates")
+            if r.snapshots:
+                last = r.snapshots[-1]
+                for body in last.bodies:
+                    if not np.all(np.isfinite(last.coordinates(body))):
+                        bad.append(f"snapshot {last.name} {body} coordinates")
             run["nonfinite"] = bad
             return run
-    except (OSError, KeyError) as error:
+    except (ResultsError, OSError, KeyError) as error:
         print(f"plot_speed: {path}: unreadable ({error})")
         return None
+
+
+# --- cases in words -----------------------------------------------------------------------------
+# The studies under studies/speed/ name their cases by short codes joined by "_" (n4_bulk16,
+# imexsubrz_bulk16_nodir_f1.6, ...): each code one change to the scene's scheme, as each study's
+# header and [[sweep]] sets say. The charts label the cases in words; the tables keep the codes
+# (the case folders' names) beside the words.
+WORDS = [
+    (r"ref", "reference"),
+    (r"n(\d+)", lambda m: f"mesh n = {m.group(1)}"),
+    (r"s([0-9.]+)", lambda m: f"step factor {m.group(1)}"),
+    (r"eb", "cell bulk explicit"),
+    (r"ib", "implicit cell bulk"),
+    (r"isb", "implicit substrate bulk"),
+    (r"sub1", "one director update per step"),
+    (r"sub(\d+)", lambda m: f"{m.group(1)} director substeps"),
+    (r"bulk(\d+)", lambda m: f"bulk modulus / {m.group(1)}"),
+    (r"rho(\d+)", lambda m: f"density x {m.group(1)}"),
+    (r"nodir", "director off"),
+    (r"far(\d+)", lambda m: f"far-field adhesion beyond {m.group(1)} sigma0"),
+    (r"fast", "fast settings"),
+    (r"impdir", "every limit implicit, the director's too"),
+    (r"imex", "implicit viscosity"),
+    (r"imexbulk", "implicit viscosity and cell bulk"),
+    (r"imexsub", "implicit viscosity, cell and substrate bulk"),
+    (r"imexsubrz", "implicit viscosity, cell and substrate bulk, rezones on a time interval"),
+    (r"imexdirrz", "implicit viscosity, cell and substrate bulk and director diffusion, rezones on a time interval"),
+    (r"base", "the study's scheme"),
+]
+
+
+def case_words(name, mesh=True):
+    """A case's code in words: 'n4_bulk16' -> 'mesh n = 4, bulk modulus / 16'; 'n10_ref' -> 'mesh n =
+    10, reference scheme'. mesh=False leaves the mesh out (a chart of one mesh); a code that names
+    the mesh alone is then "the mesh series' scheme". A code not known is kept as it is."""
+    words = []
+    tokens = name.split("_")
+    for index, token in enumerate(tokens):
+        if token == "ref" and index > 0:
+            words.append("reference scheme")
+            continue
+        for pattern, text in WORDS:
+            match = re.fullmatch(pattern, token)
+            if match:
+                if pattern == r"n(\d+)" and not mesh:
+                    break
+                words.append(text(match) if callable(text) else text)
+                break
+        else:
+            words.append(token)
+    if words[:1] == ["reference"]:
+        words = ["finest run"] + words[1:]
+    if not words and not mesh:
+        return "the mesh series' scheme"  # the code names the mesh alone
+    return ", ".join(words) or name
+
+
+def wrapped(text, width=44):
+    """Text broken into lines of about `width` characters at word boundaries (tick labels)."""
+    import textwrap
+    return "\n".join(textwrap.wrap(text, width)) or text
 
 
 def read_study(data, stem):
@@ -146,9 +208,9 @@ def droplet_chart(runs, figures, lines):
         pts = sorted((r for r in runs.values() if r["safety"] == safety and math.isfinite(r["angle"])), key=lambda r: r["n"])
         if pts:
             ax.loglog([r["wall"] for r in pts], [max(abs(r["angle"] - r["target"]), 1e-3) for r in pts], marker + "-",
-                      label=f"time.safety = {safety:g}")
+                      label=f"step factor {safety:g} (time.safety)")
             for r in pts:
-                ax.annotate(f"n={r['n']}", (r["wall"], max(abs(r["angle"] - r["target"]), 1e-3)), fontsize=7,
+                ax.annotate(f"mesh n = {r['n']}", (r["wall"], max(abs(r["angle"] - r["target"]), 1e-3)), fontsize=7,
                             xytext=(3, 3), textcoords="offset points")
     ax.set_xlabel("wall time of the run (s, one thread)")
     ax.set_ylabel("|contact angle - Young angle| (deg)")
@@ -206,10 +268,10 @@ def spreading_chart(runs, figures, lines):
     # Left: against the finest run (mesh + step + scheme error); right: against the same mesh under
     # its finest scheme (the scheme's own error: the step factor and the step-lengthening options).
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.8))
-    groups = (("mesh n", lambda n: n.startswith("n") and n[1:].isdigit(), "o-"),
-              ("mesh n, the cell's bulk explicit", lambda n: re.fullmatch(r"n\d+_eb", n), "o--"),
+    groups = (("mesh resolution n", lambda n: n.startswith("n") and n[1:].isdigit(), "o-"),
+              ("mesh resolution n, the cell's bulk explicit", lambda n: re.fullmatch(r"n\d+_eb", n), "o--"),
               ("the reference scheme on this mesh", lambda n: n.endswith("_ref"), "X"),
-              ("time.safety", lambda n: re.search(r"_s[0-9.]+$", n) and not n.startswith("ref_"), "s"),
+              ("step factor (time.safety)", lambda n: re.search(r"_s[0-9.]+$", n) and not n.startswith("ref_"), "s"),
               ("step-lengthening options", lambda n: any(k in n for k in ("bulk", "rho", "sub", "nodir", "far")), "D"),
               ("fast settings (all shortcuts)", lambda n: "_fast" in n, "*"),
               ("all physics, every limit implicit", lambda n: n.endswith("_impdir"), "^"))
@@ -232,11 +294,13 @@ def spreading_chart(runs, figures, lines):
                 # are named (the table names every point).
                 if ax is axes[0] and not named_left(r["name"]):
                     continue
-                ax.annotate(r["name"], (r["wall"], max(error(r, against), 1e-6)), fontsize=7, xytext=(3, 3),
-                            textcoords="offset points")
+                # Words: on the right panel every point shares the mesh, which is then left out.
+                ax.annotate(case_words(r["name"], mesh=ax is axes[0]), (r["wall"], max(error(r, against), 1e-6)),
+                            fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel("wall time of the run (s, one thread)")
         ax.set_ylabel("max relative error of A(t) at the Fig. 7 instants")
-        ax.set_title(f"{title} ({against['name'] if against else 'missing'})", fontsize=10)
+        words = case_words(against["name"]) if against else "missing"
+        ax.set_title(f"{title} ({words.replace('finest run, ', '')})", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("3D spreading: work-precision")
@@ -247,7 +311,8 @@ def spreading_chart(runs, figures, lines):
               f"of the spreading area A at t/t0 = {instants} against the reference run "
               f"{ref['name'] if ref else '(missing)'} (the finest run; left) and against "
               f"{base_ref['name'] if base_ref else '(missing)'} (the options' mesh under its finest scheme; right), "
-              "against the run's wall time; mesh resolutions, step factors, the step-lengthening options and "
+              "against the run's wall time; mesh resolutions n (the cell's core cells per edge, the substrate "
+              "refined with it), step factors, the step-lengthening options and "
               "far-field adhesion one at a time, the fast settings (studies/speed/fig7_9_fast.toml) together, and "
               "all physics with every limit but the capillary waves' implicit, the director's diffusion too "
               "(studies/speed/fig7_9_implicit_director.toml: *_impdir in the quick study, the mesh sweep and step "
@@ -258,7 +323,8 @@ def spreading_chart(runs, figures, lines):
     a0 = 7.853981634e-11  # m^2, pi R^2 of the 5 um cell (the paper's A0)
     for r in sorted(runs.values(), key=lambda r: r["name"]):
         areas = " / ".join(fmt(a / a0, 4) for a in r["areas"])
-        lines.append(f"| {r['name']} | {short_status(r)} | {r['steps']} | {fmt(r['wall'])} | {fmt(r['rss'])} | {areas} | "
+        lines.append(f"| {r['name']} ({case_words(r['name'])}) | {short_status(r)} | {r['steps']} | {fmt(r['wall'])} | "
+                     f"{fmt(r['rss'])} | {areas} | "
                      f"{fmt(error(r, ref))} | {fmt(error(r, base_ref))} | {settings(r)} |")
     lines.append("")
 
@@ -278,7 +344,7 @@ def stability_chart(runs, figures, lines):
         options.setdefault(option, []).append(r)
     order = list(dict.fromkeys(n.rsplit("_f", 1)[0] for n in runs))  # the study's order (sorted names)
     kinds = {}
-    fig, ax = plt.subplots(figsize=(8.6, 0.45 * len(order) + 1.8))
+    fig, ax = plt.subplots(figsize=(10.0, 0.55 * len(order) + 1.8))
     markers = {"complete": ("o", "tab:green")}
     palette = ["tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
     for y, option in enumerate(order):
@@ -300,7 +366,7 @@ def stability_chart(runs, figures, lines):
     ax.set_xticklabels([f"{f:g}" for f in fs], fontsize=8)
     ax.minorticks_off()
     ax.set_yticks(range(len(order)))
-    ax.set_yticklabels(order, fontsize=8)
+    ax.set_yticklabels([wrapped(case_words(option)) for option in order], fontsize=8)
     ax.set_xlabel("f = dt / dt_crit (fixed step; dt_crit = the option's binding critical step at t = 0)")
     ax.set_title("Stability map: which fixed steps run")
     ax.axvline(1.0, color="k", lw=0.5, ls="--")
@@ -326,7 +392,7 @@ def stability_chart(runs, figures, lines):
             if r is None or not len(r["series"].get("dt_critical_s", [])):
                 return None
             return r["dt_fixed"] / float(np.nanmin(r["series"]["dt_critical_s"]))
-        lines.append(f"| {option} | {fmt(rs[0]['dt_crit'], 4)} | {fmt(last_ok['f'] if last_ok else None)} | "
+        lines.append(f"| {option} ({case_words(option)}) | {fmt(rs[0]['dt_crit'], 4)} | {fmt(last_ok['f'] if last_ok else None)} | "
                      f"{fmt(current_f(last_ok))} | "
                      f"{fmt(first['f']) if first else 'none up to ' + fmt(rs[-1]['f'])} | {fmt(current_f(first))} | "
                      f"{fmt(first['dt_fixed'], 4) if first else '-'} | {how} | {', '.join(silent) or 'none'} | "
@@ -352,7 +418,7 @@ def scaling_chart(runs, figures, lines):
         ax.loglog(x, per_step, "o-", label=f"measured (fitted slope {slope:.2f})")
         ax.loglog(x, [per_step[0] * xi / x[0] for xi in x], "k--", lw=0.7, label="slope 1 (linear)")
         for r, y in zip(good, per_step):
-            ax.annotate(r["name"], (r[key], y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(case_words(r["name"]), (r[key], y), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel(label)
         ax.set_ylabel("wall time per step (ms, one thread)")
         ax.grid(True, which="both", alpha=0.3)

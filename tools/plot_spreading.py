@@ -15,6 +15,12 @@ Writes into OUT (created if needed):
   diagnostics.png       contact angle, worst scaled Jacobian and energy-balance residual.
 and prints the fitted exponents and the areas at the snapshot instants.
 
+What it cannot draw it refuses with one line on stderr and exit code 2, writing nothing: a file
+that is not a readable result (tools/cellspread_results.py says why), a 2D result (the figures
+are of the 3D scene: a 2D run's "area" is its contact width in m), a run without contact, and a
+run that ends before a fit window starts (the window and the run's end are named; give
+--early / --late inside the run). A run still being written is drawn as far as it has published.
+
 The uncertainty is the standard error of the slope from the scatter of the residuals about the
 fitted line (sigma^2 = sum r^2 / (n - 2), se = sigma / sqrt(sum (x - mean x)^2)). The series
 rows are not independent samples, so it measures how straight the curve is in the window, not
@@ -25,32 +31,40 @@ import argparse
 import os
 import sys
 
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cellspread_results import ResultsError, load  # noqa: E402
+
 T0_S = 20e-6  # the paper's time unit t0 (Sec. 3.1)
 
 
 def read_run(path):
-    with h5py.File(path, "r") as f:
-        series = {name: f["series/" + name][()] for name in f["series"].keys()}
-        parameters = {section: dict(f["parameters/" + section].attrs) for section in f["parameters"].keys()}
-        snapshots = []
-        for name in sorted(f["snapshots"].keys()):
-            group = f["snapshots/" + name]
-            cell = group["cell"]
-            mcl = cell["mcl_nodes"][()] if "mcl_nodes" in cell else np.zeros(0, dtype=int)
-            substrate = group["substrate/coordinates"][()] if "substrate" in group else None
-            snapshots.append({"time": float(group.attrs["time"]), "coordinates": cell["coordinates"][()], "mcl": mcl,
-                              "substrate": substrate})
-        status = f["provenance"].attrs.get("status", b"")
-    if isinstance(status, bytes):
-        status = status.decode()
-    return series, parameters, snapshots, status
+    """(results, series, parameters, snapshots, status) of a spreading run; snapshots as dicts of
+    time, the cell's coordinates, its contact-line nodes and the substrate's coordinates. A run
+    still being written is read as far as it has published (and noted on stderr)."""
+    results = load(path, allow_running=True)
+    snapshots = []
+    for s in results.snapshots:
+        fields = s.fields("cell")
+        snapshots.append({"time": s.time, "coordinates": s.coordinates("cell"),
+                          "mcl": s.field("cell", "mcl_nodes") if "mcl_nodes" in fields else np.zeros(0, dtype=int),
+                          "substrate": s.coordinates("substrate") if "substrate" in s.bodies else None})
+    return results, results.series, results.parameters, snapshots, results.status
+
+
+def refuse(reason):
+    """What this script cannot draw: one line on stderr, exit code 2."""
+    print(f"plot_spreading: {reason}", file=sys.stderr)
+    sys.exit(2)
+
+
+def window_text(window):
+    return f"t/t0 in [{window[0]:.4g}, {window[1]:.4g}]"
 
 
 def centre_gap(snapshot, radius_m=1.0e-6):
@@ -91,9 +105,18 @@ def main():
     parser.add_argument("--rings", nargs=3, type=float, default=[0.08, 0.40, 0.80], metavar="T",
                         help="instants (t/t0) of the MCL rings; the nearest snapshots are used")
     args = parser.parse_args()
-    os.makedirs(args.out, exist_ok=True)
 
-    series, parameters, snapshots, status = read_run(args.results)
+    try:
+        results, series, parameters, snapshots, status = read_run(args.results)
+    except ResultsError as error:
+        refuse(str(error))
+    # Figs. 8-9 are of the 3D scene: a 2D run's "area" is its contact width (m), and its contact
+    # line two points, so A / (pi r^2) and the rings would be numbers without meaning.
+    if results.dim != 3:
+        refuse(f"{results.path} is a {results.dim}D result (mesh.dim = {results.dim}): Figs. 8-9 are drawn from a "
+               "3D spreading run (studies/fig7_9_spreading*.toml); in 2D the spreading 'area' is a contact width in m")
+    if series["time"].size == 0:
+        refuse(f"{results.path}: no series rows yet")
     radius = float(parameters["cell"]["radius"])
     a0 = np.pi * radius**2
     actin_on = float(parameters["interface"]["actin_on_time"]) / T0_S
@@ -101,14 +124,28 @@ def main():
         actin_on = None
     t = series["time"] / T0_S
     area = series["spreading_area_m2"] / a0
-    label = os.path.basename(os.path.dirname(os.path.abspath(args.results)))
-    if status != "complete":
-        print(f"note: run status is '{status}'", file=sys.stderr)
+    label = os.path.basename(os.path.dirname(os.path.abspath(results.path)))
+    if not np.any(area > 0):
+        refuse(f"{results.path}: the spreading area is 0 in every row to t/t0 = {t[-1]:.4g}: nothing to draw or fit")
 
     first_contact = t[np.argmax(area > 0)] if np.any(area > 0) else 0.0
     # The first rows carry the contact band's initial weight (a plateau, not spreading): start at 0.015 t0.
     early = args.early or [max(first_contact, 0.015), 0.12]
     late = args.late or ([actin_on + 0.08, t[-1]] if actin_on is not None else [0.5 * t[-1], t[-1]])
+    # Fig. 9b fits a power law over each window: a run that ends before one starts has no rows to fit.
+    windows = {"early": early, "late": late}
+    for stage, given in (("early", args.early), ("late", args.late)):
+        if given is not None and given[1] <= given[0]:
+            refuse(f"--{stage} {given[0]:g} {given[1]:g}: an empty fit window (T_LO must be below T_HI)")
+    beyond = [stage for stage, window in windows.items() if window[0] >= t[-1]]
+    if beyond:
+        refuse(f"{results.path}: the run ends at t/t0 = {t[-1]:.4g} (t = {series['time'][-1]:.4g} s), before "
+               + " and ".join(f"the {stage} fit window {window_text(windows[stage])}" for stage in beyond)
+               + " starts: no rows to fit Fig. 9b's power law (run to a later time.t_end, or give "
+               + " and ".join(f"--{stage}" for stage in beyond) + " T_LO T_HI inside the run)")
+    if status != "complete":
+        print(f"note: run status is '{status}'", file=sys.stderr)
+    os.makedirs(args.out, exist_ok=True)
     fits = {"early": power_law_fit(t, area, early), "late": power_law_fit(t, area, late)}
 
     plt.rcParams.update({"font.size": 11, "axes.grid": True, "grid.alpha": 0.3})

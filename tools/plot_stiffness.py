@@ -15,19 +15,24 @@ SWEEP is the sweep's output folder (one sub-folder per case with its results.h5)
                             (each element the plane crosses drawn as its section; the number
                             of elements per cut printed); a run without the director gets a
                             panel that says so.
-Missing cases are left out (and named on stderr), so a partial sweep still draws.
+Missing cases are left out (and named on stderr), so a partial sweep still draws. What it cannot
+draw it refuses with one line on stderr and exit code 2: a SWEEP that is not a folder or holds one
+run's results.h5 instead of case folders, a sweep with no case results at all, and 2D cases
+(the figures are of the 3D scene).
 """
 
 import os
 import sys
 
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cellspread_results import ResultsError, load  # noqa: E402
 
 T0_S = 20e-6                  # the paper's time unit t0 (Sec. 3.1)
 A0_M2 = np.pi * (5e-6) ** 2   # the paper's area unit A0 = 78.54 um^2 (5 um cell radius)
@@ -51,44 +56,46 @@ def decode(value):
 
 
 def read_case(folder):
-    """The series, parameters and last snapshot of one case, or None without results.h5."""
+    """The series, parameters and last snapshot of one case, or None without results.h5. Raises
+    cellspread_results.ResultsError (one line) for a file that is not a readable result."""
     path = os.path.join(folder, "results.h5")
     if not os.path.isfile(path):
         return None
-    with h5py.File(path, "r") as f:
-        series = {name: f["series/" + name][()] for name in f["series"].keys()}
+    with load(path, allow_running=True) as results:
+        series = dict(results.series)
         # A run still being written may have one series a row ahead of another: use the common rows.
         rows = min(series["time"].size, series["spreading_area_m2"].size)
         series["time"], series["spreading_area_m2"] = series["time"][:rows], series["spreading_area_m2"][:rows]
-        parameters = {section: dict(f["parameters/" + section].attrs) for section in f["parameters"].keys()}
-        names = sorted(f["snapshots"].keys())
-        last = f["snapshots/" + names[-1]]
-        cell = last["cell"]
-        snapshot = {"time": float(last.attrs["time"]), "coordinates": cell["coordinates"][()],
-                    "substrate": last["substrate/coordinates"][()] if "substrate" in last else None}
+        if not results.snapshots:
+            raise ResultsError(f"{path}: no snapshots")
+
+        def body_coordinates(snapshot, body):
+            return snapshot.coordinates(body) if body in snapshot.bodies else None
+
+        last = results.snapshots[-1]
+        snapshot = {"time": last.time, "coordinates": last.coordinates("cell"),
+                    "substrate": body_coordinates(last, "substrate")}
         # Fig. 12's snapshot: the last one whose order parameter is finite (a failed run's final
         # snapshot holds NaN element fields when an element was already inverted).
         director_snapshot = None
-        for name in reversed(names):
-            group = f["snapshots/" + name]
-            if "order_parameter" not in group["cell"]:
+        for s in reversed(results.snapshots):
+            if "order_parameter" not in s.fields("cell"):
                 break
-            values = group["cell/order_parameter"][()]
+            values = s.field("cell", "order_parameter")
             if np.all(np.isfinite(values)):
-                director_snapshot = {"time": float(group.attrs["time"]), "coordinates": group["cell/coordinates"][()],
-                                     "order_parameter": values,
-                                     "substrate": group["substrate/coordinates"][()] if "substrate" in group else None}
+                director_snapshot = {"time": s.time, "coordinates": s.coordinates("cell"), "order_parameter": values,
+                                     "substrate": body_coordinates(s, "substrate")}
                 break
         snapshot["order_parameter"] = None if director_snapshot is None else director_snapshot["order_parameter"]
-        topology = f["mesh/cell/topology"][()]
+        topology = results.mesh("cell").topology
         # The substrate's top surface: the nodes at the reference mesh's highest z.
         top_nodes = None
-        if "mesh/substrate/coordinates" in f:
-            reference = f["mesh/substrate/coordinates"][()]
-            top_nodes = np.nonzero(reference[:, 2] >= reference[:, 2].max() - 1e-12)[0]
-        status = decode(f["provenance"].attrs.get("status", b""))
-    return {"series": series, "parameters": parameters, "snapshot": snapshot, "director_snapshot": director_snapshot,
-            "topology": topology, "substrate_top_nodes": top_nodes, "status": status}
+        if "substrate" in results.bodies and results.mesh("substrate").coordinates is not None:
+            reference = results.mesh("substrate").coordinates
+            top_nodes = np.nonzero(reference[:, -1] >= reference[:, -1].max() - 1e-12)[0]
+        return {"series": series, "parameters": results.parameters, "snapshot": snapshot,
+                "director_snapshot": director_snapshot, "topology": topology, "substrate_top_nodes": top_nodes,
+                "status": results.status, "dim": results.dim, "path": results.path}
 
 
 def director_enabled(case):
@@ -348,21 +355,49 @@ def figure12(cases, out):
     plt.close(fig)
 
 
+def refuse(reason):
+    """What this script cannot draw: one line on stderr, exit code 2."""
+    print(f"plot_stiffness: {reason}", file=sys.stderr)
+    return 2
+
+
 def main(argv):
     if len(argv) != 3:
         sys.stderr.write(__doc__)
         return 2
     sweep, out = argv[1], argv[2]
-    os.makedirs(out, exist_ok=True)
-    cases = {}
-    for name in SUBSTRATES + [v[0] for v in VARIANTS]:
-        case = read_case(os.path.join(sweep, name))
+    names = SUBSTRATES + [v[0] for v in VARIANTS]
+    if not os.path.isdir(sweep):
+        return refuse(f"{sweep}: no such folder" if not os.path.exists(sweep) else
+                      f"{sweep}: a file, not the sweep's folder (one sub-folder per case: {', '.join(names)})")
+    if os.path.isfile(os.path.join(sweep, "results.h5")):
+        return refuse(f"{sweep} holds one run's results.h5, not a sweep: give the stiffness sweep's folder "
+                      f"(studies/fig10_12_stiffness*.toml; one sub-folder per case: {', '.join(names)})")
+    cases, notes = {}, []
+    for name in names:
+        try:
+            case = read_case(os.path.join(sweep, name))
+        except ResultsError as error:
+            notes.append(f"case {name} left out: {error}")
+            continue
         if case is None:
-            print(f"plot_stiffness: no results for case {name} in {sweep}", file=sys.stderr)
+            notes.append(f"no results for case {name} in {sweep}")
             continue
         if case["status"] != "complete":
-            print(f"plot_stiffness: case {name} status '{case['status']}'", file=sys.stderr)
+            notes.append(f"case {name} status '{case['status']}'")
         cases[name] = case
+    if not cases:
+        unreadable = [n for n in notes if " left out: " in n]
+        return refuse(f"{sweep}: no case of the stiffness sweep has results ({', '.join(names)}): nothing to draw"
+                      + (f" ({unreadable[0]}{' ...' if len(unreadable) > 1 else ''})" if unreadable else ""))
+    # Figs. 10-12 are of the 3D scene: side views of hex8 surfaces, horizontal cuts, A / (pi r^2).
+    flat = [f"{name} ({case['dim']}D)" for name, case in cases.items() if case["dim"] != 3]
+    if flat:
+        return refuse(f"{sweep}: case {', '.join(flat)} {'is' if len(flat) == 1 else 'are'} not 3D: Figs. 10-12 are "
+                      "drawn from the 3D stiffness sweep (studies/fig10_12_stiffness*.toml)")
+    for note in notes:
+        print(f"plot_stiffness: {note}", file=sys.stderr)
+    os.makedirs(out, exist_ok=True)
     plt.rcParams.update({"font.size": 10})
     figure10(cases, out)
     figure11(cases, out)
