@@ -18,6 +18,9 @@ option(CELLSPREAD_WERROR "Treat warnings as errors" OFF)
 option(CELLSPREAD_TRAP_FPE "Trap floating-point exceptions (invalid, divide-by-zero) in the program and tests" OFF)
 option(CELLSPREAD_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
 
+# Install layout (`cmake --install`): bin/, lib/, include/cellspread/<room>/*.hpp, share/cellspread/.
+include(GNUInstallDirs)
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(GSL REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -50,6 +53,14 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(tools)
+# The installed `cellspread` is a plain copy of the build's: linked with its install run path,
+# which is the build's (HDF5's folder, from the link line), so that installing rewrites nothing
+# and the build tree's link line stays as it was (no space reserved for a rewrite).
+set_target_properties(cellspread PROPERTIES BUILD_WITH_INSTALL_RPATH TRUE INSTALL_RPATH_USE_LINK_PATH TRUE)
+# The studies (and their presets) beside the program: `cellspread run <prefix>/share/cellspread/
+# studies/droplet2d.toml` works without the source tree (they are compiled in as well).
+install(DIRECTORY studies/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cellspread/studies
+  FILES_MATCHING PATTERN "*.toml")
 
 if(CELLSPREAD_BUILD_TESTS)
   enable_testing()

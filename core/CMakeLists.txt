@@ -4,11 +4,20 @@
 # util/ (errors, version).
 file(GLOB CELLSPREAD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(cellspread_core STATIC ${CELLSPREAD_CORE_SOURCES})
-target_include_directories(cellspread_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Headers are included as "room/file.hpp": from core/ here, from <prefix>/include/cellspread installed.
+target_include_directories(cellspread_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cellspread>)
 target_include_directories(cellspread_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+# The headers are C++20 (std::span, <numbers>, ...): a program outside the project that links
+# cellspread::cellspread_core compiles as C++20 at least (here CMAKE_CXX_STANDARD is 20 already).
+target_compile_features(cellspread_core PUBLIC cxx_std_20)
+# The warnings target is this build's own (not installed): wrapped in BUILD_INTERFACE, so that
+# the static library's link interface in the export ($<LINK_ONLY:...>) does not name it. In this
+# build it applies exactly as a plain PRIVATE link would.
 target_link_libraries(cellspread_core
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX ${HDF5_C_LIBRARIES} tomlplusplus::tomlplusplus
-  PRIVATE cellspread_warnings)
+  PRIVATE $<BUILD_INTERFACE:cellspread_warnings>)
 target_compile_definitions(cellspread_core PRIVATE
   CELLSPREAD_VERSION="${PROJECT_VERSION}"
   CELLSPREAD_GIT_HASH="${CELLSPREAD_GIT_HASH}"
@@ -52,3 +61,22 @@ string(APPEND embedded_text "  };\n  return studies;\n}\n}  // namespace cellspr
 file(WRITE ${embedded_source}.in "${embedded_text}")
 configure_file(${embedded_source}.in ${embedded_source} COPYONLY)
 target_sources(cellspread_core PRIVATE ${embedded_source})
+
+# `cmake --install`: the static library with its public headers (include/cellspread/<room>/*.hpp)
+# and a CMake package: find_package(cellspread) gives cellspread::cellspread_core
+# (tests/install/ builds a program against it).
+install(TARGETS cellspread_core EXPORT cellspreadTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cellspread
+  FILES_MATCHING PATTERN "*.hpp")
+set(CELLSPREAD_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/cellspread)
+install(EXPORT cellspreadTargets NAMESPACE cellspread:: DESTINATION ${CELLSPREAD_CMAKE_DIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(${CMAKE_CURRENT_SOURCE_DIR}/cellspreadConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/cellspreadConfig.cmake INSTALL_DESTINATION ${CELLSPREAD_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/cellspreadConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/cellspreadConfig.cmake ${PROJECT_BINARY_DIR}/cellspreadConfigVersion.cmake
+  DESTINATION ${CELLSPREAD_CMAKE_DIR})

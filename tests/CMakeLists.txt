@@ -39,3 +39,22 @@ add_test(NAME python.results_loader
           ${CMAKE_CURRENT_BINARY_DIR}/results_loader_scratch)
 set_tests_properties(python.results_loader PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 300
   ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")
+# The installed package: tests/install/check_install.cmake runs `cmake --install` of this build
+# into a scratch prefix, configures the outside project tests/install/ against it
+# (find_package(cellspread), cellspread::cellspread_core) with this build's compilers and
+# flags, builds it and runs its program. Needs cellspread_core and cellspread built, as every
+# test here needs the build.
+add_test(NAME install.find_package
+  COMMAND ${CMAKE_COMMAND}
+          -DBUILD_DIR=${CMAKE_BINARY_DIR}
+          -DPROJECT_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
+          -DSCRATCH=${CMAKE_CURRENT_BINARY_DIR}/install_scratch
+          "-DGENERATOR=${CMAKE_GENERATOR}" "-DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM}"
+          "-DC_COMPILER=${CMAKE_C_COMPILER}" "-DCXX_COMPILER=${CMAKE_CXX_COMPILER}"
+          "-DBUILD_TYPE=${CMAKE_BUILD_TYPE}"
+          "-DC_FLAGS=${CMAKE_C_FLAGS}" "-DCXX_FLAGS=${CMAKE_CXX_FLAGS}"
+          "-DEXE_LINKER_FLAGS=${CMAKE_EXE_LINKER_FLAGS}"
+          -DLIBRARY=$<TARGET_FILE:cellspread_core> -DPROGRAM=$<TARGET_FILE:cellspread>
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
+set_tests_properties(install.find_package PROPERTIES LABELS unit TIMEOUT 300
+  ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")

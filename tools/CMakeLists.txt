@@ -9,3 +9,11 @@ target_compile_definitions(cellspread_cli PRIVATE CELLSPREAD_SOURCE_DIR="${PROJE
 add_executable(cellspread cli/main.cpp)
 target_link_libraries(cellspread PRIVATE cellspread_cli CLI11::CLI11 cellspread_warnings)
 set_target_properties(cellspread PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# `cmake --install`: the program in bin/; the results loader and the plotting scripts in
+# share/cellspread/tools/.
+install(TARGETS cellspread RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS ${CMAKE_CURRENT_SOURCE_DIR}/plot_speed.py ${CMAKE_CURRENT_SOURCE_DIR}/plot_spreading.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/plot_stiffness.py ${CMAKE_CURRENT_SOURCE_DIR}/plot_young.py
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/cellspread/tools)
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/cellspread_results.py
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/cellspread/tools)
