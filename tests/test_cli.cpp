@@ -57,6 +57,33 @@ TEST(Cli, DescribeListsEveryParameterWithUnitAndEquation) {
   EXPECT_NE(result.out.find("(-1, 0.5)"), std::string::npos);
 }
 
+// reference/parameters.md is generated from the schema: it must be what this program prints.
+TEST(Cli, ParametersPageIsTheSchemasMarkdown) {
+  const ScratchFolder scratch("cli-parameters-page");
+  const auto result = run_cli("params --describe --markdown", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  EXPECT_EQ(result.out, cli_test::read_text(std::string(CELLSPREAD_SOURCE_DIR) + "/reference/parameters.md"))
+      << "regenerate: build/release/cellspread params --describe --markdown > reference/parameters.md";
+  EXPECT_NE(result.out.find("| `cell.viscosity` | Pa s |"), std::string::npos);
+}
+
+// Shortening a run before the actin tension switches on is a note, not a refusal.
+TEST(Cli, ShorteningARunPastTheActinSwitchIsANote) {
+  const ScratchFolder scratch("cli-actin-note");
+  const auto params = run_cli("params embedded:fig7_9_fast.toml --set time.t_end=1e-6", scratch.path());
+  ASSERT_EQ(params.exit_code, 0) << params.err;
+  EXPECT_NE(params.out.find("note: the run ends at time.t_end = 1e-06 s, before the actin tension switches on at "
+                            "interface.actin_on_time = 8e-06 s"),
+            std::string::npos)
+      << params.out;
+  EXPECT_NE(params.out.find("no warnings"), std::string::npos) << params.out;
+  const auto out = scratch.path() / "run";
+  const auto run = run_cli("run embedded:fig7_9_fast.toml --set time.t_end=2e-7 --out '" + out.string() + "'",
+                           scratch.path());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("cellspread: note: the run ends at time.t_end = 2e-07 s"), std::string::npos) << run.out;
+}
+
 TEST(Cli, RunWithZeroEndTimeWritesTheInitialMeshes) {
   const ScratchFolder scratch("cli-run");
   const auto out = scratch.path() / "out";

@@ -32,9 +32,9 @@ TEST(Figures, FidelityNamesParse) {
   EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::quick).stiffness, "fig10_12_stiffness_quick.toml");
   // Paper fidelity runs the Fig. 7-9 scene (E = 220 kPa) under the sweep's IMEX settings; it is
   // not a case of the stiffness sweep (whose II has E = 100 kPa).
-  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_spreading_imex.toml");
+  EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::paper).spreading, "fig7_9_reference.toml");
   EXPECT_EQ(cellspread::figure_studies(cellspread::Fidelity::quick).spreading, "fig7_9_spreading_quick.toml");
-  // The speed charts' studies (issue 8): four per fidelity, each present in the source tree.
+  // The speed charts' studies: four per fidelity, each present in the source tree.
   for (const auto fidelity : {cellspread::Fidelity::quick, cellspread::Fidelity::paper}) {
     const auto speed = cellspread::figure_studies(fidelity).speed;
     EXPECT_EQ(speed.size(), 4u);
@@ -43,7 +43,10 @@ TEST(Figures, FidelityNamesParse) {
     }
   }
   EXPECT_EQ(cellspread::parse_figures_part("speed"), cellspread::FiguresPart::speed);
+  EXPECT_EQ(cellspread::parse_figures_part("fig9"), cellspread::FiguresPart::fig9);
+  EXPECT_EQ(cellspread::parse_figures_part("fig12"), cellspread::FiguresPart::fig12);
   EXPECT_THROW(cellspread::parse_figures_part("fast"), cellspread::InputError);
+  EXPECT_THROW(cellspread::parse_figures_part("fig13"), cellspread::InputError);
 }
 
 TEST(Figures, PaperSpreadingStudyIsTheFig79SceneUnderTheSweepsScheme) {
@@ -95,7 +98,7 @@ TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
   const auto result = run_cli("figures --draw-only --out '" + scratch.path().string() + "'", scratch.path());
   ASSERT_EQ(result.exit_code, 0) << result.out << result.err;
   EXPECT_NE(result.out.find("s wall"), std::string::npos) << result.out;
-  for (const char* figure : {"fig9a_area.png", "fig9b_loglog.png", "fig8_mcl_rings.png", "fig10_area_stiffness.png",
+  for (const char* figure : {"fig7_snapshots.png", "fig9a_area.png", "fig9b_loglog.png", "fig8_mcl_rings.png", "fig10_area_stiffness.png",
                              "fig11_final_shapes.png", "fig12_order_parameter.png", "young_angle_error.png"}) {
     EXPECT_TRUE(std::filesystem::is_regular_file(scratch.path() / "figures" / figure)) << figure;
   }
@@ -108,6 +111,24 @@ TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
   // No speed runs in the synthetic set: the section says so (the charts are not drawn).
   EXPECT_NE(report.find("## Speed: work-precision, stability, scaling"), std::string::npos) << report;
   EXPECT_NE(report.find("no runs of studies/speed/stability"), std::string::npos) << report;
+}
+
+// One figure alone: its drawing, none of the others, no report.
+TEST(Figures, OnlyFig9DrawsFig9Alone) {
+  if (!python_can_draw()) GTEST_SKIP() << kPython << " has no h5py / matplotlib";
+  ScratchFolder scratch("figures-fig9");
+  const std::string make = std::string(kPython) + " '" + CELLSPREAD_SOURCE_DIR +
+                           "/tests/helpers/make_synthetic_results.py' '" + scratch.path().string() + "'";
+  ASSERT_EQ(std::system(make.c_str()), 0);
+  const auto result = run_cli("figures --draw-only --only fig9 --out '" + scratch.path().string() + "'", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.out << result.err;
+  for (const char* figure : {"fig9a_area.png", "fig9b_loglog.png"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(scratch.path() / "figures" / figure)) << figure;
+  }
+  for (const char* figure : {"fig7_snapshots.png", "fig10_area_stiffness.png", "young_angle_error.png"}) {
+    EXPECT_FALSE(std::filesystem::exists(scratch.path() / "figures" / figure)) << figure;
+  }
+  EXPECT_FALSE(std::filesystem::exists(scratch.path() / "REPORT.md"));
 }
 
 }  // namespace

@@ -4,10 +4,10 @@
 // balance of the asymmetric assembly, surface anchoring, checkpoint round trip, thread-count
 // independence, and the term in the paper's calibrated 3D scene.
 
+#include "cell/nematic_term.hpp"
 #include "mesh/box.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
-#include "nematic/nematic_term.hpp"
 #include "params/study.hpp"
 #include "scene/dynamics.hpp"
 #include "solver/explicit_integrator.hpp"

@@ -48,26 +48,28 @@ const std::vector<RunCase>& run_cases() {
        "3D contact-band switching and rezones over 8,000 steps amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
       // The fast settings (IMEX with the implicit bulk and the extrapolated start, weak
-      // compressibility / 128, the substrate's lambda part Newmark-corrected (session 13), CG
+      // compressibility / 128, the substrate's lambda part Newmark-corrected, CG
       // tolerance 6e-3, no director, far-field adhesion) on the quick meshes: the scene-level
       // path of each shortcut. At safety 0.35: on these meshes the
       // implicit bulk's steps invert a contact-line element at 0.5 (2.1 us) and 0.25 (6.2 us)
       // (studies/speed/wp_spreading3d_quick.toml, n4_fast_ib).
-      {"fig7_9_fast_quick_mesh", "speed/fig7_9_fast.toml",
+      {"fig7_9_fast_quick_mesh", "fig7_9_fast.toml",
        "--set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 --set mesh.substrate_core_cells=8 "
        "--set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2 --set time.t_end=2.4e-6 "
        "--set interface.actin_on_time=1.6e-6 --set time.safety=0.35",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
-      // All physics with the director's diffusion backward Euler (session 17), on the quick
-      // meshes: the scene-level path of nematic.implicit_diffusion. The cell's bulk explicit here:
-      // on these meshes the implicit bulk's steps invert a contact-line element about 0.35 us after
-      // the actin tension switches on, at safety 0.4, 0.3 and 0.2 alike, with the director
-      // substepped or off as well (measured 2026-12-23); the paper meshes run (the study's header).
-      {"fig7_9_implicit_director_quick_mesh", "speed/fig7_9_implicit_director.toml",
+      // All physics with the director's diffusion backward Euler, on the quick meshes: the
+      // scene-level path of nematic.implicit_diffusion. The cell's bulk explicit here: on these
+      // meshes the implicit bulk's steps invert a contact-line element about 0.35 us after the
+      // actin tension switches on, at safety 0.4, 0.3 and 0.2 alike, with the director substepped
+      // or off as well; the paper meshes run (the study's header). Series rows every 400 steps
+      // (the study writes one every 20 for the paper's fits): the areas are read at the rows the
+      // reference numbers were taken at.
+      {"fig7_9_paper_quick_mesh", "fig7_9_paper.toml",
        "--set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 --set mesh.substrate_core_cells=8 "
        "--set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2 --set time.t_end=2.4e-6 "
-       "--set interface.actin_on_time=1.6e-6 --set time.implicit_bulk=false",
+       "--set interface.actin_on_time=1.6e-6 --set time.implicit_bulk=false --set output.series_every_steps=400",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
   };

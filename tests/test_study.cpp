@@ -54,9 +54,12 @@ TEST(Study, HashChangesWithContentAndOverrides) {
 }
 
 TEST(Study, EmbeddedDefaultLoadsWithItsPreset) {
+  // The default is a real job: the fast Figs. 7-9 scene (default.toml -> fig7_9_fast.toml ->
+  // fig7_9_reference.toml -> fig7_9_spreading.toml -> the calibrated preset -> the printed set).
   const auto study = load_study(cellspread::default_study_name());
-  EXPECT_GE(study.files.size(), 2u);
-  EXPECT_EQ(study.parameters.time.t_end, 0.0);
+  EXPECT_EQ(study.files.size(), 6u);
+  EXPECT_EQ(study.parameters.time.t_end, 1.6e-5);  // 0.8 t0, t0 = 20 us: exact, read from the file
+  EXPECT_TRUE(study.parameters.time.implicit_bulk);
 }
 
 TEST(Study, PresetThatIncludesItselfIsRefused) {

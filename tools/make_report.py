@@ -371,7 +371,7 @@ def differences_section(fits, cases, fidelity, lines):
     if fidelity == "quick":
         lines.append("- Paper fidelity (`cellspread figures --fidelity paper --only paper`, its own report): the seven "
                      "Fig. 10-12 cases on the paper's meshes to 0.8 t0 under IMEX settings, Figs. 7-9 from "
-                     "studies/fig7_9_spreading_imex.toml (the Fig. 7-9 scene under the same settings). "
+                     "studies/fig7_9_reference.toml (the Fig. 7-9 scene under the same settings). "
                      "The explicit paper-mesh run of studies/fig7_9_spreading.toml (its header; substrate side then "
                      "free) had a late exponent of 0.13 against this quick run's ~0.5: the late stage is mesh-dependent.")
     if fidelity == "paper":
@@ -381,7 +381,7 @@ def differences_section(fits, cases, fidelity, lines):
                      "viscosity, bulk modulus 220 MPa / 16, up to 16 director substeps) instead of the printed explicit "
                      "dt, validated on the Fig. 7-9 scene (E = 220 kPa) against its explicit paper run: A/A0 within "
                      "0.26 % at every Fig. 7 instant to 0.64 t0 (BENCHMARKS.md, \"IMEX\"; substrate side then free). "
-                     "Figs. 7-9 are that scene under these settings (studies/fig7_9_spreading_imex.toml), not case II "
+                     "Figs. 7-9 are that scene under these settings (studies/fig7_9_reference.toml), not case II "
                      "(E = 100 kPa). The one-factor-at-a-time cases that carry a remedy (listed above) differ from II in it "
                      "too: the study's [[sweep]] entries give what each remedy moves in A, measured, and the stiffness-"
                      "alone spread should be read against it.")

@@ -313,9 +313,9 @@ def spreading_chart(runs, figures, lines):
               f"{base_ref['name'] if base_ref else '(missing)'} (the options' mesh under its finest scheme; right), "
               "against the run's wall time; mesh resolutions n (the cell's core cells per edge, the substrate "
               "refined with it), step factors, the step-lengthening options and "
-              "far-field adhesion one at a time, the fast settings (studies/speed/fig7_9_fast.toml) together, and "
+              "far-field adhesion one at a time, the fast settings (studies/fig7_9_fast.toml) together, and "
               "all physics with every limit but the capillary waves' implicit, the director's diffusion too "
-              "(studies/speed/fig7_9_implicit_director.toml: *_impdir in the quick study, the mesh sweep and step "
+              "(studies/fig7_9_paper.toml: *_impdir in the quick study, the mesh sweep and step "
               "factors in the paper one). Each case's settings are in the table.*", "",
               f"| case | status | steps | wall (s) | peak MiB | A/A0 at t/t0 = {instants} | err vs {ref['name'] if ref else 'ref'} "
               f"| err vs {base_ref['name'] if base_ref else 'same-mesh ref'} | settings |",

@@ -263,7 +263,7 @@ class NematicTerm final : public ForceTerm<dim> {
   long long diffusion_solves() const { return diffusion_solves_; }
   /// The diffusion solve stops at |r| <= kDiffusionTolerance |b| (Euclidean norms over the free
   /// nodes' components, b = M h*): far below the scheme's own O(dt) error. Measured on the paper
-  /// scene (studies/speed/fig7_9_implicit_director.toml) to 0.1 t0: 1e-8 against 1e-10 moves h by
+  /// scene (studies/fig7_9_paper.toml) to 0.1 t0: 1e-8 against 1e-10 moves h by
   /// at most 6e-8 and A by 1.4e-10 of itself, at 33.0 instead of 42.9 iterations per step.
   static constexpr double kDiffusionTolerance = 1e-8;
   /// More iterations than this fail the run (SimulationFailure).

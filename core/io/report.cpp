@@ -120,6 +120,9 @@ Json study_report_json(const Study& study, const DerivedPhysics& d) {
   report["derived"] = std::move(derived);
   report["mesh"] = std::move(mesh);
   report["warnings"] = std::move(warnings);
+  Json notes = Json::array();
+  for (const std::string& note : d.notes) notes.push_back(note);
+  report["notes"] = std::move(notes);
   return report;
 }
 
@@ -184,6 +187,7 @@ std::string study_report_text(const Study& study, const DerivedPhysics& d) {
 
   out << "\n" << (d.warnings.empty() ? "no warnings" : std::to_string(d.warnings.size()) + " warnings") << "\n";
   for (const std::string& warning : d.warnings) out << "  warning: " << warning << "\n";
+  for (const std::string& note : d.notes) out << "  note: " << note << "\n";
   return out.str();
 }
 
@@ -207,6 +211,40 @@ std::string describe_parameters() {
                   numeric ? info.range.describe().c_str() : describe_choices(info.choices).c_str(),
                   info.equation.c_str(), info.help.c_str());
     out << line;
+  }
+  return out.str();
+}
+
+std::string describe_parameters_markdown() {
+  std::ostringstream out;
+  out << "# Parameters\n\n"
+         "Every study parameter with its unit, default, allowed range and the paper's equation, "
+         "generated from the schema (`core/params/schema.cpp`) by "
+         "`cellspread params --describe --markdown > reference/parameters.md`; a test checks that "
+         "this page is the program's. Set one in a study file under `[section]`, or on the command "
+         "line with `--set section.key=value`. Units are SI (2D scenes: per metre of depth where a "
+         "quantity is per length).\n";
+  const Parameters defaults;
+  std::string section;
+  const auto cell = [](std::string text) {
+    std::string escaped;
+    for (const char c : text) {
+      if (c == '|') escaped += "\\";
+      escaped += c;
+    }
+    return escaped;
+  };
+  for (const ParameterInfo& info : parameter_schema()) {
+    if (info.section() != section) {
+      section = info.section();
+      out << "\n## [" << section << "]\n\n| key | unit | default | range | equation | meaning |\n"
+          << "|---|---|---|---|---|---|\n";
+    }
+    const bool numeric = info.kind == ValueKind::Real || info.kind == ValueKind::Integer ||
+                         info.kind == ValueKind::RealList;
+    out << "| `" << info.name << "` | " << cell(info.unit) << " | `" << cell(format_value(info.get(defaults)))
+        << "` | " << cell(numeric ? info.range.describe() : describe_choices(info.choices)) << " | "
+        << cell(info.equation) << " | " << cell(info.help) << " |\n";
   }
   return out.str();
 }

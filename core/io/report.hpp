@@ -20,4 +20,8 @@ std::string study_report_text(const Study& study, const DerivedPhysics& derived)
 /// Every parameter: name, unit, default, range, equation, help (`params --describe`).
 std::string describe_parameters();
 
+/// The same as a Markdown page, one table per section (`params --describe --markdown`, which
+/// writes reference/parameters.md).
+std::string describe_parameters_markdown();
+
 }  // namespace cellspread::io

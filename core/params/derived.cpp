@@ -204,8 +204,9 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
     }
   }
   if (p.time.t_end > 0.0 && tension.gamma_actin > 0.0 && tension.actin_on_time >= p.time.t_end) {
-    warnings.push_back("interface.actin_on_time = " + format("%.3g", tension.actin_on_time) +
-                       " s is not before time.t_end: the actin tension never acts");
+    d.notes.push_back("the run ends at time.t_end = " + format("%.3g", p.time.t_end) +
+                      " s, before the actin tension switches on at interface.actin_on_time = " +
+                      format("%.3g", tension.actin_on_time) + " s: the late stage (Eq. 2-3) is not reached");
   }
   return d;
 }

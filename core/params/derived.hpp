@@ -74,7 +74,10 @@ struct DerivedPhysics {
   double dt_used_s = 0.0;         ///< time.dt, or safety x smallest critical step when it is 0
   double steps_to_end = 0.0;      ///< t_end / dt_used
 
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings;  ///< values that cannot hold together or make a run unstable
+  /// What a run of these parameters will not show although nothing is wrong: the actin tension
+  /// switching on after t_end (a shortened run), printed as "note:" by params and run.
+  std::vector<std::string> notes;
 };
 
 /// Builds the meshes the parameters describe and derives the report.

@@ -470,18 +470,8 @@ std::string origin_of(const Study& study, const std::string& name) {
 /// Values each in range that cannot hold together.
 void check_contradictions(const Study& study) {
   const Parameters& p = study.parameters;
-  // The actin stage (Eq. 2-3) starting after the run ends asks for a tension that never acts;
-  // t_end = 0 (initial state only) runs no stage at all, so nothing contradicts it.
-  if (p.interface.enabled && p.interface.gamma_actin > 0.0 && p.time.t_end > 0.0 &&
-      p.interface.actin_on_time > p.time.t_end) {
-    char text[160];
-    std::snprintf(text, sizeof text, "interface.actin_on_time = %.6g s is after time.t_end = %.6g s",
-                  p.interface.actin_on_time, p.time.t_end);
-    throw InputError(origin_of(study, "interface.actin_on_time") + ": " + text + " (" +
-                     origin_of(study, "time.t_end") +
-                     ") with interface.gamma_actin > 0: the actin tension would never switch on; "
-                     "move actin_on_time before t_end or set gamma_actin = 0");
-  }
+  // An actin switch (Eq. 2-3) after t_end is a shortened run, not a contradiction: derive_physics
+  // notes it (DerivedPhysics::notes).
   // The bulk's Newmark correction is solved by the implicit viscosity's conjugate gradients.
   // The options that work through the implicit kick, each refused without it.
   // `value` is the setting as the message shows it (true, or a quoted choice).

@@ -331,6 +331,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
                 terms.c_str(), scene.state.dt, p.time.dt > 0.0 ? "fixed" : integrator.binding_limit().mechanism.c_str(),
                 std::ceil((p.time.t_end - scene.state.time) / scene.state.dt), p.time.t_end,
                 options.resume ? (" (resumed at step " + std::to_string(scene.state.step) + ")").c_str() : "");
+    for (const std::string& note : derived.notes) std::printf("cellspread: note: %s\n", note.c_str());
     std::fflush(stdout);
   }
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Issue 8's fast-settings benchmark, both runs in one go on this machine: the reference run of
-# the Figs. 7-9 scene (studies/fig7_9_spreading_imex.toml: paper meshes, all physics, to 0.8 t0)
-# and the fast settings (studies/speed/fig7_9_fast.toml), side by side, one thread each, then the
+# the Figs. 7-9 scene (studies/fig7_9_reference.toml: paper meshes, all physics, to 0.8 t0)
+# and the fast settings (studies/fig7_9_fast.toml), side by side, one thread each, then the
 # comparison of A(t) at the Fig. 7 instants and of their costs (fast_vs_reference.py); then the
 # fast settings once more alone, on one thread and on two (the machine otherwise idle).
 #   bash tools/bench/fast_vs_reference.sh [OUT_DIR]     (default runs/fast_vs_reference)
@@ -24,16 +24,16 @@ run() {  # name study: bash's time writes "wall_s user_s" to OUT/name.time, the 
   local TIMEFORMAT='%R %U'
   { time "$bin" run "$2" -o "$out/$1" --quiet 2> "$out/$1.log"; } 2> "$out/$1.time"
 }
-run reference studies/fig7_9_spreading_imex.toml &
+run reference studies/fig7_9_reference.toml &
 reference=$!
-run fast studies/speed/fig7_9_fast.toml &
+run fast studies/fig7_9_fast.toml &
 fast=$!
 status=0
 wait "$fast" || status=$?
 wait "$reference" || status=$?
 # Then the fast settings alone (the machine otherwise idle): the wall a user sees, on one thread
 # and on both cores.
-run fast_alone studies/speed/fig7_9_fast.toml || status=$?
-OMP_NUM_THREADS=2 run fast_2threads studies/speed/fig7_9_fast.toml || status=$?
+run fast_alone studies/fig7_9_fast.toml || status=$?
+OMP_NUM_THREADS=2 run fast_2threads studies/fig7_9_fast.toml || status=$?
 /usr/bin/python3 tools/bench/fast_vs_reference.py "$out" || status=$?
 exit "$status"

@@ -154,7 +154,7 @@ Fidelity parse_fidelity(const std::string& name) {
 
 FigureStudies figure_studies(Fidelity fidelity) {
   if (fidelity == Fidelity::paper) {
-    return {.spreading = "fig7_9_spreading_imex.toml",
+    return {.spreading = "fig7_9_reference.toml",
             .stiffness = "fig10_12_stiffness.toml",
             .speed = {"speed/wp_droplet2d.toml", "speed/wp_spreading3d.toml", "speed/stability.toml",
                       "speed/scaling.toml"}};
@@ -169,7 +169,13 @@ FiguresPart parse_figures_part(const std::string& name) {
   if (name == "all") return FiguresPart::all;
   if (name == "paper") return FiguresPart::paper;
   if (name == "speed") return FiguresPart::speed;
-  throw InputError("--only " + name + ": expected all, paper or speed");
+  const std::pair<const char*, FiguresPart> figures[] = {{"fig7", FiguresPart::fig7},   {"fig8", FiguresPart::fig8},
+                                                         {"fig9", FiguresPart::fig9},   {"fig10", FiguresPart::fig10},
+                                                         {"fig11", FiguresPart::fig11}, {"fig12", FiguresPart::fig12}};
+  for (const auto& [figure, part] : figures) {
+    if (name == figure) return part;
+  }
+  throw InputError("--only " + name + ": expected all, paper, speed or one of fig7 ... fig12");
 }
 
 int make_figures(const FiguresOptions& options) {
@@ -182,11 +188,17 @@ int make_figures(const FiguresOptions& options) {
   const FigureStudies studies = figure_studies(options.fidelity);
   const fs::path spreading_study = source / "studies" / studies.spreading;
   const fs::path stiffness_study = source / "studies" / studies.stiffness;
-  const bool paper_part = options.only != FiguresPart::speed;
-  const bool speed_part = options.only != FiguresPart::paper;
+  const FiguresPart only = options.only;
+  const bool one_figure = only != FiguresPart::all && only != FiguresPart::paper && only != FiguresPart::speed;
+  const bool spreading_part = !one_figure ? only != FiguresPart::speed
+                                          : only == FiguresPart::fig7 || only == FiguresPart::fig8 ||
+                                                only == FiguresPart::fig9;
+  const bool stiffness_part = !one_figure ? only != FiguresPart::speed : !spreading_part;
+  const bool paper_part = spreading_part || stiffness_part;
+  const bool speed_part = only == FiguresPart::all || only == FiguresPart::speed;
   // The sweep studies: Figs. 10-12, then the speed charts', each case one task.
   std::vector<SweepStudy> sweep_studies;
-  if (paper_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false});
+  if (stiffness_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false});
   if (speed_part) {
     for (const std::string& name : studies.speed) {
       const fs::path study = source / "studies" / name;
@@ -195,7 +207,7 @@ int make_figures(const FiguresOptions& options) {
     }
   }
   std::vector<fs::path> needed;
-  if (paper_part) needed.push_back(spreading_study);
+  if (spreading_part) needed.push_back(spreading_study);
   for (const SweepStudy& sweep_study : sweep_studies) needed.push_back(sweep_study.study);
   for (const fs::path& study : needed) {
     if (!fs::is_regular_file(study)) throw InputError(study.string() + ": study not found (is the source tree there?)");
@@ -241,7 +253,7 @@ int make_figures(const FiguresOptions& options) {
   int failed = 0;
   if (!options.draw_only) {
     std::vector<RunTask> tasks;
-    if (paper_part) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
+    if (spreading_part) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");
     for (const SweepStudy& sweep_study : sweep_studies) {
       for (RunTask& task : sweep_study_tasks(options, sweep_study)) tasks.push_back(std::move(task));
       fs::create_directories(sweep_study.folder, error);
@@ -262,14 +274,23 @@ int make_figures(const FiguresOptions& options) {
   fs::path young_data = data / "young_angle_droplet2d.csv";
   if (!fs::is_regular_file(young_data)) young_data = source / "paper" / "data" / "young_angle_droplet2d.csv";
   std::vector<std::vector<std::string>> scripts;
-  if (paper_part) {
+  if (spreading_part) {
     if (fs::is_regular_file(spreading_results)) {
-      scripts.push_back({python, (tools / "plot_spreading.py").string(), spreading_results.string(), figures.string()});
+      if (!one_figure || only == FiguresPart::fig7) {
+        scripts.push_back({python, (tools / "plot_fig7.py").string(), spreading_results.string(), figures.string()});
+      }
+      if (!one_figure || only != FiguresPart::fig7) {
+        scripts.push_back({python, (tools / "plot_spreading.py").string(), spreading_results.string(), figures.string()});
+      }
     } else {
-      std::printf("  no %s: Figs. 8-9 not drawn\n", spreading_results.string().c_str());
+      std::printf("  no %s: Figs. 7-9 not drawn\n", spreading_results.string().c_str());
       ++failed;
     }
+  }
+  if (stiffness_part) {
     scripts.push_back({python, (tools / "plot_stiffness.py").string(), (data / "fig10_12").string(), figures.string()});
+  }
+  if (paper_part && !one_figure) {
     scripts.push_back({python, (tools / "plot_young.py").string(), young_data.string(),
                        (figures / "young_angle_error.png").string()});
   }
@@ -279,8 +300,11 @@ int make_figures(const FiguresOptions& options) {
     scripts.push_back({python, (tools / "plot_speed.py").string(), (data / "speed").string(), figures.string(),
                        "--fidelity", fidelity_name});
   }
-  scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
-                     fidelity_name, "--source", source.string(), "--spreading", spreading_results.string()});
+  // One figure alone gets no report: the report is of every figure of its part.
+  if (!one_figure) {
+    scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
+                       fidelity_name, "--source", source.string(), "--spreading", spreading_results.string()});
+  }
   for (const auto& script : scripts) {
     const int code = run_script(script);
     if (code != 0) {
@@ -289,8 +313,9 @@ int make_figures(const FiguresOptions& options) {
     }
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
-  std::printf("cellspread figures: %s in %.1f s wall (%d failures); report %s\n", failed ? "done with failures" : "done",
-              seconds, failed, (out / "REPORT.md").string().c_str());
+  std::printf("cellspread figures: %s in %.1f s wall (%d failures); %s %s\n", failed ? "done with failures" : "done",
+              seconds, failed, one_figure ? "figures in" : "report",
+              (one_figure ? figures : out / "REPORT.md").string().c_str());
   return failed > 0 ? 4 : 0;
 }
 

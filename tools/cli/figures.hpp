@@ -8,7 +8,8 @@
 // Also the speed charts' sweep studies (studies/speed/: work-precision of the 2D
 // droplet and the 3D spreading, the stability map, the scaling) into OUT/data/speed/<study>/,
 // drawn by tools/plot_speed.py into OUT/figures/speed_*.png and tables the report includes.
-// Their failed cases are results (kept, not rerun). --only speed / paper runs one part.
+// Their failed cases are results (kept, not rerun). --only speed / paper runs one part, --only fig9
+// one figure (the Figs. 7-9 run and its drawing; fig10 ... fig12 the stiffness sweep and its).
 
 #include <string>
 #include <vector>
@@ -22,11 +23,11 @@ enum class Fidelity { quick, paper };
 /// "quick" / "paper" -> Fidelity; anything else throws InputError.
 Fidelity parse_fidelity(const std::string& name);
 
-/// Which part of the figures to make: everything, the paper's figures (Figs. 7-12) or the speed
-/// charts.
-enum class FiguresPart { all, paper, speed };
+/// Which part of the figures to make: everything, the paper's figures (Figs. 7-12), the speed
+/// charts, or one figure of the paper (its runs and its drawing alone, no report).
+enum class FiguresPart { all, paper, speed, fig7, fig8, fig9, fig10, fig11, fig12 };
 
-/// "all" / "paper" / "speed" -> FiguresPart; anything else throws InputError.
+/// "all" / "paper" / "speed" / "fig7" ... "fig12" -> FiguresPart; anything else throws InputError.
 FiguresPart parse_figures_part(const std::string& name);
 
 struct FiguresOptions {

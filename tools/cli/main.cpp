@@ -1,12 +1,12 @@
 // cellspread: the command line of the toolkit.
 //   cellspread --version
-//   cellspread params [STUDY [--case NAME]] [--set section.key=value]... [--json] [--describe] [--list]
+//   cellspread params [STUDY [--case NAME]] [--set section.key=value]... [--json] [--describe [--markdown]] [--list]
 //   cellspread params DIR/results.h5 | DIR/checkpoint.h5   (what produced a run)
 //   cellspread run [STUDY] [--set section.key=value]... [--out DIR] [--overwrite] [--force] [--quiet]
 //   cellspread run --resume DIR [STUDY [--set ...]] [--allow-version-change] [--quiet]
 //   cellspread run SWEEP_STUDY [-j N] [--out DIR]   (every [[sweep]] case into DIR/<case>)
 //   cellspread run SWEEP_STUDY --case NAME [...]    (one case, as the sweep runs it)
-//   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N] [--only all|paper|speed]   (Figs. 8-12, speed charts, REPORT.md)
+//   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N] [--only all|paper|speed|fig7..fig12]   (Figs. 7-12, speed charts, REPORT.md)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
 // line on stderr naming file, line and key; also an output folder another process owns, or
 // one that holds a run and no --overwrite), 4 a run that failed (its last good state
@@ -153,12 +153,14 @@ int main(int argc, char** argv) {
   StudyArguments params_arguments;
   bool as_json = false;
   bool describe = false;
+  bool markdown = false;
   bool list = false;
   CLI::App* params = app.add_subcommand(
       "params", "print a study's resolved parameters and what they imply (angles, gaps, time steps, warnings)");
   add_study_arguments(*params, params_arguments);
   params->add_flag("--json", as_json, "machine-readable report");
   params->add_flag("--describe", describe, "list every parameter with unit, default, range and equation");
+  params->add_flag("--markdown", markdown, "with --describe: as the Markdown page reference/parameters.md");
   params->add_flag("--list", list, "list the studies compiled into the program");
   std::string params_case_name;
   params->add_option("--case", params_case_name, "the study with one [[sweep]] case's overrides applied")
@@ -213,7 +215,8 @@ int main(int argc, char** argv) {
   figures->add_flag("--draw-only", figures_options.draw_only, "no runs: draw and report from what DIR/data holds");
   std::string figures_part = "all";
   figures->add_option("--only", figures_part,
-                      "all (default); paper: Figs. 7-12 only; speed: the speed charts only (studies/speed/)")
+                      "all (default); paper: Figs. 7-12 only; speed: the speed charts only (studies/speed/); "
+                      "fig7 ... fig12: one figure, its runs and its drawing alone")
       ->type_name("PART");
 
   try {
@@ -246,7 +249,7 @@ int main(int argc, char** argv) {
     }
     if (params->parsed()) {
       if (describe) {
-        std::cout << cellspread::io::describe_parameters();
+        std::cout << (markdown ? cellspread::io::describe_parameters_markdown() : cellspread::io::describe_parameters());
         return 0;
       }
       if (list) {
