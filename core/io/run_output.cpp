@@ -30,18 +30,6 @@ const std::vector<std::pair<std::string, std::string>>& scalar_series_names() {
   return names;
 }
 
-// The cell's measures, in the order append_measures writes them.
-const std::vector<std::pair<std::string, std::string>>& measure_series_names() {
-  static const std::vector<std::pair<std::string, std::string>> names = {
-      {"contact_radius_m", "m"},
-      {"spreading_area_m2", "m^2 (m in 2D: the contact width)"},
-      {"contact_face_area_m2", "m^2 (m in 2D)"},
-      {"contact_angle_deg", "deg (NaN: no contact)"},
-      {"min_scaled_jacobian", "-"},
-  };
-  return names;
-}
-
 std::string snapshot_group(int index) {
   char name[32];
   std::snprintf(name, sizeof name, "/snapshots/%06d", index);
@@ -126,9 +114,10 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
   file_.write_attribute("/series/energy_stored_by_term_J", "columns", std::string_view(names));
   file_.write_attribute("/series/energy_stored_by_term_J", "units", "J");
   binding_mechanism_ = std::make_unique<IntSeriesAppender>(file_, "/series/dt_binding_mechanism");
-  for (const auto& [name, unit] : measure_series_names()) {
-    measure_series_.emplace_back(file_, "/series/" + name);
-    file_.write_attribute("/series/" + name, "units", std::string_view(unit));
+  for (const CellMeasure<dim>& measure : cell_measures<dim>()) {
+    const std::string dataset = "/series/" + std::string(measure.name);
+    measure_series_.emplace_back(file_, dataset);
+    file_.write_attribute(dataset, "units", measure.unit);
   }
   extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
   file_.write_attribute("/series/cell_extent_m", "units", "m");
@@ -213,12 +202,11 @@ void RunOutput<dim>::append_series(const SystemState<dim>& state, const EnergyLe
 }
 
 template <int dim>
-void RunOutput<dim>::append_measures(const ContactLineMeasures<dim>& m, double min_scaled_jacobian) {
+void RunOutput<dim>::append_measures(const CellObservation<dim>& observation) {
   guarded("write", [&] {
-    const double row[] = {m.contact_radius_m, m.spreading_area_m2, m.contact_face_area_m2, m.contact_angle_deg,
-                          min_scaled_jacobian};
-    for (std::size_t i = 0; i < measure_series_.size(); ++i) measure_series_[i].append(row[i]);
-    extent_->append(std::span<const double>(m.extent_m.data(), dim));
+    const auto measures = cell_measures<dim>();
+    for (std::size_t i = 0; i < measure_series_.size(); ++i) measure_series_[i].append(measures[i].compute(observation));
+    extent_->append(std::span<const double>(observation.contact.extent_m.data(), dim));
   });
 }
 
@@ -278,7 +266,9 @@ void RunOutput<dim>::open_series() {
   stored_by_term_ = std::make_unique<SeriesAppender>(file_, "/series/energy_stored_by_term_J",
                                                      by_term.size() == 2 ? by_term[1] : 1);
   binding_mechanism_ = std::make_unique<IntSeriesAppender>(file_, "/series/dt_binding_mechanism");
-  for (const auto& [name, unit] : measure_series_names()) measure_series_.emplace_back(file_, "/series/" + name);
+  for (const CellMeasure<dim>& measure : cell_measures<dim>()) {
+    measure_series_.emplace_back(file_, "/series/" + std::string(measure.name));
+  }
   extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
 }
 

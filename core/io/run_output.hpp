@@ -16,6 +16,7 @@
 #include "io/hdf5.hpp"
 #include "io/xdmf.hpp"
 #include "observe/contact_line.hpp"
+#include "observe/measures.hpp"
 #include "params/derived.hpp"
 #include "params/study.hpp"
 #include "solver/explicit_integrator.hpp"
@@ -62,9 +63,9 @@ class RunOutput {
 
   /// One row of every series: time, step, dt, energies, the binding limit.
   void append_series(const SystemState<dim>& state, const EnergyLedger& energies, const StepLimit& binding);
-  /// One row of the cell's measures (/series/contact_radius_m, spreading_area_m2,
-  /// contact_face_area_m2, contact_angle_deg, cell_extent_m (N x dim), min_scaled_jacobian).
-  void append_measures(const ContactLineMeasures<dim>& measures, double min_scaled_jacobian);
+  /// One row of the cell's measures: every row of the table cell_measures() (observe/measures.hpp)
+  /// and /series/cell_extent_m (N x dim).
+  void append_measures(const CellObservation<dim>& observation);
   /// Coordinates and velocities of every body now, and the snapshot fields (field_values[i]
   /// row-major for snapshot_fields[i]; one entry per field, or none when there are no
   /// fields); rewrites the XDMF index. Throws std::invalid_argument for values that do not

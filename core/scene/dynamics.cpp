@@ -284,7 +284,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   const auto record = [&](bool snapshot) {
     const auto [measures, worst] = measure_cell(scene, p);
     output->append_series(scene.state, integrator.energies(), integrator.binding_limit());
-    output->append_measures(measures, worst);
+    output->append_measures(CellObservation<dim>{scene.state, measures, worst});
     if (snapshot) {
       write_snapshot();
       output->write_contact_line(measures);
