@@ -337,7 +337,7 @@ TEST(TensionContactLine, HorizontalForceIsYoungImbalance) {
       EXPECT_NEAR(term.covered_area(line.state), 2.0 * micron, 1e-15 * micron);  // the contact face A -> R
       BodyForces<2> forces = zero_forces(line.state);
       term.add_forces(line.state, forces);
-      const double gamma_line = params.gamma_ms + actin_tension(params, time);
+      const double gamma_line = params.gamma_ms + actin_tension<2>(params, Vec<2>::Zero(), time);
       const double expected_x = gamma_line - params.gamma_cs - params.gamma_cm * std::cos(theta);
       const Vec<2> f = forces[0][1];
       // Straight segments: exact up to round-off on sums of tensions of order 0.1 N/m.

@@ -408,7 +408,7 @@ void TensionTerm<dim>::update_locator(const SystemState<dim>& state) const {
 }
 
 template <int dim>
-double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double gamma_line,
+double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double time,
                                    const FaceOutputs& out) const {
   const FaceCorners<dim> corners = face_corners<dim>(x, cell_faces_[f]);
   const int order = params_.quadrature_order;
@@ -418,6 +418,7 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
   double energy = 0.0;
   double weight_sum = 0.0;
   double covered = 0.0;
+  double actin_covered = 0.0;
   if (gradient) gradient->fill(Vec<dim>::Zero());
   for (int q = 0; q < points_per_face_; ++q) {
     const FacePoint<dim> point = face_point<dim>(corners, order, q);
@@ -431,10 +432,14 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
       if (foot.face >= 0) contact = contact_weight(point.x[dim - 1] - foot.height, params_.contact_gap,
                                                    params_.contact_transition);
     }
-    const PointTension t = cell_point_tension(params_, gamma_line, length, point.area[dim - 1], contact);
+    const double actin = actin_tension<dim>(params_, point.x, time);
+    const PointTension t = cell_point_tension(params_, params_.gamma_ms + actin, length, point.area[dim - 1], contact);
     energy += t.energy;
     weight_sum += contact.w;
     covered -= contact.w * point.area[dim - 1];
+    if (out.actin_covered && params_.gamma_actin > 0.0) {
+      actin_covered -= (actin / params_.gamma_actin) * contact.w * point.area[dim - 1];
+    }
     if (gradient) {
       // d|a| = (a/|a|) . da and d(a . e_up) = e_up . da: one flux gradient with their sum.
       const Vec<dim> flux = (length > 0.0 ? Vec<dim>((t.d_length / length) * point.area) : Vec<dim>::Zero()) +
@@ -450,6 +455,7 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
   }
   if (out.weight) *out.weight = weight_sum / points_per_face_;
   if (out.covered) *out.covered = covered;
+  if (out.actin_covered) *out.actin_covered = actin_covered;
   return energy;
 }
 
@@ -458,14 +464,13 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
   check_state(state);
   update_locator(state);
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
-  const double gamma_line = params_.gamma_ms + actin_tension(params_, state.time);
   const int face_count = static_cast<int>(cell_faces_.size());
   const int points = points_per_face_;
 
 #pragma omp parallel for schedule(static) if (cell_faces_.size() > kFaceParallelThreshold)
   for (int f = 0; f < face_count; ++f) {
     face_energies_[f] =
-        cell_face(x, f, gamma_line, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
+        cell_face(x, f, state.time, {&cell_gradients_[f], &links_[static_cast<std::size_t>(f) * points], nullptr, nullptr});
   }
 
   // Gather per node over its faces in increasing face order: f = -dE/dx.
@@ -520,8 +525,7 @@ TermEnergy TensionTerm<dim>::energy(const SystemState<dim>& state) const {
   check_state(state);
   update_locator(state);
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
-  const double gamma_line = params_.gamma_ms + actin_tension(params_, state.time);
-  return energy_from(state, [&](std::size_t f) { return cell_face(x, static_cast<int>(f), gamma_line, {}); });
+  return energy_from(state, [&](std::size_t f) { return cell_face(x, static_cast<int>(f), state.time, {}); });
 }
 
 template <int dim>
@@ -548,12 +552,13 @@ TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const Fa
   // The actin tension switching on lowers E by gamma_actin x covered area at fixed positions:
   // work done on the system by the switch, booked once at the first evaluation after it (the
   // positions there are the ones E_with - E_without is taken at, so the balance stays exact).
+  const bool actin_on = params_.gamma_actin > 0.0 && state.time >= params_.actin_on_time;
   if (!switch_seen_) {
     switch_seen_ = true;
-    actin_was_on_ = actin_tension(params_, state.time) > 0.0;
-  } else if (!actin_was_on_ && actin_tension(params_, state.time) > 0.0) {
+    actin_was_on_ = actin_on;
+  } else if (!actin_was_on_ && actin_on) {
     actin_was_on_ = true;
-    switch_work_ = -params_.gamma_actin * covered_area(state);
+    switch_work_ = -params_.gamma_actin * actin_covered_area(state);
   }
   return {stored, 0.0, switch_work_};
 }
@@ -566,7 +571,7 @@ void TensionTerm<dim>::contact_weights(const SystemState<dim>& state, std::span<
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   const int face_count = static_cast<int>(cell_faces_.size());
 #pragma omp parallel for schedule(static) if (cell_faces_.size() > kFaceParallelThreshold)
-  for (int f = 0; f < face_count; ++f) cell_face(x, f, 0.0, {nullptr, nullptr, &weights[f], nullptr});
+  for (int f = 0; f < face_count; ++f) cell_face(x, f, state.time, {nullptr, nullptr, &weights[f], nullptr});
 }
 
 template <int dim>
@@ -577,7 +582,20 @@ double TensionTerm<dim>::covered_area(const SystemState<dim>& state) const {
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   return deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
     double covered = 0.0;
-    cell_face(x, static_cast<int>(f), 0.0, {nullptr, nullptr, nullptr, &covered});
+    cell_face(x, static_cast<int>(f), state.time, {nullptr, nullptr, nullptr, &covered});
+    return covered;
+  });
+}
+
+template <int dim>
+double TensionTerm<dim>::actin_covered_area(const SystemState<dim>& state) const {
+  check_state(state);
+  if (substrate_body_ < 0) return 0.0;
+  update_locator(state);
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  return deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
+    double covered = 0.0;
+    cell_face(x, static_cast<int>(f), state.time, {nullptr, nullptr, nullptr, nullptr, &covered});
     return covered;
   });
 }

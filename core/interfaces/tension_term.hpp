@@ -104,8 +104,16 @@ struct TensionParams {
 /// +inf) and quadrature_order in 1..4.
 void validate(const TensionParams& params);
 
-/// gamma_actin(t) of Eq. 3: gamma_actin for t >= actin_on_time, else 0. N/m.
-inline double actin_tension(const TensionParams& params, double time) {
+/// The actin tension gamma_actin(x, t) at point x (m) of the cell's surface at time t (s), N/m
+/// (Eq. 2-3): the one place its form is set. The paper's is uniform, gamma_actin from
+/// actin_on_time on. Another form (a front-rear asymmetric tension, a ring of a given radius)
+/// changes this function alone, keeping the two properties the term relies on: its value lies in
+/// [0, params.gamma_actin] (the capillary step limit takes gamma_actin as its bound) and it
+/// changes in time only at actin_on_time (the energy ledger books the switch's work there, as
+/// -int gamma_actin(x) w dA over the covered substrate).
+template <int dim>
+inline double actin_tension(const TensionParams& params, const Vec<dim>& x, double time) {
+  (void)x;  // uniform (Eq. 3)
   return time >= params.actin_on_time ? params.gamma_actin : 0.0;
 }
 
@@ -290,9 +298,12 @@ class TensionTerm final : public ForceTerm<dim> {
     GapLink* links = nullptr;
     double* weight = nullptr;
     double* covered = nullptr;
+    double* actin_covered = nullptr;  ///< the covered area weighted by gamma_actin(x, t) / gamma_actin
   };
-  /// Energy of cell face f at gamma_line = gamma_ms + gamma_actin(t).
-  double cell_face(const std::vector<Vec<dim>>& x, int f, double gamma_line, const FaceOutputs& out) const;
+  /// Energy of cell face f at time t: line tension gamma_ms + gamma_actin(x, t) at each point.
+  double cell_face(const std::vector<Vec<dim>>& x, int f, double time, const FaceOutputs& out) const;
+  /// The covered area weighted by gamma_actin(x, t) / gamma_actin (0 without actin), m^2 (m in 2D).
+  double actin_covered_area(const SystemState<dim>& state) const;
   /// energy() with cell face f's energy given by face_energy(f).
   template <typename FaceEnergy>
   TermEnergy energy_from(const SystemState<dim>& state, const FaceEnergy& face_energy) const;
