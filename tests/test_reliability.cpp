@@ -77,13 +77,14 @@ int wait_exit(pid_t pid) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+/// Looks at least once, so a limit of 0 asks "is it there now?".
 bool wait_for(const fs::path& path, std::chrono::milliseconds limit) {
   const auto deadline = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < deadline) {
+  while (true) {
     if (fs::exists(path)) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  return false;
 }
 
 /// Every regular file below `folder` with its bytes: a folder's state, to compare before and after.
