@@ -1,7 +1,7 @@
 // The paper's presets: what the printed set implies (it cannot hold, and the report says so)
 // and that the calibrated set is self-consistent. Numbers from the parameter audit.
 
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 
 #include <gtest/gtest.h>

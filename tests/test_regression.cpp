@@ -5,7 +5,7 @@
 // Regenerate after an intended change (and say why in the commit):
 //   CELLSPREAD_REGENERATE=1 ./build/release/tests/cellspread_unit_tests --gtest_filter='Regression*'
 
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 
 #include <gtest/gtest.h>

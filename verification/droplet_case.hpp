@@ -22,7 +22,7 @@
 //   0.05 deg (the drift over the last 2 us is printed with every result).
 
 #include "io/hdf5.hpp"
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 #include "scene/run.hpp"
 

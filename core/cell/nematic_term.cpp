@@ -671,7 +671,7 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
   double largest_squared = 0.0;
   for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
   // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
-  // it is taken at |h| = 1 (eps^2 / gamma), the bound params/derived.cpp reports.
+  // it is taken at |h| = 1 (eps^2 / gamma), the bound scene/derived_physics.cpp reports.
   const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
   const StepLimit landau{"landau_ginzburg",
                          2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};

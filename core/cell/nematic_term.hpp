@@ -100,7 +100,7 @@
 // finite-difference a^2 / (2 dim gamma) used before is 3x low on cubes, yet high on the
 // cube-sphere's flat corner elements), and "landau_ginzburg"
 // 2 eps^2 / (gamma (3 max|h|^2 - 1)) (forward Euler on the radial rate of r(h); eps^2 / gamma
-// at |h| = 1, as params/derived.cpp).
+// at |h| = 1, as scene/derived_physics.cpp).
 //
 // Determinism: element passes write per-element buffers (parallel over elements), nodal sums
 // gather them in element order (parallel over nodes): results do not depend on the thread

@@ -335,7 +335,7 @@ std::uint64_t checkpoint_digest(const Checkpoint& c, const Parameters& parameter
 }
 
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, const Study& study,
-                      const DerivedPhysics& derived) {
+                      const DerivedRecord& derived) {
   AtomicOutput output(path);
   {
     H5File file = H5File::create(output.temporary());

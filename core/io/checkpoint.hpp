@@ -26,7 +26,7 @@
 // renamed over the previous checkpoint (io/atomic_file.hpp): a reader never sees a partial one.
 
 #include "io/hdf5.hpp"
-#include "params/derived.hpp"
+#include "io/results.hpp"
 #include "params/study.hpp"
 #include "solver/explicit_integrator.hpp"
 
@@ -81,7 +81,7 @@ inline constexpr const char* kCheckpointFileName = "checkpoint.h5";
 
 /// Writes `checkpoint` with the study's metadata to `path` atomically. Throws std::runtime_error.
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& checkpoint, const Study& study,
-                      const DerivedPhysics& derived);
+                      const DerivedRecord& derived);
 
 /// Reads the /checkpoint part of a checkpoint file and verifies its digest against what was
 /// read and the file's /parameters. Throws std::runtime_error naming the file and the object for

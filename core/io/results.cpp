@@ -1,6 +1,5 @@
 #include "io/results.hpp"
 
-#include "io/report.hpp"
 #include "params/schema.hpp"
 #include "util/version.hpp"
 
@@ -14,6 +13,7 @@
 #include <ctime>
 #include <fstream>
 #include <stdexcept>
+#include <type_traits>
 
 namespace cellspread::io {
 
@@ -64,7 +64,7 @@ std::string utc_now() {
 
 }  // namespace
 
-void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics& derived) {
+void write_study_metadata(H5File& file, const Study& study, const DerivedRecord& derived) {
   for (const ParameterInfo& info : parameter_schema()) {
     const std::string group = "/parameters/" + info.section();
     const std::string units = "/units/" + info.section();
@@ -81,26 +81,18 @@ void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics
   }
 
   file.create_group("/derived");
-  const auto angle = [&](const char* name, const ContactAngle& a) {
-    file.write_attribute("/derived", std::string("cos_") + name, a.cosine);
-    // No angle is stored as NaN in HDF5 (null in the JSON report).
-    file.write_attribute("/derived", std::string(name) + "_deg", a.degrees.value_or(std::nan("")));
-  };
-  angle("theta_young", derived.young);
-  angle("theta_modified", derived.modified);
-  angle("theta_effective", derived.effective);
-  angle("theta_effective_modified", derived.effective_modified);
-  file.write_attribute("/derived", "flat_gap_m", derived.flat_gap_m);
-  file.write_attribute("/derived", "adhesion_work_J_per_m2", derived.adhesion_work_J_per_m2);
-  file.write_attribute("/derived", "dt_used_s", derived.dt_used_s);
-  file.write_attribute("/derived", "dt_binding_mechanism", std::string_view(derived.binding_mechanism));
-  for (const CriticalStep& step : derived.critical_steps) {
-    file.write_attribute("/derived", "dt_critical_" + step.mechanism + "_s", step.dt);
+  for (const auto& [name, value] : derived.attributes) {
+    std::visit([&, &attribute = name](const auto& v) {
+      if constexpr (std::is_same_v<std::decay_t<decltype(v)>, std::string>) {
+        file.write_attribute("/derived", attribute, std::string_view(v));
+      } else {
+        file.write_attribute("/derived", attribute, v);
+      }
+    }, value);
   }
-  file.write_attribute("/derived", "warning_count", static_cast<std::int64_t>(derived.warnings.size()));
 
   file.create_group("/report");
-  file.write_attribute("/report", "json", std::string_view(study_report_json(study, derived).dump()));
+  file.write_attribute("/report", "json", std::string_view(derived.report_json));
 
   const BuildInfo& build = build_info();
   file.create_group("/provenance");

@@ -6,15 +6,26 @@
 // version, git hash and dirty flag, compiler, build type, threads, study source and hash).
 
 #include "io/hdf5.hpp"
-#include "params/derived.hpp"
 #include "params/study.hpp"
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <variant>
+#include <vector>
 
 namespace cellspread::io {
 
-void write_study_metadata(H5File& file, const Study& study, const DerivedPhysics& derived);
+/// What a study implies, as an output file records it: the /derived attributes in the order they
+/// are written, and the whole report as JSON text (/report "json"). The scene makes it from its
+/// derived physics (scene/report.hpp: derived_record).
+struct DerivedRecord {
+  std::vector<std::pair<std::string, std::variant<double, std::int64_t, std::string>>> attributes;
+  std::string report_json;
+};
+
+void write_study_metadata(H5File& file, const Study& study, const DerivedRecord& derived);
 
 /// The study a file written by write_study_metadata stores: every parameter from /parameters
 /// (a key the file lacks keeps its default, origin "default (not in FILE)") with its origin

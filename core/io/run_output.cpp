@@ -87,7 +87,7 @@ XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state,
 
 template <int dim>
 RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& study,
-                          const DerivedPhysics& derived, const SystemState<dim>& state,
+                          const DerivedRecord& derived, const SystemState<dim>& state,
                           const std::vector<std::string>& term_names, std::vector<SnapshotField> snapshot_fields)
     : folder_(folder),
       results_path_(folder / "results.h5"),

@@ -17,7 +17,7 @@
 #include "io/xdmf.hpp"
 #include "observe/contact_line.hpp"
 #include "observe/measures.hpp"
-#include "params/derived.hpp"
+#include "io/results.hpp"
 #include "params/study.hpp"
 #include "solver/explicit_integrator.hpp"
 
@@ -49,7 +49,7 @@ inline constexpr const char* kOutputFailureStatus = "failed: output: ";
 template <int dim>
 class RunOutput {
  public:
-  RunOutput(const std::filesystem::path& folder, const Study& study, const DerivedPhysics& derived,
+  RunOutput(const std::filesystem::path& folder, const Study& study, const DerivedRecord& derived,
             const SystemState<dim>& state, const std::vector<std::string>& term_names,
             std::vector<SnapshotField> snapshot_fields = {});
   /// Continues the published results of an interrupted run at a checkpoint: a working copy of

@@ -442,7 +442,7 @@ void resolve_derived_parameters(Study& study) {
   Parameters& p = study.parameters;
   if (p.interface.theta_young_deg <= 0.0) return;
   const bool adhesion = p.substrate.enabled && p.adhesion.enabled;
-  // The work the discrete model holds, with its pair cutoff (params/derived.hpp).
+  // The work the discrete model holds, with its pair cutoff (scene/derived_physics.hpp).
   const double work =
       adhesion ? flat_adhesion_work_with_cutoff(FlatGapLaw{p.adhesion.beta_cell, p.adhesion.beta_substrate,
                                                            LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}},

@@ -11,6 +11,7 @@
 #include "observe/contact_line.hpp"
 #include "scene/initial_geometry.hpp"
 #include "scene/interrupt.hpp"
+#include "scene/report.hpp"
 #include "solver/explicit_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/surface_elasticity_term.hpp"
@@ -314,7 +315,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     if (!options.code_version_change.empty()) output->append_code_version(options.code_version_change);
     next_snapshot = static_cast<std::size_t>(options.resume->next_snapshot);
   } else {
-    output.emplace(folder, study, derived, scene.state, integrator.term_names(), field_layout);
+    output.emplace(folder, study, derived_record(study, derived), scene.state, integrator.term_names(), field_layout);
     if (options.replaces_complete_run) output->publish_only_when_finished();
     write_snapshot();
     output->write_contact_line(measure_cell(scene, p).first);
@@ -371,6 +372,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   const fs::path checkpoint_path = folder / io::kCheckpointFileName;
   CheckpointSchedule schedule(p.output);
   long long last_checkpoint_step = options.resume ? options.resume->step : -1;
+  const io::DerivedRecord derived_metadata = derived_record(study, derived);
   const auto write_checkpoint = [&] {
     if (options.replaces_complete_run) return;
     // results.h5 first: a crash between the two leaves results that hold at least what the
@@ -378,7 +380,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     output->publish();
     try {
       io::write_checkpoint(checkpoint_path, capture_checkpoint(scene, integrator, *output, next_snapshot, wall_seconds()),
-                           study, derived);
+                           study, derived_metadata);
     } catch (const std::runtime_error& error) {
       throw OutputFailure("cannot write " + checkpoint_path.string() + ": " + error.what());
     }

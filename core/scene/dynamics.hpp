@@ -7,7 +7,7 @@
 #include "cell/nematic_term.hpp"
 #include "interfaces/tension_term.hpp"
 #include "io/checkpoint.hpp"
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 #include "solver/system.hpp"
 #include "substrate/elastic_term.hpp"

@@ -6,11 +6,12 @@
 #include "io/hdf5.hpp"
 #include "io/results.hpp"
 #include "io/xdmf.hpp"
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/schema.hpp"
 #include "scene/dynamics.hpp"
 #include "scene/initial_geometry.hpp"
 #include "scene/interrupt.hpp"
+#include "scene/report.hpp"
 #include "util/errors.hpp"
 #include "util/fpe.hpp"
 #include "util/version.hpp"
@@ -147,7 +148,7 @@ void write_initial_state(const Study& study, const DerivedPhysics& derived, cons
     io::AtomicOutput output(results);
     {
       io::H5File file = io::H5File::create(output.temporary());
-      io::write_study_metadata(file, study, derived);
+      io::write_study_metadata(file, study, derived_record(study, derived));
       io::write_mesh(file, "/mesh/cell", bodies.cell);
       if (bodies.substrate) io::write_mesh(file, "/mesh/substrate", *bodies.substrate);
       const double initial_time = 0.0;

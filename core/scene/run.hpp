@@ -13,7 +13,7 @@
 //    checkpoint's integrity and origin) is made before the first file is written, and a folder
 //    the run created is removed again when it is refused.
 
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 
 #include <optional>

@@ -3,7 +3,7 @@
 // Exit 0 when both hold; tests/install/check_install.cmake builds and runs it.
 
 #include "adhesion/lennard_jones.hpp"
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 
 #include <cmath>

@@ -16,9 +16,9 @@
 // reports it), 1 an internal error.
 
 #include "io/hdf5.hpp"
-#include "io/report.hpp"
+#include "scene/report.hpp"
 #include "io/results.hpp"
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
 #include "cli/figures.hpp"
 #include "scene/interrupt.hpp"
@@ -106,9 +106,9 @@ int print_stored_study(const StudyArguments& arguments, bool as_json) {
   cellspread::check_mesh_memory(study, false);
   const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
   if (as_json) {
-    std::cout << cellspread::io::study_report_json(study, derived).dump();
+    std::cout << cellspread::study_report_json(study, derived).dump();
   } else {
-    std::cout << "provenance\n" << provenance << "\n" << cellspread::io::study_report_text(study, derived);
+    std::cout << "provenance\n" << provenance << "\n" << cellspread::study_report_text(study, derived);
   }
   return 0;
 }
@@ -249,7 +249,7 @@ int main(int argc, char** argv) {
     }
     if (params->parsed()) {
       if (describe) {
-        std::cout << (markdown ? cellspread::io::describe_parameters_markdown() : cellspread::io::describe_parameters());
+        std::cout << (markdown ? cellspread::describe_parameters_markdown() : cellspread::describe_parameters());
         return 0;
       }
       if (list) {
@@ -270,9 +270,9 @@ int main(int argc, char** argv) {
       const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
       cellspread::check_run_resources(study, derived, {}, params_force);
       if (as_json) {
-        std::cout << cellspread::io::study_report_json(study, derived).dump();
+        std::cout << cellspread::study_report_json(study, derived).dump();
       } else {
-        std::cout << cellspread::io::study_report_text(study, derived);
+        std::cout << cellspread::study_report_text(study, derived);
       }
       return 0;
     }

@@ -5,7 +5,7 @@
 #include "io/checkpoint.hpp"
 #include "io/folder_lock.hpp"
 #include "io/run_output.hpp"
-#include "params/derived.hpp"
+#include "scene/derived_physics.hpp"
 #include "params/schema.hpp"
 #include "scene/dynamics.hpp"
 #include "scene/interrupt.hpp"

@@ -1,18 +1,24 @@
 #pragma once
-// Reports of a study: its resolved parameters and what they imply (params/derived.hpp), as
+// Reports of a study: its resolved parameters and what they imply (scene/derived_physics.hpp), as
 // JSON (`cellspread params --json`, stored in every output) and as text for a terminal.
 
 #include "io/json.hpp"
-#include "params/derived.hpp"
+#include "io/results.hpp"
 #include "params/study.hpp"
+#include "scene/derived_physics.hpp"
 
 #include <string>
 
-namespace cellspread::io {
+namespace cellspread {
 
 /// {"study": {...}, "parameters": {section: {key: value}}, "units": {...}, "derived": {...},
 ///  "mesh": {"cell": {...}, "substrate": {...}}, "warnings": [...]}
-Json study_report_json(const Study& study, const DerivedPhysics& derived);
+io::Json study_report_json(const Study& study, const DerivedPhysics& derived);
+
+/// What every output file records of the derived physics (/derived attributes: the four angles'
+/// cosines and degrees, NaN for no angle, the flat gap, the adhesion work, the step used, its
+/// binding mechanism, every critical step, the warning count) and the JSON report.
+io::DerivedRecord derived_record(const Study& study, const DerivedPhysics& derived);
 
 /// The same report for a person: parameters with units and origin, then derived physics.
 std::string study_report_text(const Study& study, const DerivedPhysics& derived);
@@ -24,4 +30,4 @@ std::string describe_parameters();
 /// writes reference/parameters.md).
 std::string describe_parameters_markdown();
 
-}  // namespace cellspread::io
+}  // namespace cellspread

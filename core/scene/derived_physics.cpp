@@ -1,16 +1,15 @@
-#include "params/derived.hpp"
-
-#include "util/errors.hpp"
+#include "scene/derived_physics.hpp"
 
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
 #include "interfaces/tension_term.hpp"
 #include "scene/initial_geometry.hpp"
+#include "util/errors.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 
 namespace cellspread {

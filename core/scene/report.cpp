@@ -1,11 +1,13 @@
-#include "io/report.hpp"
+#include "scene/report.hpp"
 
 #include "params/schema.hpp"
 
 #include <cstdio>
 #include <sstream>
 
-namespace cellspread::io {
+namespace cellspread {
+
+using io::Json;
 
 namespace {
 
@@ -249,4 +251,28 @@ std::string describe_parameters_markdown() {
   return out.str();
 }
 
-}  // namespace cellspread::io
+io::DerivedRecord derived_record(const Study& study, const DerivedPhysics& derived) {
+  io::DerivedRecord record;
+  auto& attributes = record.attributes;
+  const auto angle = [&](const char* name, const ContactAngle& a) {
+    attributes.emplace_back(std::string("cos_") + name, a.cosine);
+    // No angle is stored as NaN in HDF5 (null in the JSON report).
+    attributes.emplace_back(std::string(name) + "_deg", a.degrees.value_or(std::nan("")));
+  };
+  angle("theta_young", derived.young);
+  angle("theta_modified", derived.modified);
+  angle("theta_effective", derived.effective);
+  angle("theta_effective_modified", derived.effective_modified);
+  attributes.emplace_back("flat_gap_m", derived.flat_gap_m);
+  attributes.emplace_back("adhesion_work_J_per_m2", derived.adhesion_work_J_per_m2);
+  attributes.emplace_back("dt_used_s", derived.dt_used_s);
+  attributes.emplace_back("dt_binding_mechanism", derived.binding_mechanism);
+  for (const CriticalStep& step : derived.critical_steps) {
+    attributes.emplace_back("dt_critical_" + step.mechanism + "_s", step.dt);
+  }
+  attributes.emplace_back("warning_count", static_cast<std::int64_t>(derived.warnings.size()));
+  record.report_json = study_report_json(study, derived).dump();
+  return record;
+}
+
+}  // namespace cellspread
