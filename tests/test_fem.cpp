@@ -369,7 +369,7 @@ TEST(MaterialSvk, StressIsEnergyDerivative) {
 
 TEST(MaterialNeoHookean, StressIsEnergyDerivativeAndLinearisesToSvk) {
   SvkMaterial material = paper_substrate_material;
-  material.law = SubstrateLaw::neo_hookean;
+  material.law = substrate_law_index("neo_hookean");
   Tensor<3> F;
   F << 1.10, 0.05, -0.02, 0.01, 0.85, 0.04, -0.03, 0.02, 1.05;
   const Tensor<3> P = neo_hookean_first_piola<3>(material, F);
@@ -413,7 +413,7 @@ TEST(MaterialNeoHookean, NoCompressiveLimitPointWhereSvkHasOne) {
   // 2 / (3 sqrt(3)) / 2 = 0.19245 (lambda + 2 mu), and falls beyond (the collapse of substrate I's
   // elements); the neo-Hookean P_zz = mu (s - 1/s) + lambda ln(s) / s grows without bound.
   SvkMaterial neo = paper_substrate_material;
-  neo.law = SubstrateLaw::neo_hookean;
+  neo.law = substrate_law_index("neo_hookean");
   const double modulus = paper_substrate_material.lambda + 2 * paper_substrate_material.mu;
   const auto svk_pzz = [&](double s) {
     Tensor<3> F = Tensor<3>::Identity();
@@ -582,7 +582,7 @@ TYPED_TEST(FemPatch, NeoHookeanHomogeneousFiniteStretchMatchesClosedForm) {
   constexpr int dim = TypeParam::value;
   const Tensor<dim> F = finite_deformation<dim>();
   SvkMaterial material = paper_substrate_material;
-  material.law = SubstrateLaw::neo_hookean;
+  material.law = substrate_law_index("neo_hookean");
   const Tensor<dim> P = neo_hookean_first_piola<dim>(material, F);
   const auto patch = distorted_patch<dim>(3, 0.25, 5u);
   SvkKernel<dim> kernel(patch.mesh, material);
@@ -673,7 +673,7 @@ TYPED_TEST(FemEnergy, NeoHookeanForcesAreMinusStoredEnergyGradient) {
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(3, 0.25, 21u);
   SvkMaterial material = paper_substrate_material;
-  material.law = SubstrateLaw::neo_hookean;
+  material.law = substrate_law_index("neo_hookean");
   SvkKernel<dim> kernel(patch.mesh, material);
   const auto x = randomly_perturbed<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
                                          0.08 * patch.spacing, 22u);
@@ -915,7 +915,7 @@ TEST(KernelInput, VolumetricOperatorNeedsTheSvkLawAndPositiveLambda) {
   SvkKernel<3> unprepared(patch.mesh, paper_substrate_material);
   EXPECT_THROW(unprepared.volumetric_forces_prepared(patch.mesh.nodes, f), std::logic_error);
   SvkMaterial neo_hookean = paper_substrate_material;
-  neo_hookean.law = SubstrateLaw::neo_hookean;
+  neo_hookean.law = substrate_law_index("neo_hookean");
   SvkKernel<3> other_law(patch.mesh, neo_hookean);
   EXPECT_THROW(other_law.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal), std::invalid_argument);
   SvkKernel<3> no_lambda(patch.mesh, svk_from_young_poisson(220e3, 0.0));

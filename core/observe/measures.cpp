@@ -7,14 +7,14 @@ namespace cellspread {
 template <int dim>
 std::span<const CellMeasure<dim>> cell_measures() {
   using Observation = CellObservation<dim>;
-  static constexpr std::array<CellMeasure<dim>, 5> table = {{
+  static constexpr auto table = std::to_array<CellMeasure<dim>>({
       {"contact_radius_m", "m", [](const Observation& o) { return o.contact.contact_radius_m; }},
       {"spreading_area_m2", "m^2 (m in 2D: the contact width)",
        [](const Observation& o) { return o.contact.spreading_area_m2; }},
       {"contact_face_area_m2", "m^2 (m in 2D)", [](const Observation& o) { return o.contact.contact_face_area_m2; }},
       {"contact_angle_deg", "deg (NaN: no contact)", [](const Observation& o) { return o.contact.contact_angle_deg; }},
       {"min_scaled_jacobian", "-", [](const Observation& o) { return o.min_scaled_jacobian; }},
-  }};
+  });
   return table;
 }
 

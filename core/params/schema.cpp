@@ -1,5 +1,7 @@
 #include "params/schema.hpp"
 
+#include "substrate/substrate_laws.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -155,10 +157,14 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(text("substrate.side_support", &SubstrateParams::side_support, &P::substrate, {"roller", "free"},
                    "side wall r = R: roller (horizontal displacement held, the layer continues beyond R) or "
                    "free (a free rim, which the top's tension pulls inward)"));
-  s.push_back(text("substrate.material", &SubstrateParams::material, &P::substrate,
-                   {"st_venant_kirchhoff", "neo_hookean"},
-                   "strain energy law: st_venant_kirchhoff (Eq. 30-31) or neo_hookean (same Lame constants, "
-                   "W -> infinity as J -> 0: no collapse past SVK's compressive limit point)"));
+  // The substrate's laws, their names and help from their one table (substrate/substrate_laws.hpp).
+  std::vector<std::string> laws;
+  std::string law_help = "strain energy law:";
+  for (std::size_t i = 0; i < kSubstrateLawCount; ++i) {
+    laws.emplace_back(substrate_law_names()[i]);
+    law_help += std::string(i == 0 ? " " : "; ") + laws.back() + ", " + std::string(substrate_law_descriptions()[i]);
+  }
+  s.push_back(text("substrate.material", &SubstrateParams::material, &P::substrate, laws, law_help));
   s.push_back(real("substrate.surface_lame_lambda", &SubstrateParams::surface_lame_lambda, &P::substrate, "N/m",
                    "Eq. 35-37", non_negative,
                    "surface Lame constant lambda^S of the top's Gurtin-Murdoch elasticity, N/m (not printed; 0 = off)"));

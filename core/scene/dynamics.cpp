@@ -15,7 +15,7 @@
 #include "solver/explicit_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/surface_elasticity_term.hpp"
-#include "substrate/svk_law.hpp"
+#include "substrate/substrate_laws.hpp"
 #include "util/errors.hpp"
 #include "util/progress.hpp"
 
@@ -553,7 +553,7 @@ Scene<dim> build_scene(const Parameters& p) {
     for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
     const int body = static_cast<int>(scene.state.bodies.size()) - 1;
     SvkMaterial material = svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio);
-    if (p.substrate.material == "neo_hookean") material.law = SubstrateLaw::neo_hookean;
+    material.law = substrate_law_index(p.substrate.material);
     auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(body, substrate.reference, material, p.substrate.density);
     substrate.mass = elastic->lumped_masses();
     scene.terms.push_back(std::move(elastic));

@@ -2,6 +2,18 @@
 // The state an explicit Lagrangian step advances, and the interface every force term plugs
 // into. Several bodies (cell, substrate) live in one SystemState; each term adds nodal forces
 // to any of them, reports its own critical time step, its stored energy and its dissipation.
+//
+// Adding a term (reference/extending.md has a worked example):
+//   1. its physics as pure functions with the formula and equation number in their comments, in
+//      the room of the body or interface it belongs to (cell/, substrate/, interfaces/, adhesion/);
+//   2. a class deriving ForceTerm<dim>: add_forces (f = -dE/dx, added, never assigned), energy
+//      (stored, dissipation rate, external work), step_limits (its own critical step, with the
+//      formula in StepLimit's mechanism), and, if it owns state, internal_state for checkpoints;
+//   3. its parameters in one section struct (params/parameters.hpp) and one schema row each
+//      (params/schema.cpp: unit, range, equation);
+//   4. its construction in build_scene (scene/dynamics.cpp), taking its own section's struct;
+//   5. a test that its forces are minus the derivative of its energy (the *ForcesAreMinus-
+//      EnergyGradient* tests) and a verification program for its analytic value.
 
 #include "mesh/mesh.hpp"
 #include "util/thread_partition.hpp"

@@ -231,11 +231,15 @@ typename SvkKernel<dim>::Tensor SvkKernel<dim>::second_piola_kirchhoff_stress(st
                                                                                int element, int gauss_point) const {
   check_positions(x);
   const Tensor H = displacement_gradient(x, element, gauss_point);
-  if (material_.law == SubstrateLaw::neo_hookean) {
-    const Tensor F = H + Tensor::Identity();
-    return F.inverse() * neo_hookean_first_piola<dim>(material_, F);  // S = F^-1 P
-  }
-  return second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
+  return visit_substrate_law(material_.law, [&]<class Law>() -> Tensor {
+    if constexpr (std::is_same_v<Law, StVenantKirchhoff>) {
+      return second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
+    } else {
+      double unused = 0.0;
+      const Tensor F = H + Tensor::Identity();
+      return F.inverse() * Law::template point<dim, false>(material_, H, unused);  // S = F^-1 P
+    }
+  });
 }
 
 template <int dim>
@@ -254,19 +258,26 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
   check_positions(x);
   if (f.size() != x.size()) throw std::invalid_argument(describe_size_mismatch("SvkKernel", "f", f.size(), x.size()));
   const ThreadPartition& partition = thread_partition();
-  if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
-    for_each_part(partition, [&](int part) {
-      const int first = partition.node_begin[static_cast<std::size_t>(part)];
-      const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
-      for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
-      for (const ForceBatch& batch : force_batches_[static_cast<std::size_t>(part)]) {
-        svk_batch_forces<dim, true, with_energy>(batch, x, material_.lambda, material_.mu, first, last, f,
-                                           element_values_.data());
-      }
-    });
-    if constexpr (with_energy) return ordered_sum(element_values_);
-    return 0.0;
+  if (material_.law != substrate_law_index_of<StVenantKirchhoff>()) {
+    return visit_substrate_law(material_.law, [&]<class Law>() { return law_force_pass<Law, with_energy>(x, f); });
   }
+  for_each_part(partition, [&](int part) {
+    const int first = partition.node_begin[static_cast<std::size_t>(part)];
+    const int last = partition.node_begin[static_cast<std::size_t>(part) + 1];
+    for (int node = first; node < last; ++node) f[node] = Vec<dim>::Zero();
+    for (const ForceBatch& batch : force_batches_[static_cast<std::size_t>(part)]) {
+      svk_batch_forces<dim, true, with_energy>(batch, x, material_.lambda, material_.mu, first, last, f,
+                                               element_values_.data());
+    }
+  });
+  if constexpr (with_energy) return ordered_sum(element_values_);
+  return 0.0;
+}
+
+template <int dim>
+template <class Law, bool with_energy>
+double SvkKernel<dim>::law_force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
+  const ThreadPartition& partition = thread_partition();
   for_each_part(partition, [&](int part) {
     const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
     Vec<dim>* slots = part_forces_[static_cast<std::size_t>(part)].data();
@@ -283,19 +294,10 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
       for (int q = 0; q < Element::gauss_point_count; ++q) {
         const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
         const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-        Tensor P;
-        if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
-          const Tensor E = green_lagrange_strain<dim>(H);
-          // The same E and the same sum order as stored_energy: the energy is bit for bit its.
-          if constexpr (with_energy) energy += svk_energy_density<dim>(material_, E) * geometry.weighted_volume;
-          const Tensor S = second_piola_kirchhoff<dim>(material_, E);
-          P = S + H * S;  // F S with F = I + H
-        } else {
-          const Tensor F = H + Tensor::Identity();
-          const double log_j = std::log(F.determinant());  // once for W and P (stored_energy forms it alike)
-          if constexpr (with_energy) energy += neo_hookean_energy_density<dim>(material_, F, log_j) * geometry.weighted_volume;
-          P = neo_hookean_first_piola<dim>(material_, F, log_j);
-        }
+        double density = 0.0;
+        const Tensor P = Law::template point<dim, with_energy>(material_, H, density);
+        // The same W as law_stored_energy forms: the energy is bit for bit its.
+        if constexpr (with_energy) energy += density * geometry.weighted_volume;
         // f_a = -P grad_X N_a w det J0 = -(w det J0 P J0^-T) grad_xi N_a
         const Tensor weighted = geometry.weighted_volume * (P * geometry.inverse_jacobian.transpose());
         accumulate_modal_reactions<dim>(weighted, q, reactions);
@@ -318,15 +320,21 @@ double SvkKernel<dim>::force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim
 template <int dim>
 double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
   check_positions(x);
-  if (material_.law == SubstrateLaw::st_venant_kirchhoff) {
-    const ThreadPartition& partition = thread_partition();
-    for_each_part(partition, [&](int part) {
-      for (const ForceBatch& batch : force_batches_[static_cast<std::size_t>(part)]) {
-        svk_batch_forces<dim, false, true>(batch, x, material_.lambda, material_.mu, 0, 0, {}, element_values_.data());
-      }
-    });
-    return ordered_sum(element_values_);
+  if (material_.law != substrate_law_index_of<StVenantKirchhoff>()) {
+    return visit_substrate_law(material_.law, [&]<class Law>() { return law_stored_energy<Law>(x); });
   }
+  const ThreadPartition& partition = thread_partition();
+  for_each_part(partition, [&](int part) {
+    for (const ForceBatch& batch : force_batches_[static_cast<std::size_t>(part)]) {
+      svk_batch_forces<dim, false, true>(batch, x, material_.lambda, material_.mu, 0, 0, {}, element_values_.data());
+    }
+  });
+  return ordered_sum(element_values_);
+}
+
+template <int dim>
+template <class Law>
+double SvkKernel<dim>::law_stored_energy(std::span<const Vec<dim>> x) {
   const int element_count = this->element_count();
 #pragma omp parallel for schedule(static) if (element_count > kParallelElements)
   for (int e = 0; e < element_count; ++e) {
@@ -335,10 +343,9 @@ double SvkKernel<dim>::stored_energy(std::span<const Vec<dim>> x) {
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto& geometry = gauss_geometry_[e * Element::gauss_point_count + q];
       const Tensor H = modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
-      energy += (material_.law == SubstrateLaw::st_venant_kirchhoff
-                     ? svk_energy_density<dim>(material_, green_lagrange_strain<dim>(H))
-                     : neo_hookean_energy_density<dim>(material_, Tensor(H + Tensor::Identity()))) *
-                geometry.weighted_volume;
+      double density = 0.0;
+      (void)Law::template point<dim, true>(material_, H, density);
+      energy += density * geometry.weighted_volume;
     }
     element_values_[e] = energy;
   }
@@ -384,7 +391,7 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
   if (!(weight >= 0.0) || !std::isfinite(weight)) {
     throw std::invalid_argument("SvkKernel::prepare_volumetric_operator: weight must be finite and >= 0");
   }
-  if (material_.law != SubstrateLaw::st_venant_kirchhoff || !(material_.lambda > 0.0)) {
+  if (material_.law != substrate_law_index_of<StVenantKirchhoff>() || !(material_.lambda > 0.0)) {
     throw std::invalid_argument(
         "SvkKernel::prepare_volumetric_operator: needs the St. Venant-Kirchhoff law with lambda > 0");
   }

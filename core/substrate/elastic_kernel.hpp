@@ -10,7 +10,7 @@
 #include "fem/element_assembly.hpp"
 #include "fem/q1.hpp"
 #include "mesh/mesh.hpp"
-#include "substrate/svk_law.hpp"
+#include "substrate/substrate_laws.hpp"
 #include "util/simd.hpp"
 #include "util/thread_partition.hpp"
 
@@ -112,6 +112,12 @@ class SvkKernel {
   /// The force pass; with_energy also sums the stored energy (returned, else 0).
   template <bool with_energy>
   double force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
+  /// The one-point pass of any law of SubstrateLawList (the St. Venant-Kirchhoff law has its
+  /// batched pass instead).
+  template <class Law, bool with_energy>
+  double law_force_pass(std::span<const Vec<dim>> x, std::span<Vec<dim>> f);
+  template <class Law>
+  double law_stored_energy(std::span<const Vec<dim>> x);
   Tensor displacement_gradient(std::span<const Vec<dim>> x, int element, int gauss_point) const;
   /// force_batches_ for the current partition_.
   void build_force_batches();

@@ -9,24 +9,19 @@
 #include <Eigen/Core>
 
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
+#include <string_view>
 
 namespace cellspread {
-
-/// The substrate's strain energy law. The paper's is St. Venant-Kirchhoff (Eq. 30-31). Its
-/// energy stays bounded as an element is crushed (W -> (lambda + 2 mu) / 8 per unit volume as
-/// one stretch -> 0), so in compression its stress passes a maximum (uniaxial, laterally held:
-/// at stretch 1/sqrt(3), nominal stress 0.19 (lambda + 2 mu)) and a loaded element beyond it
-/// collapses. The compressible neo-Hookean law with the same lambda and mu agrees with it to
-/// first order in the strain and has W -> infinity as J -> 0: an option for scenes whose
-/// compression passes SVK's limit (the soft substrate I of Eq. 49 under the paper's tensions).
-enum class SubstrateLaw { st_venant_kirchhoff, neo_hookean };
 
 /// Lame constants of the substrate (Eq. 30-31) and its law.
 struct SvkMaterial {
   double lambda;  ///< first Lame constant lambda, Pa (Eq. 47)
   double mu;      ///< shear modulus mu, Pa (Eq. 48)
-  SubstrateLaw law = SubstrateLaw::st_venant_kirchhoff;
+  /// The strain energy law: its index in SubstrateLawList (substrate/substrate_laws.hpp);
+  /// 0 is St. Venant-Kirchhoff, the paper's.
+  std::size_t law = 0;
 };
 
 /// Eq. 47-48: lambda = nu E / ((1 + nu)(1 - 2 nu)), mu = E / (2 (1 + nu)). These are the
@@ -67,38 +62,6 @@ template <int dim>
   return 0.5 * material.lambda * trace * trace + material.mu * (E * E).trace();
 }
 
-/// Compressible neo-Hookean energy density (not in the paper; see SubstrateLaw):
-///   W(F) = mu/2 (tr(F^T F) - dim) - mu ln J + lambda/2 (ln J)^2,  J = det F > 0,
-/// J per reference m^3. In plane strain F is the in-plane 2x2 block with F_33 = 1, which the
-/// same formula covers (tr C = tr C_2x2 + 1, so tr C - 3 = tr C_2x2 - 2). Its linearisation is
-/// Eq. 30's, lambda/2 (tr eps)^2 + mu eps : eps. NaN for J <= 0 (an inverted point: the
-/// integrator's failure checks catch it).
-/// log_j = ln(det F), taken as an argument so that a caller needing W and P forms it once.
-template <int dim>
-[[gnu::always_inline]] inline double neo_hookean_energy_density(const SvkMaterial& material,
-                                                                const Eigen::Matrix<double, dim, dim>& F, double log_j) {
-  return 0.5 * material.mu * (F.squaredNorm() - dim) - material.mu * log_j + 0.5 * material.lambda * log_j * log_j;
-}
-template <int dim>
-[[gnu::always_inline]] inline double neo_hookean_energy_density(const SvkMaterial& material,
-                                                                const Eigen::Matrix<double, dim, dim>& F) {
-  return neo_hookean_energy_density<dim>(material, F, std::log(F.determinant()));
-}
-
-/// First Piola-Kirchhoff stress of the neo-Hookean law, P = dW/dF = mu (F - F^-T) + lambda ln J F^-T, Pa
-/// (log_j = ln(det F) as above).
-template <int dim>
-[[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> neo_hookean_first_piola(
-    const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& F, double log_j) {
-  const Eigen::Matrix<double, dim, dim> inverse_transpose = F.inverse().transpose();
-  return material.mu * F + (material.lambda * log_j - material.mu) * inverse_transpose;
-}
-template <int dim>
-[[gnu::always_inline]] inline Eigen::Matrix<double, dim, dim> neo_hookean_first_piola(
-    const SvkMaterial& material, const Eigen::Matrix<double, dim, dim>& F) {
-  return neo_hookean_first_piola<dim>(material, F, std::log(F.determinant()));
-}
-
 /// P-wave speed c_p = sqrt((lambda + 2 mu) / rho), m/s, at the reference state: the speed the
 /// explicit critical time step of the substrate is set by (plane strain has the same c_p; the
 /// neo-Hookean law has the same reference moduli, so the same c_p).
@@ -106,5 +69,27 @@ template <int dim>
 inline double svk_wave_speed(const SvkMaterial& material, double density) {
   return std::sqrt((material.lambda + 2.0 * material.mu) / density);
 }
+
+/// The paper's law as a row of SubstrateLawList (substrate/substrate_laws.hpp). Its energy
+/// stays bounded as an element is crushed (W -> (lambda + 2 mu) / 8 per unit volume as one
+/// stretch -> 0), so in compression its stress passes a maximum (uniaxial, laterally held: at
+/// stretch 1/sqrt(3), nominal stress 0.19 (lambda + 2 mu)) and a loaded element beyond it
+/// collapses. The kernel runs it four elements at a time (SvkKernel's batched pass); `point` is
+/// its one-point form.
+struct StVenantKirchhoff {
+  static constexpr std::string_view name = "st_venant_kirchhoff";
+  static constexpr std::string_view description = "St. Venant-Kirchhoff (Eq. 30-31, the paper's)";
+  /// First Piola-Kirchhoff stress P = F S (Pa) at displacement gradient H = F - I, and with
+  /// with_energy the energy density W (J per reference m^3) into `energy`.
+  template <int dim, bool with_energy>
+  [[gnu::always_inline]] static Eigen::Matrix<double, dim, dim> point(const SvkMaterial& material,
+                                                                     const Eigen::Matrix<double, dim, dim>& H,
+                                                                     double& energy) {
+    const Eigen::Matrix<double, dim, dim> E = green_lagrange_strain<dim>(H);
+    if constexpr (with_energy) energy = svk_energy_density<dim>(material, E);
+    const Eigen::Matrix<double, dim, dim> S = second_piola_kirchhoff<dim>(material, E);
+    return S + H * S;  // F S with F = I + H
+  }
+};
 
 }  // namespace cellspread
