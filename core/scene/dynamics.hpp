@@ -3,14 +3,10 @@
 // study asks for, the explicit integrator, output at the series and snapshot instants, a
 // progress bar, and failure handling (the last good state is written, the status says why).
 
-#include "cell/fluid_term.hpp"
-#include "cell/nematic_term.hpp"
-#include "interfaces/tension_term.hpp"
 #include "io/checkpoint.hpp"
-#include "scene/derived_physics.hpp"
 #include "params/study.hpp"
-#include "solver/system.hpp"
-#include "substrate/elastic_term.hpp"
+#include "scene/derived_physics.hpp"
+#include "scene/scene.hpp"
 
 #include <filesystem>
 #include <functional>
@@ -35,25 +31,6 @@ struct DynamicsOptions {
   /// results' /provenance code_versions.
   std::string code_version_change;
 };
-
-/// The scene's bodies at t = 0 with masses, Dirichlet nodes (the substrate's bottom) and the
-/// initial velocity and deformation the study prescribes, and the bulk force terms.
-template <int dim>
-struct Scene {
-  SystemState<dim> state;
-  ForceTerms<dim> terms;
-  const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
-  CellFluidTerm<dim>* fluid = nullptr;         ///< owned by terms: the cell's bulk term
-  NematicTerm<dim>* nematic = nullptr;         ///< owned by terms; null without the director
-};
-
-template <int dim>
-Scene<dim> build_scene(const Parameters& parameters);
-
-/// The check a run makes before its first output, made alone: a fixed time.dt above a critical
-/// step of the scene's terms (unless time.allow_unstable) is refused with InputError. Builds
-/// the scene only when time.dt is fixed.
-void check_time_step(const Study& study);
 
 /// Runs the study's time loop into `folder` (which must exist and be locked by the caller).
 /// Returns the exit code: 0 when the run reached t_end, 4 when it failed (message on stderr,

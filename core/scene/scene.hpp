@@ -1,0 +1,39 @@
+#pragma once
+// A scene built from a study: the bodies at t = 0 as a SystemState (masses, the substrate's fixed
+// bottom and side support, the prescribed initial velocity and deformation) and the force terms
+// the study asks for, each built from its own section of the parameters; the integrator's options
+// from [time].
+
+#include "cell/fluid_term.hpp"
+#include "cell/nematic_term.hpp"
+#include "interfaces/tension_term.hpp"
+#include "params/study.hpp"
+#include "solver/explicit_integrator.hpp"
+#include "solver/system.hpp"
+#include "substrate/elastic_term.hpp"
+
+namespace cellspread {
+
+/// The scene's bodies at t = 0 with masses, Dirichlet nodes (the substrate's bottom) and the
+/// initial velocity and deformation the study prescribes, and the bulk force terms.
+template <int dim>
+struct Scene {
+  SystemState<dim> state;
+  ForceTerms<dim> terms;
+  const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
+  CellFluidTerm<dim>* fluid = nullptr;         ///< owned by terms: the cell's bulk term
+  NematicTerm<dim>* nematic = nullptr;         ///< owned by terms; null without the director
+};
+
+template <int dim>
+Scene<dim> build_scene(const Parameters& parameters);
+
+/// The check a run makes before its first output, made alone: a fixed time.dt above a critical
+/// step of the scene's terms (unless time.allow_unstable) is refused with InputError. Builds
+/// the scene only when time.dt is fixed.
+void check_time_step(const Study& study);
+
+/// The integrator's options from the [time] section.
+IntegratorOptions integrator_options(const Parameters& p);
+
+}  // namespace cellspread
