@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 
 namespace {
@@ -82,6 +83,21 @@ TEST(Cli, ShorteningARunPastTheActinSwitchIsANote) {
                            scratch.path());
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("cellspread: note: the run ends at time.t_end = 2e-07 s"), std::string::npos) << run.out;
+}
+
+// The fast settings on a 40 kPa substrate: a substrate element inverts under the cell at
+// 2.8 us. St. Venant-Kirchhoff has no inversion check of its own; its critical step turns
+// negative, which must end the run as a failure (exit 4, one line, the element named), not as
+// an internal error from the implicit kick's operator (exit 1, as it did).
+TEST(Cli, AnInvertedSubstrateElementEndsTheRunWithExitFour) {
+  const ScratchFolder scratch("cli-soft-substrate");
+  const auto out = scratch.path() / "run";
+  const auto run = run_cli("run embedded:fig7_9_fast.toml -q --set substrate.youngs_modulus=4e4 --set time.t_end=4e-6 "
+                           "--out '" + out.string() + "'",
+                           scratch.path());
+  EXPECT_EQ(run.exit_code, 4) << run.err;
+  EXPECT_NE(run.err.find("body substrate, element 2096: inverted element"), std::string::npos) << run.err;
+  EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << run.err;
 }
 
 TEST(Cli, RunWithZeroEndTimeWritesTheInitialMeshes) {

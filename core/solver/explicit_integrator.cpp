@@ -523,7 +523,9 @@ void ExplicitIntegrator<dim>::step() {
     pending_implicit_dissipation_ = 0.0;
     std::vector<double>& v_dot_cw = kick_v_dot_cw_;
     std::vector<double>& w_dot_cw = kick_w_dot_cw_;
-    implicit_converged = kick_implicit_bodies(kick, next_dt, v_dot_cw, w_dot_cw);
+    // A step that is no longer finite (every limit NaN: the state has left what the terms can
+    // measure) builds no operator; the checks below name the failure.
+    if (next_dt > 0.0 && std::isfinite(next_dt)) implicit_converged = kick_implicit_bodies(kick, next_dt, v_dot_cw, w_dot_cw);
     implicit_iterations_ = 0;
     for (std::size_t b = 0; b < state_.bodies.size(); ++b) {
       if (implicit_terms_[b].empty()) continue;
@@ -582,6 +584,18 @@ void ExplicitIntegrator<dim>::step() {
       fail("inverted element (det J = " + format_number(inverted->jacobian) + ")", inverted->body,
            inverted->element);
     }
+  }
+  // A term without an inversion check of its own (St. Venant-Kirchhoff has no barrier at J = 0)
+  // shows an inverted element as a critical step that is not positive (its volume is not).
+  if (!(binding_.dt > 0.0) && options_.fixed_dt <= 0.0) {
+    fail("inverted element: the critical step of " + binding_.mechanism + " is " + format_number(binding_.dt) +
+             " s (the element's volume is no longer positive)",
+         binding_.body, binding_.element);
+  }
+  if (!(next_dt > 0.0) || !std::isfinite(next_dt)) {
+    fail("the next step is not finite (dt = " + format_number(next_dt) + " s, binding limit " + binding_.mechanism +
+             " at " + format_number(binding_.dt) + " s): a term's critical step can no longer be measured",
+         binding_.body, binding_.element);
   }
 
   ledger_.kinetic = kinetic;
