@@ -6,11 +6,12 @@
 #include "adhesion/local_gap_adhesion.hpp"
 #include "adhesion/pair_search.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
+#include "helpers/bodies.hpp"
+#include "helpers/threads.hpp"
 #include "mesh/box.hpp"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
-#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -24,6 +25,9 @@
 namespace {
 
 using namespace cellspread;
+using fixtures::body_at_rest;
+using fixtures::with_threads;
+using fixtures::zero_forces;
 
 constexpr double pi = std::numbers::pi;
 constexpr double s0 = 1.0e-6;  // m
@@ -73,16 +77,8 @@ Scene<dim> make_scene(int cells_across, double width, double margin, double gap)
   Scene<dim> scene;
   scene.cell_faces = outer_faces<dim>(cell);
   scene.substrate_faces = substrate.face_sets.at(dim == 2 ? "y+" : "z+");
-  for (const auto& [name, mesh] : {std::pair{"cell", &cell}, std::pair{"substrate", &substrate}}) {
-    BodyState<dim> body;
-    body.name = name;
-    body.reference = *mesh;
-    body.x = mesh->nodes;
-    body.v.assign(mesh->nodes.size(), Vec<dim>::Zero());
-    body.mass.assign(mesh->nodes.size(), 1.0e-15);
-    body.fixed.assign(mesh->nodes.size(), 0);
-    scene.state.bodies.push_back(std::move(body));
-  }
+  scene.state.bodies.push_back(body_at_rest<dim>("cell", cell, 1.0e-15));
+  scene.state.bodies.push_back(body_at_rest<dim>("substrate", substrate, 1.0e-15));
   return scene;
 }
 
@@ -110,13 +106,6 @@ void perturb(Scene<dim>& scene, double angle, double amplitude, unsigned seed) {
 }
 
 template <int dim>
-BodyForces<dim> zero_forces(const SystemState<dim>& state) {
-  BodyForces<dim> forces(state.bodies.size());
-  for (std::size_t b = 0; b < state.bodies.size(); ++b) forces[b].assign(state.bodies[b].x.size(), Vec<dim>::Zero());
-  return forces;
-}
-
-template <int dim>
 AdhesionTerm<dim> make_term(const Scene<dim>& scene, double cutoff, double skin, int order, double far_field = 0.0) {
   return AdhesionTerm<dim>(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), cutoff, skin, order, far_field);
 }
@@ -128,15 +117,6 @@ double simpson(F&& f, double a, double b, int n) {
   double sum = f(a) + f(b);
   for (int i = 1; i < n; ++i) sum += (i % 2 ? 4.0 : 2.0) * f(a + i * h);
   return sum * h / 3.0;
-}
-
-template <typename Compute>
-auto with_threads(int threads, Compute&& compute) {
-  const int previous = omp_get_max_threads();
-  omp_set_num_threads(threads);
-  auto result = compute();
-  omp_set_num_threads(previous);
-  return result;
 }
 
 // ---------------------------------------------------------------------------------------------

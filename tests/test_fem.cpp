@@ -6,6 +6,8 @@
 #include "cell/fluid_law.hpp"
 #include "fem/nodal_block.hpp"
 #include "fem/q1.hpp"
+#include "helpers/jitter.hpp"
+#include "helpers/threads.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
 #include "substrate/elastic_kernel.hpp"
@@ -14,7 +16,6 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
-#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -27,6 +28,10 @@
 
 namespace cellspread {
 namespace {
+
+using fixtures::jittered;
+using fixtures::random_field;
+using fixtures::with_threads;
 
 using Dimensions = ::testing::Types<std::integral_constant<int, 2>, std::integral_constant<int, 3>>;
 
@@ -151,17 +156,6 @@ double relative_block_error(const std::vector<Vec<dim>>& diagonal, const std::ve
     }
   }
   return worst / largest;
-}
-
-template <int dim>
-std::vector<Vec<dim>> randomly_perturbed(const std::vector<Vec<dim>>& X, double amplitude, unsigned seed) {
-  std::mt19937 random(seed);
-  std::uniform_real_distribution<double> jitter(-amplitude, amplitude);
-  std::vector<Vec<dim>> x = X;
-  for (auto& position : x) {
-    for (int d = 0; d < dim; ++d) position[d] += jitter(random);
-  }
-  return x;
 }
 
 template <int dim>
@@ -660,8 +654,8 @@ TYPED_TEST(FemEnergy, SvkForcesAreMinusStoredEnergyGradient) {
   const auto patch = distorted_patch<dim>(3, 0.25, 21u);
   SvkKernel<dim> kernel(patch.mesh, paper_substrate_material);
   // Every node moved at random by up to 8% of an element: strains ~0.1, no symmetry left.
-  const auto x = randomly_perturbed<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
-                                         0.08 * patch.spacing, 22u);
+  const auto x = jittered<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
+                               0.08 * patch.spacing, 22u);
   const auto f = forces_of(kernel, x);
   const double mismatch = force_energy_mismatch<dim>(x, f, 1e-5 * patch.spacing,
                                                      [&](const std::vector<Vec<dim>>& y) { return kernel.stored_energy(y); });
@@ -675,8 +669,8 @@ TYPED_TEST(FemEnergy, NeoHookeanForcesAreMinusStoredEnergyGradient) {
   SvkMaterial material = paper_substrate_material;
   material.law = substrate_law_index("neo_hookean");
   SvkKernel<dim> kernel(patch.mesh, material);
-  const auto x = randomly_perturbed<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
-                                         0.08 * patch.spacing, 22u);
+  const auto x = jittered<dim>(affine_map<dim>(patch.mesh.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
+                               0.08 * patch.spacing, 22u);
   std::vector<Vec<dim>> f(x.size());
   const double energy = kernel.internal_forces_and_energy(x, f);
   EXPECT_EQ(energy, kernel.stored_energy(x));  // the fused pass's energy is bit for bit the energy pass's
@@ -691,8 +685,8 @@ TYPED_TEST(FemEnergy, FluidVolumetricForcesAreMinusVolumetricEnergyGradient) {
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(3, 0.25, 31u);
   CellFluidKernel<dim> kernel(patch.mesh, CellFluid{paper_cell_fluid.bulk_modulus, 0.0});
-  const auto x = randomly_perturbed<dim>(patch.mesh.nodes, 0.08 * patch.spacing, 32u);
-  const auto v = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 33u);
+  const auto x = jittered<dim>(patch.mesh.nodes, 0.08 * patch.spacing, 32u);
+  const auto v = random_field<dim>(x.size(), 1.0, 33u);
   const auto f = forces_of(kernel, x, v);  // mu = 0: v must not matter
   const double mismatch = force_energy_mismatch<dim>(x, f, 1e-5 * patch.spacing,
                                                      [&](const std::vector<Vec<dim>>& y) { return kernel.volumetric_energy(y); });
@@ -706,8 +700,8 @@ TYPED_TEST(FemEnergy, FluidPowerBalance) {
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(3, 0.25, 41u);
   CellFluidKernel<dim> kernel(patch.mesh, CellFluid{0.0, paper_cell_fluid.viscosity});
-  const auto x = randomly_perturbed<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 42u);
-  const auto v = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 0.01, 43u);
+  const auto x = jittered<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 42u);
+  const auto v = random_field<dim>(x.size(), 0.01, 43u);
   const auto f = forces_of(kernel, x, v);
   double power = 0.0;
   for (std::size_t n = 0; n < x.size(); ++n) power += f[n].dot(v[n]);
@@ -725,8 +719,8 @@ TYPED_TEST(FemEnergy, FluidViscousPartsSplitAndTheirDiagonalIsExact) {
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(2, 0.25, 51u);
   CellFluidKernel<dim> kernel(patch.mesh, paper_cell_fluid);
-  const auto x = randomly_perturbed<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 52u);
-  const auto v = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 0.01, 53u);
+  const auto x = jittered<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 52u);
+  const auto v = random_field<dim>(x.size(), 0.01, 53u);
   const std::size_t n = x.size();
   std::vector<Vec<dim>> all(n), volumetric(n), viscous(n), doubled(n), twice_v(n);
   kernel.internal_forces(x, v, all);
@@ -787,7 +781,7 @@ TYPED_TEST(FemEnergy, FluidBulkTangentIsTheVolumetricForcesDerivative) {
   const auto patch = distorted_patch<dim>(2, 0.25, 61u);
   CellFluidKernel<dim> kernel(patch.mesh, paper_cell_fluid);
   const std::vector<Vec<dim>> x = patch.mesh.nodes;
-  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 62u);
+  const auto w = random_field<dim>(x.size(), 1.0, 62u);
   const std::size_t n = x.size();
   const double weight = 1.0e-9;  // s: theta dt of the fast settings' steps
   std::vector<Vec<dim>> diagonal(n), bulk(n), viscous(n), combined(n), plus(n), minus(n), shifted(n);
@@ -856,8 +850,8 @@ TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
     rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 2.0).normalized()).toRotationMatrix();
   }
   const std::vector<Vec<dim>> x = affine_map<dim>(patch.mesh.nodes, rotation, Vec<dim>::Constant(0.3 * patch.spacing));
-  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 72u);
-  const auto u = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1.0, 73u);
+  const auto w = random_field<dim>(x.size(), 1.0, 72u);
+  const auto u = random_field<dim>(x.size(), 1.0, 73u);
   const std::size_t n = x.size();
   const double weight = 1.0e-8;  // s: theta dt of the fast settings' steps
   std::vector<Vec<dim>> diagonal(n), k_w(n), k_u(n), shifted(n), all(n), shear(n);
@@ -974,15 +968,6 @@ template <typename T>
 class KernelDeterminism : public ::testing::Test {};
 TYPED_TEST_SUITE(KernelDeterminism, Dimensions, ElementName);
 
-template <typename Compute>
-auto with_threads(int threads, Compute&& compute) {
-  const int previous = omp_get_max_threads();
-  omp_set_num_threads(threads);
-  auto result = compute();
-  omp_set_num_threads(previous);
-  return result;
-}
-
 /// compute() on a team of one, two and three threads: its three results in that order.
 template <typename Compute>
 auto on_one_two_and_three_threads(Compute&& compute) {
@@ -1000,7 +985,7 @@ TYPED_TEST(KernelDeterminism, ForcesAreBitwiseEqualForOneAndTwoThreads) {
   constexpr int dim = TypeParam::value;
   const Mesh<dim> substrate = paper_substrate<dim>();
   SvkKernel<dim> svk(substrate, paper_substrate_material);
-  const auto xs = randomly_perturbed<dim>(substrate.nodes, 0.05e-6, 51u);
+  const auto xs = jittered<dim>(substrate.nodes, 0.05e-6, 51u);
   const auto svk_one = with_threads(1, [&] { return forces_of(svk, xs); });
   const auto svk_two = with_threads(2, [&] { return forces_of(svk, xs); });
   EXPECT_TRUE(bitwise_equal<dim>(svk_one, svk_two));
@@ -1010,8 +995,8 @@ TYPED_TEST(KernelDeterminism, ForcesAreBitwiseEqualForOneAndTwoThreads) {
 
   const Mesh<dim> cell = paper_ball<dim>();
   CellFluidKernel<dim> fluid(cell, paper_cell_fluid);
-  const auto xc = randomly_perturbed<dim>(cell.nodes, 0.02e-6, 52u);
-  const auto vc = randomly_perturbed<dim>(std::vector<Vec<dim>>(xc.size(), Vec<dim>::Zero()), 1e-3, 53u);
+  const auto xc = jittered<dim>(cell.nodes, 0.02e-6, 52u);
+  const auto vc = random_field<dim>(xc.size(), 1e-3, 53u);
   const auto fluid_one = with_threads(1, [&] { return forces_of(fluid, xc, vc); });
   const auto fluid_two = with_threads(2, [&] { return forces_of(fluid, xc, vc); });
   EXPECT_TRUE(bitwise_equal<dim>(fluid_one, fluid_two));
@@ -1029,8 +1014,8 @@ TYPED_TEST(KernelDeterminism, ImplicitOperatorIsBitwiseEqualForOneTwoAndThreeThr
   constexpr int dim = TypeParam::value;
   const Mesh<dim> cell = paper_ball<dim>();
   CellFluidKernel<dim> fluid(cell, paper_cell_fluid);
-  const auto x = randomly_perturbed<dim>(cell.nodes, 0.02e-6, 54u);
-  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 55u);
+  const auto x = jittered<dim>(cell.nodes, 0.02e-6, 54u);
+  const auto w = random_field<dim>(x.size(), 1e-3, 55u);
   struct Results {
     std::vector<Vec<dim>> diagonal, apply, bulk, forces;
     double volumetric_energy, dissipation_rate;
@@ -1078,8 +1063,8 @@ TYPED_TEST(KernelDeterminism, SubstrateBatchesAreBitwiseEqualForOneTwoAndThreeTh
   constexpr int dim = TypeParam::value;
   const Mesh<dim> substrate = paper_substrate<dim>();
   SvkKernel<dim> svk(substrate, paper_substrate_material);
-  const auto x = randomly_perturbed<dim>(substrate.nodes, 0.05e-6, 56u);
-  const auto w = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 1e-3, 57u);
+  const auto x = jittered<dim>(substrate.nodes, 0.05e-6, 56u);
+  const auto w = random_field<dim>(x.size(), 1e-3, 57u);
   struct Results {
     std::vector<Vec<dim>> forces, diagonal, apply;
     double fused_energy, energy;
@@ -1161,8 +1146,8 @@ TYPED_TEST(KernelHourglass, ForcesDoNoWorkOnLinearFields) {
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(3, 0.25, 91u);
   CellFluidKernel<dim> kernel(patch.mesh, paper_cell_fluid);
-  const auto x = randomly_perturbed<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 92u);
-  const auto v = randomly_perturbed<dim>(std::vector<Vec<dim>>(x.size(), Vec<dim>::Zero()), 0.01, 93u);
+  const auto x = jittered<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 92u);
+  const auto v = random_field<dim>(x.size(), 0.01, 93u);
   std::vector<Vec<dim>> hourglass(x.size());
   kernel.hourglass_forces(x, v, hourglass);
   Vec<dim> resultant = Vec<dim>::Zero();
@@ -1187,8 +1172,8 @@ TYPED_TEST(KernelTimeStep, LimitsUseTheCurrentCharacteristicLength) {
   constexpr int dim = TypeParam::value;
   Mesh<dim> current = paper_ball<dim>();
   const Mesh<dim> reference = current;
-  current.nodes = randomly_perturbed<dim>(affine_map<dim>(reference.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
-                                          0.01e-6, 71u);
+  current.nodes = jittered<dim>(affine_map<dim>(reference.nodes, finite_deformation<dim>(), Vec<dim>::Zero()),
+                                0.01e-6, 71u);
   const MeshQuality quality = mesh_quality(current);
   const double length = quality.min_characteristic_length;
 
@@ -1220,7 +1205,7 @@ TYPED_TEST(KernelTimeStep, MinJacobianFindsTheInvertedElement) {
   EXPECT_NEAR(homogeneous.min_corner_jacobian, F.determinant(), 1e-13);
   // J_bar = current over reference element_volume of mesh/quality.hpp.
   Mesh<dim> current = patch.mesh;
-  current.nodes = randomly_perturbed<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 82u);
+  current.nodes = jittered<dim>(patch.mesh.nodes, 0.1 * patch.spacing, 82u);
   const JacobianCheck random = kernel.min_jacobian(current.nodes);
   double smallest = 1e300;
   for (int e = 0; e < current.element_count(); ++e) {

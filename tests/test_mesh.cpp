@@ -293,24 +293,28 @@ TEST(MeshSubstrate, FaceSetsAreTheWholeBoundaryOwnedOnce) {
   expect_every_node_used(slab2);
 }
 
+/// The slab's volume, after checking that its top, bottom and side faces enclose it: the
+/// divergence theorem over them gives the mesh's volume to 1e-12 relative.
+template <int dim>
+double expect_slab_faces_enclose_volume(const Mesh<dim>& slab) {
+  const double volume = mesh_quality(slab).total_volume;
+  const double surface = volume_from_surface(slab, "top") +
+                         volume_from_surface(slab, "bottom") +
+                         volume_from_surface(slab, "side");
+  EXPECT_NEAR(surface, volume, 1e-12 * volume);
+  return volume;
+}
+
 // Same reasoning and tolerance as for the ball: both sides are exact for the Q1 geometry.
 TEST(MeshSubstrate, FaceSetsPointOutward) {
   const Mesh<3> slab3 = make_substrate<3>(paper_substrate);
-  const double volume3 = mesh_quality(slab3).total_volume;
-  const double surface3 = volume_from_surface(slab3, "top") +
-                          volume_from_surface(slab3, "bottom") +
-                          volume_from_surface(slab3, "side");
-  EXPECT_NEAR(surface3, volume3, 1e-12 * volume3);
+  expect_slab_faces_enclose_volume(slab3);
   for (const auto& face : slab3.face_sets.at("top")) EXPECT_GT(area_vector(slab3, face).z(), 0.0);
   for (const auto& face : slab3.face_sets.at("bottom")) {
     EXPECT_LT(area_vector(slab3, face).z(), 0.0);
   }
   const Mesh<2> slab2 = make_substrate<2>(paper_substrate);
-  const double volume2 = mesh_quality(slab2).total_volume;
-  const double surface2 = volume_from_surface(slab2, "top") +
-                          volume_from_surface(slab2, "bottom") +
-                          volume_from_surface(slab2, "side");
-  EXPECT_NEAR(surface2, volume2, 1e-12 * volume2);
+  const double volume2 = expect_slab_faces_enclose_volume(slab2);
   // The rectangle is meshed exactly.
   EXPECT_NEAR(volume2, 2 * paper_substrate.radius * paper_substrate.thickness, 1e-12 * volume2);
 }

@@ -5,6 +5,8 @@
 // independence, and the term in the paper's calibrated 3D scene.
 
 #include "cell/nematic_term.hpp"
+#include "helpers/bodies.hpp"
+#include "helpers/jitter.hpp"
 #include "mesh/box.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
@@ -24,6 +26,10 @@
 namespace cellspread {
 namespace {
 
+using fixtures::jittered;
+using fixtures::random_field;
+using fixtures::single_body;
+
 constexpr double micron = 1e-6;
 
 NematicConstants paper_constants() { return {5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e-5, 1.0}; }
@@ -31,31 +37,6 @@ NematicConstants paper_constants() { return {5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1
 template <int dim>
 Mesh<dim> small_ball() {
   return make_ball<dim>({5.0 * micron, 3, 2, 0.4, 1.0}, Vec<dim>::Zero());
-}
-
-template <int dim>
-std::vector<Vec<dim>> jittered(const std::vector<Vec<dim>>& base, double amplitude, unsigned seed) {
-  std::mt19937 random(seed);
-  std::uniform_real_distribution<double> jitter(-amplitude, amplitude);
-  std::vector<Vec<dim>> values = base;
-  for (auto& value : values) {
-    for (int d = 0; d < dim; ++d) value[d] += jitter(random);
-  }
-  return values;
-}
-
-template <int dim>
-SystemState<dim> single_body(const Mesh<dim>& mesh) {
-  SystemState<dim> state;
-  BodyState<dim> body;
-  body.name = "cell";
-  body.reference = mesh;
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.fixed.assign(mesh.nodes.size(), 0);
-  body.mass.assign(mesh.nodes.size(), 1.0);
-  state.bodies.push_back(body);
-  return state;
 }
 
 template <int dim>
@@ -359,7 +340,7 @@ std::vector<Vec<dim>> run_steps(NematicTerm<dim>& term, SystemState<dim>& state,
 template <int dim>
 SystemState<dim> moving_state(const Mesh<dim>& mesh) {
   SystemState<dim> state = single_body(mesh);
-  state.bodies[0].v = jittered<dim>(std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::Zero()), 0.1, 6u);
+  state.bodies[0].v = random_field<dim>(mesh.nodes.size(), 0.1, 6u);
   return state;
 }
 

@@ -6,6 +6,7 @@
 
 #include "cell/fluid_law.hpp"
 #include "cell/fluid_term.hpp"
+#include "helpers/bodies.hpp"
 #include "mesh/box.hpp"
 #include "mesh/generators.hpp"
 #include "params/parameters.hpp"
@@ -30,31 +31,15 @@
 namespace cellspread {
 namespace {
 
+using fixtures::body_at_rest;
+using fixtures::zero_forces;
+
 constexpr double micron = 1e-6;
 
 /// Surface Lame constants of the order of the paper's tensions (N/m), a surface viscosity
 /// (N s/m) of the cell's bulk viscosity times a micron.
 SurfaceElasticityParams elastic_params() { return {0.3, 0.2, 0.0, 2}; }
 SurfaceElasticityParams viscous_params() { return {0.0, 0.0, 1.0e-8, 2}; }
-
-template <int dim>
-BodyState<dim> body_of(const std::string& name, Mesh<dim> mesh, std::vector<double> mass) {
-  BodyState<dim> body;
-  body.name = name;
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.mass = std::move(mass);
-  body.fixed.assign(mesh.nodes.size(), 0);
-  body.reference = std::move(mesh);
-  return body;
-}
-
-template <int dim>
-BodyForces<dim> zero_forces(const SystemState<dim>& state) {
-  BodyForces<dim> forces(state.bodies.size());
-  for (std::size_t b = 0; b < state.bodies.size(); ++b) forces[b].assign(state.bodies[b].x.size(), Vec<dim>::Zero());
-  return forces;
-}
 
 /// Body 0: a cell of radius 5 um with random velocities up to 1 um/s; body 1: a substrate slab
 /// whose reference top is jittered by 0.1 um (not flat) and whose current nodes are moved by up
@@ -76,8 +61,8 @@ SystemState<dim> random_scene(double jitter, unsigned seed) {
   const std::vector<double> slab_mass =
       SubstrateElasticTerm<dim>(1, slab, svk_from_young_poisson(2.2e5, 0.3), 1.0e3).lumped_masses();
   SystemState<dim> state;
-  state.bodies.push_back(body_of<dim>("cell", cell, cell_mass));
-  state.bodies.push_back(body_of<dim>("substrate", slab, slab_mass));
+  state.bodies.push_back(body_at_rest<dim>("cell", cell, cell_mass));
+  state.bodies.push_back(body_at_rest<dim>("substrate", slab, slab_mass));
   for (Vec<dim>& v : state.bodies[0].v) {
     for (int d = 0; d < dim; ++d) v[d] = 1.0 * micron * noise(rng);
   }
@@ -205,7 +190,7 @@ void check_uniform_stretch(double stretch) {
   Mesh<dim> box = make_box<dim>(lower, upper, cells);
   box.face_sets["top"] = box.face_sets.at(dim == 2 ? "y+" : "z+");
   SystemState<dim> state;
-  state.bodies.push_back(body_of<dim>("substrate", box, std::vector<double>(box.nodes.size(), 1.0)));
+  state.bodies.push_back(body_at_rest<dim>("substrate", box, 1.0));
   const SurfaceElasticityParams params = elastic_params();
   SurfaceElasticityTerm<dim> term(params, 0, box, -1, {});
   for (Vec<dim>& x : state.bodies[0].x) x.template head<dim - 1>() *= stretch;

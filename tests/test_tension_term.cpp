@@ -2,6 +2,7 @@
 // the energy, translation invariance, the tension energy of a box, Young's balance at a
 // straight contact line (Eq. 1 and 3) and thread-count independence.
 
+#include "helpers/bodies.hpp"
 #include "interfaces/tension_term.hpp"
 #include "mesh/box.hpp"
 #include "mesh/generators.hpp"
@@ -20,6 +21,9 @@
 namespace cellspread {
 namespace {
 
+using fixtures::body_at_rest;
+using fixtures::zero_forces;
+
 constexpr double micron = 1e-6;
 constexpr double radius = 5.0 * micron;  // the paper's cell
 
@@ -37,25 +41,6 @@ TensionParams test_params() {
   p.contact_transition = 1.5 * micron;
   p.quadrature_order = 2;
   return p;
-}
-
-template <int dim>
-BodyState<dim> body_of(const std::string& name, Mesh<dim> mesh) {
-  BodyState<dim> body;
-  body.name = name;
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.mass.assign(mesh.nodes.size(), 1.0);
-  body.fixed.assign(mesh.nodes.size(), 0);
-  body.reference = std::move(mesh);
-  return body;
-}
-
-template <int dim>
-BodyForces<dim> zero_forces(const SystemState<dim>& state) {
-  BodyForces<dim> forces(state.bodies.size());
-  for (std::size_t b = 0; b < state.bodies.size(); ++b) forces[b].assign(state.bodies[b].x.size(), Vec<dim>::Zero());
-  return forces;
 }
 
 /// A cell resting on a substrate with part of its bottom flattened into contact: a ball of
@@ -79,13 +64,13 @@ SystemState<dim> resting_cell(int core_cells, int shell_layers, double jitter, u
     for (int d = 0; d < dim; ++d) x[d] += noise(rng);
   }
   SystemState<dim> state;
-  state.bodies.push_back(body_of<dim>("cell", cell));
+  state.bodies.push_back(body_at_rest<dim>("cell", cell, 1.0));
   if (with_substrate) {
     Mesh<dim> slab = make_substrate<dim>(SlabSpec{15.0 * micron, thickness, 4, 2, 1, 0.4, 1.0});
     for (const int node : slab.node_sets.at("top")) {
       for (int d = 0; d < dim; ++d) slab.nodes[node][d] += noise(rng);
     }
-    state.bodies.push_back(body_of<dim>("substrate", slab));
+    state.bodies.push_back(body_at_rest<dim>("substrate", slab, 1.0));
   }
   return state;
 }
@@ -265,7 +250,7 @@ void check_box_energy() {
   for (const auto& [name, faces] : box.face_sets) outer.insert(outer.end(), faces.begin(), faces.end());
   box.face_sets["outer"] = outer;
   SystemState<dim> state;
-  state.bodies.push_back(body_of<dim>("cell", box));
+  state.bodies.push_back(body_at_rest<dim>("cell", box, 1.0));
   const TensionParams params = test_params();
   TensionTerm<dim> term = term_for(state, params);
   const double area = dim == 2 ? 4.0 * side : 6.0 * side * side;  // perimeter / surface area

@@ -71,6 +71,7 @@ STACK_PATTERNS = [
     (re.compile(r"internal error"), "internal error"),
 ]
 SIGNAL_EXIT_CODES = {128 + s: s for s in (4, 5, 6, 7, 8, 9, 11, 24, 25, 31)}  # a shell's report of a death
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"      # the first 8 bytes of an HDF5 file
 
 
 class CaseAbort(Exception):
@@ -598,6 +599,12 @@ def case(cls, name, timeout=60):
     return register
 
 
+def cases(cls, fn, rows, timeout=60):
+    """One case a row, registered in the rows' order: the row (name, *args) runs fn(ctx, *args)."""
+    for name, *args in rows:
+        case(cls, name, timeout)(lambda ctx, args=tuple(args): fn(ctx, *args))
+
+
 class Ctx(Owner):
     def __init__(self, probe, the_case):
         self.root = probe.root / the_case.name
@@ -689,6 +696,16 @@ class Ctx(Owner):
 
     def protect(self):
         self.protected = tree_state(self.work)
+
+    def corrupt(self, path, data):
+        """Writes the bytes `data` as the file `path`, which the generic checks then leave unread."""
+        Path(path).write_bytes(data)
+        self.broken.add(str(path))
+
+    def expect_resume_refused(self, folder, timeout=60.0):
+        """With the case's files protected, `run --resume folder` must be refused (exit 2)."""
+        self.protect()
+        return self.expect(self.run(["run", "--resume", folder], "resume", timeout=timeout), {2})
 
     def allow_change(self, *patterns):
         self.may_change.extend(patterns)
@@ -825,6 +842,32 @@ def generic_checks(ctx):
     return failures
 
 
+# ---- what the cases do to files and folders ----------------------------------------------------
+
+
+def _truncated_to_half(ctx, path):
+    data = path.read_bytes()
+    ctx.corrupt(path, data[: len(data) // 2])
+
+
+def _made_a_folder(ctx, path):
+    path.unlink()
+    path.mkdir()
+
+
+def _made_a_link_to_dev_zero(ctx, path):
+    path.unlink()
+    path.symlink_to("/dev/zero")
+
+
+def _read_only_folder(ctx):
+    """work/ro, root's (0755): not writable by user nobody."""
+    ro = ctx.work / "ro"
+    ro.mkdir()
+    os.chmod(ro, 0o755)
+    return ro
+
+
 # ================================================================================================
 # (1) two processes in one output folder
 
@@ -941,8 +984,7 @@ def _(ctx):
         ctx.names_pid(r, holders, "second sweep")
     r1 = p.wait(120)
     if ctx.expect(r1, {0}, "first sweep"):
-        for name in ("a", "b"):
-            ctx.check_complete(out / name, "case " + name)
+        _check_cases_complete(ctx, out)
 
 
 # ================================================================================================
@@ -958,40 +1000,25 @@ def _refused_into(ctx, fixture, study, what):
     return run
 
 
-@case(2, "dt_above_critical_into_interrupted_folder")
-def _(ctx):
-    _refused_into(ctx, "long_interrupted", long_study("time.dt=1"), "run with time.dt=1")
-
-
-@case(2, "dt_just_above_critical_into_interrupted_folder")
-def _(ctx):
-    _refused_into(ctx, "long_interrupted", long_study("time.dt=3e-9"), "run with time.dt=3e-9")
-
-
-@case(2, "degenerate_radius_into_interrupted_folder")
-def _(ctx):
-    _refused_into(ctx, "long_interrupted", long_study("cell.radius=1e-300"), "run with cell.radius=1e-300")
-
-
-@case(2, "huge_mesh_into_interrupted_folder", timeout=40)
-def _(ctx):
-    _refused_into(ctx, "long_interrupted", long_study("mesh.dim=3", "mesh.cell_core_cells=200"), "run with a 3D 200^3 mesh")
-
-
-@case(2, "unreachable_snapshots_into_interrupted_folder", timeout=40)
-def _(ctx):
-    _refused_into(ctx, "long_interrupted", long_study("output.snapshot_interval=1.2e-18"),
-                  "run with 1e12 snapshots")
-
-
-@case(2, "other_study_refused_into_interrupted_folder")
-def _(ctx):
-    _refused_into(ctx, "long_interrupted", short_study("time.dt=1"), "shear-drop run with time.dt=1")
-
-
-@case(2, "refused_into_complete_folder")
-def _(ctx):
-    _refused_into(ctx, "long_ref", long_study("time.dt=1"), "run with time.dt=1")
+# (name, the folder's fixture, the study of the refused run, what it is)
+cases(2, _refused_into, [
+    ("dt_above_critical_into_interrupted_folder", "long_interrupted", long_study("time.dt=1"), "run with time.dt=1"),
+    ("dt_just_above_critical_into_interrupted_folder", "long_interrupted", long_study("time.dt=3e-9"),
+     "run with time.dt=3e-9"),
+    ("degenerate_radius_into_interrupted_folder", "long_interrupted", long_study("cell.radius=1e-300"),
+     "run with cell.radius=1e-300"),
+])
+cases(2, _refused_into, [
+    ("huge_mesh_into_interrupted_folder", "long_interrupted", long_study("mesh.dim=3", "mesh.cell_core_cells=200"),
+     "run with a 3D 200^3 mesh"),
+    ("unreachable_snapshots_into_interrupted_folder", "long_interrupted",
+     long_study("output.snapshot_interval=1.2e-18"), "run with 1e12 snapshots"),
+], timeout=40)
+cases(2, _refused_into, [
+    ("other_study_refused_into_interrupted_folder", "long_interrupted", short_study("time.dt=1"),
+     "shear-drop run with time.dt=1"),
+    ("refused_into_complete_folder", "long_ref", long_study("time.dt=1"), "run with time.dt=1"),
+])
 
 
 @case(2, "refused_then_resume_still_bitwise")
@@ -1010,19 +1037,12 @@ def _(ctx):
 # (3) a complete results.h5 is not replaced by a rerun killed early, nor reused without --overwrite
 
 
-@case(3, "rerun_same_study_into_complete_folder_refused")
-def _(ctx):
-    _refused_into(ctx, "long_ref", long_study(), "rerun without --overwrite")
-
-
-@case(3, "rerun_other_study_into_complete_folder_refused")
-def _(ctx):
-    _refused_into(ctx, "long_ref", short_study(), "other study without --overwrite")
-
-
-@case(3, "rerun_initial_state_only_into_complete_folder_refused")
-def _(ctx):
-    _refused_into(ctx, "long_ref", long_study("time.t_end=0"), "time.t_end=0 run without --overwrite")
+cases(3, _refused_into, [
+    ("rerun_same_study_into_complete_folder_refused", "long_ref", long_study(), "rerun without --overwrite"),
+    ("rerun_other_study_into_complete_folder_refused", "long_ref", short_study(), "other study without --overwrite"),
+    ("rerun_initial_state_only_into_complete_folder_refused", "long_ref", long_study("time.t_end=0"),
+     "time.t_end=0 run without --overwrite"),
+])
 
 
 @case(3, "rerun_into_complete_folder_sigkill_at_start")
@@ -1065,24 +1085,13 @@ def _overwrite_killed(ctx, sig, delay):
     ctx.protected = None
 
 
-@case(3, "overwrite_sigkill_during_setup")
-def _(ctx):
-    _overwrite_killed(ctx, signal.SIGKILL, 0.02)
-
-
-@case(3, "overwrite_sigkill_mid_run")
-def _(ctx):
-    _overwrite_killed(ctx, signal.SIGKILL, 1.0)
-
-
-@case(3, "overwrite_sigterm_mid_run")
-def _(ctx):
-    _overwrite_killed(ctx, signal.SIGTERM, 1.0)
-
-
-@case(3, "overwrite_sigint_mid_run")
-def _(ctx):
-    _overwrite_killed(ctx, signal.SIGINT, 0.6)
+# (name, the signal, its delay after exec in s)
+cases(3, _overwrite_killed, [
+    ("overwrite_sigkill_during_setup", signal.SIGKILL, 0.02),
+    ("overwrite_sigkill_mid_run", signal.SIGKILL, 1.0),
+    ("overwrite_sigterm_mid_run", signal.SIGTERM, 1.0),
+    ("overwrite_sigint_mid_run", signal.SIGINT, 0.6),
+])
 
 
 @case(3, "overwrite_refused_dt_leaves_complete_folder")
@@ -1108,15 +1117,22 @@ def _(ctx):
         ctx.expect(r2, {0})
 
 
-@case(3, "rerun_into_failed_folder")
-def _(ctx):
-    run = ctx.copy_fixture("long_failed")
+def _fresh_run_into(ctx, fixture, what):
+    """A fresh run of the long study (no --overwrite) into a copy of `fixture`'s folder: refused
+    (exit 2) with the folder's files left as they were, or complete and bitwise the uninterrupted
+    run."""
+    run = ctx.copy_fixture(fixture)
     ctx.protect()
-    r = ctx.run(["run", *long_study(), "--out", run], "run into a failed run's folder")
+    r = ctx.run(["run", *long_study(), "--out", run], what)
     if ctx.expect(r, {0, 2}) and r.code == 0:
         ctx.protected = None
         ctx.check_complete(run)
         ctx.check_same_as(run, "long_ref", "the new run")
+
+
+@case(3, "rerun_into_failed_folder")
+def _(ctx):
+    _fresh_run_into(ctx, "long_failed", "run into a failed run's folder")
 
 
 # ================================================================================================
@@ -1163,49 +1179,19 @@ def _fsize_case(ctx, fraction_of, fraction, ignore_xfsz, start="fresh"):
     _after_io_failure(ctx, run, r, "file-size limit %d bytes" % limit)
 
 
-@case(4, "fsize_2k_at_creation")
-def _(ctx):
-    _fsize_case(ctx, "bytes", 2048, False)
-
-
-@case(4, "fsize_2k_at_creation_sigxfsz_ignored")
-def _(ctx):
-    _fsize_case(ctx, "bytes", 2048, True)
-
-
-@case(4, "fsize_below_checkpoint_size")
-def _(ctx):
-    _fsize_case(ctx, "checkpoint", 0.5, False)
-
-
-@case(4, "fsize_just_above_checkpoint_size_sigxfsz_ignored")
-def _(ctx):
-    _fsize_case(ctx, "checkpoint", 1.3, True)
-
-
-@case(4, "fsize_mid_run")
-def _(ctx):
-    _fsize_case(ctx, "results", 0.6, False)
-
-
-@case(4, "fsize_mid_run_sigxfsz_ignored")
-def _(ctx):
-    _fsize_case(ctx, "results", 0.6, True)
-
-
-@case(4, "fsize_near_the_end_sigxfsz_ignored")
-def _(ctx):
-    _fsize_case(ctx, "results", 0.95, True)
-
-
-@case(4, "fsize_during_resume")
-def _(ctx):
-    _fsize_case(ctx, "bytes", 20000, False, start="resume")
-
-
-@case(4, "fsize_during_resume_sigxfsz_ignored")
-def _(ctx):
-    _fsize_case(ctx, "bytes", 20000, True, start="resume")
+# (name, the reference file the limit is a fraction of ("bytes": none), the fraction, SIGXFSZ
+# ignored, the run: fresh or a resume)
+cases(4, _fsize_case, [
+    ("fsize_2k_at_creation", "bytes", 2048, False),
+    ("fsize_2k_at_creation_sigxfsz_ignored", "bytes", 2048, True),
+    ("fsize_below_checkpoint_size", "checkpoint", 0.5, False),
+    ("fsize_just_above_checkpoint_size_sigxfsz_ignored", "checkpoint", 1.3, True),
+    ("fsize_mid_run", "results", 0.6, False),
+    ("fsize_mid_run_sigxfsz_ignored", "results", 0.6, True),
+    ("fsize_near_the_end_sigxfsz_ignored", "results", 0.95, True),
+    ("fsize_during_resume", "bytes", 20000, False, "resume"),
+    ("fsize_during_resume_sigxfsz_ignored", "bytes", 20000, True, "resume"),
+])
 
 
 def _disk_full(ctx, kib, start="fresh"):
@@ -1235,19 +1221,12 @@ def _disk_full(ctx, kib, start="fresh"):
     _after_io_failure(ctx, save / "run", r, "disk full (%d KiB tmpfs)" % kib)
 
 
-@case(4, "disk_full_tmpfs_at_start")
-def _(ctx):
-    _disk_full(ctx, 120)
-
-
-@case(4, "disk_full_tmpfs_mid_run")
-def _(ctx):
-    _disk_full(ctx, 400)
-
-
-@case(4, "disk_full_tmpfs_at_checkpoint")
-def _(ctx):
-    _disk_full(ctx, 520)
+# (name, the tmpfs's size in KiB)
+cases(4, _disk_full, [
+    ("disk_full_tmpfs_at_start", 120),
+    ("disk_full_tmpfs_mid_run", 400),
+    ("disk_full_tmpfs_at_checkpoint", 520),
+])
 
 
 @case(4, "disk_full_tmpfs_during_resume")
@@ -1273,47 +1252,25 @@ def _foreign(ctx, folder_fixture, checkpoint_fixture=None, results_fixture=None,
     return run, r
 
 
-@case(5, "checkpoint_of_other_parameters_plain_resume")
-def _(ctx):
-    _foreign(ctx, "long_interrupted", checkpoint_fixture="long_visc_interrupted")
-
-
-@case(5, "checkpoint_of_other_parameters_with_the_folders_study")
-def _(ctx):
-    _foreign(ctx, "long_interrupted", checkpoint_fixture="long_visc_interrupted", study=long_study())
-
-
-@case(5, "checkpoint_of_other_scene")
-def _(ctx):
-    _foreign(ctx, "long_interrupted", checkpoint_fixture="shear_interrupted")
-
-
-@case(5, "droplet_checkpoint_into_shear_folder")
-def _(ctx):
-    _foreign(ctx, "shear_interrupted", checkpoint_fixture="long_interrupted")
-
-
-@case(5, "results_of_other_parameters_with_own_checkpoint")
-def _(ctx):
-    _foreign(ctx, "long_interrupted", results_fixture="long_visc_interrupted")
-
-
-@case(5, "later_checkpoint_of_a_twin_run")
-def _(ctx):
-    _foreign(ctx, "long_interrupted", checkpoint_fixture="long_interrupted_late")
-
-
-@case(5, "complete_runs_checkpoint_into_other_interrupted_folder")
-def _(ctx):
-    _foreign(ctx, "long_visc_interrupted", checkpoint_fixture="long_ref")
+# (name, the folder's fixture, the fixture whose checkpoint.h5 replaces the folder's, the one whose
+# results.h5 does, the study on the command line)
+cases(5, _foreign, [
+    ("checkpoint_of_other_parameters_plain_resume", "long_interrupted", "long_visc_interrupted"),
+    ("checkpoint_of_other_parameters_with_the_folders_study", "long_interrupted", "long_visc_interrupted", None,
+     long_study()),
+    ("checkpoint_of_other_scene", "long_interrupted", "shear_interrupted"),
+    ("droplet_checkpoint_into_shear_folder", "shear_interrupted", "long_interrupted"),
+    ("results_of_other_parameters_with_own_checkpoint", "long_interrupted", None, "long_visc_interrupted"),
+    ("later_checkpoint_of_a_twin_run", "long_interrupted", "long_interrupted_late"),
+    ("complete_runs_checkpoint_into_other_interrupted_folder", "long_visc_interrupted", "long_ref"),
+])
 
 
 @case(5, "checkpoint_replaced_by_a_results_file")
 def _(ctx):
     run = ctx.copy_fixture("long_interrupted")
     shutil.copy2(run / "results.h5", run / "checkpoint.h5")
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
+    ctx.expect_resume_refused(run)
 
 
 @case(5, "earlier_checkpoint_of_a_twin_run")
@@ -1330,8 +1287,7 @@ def _(ctx):
     run = ctx.work / "run"
     run.mkdir()
     shutil.copy2(ctx.fixture("long_interrupted") / "checkpoint.h5", run / "checkpoint.h5")
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
+    ctx.expect_resume_refused(run)
 
 
 @case(5, "checkpoint_copied_into_complete_other_folder")
@@ -1416,19 +1372,12 @@ def _flip_attribute(ctx, obj, name):
         ctx.expect(r, {2})
 
 
-@case(6, "bitflip_attribute_checkpoint_time")
-def _(ctx):
-    _flip_attribute(ctx, "/checkpoint", "time")
-
-
-@case(6, "bitflip_attribute_integrator_kinetic")
-def _(ctx):
-    _flip_attribute(ctx, "/checkpoint/integrator", "kinetic")
-
-
-@case(6, "bitflip_attribute_parameter_viscosity")
-def _(ctx):
-    _flip_attribute(ctx, "/parameters/cell", "viscosity")
+# (name, the object, its attribute)
+cases(6, _flip_attribute, [
+    ("bitflip_attribute_checkpoint_time", "/checkpoint", "time"),
+    ("bitflip_attribute_integrator_kinetic", "/checkpoint/integrator", "kinetic"),
+    ("bitflip_attribute_parameter_viscosity", "/parameters/cell", "viscosity"),
+])
 
 
 # ================================================================================================
@@ -1489,6 +1438,22 @@ def write_sweep(ctx, cases, base="shear", t_end=None, name="study.toml", extra="
     return path
 
 
+def _check_cases_complete(ctx, out, names=("a", "b")):
+    for name in names:
+        ctx.check_complete(out / name, "case " + name)
+
+
+def _sweep_of_two(ctx, t_end, settle):
+    """A sweep of two shear-drop cases 'a' and 'b' to t_end, -j 2, waited on until its output folder
+    holds something and then `settle` s more: (its command's arguments, its process, the folder)."""
+    study = write_sweep(ctx, [("a", []), ("b", [])], t_end=t_end)
+    out = ctx.work / "out"
+    args = ["run", study, "-j", "2", "--out", out, "-q"]
+    p = ctx.spawn(args, "sweep")
+    ctx.wait_for_entries(p, out, settle=settle)
+    return args, p, out
+
+
 def _sweep_stops(ctx, prepare_bad):
     """-j 2: a long case 'slow' and a case 'nogo' that cannot start. The sweep must stop: its exit
     code and one line naming the case (and its log when it ran); 'slow' stopped (SIGTERM, not
@@ -1537,8 +1502,7 @@ def _(ctx):
 def _(ctx):
     def prepare(out):
         (out / "nogo").mkdir()
-        (out / "nogo" / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 2000)
-        ctx.broken.add(str(out / "nogo" / "checkpoint.h5"))
+        ctx.corrupt(out / "nogo" / "checkpoint.h5", HDF5_SIGNATURE + b"\0" * 2000)
     _sweep_stops(ctx, prepare)
 
 
@@ -1547,48 +1511,29 @@ def _(ctx):
     _sweep_stops(ctx, lambda out: (out / "nogo.log").mkdir())
 
 
-@case(8, "sweep_sigterm_to_the_sweep_then_same_command_resumes", timeout=150)
-def _(ctx):
-    race = ctx.fixture("race_calibration")
-    study = write_sweep(ctx, [("a", []), ("b", [])], t_end=race)
-    out = ctx.work / "out"
-    args = ["run", study, "-j", "2", "--out", out, "-q"]
-    p = ctx.spawn(args, "sweep")
-    ctx.wait_for_entries(p, out, settle=1.0)
-    p.send(signal.SIGTERM)
+def _sweep_stopped_then_resumes(ctx, stop, code, what):
+    """The sweep stopped by stop(p) must exit `code`; the same command again completes both cases."""
+    args, p, out = _sweep_of_two(ctx, ctx.fixture("race_calibration"), 1.0)
+    stop(p)
     r = p.wait(30)
-    ctx.expect(r, {143}, "sweep stopped by SIGTERM")
+    ctx.expect(r, {code}, what)
     r2 = ctx.run(args, "the same command again", timeout=100)
     if ctx.expect(r2, {0}, "the same command again"):
-        for name in ("a", "b"):
-            ctx.check_complete(out / name, "case " + name)
+        _check_cases_complete(ctx, out)
 
 
-@case(8, "sweep_ctrl_c_to_the_group_then_same_command_resumes", timeout=150)
-def _(ctx):
-    race = ctx.fixture("race_calibration")
-    study = write_sweep(ctx, [("a", []), ("b", [])], t_end=race)
-    out = ctx.work / "out"
-    args = ["run", study, "-j", "2", "--out", out, "-q"]
-    p = ctx.spawn(args, "sweep")
-    ctx.wait_for_entries(p, out, settle=1.0)
-    p.send_group(signal.SIGINT)
-    r = p.wait(30)
-    ctx.expect(r, {130}, "sweep stopped by Ctrl-C")
-    r2 = ctx.run(args, "the same command again", timeout=100)
-    if ctx.expect(r2, {0}, "the same command again"):
-        for name in ("a", "b"):
-            ctx.check_complete(out / name, "case " + name)
+# (name, how the sweep is stopped, its exit code then, what that is)
+cases(8, _sweep_stopped_then_resumes, [
+    ("sweep_sigterm_to_the_sweep_then_same_command_resumes", lambda p: p.send(signal.SIGTERM), 143,
+     "sweep stopped by SIGTERM"),
+    ("sweep_ctrl_c_to_the_group_then_same_command_resumes", lambda p: p.send_group(signal.SIGINT), 130,
+     "sweep stopped by Ctrl-C"),
+], timeout=150)
 
 
 @case(8, "sweep_sigkill_of_the_sweep_then_rerun", timeout=150)
 def _(ctx):
-    race = ctx.fixture("race_calibration")
-    study = write_sweep(ctx, [("a", []), ("b", [])], t_end=race * 0.5)
-    out = ctx.work / "out"
-    args = ["run", study, "-j", "2", "--out", out, "-q"]
-    p = ctx.spawn(args, "sweep")
-    ctx.wait_for_entries(p, out, settle=0.5)
+    args, p, out = _sweep_of_two(ctx, ctx.fixture("race_calibration") * 0.5, 0.5)
     p.send(signal.SIGKILL)
     p.wait(10)
     r = ctx.run(args, "rerun while the orphans may run", timeout=100)
@@ -1598,8 +1543,7 @@ def _(ctx):
             time.sleep(0.2)
         r = ctx.run(args, "rerun after the orphans ended", timeout=100)
     if ctx.expect(r, {0}, r.label):
-        for name in ("a", "b"):
-            ctx.check_complete(out / name, "case " + name)
+        _check_cases_complete(ctx, out)
 
 
 @case(8, "sweep_with_a_failing_case_names_it", timeout=90)
@@ -1729,23 +1673,24 @@ def _(ctx):
 # (10) a refused resume does not modify results.h5
 
 
-def _refused_resume(ctx, prepare, args_after=(), as_nobody=False, codes=(2,)):
+def _refused_resume(ctx, prepare, args_after=(), as_nobody=False, codes=(2,), timeout=40):
+    """--resume of an interrupted run's folder after prepare(run), with args_after: exit in `codes`."""
     run = ctx.copy_fixture("long_interrupted")
     prepare(run)
     ctx.protect()
-    r = ctx.run(["run", "--resume", run, *args_after], "resume", timeout=40, as_nobody=as_nobody)
+    r = ctx.run(["run", "--resume", run, *args_after], "resume", timeout=timeout, as_nobody=as_nobody)
     ctx.expect(r, set(codes))
     return run, r
 
 
-@case(10, "resume_with_a_different_study_on_the_command_line")
-def _(ctx):
-    _refused_resume(ctx, lambda run: None, long_study("cell.viscosity=0.02"))
+def _resume_with_arguments_refused(ctx, args_after):
+    _refused_resume(ctx, lambda run: None, args_after)
 
 
-@case(10, "resume_with_set_but_no_study")
-def _(ctx):
-    _refused_resume(ctx, lambda run: None, sets("cell.viscosity=0.02"))
+cases(10, _resume_with_arguments_refused, [
+    ("resume_with_a_different_study_on_the_command_line", long_study("cell.viscosity=0.02")),
+    ("resume_with_set_but_no_study", sets("cell.viscosity=0.02")),
+])
 
 
 @case(10, "resume_results_missing_a_series")
@@ -1770,10 +1715,7 @@ def _(ctx):
 
 @case(10, "resume_results_is_a_text_file")
 def _(ctx):
-    def prepare(run):
-        (run / "results.h5").write_text("not a results file\n")
-        ctx.broken.add(str(run / "results.h5"))
-    _refused_resume(ctx, prepare)
+    _refused_resume(ctx, lambda run: ctx.corrupt(run / "results.h5", b"not a results file\n"))
 
 
 @case(10, "resume_results_read_only_for_the_user")
@@ -1793,10 +1735,7 @@ def _(ctx):
 
 @case(10, "resume_xdmf_is_a_folder")
 def _(ctx):
-    def prepare(run):
-        (run / "results.xdmf").unlink()
-        (run / "results.xdmf").mkdir()
-    run, r = _refused_resume(ctx, prepare, codes={2} | IO_CODES)
+    run, r = _refused_resume(ctx, lambda run: _made_a_folder(ctx, run / "results.xdmf"), codes={2} | IO_CODES)
     if r.code == 2:
         ctx.check_unchanged()
     ctx.protected = None  # an I/O failure may have written; the checkpoint must still resume
@@ -1844,47 +1783,28 @@ def _sweep_refused_up_front(ctx, cases, needle, base="shear", as_nobody=False, o
     return r
 
 
-@case(12, "dt_above_critical_in_the_last_case")
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("one", []), ("two", []), ("late", ["time.dt=1e-6"])], "late")
-
-
-@case(12, "case_name_collides_with_another_cases_log")
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("a", []), ("a.log", [])], "a.log")
-
-
-@case(12, "case_name_of_300_characters")
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("ok", []), ("n" * 300, [])], "n" * 20)
-
-
-@case(12, "case_name_of_252_characters_log_name_too_long")
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("ok", []), ("m" * 252, [])], "m" * 20)
+# (name, the sweep's cases, what the refusal must name)
+cases(12, _sweep_refused_up_front, [
+    ("dt_above_critical_in_the_last_case", [("one", []), ("two", []), ("late", ["time.dt=1e-6"])], "late"),
+    ("case_name_collides_with_another_cases_log", [("a", []), ("a.log", [])], "a.log"),
+    ("case_name_of_300_characters", [("ok", []), ("n" * 300, [])], "n" * 20),
+    ("case_name_of_252_characters_log_name_too_long", [("ok", []), ("m" * 252, [])], "m" * 20),
+])
 
 
 @case(12, "read_only_out_folder")
 def _(ctx):
-    ro = ctx.work / "ro"
-    ro.mkdir()
-    os.chmod(ro, 0o755)  # root's: not writable by nobody
-    _sweep_refused_up_front(ctx, [("ok", []), ("two", [])], "/ro", as_nobody=True, out=ro / "out")
+    out = _read_only_folder(ctx) / "out"
+    _sweep_refused_up_front(ctx, [("ok", []), ("two", [])], "/ro", as_nobody=True, out=out)
 
 
-@case(12, "degenerate_geometry_in_the_last_case")
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("one", []), ("tiny", ["cell.radius=1e-300"])], "tiny")
-
-
-@case(12, "huge_mesh_in_the_last_case", timeout=30)
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("one", []), ("huge", ["mesh.dim=3", "mesh.cell_core_cells=200"])], "huge")
-
-
-@case(12, "unreachable_snapshots_in_the_last_case", timeout=30)
-def _(ctx):
-    _sweep_refused_up_front(ctx, [("one", []), ("flood", ["output.snapshot_interval=2e-20"])], "flood")
+cases(12, _sweep_refused_up_front, [
+    ("degenerate_geometry_in_the_last_case", [("one", []), ("tiny", ["cell.radius=1e-300"])], "tiny"),
+])
+cases(12, _sweep_refused_up_front, [
+    ("huge_mesh_in_the_last_case", [("one", []), ("huge", ["mesh.dim=3", "mesh.cell_core_cells=200"])], "huge"),
+    ("unreachable_snapshots_in_the_last_case", [("one", []), ("flood", ["output.snapshot_interval=2e-20"])], "flood"),
+], timeout=30)
 
 
 @case(12, "out_is_a_file")
@@ -1974,20 +1894,19 @@ for _sig, _delay, _resume, _anchor in [
 # (14) empty folder names
 
 
-@case(14, "run_out_empty")
-def _(ctx):
-    r = ctx.run(["run", *short_study(), "--out", ""], "run --out ''", timeout=QUICK)
+def _empty_out_refused(ctx, out_args, option):
+    """`run STUDY out_args`, an empty --out written as `option`, is refused (exit 2) without writing
+    the default runs/."""
+    r = ctx.run(["run", *short_study(), *out_args], "run " + option, timeout=QUICK)
     ctx.expect(r, {2})
     if (ctx.work / "runs").exists():
-        ctx.fail("--out '' wrote runs/ in the working folder")
+        ctx.fail("%s wrote runs/ in the working folder" % option)
 
 
-@case(14, "run_out_equals_empty")
-def _(ctx):
-    r = ctx.run(["run", *short_study(), "--out="], "run --out=", timeout=QUICK)
-    ctx.expect(r, {2})
-    if (ctx.work / "runs").exists():
-        ctx.fail("--out= wrote runs/ in the working folder")
+cases(14, _empty_out_refused, [
+    ("run_out_empty", ["--out", ""], "--out ''"),
+    ("run_out_equals_empty", ["--out="], "--out="),
+])
 
 
 @case(14, "resume_empty")
@@ -2051,26 +1970,19 @@ def _version_case(ctx, edit, allow=False, codes=(2,), fixture="long_interrupted"
     return r
 
 
-@case(15, "version_changed")
-def _(ctx):
-    _version_case(ctx, lambda run: _set_text(run / "checkpoint.h5", "/provenance", "version", "0.0.9"))
+def _provenance_changed(ctx, file_name, name, value, allow=False, codes=(2,)):
+    """_version_case with the /provenance attribute `name` of the folder's `file_name` set to `value`."""
+    return _version_case(ctx, lambda run: _set_text(run / file_name, "/provenance", name, value), allow=allow,
+                         codes=codes)
 
 
-@case(15, "git_hash_changed")
-def _(ctx):
-    _version_case(ctx, lambda run: _set_text(run / "checkpoint.h5", "/provenance", "git_hash", "000000000000"))
-
-
-@case(15, "version_changed_with_allow_version_change")
-def _(ctx):
-    _version_case(ctx, lambda run: _set_text(run / "checkpoint.h5", "/provenance", "version", "0.0.9"),
-                  allow=True, codes=(0,))
-
-
-@case(15, "git_hash_changed_with_allow_version_change")
-def _(ctx):
-    _version_case(ctx, lambda run: _set_text(run / "checkpoint.h5", "/provenance", "git_hash", "000000000000"),
-                  allow=True, codes=(0,))
+# (name, the file, the attribute, its new text, --allow-version-change, the exit codes accepted)
+cases(15, _provenance_changed, [
+    ("version_changed", "checkpoint.h5", "version", "0.0.9"),
+    ("git_hash_changed", "checkpoint.h5", "git_hash", "000000000000"),
+    ("version_changed_with_allow_version_change", "checkpoint.h5", "version", "0.0.9", True, (0,)),
+    ("git_hash_changed_with_allow_version_change", "checkpoint.h5", "git_hash", "000000000000", True, (0,)),
+])
 
 
 @case(15, "git_hash_deleted")
@@ -2111,7 +2023,7 @@ def _(ctx):
 
 @case(15, "results_version_changed_only")
 def _(ctx):
-    _version_case(ctx, lambda run: _set_text(run / "results.h5", "/provenance", "version", "0.0.9"), codes=(0, 2))
+    _provenance_changed(ctx, "results.h5", "version", "0.0.9", codes=(0, 2))
 
 
 # ================================================================================================
@@ -2130,19 +2042,37 @@ def _one_line_refusal(ctx, args, label, timeout=QUICK, needle=None, forbid=None,
     return r
 
 
-@case(16, "set_newline_in_key")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "cell.den\nsity=1"], "params --set key with a newline")
+def _params_refusal(ctx, path, label, **kw):
+    """_one_line_refusal of `params path`."""
+    return _one_line_refusal(ctx, ["params", path], label, **kw)
 
 
-@case(16, "set_newline_in_value")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "cell.density=1\n2"], "params --set value with a newline")
+def _set_refusal(ctx, assignment, label):
+    """_one_line_refusal of `params --set assignment`."""
+    return _one_line_refusal(ctx, ["params", "--set", assignment], label)
 
 
-@case(16, "set_escape_sequence_in_value")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "cell.density=\x1b[31m1"], "params --set value with ESC")
+def _study_refusal(ctx, text, label, **kw):
+    """_one_line_refusal of `params s.toml`, s.toml holding `text`."""
+    (ctx.work / "s.toml").write_text(text)
+    return _params_refusal(ctx, ctx.work / "s.toml", label, **kw)
+
+
+def _fake_results_refusal(ctx, data, label, forbid):
+    """_one_line_refusal of `params run/results.h5`, a file holding `data` that is no HDF5 file: the
+    message must say what the file is not, and not match `forbid`."""
+    (ctx.work / "run").mkdir()
+    ctx.corrupt(ctx.work / "run" / "results.h5", data)
+    _params_refusal(ctx, ctx.work / "run" / "results.h5", label,
+                    needle=r"HDF5|not a cellspread|results file|checkpoint file", forbid=forbid)
+
+
+# (name, the assignment, what it is)
+cases(16, _set_refusal, [
+    ("set_newline_in_key", "cell.den\nsity=1", "params --set key with a newline"),
+    ("set_newline_in_value", "cell.density=1\n2", "params --set value with a newline"),
+    ("set_escape_sequence_in_value", "cell.density=\x1b[31m1", "params --set value with ESC"),
+])
 
 
 @case(16, "set_bell_and_carriage_return_in_key_of_a_run")
@@ -2153,30 +2083,21 @@ def _(ctx):
 
 @case(16, "set_unicode_key")
 def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "cell.d\u00e9nsit\u00e9=1"], "params --set unicode key")
+    _set_refusal(ctx, "cell.d\u00e9nsit\u00e9=1", "params --set unicode key")
 
 
 @case(16, "study_path_with_newline")
 def _(ctx):
-    _one_line_refusal(ctx, ["params", str(ctx.work / "no\nsuch.toml")], "params missing study with a newline")
+    _params_refusal(ctx, str(ctx.work / "no\nsuch.toml"), "params missing study with a newline")
 
 
-@case(16, "study_key_with_control_character")
-def _(ctx):
-    (ctx.work / "s.toml").write_text('[cell]\n"den\\u0007sity" = 1000\n')
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params study key with BEL")
-
-
-@case(16, "study_section_with_escape_sequence")
-def _(ctx):
-    (ctx.work / "s.toml").write_text('["\\u001b[2Jcell"]\ndensity = 1000\n')
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params study section with ESC")
-
-
-@case(16, "study_string_value_with_newline")
-def _(ctx):
-    (ctx.work / "s.toml").write_text('[substrate]\nmaterial = "granite\\nrock"\n')
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params study value with a newline")
+# (name, the study's text, what it is)
+cases(16, _study_refusal, [
+    ("study_key_with_control_character", '[cell]\n"den\\u0007sity" = 1000\n', "params study key with BEL"),
+    ("study_section_with_escape_sequence", '["\\u001b[2Jcell"]\ndensity = 1000\n', "params study section with ESC"),
+    ("study_string_value_with_newline", '[substrate]\nmaterial = "granite\\nrock"\n',
+     "params study value with a newline"),
+])
 
 
 @case(16, "out_path_with_newline_refused_run")
@@ -2217,17 +2138,13 @@ def _(ctx):
 
 @case(16, "preset_is_the_studys_folder")
 def _(ctx):
-    (ctx.work / "s.toml").write_text('preset = "."\n')
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "preset '.'", needle=r"folder|director",
-                      forbid=r"not found")
+    _study_refusal(ctx, 'preset = "."\n', "preset '.'", needle=r"folder|director", forbid=r"not found")
 
 
 @case(16, "preset_is_a_subfolder")
 def _(ctx):
     (ctx.work / "presets").mkdir()
-    (ctx.work / "s.toml").write_text('preset = "presets"\n')
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "preset 'presets'", needle=r"folder|director",
-                      forbid=r"not found")
+    _study_refusal(ctx, 'preset = "presets"\n', "preset 'presets'", needle=r"folder|director", forbid=r"not found")
 
 
 @case(16, "dangling_symlink_out")
@@ -2245,36 +2162,22 @@ def _(ctx):
 
 @case(16, "array_of_tables_cell_in_a_study")
 def _(ctx):
-    (ctx.work / "s.toml").write_text("[[cell]]\ndensity = 1000\n")
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params [[cell]]", needle=r"\[\[cell\]\]|array|table",
-                      forbid=r"keys belong in a section")
+    _study_refusal(ctx, "[[cell]]\ndensity = 1000\n", "params [[cell]]", needle=r"\[\[cell\]\]|array|table",
+                   forbid=r"keys belong in a section")
 
 
-@case(16, "params_text_file_named_results_h5")
-def _(ctx):
-    (ctx.work / "run").mkdir()
-    (ctx.work / "run" / "results.h5").write_text("hello\n")
-    ctx.broken.add(str(ctx.work / "run" / "results.h5"))
-    _one_line_refusal(ctx, ["params", ctx.work / "run" / "results.h5"], "params text results.h5",
-                      needle=r"HDF5|not a cellspread|results file|checkpoint file", forbid=r"TOML")
-
-
-@case(16, "params_empty_file_named_results_h5")
-def _(ctx):
-    (ctx.work / "run").mkdir()
-    (ctx.work / "run" / "results.h5").write_bytes(b"")
-    ctx.broken.add(str(ctx.work / "run" / "results.h5"))
-    _one_line_refusal(ctx, ["params", ctx.work / "run" / "results.h5"], "params empty results.h5",
-                      needle=r"HDF5|not a cellspread|results file|checkpoint file", forbid=r"study file is empty")
+# (name, the file's bytes, what it is, what the message must not say)
+cases(16, _fake_results_refusal, [
+    ("params_text_file_named_results_h5", b"hello\n", "params text results.h5", r"TOML"),
+    ("params_empty_file_named_results_h5", b"", "params empty results.h5", r"study file is empty"),
+])
 
 
 @case(16, "params_truncated_results_h5")
 def _(ctx):
     run = ctx.copy_fixture("long_ref")
-    data = (run / "results.h5").read_bytes()
-    (run / "results.h5").write_bytes(data[: len(data) // 2])
-    ctx.broken.add(str(run / "results.h5"))
-    _one_line_refusal(ctx, ["params", run / "results.h5"], "params truncated results.h5")
+    _truncated_to_half(ctx, run / "results.h5")
+    _params_refusal(ctx, run / "results.h5", "params truncated results.h5")
 
 
 @case(16, "params_hdf5_with_wrong_parameter_types")
@@ -2285,7 +2188,7 @@ def _(ctx):
         f.create_group("/parameters/mesh").attrs["dim"] = np.float64(2.5)
         f.create_group("/provenance").attrs["status"] = "complete"
     ctx.broken.add(str(path))
-    _one_line_refusal(ctx, ["params", path], "params HDF5 with wrong types")
+    _params_refusal(ctx, path, "params HDF5 with wrong types")
 
 
 @case(16, "params_of_a_checkpoint_with_a_flipped_bit")
@@ -2299,7 +2202,7 @@ def _(ctx):
 @case(16, "study_is_a_folder")
 def _(ctx):
     (ctx.work / "s.toml").mkdir()
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params folder", needle=r"folder|director")
+    _params_refusal(ctx, ctx.work / "s.toml", "params folder", needle=r"folder|director")
 
 
 @case(16, "study_is_a_fifo", timeout=QUICK + 10)
@@ -2310,19 +2213,25 @@ def _(ctx):
 
 @case(16, "study_is_dev_zero", timeout=QUICK + 10)
 def _(ctx):
-    _one_line_refusal(ctx, ["params", "/dev/zero"], "params /dev/zero")
+    _params_refusal(ctx, "/dev/zero", "params /dev/zero")
 
 
 @case(16, "study_is_dev_null")
 def _(ctx):
-    _one_line_refusal(ctx, ["params", "/dev/null"], "params /dev/null")
+    _params_refusal(ctx, "/dev/null", "params /dev/null")
+
+
+def _loop_refusal(ctx, refer, label):
+    """_one_line_refusal of `params a.toml`, where a.toml and b.toml refer to each other:
+    refer(path, other) makes the study at path refer to the one named other."""
+    refer(ctx.work / "a.toml", "b.toml")
+    refer(ctx.work / "b.toml", "a.toml")
+    _params_refusal(ctx, ctx.work / "a.toml", label)
 
 
 @case(16, "study_is_a_symlink_loop")
 def _(ctx):
-    (ctx.work / "a.toml").symlink_to("b.toml")
-    (ctx.work / "b.toml").symlink_to("a.toml")
-    _one_line_refusal(ctx, ["params", ctx.work / "a.toml"], "params symlink loop")
+    _loop_refusal(ctx, lambda path, other: path.symlink_to(other), "params symlink loop")
 
 
 @case(16, "study_unreadable_for_the_user")
@@ -2330,14 +2239,12 @@ def _(ctx):
     path = ctx.work / "s.toml"
     path.write_text("[cell]\ndensity = 1000\n")
     os.chmod(path, 0o000)
-    _one_line_refusal(ctx, ["params", path], "params unreadable study", as_nobody=True)
+    _params_refusal(ctx, path, "params unreadable study", as_nobody=True)
 
 
 @case(16, "preset_cycle")
 def _(ctx):
-    (ctx.work / "a.toml").write_text('preset = "b.toml"\n')
-    (ctx.work / "b.toml").write_text('preset = "a.toml"\n')
-    _one_line_refusal(ctx, ["params", ctx.work / "a.toml"], "params preset cycle")
+    _loop_refusal(ctx, lambda path, other: path.write_text('preset = "%s"\n' % other), "params preset cycle")
 
 
 @case(16, "preset_chain_deeper_than_allowed")
@@ -2345,45 +2252,22 @@ def _(ctx):
     for i in range(12):
         (ctx.work / ("p%d.toml" % i)).write_text('preset = "p%d.toml"\n' % (i + 1))
     (ctx.work / "p12.toml").write_text("[cell]\ndensity = 1000\n")
-    _one_line_refusal(ctx, ["params", ctx.work / "p0.toml"], "params 12 presets deep")
+    _params_refusal(ctx, ctx.work / "p0.toml", "params 12 presets deep")
 
 
-@case(16, "deeply_nested_toml_array")
-def _(ctx):
-    (ctx.work / "s.toml").write_text("[cell]\ndensity = " + "[" * 100000 + "]" * 100000 + "\n")
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params 100000 nested arrays")
-
-
-@case(16, "deeply_nested_inline_tables")
-def _(ctx):
-    (ctx.work / "s.toml").write_text("[cell]\ndensity = " + "{a=" * 50000 + "1" + "}" * 50000 + "\n")
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params 50000 nested tables")
-
-
-@case(16, "study_value_1e309")
-def _(ctx):
-    (ctx.work / "s.toml").write_text("[cell]\ndensity = 1e309\n")
-    _one_line_refusal(ctx, ["params", ctx.work / "s.toml"], "params density 1e309")
-
-
-@case(16, "set_integer_beyond_int64")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "mesh.cell_core_cells=99999999999999999999"], "--set beyond int64")
-
-
-@case(16, "set_integer_2147483648")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "output.series_every_steps=2147483648"], "--set 2^31")
-
-
-@case(16, "set_inline_table_value")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "cell.density={a=1}"], "--set inline table")
-
-
-@case(16, "set_real_1e400_by_set")
-def _(ctx):
-    _one_line_refusal(ctx, ["params", "--set", "time.t_end=1e400"], "--set 1e400")
+cases(16, _study_refusal, [
+    ("deeply_nested_toml_array", "[cell]\ndensity = " + "[" * 100000 + "]" * 100000 + "\n",
+     "params 100000 nested arrays"),
+    ("deeply_nested_inline_tables", "[cell]\ndensity = " + "{a=" * 50000 + "1" + "}" * 50000 + "\n",
+     "params 50000 nested tables"),
+    ("study_value_1e309", "[cell]\ndensity = 1e309\n", "params density 1e309"),
+])
+cases(16, _set_refusal, [
+    ("set_integer_beyond_int64", "mesh.cell_core_cells=99999999999999999999", "--set beyond int64"),
+    ("set_integer_2147483648", "output.series_every_steps=2147483648", "--set 2^31"),
+    ("set_inline_table_value", "cell.density={a=1}", "--set inline table"),
+    ("set_real_1e400_by_set", "time.t_end=1e400", "--set 1e400"),
+])
 
 
 # ================================================================================================
@@ -2407,9 +2291,13 @@ def _draw_only(ctx, out, extra=(), make=None):
     return r
 
 
+def _draw_only_empty_folder(ctx, extra=()):
+    _draw_only(ctx, ctx.work / "empty", extra, make=lambda out: out.mkdir())
+
+
 @case(17, "draw_only_empty_folder", timeout=150)
 def _(ctx):
-    _draw_only(ctx, ctx.work / "empty", make=lambda out: out.mkdir())
+    _draw_only_empty_folder(ctx)
 
 
 @case(17, "draw_only_missing_folder", timeout=150)
@@ -2419,14 +2307,10 @@ def _(ctx):
         ctx.fail("a refused figures command left the folder behind")
 
 
-@case(17, "draw_only_only_speed_empty", timeout=150)
-def _(ctx):
-    _draw_only(ctx, ctx.work / "empty", ["--only", "speed"], make=lambda out: out.mkdir())
-
-
-@case(17, "draw_only_only_paper_empty", timeout=150)
-def _(ctx):
-    _draw_only(ctx, ctx.work / "empty", ["--only", "paper"], make=lambda out: out.mkdir())
+cases(17, _draw_only_empty_folder, [
+    ("draw_only_only_speed_empty", ["--only", "speed"]),
+    ("draw_only_only_paper_empty", ["--only", "paper"]),
+], timeout=150)
 
 
 @case(17, "draw_only_empty_data_subfolders", timeout=150)
@@ -2457,128 +2341,75 @@ def _(ctx):
 # beyond the seventeen classes
 
 
+def _short_run_refused(ctx, out, label, as_nobody=False, protect=True):
+    """A run of the short study into `out` is refused (exit 2); with `protect`, the case's files
+    are left as they were."""
+    if protect:
+        ctx.protect()
+    ctx.expect(ctx.run(["run", *short_study(), "--out", out], label, as_nobody=as_nobody), {2})
+
+
 @case(0, "out_is_a_regular_file")
 def _(ctx):
     target = ctx.work / "file"
     target.write_text("precious\n")
-    ctx.protect()
-    ctx.expect(ctx.run(["run", *short_study(), "--out", target], "run --out FILE"), {2})
+    _short_run_refused(ctx, target, "run --out FILE")
 
 
 @case(0, "out_is_dev_null")
 def _(ctx):
-    ctx.expect(ctx.run(["run", *short_study(), "--out", "/dev/null"], "run --out /dev/null"), {2})
+    _short_run_refused(ctx, "/dev/null", "run --out /dev/null", protect=False)
 
 
 @case(0, "out_under_a_read_only_folder")
 def _(ctx):
-    ro = ctx.work / "ro"
-    ro.mkdir()
-    os.chmod(ro, 0o755)
-    ctx.protect()
-    ctx.expect(ctx.run(["run", *short_study(), "--out", ro / "run"], "run as nobody", as_nobody=True), {2})
+    _short_run_refused(ctx, _read_only_folder(ctx) / "run", "run as nobody", as_nobody=True)
 
 
 @case(0, "out_is_an_existing_read_only_folder")
 def _(ctx):
-    ro = ctx.work / "ro"
-    ro.mkdir()
-    os.chmod(ro, 0o755)
-    ctx.protect()
-    ctx.expect(ctx.run(["run", *short_study(), "--out", ro], "run as nobody", as_nobody=True), {2})
+    _short_run_refused(ctx, _read_only_folder(ctx), "run as nobody", as_nobody=True)
 
 
 @case(0, "out_is_root_folder_for_the_user")
 def _(ctx):
-    ctx.expect(ctx.run(["run", *short_study(), "--out", "/"], "run --out / as nobody", as_nobody=True), {2})
+    _short_run_refused(ctx, "/", "run --out / as nobody", as_nobody=True, protect=False)
 
 
 @case(0, "out_inside_a_run_folders_file")
 def _(ctx):
     run = ctx.copy_fixture("short_complete")
-    ctx.protect()
-    ctx.expect(ctx.run(["run", *short_study(), "--out", run / "results.h5" / "sub"], "run --out results.h5/sub"), {2})
+    _short_run_refused(ctx, run / "results.h5" / "sub", "run --out results.h5/sub")
 
 
-@case(0, "resume_results_deleted")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    (run / "results.h5").unlink()
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
+def _damaged_resume_refused(ctx, file_name, damage, timeout=60.0):
+    """--resume of an interrupted run whose `file_name` damage(ctx, path) spoiled is refused (exit
+    2), the folder's files left as they were."""
+    _refused_resume(ctx, lambda run: damage(ctx, run / file_name), timeout=timeout)
 
 
-@case(0, "resume_results_truncated_to_half")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    data = (run / "results.h5").read_bytes()
-    (run / "results.h5").write_bytes(data[: len(data) // 2])
-    ctx.broken.add(str(run / "results.h5"))
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
-
-
-@case(0, "resume_checkpoint_truncated_to_half")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    data = (run / "checkpoint.h5").read_bytes()
-    (run / "checkpoint.h5").write_bytes(data[: len(data) // 2])
-    ctx.broken.add(str(run / "checkpoint.h5"))
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
-
-
-@case(0, "resume_checkpoint_empty")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    (run / "checkpoint.h5").write_bytes(b"")
-    ctx.broken.add(str(run / "checkpoint.h5"))
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
-
-
-@case(0, "resume_checkpoint_is_a_folder")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    (run / "checkpoint.h5").unlink()
-    (run / "checkpoint.h5").mkdir()
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
-
-
-@case(0, "resume_checkpoint_symlink_to_dev_zero", timeout=QUICK + 10)
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    (run / "checkpoint.h5").unlink()
-    (run / "checkpoint.h5").symlink_to("/dev/zero")
-    ctx.protect()
-    r = ctx.run(["run", "--resume", run], "resume", timeout=QUICK)
-    ctx.expect(r, {2})
-
-
-@case(0, "resume_checkpoint_garbage_after_hdf5_signature")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    (run / "checkpoint.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + os.urandom(4096))
-    ctx.broken.add(str(run / "checkpoint.h5"))
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
-
-
-@case(0, "resume_results_is_a_folder")
-def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    (run / "results.h5").unlink()
-    (run / "results.h5").mkdir()
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", run], "resume"), {2})
+# (name, the file, what is done to it)
+cases(0, _damaged_resume_refused, [
+    ("resume_results_deleted", "results.h5", lambda ctx, path: path.unlink()),
+    ("resume_results_truncated_to_half", "results.h5", _truncated_to_half),
+    ("resume_checkpoint_truncated_to_half", "checkpoint.h5", _truncated_to_half),
+    ("resume_checkpoint_empty", "checkpoint.h5", lambda ctx, path: ctx.corrupt(path, b"")),
+    ("resume_checkpoint_is_a_folder", "checkpoint.h5", _made_a_folder),
+])
+cases(0, _damaged_resume_refused, [
+    ("resume_checkpoint_symlink_to_dev_zero", "checkpoint.h5", _made_a_link_to_dev_zero, QUICK),
+], timeout=QUICK + 10)
+cases(0, _damaged_resume_refused, [
+    ("resume_checkpoint_garbage_after_hdf5_signature", "checkpoint.h5",
+     lambda ctx, path: ctx.corrupt(path, HDF5_SIGNATURE + os.urandom(4096))),
+    ("resume_results_is_a_folder", "results.h5", _made_a_folder),
+])
 
 
 @case(0, "resume_folder_is_a_file")
 def _(ctx):
     (ctx.work / "run").write_text("x\n")
-    ctx.protect()
-    ctx.expect(ctx.run(["run", "--resume", ctx.work / "run"], "resume"), {2})
+    ctx.expect_resume_refused(ctx.work / "run")
 
 
 @case(0, "resume_complete_run_without_checkpoint")
@@ -2614,21 +2445,31 @@ def _(ctx):
 
 
 def _signal_at(ctx, p, run, checkpoints, seed):
-    """Waits for the run's `checkpoints`-th checkpoint plus a random 0-2 ms; False (and a failure)
-    if the run ended first."""
+    """Waits for the run's `checkpoints`-th checkpoint plus a random 0-2 ms; the case ends (a
+    failure) if the run ended first."""
     if not wait_checkpoints(p, run, checkpoints):
-        ctx.fail("inconclusive: the run ended before its checkpoint %d (%s)" % (checkpoints, p.result.brief()))
-        return False
+        ctx.abort("inconclusive: the run ended before its checkpoint %d (%s)" % (checkpoints, p.result.brief()))
     time.sleep(random.Random(seed).uniform(0.0, 0.002))
-    return True
 
 
-def _sigkill_then_resume(ctx, checkpoints):
+def _long_run_at_checkpoint(ctx, checkpoints, seed):
+    """A fresh run of the long study (its reference made first) at the moment _signal_at picks:
+    (its folder, its process)."""
     ctx.fixture("long_ref")
     run = ctx.work / "run"
     p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    if not _signal_at(ctx, p, run, checkpoints, checkpoints):
-        return
+    _signal_at(ctx, p, run, checkpoints, seed)
+    return run, p
+
+
+def _send_two(p, first, second):
+    p.send(first)
+    time.sleep(0.002)
+    p.send(second)
+
+
+def _sigkill_then_resume(ctx, checkpoints):
+    run, p = _long_run_at_checkpoint(ctx, checkpoints, checkpoints)
     p.send(signal.SIGKILL)
     p.wait(10)
     results = run / "results.h5"
@@ -2656,53 +2497,39 @@ for _checkpoints in [0, 1, 3, 8, 15, 25, 40]:
 def _(ctx):
     run = ctx.copy_fixture("long_interrupted")
     p = ctx.spawn(["run", "--resume", run], "resume")
-    if not _signal_at(ctx, p, run, 5, 1):
-        return
+    _signal_at(ctx, p, run, 5, 1)
     p.send(signal.SIGKILL)
     p.wait(10)
     ctx.resume_to_reference(run, what="second resume")
 
 
-@case(0, "sigint_twice", timeout=90)
-def _(ctx):
-    ctx.fixture("long_ref")
-    run = ctx.work / "run"
-    p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    if not _signal_at(ctx, p, run, 4, 2):
-        return
-    p.send(signal.SIGINT)
-    time.sleep(0.002)
-    p.send(signal.SIGINT)
+def _stopped_then_resumed(ctx, checkpoints, seed, send, code, what):
+    """A fresh run stopped by send(p) at its checkpoint `checkpoints` (_long_run_at_checkpoint) must
+    exit `code`; a checkpoint it left resumes to the uninterrupted result."""
+    run, p = _long_run_at_checkpoint(ctx, checkpoints, seed)
+    send(p)
     r = p.wait(30)
-    if ctx.expect(r, {130}, "run after two SIGINTs") and (run / "checkpoint.h5").is_file():
+    if ctx.expect(r, {code}, what) and (run / "checkpoint.h5").is_file():
         ctx.resume_to_reference(run)
 
 
-@case(0, "sigterm_flood", timeout=90)
-def _(ctx):
-    ctx.fixture("long_ref")
-    run = ctx.work / "run"
-    p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    if not _signal_at(ctx, p, run, 4, 3):
-        return
+def _sigterm_flood(p):
     for _ in range(30):
         p.send(signal.SIGTERM)
         time.sleep(0.001)
-    r = p.wait(30)
-    if ctx.expect(r, {143}, "run after 30 SIGTERMs") and (run / "checkpoint.h5").is_file():
-        ctx.resume_to_reference(run)
+
+
+# (name, the checkpoint, the seed of the delay after it, the signals, the exit code, what that is)
+cases(0, _stopped_then_resumed, [
+    ("sigint_twice", 4, 2, lambda p: _send_two(p, signal.SIGINT, signal.SIGINT), 130, "run after two SIGINTs"),
+    ("sigterm_flood", 4, 3, _sigterm_flood, 143, "run after 30 SIGTERMs"),
+], timeout=90)
 
 
 @case(0, "sigterm_then_sigkill_while_checkpointing", timeout=90)
 def _(ctx):
-    ctx.fixture("long_ref")
-    run = ctx.work / "run"
-    p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    if not _signal_at(ctx, p, run, 6, 4):
-        return
-    p.send(signal.SIGTERM)
-    time.sleep(0.002)
-    p.send(signal.SIGKILL)
+    run, p = _long_run_at_checkpoint(ctx, 6, 4)
+    _send_two(p, signal.SIGTERM, signal.SIGKILL)
     p.wait(30)
     if (run / "checkpoint.h5").is_file():
         ctx.resume_to_reference(run)
@@ -2710,11 +2537,7 @@ def _(ctx):
 
 @case(0, "sigstop_sigcont_run_completes_bitwise", timeout=90)
 def _(ctx):
-    ctx.fixture("long_ref")
-    run = ctx.work / "run"
-    p = ctx.spawn(["run", *long_study(), "--out", run], "run")
-    if not _signal_at(ctx, p, run, 3, 5):
-        return
+    run, p = _long_run_at_checkpoint(ctx, 3, 5)
     p.send(signal.SIGSTOP)
     time.sleep(1.0)
     p.send(signal.SIGCONT)
@@ -2774,29 +2597,17 @@ def _(ctx):
         ctx.check_complete(here)
 
 
-@case(0, "sweep_jobs_zero")
-def _(ctx):
+def _sweep_jobs_refused(ctx, jobs):
     study = write_sweep(ctx, [("a", [])])
-    ctx.expect(ctx.run(["run", study, "-j", "0", "--out", ctx.work / "out"], "-j 0", timeout=QUICK), {2})
+    ctx.expect(ctx.run(["run", study, "-j", jobs, "--out", ctx.work / "out"], "-j " + jobs, timeout=QUICK), {2})
 
 
-@case(0, "sweep_jobs_negative")
-def _(ctx):
-    study = write_sweep(ctx, [("a", [])])
-    ctx.expect(ctx.run(["run", study, "-j", "-1", "--out", ctx.work / "out"], "-j -1", timeout=QUICK), {2})
-
-
-@case(0, "sweep_jobs_huge")
-def _(ctx):
-    study = write_sweep(ctx, [("a", [])])
-    ctx.expect(ctx.run(["run", study, "-j", "99999999999", "--out", ctx.work / "out"], "-j 99999999999",
-                       timeout=QUICK), {2})
-
-
-@case(0, "sweep_jobs_not_a_number")
-def _(ctx):
-    study = write_sweep(ctx, [("a", [])])
-    ctx.expect(ctx.run(["run", study, "-j", "1e3", "--out", ctx.work / "out"], "-j 1e3", timeout=QUICK), {2})
+cases(0, _sweep_jobs_refused, [
+    ("sweep_jobs_zero", "0"),
+    ("sweep_jobs_negative", "-1"),
+    ("sweep_jobs_huge", "99999999999"),
+    ("sweep_jobs_not_a_number", "1e3"),
+])
 
 
 @case(0, "params_density_1e308")
@@ -2805,22 +2616,20 @@ def _(ctx):
     ctx.expect(r, {0, 2})
 
 
-@case(0, "run_stdout_is_dev_full")
-def _(ctx):
+def _run_with_stdout(ctx, redirect):
+    """A run of the long study that writes its progress (no -q) to stdout redirected by the shell
+    as `redirect`: complete, or an I/O failure."""
     run = ctx.work / "run"
     study = [a for a in long_study() if a != "-q"]
-    r = ctx.run(["run", *study, "--out", run], "run >/dev/full", redirect=">/dev/full")
+    r = ctx.run(["run", *study, "--out", run], "run " + redirect, redirect=redirect)
     if ctx.expect(r, {0} | IO_CODES) and r.code == 0:
         ctx.check_complete(run)
 
 
-@case(0, "run_stdout_closed")
-def _(ctx):
-    run = ctx.work / "run"
-    study = [a for a in long_study() if a != "-q"]
-    r = ctx.run(["run", *study, "--out", run], "run >&-", redirect=">&-")
-    if ctx.expect(r, {0} | IO_CODES) and r.code == 0:
-        ctx.check_complete(run)
+cases(0, _run_with_stdout, [
+    ("run_stdout_is_dev_full", ">/dev/full"),
+    ("run_stdout_closed", ">&-"),
+])
 
 
 @case(0, "run_from_a_deleted_working_folder")
@@ -2929,13 +2738,7 @@ def _(ctx):
 
 @case(0, "interrupted_run_fresh_rerun_without_overwrite", timeout=60)
 def _(ctx):
-    run = ctx.copy_fixture("long_interrupted")
-    ctx.protect()
-    r = ctx.run(["run", *long_study(), "--out", run], "fresh run into an interrupted folder")
-    if ctx.expect(r, {0, 2}) and r.code == 0:
-        ctx.protected = None
-        if ctx.check_complete(run):
-            ctx.check_same_as(run, "long_ref", "the new run")
+    _fresh_run_into(ctx, "long_interrupted", "fresh run into an interrupted folder")
 
 
 # ----------------------------------------------------------------------------------------------

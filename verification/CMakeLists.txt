@@ -6,6 +6,8 @@ foreach(case_source ${CELLSPREAD_VERIFICATION_CASES})
   get_filename_component(case_name ${case_source} NAME_WE)
   add_executable(${case_name} ${case_source})
   target_link_libraries(${case_name} PRIVATE cellspread_fpe_traps cellspread_core GSL::gsl cellspread_warnings)
+  # The fixtures the tests, the cases and the benchmarks share (tests/helpers/).
+  target_include_directories(${case_name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   set_target_properties(${case_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/verification)
   add_test(NAME verify.${case_name} COMMAND ${case_name})
   # Passive OpenMP waiting: ctest runs two cases at once on two cores (tests/CMakeLists.txt).

@@ -34,6 +34,7 @@
 // in 2D, +1.9e-3 in 3D; order 1 or faces of 1 s0 give 1.4-3 percent). The requirement is 1
 // percent of both g_c and g*.
 
+#include "helpers/bodies.hpp"
 #include "adhesion/adhesion_term.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
 #include "cell/fluid_term.hpp"
@@ -53,7 +54,6 @@
 #include <memory>
 #include <numbers>
 #include <string>
-#include <tuple>
 #include <vector>
 
 namespace {
@@ -158,17 +158,8 @@ void run_case(verification::Checks& checks, const char* element_name, double wid
   SystemState<dim> state;
   auto cell_elastic = std::make_unique<SubstrateElasticTerm<dim>>(0, cell, material, density);
   auto substrate_elastic = std::make_unique<SubstrateElasticTerm<dim>>(1, substrate, material, density);
-  for (auto [name, mesh, masses] : {std::tuple{"cell", &cell, cell_elastic->lumped_masses()},
-                                    std::tuple{"substrate", &substrate, substrate_elastic->lumped_masses()}}) {
-    BodyState<dim> body;
-    body.name = name;
-    body.reference = *mesh;
-    body.x = mesh->nodes;
-    body.v.assign(mesh->nodes.size(), Vec<dim>::Zero());
-    body.mass = masses;
-    body.fixed.assign(mesh->nodes.size(), 0);
-    state.bodies.push_back(std::move(body));
-  }
+  state.bodies.push_back(fixtures::body_at_rest<dim>("cell", cell, cell_elastic->lumped_masses()));
+  state.bodies.push_back(fixtures::body_at_rest<dim>("substrate", substrate, substrate_elastic->lumped_masses()));
   for (const int node : substrate.node_sets.at(bottom)) state.bodies[1].fixed[node] = kAllComponents;
   // Rollers on the lateral sides of both plates: each side keeps its in-plane normal
   // coordinate, a mirror plane as in a periodic array of plates.

@@ -1,22 +1,25 @@
 #pragma once
 // Shared case for the bar verification programs (wave_speed_bar, convergence_order,
-// stability_threshold): the fixed-free St. Venant-Kirchhoff bar on rollers, 0 <= X <= L along
-// x, one square (cubic) element of side h = L / N across, every transverse component of every
-// node held and the end X = 0 fully fixed, with the helpers that start it from its fundamental
-// mode sin(pi X / (2 L)) and measure that mode's frequency from the zero crossings of its
-// modal amplitude. Header-only; the programs that include it describe the analysis.
+// stability_threshold, damped_leapfrog_stability_bound, implicit_bulk_acoustic_mode,
+// implicit_substrate_p_wave): the fixed-free St. Venant-Kirchhoff bar on rollers, 0 <= X <= L
+// along x, one square (cubic) element of side h = L / N across, every transverse component of
+// every node held and the end X = 0 fully fixed, with the helpers that start it from its
+// fundamental mode sin(pi X / (2 L)), measure that mode's frequency from the zero crossings of
+// its modal amplitude, and check what the implicit programs check besides. Header-only; the
+// programs that include it describe the analysis.
 
 #include "cell/fluid_term.hpp"
-#include "mesh/box.hpp"
+#include "check.hpp"
 #include "solver/explicit_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/svk_law.hpp"
+#include "system_case.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <numbers>
@@ -26,12 +29,9 @@
 namespace verification {
 
 /// A bar of `cells` cubic (square) elements along x, one across, on rollers, fixed at X = 0:
-/// the state (one body) and its force terms (one SubstrateElasticTerm).
+/// the state (one body) and its force terms (one bulk term).
 template <int dim>
-struct Bar {
-  cellspread::SystemState<dim> state;
-  cellspread::ForceTerms<dim> terms;
-};
+using Bar = SystemCase<dim>;
 
 /// Builds the bar of length `length` (m) with `cells` square (cubic) elements of side
 /// h = length / cells along x and one across, at rest in its reference configuration, with
@@ -44,28 +44,17 @@ Bar<dim> make_bar_with(double length, int cells, MakeTerm&& make_term) {
   const double h = length / cells;
   // Square (cubic) elements: the critical step's characteristic length (area / longest edge,
   // volume / largest face) is then exactly h, the axial spacing the wave sees.
-  Vec<dim> lower = Vec<dim>::Zero();
   Vec<dim> upper = Vec<dim>::Constant(h);
   upper[0] = length;
-  std::array<int, dim> counts;
-  counts.fill(1);
-  counts[0] = cells;
-  Mesh<dim> mesh = make_box<dim>(lower, upper, counts);
+  const Mesh<dim> mesh = box_along<dim>(Vec<dim>::Zero(), upper, 0, cells, 1);
 
   Bar<dim> bar;
-  BodyState<dim> body;
-  body.name = "bar";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
+  BodyState<dim> body = fixtures::body_at_rest<dim>("bar", mesh);
   // Rollers: every transverse component of every node is held, so the motion is axial only.
   constexpr auto transverse = static_cast<std::uint8_t>(((1u << dim) - 1u) & ~1u);
   body.fixed.assign(mesh.nodes.size(), transverse);
   for (const int node : mesh.node_sets.at("x-")) body.fixed[node] = kAllComponents;
-  auto term = make_term(mesh);
-  body.mass = term->lumped_masses();
-  body.reference = std::move(mesh);
-  bar.state.bodies.push_back(std::move(body));
-  bar.terms.push_back(std::move(term));
+  add_body(bar, std::move(body), make_term(mesh));
   return bar;
 }
 
@@ -237,15 +226,22 @@ LedgerMeasurement measure_ledger(Bar<dim>& bar, double length, double amplitude,
   return ledger;
 }
 
+/// Explicit leapfrog (no implicit part) at the fixed step dt, taken even above the critical step
+/// (allow_unstable): an instability must then be caught by the engine while it runs.
+inline cellspread::IntegratorOptions unstable_fixed_step(double dt) {
+  cellspread::IntegratorOptions options;
+  options.fixed_dt = dt;
+  options.allow_unstable = true;
+  return options;
+}
+
 /// Whether explicit leapfrog (no implicit part) at the fixed step dt fails within `steps` steps of
 /// `bar` started from its fundamental mode, caught by the engine; `message` gets its report.
 template <int dim>
 bool explicit_run_fails(Bar<dim>& bar, double length, double amplitude, double dt, long long steps,
                         std::string& message) {
   displace_to_fundamental<dim>(bar, length, amplitude);
-  cellspread::IntegratorOptions options;
-  options.fixed_dt = dt;
-  options.allow_unstable = true;
+  const cellspread::IntegratorOptions options = unstable_fixed_step(dt);
   cellspread::ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
   integrator.initialize();
   try {
@@ -256,6 +252,40 @@ bool explicit_run_fails(Bar<dim>& bar, double length, double amplitude, double d
   }
   message = "ran through";
   return false;
+}
+
+/// The checks of the implicit bar programs besides the frequency, for a run of `steps` steps at
+/// the fixed step options.fixed_dt beyond the explicit limit, each on a fresh bar from
+/// make_bar(): the energy ledger closes to the solver's tolerance (largest |residual| / energy
+/// within 1e-6), and explicit leapfrog at the same step fails, caught by the engine (check
+/// `explicit_what`, tolerance 0, for `explicit_reason`). report_correction_work adds the largest
+/// work booked for the implicit correction to the printed ledger.
+template <int dim, typename MakeBar>
+void check_ledger_and_explicit_failure(Checks& checks, const char* element_name, MakeBar&& make_bar, double length,
+                                       double amplitude, long long steps, const cellspread::IntegratorOptions& options,
+                                       bool report_correction_work, const char* explicit_what,
+                                       const char* explicit_reason) {
+  const std::string name(element_name);
+  // The energy ledger over the same steps: closed to the solver's tolerance.
+  Bar<dim> ledger_bar = make_bar();
+  const LedgerMeasurement ledger = measure_ledger<dim>(ledger_bar, length, amplitude, steps, options);
+  if (report_correction_work) {
+    std::printf("%s: ledger: energy %.4e J, largest |residual| %.3e J, largest |correction work| %.3e J\n",
+                element_name, ledger.initial_total, ledger.largest_residual, ledger.largest_dissipated);
+  } else {
+    std::printf("%s: ledger: energy %.4e J, largest |residual| %.3e J\n", element_name, ledger.initial_total,
+                ledger.largest_residual);
+  }
+  checks.absolute(name + " |ledger residual| / energy", ledger.largest_residual / ledger.initial_total, 0.0, 1e-6,
+                  "the correction's work is booked with the implicit kick's: exact for a linear system up to "
+                  "the CG tolerance (1e-9)");
+
+  // Explicit leapfrog at the same step: caught, not silent.
+  Bar<dim> explicit_bar = make_bar();
+  std::string message;
+  const bool failed = explicit_run_fails<dim>(explicit_bar, length, amplitude, options.fixed_dt, steps, message);
+  std::printf("%s: explicit at the same step: %s\n", element_name, message.c_str());
+  checks.absolute(name + explicit_what, failed ? 1.0 : 0.0, 1.0, 0.0, explicit_reason);
 }
 
 }  // namespace verification

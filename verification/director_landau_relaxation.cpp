@@ -20,6 +20,7 @@
 // program integrates that error equation (RK4, fine steps) and allows twice its prediction
 // (the factor 2 covers the O(dt^2) remainder, which at k dt = 1e-3 is ~1e-3 of the leading term).
 
+#include "helpers/bodies.hpp"
 #include "cell/nematic_term.hpp"
 #include "check.hpp"
 #include "mesh/generators.hpp"
@@ -77,13 +78,7 @@ void run_case(verification::Checks& checks, const char* element_name, double ini
   NematicTerm<dim> term(0, mesh, {}, constants,
                         std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>(initial_length * direction)));
 
-  SystemState<dim> state;
-  BodyState<dim> body;
-  body.name = "cell";
-  body.reference = mesh;
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  state.bodies.push_back(body);
+  SystemState<dim> state = fixtures::single_body(mesh);
 
   const double dt = 1.0e-3 / k;
   const double t_end = 0.5 / k;

@@ -18,6 +18,7 @@
 // Scales for the round-off tolerances: eta / l^2 (l the smallest element) is the size of each
 // term that (K h)_a / M_a sums; |sigma| the largest element stress of case 2.
 
+#include "helpers/bodies.hpp"
 #include "cell/nematic_term.hpp"
 #include "check.hpp"
 #include "mesh/generators.hpp"
@@ -32,17 +33,7 @@
 namespace {
 
 using namespace cellspread;
-
-SystemState<3> single_body(const Mesh<3>& mesh) {
-  SystemState<3> state;
-  BodyState<3> body;
-  body.name = "cell";
-  body.reference = mesh;
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<3>::Zero());
-  state.bodies.push_back(body);
-  return state;
-}
+using fixtures::single_body;
 
 }  // namespace
 

@@ -32,6 +32,7 @@
 #include "solver/explicit_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/svk_law.hpp"
+#include "system_case.hpp"
 
 #include <omp.h>
 
@@ -76,12 +77,7 @@ DriftResult run_block(int cells, double velocity_amplitude, double displacement_
     return counts;
   }());
 
-  SystemState<dim> state;
-  BodyState<dim> body;
-  body.name = "block";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.fixed.assign(mesh.nodes.size(), 0);
+  BodyState<dim> body = fixtures::body_at_rest<dim>("block", mesh);
   for (const int node : mesh.node_sets.at("x-")) body.fixed[node] = kAllComponents;
   // A smooth field vanishing on the fixed side, with every component and a variation across
   // the block, so bending, stretching and shear modes are all excited.
@@ -95,12 +91,11 @@ DriftResult run_block(int cells, double velocity_amplitude, double displacement_
     body.v[i] = velocity_amplitude * shape;
     body.x[i] = mesh.nodes[i] + displacement_amplitude * length * shape;
   }
-  ForceTerms<dim> terms;
-  auto term = std::make_unique<SubstrateElasticTerm<dim>>(0, mesh, material, density);
-  body.mass = term->lumped_masses();
-  body.reference = std::move(mesh);
-  state.bodies.push_back(std::move(body));
-  terms.push_back(std::move(term));
+  verification::SystemCase<dim> block;
+  verification::add_body(block, std::move(body),
+                         std::make_unique<SubstrateElasticTerm<dim>>(0, mesh, material, density));
+  SystemState<dim>& state = block.state;
+  ForceTerms<dim>& terms = block.terms;
 
   const double limit = terms[0]->step_limits(state)[0].dt;
   IntegratorOptions options;

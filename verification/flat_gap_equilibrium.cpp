@@ -16,6 +16,7 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "check.hpp"
+#include "flat_gap_case.hpp"
 #include "gsl_quadrature.hpp"
 
 #include <Eigen/Core>
@@ -33,18 +34,12 @@ using verification::gsl_trampoline;
 using verification::integrate_interval;
 using verification::integrate_to_infinity;
 using verification::Quadrature;
+using verification::Quadratures;
 using verification::Solver;
-using verification::Workspace;
 
 constexpr double pi = std::numbers::pi;
 
-// Magnitude of the two terms of the closed-form traction, Pa.
-double traction_scale(const cellspread::FlatGapLaw& law, double g) {
-  const double c = 4.0 * pi / 3.0 * law.beta_1 * law.beta_2 * law.lj.epsilon;
-  const double x = law.lj.sigma0 / g;
-  const double s0_3 = std::pow(law.lj.sigma0, 3.0);
-  return c * s0_3 * (std::pow(x, 3.0) / 4.0 + std::pow(x, 9.0) / 60.0);
-}
+using verification::flat_traction_scale;
 
 // I(a) = Int_a^inf s psi(s) ds = (2/3) eps [ s0^12/(60 a^10) - s0^6/(4 a^4) ], J m^2.
 double s_psi_tail(const cellspread::LennardJones& lj, double a) {
@@ -56,24 +51,19 @@ double s_psi_tail(const cellspread::LennardJones& lj, double a) {
 }  // namespace
 
 int main() {
-  gsl_set_error_handler_off();  // statuses are checked below instead of aborting
+  Quadratures quadratures;  // GSL statuses are counted below instead of aborting
   verification::Checks checks("flat_gap_equilibrium (Eq. 9-12, flat surfaces)");
 
-  // Printed set: beta = 3.3e28 /m^3 on both bodies, eps = 5e-16 J, s0 = 1 um.
-  const cellspread::FlatGapLaw law{3.3e28, 3.3e28, {5.0e-16, 1.0e-6}};
+  const cellspread::FlatGapLaw law = verification::printed_flat_gap_law();
   const double s0 = law.lj.sigma0;
-  Workspace outer(gsl_integration_workspace_alloc(2000));
-  Workspace inner(gsl_integration_workspace_alloc(2000));
-  int failed_quadratures = 0;
 
   // T(g) by quadrature, in sigma = s / s0: g Int_g^inf s psi ds = g s0^2 Int_{g/s0}^inf sigma psi.
   auto traction_by_quadrature = [&](double g) {
     auto integrand = [&](double sigma) { return sigma * cellspread::psi(law.lj, s0 * sigma); };
     const double to_traction = -2.0 * pi * law.beta_1 * law.beta_2 * g * s0 * s0;
-    const double epsabs = 1e-14 * traction_scale(law, g) / std::fabs(to_traction);
-    const Quadrature q = integrate_to_infinity(integrand, g / s0, epsabs, 1e-13, outer.get());
-    if (q.status != GSL_SUCCESS) ++failed_quadratures;
-    return to_traction * q.value;
+    const double epsabs = 1e-14 * flat_traction_scale(law, g) / std::fabs(to_traction);
+    const Quadrature q = integrate_to_infinity(integrand, g / s0, epsabs, 1e-13, quadratures.outer.get());
+    return to_traction * quadratures.value(q);
   };
 
   // 1. Zero of the quadrature traction by Brent's method on [0.5 s0, 0.9 s0] (repulsive at the
@@ -103,7 +93,7 @@ int main() {
     checks.relative("closed-form T at 15^(-1/6) s0 (zero)",
                     cellspread::flat_traction(law, cellspread::flat_equilibrium_gap(law)), 0.0,
                     1e-14, "cancellation of two O(1) terms in double precision",
-                    traction_scale(law, cellspread::flat_equilibrium_gap(law)));
+                    flat_traction_scale(law, cellspread::flat_equilibrium_gap(law)));
   }
 
   // 2. Closed form against quadrature at several gaps.
@@ -112,7 +102,7 @@ int main() {
     char what[64];
     std::snprintf(what, sizeof what, "T closed vs quadrature, g = %.3f s0", g_over_s0);
     checks.relative(what, cellspread::flat_traction(law, g), traction_by_quadrature(g), 1e-10,
-                    "relative to |terms| of T (T changes sign at g*)", traction_scale(law, g));
+                    "relative to |terms| of T (T changes sign at g*)", flat_traction_scale(law, g));
   }
 
   // 3. Eq. 9 and Eq. 12 integrated over a disk of radius R in polar coordinates (rho, theta).
@@ -148,16 +138,14 @@ int main() {
           const double angular_scale = 2.0 * pi * rho * law.beta_1 * law.beta_2 * g * 2.0 / 3.0 *
                                        law.lj.epsilon * (x6 * x6 / 6.0 + x6);
           const Quadrature q =
-              integrate_interval(angular, 0.0, 2.0 * pi, 1e-14 * angular_scale, 1e-13, inner.get());
-          if (q.status != GSL_SUCCESS) ++failed_quadratures;
-          return q.value * g;  // d rho = g du
+              integrate_interval(angular, 0.0, 2.0 * pi, 1e-14 * angular_scale, 1e-13, quadratures.inner.get());
+          return quadratures.value(q) * g;  // d rho = g du
         };
-        const double scale = traction_scale(law, g);
+        const double scale = flat_traction_scale(law, g);
         double sum = 0.0;
         for (const auto& [a, b] : {std::pair{0.0, 20.0}, std::pair{20.0, radius / g}}) {
-          const Quadrature q = integrate_interval(radial, a, b, 1e-14 * scale, 1e-12, outer.get());
-          if (q.status != GSL_SUCCESS) ++failed_quadratures;
-          sum += q.value;
+          const Quadrature q = integrate_interval(radial, a, b, 1e-14 * scale, 1e-12, quadratures.outer.get());
+          sum += quadratures.value(q);
         }
         total(component) = sum;
       }
@@ -165,7 +153,7 @@ int main() {
     };
     const Eigen::Vector3d f1 = patch_force(true);
     const Eigen::Vector3d f2 = patch_force(false);
-    const double scale = traction_scale(law, g);
+    const double scale = flat_traction_scale(law, g);
     const double finite_disk = -2.0 * pi * law.beta_1 * law.beta_2 * g *
                                (s_psi_tail(law.lj, g) - s_psi_tail(law.lj, std::hypot(radius, g)));
     char what[80];
@@ -182,7 +170,7 @@ int main() {
                     "truncated tail ~ (g/R)^4 <= 1.6e-11 at g = 2 s0", scale);
   }
 
-  checks.absolute("GSL calls that did not converge", failed_quadratures, 0.0, 0.0,
+  checks.absolute("GSL calls that did not converge", quadratures.failed, 0.0, 0.0,
                   "every quadrature must meet its requested accuracy");
   return checks.exit_code();
 }

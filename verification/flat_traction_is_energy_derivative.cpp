@@ -17,6 +17,7 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "check.hpp"
+#include "flat_gap_case.hpp"
 #include "gsl_quadrature.hpp"
 
 #include <gsl/gsl_errno.h>
@@ -28,25 +29,18 @@
 
 namespace {
 
+using verification::flat_gap_prefactor;
+using verification::flat_traction_scale;
 using verification::integrate_to_infinity;
 using verification::Quadrature;
-using verification::Workspace;
+using verification::Quadratures;
 
 constexpr double pi = std::numbers::pi;
 
-double prefactor(const cellspread::FlatGapLaw& law) {
-  return 4.0 * pi / 3.0 * law.beta_1 * law.beta_2 * law.lj.epsilon;  // J/m^6
-}
-
-// Magnitudes of the two terms of T (Pa) and of U (J/m^2).
-double traction_scale(const cellspread::FlatGapLaw& law, double g) {
-  const double x = law.lj.sigma0 / g;
-  return prefactor(law) * std::pow(law.lj.sigma0, 3.0) *
-         (std::pow(x, 3.0) / 4.0 + std::pow(x, 9.0) / 60.0);
-}
+// Magnitude of the two terms of U (J/m^2); those of T: flat_traction_scale (flat_gap_case.hpp).
 double energy_scale(const cellspread::FlatGapLaw& law, double g) {
   const double x = law.lj.sigma0 / g;
-  return prefactor(law) * std::pow(law.lj.sigma0, 4.0) *
+  return flat_gap_prefactor(law) * std::pow(law.lj.sigma0, 4.0) *
          (std::pow(x, 8.0) / 480.0 + std::pow(x, 2.0) / 8.0);
 }
 
@@ -66,15 +60,11 @@ double phi_plane_scale(const cellspread::LennardJones& lj, double d) {
 }  // namespace
 
 int main() {
-  gsl_set_error_handler_off();  // statuses are checked below instead of aborting
+  Quadratures quadratures;  // GSL statuses are counted below instead of aborting
   verification::Checks checks("flat_traction_is_energy_derivative (T = dU/dg, U = Eq. 7)");
 
-  // Printed set: beta = 3.3e28 /m^3 on both bodies, eps = 5e-16 J, s0 = 1 um.
-  const cellspread::FlatGapLaw law{3.3e28, 3.3e28, {5.0e-16, 1.0e-6}};
+  const cellspread::FlatGapLaw law = verification::printed_flat_gap_law();
   const double s0 = law.lj.sigma0;
-  Workspace outer(gsl_integration_workspace_alloc(2000));
-  Workspace inner(gsl_integration_workspace_alloc(2000));
-  int failed_quadratures = 0;
 
   constexpr int gaps = 40;
   const double g_min = 0.6 * s0;
@@ -91,7 +81,7 @@ int main() {
     const double h = 2e-6 * g;
     const double fd =
         (cellspread::flat_energy(law, g + h) - cellspread::flat_energy(law, g - h)) / (2.0 * h);
-    const double scale = traction_scale(law, g);
+    const double scale = flat_traction_scale(law, g);
     char what[64];
     std::snprintf(what, sizeof what, "dU/dg (FD) vs T, g = %.4f s0", g / s0);
     checks.relative(what, fd, cellspread::flat_traction(law, g), 1e-9,
@@ -110,9 +100,8 @@ int main() {
     auto integrand = [&](double rho) { return cellspread::lj_potential(law.lj, s0 * rho) * rho; };
     const double to_phi = 2.0 * pi * s0 * s0;
     const Quadrature q = integrate_to_infinity(
-        integrand, d / s0, 1e-14 * phi_plane_scale(law.lj, d) / to_phi, 1e-13, inner.get());
-    if (q.status != GSL_SUCCESS) ++failed_quadratures;
-    return to_phi * q.value;
+        integrand, d / s0, 1e-14 * phi_plane_scale(law.lj, d) / to_phi, 1e-13, quadratures.inner.get());
+    return to_phi * quadratures.value(q);
   };
 
   double worst_phi = 0.0;
@@ -137,9 +126,8 @@ int main() {
     const double to_energy = law.beta_1 * law.beta_2 * s0 * s0;
     const double scale = energy_scale(law, g);
     const Quadrature q =
-        integrate_to_infinity(integrand, g / s0, 1e-12 * scale / to_energy, 1e-11, outer.get());
-    if (q.status != GSL_SUCCESS) ++failed_quadratures;
-    const double body_body = to_energy * q.value;
+        integrate_to_infinity(integrand, g / s0, 1e-12 * scale / to_energy, 1e-11, quadratures.outer.get());
+    const double body_body = to_energy * quadratures.value(q);
     char what[64];
     std::snprintf(what, sizeof what, "U closed vs body-body quadrature, g = %.4f s0", g / s0);
     checks.relative(what, cellspread::flat_energy(law, g), body_body, 1e-8,
@@ -151,7 +139,7 @@ int main() {
     }
   }
 
-  checks.absolute("QAGIU calls that did not converge", failed_quadratures, 0.0, 0.0,
+  checks.absolute("QAGIU calls that did not converge", quadratures.failed, 0.0, 0.0,
                   "every quadrature must meet its requested accuracy");
   std::printf("worst FD error %.3e (of T's terms) at g = %.4f s0\n", worst_fd, worst_fd_g / s0);
   std::printf("worst Phi error %.3e (of Phi's terms)\n", worst_phi);

@@ -1,9 +1,11 @@
 #pragma once
 // Shared GSL plumbing for verification programs: a trampoline from C++ callables to
-// gsl_function, owning handles for GSL integration workspaces and root solvers, and two
-// adaptive quadratures that report value, error estimate and GSL status instead of aborting
-// (callers switch the GSL error handler off and count non-GSL_SUCCESS statuses).
+// gsl_function, owning handles for GSL integration workspaces and root solvers, two adaptive
+// quadratures that report value, error estimate and GSL status instead of aborting (callers
+// switch the GSL error handler off and count non-GSL_SUCCESS statuses), and Quadratures, which
+// does both for programs with nested quadratures.
 
+#include <gsl/gsl_errno.h>
 #include <gsl/gsl_integration.h>
 #include <gsl/gsl_roots.h>
 
@@ -68,5 +70,23 @@ Quadrature integrate_interval(F& f, double a, double b, double epsabs, double ep
                                  &q.value, &q.abserr);
   return q;
 }
+
+/// The GSL side of a program's nested quadratures: GSL's error handler switched off (statuses
+/// are counted instead of aborting; construct it before any GSL call), an outer and an inner
+/// workspace of 2000 subintervals, and the count of quadratures that missed their requested
+/// accuracy.
+struct Quadratures {
+  Quadratures() { gsl_set_error_handler_off(); }
+
+  /// q's value, q counted as failed unless its status is GSL_SUCCESS.
+  double value(const Quadrature& q) {
+    if (q.status != GSL_SUCCESS) ++failed;
+    return q.value;
+  }
+
+  Workspace outer{gsl_integration_workspace_alloc(2000)};
+  Workspace inner{gsl_integration_workspace_alloc(2000)};
+  int failed = 0;
+};
 
 }  // namespace verification

@@ -70,26 +70,10 @@ void run_case(verification::Checks& checks, const char* element_name) {
   // 6000x below leapfrog's difference.
   checks.relative(what + " omega vs Newmark (lambda part, theta = 1/2) omega", m.omega, omega_newmark, 1e-6,
                   "one discrete mode: CG tolerance, the omitted geometric tangent (~2e-8), round-off");
-  // The energy ledger over the same steps: closed to the solver's tolerance.
-  verification::Bar<dim> ledger_bar = verification::make_bar<dim>(length, cells, material, density);
-  const verification::LedgerMeasurement ledger =
-      verification::measure_ledger<dim>(ledger_bar, length, amplitude, m.steps, options);
-  std::printf("%s: ledger: energy %.4e J, largest |residual| %.3e J\n", element_name, ledger.initial_total,
-              ledger.largest_residual);
-  what = element_name;
-  checks.absolute(what + " |ledger residual| / energy", ledger.largest_residual / ledger.initial_total, 0.0, 1e-6,
-                  "the correction's work is booked with the implicit kick's: exact for a linear system up to "
-                  "the CG tolerance (1e-9)");
-
-  // Explicit leapfrog at the same step: caught, not silent.
-  verification::Bar<dim> explicit_bar = verification::make_bar<dim>(length, cells, material, density);
-  std::string message;
-  const bool failed =
-      verification::explicit_run_fails<dim>(explicit_bar, length, amplitude, options.fixed_dt, m.steps, message);
-  std::printf("%s: explicit at the same step: %s\n", element_name, message.c_str());
-  what = element_name;
-  checks.absolute(what + " explicit leapfrog at 4x its P-wave limit fails (1 = caught)", failed ? 1.0 : 0.0, 1.0,
-                  0.0, "central differences are unstable beyond h / c_p; the engine must catch it, not run on");
+  verification::check_ledger_and_explicit_failure<dim>(
+      checks, element_name, [&] { return verification::make_bar<dim>(length, cells, material, density); }, length,
+      amplitude, m.steps, options, false, " explicit leapfrog at 4x its P-wave limit fails (1 = caught)",
+      "central differences are unstable beyond h / c_p; the engine must catch it, not run on");
 }
 
 }  // namespace

@@ -35,6 +35,7 @@
 #include "mesh/quality.hpp"
 #include "solver/explicit_integrator.hpp"
 #include "substrate/elastic_term.hpp"
+#include "system_case.hpp"
 
 #include <omp.h>
 
@@ -91,23 +92,16 @@ void run_case(verification::Checks& checks, const char* element_name, const Ball
   tension.contact_transition = 1e-6;
   tension.quadrature_order = 2;
 
-  Mesh<dim> mesh = make_ball<dim>(spec, Vec<dim>::Zero());
-  SystemState<dim> state;
-  BodyState<dim> body;
-  body.name = "cell";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.fixed.assign(mesh.nodes.size(), 0);
-  ForceTerms<dim> terms;
-  auto fluid_term = std::make_unique<CellFluidTerm<dim>>(0, mesh, fluid, density, hourglass_coefficient);
-  body.mass = fluid_term->lumped_masses();
+  const Mesh<dim> mesh = make_ball<dim>(spec, Vec<dim>::Zero());
+  verification::SystemCase<dim> drop;
+  verification::add_body(drop, fixtures::body_at_rest<dim>("cell", mesh),
+                         std::make_unique<CellFluidTerm<dim>>(0, mesh, fluid, density, hourglass_coefficient));
   auto tension_term = std::make_unique<TensionTerm<dim>>(0, mesh.face_sets.at("outer"), -1,
                                                          std::vector<typename Mesh<dim>::Face>{}, tension, density);
   const TensionTerm<dim>& tension_view = *tension_term;
-  body.reference = std::move(mesh);
-  state.bodies.push_back(std::move(body));
-  terms.push_back(std::move(fluid_term));
-  terms.push_back(std::move(tension_term));
+  drop.terms.push_back(std::move(tension_term));
+  SystemState<dim>& state = drop.state;
+  ForceTerms<dim>& terms = drop.terms;
 
   IntegratorOptions options;  // automatic dt, 0.5 x the smallest critical step
   ExplicitIntegrator<dim> integrator(state, terms, options);

@@ -7,11 +7,10 @@
 
 #include "cell/fluid_law.hpp"
 #include "cell/fluid_term.hpp"
-#include "mesh/box.hpp"
 #include "solver/system.hpp"
 #include "substrate/elastic_term.hpp"
+#include "system_case.hpp"
 
-#include <array>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -22,9 +21,7 @@ namespace verification {
 
 /// The block (one body, one CellFluidTerm) and the mode shape sin(pi y / L) at its nodes.
 template <int dim>
-struct ShearBlock {
-  cellspread::SystemState<dim> state;
-  cellspread::ForceTerms<dim> terms;
+struct ShearBlock : SystemCase<dim> {
   std::vector<double> shape;  ///< sin(pi y / L) at the reference nodes
   double shape_norm = 0.0;    ///< sum_a m_a shape_a^2, kg
 };
@@ -40,31 +37,21 @@ ShearBlock<dim> make_shear_block(const cellspread::CellFluid& fluid, double dens
   Vec<dim> upper = Vec<dim>::Constant(2.0 * h);
   lower[1] = -0.5 * height;
   upper[1] = 0.5 * height;
-  std::array<int, dim> counts;
-  counts.fill(2);
-  counts[1] = cells_across;
-  Mesh<dim> mesh = make_box<dim>(lower, upper, counts);
+  const Mesh<dim> mesh = box_along<dim>(lower, upper, 1, cells_across, 2);
   ShearBlock<dim> block;
-  BodyState<dim> body;
-  body.name = "cell";
-  body.x = mesh.nodes;
-  body.v.assign(mesh.nodes.size(), Vec<dim>::Zero());
-  body.fixed.assign(mesh.nodes.size(), 0);
+  BodyState<dim> body = fixtures::body_at_rest<dim>("cell", mesh);
   for (const char* side : {"x-", "x+"}) {
     for (const int node : mesh.node_sets.at(side)) body.fixed[node] |= 1u << 1;
   }
+  add_body(block, std::move(body), std::make_unique<CellFluidTerm<dim>>(0, mesh, fluid, density, 0.1));
+  BodyState<dim>& moving = block.state.bodies[0];
   const double wavenumber = std::numbers::pi / height;
-  auto term = std::make_unique<CellFluidTerm<dim>>(0, mesh, fluid, density, 0.1);
-  body.mass = term->lumped_masses();
   for (std::size_t i = 0; i < mesh.nodes.size(); ++i) {
     const double s = std::sin(wavenumber * mesh.nodes[i][1]);
-    body.v[i][0] = speed * s;
+    moving.v[i][0] = speed * s;
     block.shape.push_back(s);
-    block.shape_norm += body.mass[i] * s * s;
+    block.shape_norm += moving.mass[i] * s * s;
   }
-  body.reference = std::move(mesh);
-  block.state.bodies.push_back(std::move(body));
-  block.terms.push_back(std::move(term));
   return block;
 }
 

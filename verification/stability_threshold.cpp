@@ -177,9 +177,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   // 3. 0.9 x the limit: bounded for 1e5 steps.
   {
     seed_alternating<dim>(bar, seed_speed, false);
-    IntegratorOptions options;
-    options.fixed_dt = 0.9 * reported;
-    options.allow_unstable = true;
+    const IntegratorOptions options = verification::unstable_fixed_step(0.9 * reported);
     ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
     integrator.initialize();
     const double initial = integrator.energies().initial_total;
@@ -218,9 +216,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   const double omega_dt = omega_max * 1.1 * reported;
   {
     seed_alternating<dim>(bar, seed_speed, false);
-    IntegratorOptions options;
-    options.fixed_dt = 1.1 * reported;
-    options.allow_unstable = true;
+    const IntegratorOptions options = verification::unstable_fixed_step(1.1 * reported);
     ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
     integrator.initialize();
     long long caught_at = -1;
@@ -250,9 +246,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   //    steps 6..12); the strain reaches only 1e-9 x 2.43^12 = 4e-5 by step 12.
   {
     seed_alternating<dim>(bar, 1e-9 * wave_speed, true);
-    IntegratorOptions options;
-    options.fixed_dt = 1.1 * reported;
-    options.allow_unstable = true;
+    IntegratorOptions options = verification::unstable_fixed_step(1.1 * reported);
     options.energy_growth_bound = std::numeric_limits<double>::infinity();
     options.kinetic_blowup_factor = std::numeric_limits<double>::infinity();
     ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
