@@ -21,6 +21,7 @@
 #include "fem/q1.hpp"
 #include "fem/q1_modes.hpp"
 #include "mesh/mesh.hpp"
+#include "mesh/quality.hpp"
 #include "util/simd.hpp"
 #include "util/thread_partition.hpp"
 
@@ -134,22 +135,6 @@ constexpr std::array<std::array<int, 4>, 6> hex_faces() {
   return faces;
 }
 
-/// Area of the bilinear quad p0 p1 p2 p3 (cyclic) by 2x2 Gauss of |x_u x x_v| on [0, 1]^2:
-/// x_u = a + v w, x_v = b + u w with a = p1 - p0, b = p3 - p0, w = p2 - p3 - p1 + p0 (zero for
-/// a parallelogram). Exact for a planar face, as mesh/quality.cpp.
-inline double bilinear_face_area(const Vec<3>& p0, const Vec<3>& p1, const Vec<3>& p2, const Vec<3>& p3) {
-  const Vec<3> a = p1 - p0;
-  const Vec<3> b = p3 - p0;
-  const Vec<3> w = (p2 - p3) - (p1 - p0);
-  const double low = 0.5 - 0.5 / std::sqrt(3.0);
-  const double high = 0.5 + 0.5 / std::sqrt(3.0);
-  double area = 0.0;
-  for (double u : {low, high}) {
-    for (double v : {low, high}) area += 0.25 * (a + v * w).cross(b + u * w).norm();
-  }
-  return area;
-}
-
 /// Characteristic length of an element from its corners (VTK order), the definition of
 /// mesh/quality.hpp on positions instead of a Mesh: hex8 V / max face area, quad4 A / longest
 /// edge, m. Non-positive for an inverted element.
@@ -166,8 +151,8 @@ double characteristic_length_of(const CornerVectors<dim>& corners_vtk) {
   } else {
     constexpr auto faces = hex_faces();
     for (const auto& face : faces) {
-      largest = std::max(largest, bilinear_face_area(corners_vtk[face[0]], corners_vtk[face[1]],
-                                                     corners_vtk[face[2]], corners_vtk[face[3]]));
+      largest = std::max(largest, bilinear_face_area({corners_vtk[face[0]], corners_vtk[face[1]],
+                                                      corners_vtk[face[2]], corners_vtk[face[3]]}));
     }
   }
   return volume / largest;

@@ -558,7 +558,7 @@ TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const Fa
     actin_was_on_ = actin_on;
   } else if (!actin_was_on_ && actin_on) {
     actin_was_on_ = true;
-    switch_work_ = -params_.gamma_actin * actin_covered_area(state);
+    switch_work_ = -params_.gamma_actin * covered_area(state, true);
   }
   return {stored, 0.0, switch_work_};
 }
@@ -575,27 +575,16 @@ void TensionTerm<dim>::contact_weights(const SystemState<dim>& state, std::span<
 }
 
 template <int dim>
-double TensionTerm<dim>::covered_area(const SystemState<dim>& state) const {
+double TensionTerm<dim>::covered_area(const SystemState<dim>& state, bool weighted_by_actin) const {
   check_state(state);
   if (substrate_body_ < 0) return 0.0;
   update_locator(state);
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   return deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
     double covered = 0.0;
-    cell_face(x, static_cast<int>(f), state.time, {nullptr, nullptr, nullptr, &covered});
-    return covered;
-  });
-}
-
-template <int dim>
-double TensionTerm<dim>::actin_covered_area(const SystemState<dim>& state) const {
-  check_state(state);
-  if (substrate_body_ < 0) return 0.0;
-  update_locator(state);
-  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
-  return deterministic_sum(cell_faces_.size(), [&](std::size_t f) {
-    double covered = 0.0;
-    cell_face(x, static_cast<int>(f), state.time, {nullptr, nullptr, nullptr, nullptr, &covered});
+    FaceOutputs out;
+    (weighted_by_actin ? out.actin_covered : out.covered) = &covered;
+    cell_face(x, static_cast<int>(f), state.time, out);
     return covered;
   });
 }

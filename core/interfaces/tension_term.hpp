@@ -256,7 +256,9 @@ class TensionTerm final : public ForceTerm<dim> {
   /// The substrate area the contact faces cover, -sum_q w(g_q) (a_q . e_up), m^2 (m in 2D):
   /// dE/d(gamma_ms + gamma_actin) at fixed positions, so switching gamma_actin on at
   /// actin_on_time changes E by -gamma_actin covered_area without any work being done.
-  double covered_area(const SystemState<dim>& state) const;
+  /// With weighted_by_actin, each point's area weighted by gamma_actin(x, t) / gamma_actin (0
+  /// without actin): the switch's work is -gamma_actin times it.
+  double covered_area(const SystemState<dim>& state, bool weighted_by_actin = false) const;
   /// The gap g of a point above the substrate's current top surface, m; +inf without a
   /// substrate or when no top face lies below or above the point.
   double gap(const SystemState<dim>& state, const Vec<dim>& point) const;
@@ -302,8 +304,6 @@ class TensionTerm final : public ForceTerm<dim> {
   };
   /// Energy of cell face f at time t: line tension gamma_ms + gamma_actin(x, t) at each point.
   double cell_face(const std::vector<Vec<dim>>& x, int f, double time, const FaceOutputs& out) const;
-  /// The covered area weighted by gamma_actin(x, t) / gamma_actin (0 without actin), m^2 (m in 2D).
-  double actin_covered_area(const SystemState<dim>& state) const;
   /// energy() with cell face f's energy given by face_energy(f).
   template <typename FaceEnergy>
   TermEnergy energy_from(const SystemState<dim>& state, const FaceEnergy& face_energy) const;

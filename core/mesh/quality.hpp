@@ -6,8 +6,25 @@
 #include "mesh/mesh.hpp"
 
 #include <array>
+#include <cmath>
 
 namespace cellspread {
+
+/// Area of the bilinear quad p0 p1 p2 p3 (cyclic order) by 2x2 Gauss of |x_u x x_v|, with
+///   x_u = a + v w,  x_v = b + u w,  a = p1 - p0,  b = p3 - p0,  w = p2 - p3 - p1 + p0.
+/// Written this way w vanishes exactly for a parallelogram, so a unit square gives exactly 1.
+inline double bilinear_face_area(const std::array<Vec<3>, 4>& p) {
+  const Vec<3> a = p[1] - p[0];
+  const Vec<3> b = p[3] - p[0];
+  const Vec<3> w = (p[2] - p[3]) - (p[1] - p[0]);
+  const double lo = 0.5 - 0.5 / std::sqrt(3.0);
+  const double hi = 0.5 + 0.5 / std::sqrt(3.0);
+  double area = 0.0;
+  for (double u : {lo, hi}) {
+    for (double v : {lo, hi}) area += 0.25 * (a + v * w).cross(b + u * w).norm();
+  }
+  return area;
+}
 
 /// Offset (0 or 1 per axis) of VTK corner `corner` on the unit reference square/cube:
 /// quad4 (0,0) (1,0) (1,1) (0,1); hex8 the same at z = 0, then at z = 1.
