@@ -32,7 +32,18 @@ using fixtures::single_body;
 
 constexpr double micron = 1e-6;
 
-NematicConstants paper_constants() { return {5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e-5, 1.0}; }
+/// The paper's constants (Sec. 3.1): the [nematic] section's defaults, checked here.
+NematicParams paper_constants() {
+  const NematicParams c;
+  EXPECT_EQ(c.eta, 5.0e-8);
+  EXPECT_EQ(c.nu1, 2.0);
+  EXPECT_EQ(c.nu2, 2.0);
+  EXPECT_EQ(c.epsilon, 1.0e-4);
+  EXPECT_EQ(c.gamma, 1.0e-4);
+  EXPECT_EQ(c.xi, 1.0e-5);
+  EXPECT_EQ(c.lambda, 1.0);
+  return c;
+}
 
 template <int dim>
 Mesh<dim> small_ball() {
@@ -61,7 +72,7 @@ TYPED_TEST(NematicDims, Eq29RateIsObjective) {
   using Tensor = NematicTensor<dim>;
   std::mt19937 random(7u);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  const NematicConstants c = paper_constants();
+  const NematicParams c = paper_constants();
   for (int trial = 0; trial < 20; ++trial) {
     Vec<dim> h, laplacian;
     Tensor l, omega_raw;
@@ -92,7 +103,7 @@ TYPED_TEST(NematicDims, Eq29RateIsObjective) {
 TYPED_TEST(NematicDims, FreeEnergyGradientMatchesCentralDifferences) {
   constexpr int dim = TypeParam::value;
   const Mesh<dim> mesh = small_ball<dim>();
-  NematicConstants c = paper_constants();
+  NematicParams c = paper_constants();
   c.epsilon = 2.0 * micron;  // so that the Landau part is comparable to the Frank part
   const auto x = jittered<dim>(mesh.nodes, 0.1 * micron, 1u);
   auto h = jittered<dim>(NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>(Vec<3>(0.3, 0.2, 0.1).head<dim>() * micron)),
@@ -119,7 +130,7 @@ TYPED_TEST(NematicDims, FreeEnergyGradientMatchesCentralDifferences) {
 TYPED_TEST(NematicDims, AdvanceWithoutFlowDescendsTheFreeEnergy) {
   constexpr int dim = TypeParam::value;
   const Mesh<dim> mesh = small_ball<dim>();
-  NematicConstants c = paper_constants();
+  NematicParams c = paper_constants();
   c.epsilon = 2.0 * micron;
   const auto h0 = jittered<dim>(std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::UnitX()), 0.3, 3u);
   NematicTerm<dim> term(0, mesh, {}, c, h0);
@@ -150,7 +161,7 @@ TYPED_TEST(NematicDims, RadialMolecularFieldIsDimMinusOneEtaOverRSquared) {
   cells.fill(8);
   const Mesh<dim> mesh = make_box<dim>(lower, upper, cells);
   const auto h = NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>::Zero());
-  const NematicConstants c = paper_constants();
+  const NematicParams c = paper_constants();
   NematicTerm<dim> term(0, mesh, {}, c, h);
   const auto s = term.nodal_molecular_field(mesh.nodes, h);
   int checked = 0;
@@ -241,7 +252,7 @@ TYPED_TEST(NematicDims, LinearDirectorHasNoMolecularFieldEvenOnTheAnchoredSurfac
   const double radius = 5.0 * micron;
   std::vector<Vec<dim>> linear(mesh.nodes.size());
   for (std::size_t n = 0; n < linear.size(); ++n) linear[n] = mesh.nodes[n] / radius;
-  const NematicConstants c = paper_constants();
+  const NematicParams c = paper_constants();
   NematicTerm<dim> term(0, mesh, mesh.face_sets.at("outer"), c, linear);
   const auto s = term.nodal_molecular_field(mesh.nodes, linear);
   const double scale = c.eta / (radius * radius);
@@ -419,7 +430,7 @@ TYPED_TEST(NematicDims, DirectorDiffusionLimitOnCubesIsSquareSideOverTwoGamma) {
   std::array<int, dim> cells;
   cells.fill(3);
   const Mesh<dim> mesh = make_box<dim>(Vec<dim>::Zero(), Vec<dim>::Constant(3.0 * side), cells);
-  const NematicConstants c = paper_constants();
+  const NematicParams c = paper_constants();
   NematicTerm<dim> term(0, mesh, {}, c, std::vector<Vec<dim>>(mesh.nodes.size(), Vec<dim>::UnitX()));
   const auto limits = term.step_limits(single_body(mesh));
   ASSERT_EQ(limits[0].mechanism, "director_diffusion");
@@ -533,7 +544,7 @@ TEST(Nematic, ImplicitDiffusionDampsTheAlternatingModeAsBackwardEuler) {
   const double side = 3.0 * micron;
   const double a = side / 6;
   const Mesh<3> mesh = make_box<3>(Vec<3>::Zero(), Vec<3>::Constant(side), cells);
-  const NematicConstants c = paper_constants();
+  const NematicParams c = paper_constants();
   const double delta = 0.1;
   std::vector<Vec<3>> h0(mesh.nodes.size());
   for (std::size_t n = 0; n < h0.size(); ++n) {

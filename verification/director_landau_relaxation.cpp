@@ -69,7 +69,7 @@ template <int dim>
 void run_case(verification::Checks& checks, const char* element_name, double initial_length) {
   const double radius = 2.0e-3;  // m: coarse enough that explicit diffusion is stable (file comment)
   const Mesh<dim> mesh = make_ball<dim>({radius, 4, 2, 0.4, 1.0}, Vec<dim>::Zero());
-  NematicConstants constants{5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e-5, 1.0};
+  NematicParams constants;  // the paper's: eta 5e-8 N, nu1 = nu2 = 2, eps = gamma = 1e-4, xi 1e-5 Pa, lambda 1
   const double k = constants.gamma / (constants.epsilon * constants.epsilon);  // 1/s
 
   Vec<dim> direction = Vec<dim>::Ones();

@@ -41,7 +41,7 @@ int main() {
   verification::Checks checks("director_uniform_no_torque");
   const double radius = 5.0e-6;
   const Mesh<3> mesh = make_ball<3>({radius, 4, 2, 0.4, 1.0}, Vec<3>::Zero());
-  const NematicConstants constants{5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e-5, 1.0};
+  const NematicParams constants;  // the paper's (params/parameters.hpp defaults)
   const double smallest = mesh_quality<3>(mesh).min_characteristic_length;
   const double field_scale = constants.eta / (smallest * smallest);  // Pa
   const Vec<3> uniform = Vec<3>(1.0, 2.0, 2.0) / 3.0;

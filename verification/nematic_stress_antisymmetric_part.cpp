@@ -63,7 +63,8 @@ void run_case(verification::Checks& checks, const char* element_name) {
     cells = {6, 5};
   }
   const Mesh<dim> mesh = make_box<dim>(Vec<dim>::Zero(), upper, cells);
-  const NematicConstants constants{5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e3, 1.0};  // xi large: a leak would show
+  NematicParams constants;  // the paper's, but
+  constants.xi = 1.0e3;     // xi large: a leak would show
   const double a = 0.3 / length;
   const double b = 0.5 / length;
   const double c = 1.0 / (length * length);

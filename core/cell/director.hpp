@@ -28,20 +28,14 @@
 #include <Eigen/Core>
 #include <Eigen/LU>
 
+#include "params/parameters.hpp"
+
 #include <cmath>
 
 namespace cellspread {
 
-/// Constants of the director field and the nematic stress (Eq. 25-28), SI (see file comment).
-struct NematicConstants {
-  double eta;      ///< N: molecular field s = -eta lap(h) (Eq. 25)
-  double nu1;      ///< -: coupling -nu1 d h to the rate of deformation (Eq. 26)
-  double nu2;      ///< -: coupling -nu2 tr(l) h to the volume rate (Eq. 26)
-  double epsilon;  ///< m: Landau-Ginzburg length (Eq. 28)
-  double gamma;    ///< m^2/s: director elastic constant, a diffusivity (Eq. 26)
-  double xi;       ///< Pa: active stress -xi h (x) h (Eq. 25)
-  double lambda;   ///< -: flow-alignment coupling lambda/2 (h (x) s + s (x) h) (Eq. 25)
-};
+/// The director field's and the nematic stress's constants (Eq. 25-28) are the [nematic]
+/// section itself (params/parameters.hpp: NematicParams, SI).
 
 template <int dim>
 using NematicTensor = Eigen::Matrix<double, dim, dim>;
@@ -82,7 +76,7 @@ DirectorVector<dim> molecular_field(const DirectorVector<dim>& laplacian_h, doub
 /// stress pass of cell/nematic_term.cpp), the same operations either way.
 template <int dim, typename Value>
 [[gnu::always_inline]] inline void nematic_stress_entries(const Value (&h)[dim], const Value (&s)[dim],
-                                                          const NematicConstants& c, Value (&sigma)[dim][dim]) {
+                                                          const NematicParams& c, Value (&sigma)[dim][dim]) {
   const double symmetric = 0.5 * c.lambda;
   for (int i = 0; i < dim; ++i) {
     for (int j = 0; j < dim; ++j) {
@@ -96,7 +90,7 @@ template <int dim, typename Value>
 /// nematic_stress_entries as a tensor.
 template <int dim>
 [[gnu::always_inline]] inline NematicTensor<dim> nematic_stress(const DirectorVector<dim>& h, const DirectorVector<dim>& s,
-                                  const NematicConstants& c) {
+                                  const NematicParams& c) {
   double h_entries[dim], s_entries[dim], sigma[dim][dim];
   for (int i = 0; i < dim; ++i) {
     h_entries[i] = h[i];
@@ -115,7 +109,7 @@ template <int dim>
 /// l the velocity gradient (1/s, Eq. 27), laplacian_h in 1/m^2.
 template <int dim>
 DirectorVector<dim> director_material_rate(const DirectorVector<dim>& h, const DirectorVector<dim>& laplacian_h,
-                                           const NematicTensor<dim>& l, const NematicConstants& c) {
+                                           const NematicTensor<dim>& l, const NematicParams& c) {
   const NematicTensor<dim> d = 0.5 * (l + l.transpose());
   return -l.transpose() * h + c.gamma * (laplacian_h - landau_ginzburg_force<dim>(h, c.epsilon)) - c.nu1 * (d * h) -
          (c.nu2 * l.trace()) * h;
@@ -125,7 +119,7 @@ DirectorVector<dim> director_material_rate(const DirectorVector<dim>& h, const D
 /// by forward Euler, 1/s:  -(1 + nu1) d h - nu2 tr(l) h + gamma (lap h - r(h)).
 template <int dim>
 DirectorVector<dim> director_rate_without_spin(const DirectorVector<dim>& h, const DirectorVector<dim>& laplacian_h,
-                                               const NematicTensor<dim>& l, const NematicConstants& c) {
+                                               const NematicTensor<dim>& l, const NematicParams& c) {
   const NematicTensor<dim> d = 0.5 * (l + l.transpose());
   return c.gamma * (laplacian_h - landau_ginzburg_force<dim>(h, c.epsilon)) - (1.0 + c.nu1) * (d * h) -
          (c.nu2 * l.trace()) * h;

@@ -158,7 +158,7 @@ CELLSPREAD_SIMD_CLONES void director_stiffness_batch(const Batch& batch, std::sp
 template <int dim, class Batch, class Geometry, class ShapeValues>
 CELLSPREAD_SIMD_CLONES void director_stress_batch(const Batch& batch, std::span<const Vec<dim>> h,
                                                   std::span<const Vec<dim>> s, const ShapeValues& shape_values,
-                                                  const Geometry& geometry, const NematicConstants& constants,
+                                                  const Geometry& geometry, const NematicParams& constants,
                                                   Vec<dim>* slot_vectors) {
   constexpr int n = nodes_per_element<dim>;
   constexpr int points = Q1<dim>::gauss_point_count;
@@ -292,7 +292,7 @@ void require(bool condition, const std::string& message) {
 
 template <int dim>
 NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<Face> anchored_faces,
-                              const NematicConstants& constants, std::vector<Vec<dim>> initial_director)
+                              const NematicParams& constants, std::vector<Vec<dim>> initial_director)
     : body_(body),
       constants_(constants),
       elements_(reference.elements),
@@ -382,6 +382,10 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   }
   molecular_field_into(x0, h_);
   initial_dipole_ = element_dipoles(x0, h_, molecular_, nullptr);
+  // The section's scheme choices (nematic.max_substeps, nematic.implicit_diffusion), in the
+  // order their checks expect.
+  set_max_substeps(constants.max_substeps);
+  set_implicit_diffusion(constants.implicit_diffusion);
 }
 
 template <int dim>

@@ -169,10 +169,12 @@ class NematicTerm final : public ForceTerm<dim> {
   /// faces (outward) whose nodes hold h = n (empty: no anchoring, natural boundary);
   /// initial_director: h at t = 0, one per node (anchored nodes are overwritten by the
   /// normals of the reference surface). The initial dipole m0 (Eq. 44) is taken on the
-  /// reference configuration. Throws std::invalid_argument for sizes, constants out of range
-  /// (gamma, epsilon > 0; eta, nu1, nu2, lambda >= 0) or an inverted reference element.
+  /// reference configuration. `constants` is the [nematic] section; its max_substeps and
+  /// implicit_diffusion are applied as set_max_substeps and set_implicit_diffusion do. Throws
+  /// std::invalid_argument for sizes, constants out of range (gamma, epsilon > 0; eta, nu1,
+  /// nu2, lambda >= 0), substeps with the implicit diffusion, or an inverted reference element.
   NematicTerm(int body, const Mesh<dim>& reference, std::vector<Face> anchored_faces,
-              const NematicConstants& constants, std::vector<Vec<dim>> initial_director);
+              const NematicParams& constants, std::vector<Vec<dim>> initial_director);
 
   /// h(x) = (x - center)/|x - center|, 0 at the centre itself (Sec. 2.4).
   static std::vector<Vec<dim>> radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center);
@@ -236,7 +238,7 @@ class NematicTerm final : public ForceTerm<dim> {
   bool is_anchored(int node) const;
   /// Per face of anchored_faces: 1 if free (held to the normal) at the last advance().
   const std::vector<char>& free_faces() const { return face_is_free_; }
-  const NematicConstants& constants() const { return constants_; }
+  const NematicParams& constants() const { return constants_; }
   /// Director substeps (see the header comment): at most max_substeps per step while dt stays
   /// below the limit step_limits reports. 1 (the default) = one update per step.
   void set_max_substeps(int max_substeps);
@@ -324,7 +326,7 @@ class NematicTerm final : public ForceTerm<dim> {
   Tensor element_rotation(std::span<const Vec<dim>> x, int element) const;
 
   int body_;
-  NematicConstants constants_;
+  NematicParams constants_;
   std::vector<typename Mesh<dim>::Element> elements_;
   std::vector<Face> anchored_faces_;
   std::vector<int> anchored_nodes_;               ///< sorted, unique

@@ -79,12 +79,8 @@ Scene<dim> build_scene(const Parameters& p) {
     scene.terms.push_back(std::move(fluid));
     // The director (Eq. 25-29): radial at t = 0, held to the outward normal on the surface.
     if (p.nematic.enabled) {
-      const NematicConstants constants{p.nematic.eta, p.nematic.nu1,  p.nematic.nu2,   p.nematic.epsilon,
-                                       p.nematic.gamma, p.nematic.xi, p.nematic.lambda};
       auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
-                                                        constants, NematicTerm<dim>::radial_director(cell.x, center));
-      nematic->set_max_substeps(p.nematic.max_substeps);
-      nematic->set_implicit_diffusion(p.nematic.implicit_diffusion);
+                                                        p.nematic, NematicTerm<dim>::radial_director(cell.x, center));
       scene.nematic = nematic.get();
       scene.terms.push_back(std::move(nematic));
     }

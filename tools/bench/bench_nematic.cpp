@@ -43,7 +43,7 @@ void NematicBench(benchmark::State& state) {
   const TeamSize team(state);
   const Mesh<dim> mesh = paper_cell_mesh<dim>();
   const Vec<dim> center = paper_cell_center<dim>();
-  const NematicConstants constants{5.0e-8, 2.0, 2.0, 1.0e-4, 1.0e-4, 1.0e-5, 1.0};  // the paper's
+  const NematicParams constants;  // the paper's (params/parameters.hpp defaults)
   NematicTerm<dim> term(0, mesh, mesh.face_sets.at("outer"), constants,
                         jittered<dim>(NematicTerm<dim>::radial_director(mesh.nodes, center), 0.05, 4u));
   SystemState<dim> system = fixtures::single_body(mesh);
