@@ -86,7 +86,7 @@ const std::vector<BadInput>& bad_inputs() {
       {"output_under_a_file", "", "run --set time.t_end=0 --out {scratch}/a_file/out",
        {"a_file/out", "cannot create output folder", "is not a folder"}},
       {"unknown_option", "", "params --frobnicate", {"frobnicate"}},
-      // Issue 6: contradictions, non-finite numbers, files, folders, time steps and resumes.
+      // Contradictions, non-finite numbers, files, folders, time steps and resumes.
       {"implicit_bulk_without_implicit_viscosity", "[time]\nimplicit_bulk = true\n", "params {study}",
        {"study.toml:2", "time.implicit_bulk = true needs time.implicit_viscosity = true", "implicit_viscosity default"}},
       {"rezones_in_time_and_in_steps", "[mesh]\ncell_smoothing_every_steps = 25\ncell_smoothing_interval = 2e-7\n",

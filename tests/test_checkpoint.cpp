@@ -1,4 +1,4 @@
-// Checkpoint and resume (issue 6): a run stopped by SIGTERM or killed by SIGKILL and resumed
+// Checkpoint and resume: a run stopped by SIGTERM or killed by SIGKILL and resumed
 // with `cellspread run --resume DIR` writes a results.h5 whose every dataset is bitwise the
 // one of an uninterrupted run (same build, same thread count). The scene is the 2D droplet
 // with every mutable state on: interface tensions with the actin switch crossed after the

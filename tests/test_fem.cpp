@@ -479,7 +479,7 @@ template <typename T>
 class FemPatch : public ::testing::Test {};
 TYPED_TEST_SUITE(FemPatch, Dimensions, ElementName);
 
-/// Patch sizes of the brief: quad4 3x3; hex8 2x2x2 (one interior node) and 3x3x3 (eight).
+/// Patch sizes: quad4 3x3; hex8 2x2x2 (one interior node) and 3x3x3 (eight).
 template <int dim>
 std::vector<int> patch_sizes() {
   return dim == 2 ? std::vector<int>{3} : std::vector<int>{2, 3};

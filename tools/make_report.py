@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""paper/REPORT.md: what Fan & Li state beside what the toolkit measured (issue 7).
+"""paper/REPORT.md: what Fan & Li state beside what the toolkit measured.
 
     /usr/bin/python3 tools/make_report.py --out-dir paper --fidelity quick --source .
 
@@ -128,7 +128,7 @@ def parameter(run, section, key, default=None):
 
 
 def scheme_text(run):
-    """The time scheme a run used, from its resolved parameters (issue 8's options)."""
+    """The time scheme a run used, from its resolved parameters (the [time] and [nematic] options)."""
     implicit = str(parameter(run, "time", "implicit_viscosity", "false")).lower() in ("true", "1")
     bulk = float(parameter(run, "cell", "bulk_modulus", 0.0))
     if not implicit:
@@ -400,7 +400,7 @@ def equation_table(source, lines):
 
 
 def speed_section(data, lines):
-    """Issue 8's speed charts: the tables and captions tools/plot_speed.py wrote beside its charts."""
+    """The speed charts: the tables and captions tools/plot_speed.py wrote beside its charts."""
     lines += ["## Speed: work-precision, stability, scaling", ""]
     tables = os.path.join(data, "speed", "speed_tables.md")
     if os.path.isfile(tables):

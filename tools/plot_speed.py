@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The speed charts of issue 8 from the runs of studies/speed/ (`cellspread figures` runs them).
+"""The speed charts from the runs of studies/speed/ (`cellspread figures` runs them).
 
 usage: plot_speed.py DATA_SPEED_DIR FIGURES_DIR [--fidelity quick|paper]
 

@@ -52,8 +52,8 @@
 //      min(kFloor, the worst element sharing a node with it, itself included, before the move)
 //      gets its nodes back (repeated until none is left), so a rezone never inverts an element
 //      and never lowers the worst Jacobian of any element's neighbourhood (nor the mesh's).
-//      Why the neighbourhood and not the element's own value (the guard until 2026-12-12,
-//      min(before, kFloor)): that one forbade ANY loss on an element below kFloor, and on the
+//      Why the neighbourhood and not the element's own value (a guard min(before, kFloor)
+//      would be simpler): that one forbids ANY loss on an element below kFloor, and on the
 //      quick stiffness study's case III (studies/fig10_12_stiffness_quick.toml) it disabled the
 //      rezone exactly where it was needed: interior element 222 (on a cube-sphere diagonal above
 //      the contact patch) shares its four outer nodes with surface element 223, whose surface

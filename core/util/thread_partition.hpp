@@ -7,7 +7,7 @@
 // the conjugate gradients' node loops write only its own node range; what crosses is the border
 // nodes' values, read once per pass by the part that does not own them.
 //
-// Why: on the session-9/10 VM (2 vCPUs) a cache line written on one core and read on the other
+// Why: on a 2-vCPU VM a cache line written on one core and read on the other
 // costs about as much as the arithmetic of an element. With the element loops split by element
 // index and the gather by node index, 7.5-35 % of the cell's force slots crossed between cores on
 // every operator apply, and two threads were no faster than one (BENCHMARKS.md, "Owner computes").

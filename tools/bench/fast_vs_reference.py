@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 8's fast-settings benchmark: the fast run of the Figs. 7-9 scene against its reference.
+"""The fast-settings benchmark: the fast run of the Figs. 7-9 scene against its reference.
 
 usage: fast_vs_reference.py OUT_DIR
 
@@ -39,7 +39,7 @@ def main(argv):
         return 2
     out = argv[1]
     runs = {name: read_case(os.path.join(out, name)) for name in ("reference", "fast")}
-    lines = ["# Fast settings against the reference (issue 8)", ""]
+    lines = ["# Fast settings against the reference", ""]
     missing = [n for n, r in runs.items() if r is None or r["status"] != "complete"]
     for name, run in runs.items():
         lines.append(f"- {name}: {run['status'] if run else 'no results.h5'}; overrides: "

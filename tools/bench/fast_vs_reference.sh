@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 8's fast-settings benchmark, both runs in one go on this machine: the reference run of
+# The fast-settings benchmark, both runs in one go on this machine: the reference run of
 # the Figs. 7-9 scene (studies/fig7_9_reference.toml: paper meshes, all physics, to 0.8 t0)
 # and the fast settings (studies/fig7_9_fast.toml), side by side, one thread each, then the
 # comparison of A(t) at the Fig. 7 instants and of their costs (fast_vs_reference.py); then the
@@ -17,8 +17,8 @@ mkdir -p "$out"
 rm -rf "$out"/{reference,fast,fast_alone,fast_2threads} "$out"/{reference,fast,fast_alone,fast_2threads}.{time,log}
 # One thread each for the side-by-side pair (no team, so the wait policy plays no part). The
 # two-thread run alone, on an otherwise idle machine, keeps libgomp's default (spinning) wait, as a
-# user's run does: OMP_WAIT_POLICY=passive, set here before session 12, cost it 34.8 s against
-# 22-24 s with the default (session 11, BENCHMARKS.md).
+# user's run does: OMP_WAIT_POLICY=passive cost it 34.8 s against 22-24 s with the default
+# (BENCHMARKS.md, "Threads").
 export OMP_NUM_THREADS=1
 run() {  # name study: bash's time writes "wall_s user_s" to OUT/name.time, the run's errors go to OUT/name.log
   local TIMEFORMAT='%R %U'
