@@ -14,12 +14,15 @@
 #include "util/errors.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <stdexcept>
+#include <string_view>
 #include <type_traits>
 
 namespace cellspread {
@@ -53,110 +56,167 @@ IntegratorOptions integrator_options(const Parameters& p) {
   return options;
 }
 
+namespace {
+
+/// What the term recipes see while a scene is built: the parameters, the scene so far (its
+/// bodies all made, its terms those of the recipes before), and what several terms share.
+template <int dim>
+struct SceneContext {
+  using Faces = std::vector<typename Mesh<dim>::Face>;
+  const Parameters& p;
+  Scene<dim>& scene;
+  Vec<dim> cell_center;    ///< the cell's node centroid at t = 0, m
+  double cell_vertical_semi_axis;  ///< the initial cell's vertical semi-axis c, m
+  int substrate_body;      ///< 1, or -1 without a substrate
+  Faces cell_faces;        ///< the cell's "outer" faces
+  Faces top_faces;         ///< the substrate's "top" faces (empty without a substrate)
+};
+
+/// One force term of a scene: its name, whether the study asks for it, and how it is made from
+/// the study's sections (it may also set up its body: masses, held nodes, initial velocities).
+template <int dim>
+struct TermRecipe {
+  std::string_view name;
+  bool (*wanted)(const SceneContext<dim>& context);
+  void (*make)(SceneContext<dim>& context);
+};
+
+/// The terms a scene can hold, in the order they are made and summed (the order is part of the
+/// results' last bits). A new term is one row here (and its recipe functions above it).
+template <int dim>
+std::span<const TermRecipe<dim>> term_recipes() {
+  using Context = SceneContext<dim>;
+  static constexpr auto recipes = std::to_array<TermRecipe<dim>>({
+      // The cell's fluid (Eq. 25, 27), with the optional initial shear flow v_x = U sin(pi (z - z_c) / c).
+      {"cell_fluid", [](const Context&) { return true; },
+       [](Context& c) {
+         const Parameters& p = c.p;
+         BodyState<dim>& cell = c.scene.state.bodies[0];
+         for (std::size_t i = 0; i < cell.x.size(); ++i) {
+           cell.v[i][0] = p.cell.initial_shear_velocity *
+                          std::sin(std::numbers::pi * (cell.x[i][dim - 1] - c.cell_center[dim - 1]) /
+                                   c.cell_vertical_semi_axis);
+         }
+         auto fluid = std::make_unique<CellFluidTerm<dim>>(0, cell.reference, CellFluid{p.cell.bulk_modulus, p.cell.viscosity},
+                                                           p.cell.density, p.cell.hourglass_coefficient);
+         cell.mass = fluid->lumped_masses();
+         c.scene.fluid = fluid.get();
+         c.scene.terms.push_back(std::move(fluid));
+       }},
+      // The director (Eq. 25-29): radial at t = 0, held to the outward normal on the surface.
+      {"nematic", [](const Context& c) { return c.p.nematic.enabled; },
+       [](Context& c) {
+         const BodyState<dim>& cell = c.scene.state.bodies[0];
+         auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
+                                                           c.p.nematic,
+                                                           NematicTerm<dim>::radial_director(cell.x, c.cell_center));
+         c.scene.nematic = nematic.get();
+         c.scene.terms.push_back(std::move(nematic));
+       }},
+      // The substrate (Eq. 30-31): bottom fixed, its side on rollers unless asked free
+      // (SubstrateParams::side_support), optionally released from a compression u_z = -c z.
+      {"substrate_elastic", [](const Context& c) { return c.substrate_body >= 0; },
+       [](Context& c) {
+         const Parameters& p = c.p;
+         BodyState<dim>& substrate = c.scene.state.bodies[static_cast<std::size_t>(c.substrate_body)];
+         if (p.substrate.side_support == "roller") {
+           constexpr auto horizontal_components = static_cast<std::uint8_t>((1u << (dim - 1)) - 1u);  // x (and y in 3D)
+           for (const int node : substrate.reference.node_sets.at("side")) substrate.fixed[node] |= horizontal_components;
+         }
+         for (const int node : substrate.reference.node_sets.at("bottom")) substrate.fixed[node] = kAllComponents;
+         for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
+         SvkMaterial material = svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio);
+         material.law = substrate_law_index(p.substrate.material);
+         auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(c.substrate_body, substrate.reference, material,
+                                                                    p.substrate.density);
+         substrate.mass = elastic->lumped_masses();
+         c.scene.terms.push_back(std::move(elastic));
+       }},
+      // Surface and interface tensions, the contact band and the actin tension (Eq. 1-3, 24, 32).
+      {"interface_tension", [](const Context& c) { return c.p.interface.enabled; },
+       [](Context& c) {
+         const Parameters& p = c.p;
+         const double sigma0 = p.adhesion.sigma0;
+         TensionParams tension;
+         tension.gamma_cm = p.interface.gamma_cm;
+         tension.gamma_cs = p.interface.gamma_cs;
+         tension.gamma_ms = p.interface.gamma_ms;
+         tension.gamma_actin = p.interface.gamma_actin;
+         tension.actin_on_time = p.interface.gamma_actin > 0.0 ? p.interface.actin_on_time
+                                                               : std::numeric_limits<double>::infinity();
+         tension.contact_gap = p.interface.contact_gap_sigma0 * sigma0;
+         tension.contact_transition = p.interface.contact_transition_sigma0 * sigma0;
+         tension.quadrature_order = p.interface.quadrature_order;
+         const double capillary_damping = p.time.damped_capillary_limit ? p.cell.viscosity : 0.0;
+         auto term = std::make_unique<TensionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, tension,
+                                                        p.cell.density, capillary_damping);
+         c.scene.tension = term.get();
+         c.scene.terms.push_back(std::move(term));
+         // The director is held to the normal of the FREE surface only (cell/nematic_term.hpp):
+         // the tension term's faces are the same "outer" set, in the same order, as the director's.
+         if (c.scene.nematic && c.substrate_body >= 0) {
+           const TensionTerm<dim>* contact = c.scene.tension;
+           c.scene.nematic->anchor_free_surface_only([contact](const SystemState<dim>& state, std::span<double> weights) {
+             contact->contact_weights(state, weights);
+           });
+         }
+       }},
+      // Eq. 33-37's optional surface elasticity (with a substrate) and viscosity (with the
+      // interfaces): no term at all while both are 0, so default runs stay bit for bit the same.
+      {"surface_elasticity",
+       [](const Context& c) {
+         const Parameters& p = c.p;
+         return (c.substrate_body >= 0 && (p.substrate.surface_lame_lambda > 0.0 || p.substrate.surface_lame_mu > 0.0)) ||
+                (p.interface.enabled && p.interface.surface_viscosity > 0.0);
+       },
+       [](Context& c) {
+         const Parameters& p = c.p;
+         const SurfaceElasticityParams surface{c.substrate_body >= 0 ? p.substrate.surface_lame_lambda : 0.0,
+                                               c.substrate_body >= 0 ? p.substrate.surface_lame_mu : 0.0,
+                                               p.interface.enabled ? p.interface.surface_viscosity : 0.0,
+                                               p.interface.quadrature_order};
+         c.scene.terms.push_back(std::make_unique<SurfaceElasticityTerm<dim>>(
+             surface, c.substrate_body, c.substrate_body >= 0 ? c.scene.state.bodies[1].reference : Mesh<dim>{}, 0,
+             c.cell_faces));
+       }},
+      // The cell-substrate adhesion (Eq. 9-12), surface-surface or by the local gap.
+      {"adhesion", [](const Context& c) { return c.substrate_body >= 0 && c.p.adhesion.enabled; },
+       [](Context& c) {
+         const Parameters& p = c.p;
+         const double sigma0 = p.adhesion.sigma0;
+         const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
+                              LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}};
+         if (p.adhesion.local_gap) {
+           c.scene.terms.push_back(std::make_unique<LocalGapAdhesionTerm<dim>>(
+               0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
+               p.adhesion.quadrature_order));
+         } else {
+           c.scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(
+               0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
+               p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order, p.adhesion.far_field_sigma0 * sigma0));
+         }
+       }},
+  });
+  return recipes;
+}
+
+}  // namespace
+
 template <int dim>
 Scene<dim> build_scene(const Parameters& p) {
   InitialBodies<dim> bodies = build_initial_bodies<dim>(p);
   Scene<dim> scene;
-
-  // The cell, with the optional initial shear flow v_x = U sin(pi (z - z_c) / c).
-  const auto [horizontal, vertical] = initial_semi_axes<dim>(p.cell);
-  (void)horizontal;
   Vec<dim> center = Vec<dim>::Zero();
   for (const Vec<dim>& x : bodies.cell.nodes) center += x;
   center /= static_cast<double>(bodies.cell.nodes.size());
   scene.state.bodies.push_back(make_body<dim>("cell", std::move(bodies.cell)));
-  {
-    BodyState<dim>& cell = scene.state.bodies.back();
-    for (std::size_t i = 0; i < cell.x.size(); ++i) {
-      cell.v[i][0] = p.cell.initial_shear_velocity *
-                     std::sin(std::numbers::pi * (cell.x[i][dim - 1] - center[dim - 1]) / vertical);
-    }
-    auto fluid = std::make_unique<CellFluidTerm<dim>>(
-        0, cell.reference, CellFluid{p.cell.bulk_modulus, p.cell.viscosity}, p.cell.density,
-        p.cell.hourglass_coefficient);
-    cell.mass = fluid->lumped_masses();
-    scene.fluid = fluid.get();
-    scene.terms.push_back(std::move(fluid));
-    // The director (Eq. 25-29): radial at t = 0, held to the outward normal on the surface.
-    if (p.nematic.enabled) {
-      auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
-                                                        p.nematic, NematicTerm<dim>::radial_director(cell.x, center));
-      scene.nematic = nematic.get();
-      scene.terms.push_back(std::move(nematic));
-    }
-  }
+  if (bodies.substrate) scene.state.bodies.push_back(make_body<dim>("substrate", std::move(*bodies.substrate)));
 
-  // The substrate, bottom fixed, its side on rollers unless asked free (SubstrateParams::side_support),
-  // optionally released from a compression u_z = -c z.
-  if (bodies.substrate) {
-    scene.state.bodies.push_back(make_body<dim>("substrate", std::move(*bodies.substrate)));
-    BodyState<dim>& substrate = scene.state.bodies.back();
-    if (p.substrate.side_support == "roller") {
-      constexpr auto horizontal_components = static_cast<std::uint8_t>((1u << (dim - 1)) - 1u);  // x (and y in 3D)
-      for (const int node : substrate.reference.node_sets.at("side")) substrate.fixed[node] |= horizontal_components;
-    }
-    for (const int node : substrate.reference.node_sets.at("bottom")) substrate.fixed[node] = kAllComponents;
-    for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
-    const int body = static_cast<int>(scene.state.bodies.size()) - 1;
-    SvkMaterial material = svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio);
-    material.law = substrate_law_index(p.substrate.material);
-    auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(body, substrate.reference, material, p.substrate.density);
-    substrate.mass = elastic->lumped_masses();
-    scene.terms.push_back(std::move(elastic));
-  }
-
-  const int substrate_body = scene.state.bodies.size() > 1 ? 1 : -1;
-  const auto& cell_faces = scene.state.bodies[0].reference.face_sets.at("outer");
-  using Faces = std::vector<typename Mesh<dim>::Face>;
-  const Faces top_faces = substrate_body >= 0 ? scene.state.bodies[1].reference.face_sets.at("top") : Faces{};
-  const double sigma0 = p.adhesion.sigma0;
-  if (p.interface.enabled) {
-    TensionParams tension;
-    tension.gamma_cm = p.interface.gamma_cm;
-    tension.gamma_cs = p.interface.gamma_cs;
-    tension.gamma_ms = p.interface.gamma_ms;
-    tension.gamma_actin = p.interface.gamma_actin;
-    tension.actin_on_time = p.interface.gamma_actin > 0.0 ? p.interface.actin_on_time
-                                                          : std::numeric_limits<double>::infinity();
-    tension.contact_gap = p.interface.contact_gap_sigma0 * sigma0;
-    tension.contact_transition = p.interface.contact_transition_sigma0 * sigma0;
-    tension.quadrature_order = p.interface.quadrature_order;
-    const double capillary_damping = p.time.damped_capillary_limit ? p.cell.viscosity : 0.0;
-    auto term = std::make_unique<TensionTerm<dim>>(0, cell_faces, substrate_body, top_faces, tension, p.cell.density,
-                                                   capillary_damping);
-    scene.tension = term.get();
-    scene.terms.push_back(std::move(term));
-    // The director is held to the normal of the FREE surface only (cell/nematic_term.hpp):
-    // the tension term's faces are the same "outer" set, in the same order, as the director's.
-    if (scene.nematic && substrate_body >= 0) {
-      const TensionTerm<dim>* contact = scene.tension;
-      scene.nematic->anchor_free_surface_only(
-          [contact](const SystemState<dim>& state, std::span<double> weights) { contact->contact_weights(state, weights); });
-    }
-  }
-  // Eq. 33-37's optional surface elasticity (with a substrate) and viscosity (with the
-  // interfaces): no term at all while both are 0, so default runs stay bit for bit the same.
-  const SurfaceElasticityParams surface{substrate_body >= 0 ? p.substrate.surface_lame_lambda : 0.0,
-                                        substrate_body >= 0 ? p.substrate.surface_lame_mu : 0.0,
-                                        p.interface.enabled ? p.interface.surface_viscosity : 0.0,
-                                        p.interface.quadrature_order};
-  if (surface.lame_lambda > 0.0 || surface.lame_mu > 0.0 || surface.viscosity > 0.0) {
-    scene.terms.push_back(std::make_unique<SurfaceElasticityTerm<dim>>(
-        surface, substrate_body, substrate_body >= 0 ? scene.state.bodies[1].reference : Mesh<dim>{}, 0, cell_faces));
-  }
-  if (substrate_body >= 0 && p.adhesion.enabled) {
-    const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
-                         LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}};
-    if (p.adhesion.local_gap) {
-      scene.terms.push_back(std::make_unique<LocalGapAdhesionTerm<dim>>(
-          0, substrate_body, cell_faces, top_faces, law, p.adhesion.cutoff_sigma0 * sigma0, p.adhesion.quadrature_order));
-    } else {
-      scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(0, substrate_body, cell_faces, top_faces, law,
-                                                                p.adhesion.cutoff_sigma0 * sigma0,
-                                                                p.adhesion.skin_sigma0 * sigma0,
-                                                                p.adhesion.quadrature_order,
-                                                                p.adhesion.far_field_sigma0 * sigma0));
-    }
+  SceneContext<dim> context{p, scene, center, initial_semi_axes<dim>(p.cell).second, bodies.substrate ? 1 : -1, {}, {}};
+  context.cell_faces = scene.state.bodies[0].reference.face_sets.at("outer");
+  if (context.substrate_body >= 0) context.top_faces = scene.state.bodies[1].reference.face_sets.at("top");
+  for (const TermRecipe<dim>& recipe : term_recipes<dim>()) {
+    if (recipe.wanted(context)) recipe.make(context);
   }
   return scene;
 }

@@ -1,8 +1,9 @@
 #pragma once
 // A scene built from a study: the bodies at t = 0 as a SystemState (masses, the substrate's fixed
 // bottom and side support, the prescribed initial velocity and deformation) and the force terms
-// the study asks for, each built from its own section of the parameters; the integrator's options
-// from [time].
+// the study asks for, composed by a loop over one table of term recipes {name, wanted, make}
+// (scene.cpp), each built from its own section of the parameters; the integrator's options from
+// [time].
 
 #include "cell/fluid_term.hpp"
 #include "cell/nematic_term.hpp"
