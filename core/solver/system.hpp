@@ -11,7 +11,8 @@
 //      formula in StepLimit's mechanism), and, if it owns state, internal_state for checkpoints;
 //   3. its parameters in one section struct (params/parameters.hpp) and one schema row each
 //      (params/schema.cpp: unit, range, equation);
-//   4. one row of term_recipes (scene/scene.cpp): {name, wanted(context), make(context)},
+//   4. one row of term_recipes (scene/scene.cpp): {name, wanted(context), make(context)}, the
+//      term built there from its own section's struct;
 //   5. a test that its forces are minus the derivative of its energy (the *ForcesAreMinus-
 //      EnergyGradient* tests) and a verification program for its analytic value.
 
