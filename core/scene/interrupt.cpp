@@ -1,5 +1,7 @@
 #include "scene/interrupt.hpp"
 
+#include <signal.h>
+
 #include <csignal>
 #include <cstdio>
 

@@ -5,8 +5,6 @@
 // (stopped there, it writes a checkpoint and the results), and exits with 128 + the signal
 // number (130 for SIGINT, 143 for SIGTERM), as a shell reports a process killed by that signal.
 
-#include <signal.h>
-
 namespace cellspread {
 
 /// Installs the handlers for the rest of the process (never restored): what the CLI does, so

@@ -8,9 +8,6 @@
 #include "scene/interrupt.hpp"
 #include "util/errors.hpp"
 
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
@@ -18,11 +15,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <map>
 #include <optional>
 #include <stdexcept>
-
-extern char** environ;
 
 namespace cellspread {
 
@@ -130,18 +124,14 @@ int run_script(const std::vector<std::string>& arguments) {
   for (const std::string& argument : arguments) line += (line.empty() ? "" : " ") + argument;
   std::printf("  $ %s\n", line.c_str());
   std::fflush(stdout);
-  std::vector<char*> argv;
-  for (const std::string& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
-  argv.push_back(nullptr);
   pid_t pid = 0;
-  if (posix_spawn(&pid, arguments[0].c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+  try {
+    pid = spawn_logged(arguments, {});
+  } catch (const std::runtime_error&) {
     std::printf("  cannot start %s\n", arguments[0].c_str());
     return 127;
   }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return exit_code_of(status);
+  return wait_for_exit(pid);
 }
 
 }  // namespace

@@ -23,21 +23,33 @@ namespace fs = std::filesystem;
 
 pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& log) {
   // Opened here, not by the child: a log that cannot be written is named as such.
-  const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw InputError(log.string() + ": cannot open the case's log (" + std::strerror(errno) + ")");
+  const int log_fd = log.empty() ? -1 : ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (!log.empty() && log_fd < 0) {
+    throw InputError(log.string() + ": cannot open the case's log (" + std::strerror(errno) + ")");
+  }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, log_fd, STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, log_fd, STDERR_FILENO);
+  if (log_fd >= 0) {
+    posix_spawn_file_actions_adddup2(&actions, log_fd, STDOUT_FILENO);
+    posix_spawn_file_actions_adddup2(&actions, log_fd, STDERR_FILENO);
+  }
   std::vector<char*> argv;
   for (const std::string& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
   argv.push_back(nullptr);
   pid_t pid = 0;
   const int error = posix_spawn(&pid, arguments[0].c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  ::close(log_fd);
+  if (log_fd >= 0) ::close(log_fd);
   if (error != 0) throw std::runtime_error("cannot start " + arguments[0] + ": " + std::strerror(error));
   return pid;
+}
+
+int wait_for_exit(pid_t pid) {
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+  }
+  return exit_code_of(status);
 }
 
 int exit_code_of(int wait_status) {

@@ -38,10 +38,13 @@ struct PoolCallbacks {
 /// ended. Returns true when it stopped starting early (a callback asked, or a signal came).
 bool run_process_pool(std::size_t count, int jobs, const PoolCallbacks& callbacks);
 
-/// Starts arguments[0] with `arguments` as its argv, stdout and stderr appended to `log`. Returns
-/// its pid; throws InputError naming the log when it cannot be opened, std::runtime_error
-/// when the program cannot start.
+/// Starts arguments[0] with `arguments` as its argv, stdout and stderr appended to `log` (an empty
+/// path: on this process's). Returns its pid; throws InputError naming the log when it cannot be
+/// opened, std::runtime_error when the program cannot start.
 pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log);
+
+/// Waits for the child `pid` (through signals) and returns its exit code as exit_code_of does.
+int wait_for_exit(pid_t pid);
 
 /// A child's exit code as a shell reports it (128 + signal for a killed child).
 int exit_code_of(int wait_status);

@@ -14,15 +14,12 @@
 
 #include <unistd.h>
 
-#include <cerrno>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <set>
-#include <thread>
 
 namespace cellspread {
 
