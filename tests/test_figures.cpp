@@ -89,12 +89,17 @@ TEST(Figures, HelpNamesTheOptions) {
   }
 }
 
+/// The synthetic results set of tests/helpers/make_synthetic_results.py in `folder`; its exit code.
+int write_synthetic_results(const std::filesystem::path& folder) {
+  const std::string make = std::string(kPython) + " '" + CELLSPREAD_SOURCE_DIR +
+                           "/tests/helpers/make_synthetic_results.py' '" + folder.string() + "'";
+  return std::system(make.c_str());
+}
+
 TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
   if (!python_can_draw()) GTEST_SKIP() << kPython << " has no h5py / matplotlib";
   ScratchFolder scratch("figures-synthetic");
-  const std::string make = std::string(kPython) + " '" + CELLSPREAD_SOURCE_DIR +
-                           "/tests/helpers/make_synthetic_results.py' '" + scratch.path().string() + "'";
-  ASSERT_EQ(std::system(make.c_str()), 0);
+  ASSERT_EQ(write_synthetic_results(scratch.path()), 0);
   const auto result = run_cli("figures --draw-only --out '" + scratch.path().string() + "'", scratch.path());
   ASSERT_EQ(result.exit_code, 0) << result.out << result.err;
   EXPECT_NE(result.out.find("s wall"), std::string::npos) << result.out;
@@ -117,9 +122,7 @@ TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
 TEST(Figures, OnlyFig9DrawsFig9Alone) {
   if (!python_can_draw()) GTEST_SKIP() << kPython << " has no h5py / matplotlib";
   ScratchFolder scratch("figures-fig9");
-  const std::string make = std::string(kPython) + " '" + CELLSPREAD_SOURCE_DIR +
-                           "/tests/helpers/make_synthetic_results.py' '" + scratch.path().string() + "'";
-  ASSERT_EQ(std::system(make.c_str()), 0);
+  ASSERT_EQ(write_synthetic_results(scratch.path()), 0);
   const auto result = run_cli("figures --draw-only --only fig9 --out '" + scratch.path().string() + "'", scratch.path());
   ASSERT_EQ(result.exit_code, 0) << result.out << result.err;
   for (const char* figure : {"fig9a_area.png", "fig9b_loglog.png"}) {

@@ -327,26 +327,22 @@ class Results:
     # --- parameters -----------------------------------------------------------------------------
     def parameter(self, key):
         """A resolved parameter by 'section.key' (e.g. 'time.t_end'), in the unit parameter_unit gives."""
-        section, name = _split_key(key)
-        try:
-            return self.parameters[section][name]
-        except KeyError:
-            raise KeyError(f"{key}: not in {self.path}'s /parameters") from None
+        return self._lookup(self.parameters, key, "not in", "/parameters", text=False)
 
     def parameter_unit(self, key):
-        section, name = _split_key(key)
-        try:
-            return _text(self._units[section][name])
-        except KeyError:
-            raise KeyError(f"{key}: no unit in {self.path}'s /units") from None
+        return self._lookup(self._units, key, "no unit in", "/units")
 
     def parameter_origin(self, key):
         """Where the value came from: 'study.toml:12', '--set ...', 'default' or 'derived from ...'."""
+        return self._lookup(self._origins, key, "no origin in", "/origins")
+
+    def _lookup(self, table, key, missing, group, text=True):
         section, name = _split_key(key)
         try:
-            return _text(self._origins[section][name])
+            value = table[section][name]
         except KeyError:
-            raise KeyError(f"{key}: no origin in {self.path}'s /origins") from None
+            raise KeyError(f"{key}: {missing} {self.path}'s {group}") from None
+        return _text(value) if text else value
 
     # --- meshes and snapshots -------------------------------------------------------------------
     @property
