@@ -332,7 +332,7 @@ TEST(CheckpointResumeNematic, DirectorFieldsAndTheirRemapUnderTheRezoneResumeBit
 
 namespace {
 
-// The implicit kick's extrapolated start (time.implicit_extrapolation) reads the previous
+// The implicit kick's extrapolated start (time.scheme = "imex_bulk_extrapolated") reads the previous
 // half-step velocity, which the checkpoint must carry for a resumed run to take bitwise the
 // same iterations: the same droplet, IMEX with the Newmark-corrected bulk and the extrapolated
 // start, stopped by SIGTERM after its first checkpoint and resumed.
@@ -340,8 +340,7 @@ TEST(CheckpointResumeImplicit, ExtrapolatedImplicitKicksResumeBitwise) {
   const ScratchFolder scratch("checkpoint-implicit");
   const auto arguments = [&](const fs::path& out) {
     std::vector<std::string> list = run_arguments(out);
-    for (const char* assignment : {"time.implicit_viscosity=true", "time.implicit_bulk=true",
-                                   "time.implicit_extrapolation=true", "cell.bulk_modulus=1.375e7"}) {
+    for (const char* assignment : {"time.scheme=imex_bulk_extrapolated", "cell.bulk_modulus=1.375e7"}) {
       list.push_back("--set");
       list.push_back(assignment);
     }

@@ -157,7 +157,7 @@ TEST(Dynamics, SubstrateOnRollersStaysAtRestUnderItsTopTension) {
 void expect_implicit_run_bitwise_equal_on_one_and_two_threads(const std::string& name, const std::string& extra) {
   const ScratchFolder scratch(name);
   const std::string common = "run '" + kStudies +
-                             "fig7_9_spreading.toml' -q --set time.implicit_viscosity=true "
+                             "fig7_9_spreading.toml' -q --set time.scheme=imex "
                              "--set cell.bulk_modulus=1.375e7 --set interface.gamma_actin=0 "
                              "--set time.t_end=6e-9 --set output.series_every_steps=1 " + extra + " --out '";
   const auto one = scratch.path() / "one";
@@ -202,14 +202,14 @@ TEST(Dynamics, ImplicitSubstrateBulkIsBitwiseEqualOnOneAndTwoThreads) {
   // (ExplicitIntegrator::kick_implicit_bodies), on one in turn. The substrate starts compressed
   // by 1e-3, so its kick has work to do (the cell is still 1 um above it).
   expect_implicit_run_bitwise_equal_on_one_and_two_threads(
-      "dyn-implicit-substrate-threads", "--set time.implicit_substrate_bulk=true --set substrate.initial_compression=1e-3");
+      "dyn-implicit-substrate-threads", "--set time.scheme=imex_substrate_bulk --set substrate.initial_compression=1e-3");
 }
 
 TEST(Dynamics, NodalBlockPreconditionerIsBitwiseEqualOnOneAndTwoThreads) {
   // time.implicit_preconditioner = nodal_block on both implicit bodies (the cell with its bulk,
   // the compressed substrate): the inverse blocks are per node, so the team size changes nothing.
   expect_implicit_run_bitwise_equal_on_one_and_two_threads(
-      "dyn-nodal-block-threads", "--set time.implicit_substrate_bulk=true --set time.implicit_bulk=true "
+      "dyn-nodal-block-threads", "--set time.scheme=imex_both_bulks "
                                  "--set substrate.initial_compression=1e-3 --set time.implicit_preconditioner=nodal_block");
 }
 
@@ -220,8 +220,8 @@ TEST(Dynamics, NodalBlockAndDiagonalPreconditionersSolveTheSameKicks) {
   // most, so the series agree to 1e-7 of their scale.
   const ScratchFolder scratch("dyn-preconditioners");
   const std::string common = "run '" + kStudies +
-                             "fig7_9_spreading.toml' -q --set time.implicit_viscosity=true --set time.implicit_bulk=true "
-                             "--set time.implicit_substrate_bulk=true --set substrate.initial_compression=1e-3 "
+                             "fig7_9_spreading.toml' -q --set time.scheme=imex_both_bulks "
+                             "--set substrate.initial_compression=1e-3 "
                              "--set cell.bulk_modulus=1.375e7 --set interface.gamma_actin=0 --set time.implicit_tolerance=1e-11 "
                              "--set time.t_end=6e-9 --set output.series_every_steps=1 ";
   for (const std::string name : {"diagonal", "nodal_block"}) {

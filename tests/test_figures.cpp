@@ -60,7 +60,7 @@ TEST(Figures, PaperSpreadingStudyIsTheFig79SceneUnderTheSweepsScheme) {
   EXPECT_EQ(spreading.adhesion.epsilon, scene.adhesion.epsilon);
   EXPECT_EQ(spreading.substrate.youngs_modulus, 2.2e5);
   // The sweep's scheme (implicit viscosity, kappa / 16, director substeps): exact, the same values.
-  EXPECT_EQ(spreading.time.implicit_viscosity, sweep.time.implicit_viscosity);
+  EXPECT_EQ(spreading.time.scheme, sweep.time.scheme);
   EXPECT_EQ(spreading.cell.bulk_modulus, sweep.cell.bulk_modulus);
   EXPECT_EQ(spreading.nematic.max_substeps, sweep.nematic.max_substeps);
 }

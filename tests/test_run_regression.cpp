@@ -69,7 +69,7 @@ const std::vector<RunCase>& run_cases() {
       {"fig7_9_paper_quick_mesh", "fig7_9_paper.toml",
        "--set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 --set mesh.substrate_core_cells=8 "
        "--set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2 --set time.t_end=2.4e-6 "
-       "--set interface.actin_on_time=1.6e-6 --set time.implicit_bulk=false --set output.series_every_steps=400",
+       "--set interface.actin_on_time=1.6e-6 --set time.scheme=imex_substrate_bulk --set output.series_every_steps=400",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
   };

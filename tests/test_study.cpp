@@ -59,7 +59,51 @@ TEST(Study, EmbeddedDefaultLoadsWithItsPreset) {
   const auto study = load_study(cellspread::default_study_name());
   EXPECT_EQ(study.files.size(), 6u);
   EXPECT_EQ(study.parameters.time.t_end, 1.6e-5);  // 0.8 t0, t0 = 20 us: exact, read from the file
-  EXPECT_TRUE(study.parameters.time.implicit_bulk);
+  EXPECT_EQ(study.parameters.time.scheme, "fast");
+}
+
+TEST(Study, EveryTimeSchemeHasItsOwnSwitchesAndNeedsTheImplicitViscosityForTheRest) {
+  // The table of params/time_scheme.hpp: names and switch combinations each once, "explicit"
+  // first with nothing implicit, and every other part only with the implicit viscosity (its
+  // conjugate gradients solve them all).
+  for (std::size_t i = 0; i < cellspread::kTimeSchemes.size(); ++i) {
+    const cellspread::TimeScheme& scheme = cellspread::kTimeSchemes[i];
+    EXPECT_EQ(cellspread::find_time_scheme(scheme.name), &scheme);
+    EXPECT_EQ(cellspread::find_time_scheme(scheme.switches), &scheme) << scheme.name;
+    const cellspread::TimeSchemeSwitches& s = scheme.switches;
+    const bool any_other = s.implicit_bulk || s.implicit_substrate_bulk || s.implicit_extrapolation || s.damped_capillary_limit;
+    EXPECT_TRUE(s.implicit_viscosity || !any_other) << scheme.name;
+  }
+  EXPECT_EQ(cellspread::kTimeSchemes[0].name, "explicit");
+  EXPECT_EQ(cellspread::kTimeSchemes[0].switches, cellspread::TimeSchemeSwitches{});
+  EXPECT_EQ(load_study("embedded:presets/paper-calibrated.toml").parameters.time.scheme, "explicit");
+}
+
+TEST(Study, ReplacedTimeSwitchesAreReadAsTheirSchemeWithANote) {
+  // A study written before time.scheme: its switches, in any order, name the scheme of their
+  // combination; one note names the new key and the line of the last switch read.
+  const ScratchFolder scratch("study-legacy-scheme");
+  const auto file = scratch.write("old.toml", "[time]\nimplicit_bulk = true\nimplicit_viscosity = true\n");
+  const auto study = load_study(file.string());
+  EXPECT_EQ(study.parameters.time.scheme, "imex_bulk");
+  ASSERT_EQ(study.notes.size(), 1u);
+  EXPECT_NE(study.notes[0].find("old.toml:3"), std::string::npos) << study.notes[0];
+  EXPECT_NE(study.notes[0].find("replaced by time.scheme; read as time.scheme = \"imex_bulk\""), std::string::npos)
+      << study.notes[0];
+  EXPECT_TRUE(study.legacy_settings.empty());
+  // A switch given later (a sweep case's --set) acts on the scheme already read: imex_bulk plus
+  // the substrate's bulk is imex_both_bulks, and turning the bulk off again leaves imex.
+  const auto both = cellspread::with_overrides(study, {"time.implicit_substrate_bulk=true"});
+  EXPECT_EQ(both.parameters.time.scheme, "imex_both_bulks");
+  EXPECT_EQ(cellspread::with_overrides(study, {"time.implicit_bulk=false"}).parameters.time.scheme, "imex");
+  // time.scheme from the command line over a file with old keys: they still act on it (fast
+  // already has both), and the note says what was read.
+  const auto over = load_study(file.string(), {"time.scheme=fast"});
+  EXPECT_EQ(over.parameters.time.scheme, "fast");
+  EXPECT_EQ(over.notes.size(), 1u);
+  // The new key alone: no note.
+  const auto modern = scratch.write("new.toml", "[time]\nscheme = \"imex_bulk\"\n");
+  EXPECT_TRUE(load_study(modern.string()).notes.empty());
 }
 
 TEST(Study, PresetThatIncludesItselfIsRefused) {

@@ -129,11 +129,15 @@ def parameter(run, section, key, default=None):
 
 def scheme_text(run):
     """The time scheme a run used, from its resolved parameters (the [time] and [nematic] options)."""
-    implicit = str(parameter(run, "time", "implicit_viscosity", "false")).lower() in ("true", "1")
+    scheme = parameter(run, "time", "scheme", None)
+    if scheme is None:  # written before time.scheme: its switch
+        implicit = str(parameter(run, "time", "implicit_viscosity", "false")).lower() in ("true", "1")
+    else:
+        implicit = scheme != "explicit"
     bulk = float(parameter(run, "cell", "bulk_modulus", 0.0))
     if not implicit:
         return f"explicit (bulk modulus {bulk:.4g} Pa)"
-    return (f"IMEX: implicit cell viscosity, bulk modulus {bulk:.4g} Pa, up to "
+    return (f"IMEX ({scheme or 'imex'}): implicit cell viscosity, bulk modulus {bulk:.4g} Pa, up to "
             f"{parameter(run, 'nematic', 'max_substeps', '?')} director substeps")
 
 

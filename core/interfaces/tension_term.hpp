@@ -62,7 +62,7 @@
 // with rho the cell density, h the smallest current edge of the cell's outer faces and
 // gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin) (gamma_actin whether on or
 // not, so the step does not jump when it switches on). With the cell's viscosity implicit
-// (IMEX) and time.damped_capillary_limit, the same wave counted with its viscous damping
+// (IMEX) and the damped capillary limit (time.scheme "imex_bulk_damped", "fast"), the same wave counted with its viscous damping
 // (capillary_wave_critical_step below): 3-4x longer on the paper's cell.
 //
 // Determinism and cost: forces are computed per face into buffers owned by the term

@@ -59,8 +59,9 @@ struct OutputCounters {
   std::vector<std::string> binding_names;  ///< /series/dt_binding_mechanism indexes these
 };
 
-/// The layout version write_checkpoint writes; 1 = written before the digest existed.
-inline constexpr int kCheckpointFormatVersion = 2;
+/// The layout version write_checkpoint writes; 1 = written before the digest existed, 2 = before
+/// time.scheme replaced the time switches (the digest covers every parameter by name).
+inline constexpr int kCheckpointFormatVersion = 3;
 
 struct Checkpoint {
   int format_version = kCheckpointFormatVersion;  ///< as read: 1 for a checkpoint without a digest

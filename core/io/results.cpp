@@ -131,6 +131,23 @@ Study read_study_metadata(const H5File& file) {
       study.origin[info.name] = "default (not in " + where + ")";
     }
   }
+  // A file written before time.scheme holds the switches it replaced: read as their scheme.
+  if (study.origin["time.scheme"].rfind("default (not in ", 0) == 0 && file.kind("/parameters/time") == ObjectKind::group) {
+    TimeSchemeSwitches switches;
+    bool any = false;
+    for (const LegacySwitch& legacy : legacy_switches()) {
+      const std::string key = legacy.name.substr(legacy.name.find('.') + 1);
+      if (!file.has_attribute("/parameters/time", key)) continue;
+      switches.*legacy.field = file.read_attribute<bool>("/parameters/time", key);
+      any = true;
+    }
+    if (any) {
+      const TimeScheme* scheme = find_time_scheme(switches);
+      if (!scheme) throw std::runtime_error(where + ": its stored time switches make no time.scheme this cellspread has");
+      study.parameters.time.scheme = std::string(scheme->name);
+      study.origin["time.scheme"] = where + " (read from the time switches it stores)";
+    }
+  }
   study.source = text_attribute_or(file, "study_source", where);
   study.title = text_attribute_or(file, "study_title", "");
   study.files = {study.source};

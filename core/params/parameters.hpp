@@ -5,6 +5,8 @@
 // `--set section.key=value` in exactly one place: params/schema.cpp, which also holds the
 // unit, range and equation number shown by `cellspread params --describe`.
 
+#include "params/time_scheme.hpp"
+
 #include <string>
 #include <vector>
 
@@ -113,31 +115,20 @@ struct TimeParams {
   double t_end = 2.0e-5;         ///< end time, s (t0 = 20 us as printed); 0 = write the initial state only
   double safety = 0.5;           ///< fraction of the smallest critical step used when dt = 0
   bool allow_unstable = false;   ///< accept a fixed dt above a critical step (stability studies)
-  /// IMEX: the cell's viscosity (2 mu d of Eq. 25 and the hourglass control) backward Euler in
-  /// the kick, solved by conjugate gradients; the cell's viscous step limit then no longer binds.
-  bool implicit_viscosity = false;
+  /// Which parts leave the explicit leapfrog for the implicit kick: one of the tested schemes
+  /// of params/time_scheme.hpp ("explicit", "imex", ..., "fast").
+  std::string scheme = "explicit";
   double implicit_tolerance = 1e-9;  ///< relative residual at which the implicit kick's iterations stop, -
-  /// With implicit_viscosity: the cell's bulk (Eq. 25, kappa ln J) Newmark-corrected in the same
-  /// solve (beta = 1/2, gamma = 1/2: solver/explicit_integrator.hpp); the cell's acoustic limit
-  /// then no longer binds (the acoustic waves' periods lengthen instead).
-  bool implicit_bulk = false;
-  /// With implicit_viscosity: the substrate's volumetric part (Eq. 31, lambda tr(E)) Newmark-
-  /// corrected in a kick of its own (solver/explicit_integrator.hpp); its P-wave limit then no
-  /// longer binds, the shear waves' does (h / sqrt(2 mu / rho_s)). St. Venant-Kirchhoff, nu > 0.
-  bool implicit_substrate_bulk = false;
-  /// The implicit kick's iterations start from the last kick's velocity change carried forward
-  /// (v + (k / k_prev) (v - v_prev)) instead of from v: the same solution to the tolerance in
-  /// fewer iterations; results move within implicit_tolerance, so off by default.
-  bool implicit_extrapolation = false;
   /// The implicit kick's preconditioner: "diagonal" (Jacobi: the diagonal of M + k (C + w_K K))
   /// or "nodal_block" (each node's dim x dim block of it inverted: fem/nodal_block.hpp). The
   /// same solution to the tolerance; results move within implicit_tolerance.
   std::string implicit_preconditioner = "diagonal";
-  /// With implicit_viscosity: the capillary waves' step limit counts the damping the implicit
-  /// viscosity gives them (interfaces/tension_term.hpp, capillary_wave_critical_step): on the
-  /// paper's cell 3-4x the undamped limit, so the substrate's acoustic limit binds instead.
-  /// Off by default: it lengthens the step of every IMEX run that the capillary waves bind.
-  bool damped_capillary_limit = false;
+
+  /// The scheme's switches (all off for a name outside the table, which the schema refuses).
+  TimeSchemeSwitches switches() const {
+    const TimeScheme* found = find_time_scheme(scheme);
+    return found ? found->switches : TimeSchemeSwitches{};
+  }
 };
 
 /// [output] What a run writes.

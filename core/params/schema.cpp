@@ -231,29 +231,22 @@ std::vector<ParameterInfo> build_schema() {
                    "fraction of the smallest critical step used when time.dt = 0"));
   s.push_back(boolean("time.allow_unstable", &TimeParams::allow_unstable, &P::time,
                       "accept a fixed dt above a critical step (for stability studies)"));
-  s.push_back(boolean("time.implicit_viscosity", &TimeParams::implicit_viscosity, &P::time,
-                      "IMEX: the cell's viscosity (Eq. 25, 2 mu d, and the hourglass control) implicit in the kick "
-                      "(conjugate gradients); its explicit step limit then no longer binds"));
+  // The time schemes, their names and help from their one table (params/time_scheme.hpp).
+  std::vector<std::string> schemes;
+  std::string scheme_help = "which parts leave the explicit leapfrog for the implicit kick (conjugate gradients):";
+  for (const TimeScheme& scheme : kTimeSchemes) {
+    schemes.emplace_back(scheme.name);
+    scheme_help += std::string(schemes.size() == 1 ? " " : "; ") + schemes.back() + ", " + std::string(scheme.help);
+  }
+  s.push_back(text("time.scheme", &TimeParams::scheme, &P::time, schemes, scheme_help));
   s.push_back(real("time.implicit_tolerance", &TimeParams::implicit_tolerance, &P::time, "-", "",
                    Range{0.0, 1e-2, true, false},
-                   "relative residual at which the implicit viscosity's conjugate gradients stop"));
-  s.push_back(boolean("time.implicit_bulk", &TimeParams::implicit_bulk, &P::time,
-                      "with time.implicit_viscosity: the cell's bulk (Eq. 25, kappa ln J) Newmark-corrected in the "
-                      "same solve (beta = gamma = 1/2); its acoustic step limit then no longer binds"));
-  s.push_back(boolean("time.implicit_substrate_bulk", &TimeParams::implicit_substrate_bulk, &P::time,
-                      "with time.implicit_viscosity: the substrate's volumetric part (Eq. 31, lambda tr E) "
-                      "Newmark-corrected in a solve of its own; its P-wave step limit then no longer binds"));
-  s.push_back(boolean("time.implicit_extrapolation", &TimeParams::implicit_extrapolation, &P::time,
-                      "start the implicit kick's conjugate gradients from the last kick's velocity change carried "
-                      "forward (fewer iterations; results move within time.implicit_tolerance)"));
+                   "relative residual at which the implicit kick's conjugate gradients stop"));
   s.push_back(text("time.implicit_preconditioner", &TimeParams::implicit_preconditioner, &P::time,
                    {"diagonal", "nodal_block"},
-                   "with time.implicit_viscosity: the implicit kick's preconditioner, diagonal (Jacobi) or "
+                   "with an imex scheme: the implicit kick's preconditioner, diagonal (Jacobi) or "
                    "nodal_block (each node's dim x dim block inverted; fewer iterations where elements are turned "
                    "against the axes)"));
-  s.push_back(boolean("time.damped_capillary_limit", &TimeParams::damped_capillary_limit, &P::time,
-                      "with time.implicit_viscosity: the capillary-wave step limit counts the waves' viscous "
-                      "damping (longer steps where the capillary waves bind)"));
 
   // [output]
   s.push_back(real("output.snapshot_interval", &OutputParams::snapshot_interval, &P::output, "s",
@@ -352,6 +345,24 @@ const std::vector<ParameterInfo>& parameter_schema() {
 const ParameterInfo* find_parameter(const std::string& name) {
   for (const ParameterInfo& info : parameter_schema()) {
     if (info.name == name) return &info;
+  }
+  return nullptr;
+}
+
+const std::vector<LegacySwitch>& legacy_switches() {
+  static const std::vector<LegacySwitch> switches = {
+      {"time.implicit_viscosity", &TimeSchemeSwitches::implicit_viscosity},
+      {"time.implicit_bulk", &TimeSchemeSwitches::implicit_bulk},
+      {"time.implicit_substrate_bulk", &TimeSchemeSwitches::implicit_substrate_bulk},
+      {"time.implicit_extrapolation", &TimeSchemeSwitches::implicit_extrapolation},
+      {"time.damped_capillary_limit", &TimeSchemeSwitches::damped_capillary_limit},
+  };
+  return switches;
+}
+
+const LegacySwitch* find_legacy_switch(const std::string& name) {
+  for (const LegacySwitch& legacy : legacy_switches()) {
+    if (legacy.name == name) return &legacy;
   }
   return nullptr;
 }

@@ -61,6 +61,21 @@ const std::vector<ParameterInfo>& parameter_schema();
 /// The parameter named `name` ("section.key"), or nullptr.
 const ParameterInfo* find_parameter(const std::string& name);
 
+/// A key of the time section that `time.scheme` replaced: each names one switch of a scheme
+/// (params/time_scheme.hpp). A study that sets them is read as the scheme their combination
+/// names, with a note naming the new key; a combination outside the table is refused.
+struct LegacySwitch {
+  std::string name;                     ///< "time.implicit_viscosity"
+  bool TimeSchemeSwitches::*field;  ///< the switch it sets
+};
+
+/// The replaced keys, each read (as true or false) until the release after the one that
+/// replaced them.
+const std::vector<LegacySwitch>& legacy_switches();
+
+/// The replaced key named `name`, or nullptr.
+const LegacySwitch* find_legacy_switch(const std::string& name);
+
 /// The section names in schema order: cell, nematic, substrate, interface, adhesion, time,
 /// output, mesh.
 const std::vector<std::string>& parameter_sections();

@@ -305,7 +305,7 @@ class StudyLoader {
       throw InputError(where + ": " + name + ": expected section.key, e.g. cell.density");
     }
     const ParameterInfo* info = find_parameter(name);
-    if (!info) throw InputError(where + ": " + unknown_key_message(name));
+    if (!info && !find_legacy_switch(name)) throw InputError(where + ": " + unknown_key_message(name));
     if (value_text.empty()) throw InputError(where + ": " + name + ": empty value");
     if (value_text.find('\n') != std::string::npos) {
       throw InputError(where + ": " + name + ": value spans several lines");
@@ -315,15 +315,14 @@ class StudyLoader {
       const std::string line = "value = " + value_text;
       parsed = toml::parse(std::string_view(line), std::string_view("--set"));
     } catch (const toml::parse_error& error) {
-      if (info->kind == ValueKind::Text) {
+      if (info && info->kind == ValueKind::Text) {
         parsed = toml::table{{"value", value_text}};
       } else {
         throw InputError(where + ": " + name + ": cannot read '" + value_text + "' as " +
-                         kind_name(info->kind));
+                         kind_name(info ? info->kind : ValueKind::Boolean));
       }
     }
-    assign(name, *parsed.get("value"), where);
-    study_.origin[name] = where;  // "--set section.key=value"
+    assign(name, *parsed.get("value"), where);  // origin: "--set section.key=value"
     study_.content_hash = fnv1a(study_.content_hash, assignment);
   }
 
@@ -355,7 +354,7 @@ class StudyLoader {
             const std::size_t equals = assignment.find('=');
             const std::string name = equals == std::string::npos ? assignment : assignment.substr(0, equals);
             const std::string trimmed = name.substr(0, name.find_last_not_of(" \t") + 1);
-            if (equals == std::string::npos || !find_parameter(trimmed)) {
+            if (equals == std::string::npos || (!find_parameter(trimmed) && !find_legacy_switch(trimmed))) {
               throw InputError(location(text.name, item) + ": sweep.set: " +
                                (equals == std::string::npos ? assignment + ": expected section.key=value"
                                                             : unknown_key_message(trimmed)));
@@ -420,7 +419,14 @@ class StudyLoader {
 
   void assign(const std::string& name, const toml::node& node, const std::string& where) {
     const ParameterInfo* info = find_parameter(name);
-    if (!info) throw InputError(where + ": " + unknown_key_message(name));
+    if (!info) {
+      if (!find_legacy_switch(name)) throw InputError(where + ": " + unknown_key_message(name));
+      if (!node.is_boolean()) {
+        throw InputError(where + ": " + name + ": expected true or false, got " + describe_toml_type(node));
+      }
+      study_.legacy_settings.push_back({name, node.as_boolean()->get(), where});
+      return;
+    }
     ParameterValue value;
     try {
       value = convert(*info, node);
@@ -461,6 +467,37 @@ void resolve_derived_parameters(Study& study) {
                                                 : "derived from interface.theta_young_deg";
 }
 
+std::string origin_of(const Study& study, const std::string& name);
+
+/// The replaced time switches a study set, read on top of its time.scheme into the scheme of
+/// their combination, with one note naming the new key; a combination no scheme has is refused.
+void resolve_legacy_switches(Study& study) {
+  if (study.legacy_settings.empty()) return;
+  const std::string base = study.parameters.time.scheme;
+  TimeSchemeSwitches switches = study.parameters.time.switches();
+  const LegacySetting& last = study.legacy_settings.back();
+  std::string keys, keys_with_places;  // "time.implicit_bulk = true" and the same with "(file:line)"
+  for (const LegacySetting& setting : study.legacy_settings) {
+    switches.*(find_legacy_switch(setting.name)->field) = setting.value;
+    const std::string key = setting.name + (setting.value ? " = true" : " = false");
+    const std::string separator = keys.empty() ? "" : ", ";
+    keys += separator + key + (setting.where == last.where ? "" : " (" + setting.where + ")");
+    keys_with_places += separator + key + " (" + setting.where + ")";
+  }
+  const TimeScheme* scheme = find_time_scheme(switches);
+  if (!scheme) {
+    throw InputError(last.where + ": " + keys + " on time.scheme = \"" + base + "\" (" + origin_of(study, "time.scheme") +
+                     ") is a combination no scheme has been tested with; set time.scheme to one of " +
+                     describe_choices(find_parameter("time.scheme")->choices));
+  }
+  study.parameters.time.scheme = std::string(scheme->name);
+  study.origin["time.scheme"] = "read from " + keys_with_places;
+  study.notes.push_back(last.where + ": " + (study.legacy_settings.size() == 1 ? "this key is" : "these keys are") +
+                        " replaced by time.scheme; read as time.scheme = \"" + std::string(scheme->name) +
+                        "\" (write that instead; the old keys are read until the next release)");
+  study.legacy_settings.clear();
+}
+
 /// Where a value came from, for a message: its file and line, or the study for a default.
 std::string origin_of(const Study& study, const std::string& name) {
   const std::string& origin = study.origin.at(name);
@@ -472,38 +509,29 @@ void check_contradictions(const Study& study) {
   const Parameters& p = study.parameters;
   // An actin switch (Eq. 2-3) after t_end is a shortened run, not a contradiction: derive_physics
   // notes it (DerivedPhysics::notes).
-  // The bulk's Newmark correction is solved by the implicit viscosity's conjugate gradients.
-  // The options that work through the implicit kick, each refused without it.
-  // `value` is the setting as the message shows it (true, or a quoted choice).
-  const auto needs_implicit_viscosity = [&](bool asked, const std::string& key, const std::string& why,
-                                            const std::string& value = "true") {
-    if (asked && !p.time.implicit_viscosity) {
-      throw InputError(origin_of(study, key) + ": " + key + " = " + value + " needs time.implicit_viscosity = true (" +
-                       origin_of(study, "time.implicit_viscosity") + "): " + why);
-    }
-  };
+  const TimeSchemeSwitches scheme = p.time.switches();
   if (p.nematic.implicit_diffusion && p.nematic.max_substeps > 1) {
     throw InputError(origin_of(study, "nematic.implicit_diffusion") + ": nematic.implicit_diffusion = true and " +
                      "nematic.max_substeps = " + std::to_string(p.nematic.max_substeps) + " (" +
                      origin_of(study, "nematic.max_substeps") +
                      ") both set: the implicit diffusion replaces the substeps; set nematic.max_substeps = 1");
   }
-  needs_implicit_viscosity(p.time.implicit_bulk, "time.implicit_bulk", "the bulk's implicit correction is solved with the viscosity");
   if (p.mesh.cell_smoothing_interval > 0.0 && p.mesh.cell_smoothing_every_steps > 0) {
     throw InputError(origin_of(study, "mesh.cell_smoothing_interval") + ": mesh.cell_smoothing_interval and " +
                      "mesh.cell_smoothing_every_steps (" + origin_of(study, "mesh.cell_smoothing_every_steps") +
                      ") both set: the rezones are counted in time or in steps, not both; set the other to 0");
   }
-  needs_implicit_viscosity(p.time.implicit_substrate_bulk, "time.implicit_substrate_bulk", "the substrate's implicit correction is solved in the implicit kick");
-  if (p.time.implicit_substrate_bulk && (p.substrate.material != "st_venant_kirchhoff" || !(p.substrate.poisson_ratio > 0.0))) {
-    throw InputError(origin_of(study, "time.implicit_substrate_bulk") + ": time.implicit_substrate_bulk = true needs " +
-                     "substrate.material = \"st_venant_kirchhoff\" and substrate.poisson_ratio > 0 (lambda > 0; " +
-                     origin_of(study, "substrate.material") + ", " + origin_of(study, "substrate.poisson_ratio") + ")");
+  if (scheme.implicit_substrate_bulk && (p.substrate.material != "st_venant_kirchhoff" || !(p.substrate.poisson_ratio > 0.0))) {
+    throw InputError(origin_of(study, "time.scheme") + ": time.scheme = \"" + p.time.scheme + "\" needs " +
+                     "substrate.material = \"st_venant_kirchhoff\" and substrate.poisson_ratio > 0 (the substrate's " +
+                     "lambda part is Newmark-corrected; " + origin_of(study, "substrate.material") + ", " +
+                     origin_of(study, "substrate.poisson_ratio") + ")");
   }
-  needs_implicit_viscosity(p.time.implicit_extrapolation, "time.implicit_extrapolation", "it starts the implicit kick's iterations");
-  needs_implicit_viscosity(p.time.implicit_preconditioner != "diagonal", "time.implicit_preconditioner",
-                           "it preconditions the implicit kick", "\"" + p.time.implicit_preconditioner + "\"");
-  needs_implicit_viscosity(p.time.damped_capillary_limit, "time.damped_capillary_limit", "only a viscosity taken implicitly damps the capillary waves without a limit of its own");
+  if (p.time.implicit_preconditioner != "diagonal" && !scheme.implicit_viscosity) {
+    throw InputError(origin_of(study, "time.implicit_preconditioner") + ": time.implicit_preconditioner = \"" +
+                     p.time.implicit_preconditioner + "\" needs an imex time.scheme (" + origin_of(study, "time.scheme") +
+                     " is \"" + p.time.scheme + "\"): it preconditions the implicit kick");
+  }
 }
 
 /// The command line's overrides after the files, then what every loaded study gets: the derived
@@ -513,6 +541,7 @@ void apply_overrides_and_check(Study& study, StudyLoader& loader, const std::vec
     loader.apply_override(assignment);
     study.overrides.push_back(assignment);
   }
+  resolve_legacy_switches(study);
   resolve_derived_parameters(study);
   check_contradictions(study);
 }

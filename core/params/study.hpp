@@ -22,6 +22,14 @@ struct SweepCase {
   std::string where;                   ///< "file.toml:12", for messages
 };
 
+/// A replaced key (params/schema.hpp, LegacySwitch) as a study or --set gave it: read at the
+/// end of loading into the scheme its combination names.
+struct LegacySetting {
+  std::string name;   ///< "time.implicit_viscosity"
+  bool value = false;
+  std::string where;  ///< "file.toml:12" or "--set ..."
+};
+
 struct Study {
   Parameters parameters;
   /// The study's [[sweep]] cases (the study file itself only, not its presets): empty for a
@@ -34,6 +42,10 @@ struct Study {
   std::uint64_t content_hash = 0;      ///< FNV-1a over every file's bytes and the overrides
   /// Where each parameter's value came from: "default", "file.toml:12" or "--set".
   std::map<std::string, std::string> origin;
+  /// Replaced keys read but not yet resolved into time.scheme (empty once loaded).
+  std::vector<LegacySetting> legacy_settings;
+  /// One line each, for the user and not an error: a replaced key read, say.
+  std::vector<std::string> notes;
 };
 
 /// Reads a study file (or "embedded:<name>" for a study compiled into the program), applies

@@ -106,13 +106,14 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
   const double h_cell = d.cell_mesh.quality.min_characteristic_length;
   const double nu_cell = cell.viscosity / cell.density;
   auto& steps = d.critical_steps;
-  if (!p.time.implicit_bulk) {  // the Newmark-corrected bulk has no limit
+  const TimeSchemeSwitches scheme = p.time.switches();
+  if (!scheme.implicit_bulk) {  // the Newmark-corrected bulk has no limit
     steps.push_back({"cell_acoustic", h_cell / d.sound_speed_cell_m_per_s, "h / sqrt(kappa / rho_c)"});
   }
-  if (!p.time.implicit_viscosity) {  // backward Euler in the viscosity (IMEX) has no limit
+  if (!scheme.implicit_viscosity) {  // backward Euler in the viscosity (IMEX) has no limit
     steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell), "h^2 / (2 d mu / rho_c)"});
   }
-  if (p.time.damped_capillary_limit) {
+  if (scheme.damped_capillary_limit) {
     steps.push_back({"capillary_wave",
                      capillary_wave_critical_step(cell.density, h_cell, tension.gamma_cm, cell.viscosity),
                      "damped: (r + sqrt(r^2 + 4 w^2)) / (2 w^2), w^2 = gamma_cm k^3 / rho_c, r = mu k^2 / rho_c, "
@@ -143,7 +144,7 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
   }
   if (d.substrate_mesh) {
     const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
-    if (p.time.implicit_substrate_bulk) {  // the Newmark-corrected lambda part has no limit
+    if (scheme.implicit_substrate_bulk) {  // the Newmark-corrected lambda part has no limit
       steps.push_back({"substrate_shear", h_sub / std::sqrt(2.0 * d.lame_mu_Pa / sub.density), "h / sqrt(2 mu / rho_s)"});
     } else {
       steps.push_back({"substrate_acoustic", h_sub / d.substrate_p_wave_m_per_s, "h / sqrt((lambda + 2 mu) / rho_s)"});

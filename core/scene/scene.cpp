@@ -47,11 +47,12 @@ IntegratorOptions integrator_options(const Parameters& p) {
   options.fixed_dt = p.time.dt;
   options.safety = p.time.safety;
   options.allow_unstable = p.time.allow_unstable;
-  options.implicit_viscosity = p.time.implicit_viscosity;
+  const TimeSchemeSwitches scheme = p.time.switches();
+  options.implicit_viscosity = scheme.implicit_viscosity;
   options.implicit_tolerance = p.time.implicit_tolerance;
-  options.implicit_bulk = p.time.implicit_bulk;
-  options.implicit_substrate_bulk = p.time.implicit_substrate_bulk;
-  options.implicit_extrapolation = p.time.implicit_extrapolation;
+  options.implicit_bulk = scheme.implicit_bulk;
+  options.implicit_substrate_bulk = scheme.implicit_substrate_bulk;
+  options.implicit_extrapolation = scheme.implicit_extrapolation;
   options.implicit_block_preconditioner = p.time.implicit_preconditioner == "nodal_block";
   return options;
 }
@@ -147,7 +148,7 @@ std::span<const TermRecipe<dim>> term_recipes() {
          tension.contact_gap = p.interface.contact_gap_sigma0 * sigma0;
          tension.contact_transition = p.interface.contact_transition_sigma0 * sigma0;
          tension.quadrature_order = p.interface.quadrature_order;
-         const double capillary_damping = p.time.damped_capillary_limit ? p.cell.viscosity : 0.0;
+         const double capillary_damping = p.time.switches().damped_capillary_limit ? p.cell.viscosity : 0.0;
          auto term = std::make_unique<TensionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, tension,
                                                         p.cell.density, capillary_damping);
          c.scene.tension = term.get();

@@ -63,10 +63,10 @@ class SvkKernel {
   CriticalTimeStep critical_time_step(std::span<const Vec<dim>> x, double density) const;
 
   /// As critical_time_step without the volumetric part of Eq. 31, for a substrate whose
-  /// lambda tr(E) part is Newmark-corrected (time.implicit_substrate_bulk): min_e l_e / c with
+  /// lambda tr(E) part is Newmark-corrected (a time.scheme with the substrate bulk): min_e l_e / c with
   /// c = sqrt(2 mu / rho), the wave speed of the 2 mu E part alone (the law with lambda = 0).
   CriticalTimeStep critical_time_step_without_volumetric(std::span<const Vec<dim>> x, double density) const;
-  /// The implicit step's volumetric operator (time.implicit_substrate_bulk; St. Venant-Kirchhoff
+  /// The implicit step's volumetric operator (a time.scheme with the substrate bulk; St. Venant-Kirchhoff
   /// with lambda > 0 only): caches at positions x, per Gauss point, S_q = sqrt(w_K lambda w_q
   /// det J0_q) F_q J0_q^-T, and writes the diagonal of w_K K_lambda per node and component over
   /// `diagonal` (N s/m; N s/m^2 in 2D), where

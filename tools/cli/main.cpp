@@ -58,10 +58,15 @@ void add_study_arguments(CLI::App& command, StudyArguments& arguments) {
       ->take_all();
 }
 
+/// A loaded study, its notes (a replaced key read, say) printed first, one line each on stderr.
+cellspread::Study with_notes_printed(cellspread::Study study) {
+  for (const std::string& note : study.notes) std::fprintf(stderr, "cellspread: note: %s\n", note.c_str());
+  return study;
+}
+
 cellspread::Study load(const StudyArguments& arguments) {
-  return cellspread::load_study(arguments.study.empty() ? cellspread::default_study_name()
-                                                        : arguments.study,
-                                arguments.overrides);
+  return with_notes_printed(cellspread::load_study(
+      arguments.study.empty() ? cellspread::default_study_name() : arguments.study, arguments.overrides));
 }
 
 std::string study_path(const StudyArguments& arguments) {
@@ -70,12 +75,12 @@ std::string study_path(const StudyArguments& arguments) {
 
 /// The study with one sweep case's overrides applied after the command line's.
 cellspread::Study load_case(const StudyArguments& arguments, const std::string& case_name) {
-  const cellspread::Study study = load(arguments);
+  const cellspread::Study study = cellspread::load_study(study_path(arguments), arguments.overrides);
   for (const cellspread::SweepCase& sweep_case : study.sweep) {
     if (sweep_case.name != case_name) continue;
     std::vector<std::string> overrides = arguments.overrides;
     overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
-    return cellspread::load_study(study_path(arguments), overrides);
+    return with_notes_printed(cellspread::load_study(study_path(arguments), overrides));
   }
   std::string names;
   for (const cellspread::SweepCase& sweep_case : study.sweep) names += (names.empty() ? "" : ", ") + sweep_case.name;
