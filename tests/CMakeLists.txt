@@ -26,11 +26,11 @@ set(CELLSPREAD_VERIFICATION_TESTS "FemPatch/*:*.ForcesAreMinusEnergyGradient*:Te
 # foreign checkpoints, signals, sweeps): the `reliability` label.
 set(CELLSPREAD_RELIABILITY_TESTS "Reliability*.*")
 gtest_discover_tests(cellspread_unit_tests TEST_FILTER "${CELLSPREAD_RELIABILITY_TESTS}" TEST_PREFIX "reliability."
-  NO_PRETTY_TYPES PROPERTIES LABELS reliability ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
+  NO_PRETTY_TYPES NO_PRETTY_VALUES PROPERTIES LABELS reliability ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
 gtest_discover_tests(cellspread_unit_tests TEST_FILTER "-${CELLSPREAD_VERIFICATION_TESTS}:${CELLSPREAD_RELIABILITY_TESTS}"
-  NO_PRETTY_TYPES PROPERTIES LABELS unit ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
+  NO_PRETTY_TYPES NO_PRETTY_VALUES PROPERTIES LABELS unit ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
 gtest_discover_tests(cellspread_unit_tests TEST_FILTER "${CELLSPREAD_VERIFICATION_TESTS}" TEST_PREFIX "verify."
-  NO_PRETTY_TYPES PROPERTIES LABELS verification ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
+  NO_PRETTY_TYPES NO_PRETTY_VALUES PROPERTIES LABELS verification ENVIRONMENT OMP_WAIT_POLICY=passive DISCOVERY_TIMEOUT 60)
 # The Python results loader (tools/cellspread_results.py) against a tiny 2D run of the built
 # binary, in a scratch folder under the build tree; skipped (exit 77) where /usr/bin/python3 has
 # no h5py or numpy.

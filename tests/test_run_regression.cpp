@@ -52,11 +52,12 @@ const std::vector<RunCase>& run_cases() {
       // tolerance 6e-3, no director, far-field adhesion) on the quick meshes: the scene-level
       // path of each shortcut. At safety 0.35: on these meshes the
       // implicit bulk's steps invert a contact-line element at 0.5 (2.1 us) and 0.25 (6.2 us)
-      // (studies/speed/wp_spreading3d_quick.toml, n4_fast_ib).
+      // (studies/speed/wp_spreading3d_quick.toml, n4_fast_ib). Series rows every 400 steps, as the
+      // reference numbers were taken (the study writes one every 20; the rows change nothing else).
       {"fig7_9_fast_quick_mesh", "fig7_9_fast.toml",
        "--set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 --set mesh.substrate_core_cells=8 "
        "--set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2 --set time.t_end=2.4e-6 "
-       "--set interface.actin_on_time=1.6e-6 --set time.safety=0.35",
+       "--set interface.actin_on_time=1.6e-6 --set time.safety=0.35 --set output.series_every_steps=400",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
       // All physics with the director's diffusion backward Euler, on the quick meshes: the

@@ -3,6 +3,7 @@
 
 #include "fem/q1_modes.hpp"
 #include "mesh/quality.hpp"
+#include "solver/conjugate_gradients.hpp"
 #include "solver/deterministic_sum.hpp"
 #include "solver/explicit_integrator.hpp"
 
@@ -854,38 +855,44 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
     if (!is_anchored(n)) rhs_squared += diffusion_rhs_[n].squaredNorm();
   }
   const double stop_squared = kDiffusionTolerance * kDiffusionTolerance * rhs_squared;
-  diffusion_operator(next_h_, weight, diffusion_product_);
-  for (int n = 0; n < nodes; ++n) {
-    diffusion_residual_[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(diffusion_rhs_[n] - diffusion_product_[n]);
-    diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n];
+  const ConjugateGradientOutcome outcome = solve_conjugate_gradients(
+      ConjugateGradientSteps{
+          [&] {
+            diffusion_operator(next_h_, weight, diffusion_product_);
+            for (int n = 0; n < nodes; ++n) {
+              diffusion_residual_[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(diffusion_rhs_[n] - diffusion_product_[n]);
+              diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n];
+            }
+            return ConjugateGradientNorms{dot(diffusion_residual_, diffusion_direction_),
+                                          dot(diffusion_residual_, diffusion_residual_)};
+          },
+          [&] {
+            diffusion_operator(diffusion_direction_, weight, diffusion_product_);
+            return dot(diffusion_direction_, diffusion_product_);
+          },
+          [&](double alpha) {
+            // Both residual sums in the update's pass, in node order as dot() would sum them.
+            ConjugateGradientNorms norms;
+            for (int n = 0; n < nodes; ++n) {
+              next_h_[n] += alpha * diffusion_direction_[n];
+              diffusion_residual_[n] -= alpha * diffusion_product_[n];
+              norms.residual_dot_preconditioned += diffusion_residual_[n].squaredNorm() / diffusion_diagonal_[n];
+              norms.stopping_measure += diffusion_residual_[n].dot(diffusion_residual_[n]);
+            }
+            return norms;
+          },
+          [&](double beta) {
+            for (int n = 0; n < nodes; ++n) {
+              diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n] + beta * diffusion_direction_[n];
+            }
+          }},
+      stop_squared, kDiffusionMaxIterations);
+  if (!outcome.converged) {
+    throw SimulationFailure("the director diffusion's conjugate gradients did not converge in " +
+                                std::to_string(outcome.iterations) + " iterations",
+                            state.step, state.time);
   }
-  double residual_dot = dot(diffusion_residual_, diffusion_direction_);
-  double residual_squared = dot(diffusion_residual_, diffusion_residual_);
-  int iterations = 0;
-  while (residual_squared > stop_squared) {
-    if (iterations == kDiffusionMaxIterations) {
-      throw SimulationFailure("the director diffusion's conjugate gradients did not converge in " +
-                                  std::to_string(kDiffusionMaxIterations) + " iterations",
-                              state.step, state.time);
-    }
-    ++iterations;
-    diffusion_operator(diffusion_direction_, weight, diffusion_product_);
-    const double alpha = residual_dot / dot(diffusion_direction_, diffusion_product_);
-    // Both residual sums in the update's pass, in node order as dot() would sum them.
-    double next_residual_dot = 0.0;
-    residual_squared = 0.0;
-    for (int n = 0; n < nodes; ++n) {
-      next_h_[n] += alpha * diffusion_direction_[n];
-      diffusion_residual_[n] -= alpha * diffusion_product_[n];
-      next_residual_dot += diffusion_residual_[n].squaredNorm() / diffusion_diagonal_[n];
-      residual_squared += diffusion_residual_[n].dot(diffusion_residual_[n]);
-    }
-    const double beta = next_residual_dot / residual_dot;
-    residual_dot = next_residual_dot;
-    for (int n = 0; n < nodes; ++n) {
-      diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n] + beta * diffusion_direction_[n];
-    }
-  }
+  const int iterations = outcome.iterations;
   last_diffusion_iterations_ = iterations;
   diffusion_iterations_total_ += iterations;
   ++diffusion_solves_;

@@ -1,6 +1,7 @@
 #include "solver/explicit_integrator.hpp"
 
 #include "fem/nodal_block.hpp"
+#include "solver/conjugate_gradients.hpp"
 #include "solver/deterministic_sum.hpp"
 
 #include <omp.h>
@@ -212,56 +213,61 @@ bool ExplicitIntegrator<dim>::implicit_kick(std::size_t b, double k, double drif
         }
       },
       residual_dot_preconditioned);
-  // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = rhs - A w0.
-  sum_implicit_forces(b, w, false, buffers.implicit_force);
-  double rz = loop_then_dot(
-      [&](std::size_t begin, std::size_t end) {
-        for (std::size_t i = begin; i < end; ++i) {
-          // r0 = M (v - w0) + k (f + f_C'(w0) - f_K(v)), C' = C + w_K K; for w0 = v the stiffness
-          // parts cancel to k (f + f_C(v)).
-          buffers.residual[i] = k * (forces_[b][i] + buffers.implicit_force[i]);
-          if (with_stiffness) buffers.residual[i] -= k * buffers.stiffness_force[i];
-          if (extrapolate) buffers.residual[i] += body.mass[i] * (v[i] - w[i]);
-          zero_fixed(i, buffers.residual[i]);
-          precondition(i);
-          buffers.direction[i] = buffers.preconditioned[i];
-          buffers.applied_force[i] = buffers.implicit_force[i];
-        }
-      },
-      residual_dot_preconditioned);
-  const double stop = options_.implicit_tolerance * options_.implicit_tolerance * rhs_norm_squared;
-  int iterations = 0;
-  bool converged = !(rz > stop);
-  while (!converged && iterations < options_.implicit_max_iterations) {
-    sum_implicit_forces(b, buffers.direction, false, buffers.implicit_force);
-    const double curvature = loop_then_dot(
-        [&](std::size_t begin, std::size_t end) {
-          for (std::size_t i = begin; i < end; ++i) {
-            buffers.product[i] = body.mass[i] * buffers.direction[i] - k * buffers.implicit_force[i];
-            zero_fixed(i, buffers.product[i]);
-          }
-        },
-        [&](std::size_t i) { return buffers.direction[i].dot(buffers.product[i]); });
-    if (!(curvature > 0.0)) break;
-    const double alpha = rz / curvature;
-    const double rz_next = loop_then_dot(
-        [&](std::size_t begin, std::size_t end) {
-          for (std::size_t i = begin; i < end; ++i) {
-            w[i] += alpha * buffers.direction[i];
-            buffers.applied_force[i] += alpha * buffers.implicit_force[i];  // f_C'(w), as w is updated
-            buffers.residual[i] -= alpha * buffers.product[i];
-            precondition(i);
-          }
-        },
-        residual_dot_preconditioned);
-    ++iterations;
-    converged = !(rz_next > stop);
-    const double beta = rz_next / rz;
-    rz = rz_next;
-    for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) buffers.direction[i] = buffers.preconditioned[i] + beta * buffers.direction[i];
-    });
-  }
+  // A p = M p + k C p = M p - k f_visc(p) on the free components; r0 = rhs - A w0. The stop:
+  // the preconditioned residual norm at implicit_tolerance of the right-hand side's.
+  const auto as_norms = [](double rz) { return ConjugateGradientNorms{rz, rz}; };
+  const ConjugateGradientOutcome outcome = solve_conjugate_gradients(
+      ConjugateGradientSteps{
+          [&] {
+            sum_implicit_forces(b, w, false, buffers.implicit_force);
+            return as_norms(loop_then_dot(
+                [&](std::size_t begin, std::size_t end) {
+                  for (std::size_t i = begin; i < end; ++i) {
+                    // r0 = M (v - w0) + k (f + f_C'(w0) - f_K(v)), C' = C + w_K K; for w0 = v the
+                    // stiffness parts cancel to k (f + f_C(v)).
+                    buffers.residual[i] = k * (forces_[b][i] + buffers.implicit_force[i]);
+                    if (with_stiffness) buffers.residual[i] -= k * buffers.stiffness_force[i];
+                    if (extrapolate) buffers.residual[i] += body.mass[i] * (v[i] - w[i]);
+                    zero_fixed(i, buffers.residual[i]);
+                    precondition(i);
+                    buffers.direction[i] = buffers.preconditioned[i];
+                    buffers.applied_force[i] = buffers.implicit_force[i];
+                  }
+                },
+                residual_dot_preconditioned));
+          },
+          [&] {
+            sum_implicit_forces(b, buffers.direction, false, buffers.implicit_force);
+            return loop_then_dot(
+                [&](std::size_t begin, std::size_t end) {
+                  for (std::size_t i = begin; i < end; ++i) {
+                    buffers.product[i] = body.mass[i] * buffers.direction[i] - k * buffers.implicit_force[i];
+                    zero_fixed(i, buffers.product[i]);
+                  }
+                },
+                [&](std::size_t i) { return buffers.direction[i].dot(buffers.product[i]); });
+          },
+          [&](double alpha) {
+            return as_norms(loop_then_dot(
+                [&](std::size_t begin, std::size_t end) {
+                  for (std::size_t i = begin; i < end; ++i) {
+                    w[i] += alpha * buffers.direction[i];
+                    buffers.applied_force[i] += alpha * buffers.implicit_force[i];  // f_C'(w), as w is updated
+                    buffers.residual[i] -= alpha * buffers.product[i];
+                    precondition(i);
+                  }
+                },
+                residual_dot_preconditioned));
+          },
+          [&](double beta) {
+            for_each_node_range(*partition, [&](std::size_t begin, std::size_t end) {
+              for (std::size_t i = begin; i < end; ++i) buffers.direction[i] = buffers.preconditioned[i] + beta * buffers.direction[i];
+            });
+          }},
+      options_.implicit_tolerance * options_.implicit_tolerance * rhs_norm_squared, options_.implicit_max_iterations);
+  const int iterations = outcome.iterations;
+  const bool converged = outcome.converged;
+  const double rz = outcome.residual_dot_preconditioned;
   buffers.iterations = iterations;
   // The ledger's viscous work: -v . F and -w . F, F = f_C'(w) - f_K(v) the force applied. The
   // operator is linear, so f_C'(w) = f_C'(w0) + sum alpha f_C'(p) was accumulated alongside w
