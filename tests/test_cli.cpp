@@ -3,6 +3,8 @@
 #include "cli_runner.hpp"
 #include "io/hdf5.hpp"
 
+#include <hdf5.h>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -34,6 +36,33 @@ TEST(Cli, ParamsJsonOfThePrintedSetHasTheAuditsNumbers) {
         "exceeds the critical step of adhesion"}) {
     EXPECT_NE(json.find(expected), std::string::npos) << "missing " << expected;
   }
+}
+
+// A results file written before time.scheme stores the five switches it replaced: `params` on it
+// reads them as the scheme they name (here imex_bulk), and says where that came from.
+TEST(Cli, ParamsOfAFileStoringTheReplacedTimeSwitchesReadsTheirScheme) {
+  const ScratchFolder scratch("cli-legacy-scheme");
+  const auto out = scratch.path() / "run";
+  ASSERT_EQ(run_cli("run embedded:droplet2d.toml --set time.t_end=0 --set time.scheme=imex_bulk -q --out '" +
+                        out.string() + "'",
+                    scratch.path())
+                .exit_code,
+            0);
+  const auto results = out / "results.h5";
+  {
+    cellspread::io::H5File file = cellspread::io::H5File::open_read_write(results);
+    ASSERT_GE(H5Adelete_by_name(file.id(), "/parameters/time", "scheme", H5P_DEFAULT), 0);
+    ASSERT_GE(H5Adelete_by_name(file.id(), "/origins/time", "scheme", H5P_DEFAULT), 0);
+    file.write_attribute("/parameters/time", "implicit_viscosity", true);
+    file.write_attribute("/parameters/time", "implicit_bulk", true);
+    file.write_attribute("/parameters/time", "implicit_substrate_bulk", false);
+    file.close();
+  }
+  const auto result = run_cli("params '" + results.string() + "' --json", scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  EXPECT_NE(result.out.find("\"scheme\": \"imex_bulk\""), std::string::npos) << result.out;
+  const auto text = run_cli("params '" + results.string() + "'", scratch.path());
+  EXPECT_NE(text.out.find("read from the time switches it stores"), std::string::npos) << text.out;
 }
 
 TEST(Cli, ParamsJsonOfTheCalibratedSetHasNoWarnings) {
