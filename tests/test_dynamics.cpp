@@ -199,7 +199,7 @@ TEST(Dynamics, ImplicitViscosityIsBitwiseEqualOnOneAndTwoThreads) {
 
 TEST(Dynamics, ImplicitSubstrateBulkIsBitwiseEqualOnOneAndTwoThreads) {
   // Two bodies with implicit kicks: on two threads they run side by side, one thread each
-  // (ExplicitIntegrator::kick_implicit_bodies), on one in turn. The substrate starts compressed
+  // (ImplicitKick::kick_bodies), on one in turn. The substrate starts compressed
   // by 1e-3, so its kick has work to do (the cell is still 1 um above it).
   expect_implicit_run_bitwise_equal_on_one_and_two_threads(
       "dyn-implicit-substrate-threads", "--set time.scheme=imex_substrate_bulk --set substrate.initial_compression=1e-3");

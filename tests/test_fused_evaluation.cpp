@@ -4,7 +4,7 @@
 // energy, whose volume comes from the force pass: round-off), the same inversion verdict.
 #include "params/study.hpp"
 #include "scene/dynamics.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <gtest/gtest.h>
 
@@ -33,7 +33,7 @@ TEST(FusedEvaluation, MatchesSeparateCallsOnThePaperScene) {
   Scene<3> scene = build_scene<3>(study.parameters);
   IntegratorOptions options;
   options.fixed_dt = study.parameters.time.dt;
-  ExplicitIntegrator<3> integrator(scene.state, scene.terms, options);
+  LeapfrogIntegrator<3> integrator(scene.state, scene.terms, options);
   integrator.initialize();
   for (int n = 0; n < 4; ++n) integrator.step();  // a moving state, contact formed
 

@@ -12,7 +12,7 @@
 #include "mesh/quality.hpp"
 #include "params/study.hpp"
 #include "scene/dynamics.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -611,7 +611,7 @@ TEST(Nematic, CalibratedSceneCarriesTheDirector) {
   EXPECT_GT(limits[0].dt, study.parameters.time.dt);
   IntegratorOptions options;
   options.fixed_dt = study.parameters.time.dt;
-  ExplicitIntegrator<3> integrator(scene.state, scene.terms, options);
+  LeapfrogIntegrator<3> integrator(scene.state, scene.terms, options);
   integrator.prepare();
   integrator.start();
   for (int n = 0; n < 5; ++n) integrator.step();
@@ -638,7 +638,7 @@ TEST(Nematic, CalibratedSceneStepsAreBitwiseEqualForOneAndTwoThreads) {
     Scene<3> scene = build_scene<3>(study.parameters);
     IntegratorOptions options;
     options.fixed_dt = study.parameters.time.dt;
-    ExplicitIntegrator<3> integrator(scene.state, scene.terms, options);
+    LeapfrogIntegrator<3> integrator(scene.state, scene.terms, options);
     integrator.initialize();
     for (int n = 0; n < 6; ++n) integrator.step();
     Result result;

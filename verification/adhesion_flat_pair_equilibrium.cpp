@@ -40,7 +40,7 @@
 #include "cell/fluid_term.hpp"
 #include "check.hpp"
 #include "mesh/box.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/svk_law.hpp"
 
@@ -181,7 +181,7 @@ void run_case(verification::Checks& checks, const char* element_name, double wid
   terms.push_back(std::make_unique<MassDamping<dim>>(std::vector<int>{0, 1}, damping));
 
   IntegratorOptions options;  // automatic dt: 0.5 x the smallest critical step
-  ExplicitIntegrator<dim> integrator(state, terms, options);
+  LeapfrogIntegrator<dim> integrator(state, terms, options);
   integrator.initialize();
   const double dt0 = state.dt;
   const auto gap_at_centre = [&] {

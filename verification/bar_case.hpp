@@ -10,7 +10,7 @@
 
 #include "cell/fluid_term.hpp"
 #include "check.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/svk_law.hpp"
 #include "system_case.hpp"
@@ -167,7 +167,7 @@ PeriodMeasurement measure_fundamental(Bar<dim>& bar, double length, double ampli
   constexpr double pi = std::numbers::pi;
   BodyState<dim>& body = bar.state.bodies[0];
   displace_to_fundamental<dim>(bar, length, amplitude);
-  ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
   integrator.initialize();
   const double dt = bar.state.dt;
   // q(t) = A cos(omega t) crosses zero at T/4 and then every T/2; the run stops once the
@@ -215,7 +215,7 @@ template <int dim>
 LedgerMeasurement measure_ledger(Bar<dim>& bar, double length, double amplitude, long long steps,
                                  const cellspread::IntegratorOptions& options) {
   displace_to_fundamental<dim>(bar, length, amplitude);
-  cellspread::ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  cellspread::LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
   integrator.initialize();
   LedgerMeasurement ledger{integrator.energies().initial_total, 0.0, 0.0};
   while (bar.state.step < steps) {
@@ -242,7 +242,7 @@ bool explicit_run_fails(Bar<dim>& bar, double length, double amplitude, double d
                         std::string& message) {
   displace_to_fundamental<dim>(bar, length, amplitude);
   const cellspread::IntegratorOptions options = unstable_fixed_step(dt);
-  cellspread::ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  cellspread::LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
   integrator.initialize();
   try {
     while (bar.state.step < steps) integrator.step();

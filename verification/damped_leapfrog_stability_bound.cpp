@@ -1,5 +1,5 @@
 // Verification: the stability bound of the IMEX leapfrog with the viscosity implicit
-// (solver/explicit_integrator.hpp), damped_leapfrog_critical_step of solver/system.hpp, on the
+// (solver/implicit_kick.hpp), damped_leapfrog_critical_step of solver/system.hpp, on the
 // top acoustic mode of a viscous fluid bar, quad4 and hex8. It is the bound the damped
 // capillary limit (time.damped_capillary_limit, interfaces/tension_term.hpp) rests on.
 //
@@ -83,7 +83,7 @@ double measured_factor(const CellFluid& fluid, double dt, int settle, int measur
     options.energy_growth_bound = std::numeric_limits<double>::infinity();
     options.kinetic_blowup_factor = std::numeric_limits<double>::infinity();
   }
-  ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+  LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
   integrator.initialize();
   for (int n = 0; n < settle; ++n) integrator.step();
   const double first = top_mode_amplitude<dim>(body);

@@ -29,7 +29,7 @@
 #include "cell/fluid_term.hpp"
 #include "check.hpp"
 #include "mesh/box.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/svk_law.hpp"
 #include "system_case.hpp"
@@ -100,7 +100,7 @@ DriftResult run_block(int cells, double velocity_amplitude, double displacement_
   const double limit = terms[0]->step_limits(state)[0].dt;
   IntegratorOptions options;
   options.fixed_dt = 0.5 * limit;
-  ExplicitIntegrator<dim> integrator(state, terms, options);
+  LeapfrogIntegrator<dim> integrator(state, terms, options);
   integrator.prepare();
 
   // The start-up offset the ledger is predicted to carry (initial displacement only).

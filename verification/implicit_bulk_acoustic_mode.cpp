@@ -1,5 +1,5 @@
 // Verification: the Newmark-corrected bulk of the cell fluid, time.implicit_bulk
-// (solver/explicit_integrator.hpp), on the fundamental acoustic mode of a fluid bar, quad4 and hex8.
+// (solver/implicit_kick.hpp), on the fundamental acoustic mode of a fluid bar, quad4 and hex8.
 //
 // The bar of wave_speed_bar.cpp (fixed-free, on rollers, N = 40 square elements), of cell fluid
 // with mu = 0: in uniaxial strain the 1-point volumetric term kappa ln J is a chain of springs

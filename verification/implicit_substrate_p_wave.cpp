@@ -1,5 +1,5 @@
 // Verification: the substrate's volumetric part Newmark-corrected, time.implicit_substrate_bulk
-// (SvkKernel::prepare_volumetric_operator, solver/explicit_integrator.hpp), on the fundamental
+// (SvkKernel::prepare_volumetric_operator, solver/implicit_kick.hpp), on the fundamental
 // P-wave mode of the paper's nearly incompressible substrate (nu = 0.493) as a bar, quad4 and hex8.
 //
 // The bar of wave_speed_bar.cpp (fixed-free, on rollers, N = 40 square elements, uniaxial

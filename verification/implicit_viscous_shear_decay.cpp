@@ -1,5 +1,5 @@
 // Verification: the implicit (IMEX) viscosity of the cell fluid, time.implicit_viscosity
-// (solver/explicit_integrator.hpp), on the shear mode of viscous_shear_decay.cpp, hex8.
+// (solver/implicit_kick.hpp), on the shear mode of viscous_shear_decay.cpp, hex8.
 //
 // A block 0 <= x, z <= 2h, -L/2 <= y <= L/2 starts with v_x = U sin(pi y / L); the flow is
 // isochoric, the pressure vanishes, and the mode decays as exp(-nu k^2 t), k = pi / L (rollers
@@ -19,7 +19,7 @@
 
 #include "check.hpp"
 #include "shear_mode_case.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <omp.h>
 
@@ -55,7 +55,7 @@ int main() {
   auto block = verification::make_shear_block<dim>(fluid, density, height, cells_across, speed);
   IntegratorOptions options;
   options.implicit_viscosity = true;
-  ExplicitIntegrator<dim> integrator(block.state, block.terms, options);
+  LeapfrogIntegrator<dim> integrator(block.state, block.terms, options);
   integrator.initialize();
   const double dt = block.state.dt;
   const double viscous_limit = h * h / (2.0 * dim * nu);
@@ -73,7 +73,7 @@ int main() {
   std::printf("dt = %.4g s = %.2f x the explicit viscous limit %.4g s (binding %s), %lld steps, %d CG iterations "
               "in the last kick\n",
               dt, dt / viscous_limit, viscous_limit, integrator.binding_limit().mechanism.c_str(),
-              block.state.step, integrator.implicit_iterations());
+              block.state.step, integrator.implicit_kick().iterations());
   std::printf("rate %.9g 1/s, discrete backward Euler %.9g, continuum nu k^2 %.9g; ledger residual %.3e J of "
               "%.3e J dissipated\n",
               measured, discrete, rate, ledger.residual, ledger.dissipated);
@@ -92,7 +92,7 @@ int main() {
   IntegratorOptions explicit_options;
   explicit_options.fixed_dt = dt;
   explicit_options.allow_unstable = true;
-  ExplicitIntegrator<dim> explicit_integrator(explicit_block.state, explicit_block.terms, explicit_options);
+  LeapfrogIntegrator<dim> explicit_integrator(explicit_block.state, explicit_block.terms, explicit_options);
   explicit_integrator.initialize();
   bool failed = false;
   std::string message;

@@ -33,7 +33,7 @@
 #include "interfaces/tension_term.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "system_case.hpp"
 
@@ -104,7 +104,7 @@ void run_case(verification::Checks& checks, const char* element_name, const Ball
   ForceTerms<dim>& terms = drop.terms;
 
   IntegratorOptions options;  // automatic dt, 0.5 x the smallest critical step
-  ExplicitIntegrator<dim> integrator(state, terms, options);
+  LeapfrogIntegrator<dim> integrator(state, terms, options);
   integrator.initialize();
   const BodyState<dim>& b = state.bodies[0];
   const double volume0 = measure<dim>(b.reference, b.reference.nodes, fluid.bulk_modulus).volume;

@@ -157,7 +157,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   {
     IntegratorOptions options;
     options.fixed_dt = 1.1 * reported;
-    ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+    LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
     double refused = 0.0;
     try {
       integrator.prepare();
@@ -178,7 +178,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   {
     seed_alternating<dim>(bar, seed_speed, false);
     const IntegratorOptions options = verification::unstable_fixed_step(0.9 * reported);
-    ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+    LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
     integrator.initialize();
     const double initial = integrator.energies().initial_total;
     const long long steps = 100000;
@@ -217,7 +217,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   {
     seed_alternating<dim>(bar, seed_speed, false);
     const IntegratorOptions options = verification::unstable_fixed_step(1.1 * reported);
-    ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+    LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
     integrator.initialize();
     long long caught_at = -1;
     std::string message;
@@ -249,7 +249,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
     IntegratorOptions options = verification::unstable_fixed_step(1.1 * reported);
     options.energy_growth_bound = std::numeric_limits<double>::infinity();
     options.kinetic_blowup_factor = std::numeric_limits<double>::infinity();
-    ExplicitIntegrator<dim> integrator(bar.state, bar.terms, options);
+    LeapfrogIntegrator<dim> integrator(bar.state, bar.terms, options);
     integrator.initialize();
     std::vector<double> amplitudes{0.0};
     for (int n = 1; n <= 12; ++n) {

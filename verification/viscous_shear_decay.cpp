@@ -28,7 +28,7 @@
 
 #include "check.hpp"
 #include "shear_mode_case.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <omp.h>
 
@@ -84,7 +84,7 @@ void run_case(verification::Checks& checks, const char* element_name) {
   ForceTerms<dim>& terms = block.terms;
 
   IntegratorOptions options;  // automatic dt, 0.5 x the smallest critical step
-  ExplicitIntegrator<dim> integrator(state, terms, options);
+  LeapfrogIntegrator<dim> integrator(state, terms, options);
   integrator.initialize();
   const double dt0 = state.dt;
   const BodyState<dim>& b = state.bodies[0];

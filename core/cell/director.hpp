@@ -73,7 +73,7 @@ DirectorVector<dim> molecular_field(const DirectorVector<dim>& laplacian_h, doub
 /// has the dipole moment m = s x h (Eq. 43). The fluid part kappa ln J 1 + 2 mu d
 /// (cell/fluid_law.hpp) is symmetric and adds nothing to m.
 /// Entry by entry, on doubles or on four elements side by side (util/simd.hpp: the batched
-/// stress pass of cell/nematic_term.cpp), the same operations either way.
+/// stress pass of cell/nematic_stress.cpp), the same operations either way.
 template <int dim, typename Value>
 [[gnu::always_inline]] inline void nematic_stress_entries(const Value (&h)[dim], const Value (&s)[dim],
                                                           const NematicParams& c, Value (&sigma)[dim][dim]) {

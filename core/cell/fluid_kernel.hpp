@@ -116,7 +116,7 @@ class CellFluidKernel {
   ///   (K w)_a = kappa (1 + ln J_bar) V tr(L) B_a,   L = sum_b w_b (x) B_b,
   /// a bulk viscosity zeta = w_K kappa (1 + ln J_bar) (clamped at 0) in the same sym(L) pass; its
   /// diagonal adds zeta V B_ai^2. With w_K = theta dt it is the Newmark correction of an implicit
-  /// bulk (explicit_integrator.hpp); w_K = 0 leaves the operator bit for bit that of the viscosity.
+  /// bulk (solver/implicit_kick.hpp); w_K = 0 leaves the operator bit for bit that of the viscosity.
   /// A non-empty `off_diagonal` (sized node_count) also receives the off-diagonal entries of each
   /// node's dim x dim block, (mu V + zeta V) B_a B_a^T's (fem/nodal_block.hpp: the nodal-block
   /// preconditioner; the hourglass part is isotropic per node).

@@ -113,6 +113,10 @@
 //
 // Rezone: the term itself assumes Lagrangian nodes; after an ALE rezone (cell/rezone.hpp)
 // the scene remaps h to the moved nodes (scene/dynamics.cpp, remap_director_after_rezone).
+//
+// Sources: cell/director_update.cpp (construction, the director update of Eq. 26-29, step limits,
+// anchoring, checkpoint state); cell/nematic_stress.cpp (the stress of Eq. 25 and its forces);
+// cell/dipole_fields.cpp (the output fields of Eq. 43-46); shared helpers cell/nematic_kernels.hpp.
 
 #include "cell/director.hpp"
 #include "fem/element_lanes.hpp"

@@ -1,7 +1,7 @@
 #pragma once
 // Four Q1 elements side by side (util/simd.hpp): the lane forms of the modal helpers of
 // fem/q1_modes.hpp and of a small tensor's determinant and inverse, for the batched element
-// passes (cell/fluid_kernel.cpp, substrate/elastic_kernel.cpp, cell/nematic_term.cpp). A Batch is any type with
+// passes (cell/fluid_kernel.cpp, substrate/elastic_kernel.cpp, cell/director_update.cpp, cell/nematic_stress.cpp). A Batch is any type with
 // `int nodes[4][corners]` (VTK corner order; an unused lane repeats lane 0's nodes). Each lane
 // computes what the scalar form computes; against Eigen's small products and inverse, which may
 // sum in another order, they agree to round-off.
@@ -35,7 +35,7 @@ template <int dim, class Batch>
 
 /// The monomial modes of the nodal field u on the batch's elements; with relative_to_corner_0
 /// of u - u(corner 0) instead (positions: the transforms then subtract numbers of the element's
-/// size, as position_modes in cell/nematic_term.cpp).
+/// size, as position_modes in cell/nematic_stress.cpp).
 template <int dim, bool relative_to_corner_0, class Batch>
 [[gnu::always_inline]] inline void gather_modes(const Batch& batch, std::span<const Vec<dim>> u,
                                                 LaneModes<dim>& modes) {

@@ -1,6 +1,6 @@
 #pragma once
 // The symmetric dim x dim block of one node in an operator that couples the node's components
-// (the implicit kick's C + w_K K, solver/explicit_integrator.hpp), held as two vectors so that the
+// (the implicit kick's C + w_K K, solver/implicit_kick.hpp), held as two vectors so that the
 // element passes gather it like forces: the diagonal (A_xx, A_yy[, A_zz]) and the off-diagonal
 // entries, 3D (A_xy, A_xz, A_yz), 2D (A_xy, 0). The nodal-block preconditioner inverts
 // M + k A_nodal per node instead of its diagonal alone: on the cell's cube-sphere shell and the

@@ -1,6 +1,6 @@
 #pragma once
 // Monomial (modal) form of Q1 element fields, shared by the kernels that integrate at the
-// 2^dim Gauss points (cell/fluid_kernel.cpp, substrate/elastic_kernel.cpp, cell/nematic_term.cpp). With the unnormalised
+// 2^dim Gauss points (cell/fluid_kernel.cpp, substrate/elastic_kernel.cpp, cell/director_update.cpp, cell/nematic_stress.cpp). With the unnormalised
 // coefficients U_k = sum_a psi_k(a) u_a of a nodal field u (binary corner order, fem/q1.hpp),
 // du/dxi at a Gauss point is a sum of 2^(dim-1) mode vectors per axis instead of 2^dim nodal
 // ones, and nodal reactions G grad_xi N_a summed over the points come back from one synthesis

@@ -174,7 +174,7 @@ IntegratorState read_integrator(const H5File& file) {
                                            ? file.read_attribute<double>(group, "pending_implicit_dissipation")
                                            : 0.0;
   // Checkpoints written before implicit_extrapolation existed have no previous velocities: the
-  // resumed run's next kick then starts from v (ExplicitIntegrator::resume).
+  // resumed run's next kick then starts from v (ImplicitKick::resume).
   if (file.has_attribute(group, "previous_kick")) {
     state.previous_kick = file.read_attribute<double>(group, "previous_kick");
     const auto bodies = file.read_attribute<std::int64_t>(group, "previous_velocity_bodies");

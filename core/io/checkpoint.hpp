@@ -11,7 +11,7 @@
 //                                       (N x dim), lumped masses (an ALE rezone changes them);
 //                                       attribute "names" on /checkpoint/bodies gives the order
 //   /checkpoint/integrator              the ledger, the limits, the private counters
-//                                       (solver/explicit_integrator.hpp, IntegratorState)
+//                                       (solver/leapfrog_integrator.hpp, IntegratorState)
 //   /checkpoint/terms/<i>/<array>       every term's internal_state() (attribute "term": its
 //                                       name, "arrays": the array names in order)
 //   /checkpoint/output                  snapshot_times (the snapshots written so far) and the
@@ -28,7 +28,7 @@
 #include "io/hdf5.hpp"
 #include "io/results.hpp"
 #include "params/study.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <cstdint>
 #include <filesystem>

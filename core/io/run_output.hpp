@@ -19,7 +19,7 @@
 #include "observe/measures.hpp"
 #include "io/results.hpp"
 #include "params/study.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <chrono>
 #include <filesystem>

@@ -1,7 +1,7 @@
 #pragma once
 // The time schemes: one named choice (`time.scheme`) for each combination of implicit parts that
 // the tests and studies have measured. A scheme fixes which stiff or dissipative parts of the
-// model leave the explicit leapfrog for the implicit kick (solver/explicit_integrator.hpp), and
+// model leave the explicit leapfrog for the implicit kick (solver/implicit_kick.hpp), and
 // so which critical time steps stop binding. Combinations outside this table were never checked
 // for accuracy or stability and are not offered.
 

@@ -10,7 +10,7 @@
 #include "observe/contact_line.hpp"
 #include "scene/interrupt.hpp"
 #include "scene/report.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "util/errors.hpp"
 #include "util/progress.hpp"
@@ -118,7 +118,7 @@ std::vector<std::vector<double>> snapshot_field_values_or_nan(Scene<dim>& scene,
 
 /// Everything a resumed run needs, taken between two steps (after the step's output).
 template <int dim>
-io::Checkpoint capture_checkpoint(const Scene<dim>& scene, const ExplicitIntegrator<dim>& integrator,
+io::Checkpoint capture_checkpoint(const Scene<dim>& scene, const LeapfrogIntegrator<dim>& integrator,
                                   const io::RunOutput<dim>& output, std::size_t next_snapshot,
                                   double wall_seconds) {
   io::Checkpoint checkpoint;
@@ -140,7 +140,7 @@ io::Checkpoint capture_checkpoint(const Scene<dim>& scene, const ExplicitIntegra
 /// Puts a checkpoint's state into a scene built from its parameters. Throws InputError when
 /// the checkpoint does not fit (another dimension, other bodies or terms).
 template <int dim>
-void restore_checkpoint(Scene<dim>& scene, ExplicitIntegrator<dim>& integrator, const io::Checkpoint& checkpoint,
+void restore_checkpoint(Scene<dim>& scene, LeapfrogIntegrator<dim>& integrator, const io::Checkpoint& checkpoint,
                         const std::string& source) {
   const auto refuse = [&](const std::string& what) {
     throw InputError(source + ": checkpoint does not fit the scene its parameters build: " + what);
@@ -212,7 +212,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   };
   const Parameters& p = study.parameters;
   Scene<dim> scene = build_scene<dim>(p);
-  ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
+  LeapfrogIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
   std::optional<io::RunOutput<dim>> output;
   const std::vector<io::SnapshotField> field_layout = snapshot_field_layout(scene);
   const auto write_snapshot = [&] { output->write_snapshot(scene.state, snapshot_field_values(scene)); };
@@ -324,15 +324,15 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   // The implicit kicks' mean iterations per body, named: the cell's and the substrate's solves differ.
   const auto per_kick_by_body = [&] {
     std::vector<std::pair<std::string, double>> named;
-    const auto means = integrator.implicit_iterations_per_kick_by_body();
+    const auto means = integrator.implicit_kick().iterations_per_kick_by_body();
     for (std::size_t b = 0; b < means.size(); ++b) {
       if (means[b]) named.emplace_back(scene.state.bodies[b].name, *means[b]);
     }
     return named;
   };
   const auto write_run_cost = [&] {
-    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(), integrator.implicit_iterations_per_kick(),
-                           per_kick_by_body());
+    output->write_run_cost(wall_seconds(), scene.state.step, peak_rss_mib(),
+                           integrator.implicit_kick().iterations_per_kick(), per_kick_by_body());
   };
 
   const std::vector<double> instants = snapshot_instants(p);
@@ -414,7 +414,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
                 output->results_path().c_str());
     std::printf("cellspread: energy kinetic %.4g J, stored %.4g J, dissipated %.4g J, balance residual %.3g J\n",
                 e.kinetic, e.stored, e.dissipated, e.residual);
-    if (const std::optional<double> per_kick = integrator.implicit_iterations_per_kick()) {
+    if (const std::optional<double> per_kick = integrator.implicit_kick().iterations_per_kick()) {
       std::string by_body;
       for (const auto& [body, mean] : per_kick_by_body()) {
         char entry[96];
@@ -423,7 +423,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       }
       if (!by_body.empty()) by_body += ")";
       std::printf("cellspread: implicit kick: %.1f conjugate-gradient iterations per kick over %lld kicks%s\n", *per_kick,
-                  integrator.implicit_kicks(), by_body.c_str());
+                  integrator.implicit_kick().kicks(), by_body.c_str());
     }
     if (scene.nematic && scene.nematic->diffusion_solves() > 0) {
       std::printf("cellspread: director diffusion: %.1f conjugate-gradient iterations per step over the %lld steps "

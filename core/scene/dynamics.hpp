@@ -1,6 +1,6 @@
 #pragma once
 // The time loop of `cellspread run`: bodies of the scene as a SystemState, the force terms the
-// study asks for, the explicit integrator, output at the series and snapshot instants, a
+// study asks for, the leapfrog integrator, output at the series and snapshot instants, a
 // progress bar, and failure handling (the last good state is written, the status says why).
 
 #include "io/checkpoint.hpp"

@@ -7,7 +7,7 @@
 #include "fem/q1.hpp"
 #include "mesh/quality.hpp"
 #include "scene/initial_geometry.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/surface_elasticity_term.hpp"
 #include "substrate/substrate_laws.hpp"
@@ -228,7 +228,7 @@ void check_time_step(const Study& study) {
   const auto check = [&](auto dimension) {
     constexpr int dim = decltype(dimension)::value;
     Scene<dim> scene = build_scene<dim>(p);
-    ExplicitIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
+    LeapfrogIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
     try {
       integrator.prepare();
     } catch (const UnstableStepError& error) {

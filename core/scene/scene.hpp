@@ -9,7 +9,7 @@
 #include "cell/nematic_term.hpp"
 #include "interfaces/tension_term.hpp"
 #include "params/study.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "solver/system.hpp"
 #include "substrate/elastic_term.hpp"
 

@@ -1,7 +1,7 @@
 #pragma once
 // The preconditioned conjugate gradients every implicit part solves with: the implicit kick
-// (solver/explicit_integrator.cpp: M + k (C + w_K K)) and the director's implicit diffusion
-// (cell/nematic_term.cpp: M + dt gamma K). The iteration is written once here; each caller
+// (solver/implicit_kick.cpp: M + k (C + w_K K)) and the director's implicit diffusion
+// (cell/director_update.cpp: M + dt gamma K). The iteration is written once here; each caller
 // supplies its vector operations, so each keeps the summation order that makes its results the
 // same bits on any thread count (solver/deterministic_sum.hpp, PartitionedSum) and its own
 // fusion of loops.

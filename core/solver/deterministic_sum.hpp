@@ -57,7 +57,7 @@ double deterministic_sum(std::size_t count, Term&& term) {
 }
 
 /// deterministic_sum over a node partition, in pieces, for a sum fused with the loop that writes
-/// its terms (solver/explicit_integrator.cpp): add_part(part, term) sums the blocks whose first
+/// its terms (solver/implicit_kick.cpp): add_part(part, term) sums the blocks whose first
 /// item lies in the part's node range (util/thread_partition.hpp), and once every part has,
 /// total() adds the blocks in order. The same blocks in the same order as deterministic_sum, so
 /// the same value. The partition must cover exactly `count` items.

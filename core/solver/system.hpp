@@ -89,7 +89,7 @@ struct StepLimit {
   int element = -1;
 };
 
-/// Critical step of the integrator's leapfrog (solver/explicit_integrator.hpp) for one linear
+/// Critical step of the integrator's leapfrog (solver/leapfrog_integrator.hpp) for one linear
 /// mode of angular frequency omega (rad/s; its stiffness explicit) damped at the rate
 /// damping_rate = c / m (1/s; its viscosity backward Euler in the IMEX kick, 0 when there is
 /// none). Per step the mode's amplitude is multiplied by a root z of
@@ -193,14 +193,14 @@ using ForceTerms = std::vector<std::unique_ptr<ForceTerm<dim>>>;
 
 /// A term whose forces include a part linear in one body's velocities, f = -C(x) v with C
 /// symmetric positive semidefinite (a viscosity), which the integrator may take implicitly
-/// (IntegratorOptions::implicit_viscosity: the IMEX step of explicit_integrator.hpp). After
+/// (IntegratorOptions::implicit_viscosity: the IMEX step of implicit_kick.hpp). After
 /// take_viscosity_implicitly(), the term's add_forces_and_evaluate leaves that part out of its
 /// forces and dissipation and its step_limits drop the explicit limit that part imposes; the
 /// integrator applies it through viscous_forces.
 /// A term may also hand over a stiff part K(x) of its position-dependent forces, the material
 /// tangent -df/dx of a stiff potential (the fluid's bulk kappa ln J; IntegratorOptions::
 /// implicit_bulk): the operator then is C + w_K K with the weight w_K = theta dt the integrator
-/// passes, and the kick's Newmark correction is -w_K K (w - v) (explicit_integrator.hpp).
+/// passes, and the kick's Newmark correction is -w_K K (w - v) (implicit_kick.hpp).
 /// A term with no viscosity (C = 0: the substrate's volumetric part, IntegratorOptions::
 /// implicit_substrate_bulk) joins the implicit kick only when its stiffness is asked for.
 template <int dim>

@@ -74,7 +74,7 @@ class SvkKernel {
   /// is the tangent of the forces of the lambda tr(E) part of Eq. 31 (P = lambda tr(E) F)
   /// without their geometric term lambda tr(E) grad_X N_a . grad_X N_b: the term of order lambda
   /// is kept, the one of order the pressure (|tr E| ~ p / lambda) dropped, so K_lambda is
-  /// symmetric positive semidefinite. weight w_K >= 0, s (theta dt: solver/explicit_integrator.hpp).
+  /// symmetric positive semidefinite. weight w_K >= 0, s (theta dt: solver/implicit_kick.hpp).
   /// A non-empty `off_diagonal` (sized node_count) also receives the off-diagonal entries of each
   /// node's dim x dim block (fem/nodal_block.hpp: the nodal-block preconditioner).
   void prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight, std::span<Vec<dim>> diagonal,

@@ -2,7 +2,7 @@
 // Sec. 3.1: cell 4000 hex8 cube-sphere, substrate 2916 hex8; studies/presets/paper-calibrated.toml
 // with the actin switch on from t = 0, so tensions, adhesion and the director all work), and
 // of each term's parts on that scene's state, for 1 and 2 OpenMP threads.
-//   FullStep           ExplicitIntegrator::step() (drift, advance, forces, ledger, checks);
+//   FullStep           LeapfrogIntegrator::step() (drift, advance, forces, ledger, checks);
 //                      counter heap_allocations_per_step: operator new calls inside the loop
 //                      (must be 0);
 //   TermForces/<term>  one term's add_forces;
@@ -15,7 +15,7 @@
 #include "adhesion/adhesion_term.hpp"
 #include "params/study.hpp"
 #include "scene/dynamics.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <benchmark/benchmark.h>
 #include <omp.h>
@@ -52,7 +52,7 @@ namespace {
 /// The paper scene, started and advanced a few steps, with its integrator.
 struct PaperScene {
   Scene<3> scene;
-  std::unique_ptr<ExplicitIntegrator<3>> integrator;
+  std::unique_ptr<LeapfrogIntegrator<3>> integrator;
   int element_count = 0;
 };
 
@@ -68,7 +68,7 @@ PaperScene& paper_scene(int threads) {
     slot->scene = build_scene<3>(study.parameters);
     IntegratorOptions options;
     options.fixed_dt = study.parameters.time.dt;
-    slot->integrator = std::make_unique<ExplicitIntegrator<3>>(slot->scene.state, slot->scene.terms, options);
+    slot->integrator = std::make_unique<LeapfrogIntegrator<3>>(slot->scene.state, slot->scene.terms, options);
     slot->integrator->initialize();
     for (int n = 0; n < 20; ++n) slot->integrator->step();
     for (const auto& body : slot->scene.state.bodies) slot->element_count += body.reference.element_count();

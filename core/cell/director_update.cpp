@@ -1,16 +1,20 @@
+// NematicTerm, the director field and its update (Fan & Li, Eq. 26-29): construction, the
+// Laplacian (stiffness) and velocity-gradient passes, the molecular field s = -eta lap(h), the
+// free energy and its gradient, advance() with substeps or the implicit diffusion (conjugate
+// gradients), the step limits, anchoring on the free surface, and the checkpoint state.
+// Declared in cell/nematic_term.hpp.
+
 #include "cell/nematic_term.hpp"
 
-
+#include "cell/nematic_kernels.hpp"
 #include "fem/q1_modes.hpp"
-#include "mesh/quality.hpp"
 #include "solver/conjugate_gradients.hpp"
 #include "solver/deterministic_sum.hpp"
-#include "solver/explicit_integrator.hpp"
+#include "solver/leapfrog_integrator.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <Eigen/SVD>
 
 #include <algorithm>
 #include <cmath>
@@ -21,90 +25,9 @@
 
 namespace cellspread {
 
+using namespace nematic_detail;
+
 namespace {
-
-// Below these sizes a loop runs on one thread (as fem/element_assembly.hpp): forking a team costs
-// microseconds, more than a few hundred element updates.
-constexpr int kParallelElements = 512;
-
-template <int dim>
-constexpr int corners = Q1<dim>::node_count;
-
-template <int dim>
-typename Q1<dim>::NodalVectors gather_corners(std::span<const Vec<dim>> nodal,
-                                              const typename Mesh<dim>::Element& element) {
-  typename Q1<dim>::NodalVectors values;
-  for (int a = 0; a < corners<dim>; ++a) values.col(a) = nodal[element[a]];
-  return values;
-}
-
-/// Current gradients grad N_a (columns) and weight w det J at one Gauss point.
-template <int dim>
-struct GaussGeometry {
-  typename Q1<dim>::NodalGradients gradients;
-  double weighted_volume;
-};
-
-template <int dim>
-GaussGeometry<dim> gauss_geometry(const typename Q1<dim>::NodalVectors& x,
-                                  const typename Q1<dim>::NodalGradients& reference_gradients) {
-  const typename Q1<dim>::Tensor jacobian = Q1<dim>::jacobian(x, reference_gradients);
-  GaussGeometry<dim> geometry;
-  geometry.weighted_volume = jacobian.determinant() * Q1<dim>::gauss_weight;
-  geometry.gradients = jacobian.inverse().transpose() * reference_gradients;
-  return geometry;
-}
-
-/// Monomial modes (binary order, fem/q1_modes.hpp) of the element's positions about its
-/// corner 0 (the transforms then subtract numbers of the element's size).
-template <int dim>
-[[gnu::always_inline]] inline CornerVectors<dim> position_modes(std::span<const Vec<dim>> x, const typename Mesh<dim>::Element& element) {
-  CornerVectors<dim> modes;
-  const Vec<dim> origin = x[element[0]];
-  for (int a = 0; a < corners<dim>; ++a) modes[binary_index<dim>(a)] = x[element[a]] - origin;
-  monomial_analysis<dim>(modes);
-  return modes;
-}
-
-/// Current geometry at one Gauss point: J^-1 = dxi/dx and w det J. The passes work in xi:
-/// grad u = (du/dxi) J^-1 and sum_q G_q grad N_a(q) = sum_q (G_q J^-T) grad_xi N_a(q), so
-/// the 2^dim current nodal gradients are never formed.
-template <int dim>
-struct CurrentGaussPoint {
-  typename Q1<dim>::Tensor inverse_jacobian;
-  double weighted_volume;
-};
-
-template <int dim>
-[[gnu::always_inline]] inline CurrentGaussPoint<dim> current_gauss_point(const CornerVectors<dim>& positions, int q) {
-  const typename Q1<dim>::Tensor jacobian = modal_reference_gradient<dim>(positions, q);
-  return {jacobian.inverse(), jacobian.determinant() * Q1<dim>::gauss_weight};
-}
-
-/// Nodal vectors (VTK order, columns) from modal reactions after their synthesis.
-template <int dim>
-[[gnu::always_inline]] inline typename Q1<dim>::NodalVectors nodal_from_reactions(CornerVectors<dim>& reactions) {
-  monomial_synthesis<dim>(reactions);
-  typename Q1<dim>::NodalVectors nodal;
-  for (int a = 0; a < corners<dim>; ++a) nodal.col(a) = reactions[binary_index<dim>(a)];
-  return nodal;
-}
-
-/// The nodal vectors of a batch's modal reactions (their synthesis) into slot_vectors, element
-/// e's corner a at e 2^dim + a, for the lanes in use.
-template <int dim, class Batch>
-[[gnu::always_inline]] inline void store_reactions(const Batch& batch, LaneModes<dim>& reactions,
-                                                   Vec<dim>* slot_vectors) {
-  constexpr int n = nodes_per_element<dim>;
-  monomial_synthesis<dim>(reactions);
-  for (int l = 0; l < batch.count; ++l) {
-    const int slot = (batch.first + l) * n;
-    for (int a = 0; a < n; ++a) {
-      const int i = binary_index<dim>(a);
-      for (int c = 0; c < dim; ++c) slot_vectors[slot + a][c] = reactions[i].component[c][l];
-    }
-  }
-}
 
 /// The director's Laplacian pass on four elements side by side (NematicTerm::laplacian_pass,
 /// fem/element_lanes.hpp): with with_geometry J^-1 and w det J at the positions x into geometry
@@ -150,44 +73,6 @@ CELLSPREAD_SIMD_CLONES void director_stiffness_batch(const Batch& batch, std::sp
       for (int a = 0; a < n; ++a) slot_masses[(batch.first + l) * n + a] = masses[a][l];
     }
   }
-}
-
-/// The nematic stress's reactions on four elements side by side (NematicTerm::stress_pass, the
-/// arithmetic of stress_forces_of per lane): at each Gauss point h_q = sum_a N_a h_a,
-/// s_q = sum_a N_a s_a, sigma = nematic_stress(h_q, s_q) (Eq. 25 terms 3-5, the full asymmetric
-/// tensor), f_a = -sum_q (w sigma J^-T) grad_xi N_a(q), into slot_vectors.
-template <int dim, class Batch, class Geometry, class ShapeValues>
-CELLSPREAD_SIMD_CLONES void director_stress_batch(const Batch& batch, std::span<const Vec<dim>> h,
-                                                  std::span<const Vec<dim>> s, const ShapeValues& shape_values,
-                                                  const Geometry& geometry, const NematicParams& constants,
-                                                  Vec<dim>* slot_vectors) {
-  constexpr int n = nodes_per_element<dim>;
-  constexpr int points = Q1<dim>::gauss_point_count;
-  Lanes4 corner_h[n][dim], corner_s[n][dim];
-  for (int a = 0; a < n; ++a) {
-    for (int c = 0; c < dim; ++c) {
-      gather_lanes<dim>(batch, h, a, c, corner_h[a][c]);
-      gather_lanes<dim>(batch, s, a, c, corner_s[a][c]);
-    }
-  }
-  LaneModes<dim> reactions{};
-  for (int q = 0; q < points; ++q) {
-    Lanes4 h_q[dim], s_q[dim];
-    for (int c = 0; c < dim; ++c) {
-      h_q[c] = shape_values[q][0] * corner_h[0][c];
-      s_q[c] = shape_values[q][0] * corner_s[0][c];
-      for (int a = 1; a < n; ++a) {
-        h_q[c] += shape_values[q][a] * corner_h[a][c];
-        s_q[c] += shape_values[q][a] * corner_s[a][c];
-      }
-    }
-    LaneTensor<dim> sigma, weighted;
-    nematic_stress_entries<dim>(h_q, s_q, constants, sigma.entry);
-    lane_product_transposed<dim>(sigma, geometry.inverse_jacobian[q], weighted);  // sigma J^-T
-    lane_scale<dim>(weighted, -geometry.weighted_volume[q]);
-    lane_accumulate_reactions<dim>(weighted, q, reactions);
-  }
-  store_reactions<dim>(batch, reactions, slot_vectors);
 }
 
 /// The director's element stiffness matrices on four elements side by side
@@ -583,93 +468,6 @@ std::vector<Vec<dim>> NematicTerm<dim>::director_free_energy_gradient(std::span<
 }
 
 template <int dim>
-typename NematicTerm<dim>::NodalVectors NematicTerm<dim>::element_forces(std::span<const Vec<dim>> x,
-                                                                         std::span<const Vec<dim>> h,
-                                                                         std::span<const Vec<dim>> s,
-                                                                         int element) const {
-  const CornerVectors<dim> x_modes = position_modes<dim>(x, elements_[element]);
-  return stress_forces_of(element, h, s, [&](int q) { return current_gauss_point<dim>(x_modes, q); });
-}
-
-template <int dim>
-template <typename GeometryAt>
-typename NematicTerm<dim>::NodalVectors NematicTerm<dim>::stress_forces_of(int element, std::span<const Vec<dim>> h,
-                                                                           std::span<const Vec<dim>> s,
-                                                                           const GeometryAt& geometry_at) const {
-  const auto& nodes = elements_[element];
-  const NodalVectors corners_h = gather_corners<dim>(h, nodes);
-  const NodalVectors corners_s = gather_corners<dim>(s, nodes);
-  CornerVectors<dim> reactions;
-  for (auto& reaction : reactions) reaction.setZero();
-  for (int q = 0; q < Element::gauss_point_count; ++q) {
-    const CurrentGaussPoint<dim> g = geometry_at(q);
-    const Vec<dim> h_q = corners_h * shape_values_[q];
-    const Vec<dim> s_q = corners_s * shape_values_[q];
-    const Tensor sigma = nematic_stress<dim>(h_q, s_q, constants_);
-    // f_a,i = -int sigma_ij dN_a/dx_j (the full tensor, never sym(sigma))
-    //       = -sum_q (w sigma J^-T) grad_xi N_a(q).
-    accumulate_modal_reactions<dim>((-g.weighted_volume) * (sigma * g.inverse_jacobian.transpose()), q, reactions);
-  }
-  return nodal_from_reactions<dim>(reactions);
-}
-
-template <int dim>
-void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
-                                      std::span<const Vec<dim>> s, std::span<Vec<dim>> f) {
-  check_nodal(x, "positions");
-  check_nodal(h, "director");
-  check_nodal(s, "molecular field");
-  check_nodal(std::span<const Vec<dim>>(f.data(), f.size()), "forces");
-  stress_pass(x, h, s, f, false);
-}
-
-template <int dim>
-void NematicTerm<dim>::stress_pass(std::span<const Vec<dim>> x, std::span<const Vec<dim>> h,
-                                   std::span<const Vec<dim>> s, std::span<Vec<dim>> f, bool geometry_cached) {
-  if (geometry_cached) {
-    // The laplacian pass's J^-1 and w at these positions, four elements side by side.
-    const int batches = static_cast<int>(batches_.size());
-#pragma omp parallel for schedule(static) if (element_count() > kParallelElements)
-    for (int b = 0; b < batches; ++b) {
-      director_stress_batch<dim>(batches_[b], h, s, shape_values_, batch_geometry_[b], constants_,
-                                 slot_vectors_.data());
-    }
-  } else {
-    const int count = element_count();
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-    for (int e = 0; e < count; ++e) {
-      const NodalVectors forces = element_forces(x, h, s, e);
-      for (int a = 0; a < corners<dim>; ++a) slot_vectors_[e * corners<dim> + a] = forces.col(a);
-    }
-  }
-  gather_slot_vectors(f);
-}
-
-template <int dim>
-void NematicTerm<dim>::nematic_forces(std::span<const Vec<dim>> x, std::span<Vec<dim>> f) {
-  check_nodal(std::span<const Vec<dim>>(f.data(), f.size()), "forces");
-  molecular_field_into(x, h_);  // leaves the Gauss geometry of x in the buffers
-  stress_pass(x, h_, molecular_, f, true);
-}
-
-template <int dim>
-void NematicTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {
-  const std::vector<Vec<dim>>& x = state.bodies[body_].x;
-  nematic_forces(x, forces_);
-  laplacian_cached_ = true;  // K h and M at (x^n, h^n): what the next advance() needs
-  std::vector<Vec<dim>>& total = forces[body_];
-  for (std::size_t n = 0; n < total.size(); ++n) total[n] += forces_[n];
-  if (has_previous_) {
-    work_ += 0.5 * deterministic_sum(x.size(), [&](std::size_t n) {
-      return (previous_forces_[n] + forces_[n]).dot(x[n] - previous_positions_[n]);
-    });
-  }
-  previous_forces_ = forces_;
-  previous_positions_ = x;
-  has_previous_ = true;
-}
-
-template <int dim>
 std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
   check_nodal(x, "positions");
@@ -722,11 +520,6 @@ double NematicTerm<dim>::element_diffusion_eigenvalue_bound(std::span<const Vec<
   const Eigen::Matrix<double, n, n> scaled = scale.asDiagonal() * stiffness * scale.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, n, n>> solver(scaled, Eigen::EigenvaluesOnly);
   return solver.eigenvalues()[n - 1];  // ascending
-}
-
-template <int dim>
-TermEnergy NematicTerm<dim>::energy(const SystemState<dim>&) const {
-  return TermEnergy{0.0, 0.0, work_};
 }
 
 template <int dim>
@@ -994,82 +787,6 @@ template <int dim>
 bool NematicTerm<dim>::is_anchored(int node) const {
   const int slot = anchored_slot_[node];
   return slot >= 0 && node_is_anchored_[slot] != 0;
-}
-
-template <int dim>
-std::vector<DipoleMoment<dim>> NematicTerm<dim>::element_dipoles(std::span<const Vec<dim>> x,
-                                                                 std::span<const Vec<dim>> h,
-                                                                 std::span<const Vec<dim>> s,
-                                                                 std::vector<Tensor>* stresses) const {
-  std::vector<DipoleMoment<dim>> dipoles(elements_.size());
-  if (stresses) stresses->resize(elements_.size());
-  const int count = element_count();
-#pragma omp parallel for schedule(static) if (count > kParallelElements)
-  for (int e = 0; e < count; ++e) {
-    const auto& nodes = elements_[e];
-    const NodalVectors corners_x = gather_corners<dim>(x, nodes);
-    const NodalVectors corners_h = gather_corners<dim>(h, nodes);
-    const NodalVectors corners_s = gather_corners<dim>(s, nodes);
-    Tensor integral = Tensor::Zero();
-    double volume = 0.0;
-    for (int q = 0; q < Element::gauss_point_count; ++q) {
-      const GaussGeometry<dim> g = gauss_geometry<dim>(corners_x, reference_gradients_[q]);
-      integral += g.weighted_volume *
-                  nematic_stress<dim>(corners_h * shape_values_[q], corners_s * shape_values_[q], constants_);
-      volume += g.weighted_volume;
-    }
-    const Tensor mean = integral / volume;
-    dipoles[e] = dipole_moment<dim>(mean);
-    if (stresses) (*stresses)[e] = mean;
-  }
-  return dipoles;
-}
-
-template <int dim>
-NematicElementFields<dim> NematicTerm<dim>::element_fields(const SystemState<dim>& state, NematicAxis axis) {
-  const std::vector<Vec<dim>>& x = state.bodies[body_].x;
-  molecular_field_into(x, h_);
-  NematicElementFields<dim> fields;
-  fields.dipole = element_dipoles(x, h_, molecular_, &fields.stress);
-  fields.polarization.resize(elements_.size());
-  fields.orientation_order.resize(elements_.size());
-  for (int e = 0; e < element_count(); ++e) {
-    const Tensor rotation = element_rotation(x, e);
-    // The dipole is an axial vector: a proper rotation carries it like a vector in 3D and
-    // leaves the out-of-plane component of plane strain unchanged.
-    if constexpr (dim == 3) {
-      fields.polarization[e] = fields.dipole[e] - rotation * initial_dipole_[e];
-    } else {
-      fields.polarization[e] = fields.dipole[e] - initial_dipole_[e];
-    }
-    Vec<dim> n = rotation * initial_axis_[e];
-    if (axis == NematicAxis::current) {
-      n = gather_corners<dim>(std::span<const Vec<dim>>(h_), elements_[e]).rowwise().mean();
-    }
-    fields.orientation_order[e] = orientation_order<dim>(fields.polarization[e], n);
-  }
-  return fields;
-}
-
-template <int dim>
-typename NematicTerm<dim>::Tensor NematicTerm<dim>::element_rotation(std::span<const Vec<dim>> x, int element) const {
-  const auto& nodes = elements_[element];
-  const typename Element::NodalGradients centre_gradients = Element::reference_gradients(Vec<dim>::Zero());
-  const NodalVectors corners_x0 = gather_corners<dim>(std::span<const Vec<dim>>(reference_nodes_), nodes);
-  const Tensor reference_jacobian = Element::jacobian(corners_x0, centre_gradients);
-  const Tensor current_jacobian = Element::jacobian(gather_corners<dim>(x, nodes), centre_gradients);
-  const Tensor deformation_gradient = current_jacobian * reference_jacobian.inverse();
-  const Eigen::JacobiSVD<Tensor> svd(deformation_gradient, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Tensor u = svd.matrixU();
-  const Tensor v = svd.matrixV();
-  if ((u * v.transpose()).determinant() < 0.0) u.col(dim - 1) *= -1.0;  // keep R proper
-  return u * v.transpose();
-}
-
-template <int dim>
-NematicNodalFields<dim> NematicTerm<dim>::nodal_fields(const SystemState<dim>& state) {
-  molecular_field_into(state.bodies[body_].x, h_);
-  return NematicNodalFields<dim>{h_, molecular_};
 }
 
 template <int dim>

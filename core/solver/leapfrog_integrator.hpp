@@ -4,25 +4,17 @@
 //   f^(n+1)     = sum of the terms at (x^(n+1), v^(n+1/2))
 //   v^(n+3/2)   = v^(n+1/2) + (dt_n + dt_(n+1))/2 * f^(n+1) / m
 // started by the half kick v^(1/2) = v^0 + dt_0/2 * f^0 / m. Dirichlet nodes keep x and v = 0.
-// With IntegratorOptions::implicit_viscosity the terms' velocity-linear parts f = -C(x) v
-// (ImplicitViscosity, the cell's viscosity) are taken implicitly in the kick (IMEX):
-//   (M + k C(x^(n+1))) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1),   k = (dt_n + dt_(n+1))/2,
-// solved by Jacobi-preconditioned conjugate gradients from v^(n+1/2); backward Euler in the
-// viscosity has no stability limit, so those terms drop their viscous limit.
-// With IntegratorOptions::implicit_bulk the terms' stiff parts K(x) (the cell's bulk; with
-// implicit_substrate_bulk also the substrate's lambda part, in a kick of its own) are
-// corrected implicitly too, Newmark's beta = theta, gamma = 1/2 in the leapfrog's form:
-//   (M + k C + k theta dt_(n+1) K) v^(n+3/2) = M v^(n+1/2) + k f_explicit^(n+1) + k theta dt_(n+1) K v^(n+1/2),
-// i.e. the force f(x^(n+1)) is taken at x^(n+1) + theta (x^(n+2) - 2 x^(n+1) + x^n) to first order:
-// unconditionally stable for a linear K when theta >= 1/4, no numerical damping (gamma = 1/2),
-// the acoustic modes' periods lengthened instead; those terms drop their acoustic limit.
+// With IntegratorOptions::implicit_viscosity the bodies with implicit terms (the cell's viscosity,
+// with implicit_bulk its bulk, with implicit_substrate_bulk the substrate's lambda part) take the
+// kick implicitly in those parts instead (IMEX, Newmark-corrected bulks: solver/implicit_kick.hpp),
+// and those terms drop the critical steps the parts impose.
 // The step is fixed or safety x the smallest critical step of all terms; every step is checked
 // for non-finite values, inverted elements and energy growth, and a failure names the step,
 // time, dt, body and element while the last good state is kept for output.
 
+#include "solver/implicit_kick.hpp"
 #include "solver/system.hpp"
 
-#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -49,14 +41,14 @@ struct IntegratorOptions {
   /// t = 0: an element is collapsing, and the run would grind on at ever smaller steps (a 2D
   /// droplet whose contact-line element folded took 1.2 million steps to reach det J < 0).
   double step_collapse_fraction = 1e-3;
-  /// Take the ImplicitViscosity terms' viscous parts implicitly (IMEX, see the file comment).
+  /// Take the ImplicitViscosity terms' viscous parts implicitly (IMEX, solver/implicit_kick.hpp).
   bool implicit_viscosity = false;
   /// The implicit kick's conjugate gradients stop when the preconditioned residual norm is
   /// this fraction of the right-hand side's; a run fails if it takes more than max_iterations.
   double implicit_tolerance = 1e-9;
   int implicit_max_iterations = 500;
-  /// Also correct the ImplicitViscosity terms' stiff parts implicitly (Newmark, see the file
-  /// comment); needs implicit_viscosity (the same conjugate gradients solve both).
+  /// Also correct the ImplicitViscosity terms' stiff parts implicitly (Newmark,
+  /// solver/implicit_kick.hpp); needs implicit_viscosity (the same conjugate gradients solve both).
   bool implicit_bulk = false;
   /// Newmark's beta for implicit_bulk: 1/4 is the stability bound for the exact tangent; 1/2
   /// leaves room for the tangent's approximations (the geometric part p dB is left out, and K is
@@ -131,9 +123,12 @@ class UnstableStepError : public std::runtime_error {
 };
 
 template <int dim>
-class ExplicitIntegrator {
+class LeapfrogIntegrator {
  public:
-  ExplicitIntegrator(SystemState<dim>& state, ForceTerms<dim>& terms, IntegratorOptions options);
+  LeapfrogIntegrator(SystemState<dim>& state, ForceTerms<dim>& terms, IntegratorOptions options);
+  /// The implicit kick holds a reference to options_: an integrator stays where it was built.
+  LeapfrogIntegrator(const LeapfrogIntegrator&) = delete;
+  LeapfrogIntegrator& operator=(const LeapfrogIntegrator&) = delete;
 
   /// Evaluates every term's critical step and chooses dt; changes nothing else. Throws
   /// UnstableStepError for a fixed dt above a critical step (unless allowed).
@@ -160,51 +155,58 @@ class ExplicitIntegrator {
   const StepLimit& binding_limit() const { return binding_; }
   const std::vector<std::string>& term_names() const { return term_names_; }
   const BodyForces<dim>& forces() const { return forces_; }
-  /// Conjugate-gradient iterations of the last implicit kick (0 without implicit viscosity).
-  int implicit_iterations() const { return implicit_iterations_; }
-  /// Implicit kicks taken and their conjugate-gradient iterations in all, since t = 0 (a resumed
-  /// run carries its checkpoint's totals on).
-  long long implicit_kicks() const { return implicit_kicks_; }
-  long long implicit_iterations_total() const { return implicit_iterations_total_; }
-  /// Mean conjugate-gradient iterations per implicit kick since t = 0; none without implicit kicks.
-  std::optional<double> implicit_iterations_per_kick() const {
-    if (implicit_kicks_ == 0) return std::nullopt;
-    return static_cast<double>(implicit_iterations_total_) / static_cast<double>(implicit_kicks_);
-  }
-  /// The same mean per body (the cell's and the substrate's kicks solve different operators):
-  /// none for a body without implicit kicks, and none at all for a run resumed from a checkpoint
-  /// that did not keep the per-body counts (they would cover only part of the run).
-  std::vector<std::optional<double>> implicit_iterations_per_kick_by_body() const;
+  /// The implicit kick and its iteration counts (no body kicks there without implicit viscosity).
+  const ImplicitKick<dim>& implicit_kick() const { return implicit_kick_; }
 
  private:
+  /// What one step's phases hand on to the checks and the ledger.
+  struct StepSums {
+    double stored = 0.0;            ///< J, the terms' stored energies at x^(n+1)
+    double dissipation_rate = 0.0;  ///< W, at x^(n+1) with v^(n+1/2)
+    double external_work = 0.0;     ///< J, cumulative
+    double kinetic = 0.0;           ///< J, the kinetic form 1/2 m v^(n+1/2) . v^(n+3/2)
+    double plain_kinetic = 0.0;     ///< J, 1/2 m |v^(n+3/2)|^2: grows in an unstable linear mode too
+    double implicit_work = 0.0;     ///< J, the implicit viscous work booked this step
+    bool implicit_converged = true;
+    int non_finite_body = -1;       ///< the first body whose kinetic form is not finite
+  };
+
   /// Forces, energies and inversion checks of every term at the current state, into forces_
   /// and evaluations_ (one add_forces_and_evaluate per term: the ledger is kept every step at
   /// the cost of a few flops per element, not of a second pass over each mesh).
   void compute_forces();
   void evaluate_limits();
   double choose_dt() const;
-  void update_energies(double dt_taken);
   [[noreturn]] void fail(const std::string& what, int body, int element);
-  /// The implicit kick of body b: w solves (M + k C + k w_K K) w = M v + k f + k w_K K v on the
-  /// free components (forces_[b] holds f; w_K = theta drift_dt where a term of b took its
-  /// stiffness implicitly, else 0; the iterations into kick_buffers_[b].iterations), w
-  /// starting from v. Returns false if the iterations ran out; adds -v.F and -w.F (W) to the two
-  /// sums the ledger books, F = -C w - w_K K (w - v) the implicit force the kick applied.
-  bool implicit_kick(std::size_t b, double k, double drift_dt, const std::vector<Vec<dim>>& v,
-                     std::vector<Vec<dim>>& w, double& v_dot_cw, double& w_dot_cw);
-  /// -sum of the body's implicit terms' (C + w_K K) w, or of their w_K K w alone, into `into`.
-  void sum_implicit_forces(std::size_t b, const std::vector<Vec<dim>>& w, bool stiffness_only,
-                           std::vector<Vec<dim>>& into);
-  /// The implicit kicks of step(), one per body with implicit terms, into spare_v_; returns
-  /// whether all converged and adds each body's -v.F, -w.F to the sums in body order. Two such
-  /// bodies (the cell, the substrate with implicit_substrate_bulk) kick side by side, one thread
-  /// each, when the team has two threads and nesting is off: the kicks are independent solves, and
-  /// each runs its own node loops in the same order on one thread as on two (bitwise the same).
-  bool kick_implicit_bodies(double k, double drift_dt, std::vector<double>& v_dot_cw, std::vector<double>& w_dot_cw);
+  /// x^(n+1) = x^n + dt v^(n+1/2) into the spare buffers, swapped in, and the clock to t^(n+1).
+  void drift(double dt);
+  /// The terms' own fields (the director) to t^(n+1), then every force and energy at x^(n+1).
+  void advance_and_evaluate_terms(double dt);
+  /// The step after this one: the critical steps re-evaluated every limit_check_interval steps.
+  double next_step_size();
+  /// The terms' stored energies (per term into the ledger), dissipation rates and external work.
+  StepSums sum_term_energies();
+  /// The implicit kick of the bodies with implicit terms into spare_v_, and the viscous work it
+  /// books this step (half its own, half the last kick's that was pending).
+  void kick_implicit_bodies(double kick, double next_dt, StepSums& sums);
+  /// The explicit kick of the other bodies into spare_v_, every body's new v swapped in, and the
+  /// kinetic forms the ledger and the blow-up checks need.
+  void kick_and_swap_velocities(double kick, StepSums& sums);
+  /// Fails on what makes the new state unusable: an unconverged implicit kick, a non-finite
+  /// value, an inverted element, a next step that is not positive and finite.
+  void check_state(double dt, double next_dt, const StepSums& sums);
+  /// The energy ledger at x^(n+1): kinetic, stored, external work, dissipation trapezoidal in time.
+  void book_energies(double dt, const StepSums& sums);
+  /// Fails on energy growth: the balance residual, the plain kinetic energy, a kinetic form
+  /// flipping sign and growing, each against its energy scale.
+  void check_energies(const StepSums& sums);
+  /// Fails when the binding critical step has collapsed against its value at t = 0.
+  void check_step_collapse();
 
   SystemState<dim>& state_;
   ForceTerms<dim>& terms_;
   IntegratorOptions options_;
+  ImplicitKick<dim> implicit_kick_;
   BodyForces<dim> forces_;
   std::vector<TermEvaluation> evaluations_;  ///< per term, at the last compute_forces()
   // Spare buffers swapped with the bodies' x and v: the last good state survives a failure.
@@ -217,32 +219,7 @@ class ExplicitIntegrator {
   double previous_dissipation_rate_ = 0.0;  // W, at the end of the previous step
   long long steps_since_limits_ = 0;
   double initial_binding_dt_ = 0.0;  // s
-  // Implicit viscosity: the terms per body, and the conjugate-gradient buffers (one body's size).
-  std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;
-  std::vector<char> stiffness_implicit_;  ///< per body: a term of it took its stiffness (w_K > 0)
-  /// One body's conjugate-gradient buffers: each body with implicit terms has its own, so two
-  /// bodies' kicks can run side by side (kick_implicit_bodies).
-  struct KickBuffers {
-    std::vector<Vec<dim>> implicit_force, implicit_part, residual, direction, preconditioned, product, diagonal,
-        stiffness_force;
-    std::vector<Vec<dim>> applied_force;  ///< f_C'(w) accumulated through the kick's iterations
-    /// implicit_block_preconditioner: the operator's nodal off-diagonals (summed, one term's),
-    /// and the inverse blocks of M + k (C + w_K K) (fem/nodal_block.hpp's layout)
-    std::vector<Vec<dim>> off_diagonal, off_part, inverse_diagonal, inverse_off;
-    ThreadPartition whole_body;  ///< one part over the body's nodes: the kick's loops without a term's partition
-    int iterations = 0;          ///< the last kick's
-  };
-  std::vector<KickBuffers> kick_buffers_;  ///< per body (empty buffers for a body without implicit terms)
-  std::vector<double> kick_v_dot_cw_, kick_w_dot_cw_;  ///< per body, the kicks' ledger sums (no allocation per step)
   double pending_implicit_dissipation_ = 0.0;  // J
-  double previous_kick_ = 0.0;  // s, the last kick's k (0: none yet; implicit_extrapolation)
-  int implicit_iterations_ = 0;
-  long long implicit_kicks_ = 0;
-  long long implicit_iterations_total_ = 0;
-  std::vector<long long> implicit_kicks_by_body_, implicit_iterations_by_body_;
-  bool by_body_counts_cover_run_ = true;  ///< false after resuming from a checkpoint without them
-  /// Books body b's last implicit kick in the counts above.
-  void count_kick(std::size_t b);
 };
 
 }  // namespace cellspread
