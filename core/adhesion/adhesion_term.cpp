@@ -124,6 +124,27 @@ template double smallest_areal_mass<2>(const BodyState<2>&, const std::vector<Me
 template double smallest_areal_mass<3>(const BodyState<3>&, const std::vector<Mesh<3>::Face>&, int);
 
 template <int dim>
+StepLimit adhesion_step_limit(const SystemState<dim>& state, const FlatGapLaw& law, int cell_body,
+                              const std::vector<typename Mesh<dim>::Face>& cell_faces, int substrate_body,
+                              const std::vector<typename Mesh<dim>::Face>& substrate_faces, int order) {
+  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body], cell_faces, order);
+  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body], substrate_faces, order);
+  const double inverse_mass = 1.0 / m_cell + 1.0 / m_substrate;
+  StepLimit limit;
+  limit.mechanism = "adhesion";
+  limit.dt = inverse_mass > 0.0 ? 2.0 / std::sqrt(flat_stiffness_at_equilibrium(law) * inverse_mass)
+                                : std::numeric_limits<double>::infinity();
+  limit.body = m_cell <= m_substrate ? cell_body : substrate_body;
+  limit.formula = "2 / sqrt(k (1/m_c + 1/m_s)), k = dT/dg at g*, m the smallest areal mass of a face point";
+  return limit;
+}
+
+template StepLimit adhesion_step_limit<2>(const SystemState<2>&, const FlatGapLaw&, int, const std::vector<Mesh<2>::Face>&,
+                                          int, const std::vector<Mesh<2>::Face>&, int);
+template StepLimit adhesion_step_limit<3>(const SystemState<3>&, const FlatGapLaw&, int, const std::vector<Mesh<3>::Face>&,
+                                          int, const std::vector<Mesh<3>::Face>&, int);
+
+template <int dim>
 AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
                                 std::vector<Face> substrate_faces, const FlatGapLaw& law, double cutoff,
                                 double skin, int order, double far_field_distance)
@@ -617,15 +638,7 @@ TermEnergy AdhesionTerm<dim>::energy(const SystemState<dim>& state) const {
 
 template <int dim>
 std::vector<StepLimit> AdhesionTerm<dim>::step_limits(const SystemState<dim>& state) const {
-  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body_], search_.faces_a(), order_);
-  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body_], search_.faces_b(), order_);
-  const double k = flat_stiffness_at_equilibrium(law_);
-  const double inverse_mass = 1.0 / m_cell + 1.0 / m_substrate;
-  StepLimit limit;
-  limit.mechanism = "adhesion";
-  limit.dt = inverse_mass > 0.0 ? 2.0 / std::sqrt(k * inverse_mass) : std::numeric_limits<double>::infinity();
-  limit.body = m_cell <= m_substrate ? cell_body_ : substrate_body_;
-  return {limit};
+  return {adhesion_step_limit<dim>(state, law_, cell_body_, search_.faces_a(), substrate_body_, search_.faces_b(), order_)};
 }
 
 template <int dim>

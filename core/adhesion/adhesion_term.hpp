@@ -75,6 +75,14 @@ namespace cellspread {
 template <int dim>
 double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order);
 
+/// The adhesion's critical step, both adhesion terms': two surface points held together by the
+/// flat-gap stiffness k = dT/dg at g* per unit area (Eq. 11), each of the smallest areal mass of
+/// its body's adhering faces: omega^2 = k (1/m_c + 1/m_s), the leapfrog's limit 2 / omega.
+template <int dim>
+StepLimit adhesion_step_limit(const SystemState<dim>& state, const FlatGapLaw& law, int cell_body,
+                              const std::vector<typename Mesh<dim>::Face>& cell_faces, int substrate_body,
+                              const std::vector<typename Mesh<dim>::Face>& substrate_faces, int order);
+
 /// A face's four quadrature points side by side (lane q = point q): positions and area vectors.
 template <int dim>
 struct AdhesionFourPoints {

@@ -94,15 +94,7 @@ TermEnergy LocalGapAdhesionTerm<dim>::energy(const SystemState<dim>& state) cons
 
 template <int dim>
 std::vector<StepLimit> LocalGapAdhesionTerm<dim>::step_limits(const SystemState<dim>& state) const {
-  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body_], cell_faces_, order_);
-  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body_], substrate_faces_, order_);
-  const double inverse_mass = 1.0 / m_cell + 1.0 / m_substrate;
-  StepLimit limit;
-  limit.mechanism = "adhesion";
-  limit.dt = inverse_mass > 0.0 ? 2.0 / std::sqrt(flat_stiffness_at_equilibrium(law_) * inverse_mass)
-                                : std::numeric_limits<double>::infinity();
-  limit.body = m_cell <= m_substrate ? cell_body_ : substrate_body_;
-  return {limit};
+  return {adhesion_step_limit<dim>(state, law_, cell_body_, cell_faces_, substrate_body_, substrate_faces_, order_)};
 }
 
 template class LocalGapAdhesionTerm<2>;

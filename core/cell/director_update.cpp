@@ -474,24 +474,27 @@ std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& sta
   double largest_squared = 0.0;
   for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
   // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
-  // it is taken at |h| = 1 (eps^2 / gamma), the bound scene/derived_physics.cpp reports.
+  // it is taken at |h| = 1 (eps^2 / gamma).
   const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
   const StepLimit landau{"landau_ginzburg",
-                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1};
-  StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1};
+                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1,
+                         "2 eps^2 / (gamma max(3 |h|^2 - 1, 2)), |h| the largest"};
+  constexpr const char* kDiffusionFormula = "min_e 2 / (gamma lambda_max(M_e^-1 K_e)), K_e, M_e the element's Laplacian and lumped mass";
+  StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1, kDiffusionFormula};
   if (implicit_diffusion_) {  // backward Euler: no diffusion limit, no substeps to size
     diffusion_limit_ = diffusion.dt;
     return {landau};
   }
   for (int e = 0; e < element_count(); ++e) {
     const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
-    if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e};
+    if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e, kDiffusionFormula};
   }
   // The substeps of advance() are sized from this value until the next evaluation (every
   // limit_check_interval steps, and checkpointed, so a resumed run takes the same substeps).
   diffusion_limit_ = diffusion.dt;
   if (max_substeps_ > 1) {
     diffusion.mechanism = "director_diffusion_substepped";
+    diffusion.formula = "0.8 K x the director diffusion's, K = nematic.max_substeps";
     diffusion.dt *= max_substeps_ * kSubstepFraction;
   }
   return {diffusion, landau};
@@ -504,9 +507,10 @@ double NematicTerm<dim>::element_diffusion_eigenvalue_bound(std::span<const Vec<
   // lambda_e = lambda_max(M_e^-1 K_e) of the element (M_e its lumped shares, M_a >= M_e,a):
   // rigorous on any shape, and exact on a uniform grid of cubes (4 / a^2, the mode alternating
   // along one axis). Computed as the largest eigenvalue of M_e^-1/2 K_e M_e^-1/2. Cheaper
-  // bounds are far off on the cube-sphere's flat corner elements: the finite-difference
-  // a^2 / (2 dim gamma) on the characteristic length overestimates their limit (1.267e-10 s
-  // where Gershgorin's bound on K_e already gives 1.216e-10 s), Gershgorin is 1.33x low on a cube.
+  // bounds are far off on the cube-sphere's flat corner elements: on the calibrated cell this
+  // bound gives 1.902e-10 s, the finite-difference a^2 / (2 dim gamma) on the smallest
+  // characteristic length 1.267e-10 s and Gershgorin's bound on K_e 1.216e-10 s; Gershgorin is
+  // 1.33x low on a cube.
   const NodalVectors corners_x = gather_corners<dim>(x, elements_[element]);
   constexpr int n = corners<dim>;
   Eigen::Matrix<double, n, n> stiffness = Eigen::Matrix<double, n, n>::Zero();

@@ -44,8 +44,10 @@ template <int dim>
 std::vector<StepLimit> CellFluidTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const BodyState<dim>& body = state.bodies[body_];
   const FluidTimeSteps limits = kernel_.critical_time_step(body.x, body.v, density_);
-  StepLimit acoustic{"cell_acoustic", limits.acoustic.time_step, body_, limits.acoustic.element};
-  StepLimit viscous{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element};
+  StepLimit acoustic{"cell_acoustic", limits.acoustic.time_step, body_, limits.acoustic.element,
+                     "min_e l_e / sqrt(kappa / rho_c), l_e an element's characteristic length"};
+  StepLimit viscous{"cell_viscous", limits.viscous.time_step, body_, limits.viscous.element,
+                    "min_e l_e^2 / (2 d mu / rho_c)"};
   // Backward Euler in the viscosity has no limit, nor the Newmark-corrected bulk (theta >= 1/4).
   std::vector<StepLimit> kept;
   if (!implicit_bulk_) kept.push_back(acoustic);

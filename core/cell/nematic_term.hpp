@@ -97,10 +97,9 @@
 // Stability: "director_diffusion" 2 / (gamma lambda_e), minimised over elements, lambda_e the
 // largest eigenvalue of the element's M_e^-1 K_e in the current configuration (a rigorous
 // bound of the assembled one on any shape, exact on a grid of cubes: a^2 / (2 gamma); the
-// finite-difference a^2 / (2 dim gamma) used before is 3x low on cubes, yet high on the
-// cube-sphere's flat corner elements), and "landau_ginzburg"
-// 2 eps^2 / (gamma (3 max|h|^2 - 1)) (forward Euler on the radial rate of r(h); eps^2 / gamma
-// at |h| = 1, as scene/derived_physics.cpp).
+// finite-difference a^2 / (2 dim gamma) is 3x low on cubes, yet high on the cube-sphere's flat
+// corner elements), and "landau_ginzburg" 2 eps^2 / (gamma (3 max|h|^2 - 1)) (forward Euler on
+// the radial rate of r(h); eps^2 / gamma at |h| = 1).
 //
 // Determinism: element passes write per-element buffers (parallel over elements), nodal sums
 // gather them in element order (parallel over nodes): results do not depend on the thread

@@ -516,8 +516,13 @@ std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& sta
   }
   const double gamma_max =
       std::max({params_.gamma_cm, params_.gamma_cs, params_.gamma_ms + params_.gamma_actin});
+  const char* formula = implicit_viscosity_ > 0.0
+                            ? "damped: (r + sqrt(r^2 + 4 w^2)) / (2 w^2), w^2 = gamma_max k^3 / rho_c, r = mu k^2 / rho_c, "
+                              "k = (2 pi)^(1/3) / l, l the shortest surface edge"
+                            : "sqrt(rho_c l^3 / (2 pi gamma_max)), l the shortest surface edge, "
+                              "gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin)";
   return {StepLimit{"capillary_wave", capillary_wave_critical_step(cell_density_, shortest, gamma_max, implicit_viscosity_),
-                    cell_body_, -1}};
+                    cell_body_, -1, formula}};
 }
 
 template <int dim>

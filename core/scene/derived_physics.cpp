@@ -2,8 +2,9 @@
 
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
-#include "interfaces/tension_term.hpp"
-#include "scene/initial_geometry.hpp"
+#include "mesh/quality.hpp"
+#include "scene/scene.hpp"
+#include "solver/leapfrog_integrator.hpp"
 #include "util/errors.hpp"
 
 #include <algorithm>
@@ -37,13 +38,24 @@ std::string no_angle_message(const std::string& which, const std::string& formul
                : " < -1 (non-wetting: the cell would not stay attached)");
 }
 
+/// The meshes' sizes and quality, and every term's critical step at t = 0, asked of the terms
+/// themselves on the scene a run would build: the limits are the run's, computed by one formula
+/// each (the term's). The integrator is made first: it tells each term which of its parts the
+/// time scheme takes implicitly, whose limits then no longer bind.
 template <int dim>
-void summarise_meshes(const Parameters& p, DerivedPhysics& d) {
-  const InitialBodies<dim> bodies = build_initial_bodies<dim>(p);
-  d.cell_mesh = {bodies.cell.element_count(), bodies.cell.node_count(), mesh_quality(bodies.cell)};
-  if (bodies.substrate) {
-    d.substrate_mesh = BodySummary{bodies.substrate->element_count(), bodies.substrate->node_count(),
-                                   mesh_quality(*bodies.substrate)};
+void summarise_scene(const Parameters& p, DerivedPhysics& d) {
+  Scene<dim> scene = build_scene<dim>(p);
+  const Mesh<dim>& cell = scene.state.bodies[0].reference;
+  d.cell_mesh = {cell.element_count(), cell.node_count(), mesh_quality(cell)};
+  if (scene.state.bodies.size() > 1) {
+    const Mesh<dim>& substrate = scene.state.bodies[1].reference;
+    d.substrate_mesh = BodySummary{substrate.element_count(), substrate.node_count(), mesh_quality(substrate)};
+  }
+  const LeapfrogIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
+  for (const auto& term : scene.terms) {
+    for (const StepLimit& limit : term->step_limits(scene.state)) {
+      d.critical_steps.push_back({limit.mechanism, limit.dt, limit.formula});
+    }
   }
 }
 
@@ -95,80 +107,27 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
   d.substrate_p_wave_m_per_s = std::sqrt((d.lame_lambda_Pa + 2.0 * d.lame_mu_Pa) / sub.density);
   d.substrate_s_wave_m_per_s = std::sqrt(d.lame_mu_Pa / sub.density);
 
-  // Meshes.
+  // Meshes and the terms' critical steps at t = 0.
   if (dim == 2) {
-    summarise_meshes<2>(p, d);
+    summarise_scene<2>(p, d);
   } else {
-    summarise_meshes<3>(p, d);
+    summarise_scene<3>(p, d);
   }
-
-  // Critical explicit steps on the smallest element h of each body.
-  const double h_cell = d.cell_mesh.quality.min_characteristic_length;
-  const double nu_cell = cell.viscosity / cell.density;
   auto& steps = d.critical_steps;
-  const TimeSchemeSwitches scheme = p.time.switches();
-  if (!scheme.implicit_bulk) {  // the Newmark-corrected bulk has no limit
-    steps.push_back({"cell_acoustic", h_cell / d.sound_speed_cell_m_per_s, "h / sqrt(kappa / rho_c)"});
-  }
-  if (!scheme.implicit_viscosity) {  // backward Euler in the viscosity (IMEX) has no limit
-    steps.push_back({"cell_viscous", h_cell * h_cell / (2.0 * dim * nu_cell), "h^2 / (2 d mu / rho_c)"});
-  }
-  if (scheme.damped_capillary_limit) {
-    steps.push_back({"capillary_wave",
-                     capillary_wave_critical_step(cell.density, h_cell, tension.gamma_cm, cell.viscosity),
-                     "damped: (r + sqrt(r^2 + 4 w^2)) / (2 w^2), w^2 = gamma_cm k^3 / rho_c, r = mu k^2 / rho_c, "
-                     "k = (2 pi)^(1/3) / h"});
-  } else {
-    steps.push_back({"capillary_wave",
-                     std::sqrt(cell.density * std::pow(h_cell, 3) / (2.0 * std::numbers::pi * tension.gamma_cm)),
-                     "sqrt(rho_c h^3 / (2 pi gamma_cm))"});
-  }
-  if (p.nematic.enabled) {
-    // A finite-difference estimate on the smallest characteristic length. The term itself
-    // (nematic_term.hpp) computes each element's eigenvalue: higher on cubes (h^2 / (2 gamma)),
-    // 1.90e-10 s against 1.267e-10 s here on the calibrated cell's flat corner elements.
-    if (p.nematic.implicit_diffusion) {
-      // Backward Euler: no diffusion limit (nematic_term.hpp).
-    } else if (p.nematic.max_substeps > 1) {
-      // With substeps the term reports max_substeps * 0.8 (kSubstepFraction) of its own limit.
-      steps.push_back({"director_diffusion_substepped",
-                       p.nematic.max_substeps * 0.8 * h_cell * h_cell / (2.0 * dim * p.nematic.gamma),
-                       "0.8 K h^2 / (2 d gamma), K = nematic.max_substeps"});
-    } else {
-      steps.push_back({"director_diffusion", h_cell * h_cell / (2.0 * dim * p.nematic.gamma), "h^2 / (2 d gamma)"});
-    }
-    // Linearised about |h| = 1 the Landau-Ginzburg force relaxes |h| at rate 2 gamma / eps^2;
-    // forward Euler is stable up to twice the inverse rate.
-    steps.push_back({"landau_ginzburg", p.nematic.epsilon * p.nematic.epsilon / p.nematic.gamma,
-                     "eps^2 / gamma"});
-  }
-  if (d.substrate_mesh) {
-    const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
-    if (scheme.implicit_substrate_bulk) {  // the Newmark-corrected lambda part has no limit
-      steps.push_back({"substrate_shear", h_sub / std::sqrt(2.0 * d.lame_mu_Pa / sub.density), "h / sqrt(2 mu / rho_s)"});
-    } else {
-      steps.push_back({"substrate_acoustic", h_sub / d.substrate_p_wave_m_per_s, "h / sqrt((lambda + 2 mu) / rho_s)"});
-    }
-  }
-  if (d.substrate_mesh && adhesion) {
-    const double h_sub = d.substrate_mesh->quality.min_characteristic_length;
-    // Two surface nodes held by the adhesion's stiffness k per unit area at g*: each carries
-    // the lumped mass of half its element layer per unit area, m = rho h / 2; the relative
-    // mode has omega^2 = k (1/m_c + 1/m_s) and the central-difference limit is 2 / omega.
-    const double areal_mass_cell = cell.density * h_cell / 2.0;
-    const double areal_mass_sub = sub.density * h_sub / 2.0;
-    const double omega = std::sqrt(d.adhesion_stiffness_Pa_per_m * (1.0 / areal_mass_cell + 1.0 / areal_mass_sub));
-    steps.push_back({"adhesion", 2.0 / omega, "2 / sqrt(k (2/(rho_c h_c) + 2/(rho_s h_s)))"});
-  }
   const auto smallest = std::min_element(steps.begin(), steps.end(),
                                          [](const CriticalStep& a, const CriticalStep& b) { return a.dt < b.dt; });
-  d.binding_mechanism = smallest->mechanism;
-  d.dt_used_s = p.time.dt > 0.0 ? p.time.dt : p.time.safety * smallest->dt;
+  const double critical = smallest == steps.end() ? std::numeric_limits<double>::infinity() : smallest->dt;
+  d.binding_mechanism = smallest == steps.end() || !std::isfinite(critical) ? "none" : smallest->mechanism;
+  d.dt_used_s = p.time.dt > 0.0 ? p.time.dt : p.time.safety * critical;
   // A step that underflows to 0 (a density of 1e-300 kg/m^3) takes forever: the run refuses it.
   d.steps_to_end = d.dt_used_s > 0.0 ? p.time.t_end / d.dt_used_s : std::numeric_limits<double>::infinity();
 
   // Every way the set cannot hold.
   auto& warnings = d.warnings;
+  if (!(p.time.dt > 0.0) && !std::isfinite(critical)) {
+    warnings.push_back("no term limits the time step under time.scheme = \"" + p.time.scheme +
+                       "\": set time.dt (a run refuses to start without it)");
+  }
   if (!d.young.degrees) {
     warnings.push_back(no_angle_message("Young's equation (Eq. 1)", "(gamma_ms - gamma_cs) / gamma_cm", d.young));
   }

@@ -2,7 +2,8 @@
 // What a parameter set implies physically, and every way it cannot hold: contact angles
 // (Eq. 1-3, with and without the adhesion's own work), the flat-gap equilibrium of the
 // surface-surface law (Eq. 9-11), time scales, and the explicit critical step of each
-// mechanism on the actual meshes. `cellspread params` prints this report.
+// mechanism, asked of the terms on the scene a run builds (the run's own limits at t = 0).
+// `cellspread params` prints this report.
 
 #include "mesh/quality.hpp"
 #include "params/parameters.hpp"
@@ -13,7 +14,7 @@
 
 namespace cellspread {
 
-/// The explicit stability limit of one mechanism, evaluated on the smallest element.
+/// The explicit stability limit of one mechanism at t = 0, as its term computes it.
 struct CriticalStep {
   std::string mechanism;  ///< "cell_acoustic", "adhesion", ...
   double dt;              ///< s

@@ -87,6 +87,8 @@ struct StepLimit {
   double dt = std::numeric_limits<double>::infinity();  ///< s
   int body = -1;
   int element = -1;
+  /// How the term computes it, for the report (`cellspread params`): a static string.
+  const char* formula = "";
 };
 
 /// Critical step of the integrator's leapfrog (solver/leapfrog_integrator.hpp) for one linear

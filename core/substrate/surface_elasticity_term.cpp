@@ -339,7 +339,9 @@ std::vector<StepLimit> SurfaceElasticityTerm<dim>::step_limits(const SystemState
       return h * std::sqrt(density / (small_strain_modulus * stiffening)) / lattice;
     };
     const auto [dt, face] = smallest_step(substrate, top_faces_, elastic_limit);
-    limits.push_back(StepLimit{"surface_elastic_wave", dt, substrate_body_, face});
+    limits.push_back(StepLimit{"surface_elastic_wave", dt, substrate_body_, face,
+                               "min_f h_f sqrt(rho_A / ((lambda^S + 2 mu^S) s_f)) / sqrt(d - 1), h_f a face's shortest edge, rho_A its smallest "
+                               "areal mass, s_f its SVK stiffening"});
   }
   if (viscous()) {
     const BodyState<dim>& cell = state.bodies[cell_body_];
@@ -347,7 +349,7 @@ std::vector<StepLimit> SurfaceElasticityTerm<dim>::step_limits(const SystemState
       return density * h * h / (2.0 * (dim - 1) * params_.viscosity);
     };
     const auto [dt, face] = smallest_step(cell, cell_faces_, viscous_limit);
-    limits.push_back(StepLimit{"surface_viscous", dt, cell_body_, face});
+    limits.push_back(StepLimit{"surface_viscous", dt, cell_body_, face, "min_f rho_A h_f^2 / (2 (d - 1) mu_S)"});
   }
   return limits;
 }
