@@ -304,43 +304,35 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
   const bool four = nq == 4;  // the four-lane face pairs (four_point_face_pair)
   search_.update(xc, xs);
 
-  // Face points and bounding spheres at the current positions.
-#pragma omp parallel for schedule(static) if (faces1.size() > kParallelFaces)
-  for (int f = 0; f < count1; ++f) {
-    sphere1_[f] = face_bounding_sphere<dim>(faces1[f], xc);
-    const FaceCorners<dim> corners = face_corners<dim>(xc, faces1[f]);
-    for (int q = 0; q < nq; ++q) {
-      const FacePoint<dim> point = face_point<dim>(corners, order_, q);
-      x1_[f * nq + q] = point.x;
-      a1_[f * nq + q] = point.area;
-    }
-    if (far) {
-      const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
-      centre1_[f] = centre.x;
-      area1_[f] = centre.area;
-    }
-  }
-#pragma omp parallel for schedule(static) if (faces2.size() > kParallelFaces)
-  for (int f = 0; f < count2; ++f) {
-    sphere2_[f] = face_bounding_sphere<dim>(faces2[f], xs);
-    const FaceCorners<dim> corners = face_corners<dim>(xs, faces2[f]);
-    for (int q = 0; q < nq; ++q) {
-      const FacePoint<dim> point = face_point<dim>(corners, order_, q);
-      x2_[f * nq + q] = point.x;
-      a2_[f * nq + q] = point.area;
-      if (four) {
-        for (int c = 0; c < dim; ++c) {
-          points2_[f].x[c][q] = point.x[c];
-          points2_[f].a[c][q] = point.area[c];
+  // Face points and bounding spheres at the current positions, for each side; the substrate's
+  // points also into the four-lane layout of four_point_face_pair.
+  const auto face_points = [&](const auto& faces, const std::vector<Vec<dim>>& x, auto& spheres, auto& points,
+                               auto& areas, auto& centres, auto& centre_areas, auto* lanes) {
+    const int count = static_cast<int>(faces.size());
+#pragma omp parallel for schedule(static) if (faces.size() > kParallelFaces)
+    for (int f = 0; f < count; ++f) {
+      spheres[f] = face_bounding_sphere<dim>(faces[f], x);
+      const FaceCorners<dim> corners = face_corners<dim>(x, faces[f]);
+      for (int q = 0; q < nq; ++q) {
+        const FacePoint<dim> point = face_point<dim>(corners, order_, q);
+        points[f * nq + q] = point.x;
+        areas[f * nq + q] = point.area;
+        if (lanes != nullptr && four) {
+          for (int c = 0; c < dim; ++c) {
+            (*lanes)[f].x[c][q] = point.x[c];
+            (*lanes)[f].a[c][q] = point.area[c];
+          }
         }
       }
+      if (far) {
+        const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
+        centres[f] = centre.x;
+        centre_areas[f] = centre.area;
+      }
     }
-    if (far) {
-      const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
-      centre2_[f] = centre.x;
-      area2_[f] = centre.area;
-    }
-  }
+  };
+  face_points(faces1, xc, sphere1_, x1_, a1_, centre1_, area1_, static_cast<decltype(&points2_)>(nullptr));
+  face_points(faces2, xs, sphere2_, x2_, a2_, centre2_, area2_, &points2_);
 
   if (search_.build_count() != chunk_build_) layout_chunks();
   const double b1b2 = law_.beta_1 * law_.beta_2;
