@@ -3,6 +3,7 @@
 // expected one, the error and the tolerance with the reason for it, and remembers failure.
 // A verification program returns `checks.exit_code()` from main.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -27,6 +28,11 @@ class Checks {
                 const std::string& reason) {
     const double error = std::fabs(measured - expected);
     return record(what, measured, expected, error, tolerance, "absolute", reason);
+  }
+
+  /// measured >= bound (a one-sided check: the error printed is how far below the bound).
+  bool at_least(const std::string& what, double measured, double bound, const std::string& reason) {
+    return record(what, measured, bound, std::max(0.0, bound - measured), 0.0, "below by", reason);
   }
 
   int exit_code() const {

@@ -602,6 +602,23 @@ std::vector<double> TensionTerm<dim>::contact_weights(const SystemState<dim>& st
 }
 
 template <int dim>
+std::vector<double> TensionTerm<dim>::node_gaps(const SystemState<dim>& state) const {
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  std::vector<double> gaps(x.size(), std::numeric_limits<double>::infinity());
+  if (substrate_body_ < 0) return gaps;
+  check_state(state);
+  update_locator(state);
+  for (const Face& face : cell_faces_) {
+    for (const int node : face) {
+      if (!std::isinf(gaps[node]) || !std::isfinite(x[node][dim - 1])) continue;
+      const auto foot = locator_.locate(x[node]);
+      if (foot.face >= 0) gaps[node] = x[node][dim - 1] - foot.height;
+    }
+  }
+  return gaps;
+}
+
+template <int dim>
 double TensionTerm<dim>::gap(const SystemState<dim>& state, const Vec<dim>& point) const {
   if (substrate_body_ < 0) return std::numeric_limits<double>::infinity();
   check_state(state);

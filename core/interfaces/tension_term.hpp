@@ -127,6 +127,10 @@ struct ContactWeight {
 /// u = (g - g_c) / T between. gap, contact_gap, transition in m (transition > 0).
 ContactWeight contact_weight(double gap, double contact_gap, double transition);
 
+/// The gap at which the contact weight is 1/2, m: g_c + T / 2 (the smooth step is symmetric
+/// about u = 1/2). Where it is crossed is the contact line between the nodes (observe/contact_line.hpp).
+inline double half_contact_weight_gap(double contact_gap, double transition) { return contact_gap + 0.5 * transition; }
+
 /// One quadrature point of a cell face: its energy and the partial derivatives the force needs.
 struct PointTension {
   double energy = 0.0;    ///< J (J/m in 2D)
@@ -262,6 +266,10 @@ class TensionTerm final : public ForceTerm<dim> {
   /// The gap g of a point above the substrate's current top surface, m; +inf without a
   /// substrate or when no top face lies below or above the point.
   double gap(const SystemState<dim>& state, const Vec<dim>& point) const;
+  /// The gap of every node of the cell, m (+inf where gap() is, and at nodes off its surface).
+  std::vector<double> node_gaps(const SystemState<dim>& state) const;
+  /// The gap at which the contact weight is 1/2, m (half_contact_weight_gap of the band).
+  double half_weight_gap() const { return half_contact_weight_gap(params_.contact_gap, params_.contact_transition); }
 
   const TensionParams& params() const { return params_; }
   int cell_body() const { return cell_body_; }

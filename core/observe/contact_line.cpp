@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -37,14 +38,81 @@ bool fit_sphere(const std::vector<Vec<dim>>& points, Vec<dim>& center, double& r
   return true;
 }
 
+namespace {
+
+/// The horizontal area of triangle (a, b, c): |z component of (b - a) x (c - a)| / 2.
+double projected_triangle_area(const Vec<3>& a, const Vec<3>& b, const Vec<3>& c) {
+  return 0.5 * std::fabs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
+}
+
+/// The horizontal area of the part of triangle (p0, p1, p2) where the gap, linear on it with
+/// values g0, g1, g2 at its corners, is at most `threshold`: the triangle clipped by the
+/// iso-line (a polygon of at most four corners), its area by a fan from its first corner.
+double projected_area_below(const std::array<Vec<3>, 3>& p, const std::array<double, 3>& g, double threshold) {
+  std::array<Vec<3>, 4> kept;
+  int count = 0;
+  for (int i = 0; i < 3; ++i) {
+    const int j = (i + 1) % 3;
+    const bool inside_i = g[i] <= threshold, inside_j = g[j] <= threshold;
+    if (inside_i) kept[count++] = p[i];
+    if (inside_i != inside_j && std::isfinite(g[i]) && std::isfinite(g[j])) {
+      const double t = (threshold - g[i]) / (g[j] - g[i]);
+      kept[count++] = p[i] + t * (p[j] - p[i]);
+    } else if (inside_i != inside_j) {
+      // One end free at infinity (no substrate below it): the crossing sits at the finite end.
+      kept[count++] = inside_i ? p[i] : p[j];
+    }
+  }
+  double area = 0.0;
+  for (int k = 1; k + 1 < count; ++k) area += projected_triangle_area(kept[0], kept[k], kept[k + 1]);
+  return area;
+}
+
+}  // namespace
+
+template <int dim>
+double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
+                                const std::vector<double>& node_gap, double threshold) {
+  double size = 0.0;
+  for (const auto& face : faces) {
+    if constexpr (dim == 2) {
+      const double ga = node_gap[face[0]], gb = node_gap[face[1]];
+      const double length = std::fabs(x[face[1]][0] - x[face[0]][0]);
+      const bool a_in = ga <= threshold, b_in = gb <= threshold;
+      if (a_in && b_in) {
+        size += length;
+      } else if (a_in != b_in && std::isfinite(ga) && std::isfinite(gb)) {
+        const double inside = (threshold - (a_in ? ga : gb)) / std::fabs(gb - ga);
+        size += length * inside;
+      }
+    } else {
+      for (const auto& [i, j, k] : {std::array<int, 3>{0, 1, 2}, std::array<int, 3>{0, 2, 3}}) {
+        size += projected_area_below({x[face[i]], x[face[j]], x[face[k]]},
+                                     {node_gap[face[i]], node_gap[face[j]], node_gap[face[k]]}, threshold);
+      }
+    }
+  }
+  return size;
+}
+
 template <int dim>
 ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
                                               const std::vector<typename Mesh<dim>::Face>& faces,
                                               const std::vector<double>& contact_weight,
-                                              double fit_exclusion_m) {
+                                              double fit_exclusion_m,
+                                              const std::vector<double>& node_gap,
+                                              double half_weight_gap) {
   constexpr int up = dim - 1;
   ContactLineMeasures<dim> m;
   m.contact_angle_deg = std::numeric_limits<double>::quiet_NaN();
+  if (node_gap.size() == x.size()) {
+    m.spreading_area_interpolated_m2 = projected_size_below_gap<dim>(x, faces, node_gap, half_weight_gap);
+    m.contact_radius_interpolated_m = dim == 3 ? std::sqrt(m.spreading_area_interpolated_m2 / std::numbers::pi)
+                                               : 0.5 * m.spreading_area_interpolated_m2;
+  } else {
+    m.spreading_area_interpolated_m2 = std::numeric_limits<double>::quiet_NaN();
+    m.contact_radius_interpolated_m = std::numeric_limits<double>::quiet_NaN();
+  }
 
   Vec<dim> lower = x.front(), upper = x.front();
   for (const Vec<dim>& p : x) {
@@ -180,8 +248,14 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
 template bool fit_sphere<2>(const std::vector<Vec<2>>&, Vec<2>&, double&);
 template bool fit_sphere<3>(const std::vector<Vec<3>>&, Vec<3>&, double&);
 template ContactLineMeasures<2> measure_contact_line<2>(const std::vector<Vec<2>>&, const std::vector<Mesh<2>::Face>&,
-                                                        const std::vector<double>&, double);
+                                                        const std::vector<double>&, double, const std::vector<double>&,
+                                                        double);
 template ContactLineMeasures<3> measure_contact_line<3>(const std::vector<Vec<3>>&, const std::vector<Mesh<3>::Face>&,
-                                                        const std::vector<double>&, double);
+                                                        const std::vector<double>&, double, const std::vector<double>&,
+                                                        double);
+template double projected_size_below_gap<2>(const std::vector<Vec<2>>&, const std::vector<Mesh<2>::Face>&,
+                                            const std::vector<double>&, double);
+template double projected_size_below_gap<3>(const std::vector<Vec<3>>&, const std::vector<Mesh<3>::Face>&,
+                                            const std::vector<double>&, double);
 
 }  // namespace cellspread

@@ -7,7 +7,15 @@
 //
 // Faces of the cell's outer surface are "in contact" when their contact weight (the mean of
 // the tension term's smooth gap weight w over the face, 1 in contact, 0 free) is at least 1/2.
-// The MCL is the set of points (2D) or edges (3D) shared by a contact face and a free face.
+// The MCL is the set of points (2D) or edges (3D) shared by a contact face and a free face:
+// the paper's definition, on the node rings, so the radius moves in jumps of an element.
+//
+// Between the nodes: given each surface node's gap g to the substrate, the contact line is the
+// curve where g crosses the gap g_half at which the contact weight is 1/2, found by linear
+// interpolation of g along the faces: on each segment (2D) or on each of a quad's two triangles
+// (0,1,2) and (0,2,3) (3D), the part with g <= g_half is cut off exactly for a linear g, and its
+// projected (horizontal) size summed. That is the area (3D) or width (2D) enclosed by the
+// crossings, continuous as the cell moves; the radius is sqrt(A / pi) (3D) or the half width.
 
 #include "mesh/mesh.hpp"
 
@@ -23,18 +31,33 @@ struct ContactLineMeasures {
   double spreading_area_m2 = 0.0;      ///< pi r^2 (3D); 2 r, the contact width per metre of depth (2D)
   double contact_face_area_m2 = 0.0;   ///< projected area of the contact faces (m in 2D)
   double contact_angle_deg = 0.0;      ///< fitted free surface against the contact plane; NaN if no contact or fit
+  /// Between the nodes (above): sqrt(A / pi) (3D) or half the width (2D); NaN without node gaps.
+  double contact_radius_interpolated_m = 0.0;
+  /// The projected area (3D) or width (2D) where the interpolated gap is below g_half; NaN without node gaps.
+  double spreading_area_interpolated_m2 = 0.0;
   Vec<dim> extent_m = Vec<dim>::Zero();  ///< bounding-box size of the cell per axis
 };
 
 /// `faces` are the cell's outer faces (outward), `contact_weight` one value per face.
 /// `fit_exclusion_m` is the band above the contact plane left out of the angle's fit: there the
 /// adhesion's range bends the free surface away from the circle of Young-Laplace (the run loop
-/// passes 2 sigma0; at most half the cap's height is ever left out).
+/// passes 2 sigma0; at most half the cap's height is ever left out). `node_gap` (m, one per node
+/// of x, +inf where no substrate lies below; empty: no interpolated measures) and `half_weight_gap`
+/// (g_half, m) give the contact line between the nodes.
 template <int dim>
 ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
                                               const std::vector<typename Mesh<dim>::Face>& faces,
                                               const std::vector<double>& contact_weight,
-                                              double fit_exclusion_m);
+                                              double fit_exclusion_m,
+                                              const std::vector<double>& node_gap = {},
+                                              double half_weight_gap = 0.0);
+
+/// The projected (horizontal) size of the part of `faces` where the gap, linear along each
+/// segment (2D) or on each of a quad's triangles (0,1,2), (0,2,3) (3D), is at most `threshold`:
+/// an area in 3D (m^2), a width in 2D (m). Gaps are per node of x; an infinite gap is free.
+template <int dim>
+double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
+                                const std::vector<double>& node_gap, double threshold);
 
 /// Least-squares circle (2D) or sphere (3D) through points (algebraic fit: linear in the
 /// centre c and in r^2 - |c|^2). Returns false when fewer than dim + 1 points or degenerate.

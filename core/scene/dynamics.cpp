@@ -62,7 +62,12 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
   current.nodes = cell.x;
   double worst = 1.0;
   for (int e = 0; e < current.element_count(); ++e) worst = std::min(worst, scaled_jacobian(current, e));
-  return {measure_contact_line<dim>(cell.x, faces, weights, 2.0 * p.adhesion.sigma0), worst};
+  // The contact line between the nodes needs the substrate below: each surface node's gap.
+  const bool with_substrate = scene.tension && scene.state.bodies.size() > 1;
+  const std::vector<double> gaps = with_substrate ? scene.tension->node_gaps(scene.state) : std::vector<double>{};
+  return {measure_contact_line<dim>(cell.x, faces, weights, 2.0 * p.adhesion.sigma0, gaps,
+                                    with_substrate ? scene.tension->half_weight_gap() : 0.0),
+          worst};
 }
 
 /// The fields each snapshot stores beyond coordinates and velocity: with the director on, the
