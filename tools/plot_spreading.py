@@ -6,7 +6,9 @@
 
 Writes into OUT (created if needed):
   fig9a_area.png        spreading area A/A0 against t/t0 (A0 = pi r^2 = 78.54 um^2, t0 = 20 us),
-                        the actin switch-on marked;
+                        the actin switch-on marked; the paper's node-ring measure (solid) and,
+                        where the run wrote it, the contact line between the nodes (dashed:
+                        spreading_area_interpolated_m2, continuous where the rings jump);
   fig9b_loglog.png      the same on log-log axes with least-squares power laws A ~ t^alpha fitted
                         to log A over the early and the late window: exponent, its standard
                         uncertainty and the window in the legend;
@@ -124,6 +126,8 @@ def main():
         actin_on = None
     t = series["time"] / T0_S
     area = series["spreading_area_m2"] / a0
+    # The contact line between the nodes (observe/contact_line.hpp), in results that have it.
+    between = series["spreading_area_interpolated_m2"] / a0 if "spreading_area_interpolated_m2" in series else None
     label = os.path.basename(os.path.dirname(os.path.abspath(results.path)))
     if not np.any(area > 0):
         refuse(f"{results.path}: the spreading area is 0 in every row to t/t0 = {t[-1]:.4g}: nothing to draw or fit")
@@ -153,10 +157,12 @@ def main():
 
     # Fig. 9a
     fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-    ax.plot(t, area, color="k", lw=1.8, label=label)
+    ax.plot(t, area, color="k", lw=1.8, label=f"{label}: node rings (the paper's measure)")
+    if between is not None:
+        ax.plot(t, between, color="0.45", lw=1.4, ls="--", label="between the nodes")
     if actin_on is not None:
         ax.axvline(actin_on, color="tab:red", ls="--", lw=1)
-        ax.text(actin_on, 0.03, "  actin tension on", color="tab:red", transform=ax.get_xaxis_transform(), va="bottom")
+        ax.text(actin_on, 0.97, "  actin tension on", color="tab:red", transform=ax.get_xaxis_transform(), va="top")
     snapshot_t = np.array([s["time"] for s in snapshots]) / T0_S
     ax.plot(snapshot_t, np.interp(snapshot_t, t, area), "o", ms=4, color="0.4", label="snapshots (Fig. 7)")
     ax.set_xlabel(r"time $t/t_0$  ($t_0$ = 20 $\mu$s)")
@@ -171,7 +177,10 @@ def main():
     # Fig. 9b
     fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     positive = (t > 0) & (area > 0)
-    ax.loglog(t[positive], area[positive], color="k", lw=1.8, label=label)
+    ax.loglog(t[positive], area[positive], color="k", lw=1.8, label=f"{label}: node rings")
+    if between is not None:
+        ok = (t > 0) & (between > 0)
+        ax.loglog(t[ok], between[ok], color="0.45", lw=1.4, ls="--", label="between the nodes")
     for stage, fit in fits.items():
         if fit is None:
             continue
@@ -235,6 +244,11 @@ def main():
         else:
             alpha, se, c, n, (lo, hi) = fit
             print(f"{stage}: alpha = {alpha:.4f} +- {se:.4f} over t/t0 in [{lo:.4g}, {hi:.4g}] ({n} rows)")
+    if between is not None:
+        for stage, window in windows.items():
+            fit = power_law_fit(t, between, window)
+            if fit is not None:
+                print(f"{stage}, between the nodes: alpha = {fit[0]:.4f} +- {fit[1]:.4f} ({fit[3]} rows)")
     sigma0 = float(parameters["adhesion"]["sigma0"])
     g_star = 15 ** (-1 / 6) * sigma0
     for s in snapshots:
