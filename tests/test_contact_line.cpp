@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace {
@@ -62,6 +63,14 @@ void check_cut_ball(double cut_height) {
   // from cos theta = (z_plane - z_c) / R with z_c = 0, R = 1.
   const double expected = std::acos(height) * 180.0 / std::numbers::pi;
   EXPECT_NEAR(m.contact_angle_deg, expected, 1e-6);
+  // The local angle: the sphere's own at the MCL's height (its nodes on the unit sphere), from a
+  // quadratic through the line and two node rings above it, 11.25 deg of arc apart on this mesh
+  // (32 nodes round the circle): the slope of a quadratic at the end of its three points is off
+  // by third order in their spacing, 0.7-1.2 deg here; 1.5 deg.
+  double line = 0.0;
+  for (const int n : m.mcl_nodes) line += ball.nodes[n][dim - 1];
+  line /= static_cast<double>(m.mcl_nodes.size());
+  EXPECT_NEAR(m.contact_angle_local_deg, std::acos(line) * 180.0 / std::numbers::pi, 1.5) << "cut at " << cut_height;
   EXPECT_NEAR(m.contact_radius_m, radius, 1e-12);
   EXPECT_NEAR(m.extent_m[0], 2.0, 1e-12);
   if constexpr (dim == 3) {

@@ -307,9 +307,11 @@ TEST(ReliabilityDiskFull, AFileSizeLimitEndsWithOneLineAndAnIntactCheckpointThat
   const auto full_size = fs::file_size(reference / "results.h5");
 
   const fs::path out = scratch.path() / "run";
-  const std::uintmax_t limit_kib = full_size * 3 / 4 / 1024;  // the limit falls inside the run
+  // The limit falls inside the run, at 3/4 of the complete file. /bin/sh's `ulimit -f` counts
+  // 512-byte blocks (POSIX; bash alone counts KiB outside its POSIX mode).
+  const std::uintmax_t limit_blocks = full_size * 3 / 4 / 512;
   const pid_t child = spawn_shell(long_run(out, dense), scratch.path(), "limited",
-                                  "ulimit -f " + std::to_string(limit_kib) + "; ");
+                                  "ulimit -f " + std::to_string(limit_blocks) + "; ");
   EXPECT_EQ(wait_exit(child), 5);
   const std::string err = cli_test::read_text(scratch.path() / "limited.err");
   expect_one_line(err);

@@ -68,6 +68,69 @@ double projected_area_below(const std::array<Vec<3>, 3>& p, const std::array<dou
   return area;
 }
 
+/// The local contact angle (ContactLineMeasures::contact_angle_local_deg), deg; NaN when fewer
+/// than four points or a degenerate fit.
+template <int dim>
+double local_contact_angle(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
+                           const std::vector<double>& contact_weight, const std::vector<int>& mcl_nodes,
+                           const Vec<dim>& centroid, double line_height, double line_radius) {
+  constexpr int up = dim - 1;
+  // Rings of free-surface nodes: the free faces' nodes that share a free face with the ring below.
+  std::vector<char> chosen(x.size(), 0);
+  for (const int n : mcl_nodes) chosen[n] = 1;
+  for (int ring = 0; ring < 2; ++ring) {
+    std::vector<char> next = chosen;
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+      if (contact_weight[f] >= 0.5) continue;
+      bool touches = false;
+      for (const int node : faces[f]) touches = touches || chosen[node];
+      if (!touches) continue;
+      for (const int node : faces[f]) next[node] = 1;
+    }
+    chosen.swap(next);
+  }
+  std::vector<double> rho, z;
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    if (!chosen[n]) continue;
+    Vec<dim> horizontal = x[n] - centroid;
+    horizontal[up] = 0.0;
+    rho.push_back(horizontal.norm() - line_radius);
+    z.push_back(x[n][up] - line_height);
+  }
+  if (rho.size() < 4) return std::numeric_limits<double>::quiet_NaN();
+  double spread_rho = 0.0, spread_z = 0.0, side = 0.0;
+  for (std::size_t i = 0; i < rho.size(); ++i) {
+    spread_rho = std::max(spread_rho, std::fabs(rho[i]));
+    spread_z = std::max(spread_z, std::fabs(z[i]));
+    side += rho[i];
+  }
+  // u = c0 + c1 v + c2 v^2 by least squares, v the coordinate that varies more; its slope at the line.
+  const bool rho_of_z = spread_z >= spread_rho;
+  const std::vector<double>& v = rho_of_z ? z : rho;
+  const std::vector<double>& u = rho_of_z ? rho : z;
+  Eigen::MatrixXd a(v.size(), 3);
+  Eigen::VectorXd b(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    a(i, 0) = 1.0;
+    a(i, 1) = v[i];
+    a(i, 2) = v[i] * v[i];
+    b[i] = u[i];
+  }
+  const Eigen::VectorXd c = a.colPivHouseholderQr().solve(b);
+  if (!c.allFinite()) return std::numeric_limits<double>::quiet_NaN();
+  // The direction (d rho, d z) in which the free surface leaves the line, upward or away from
+  // the contact region; the angle is measured from the substrate plane on the contact side.
+  double d_rho = 0.0, d_z = 0.0;
+  if (rho_of_z) {
+    d_rho = c[1];
+    d_z = 1.0;
+  } else {
+    d_rho = side >= 0.0 ? 1.0 : -1.0;
+    d_z = c[1] * d_rho;
+  }
+  return std::atan2(d_z, -d_rho) * 180.0 / std::numbers::pi;
+}
+
 }  // namespace
 
 template <int dim>
@@ -105,6 +168,7 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
   constexpr int up = dim - 1;
   ContactLineMeasures<dim> m;
   m.contact_angle_deg = std::numeric_limits<double>::quiet_NaN();
+  m.contact_angle_local_deg = std::numeric_limits<double>::quiet_NaN();
   if (node_gap.size() == x.size()) {
     m.spreading_area_interpolated_m2 = projected_size_below_gap<dim>(x, faces, node_gap, half_weight_gap);
     m.contact_radius_interpolated_m = dim == 3 ? std::sqrt(m.spreading_area_interpolated_m2 / std::numbers::pi)
@@ -181,6 +245,8 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
     m.contact_radius_m += horizontal.norm();
   }
   m.contact_radius_m /= static_cast<double>(m.mcl_nodes.size());
+  m.contact_angle_local_deg = local_contact_angle<dim>(x, faces, contact_weight, m.mcl_nodes, centroid, contact_height,
+                                                       m.contact_radius_m);
   m.spreading_area_m2 = dim == 3 ? std::numbers::pi * m.contact_radius_m * m.contact_radius_m
                                  : 2.0 * m.contact_radius_m;
 

@@ -31,6 +31,11 @@ struct ContactLineMeasures {
   double spreading_area_m2 = 0.0;      ///< pi r^2 (3D); 2 r, the contact width per metre of depth (2D)
   double contact_face_area_m2 = 0.0;   ///< projected area of the contact faces (m in 2D)
   double contact_angle_deg = 0.0;      ///< fitted free surface against the contact plane; NaN if no contact or fit
+  /// The angle where the free surface meets the contact line, deg (NaN: no contact): the MCL
+  /// nodes and the two rings of free-surface nodes above them (by faces), as (rho, z) with rho
+  /// the horizontal distance from the MCL's centroid, fitted by a quadratic in the coordinate
+  /// that varies more, its slope at the MCL's height (or radius) the surface's direction there.
+  double contact_angle_local_deg = 0.0;
   /// Between the nodes (above): sqrt(A / pi) (3D) or half the width (2D); NaN without node gaps.
   double contact_radius_interpolated_m = 0.0;
   /// The projected area (3D) or width (2D) where the interpolated gap is below g_half; NaN without node gaps.

@@ -17,6 +17,8 @@ std::span<const CellMeasure<dim>> cell_measures() {
       {"spreading_area_interpolated_m2", "m^2 (m in 2D: the contact width; NaN: no substrate)",
        [](const Observation& o) { return o.contact.spreading_area_interpolated_m2; }},
       {"contact_angle_deg", "deg (NaN: no contact)", [](const Observation& o) { return o.contact.contact_angle_deg; }},
+      {"contact_angle_local_deg", "deg (NaN: no contact)",
+       [](const Observation& o) { return o.contact.contact_angle_local_deg; }},
       {"min_scaled_jacobian", "-", [](const Observation& o) { return o.min_scaled_jacobian; }},
   });
   return table;
