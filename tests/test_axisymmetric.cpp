@@ -3,6 +3,8 @@
 // interior forces (the patch test with the hoop terms), and a rigid axial shift stores nothing.
 
 #include "fem/axisymmetric.hpp"
+#include "mesh/box.hpp"
+#include "substrate/axisymmetric_elastic_term.hpp"
 #include "substrate/neo_hookean_law.hpp"
 #include "substrate/svk_law.hpp"
 
@@ -17,14 +19,8 @@ namespace {
 
 using namespace cellspread;
 
-/// A substrate law as the element asks for it: P(F) and W.
 template <class Law>
-struct LawStress {
-  SvkMaterial material;
-  Eigen::Matrix3d stress(const Eigen::Matrix3d& f, double& energy) const {
-    return Law::template point<3, true>(material, f - Eigen::Matrix3d::Identity(), energy);
-  }
-};
+using LawStress = AxisymmetricLawStress<Law>;
 
 const SvkMaterial kMaterial = svk_from_young_poisson(2.2e5, 0.45);  // Pa: the paper's substrate, a less stiff nu
 
@@ -155,6 +151,53 @@ TEST(Axisymmetric, RevolvedVolumeIsPappus) {
   }
   EXPECT_NEAR(volume, 2.0 * std::numbers::pi * moment, 1e-14 * volume);
   EXPECT_GT(area, 0.0);
+}
+
+TEST(AxisymmetricSubstrate, MassesAreTheRevolvedBodysAndTheLimitIsTheElementsOwn) {
+  // A disc of radius 3 um and thickness 1 um, 6 x 2 square quads of 0.5 um, from the axis: the
+  // lumped masses add to rho pi R^2 H (Pappus, integrated exactly: 1e-14), and the acoustic limit
+  // is h / c_p on squares (characteristic length h: round-off).
+  const Mesh<2> mesh = make_box<2>(Vec<2>(0.0, -1e-6), Vec<2>(3e-6, 0.0), {6, 2});
+  const double density = 1000.0;
+  const AxisymmetricSubstrateTerm term(0, mesh, kMaterial, density);
+  double total = 0.0;
+  for (const double m : term.lumped_masses()) total += m;
+  const double expected = density * std::numbers::pi * 9e-12 * 1e-6;
+  EXPECT_NEAR(total, expected, 1e-14 * expected);
+  SystemState<2> state;
+  BodyState<2> body;
+  body.x = mesh.nodes;
+  body.v.assign(mesh.nodes.size(), Vec<2>::Zero());
+  body.fixed.assign(mesh.nodes.size(), 0);
+  body.mass = term.lumped_masses();
+  body.reference = mesh;
+  state.bodies.push_back(body);
+  const std::vector<StepLimit> limits = term.step_limits(state);
+  ASSERT_EQ(limits.size(), 1u);
+  EXPECT_NEAR(limits[0].dt, 0.5e-6 / svk_wave_speed(kMaterial, density), 1e-12 * limits[0].dt);
+  // At rest: no force, no energy (below); compressed axially by 1e-3: a positive energy, and the forces
+  // sum to zero along z (no external load; the net radial force of rings need not vanish).
+  BodyForces<2> forces(1, std::vector<Vec<2>>(mesh.nodes.size(), Vec<2>::Zero()));
+  SystemState<2> compressed = state;
+  for (Vec<2>& x : compressed.bodies[0].x) x[1] *= 1.0 - 1e-3;
+  AxisymmetricSubstrateTerm mutable_term(0, mesh, kMaterial, density);
+  mutable_term.add_forces(state, forces);
+  double largest = 0.0;
+  for (const Vec<2>& f : forces[0]) largest = std::max(largest, f.norm());
+  // At rest F = I up to the round-off of x grad N (~1e-16): forces below 1e-14 of E V / h, the
+  // energy (quadratic in it) below 1e-28 of E V, V the whole disc.
+  const double volume = std::numbers::pi * 9e-12 * 1e-6, youngs = 2.2e5, size = 0.5e-6;
+  EXPECT_LT(largest, 1e-14 * youngs * volume / size);
+  EXPECT_LT(std::fabs(term.energy(state).stored), 1e-28 * youngs * volume);
+  mutable_term.add_forces(compressed, forces);
+  double axial = 0.0, scale = 0.0;
+  for (const Vec<2>& f : forces[0]) {
+    axial += f[1];
+    scale = std::max(scale, std::fabs(f[1]));
+  }
+  EXPECT_GT(term.energy(compressed).stored, 0.0);
+  EXPECT_LT(std::fabs(axial), 1e-12 * scale);
+  EXPECT_FALSE(term.inverted_element(compressed).has_value());
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 
 #include "check.hpp"
 #include "fem/axisymmetric.hpp"
+#include "substrate/axisymmetric_elastic_term.hpp"
 #include "substrate/svk_law.hpp"
 
 #include <Eigen/Dense>
@@ -30,12 +31,7 @@ namespace {
 
 using namespace cellspread;
 
-struct SvkStress {
-  SvkMaterial material;
-  Eigen::Matrix3d stress(const Eigen::Matrix3d& f, double& energy) const {
-    return StVenantKirchhoff::point<3, true>(material, f - Eigen::Matrix3d::Identity(), energy);
-  }
-};
+using SvkStress = AxisymmetricLawStress<StVenantKirchhoff>;
 
 constexpr double kInner = 1e-6, kOuter = 2e-6, kHeight = 0.25e-6;  // m
 constexpr double kYoungs = 2.2e5;  // Pa, the paper's substrate
@@ -66,7 +62,8 @@ double lame_displacement(double r, double pressure, double nu) {
 
 /// The radial displacements of the cylinder on `elements` quads across the wall (row by row).
 std::vector<double> solve_cylinder(double nu, double pressure, int elements) {
-  const SvkStress law{svk_from_young_poisson(kYoungs, nu)};
+  const SvkMaterial material = svk_from_young_poisson(kYoungs, nu);
+  const SvkStress law{material};
   const int nodes = elements + 1, unknowns = 2 * nodes;
   Eigen::VectorXd load = Eigen::VectorXd::Zero(unknowns);
   for (const int inner : {0, nodes}) load[inner] = pressure * 2.0 * std::numbers::pi * kInner * kHeight / 2.0;

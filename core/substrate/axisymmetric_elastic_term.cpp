@@ -1,0 +1,105 @@
+#include "substrate/axisymmetric_elastic_term.hpp"
+
+#include "fem/axisymmetric.hpp"
+#include "mesh/quality.hpp"
+#include "substrate/substrate_laws.hpp"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace cellspread {
+
+namespace {
+
+Q1<2>::NodalVectors corners_of(const std::vector<Vec<2>>& x, const Mesh<2>::Element& element) {
+  Q1<2>::NodalVectors corners;
+  for (int a = 0; a < Q1<2>::node_count; ++a) corners.col(a) = x[element[a]];
+  return corners;
+}
+
+}  // namespace
+
+AxisymmetricSubstrateTerm::AxisymmetricSubstrateTerm(int body, const Mesh<2>& reference, const SvkMaterial& material,
+                                                     double density)
+    : body_(body), reference_(reference), material_(material), density_(density) {
+  if (!(density > 0.0) || !std::isfinite(density)) {
+    throw std::invalid_argument("AxisymmetricSubstrateTerm: density must be finite and > 0");
+  }
+  for (const Vec<2>& node : reference_.nodes) {
+    if (!(node[0] >= 0.0)) throw std::invalid_argument("AxisymmetricSubstrateTerm: a node at r < 0 (the axis is r = 0)");
+  }
+  (void)substrate_law_names().at(material_.law);  // std::out_of_range for a law the table lacks
+}
+
+double AxisymmetricSubstrateTerm::element(const std::vector<Vec<2>>& x, int e, BodyForces<2>* forces) const {
+  const Mesh<2>::Element& nodes = reference_.elements[e];
+  const Q1<2>::NodalVectors reference = corners_of(reference_.nodes, nodes);
+  const Q1<2>::NodalVectors current = corners_of(x, nodes);
+  Q1<2>::NodalVectors element_forces;
+  const double energy = visit_substrate_law(material_.law, [&]<class Law>() {
+    return axisymmetric_element_forces(AxisymmetricLawStress<Law>{material_}, reference, current, element_forces);
+  });
+  if (forces != nullptr) {
+    for (int a = 0; a < Q1<2>::node_count; ++a) (*forces)[body_][nodes[a]] += element_forces.col(a);
+  }
+  return energy;
+}
+
+void AxisymmetricSubstrateTerm::add_forces(const SystemState<2>& state, BodyForces<2>& forces) {
+  const std::vector<Vec<2>>& x = state.bodies[body_].x;
+  for (int e = 0; e < reference_.element_count(); ++e) element(x, e, &forces);
+}
+
+TermEnergy AxisymmetricSubstrateTerm::energy(const SystemState<2>& state) const {
+  const std::vector<Vec<2>>& x = state.bodies[body_].x;
+  double stored = 0.0;
+  for (int e = 0; e < reference_.element_count(); ++e) stored += element(x, e, nullptr);
+  return {stored, 0.0};
+}
+
+std::vector<StepLimit> AxisymmetricSubstrateTerm::step_limits(const SystemState<2>& state) const {
+  Mesh<2> current = reference_;
+  current.nodes = state.bodies[body_].x;
+  const double wave_speed = svk_wave_speed(material_, density_);
+  StepLimit limit{"substrate_acoustic", std::numeric_limits<double>::infinity(), body_, -1,
+                  "min_e l_e / sqrt((lambda + 2 mu) / rho_s), l_e in the meridional plane"};
+  for (int e = 0; e < current.element_count(); ++e) {
+    const double dt = characteristic_length(current, e) / wave_speed;
+    if (dt < limit.dt) {
+      limit.dt = dt;
+      limit.element = e;
+    }
+  }
+  return {limit};
+}
+
+std::optional<ElementFailure> AxisymmetricSubstrateTerm::inverted_element(const SystemState<2>& state) const {
+  const std::vector<Vec<2>>& x = state.bodies[body_].x;
+  for (int e = 0; e < reference_.element_count(); ++e) {
+    const Q1<2>::NodalVectors reference = corners_of(reference_.nodes, reference_.elements[e]);
+    const Q1<2>::NodalVectors current = corners_of(x, reference_.elements[e]);
+    for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
+      const Eigen::Matrix3d f = axisymmetric_deformation_gradient(axisymmetric_gauss_point(reference, q), current);
+      const double jacobian = f.determinant();
+      if (!(jacobian > 0.0)) return ElementFailure{body_, e, jacobian};
+    }
+  }
+  return std::nullopt;
+}
+
+std::vector<double> AxisymmetricSubstrateTerm::lumped_masses() const {
+  std::vector<double> masses(reference_.nodes.size(), 0.0);
+  for (int e = 0; e < reference_.element_count(); ++e) {
+    const Q1<2>::NodalVectors reference = corners_of(reference_.nodes, reference_.elements[e]);
+    for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
+      const AxisymmetricGaussPoint point = axisymmetric_gauss_point(reference, q);
+      for (int a = 0; a < Q1<2>::node_count; ++a) {
+        masses[reference_.elements[e][a]] += density_ * point.shape[a] * point.weighted_volume;
+      }
+    }
+  }
+  return masses;
+}
+
+}  // namespace cellspread
