@@ -3,6 +3,7 @@
 // interior forces (the patch test with the hoop terms), and a rigid axial shift stores nothing.
 
 #include "fem/axisymmetric.hpp"
+#include "interfaces/axisymmetric_surface.hpp"
 #include "mesh/box.hpp"
 #include "substrate/axisymmetric_elastic_term.hpp"
 #include "substrate/neo_hookean_law.hpp"
@@ -198,6 +199,54 @@ TEST(AxisymmetricSubstrate, MassesAreTheRevolvedBodysAndTheLimitIsTheElementsOwn
   EXPECT_GT(term.energy(compressed).stored, 0.0);
   EXPECT_LT(std::fabs(axial), 1e-12 * scale);
   EXPECT_FALSE(term.inverted_element(compressed).has_value());
+}
+
+TEST(AxisymmetricSurface, FrustumAreaGradientIsItsDerivative) {
+  // Central differences with a step of 1e-7 of the segment: truncation ~1e-14, round-off
+  // ~1e-16 / 1e-7 of the area's scale: 1e-8 of the gradient.
+  const Vec<2> a(1.3e-6, 0.2e-6), b(2.1e-6, 1.7e-6);
+  const RevolvedSegmentGradient g = revolved_segment_area_gradient(a, b);
+  const double step = 1e-13;
+  for (int d = 0; d < 2; ++d) {
+    Vec<2> e = Vec<2>::Zero();
+    e[d] = step;
+    EXPECT_NEAR(g.at_a[d], (revolved_segment_area(a + e, b) - revolved_segment_area(a - e, b)) / (2 * step), 1e-8 * g.at_a.norm());
+    EXPECT_NEAR(g.at_b[d], (revolved_segment_area(a, b + e) - revolved_segment_area(a, b - e)) / (2 * step), 1e-8 * g.at_b.norm());
+  }
+  // A segment parallel to the axis at radius c sweeps a cylinder 2 pi c l exactly (round-off).
+  EXPECT_NEAR(revolved_segment_area(Vec<2>(2e-6, 0.0), Vec<2>(2e-6, 3e-6)), 2 * std::numbers::pi * 2e-6 * 3e-6, 1e-26);
+}
+
+TEST(AxisymmetricSurface, SphereMeridianGivesAreaVolumeAndLaplaceToSecondOrder) {
+  // The meridian of a sphere of radius R, N chords from pole to pole (nodes on the circle),
+  // closed along the axis: the frusta's area and the revolved polygon's volume approach 4 pi R^2
+  // and 4/3 pi R^3, and the pressure that balances the tension on it under a uniform scaling,
+  // gamma dA/dV = gamma 2 A / (3 V), approaches Laplace's 2 gamma / R, each to second order in
+  // the chord (observed between N = 32 and 64: 2 +- 0.05, the asymptotic range by then).
+  const double radius = 5e-6;
+  const auto measure = [&](int chords) {
+    std::vector<Vec<2>> nodes;
+    for (int i = 0; i <= chords; ++i) {
+      const double angle = -0.5 * std::numbers::pi + std::numbers::pi * i / chords;
+      nodes.push_back(radius * Vec<2>(std::cos(angle), std::sin(angle)));
+    }
+    nodes.front()[0] = nodes.back()[0] = 0.0;  // the poles on the axis exactly
+    double area = 0.0, volume = 0.0;
+    for (int i = 0; i < chords; ++i) {
+      area += revolved_segment_area(nodes[i], nodes[i + 1]);
+      volume += revolved_edge_volume(nodes[i], nodes[i + 1]);
+    }
+    volume += revolved_edge_volume(nodes.back(), nodes.front());  // the axis: no volume of its own
+    return std::array<double, 3>{area, volume, 2.0 * area / (3.0 * volume)};
+  };
+  const std::array<double, 3> exact{4 * std::numbers::pi * radius * radius, 4.0 / 3.0 * std::numbers::pi * std::pow(radius, 3),
+                                    2.0 / radius};
+  const auto coarse = measure(32), fine = measure(64);
+  for (int k = 0; k < 3; ++k) {
+    const double coarse_error = std::fabs(coarse[k] / exact[k] - 1.0), fine_error = std::fabs(fine[k] / exact[k] - 1.0);
+    EXPECT_LT(fine_error, 1e-3) << k;  // (pi / 64)^2 / 6 ~ 4e-4 for the chords' sagitta
+    EXPECT_NEAR(std::log2(coarse_error / fine_error), 2.0, 0.05) << k;
+  }
 }
 
 }  // namespace
