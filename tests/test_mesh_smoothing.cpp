@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <memory>
+#include <span>
 #include <numeric>
 #include <random>
 #include <string>
@@ -23,6 +25,28 @@
 
 namespace cellspread {
 namespace {
+
+/// A bare kernel as the rezone sees a fluid term (cell/rezonable_fluid.hpp).
+template <int dim>
+class KernelFluid final : public cellspread::RezonableFluid<dim> {
+ public:
+  KernelFluid(cellspread::CellFluidKernel<dim>& kernel, double density) : kernel_(kernel), density_(density) {}
+  int body() const override { return 0; }
+  void rezone(std::span<const cellspread::Vec<dim>> x_old, std::span<const cellspread::Vec<dim>> x_new) override {
+    kernel_.rezone(x_old, x_new);
+  }
+  void lumped_masses_into(std::span<double> masses) const override { kernel_.lumped_masses_into(density_, masses); }
+
+ private:
+  cellspread::CellFluidKernel<dim>& kernel_;
+  double density_;
+};
+
+template <int dim>
+std::unique_ptr<KernelFluid<dim>> rezonable(cellspread::CellFluidKernel<dim>& kernel, double density) {
+  return std::make_unique<KernelFluid<dim>>(kernel, density);
+}
+
 
 using Dimensions = ::testing::Types<std::integral_constant<int, 2>, std::integral_constant<int, 3>>;
 
@@ -113,7 +137,7 @@ TYPED_TEST(MeshSmoothing, RaisesQualityKeepsSurfaceJbarAndMass) {
 
   CellMeshSmoother<dim> smoother(mesh, body.fixed, 0.5);
   EXPECT_EQ(smoother.interior_node_count(), mesh.node_count() - static_cast<int>(mesh.node_sets.at("outer").size()));
-  for (int pass = 0; pass < 10; ++pass) smoother.rezone(body, kernel, paper_density);
+  for (int pass = 0; pass < 10; ++pass) smoother.rezone(body, *rezonable(kernel, paper_density));
 
   const double quality_after = min_scaled_jacobian(mesh, body.x);
   ::testing::Test::RecordProperty("min_scaled_jacobian_before", std::to_string(quality_before));
@@ -272,7 +296,7 @@ TYPED_TEST(MeshSmoothing, ThreadCountInvariant) {
     body.fixed.assign(body.x.size(), 0);
     body.mass = kernel.lumped_masses(paper_density);
     CellMeshSmoother<dim> smoother(mesh, body.fixed, 0.5);
-    for (int pass = 0; pass < 3; ++pass) smoother.rezone(body, kernel, paper_density);
+    for (int pass = 0; pass < 3; ++pass) smoother.rezone(body, *rezonable(kernel, paper_density));
     omp_set_num_threads(previous);
     return std::make_pair(body.x, body.mass);
   };

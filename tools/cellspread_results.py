@@ -17,7 +17,7 @@ Worked example (a short 2D droplet run: a fraction of a second):
     (2, 'complete', ['cell', 'substrate'])
     >>> t, width = r.series["time"], r.series["spreading_area_m2"]
     >>> r.unit("time"), r.unit("spreading_area_m2")
-    ('s', 'm^2 (m in 2D: the contact width)')
+    ('s', 'm^2 (m in plane strain: the contact width)')
     >>> r.parameter("interface.theta_young_deg"), r.parameter_unit("interface.theta_young_deg")
     (75.0, 'deg')
     >>> r.parameter_origin("interface.theta_young_deg")
@@ -295,7 +295,7 @@ class Results:
         return int(self.series["time"].shape[0]) if "time" in self.series else 0
 
     def unit(self, name):
-        """A series' unit: its `units` attribute as stored ("m^2 (m in 2D: the contact width)"
+        """A series' unit: its `units` attribute as stored ("m^2 (m in plane strain: the contact width)"
         keeps the note), or the layout's for the one series stored without (dt_binding_mechanism)."""
         if name not in self.series:
             raise KeyError(f"no series {name!r} (series: {', '.join(sorted(self.series))})")

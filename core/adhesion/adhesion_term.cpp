@@ -103,12 +103,15 @@ CELLSPREAD_SIMD_CLONES void four_point_face_pair(const Vec<dim>* x1, const Vec<d
 }  // namespace
 
 template <int dim>
-double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order) {
+double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order,
+                           SurfaceGeometry geometry) {
   std::vector<double> area(body.x.size(), 0.0);
   for (const auto& face : faces) {
     const FaceCorners<dim> corners = face_corners<dim>(body.x, face);
     double face_area = 0.0;
-    for (int q = 0; q < face_point_count<dim>(order); ++q) face_area += face_point<dim>(corners, order, q).area.norm();
+    for (int q = 0; q < face_point_count<dim>(order); ++q) {
+      face_area += face_point<dim>(corners, order, q, geometry).area.norm();
+    }
     for (const int node : face) area[node] += face_area / Mesh<dim>::nodes_per_face;
   }
   constexpr unsigned all = (1u << dim) - 1u;  // every component of this dimension
@@ -120,15 +123,16 @@ double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typenam
   return smallest;
 }
 
-template double smallest_areal_mass<2>(const BodyState<2>&, const std::vector<Mesh<2>::Face>&, int);
-template double smallest_areal_mass<3>(const BodyState<3>&, const std::vector<Mesh<3>::Face>&, int);
+template double smallest_areal_mass<2>(const BodyState<2>&, const std::vector<Mesh<2>::Face>&, int, SurfaceGeometry);
+template double smallest_areal_mass<3>(const BodyState<3>&, const std::vector<Mesh<3>::Face>&, int, SurfaceGeometry);
 
 template <int dim>
 StepLimit adhesion_step_limit(const SystemState<dim>& state, const FlatGapLaw& law, int cell_body,
                               const std::vector<typename Mesh<dim>::Face>& cell_faces, int substrate_body,
-                              const std::vector<typename Mesh<dim>::Face>& substrate_faces, int order) {
-  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body], cell_faces, order);
-  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body], substrate_faces, order);
+                              const std::vector<typename Mesh<dim>::Face>& substrate_faces, int order,
+                              SurfaceGeometry geometry) {
+  const double m_cell = smallest_areal_mass<dim>(state.bodies[cell_body], cell_faces, order, geometry);
+  const double m_substrate = smallest_areal_mass<dim>(state.bodies[substrate_body], substrate_faces, order, geometry);
   const double inverse_mass = 1.0 / m_cell + 1.0 / m_substrate;
   StepLimit limit;
   limit.mechanism = "adhesion";
@@ -140,9 +144,9 @@ StepLimit adhesion_step_limit(const SystemState<dim>& state, const FlatGapLaw& l
 }
 
 template StepLimit adhesion_step_limit<2>(const SystemState<2>&, const FlatGapLaw&, int, const std::vector<Mesh<2>::Face>&,
-                                          int, const std::vector<Mesh<2>::Face>&, int);
+                                          int, const std::vector<Mesh<2>::Face>&, int, SurfaceGeometry);
 template StepLimit adhesion_step_limit<3>(const SystemState<3>&, const FlatGapLaw&, int, const std::vector<Mesh<3>::Face>&,
-                                          int, const std::vector<Mesh<3>::Face>&, int);
+                                          int, const std::vector<Mesh<3>::Face>&, int, SurfaceGeometry);
 
 template <int dim>
 AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,

@@ -59,6 +59,7 @@
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/pair_search.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
+#include "fem/face.hpp"
 #include "solver/system.hpp"
 #include "util/simd.hpp"
 
@@ -71,9 +72,10 @@ namespace cellspread {
 /// Smallest areal mass (kg/m^2) over the nodes of `faces` that are free in some component:
 /// lumped mass over tributary area (face area by the quadrature of `order`, shared equally by
 /// its corners), current configuration. Infinite when no such node exists. The adhesion terms'
-/// two-mass oscillator limit uses it.
+/// two-mass oscillator limit uses it. Revolved geometry (fem/face.hpp): ring masses over ring areas.
 template <int dim>
-double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order);
+double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typename Mesh<dim>::Face>& faces, int order,
+                           SurfaceGeometry geometry = SurfaceGeometry::planar);
 
 /// The adhesion's critical step, both adhesion terms': two surface points held together by the
 /// flat-gap stiffness k = dT/dg at g* per unit area (Eq. 11), each of the smallest areal mass of
@@ -81,7 +83,8 @@ double smallest_areal_mass(const BodyState<dim>& body, const std::vector<typenam
 template <int dim>
 StepLimit adhesion_step_limit(const SystemState<dim>& state, const FlatGapLaw& law, int cell_body,
                               const std::vector<typename Mesh<dim>::Face>& cell_faces, int substrate_body,
-                              const std::vector<typename Mesh<dim>::Face>& substrate_faces, int order);
+                              const std::vector<typename Mesh<dim>::Face>& substrate_faces, int order,
+                              SurfaceGeometry geometry = SurfaceGeometry::planar);
 
 /// A face's four quadrature points side by side (lane q = point q): positions and area vectors.
 template <int dim>

@@ -22,7 +22,7 @@ FlatEnergy flat_energy_floored(const FlatGapLaw& law, double gap, double cutoff,
 template <int dim>
 LocalGapAdhesionTerm<dim>::LocalGapAdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
                                                 std::vector<Face> substrate_faces, const FlatGapLaw& law,
-                                                double cutoff, int order)
+                                                double cutoff, int order, SurfaceGeometry geometry)
     : cell_body_(cell_body),
       substrate_body_(substrate_body),
       cell_faces_(std::move(cell_faces)),
@@ -31,6 +31,7 @@ LocalGapAdhesionTerm<dim>::LocalGapAdhesionTerm(int cell_body, int substrate_bod
       cutoff_(cutoff),
       gap_floor_(0.3 * law.lj.sigma0),
       order_(order),
+      geometry_(geometry),
       locator_(substrate_faces_) {
   if (cell_body < 0 || substrate_body < 0 || cell_body == substrate_body) {
     throw std::invalid_argument("local-gap adhesion: needs two distinct bodies");
@@ -42,6 +43,7 @@ LocalGapAdhesionTerm<dim>::LocalGapAdhesionTerm(int cell_body, int substrate_bod
     throw std::invalid_argument("local-gap adhesion: the cutoff must be finite and above 2 sigma0");
   }
   if (order < 1 || order > 4) throw std::invalid_argument("local-gap adhesion: quadrature order must be 1..4");
+  check_surface_geometry<dim>(geometry_);
   if (cell_faces_.empty() || substrate_faces_.empty()) throw std::invalid_argument("local-gap adhesion: empty face set");
 }
 
@@ -58,17 +60,19 @@ double LocalGapAdhesionTerm<dim>::evaluate(const SystemState<dim>& state, BodyFo
   for (const Face& face : cell_faces_) {
     const FaceCorners<dim> corners = face_corners<dim>(x, face);
     for (int q = 0; q < points; ++q) {
-      const FacePoint<dim> point = face_point<dim>(corners, order_, q);
+      const FacePoint<dim> point = face_point<dim>(corners, order_, q, geometry_);
       const auto foot = locator_.locate(point.x);
       if (foot.face < 0) continue;
       const double gap = point.x[dim - 1] - foot.height;
       if (gap >= cutoff_) continue;
-      const FlatEnergy flat = flat_energy_floored(law_, gap, cutoff_, gap_floor_, dim);
+      // A revolved surface meets a half-space of 3D matter: the 3D flat law, not plane strain's.
+      const int kernel_dim = geometry_ == SurfaceGeometry::revolved ? 3 : dim;
+      const FlatEnergy flat = flat_energy_floored(law_, gap, cutoff_, gap_floor_, kernel_dim);
       const double projected = -point.area[dim - 1];  // -a . e_up
       total += flat.energy * projected;
       if (!forces) continue;
       // dPi/dx_a = U' (-a . e_up) N_a n + U d(-a . e_up)/dx_a, and the reaction on the foot.
-      const FaceGradient<dim> flux_gradient = area_flux_gradient<dim>(corners, order_, q, up);
+      const FaceGradient<dim> flux_gradient = area_flux_gradient<dim>(corners, order_, q, up, geometry_);
       const Vec<dim> gap_force = (flat.derivative * projected) * foot.gap_gradient;
       std::vector<Vec<dim>>& cell_force = (*forces)[cell_body_];
       for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) {
@@ -94,7 +98,7 @@ TermEnergy LocalGapAdhesionTerm<dim>::energy(const SystemState<dim>& state) cons
 
 template <int dim>
 std::vector<StepLimit> LocalGapAdhesionTerm<dim>::step_limits(const SystemState<dim>& state) const {
-  return {adhesion_step_limit<dim>(state, law_, cell_body_, cell_faces_, substrate_body_, substrate_faces_, order_)};
+  return {adhesion_step_limit<dim>(state, law_, cell_body_, cell_faces_, substrate_body_, substrate_faces_, order_, geometry_)};
 }
 
 template class LocalGapAdhesionTerm<2>;

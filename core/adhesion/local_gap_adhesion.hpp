@@ -22,6 +22,9 @@
 // momentum is conserved exactly; angular momentum is not (the vertical gap singles out e_up),
 // which a substrate that stays flat to sigma0 does not feel.
 //
+// Axisymmetric scenes pass SurfaceGeometry::revolved (fem/face.hpp): a_q is then the ring's
+// area vector 2 pi r_q w n dl and Pi the energy of the whole revolved cell, unchanged otherwise.
+//
 // Cost: one foot per cell point (bins over the substrate's top), against all point pairs within
 // rc for the double integral (4.5e5 pairs at the paper's mesh in full contact).
 //
@@ -47,7 +50,8 @@ class LocalGapAdhesionTerm final : public ForceTerm<dim> {
   /// densities and the Lennard-Jones pair; cutoff rc (m) > 2 sigma0; order 1..4 Gauss points
   /// per face direction. Throws std::invalid_argument on bad input.
   LocalGapAdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
-                       std::vector<Face> substrate_faces, const FlatGapLaw& law, double cutoff, int order = 2);
+                       std::vector<Face> substrate_faces, const FlatGapLaw& law, double cutoff, int order = 2,
+                       SurfaceGeometry geometry = SurfaceGeometry::planar);
 
   std::string name() const override { return "adhesion"; }
   void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
@@ -71,6 +75,7 @@ class LocalGapAdhesionTerm final : public ForceTerm<dim> {
   double cutoff_;
   double gap_floor_;
   int order_;
+  SurfaceGeometry geometry_;  ///< planar, or revolved about r = 0 (fem/face.hpp)
   mutable TopSurfaceLocator<dim> locator_;
 };
 

@@ -3,6 +3,7 @@
 // integrator: the kernel (cell/fluid_kernel.hpp) connected to one body of the SystemState.
 
 #include "cell/fluid_kernel.hpp"
+#include "cell/rezonable_fluid.hpp"
 #include "solver/system.hpp"
 
 #include <string>
@@ -14,7 +15,7 @@ namespace cellspread {
 /// implicitly (ImplicitViscosity), leaving kappa ln J_bar explicit, and the bulk's tangent too
 /// (take_stiffness_implicitly: the Newmark-corrected bulk, no acoustic limit).
 template <int dim>
-class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim> {
+class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>, public RezonableFluid<dim> {
  public:
   CellFluidTerm(int body, const Mesh<dim>& reference, const CellFluid& fluid, double density,
                 double hourglass_coefficient);
@@ -46,7 +47,9 @@ class CellFluidTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim>
   /// The kernel, for an ALE rezone of its reference volumes (cell/rezone.hpp).
   CellFluidKernel<dim>& kernel() { return kernel_; }
   double density() const { return density_; }
-  int body() const { return body_; }
+  int body() const override { return body_; }
+  void rezone(std::span<const Vec<dim>> x_old, std::span<const Vec<dim>> x_new) override { kernel_.rezone(x_old, x_new); }
+  void lumped_masses_into(std::span<double> masses) const override { kernel_.lumped_masses_into(density_, masses); }
 
  private:
   int body_;

@@ -287,11 +287,11 @@ int CellMeshSmoother<dim>::smooth(std::span<Vec<dim>> x, std::span<const double>
 }
 
 template <int dim>
-int CellMeshSmoother<dim>::rezone(BodyState<dim>& body, CellFluidKernel<dim>& kernel, double density,
+int CellMeshSmoother<dim>::rezone(BodyState<dim>& body, RezonableFluid<dim>& fluid,
                                   std::span<const double> face_contact_weights) {
   const int moved = smooth(body.x, face_contact_weights);
-  kernel.rezone(previous_, body.x);
-  kernel.lumped_masses_into(density, body.mass);
+  fluid.rezone(previous_, body.x);
+  fluid.lumped_masses_into(body.mass);
   return moved;
 }
 

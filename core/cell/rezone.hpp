@@ -74,7 +74,7 @@
 //      itself diffusive. The half-step velocity v^(n+1/2) is simply the next drift's.
 // All work buffers are sized at construction: a rezone allocates nothing.
 
-#include "cell/fluid_kernel.hpp"
+#include "cell/rezonable_fluid.hpp"
 #include "solver/system.hpp"
 
 #include <cstdint>
@@ -115,10 +115,9 @@ class CellMeshSmoother {
   /// of nodes moved (candidates minus those held back by the quality guard).
   int smooth(std::span<Vec<dim>> x, std::span<const double> face_contact_weights = {});
 
-  /// Steps 1-3 on the cell body: smooth body.x, rezone the kernel, rewrite body.mass with
-  /// density rho (kg/m^3). Returns the number of nodes moved.
-  int rezone(BodyState<dim>& body, CellFluidKernel<dim>& kernel, double density,
-             std::span<const double> face_contact_weights = {});
+  /// Steps 1-3 on the cell body: smooth body.x, rezone the fluid, rewrite body.mass from it.
+  /// Returns the number of nodes moved.
+  int rezone(BodyState<dim>& body, RezonableFluid<dim>& fluid, std::span<const double> face_contact_weights = {});
 
   /// ReferenceShapeRepair: a node with an element below this scaled Jacobian takes the
   /// neighbour mean, every other node the reference shape.

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace cellspread {
@@ -89,17 +90,40 @@ Vec<dim> area_of(const FaceCorners<dim>& corners, const ReferencePoint<dim>& p, 
   }
 }
 
+template <int dim>
+Vec<dim> position_of(const FaceCorners<dim>& corners, const ReferencePoint<dim>& p) {
+  Vec<dim> x = Vec<dim>::Zero();
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) x += p.shape[a] * corners[a];
+  return x;
+}
+
+/// The revolved derivative from the planar one (file comment of face.hpp):
+/// 2 pi [N_i planar_value e_r + r_q planar_gradient_i].
+template <int dim>
+FaceGradient<dim> revolve_gradient(const ReferencePoint<dim>& p, double radius, double planar_value,
+                                   FaceGradient<dim> gradient) {
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) {
+    gradient[a] *= two_pi * radius;
+    gradient[a][0] += two_pi * p.shape[a] * planar_value;
+  }
+  return gradient;
+}
+
 }  // namespace
 
 template <int dim>
-FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q) {
+FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q, SurfaceGeometry geometry) {
   const ReferencePoint<dim>& p = reference_point<dim>(order, q);
   FacePoint<dim> point;
   Vec<dim> x_xi, x_eta;
   point.area = area_of<dim>(corners, p, x_xi, x_eta);
-  point.x.setZero();
-  for (int a = 0; a < Mesh<dim>::nodes_per_face; ++a) point.x += p.shape[a] * corners[a];
+  point.x = position_of<dim>(corners, p);
   point.shape = p.shape;
+  if (geometry == SurfaceGeometry::revolved) {
+    check_surface_geometry<dim>(geometry);
+    point.area *= 2.0 * std::numbers::pi * point.x[0];
+  }
   return point;
 }
 
@@ -125,30 +149,38 @@ FaceGradient<dim> flux_gradient_from_tangents(const ReferencePoint<dim>& p, cons
 }  // namespace
 
 template <int dim>
-FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order, int q, const Vec<dim>& c) {
+FaceGradient<dim> area_flux_gradient(const FaceCorners<dim>& corners, int order, int q, const Vec<dim>& c,
+                                     SurfaceGeometry geometry) {
   const ReferencePoint<dim>& p = reference_point<dim>(order, q);
   Vec<dim> x_xi, x_eta;
-  area_of<dim>(corners, p, x_xi, x_eta);
-  return flux_gradient_from_tangents<dim>(p, x_xi, x_eta, c);
+  const Vec<dim> area = area_of<dim>(corners, p, x_xi, x_eta);
+  const FaceGradient<dim> planar = flux_gradient_from_tangents<dim>(p, x_xi, x_eta, c);
+  if (geometry == SurfaceGeometry::planar) return planar;
+  check_surface_geometry<dim>(geometry);
+  return revolve_gradient<dim>(p, position_of<dim>(corners, p)[0], c.dot(area), planar);
 }
 
 template <int dim>
-FaceGradient<dim> area_length_gradient(const FaceCorners<dim>& corners, int order, int q) {
+FaceGradient<dim> area_length_gradient(const FaceCorners<dim>& corners, int order, int q, SurfaceGeometry geometry) {
   const ReferencePoint<dim>& p = reference_point<dim>(order, q);
   Vec<dim> x_xi, x_eta;
   const Vec<dim> area = area_of<dim>(corners, p, x_xi, x_eta);
   const double length = area.norm();
   // d|a| = n . da with n = a / |a|: the flux gradient with c = n.
-  return flux_gradient_from_tangents<dim>(p, x_xi, x_eta, length > 0.0 ? Vec<dim>(area / length) : Vec<dim>::Zero());
+  const FaceGradient<dim> planar =
+      flux_gradient_from_tangents<dim>(p, x_xi, x_eta, length > 0.0 ? Vec<dim>(area / length) : Vec<dim>::Zero());
+  if (geometry == SurfaceGeometry::planar) return planar;
+  check_surface_geometry<dim>(geometry);
+  return revolve_gradient<dim>(p, position_of<dim>(corners, p)[0], length, planar);
 }
 
 template FaceReferencePoint<2> face_reference_point<2>(int, int);
 template FaceReferencePoint<3> face_reference_point<3>(int, int);
-template FacePoint<2> face_point<2>(const FaceCorners<2>&, int, int);
-template FacePoint<3> face_point<3>(const FaceCorners<3>&, int, int);
-template FaceGradient<2> area_flux_gradient<2>(const FaceCorners<2>&, int, int, const Vec<2>&);
-template FaceGradient<3> area_flux_gradient<3>(const FaceCorners<3>&, int, int, const Vec<3>&);
-template FaceGradient<2> area_length_gradient<2>(const FaceCorners<2>&, int, int);
-template FaceGradient<3> area_length_gradient<3>(const FaceCorners<3>&, int, int);
+template FacePoint<2> face_point<2>(const FaceCorners<2>&, int, int, SurfaceGeometry);
+template FacePoint<3> face_point<3>(const FaceCorners<3>&, int, int, SurfaceGeometry);
+template FaceGradient<2> area_flux_gradient<2>(const FaceCorners<2>&, int, int, const Vec<2>&, SurfaceGeometry);
+template FaceGradient<3> area_flux_gradient<3>(const FaceCorners<3>&, int, int, const Vec<3>&, SurfaceGeometry);
+template FaceGradient<2> area_length_gradient<2>(const FaceCorners<2>&, int, int, SurfaceGeometry);
+template FaceGradient<3> area_length_gradient<3>(const FaceCorners<3>&, int, int, SurfaceGeometry);
 
 }  // namespace cellspread

@@ -334,7 +334,7 @@ double capillary_wave_critical_step(double density, double edge, double tension,
 template <int dim>
 TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int substrate_body,
                               std::vector<Face> substrate_faces, const TensionParams& params, double cell_density,
-                              double implicit_viscosity)
+                              double implicit_viscosity, SurfaceGeometry geometry)
     : cell_body_(cell_body),
       substrate_body_(substrate_body),
       cell_faces_(std::move(cell_faces)),
@@ -342,9 +342,11 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
       params_(params),
       cell_density_(cell_density),
       implicit_viscosity_(implicit_viscosity),
+      geometry_(geometry),
       points_per_face_(0),
       locator_(substrate_faces_) {
   validate(params_);
+  check_surface_geometry<dim>(geometry_);
   no_contact_height_ = params_.contact_gap + params_.contact_transition * (1.0 + 1e-6) +
                        1e-9 * std::fabs(params_.contact_gap);
   require(std::isfinite(cell_density_) && cell_density_ > 0.0, "tension: cell density must be finite and > 0 kg/m^3");
@@ -421,7 +423,7 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
   double actin_covered = 0.0;
   if (gradient) gradient->fill(Vec<dim>::Zero());
   for (int q = 0; q < points_per_face_; ++q) {
-    const FacePoint<dim> point = face_point<dim>(corners, order, q);
+    const FacePoint<dim> point = face_point<dim>(corners, order, q, geometry_);
     const double length = point.area.norm();
     ContactWeight contact;
     typename TopSurfaceLocator<dim>::Foot foot;
@@ -444,7 +446,7 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
       // d|a| = (a/|a|) . da and d(a . e_up) = e_up . da: one flux gradient with their sum.
       const Vec<dim> flux = (length > 0.0 ? Vec<dim>((t.d_length / length) * point.area) : Vec<dim>::Zero()) +
                             t.d_up * up;
-      const FaceGradient<dim> area_gradient = area_flux_gradient<dim>(corners, order, q, flux);
+      const FaceGradient<dim> area_gradient = area_flux_gradient<dim>(corners, order, q, flux, geometry_);
       const Vec<dim> gap_force = t.d_gap * foot.gap_gradient;  // dE/dg n; zero unless in the band
       for (int a = 0; a < nodes_per_face; ++a) (*gradient)[a] += area_gradient[a] + point.shape[a] * gap_force;
       GapLink& link = out.links[q];
@@ -486,7 +488,7 @@ void TensionTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>
     FaceGradient<dim>& gradient = top_gradients_[f];
     gradient.fill(Vec<dim>::Zero());
     for (int q = 0; q < points; ++q) {
-      const FaceGradient<dim> g = area_length_gradient<dim>(corners, params_.quadrature_order, q);
+      const FaceGradient<dim> g = area_length_gradient<dim>(corners, params_.quadrature_order, q, geometry_);
       for (int a = 0; a < nodes_per_face; ++a) gradient[a] += params_.gamma_ms * g[a];
     }
   }
@@ -549,7 +551,7 @@ TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const Fa
       const FaceCorners<dim> corners = face_corners<dim>(y, substrate_faces_[f]);
       double area = 0.0;
       for (int q = 0; q < points_per_face_; ++q) {
-        area += face_point<dim>(corners, params_.quadrature_order, q).area.norm();
+        area += face_point<dim>(corners, params_.quadrature_order, q, geometry_).area.norm();
       }
       return area;
     });

@@ -235,8 +235,13 @@ class TensionTerm final : public ForceTerm<dim> {
   /// cell's viscosity is implicit (capillary_wave_critical_step; 0: the undamped step). Throws
   /// std::invalid_argument for invalid params (validate), a negative cell_body, an empty
   /// cell face list, or top faces given without a substrate body (or the reverse).
+  /// geometry SurfaceGeometry::revolved (dim 2): the segments are surfaces of revolution about
+  /// r = 0 (fem/face.hpp), E in J of the whole revolved surfaces, forces on whole nodal rings;
+  /// the covered area is then the disc the contact faces cover, and the -(gamma_ms +
+  /// gamma_actin) term its line tension on the contact-line ring of length 2 pi r (Eq. 2-3).
   TensionTerm(int cell_body, std::vector<Face> cell_faces, int substrate_body, std::vector<Face> substrate_faces,
-              const TensionParams& params, double cell_density, double implicit_viscosity = 0.0);
+              const TensionParams& params, double cell_density, double implicit_viscosity = 0.0,
+              SurfaceGeometry geometry = SurfaceGeometry::planar);
 
   std::string name() const override { return "interface_tension"; }
   /// Adds -dE/dx to the cell's outer nodes and the substrate's top nodes.
@@ -277,6 +282,7 @@ class TensionTerm final : public ForceTerm<dim> {
   const std::vector<Face>& cell_faces() const { return cell_faces_; }
   const std::vector<Face>& substrate_faces() const { return substrate_faces_; }
   double cell_density() const { return cell_density_; }
+  SurfaceGeometry geometry() const { return geometry_; }
 
  private:
   /// The faces around each node: node i = nodes[i] owns slots[offsets[i] .. offsets[i + 1]),
@@ -323,6 +329,7 @@ class TensionTerm final : public ForceTerm<dim> {
   TensionParams params_;
   double cell_density_;
   double implicit_viscosity_;  ///< Pa s: the capillary step's damping, 0 = undamped
+  SurfaceGeometry geometry_;   ///< planar, or revolved about r = 0 (an axisymmetric scene)
   int points_per_face_;
   int max_cell_node_ = -1;
   int max_substrate_node_ = -1;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -337,6 +338,55 @@ Mesh<dim> make_substrate(const SlabSpec& spec) {
     mesh.node_sets[name] = face_set_nodes<dim>(mesh.face_sets.at(name));
   }
   return mesh;
+}
+
+Mesh<2> meridional_half(const Mesh<2>& full) {
+  double extent = 0.0;
+  for (const Vec<2>& x : full.nodes) extent = std::max(extent, std::fabs(x[0]));
+  const double on_axis = 1e-12 * extent;
+  Mesh<2> half;
+  std::vector<int> renumbered(full.nodes.size(), -1);
+  std::vector<char> used(full.nodes.size(), 0);
+  std::vector<const Mesh<2>::Element*> kept;
+  for (const Mesh<2>::Element& element : full.elements) {
+    double lowest = std::numeric_limits<double>::infinity(), highest = -lowest;
+    for (const int node : element) {
+      lowest = std::min(lowest, full.nodes[node][0]);
+      highest = std::max(highest, full.nodes[node][0]);
+    }
+    if (lowest < -on_axis && highest > on_axis) {
+      throw std::invalid_argument("meridional_half: an element straddles the axis x = 0");
+    }
+    if (highest <= on_axis) continue;
+    kept.push_back(&element);
+    for (const int node : element) used[node] = 1;
+  }
+  for (std::size_t i = 0; i < full.nodes.size(); ++i) {
+    if (!used[i]) continue;
+    renumbered[i] = static_cast<int>(half.nodes.size());
+    Vec<2> x = full.nodes[i];
+    if (std::fabs(x[0]) <= on_axis) {
+      x[0] = 0.0;
+      half.node_sets["axis"].push_back(renumbered[i]);
+    }
+    half.nodes.push_back(x);
+  }
+  if (half.node_sets["axis"].empty()) throw std::invalid_argument("meridional_half: no node lies on the axis x = 0");
+  for (const Mesh<2>::Element* element : kept) {
+    Mesh<2>::Element copy{};
+    for (int a = 0; a < Mesh<2>::nodes_per_element; ++a) copy[a] = renumbered[(*element)[a]];
+    half.elements.push_back(copy);
+  }
+  for (const auto& [name, faces] : full.face_sets) {
+    std::vector<Mesh<2>::Face>& kept_faces = half.face_sets[name];
+    for (const Mesh<2>::Face& face : faces) {
+      const int a = renumbered[face[0]], b = renumbered[face[1]];
+      if (a < 0 || b < 0 || (half.nodes[a][0] == 0.0 && half.nodes[b][0] == 0.0)) continue;
+      kept_faces.push_back({a, b});
+    }
+    half.node_sets[name] = face_set_nodes<2>(kept_faces);
+  }
+  return half;
 }
 
 template Mesh<2> make_ball<2>(const BallSpec&, const Vec<2>&);

@@ -70,4 +70,14 @@ struct SlabSpec {
 template <int dim>
 Mesh<dim> make_substrate(const SlabSpec& spec);
 
+/// The meridional half (r, z), r >= 0, of a 2D mesh symmetric about x = 0 along whose line
+/// x = 0 elements meet (make_ball<2> with even n centred on x = 0, make_substrate<2> with
+/// m + 2 K even): the elements whose centroid lies at x > 0, their nodes renumbered in the
+/// original order, nodes within 1e-12 of the largest |x| snapped to r = 0 exactly. Face sets
+/// keep the faces of those nodes that do not lie on the axis (the body's outer boundary: the
+/// cut along the axis is no surface), node sets are rebuilt from them, and node set "axis"
+/// lists the nodes on r = 0. Throws std::invalid_argument if an element straddles x = 0 or
+/// no node lies on it.
+Mesh<2> meridional_half(const Mesh<2>& full);
+
 }  // namespace cellspread

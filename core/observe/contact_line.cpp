@@ -73,12 +73,12 @@ double projected_area_below(const std::array<Vec<3>, 3>& p, const std::array<dou
 template <int dim>
 double local_contact_angle(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
                            const std::vector<double>& contact_weight, const std::vector<int>& mcl_nodes,
-                           const Vec<dim>& centroid, double line_height, double line_radius) {
+                           const Vec<dim>& centroid, double line_height, double line_radius, int rings) {
   constexpr int up = dim - 1;
   // Rings of free-surface nodes: the free faces' nodes that share a free face with the ring below.
   std::vector<char> chosen(x.size(), 0);
   for (const int n : mcl_nodes) chosen[n] = 1;
-  for (int ring = 0; ring < 2; ++ring) {
+  for (int ring = 0; ring < rings; ++ring) {
     std::vector<char> next = chosen;
     for (std::size_t f = 0; f < faces.size(); ++f) {
       if (contact_weight[f] >= 0.5) continue;
@@ -135,18 +135,27 @@ double local_contact_angle(const std::vector<Vec<dim>>& x, const std::vector<typ
 
 template <int dim>
 double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
-                                const std::vector<double>& node_gap, double threshold) {
+                                const std::vector<double>& node_gap, double threshold, SurfaceGeometry geometry) {
   double size = 0.0;
   for (const auto& face : faces) {
     if constexpr (dim == 2) {
       const double ga = node_gap[face[0]], gb = node_gap[face[1]];
       const double length = std::fabs(x[face[1]][0] - x[face[0]][0]);
       const bool a_in = ga <= threshold, b_in = gb <= threshold;
+      double inside = 0.0;  // the fraction of the segment, from its end in contact
       if (a_in && b_in) {
-        size += length;
+        inside = 1.0;
       } else if (a_in != b_in && std::isfinite(ga) && std::isfinite(gb)) {
-        const double inside = (threshold - (a_in ? ga : gb)) / std::fabs(gb - ga);
+        inside = (threshold - (a_in ? ga : gb)) / std::fabs(gb - ga);
+      }
+      if (inside == 0.0) continue;
+      if (geometry == SurfaceGeometry::planar) {
         size += length * inside;
+      } else {
+        // The annulus from the end in contact to the crossing: pi |r_end^2 - r_cross^2|.
+        const double r_from = x[face[a_in ? 0 : 1]][0], r_to = x[face[a_in ? 1 : 0]][0];
+        const double r_cross = r_from + inside * (r_to - r_from);
+        size += std::numbers::pi * std::fabs(r_cross * r_cross - r_from * r_from);
       }
     } else {
       for (const auto& [i, j, k] : {std::array<int, 3>{0, 1, 2}, std::array<int, 3>{0, 2, 3}}) {
@@ -164,15 +173,18 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
                                               const std::vector<double>& contact_weight,
                                               double fit_exclusion_m,
                                               const std::vector<double>& node_gap,
-                                              double half_weight_gap) {
+                                              double half_weight_gap, SurfaceGeometry geometry) {
   constexpr int up = dim - 1;
+  check_surface_geometry<dim>(geometry);
+  const bool revolved = geometry == SurfaceGeometry::revolved;
+  const bool area_is_disc = dim == 3 || revolved;  // an area, not a plane-strain width
   ContactLineMeasures<dim> m;
   m.contact_angle_deg = std::numeric_limits<double>::quiet_NaN();
   m.contact_angle_local_deg = std::numeric_limits<double>::quiet_NaN();
   if (node_gap.size() == x.size()) {
-    m.spreading_area_interpolated_m2 = projected_size_below_gap<dim>(x, faces, node_gap, half_weight_gap);
-    m.contact_radius_interpolated_m = dim == 3 ? std::sqrt(m.spreading_area_interpolated_m2 / std::numbers::pi)
-                                               : 0.5 * m.spreading_area_interpolated_m2;
+    m.spreading_area_interpolated_m2 = projected_size_below_gap<dim>(x, faces, node_gap, half_weight_gap, geometry);
+    m.contact_radius_interpolated_m = area_is_disc ? std::sqrt(m.spreading_area_interpolated_m2 / std::numbers::pi)
+                                                   : 0.5 * m.spreading_area_interpolated_m2;
   } else {
     m.spreading_area_interpolated_m2 = std::numeric_limits<double>::quiet_NaN();
     m.contact_radius_interpolated_m = std::numeric_limits<double>::quiet_NaN();
@@ -199,7 +211,8 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
       ++m.contact_faces;
       // Projected (horizontal) area of the face: the flux of the vertical through it.
       if constexpr (dim == 2) {
-        m.contact_face_area_m2 += std::fabs(x[face[1]][0] - x[face[0]][0]);
+        const double ra = x[face[0]][0], rb = x[face[1]][0];
+        m.contact_face_area_m2 += revolved ? std::numbers::pi * std::fabs(rb * rb - ra * ra) : std::fabs(rb - ra);
       } else {
         const Vec<3> area = 0.5 * (x[face[2]] - x[face[0]]).cross(x[face[3]] - x[face[1]]);
         m.contact_face_area_m2 += std::fabs(area[2]);
@@ -239,16 +252,19 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
   }
   centroid /= static_cast<double>(m.mcl_nodes.size());
   contact_height /= static_cast<double>(m.mcl_nodes.size());
+  if (revolved) centroid[0] = 0.0;  // the ring's centre is on the axis: the radius is the node's r
   for (const int n : m.mcl_nodes) {
     Vec<dim> horizontal = x[n] - centroid;
     horizontal[up] = 0.0;
     m.contact_radius_m += horizontal.norm();
   }
   m.contact_radius_m /= static_cast<double>(m.mcl_nodes.size());
+  // Two rings above the line; three in a meridional half, whose single line node would leave
+  // the quadratic three points (a plane-strain section has a line node on either side).
   m.contact_angle_local_deg = local_contact_angle<dim>(x, faces, contact_weight, m.mcl_nodes, centroid, contact_height,
-                                                       m.contact_radius_m);
-  m.spreading_area_m2 = dim == 3 ? std::numbers::pi * m.contact_radius_m * m.contact_radius_m
-                                 : 2.0 * m.contact_radius_m;
+                                                       m.contact_radius_m, revolved ? 3 : 2);
+  m.spreading_area_m2 = area_is_disc ? std::numbers::pi * m.contact_radius_m * m.contact_radius_m
+                                     : 2.0 * m.contact_radius_m;
 
   // Contact angle: fit the free surface above the adhesion's band (fit_exclusion_m above the
   // contact plane, at most half the cap's height), then the angle between the fitted sphere and
@@ -315,13 +331,13 @@ template bool fit_sphere<2>(const std::vector<Vec<2>>&, Vec<2>&, double&);
 template bool fit_sphere<3>(const std::vector<Vec<3>>&, Vec<3>&, double&);
 template ContactLineMeasures<2> measure_contact_line<2>(const std::vector<Vec<2>>&, const std::vector<Mesh<2>::Face>&,
                                                         const std::vector<double>&, double, const std::vector<double>&,
-                                                        double);
+                                                        double, SurfaceGeometry);
 template ContactLineMeasures<3> measure_contact_line<3>(const std::vector<Vec<3>>&, const std::vector<Mesh<3>::Face>&,
                                                         const std::vector<double>&, double, const std::vector<double>&,
-                                                        double);
+                                                        double, SurfaceGeometry);
 template double projected_size_below_gap<2>(const std::vector<Vec<2>>&, const std::vector<Mesh<2>::Face>&,
-                                            const std::vector<double>&, double);
+                                            const std::vector<double>&, double, SurfaceGeometry);
 template double projected_size_below_gap<3>(const std::vector<Vec<3>>&, const std::vector<Mesh<3>::Face>&,
-                                            const std::vector<double>&, double);
+                                            const std::vector<double>&, double, SurfaceGeometry);
 
 }  // namespace cellspread

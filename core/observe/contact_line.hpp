@@ -16,7 +16,13 @@
 // (0,1,2) and (0,2,3) (3D), the part with g <= g_half is cut off exactly for a linear g, and its
 // projected (horizontal) size summed. That is the area (3D) or width (2D) enclosed by the
 // crossings, continuous as the cell moves; the radius is sqrt(A / pi) (3D) or the half width.
+//
+// Axisymmetric (SurfaceGeometry::revolved, the meridional half (r, z) of a body of revolution):
+// the MCL is one node ring, its radius the node's r, the spreading area pi r^2; the projected
+// sizes are the areas of the annuli the segments sweep, pi |r_b^2 - r_a^2|, so the area between
+// the nodes is that of the disc the crossing encloses and its radius sqrt(A / pi) as in 3D.
 
+#include "fem/face.hpp"
 #include "mesh/mesh.hpp"
 
 #include <vector>
@@ -55,14 +61,17 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
                                               const std::vector<double>& contact_weight,
                                               double fit_exclusion_m,
                                               const std::vector<double>& node_gap = {},
-                                              double half_weight_gap = 0.0);
+                                              double half_weight_gap = 0.0,
+                                              SurfaceGeometry geometry = SurfaceGeometry::planar);
 
 /// The projected (horizontal) size of the part of `faces` where the gap, linear along each
 /// segment (2D) or on each of a quad's triangles (0,1,2), (0,2,3) (3D), is at most `threshold`:
-/// an area in 3D (m^2), a width in 2D (m). Gaps are per node of x; an infinite gap is free.
+/// an area in 3D (m^2), a width in 2D (m), the area of the swept annuli when revolved (m^2).
+/// Gaps are per node of x; an infinite gap is free.
 template <int dim>
 double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
-                                const std::vector<double>& node_gap, double threshold);
+                                const std::vector<double>& node_gap, double threshold,
+                                SurfaceGeometry geometry = SurfaceGeometry::planar);
 
 /// Least-squares circle (2D) or sphere (3D) through points (algebraic fit: linear in the
 /// centre c and in r^2 - |c|^2). Returns false when fewer than dim + 1 points or degenerate.

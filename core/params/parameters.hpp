@@ -145,6 +145,14 @@ struct OutputParams {
 /// [mesh] The paper's meshes (Sec. 3.1): a cube-sphere cell and an O-grid cylinder substrate.
 struct MeshParams {
   int dim = 3;                        ///< 2 (quad4 plane strain) or 3 (hex8)
+  /// "cartesian": the bodies as meshed (3D, or a 2D plane-strain section per metre of depth);
+  /// "axisymmetric" (dim = 2 only): the 2D mesh is the meridional half-plane (r, z), r >= 0, of
+  /// the cell and substrate revolved about the axis r = 0 (a sphere on a disc, no swirl).
+  std::string geometry = "cartesian";
+  bool axisymmetric() const { return geometry == "axisymmetric"; }
+  /// The dimension of the physics: 3 for an axisymmetric 2D mesh (its kernels, flat-gap law and
+  /// Laplace pressure are those of 3D), else dim.
+  int physical_dim() const { return axisymmetric() ? 3 : dim; }
   int cell_core_cells = 10;           ///< n: the cell's inner block is n^dim elements
   int cell_shell_layers = 5;          ///< L: shell layers from the inner block to the sphere
   double cell_core_fraction = 0.358;  ///< inner block half-width over the cell radius (0.358 maximises the smallest element)

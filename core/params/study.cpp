@@ -452,7 +452,7 @@ void resolve_derived_parameters(Study& study) {
   const double work =
       adhesion ? flat_adhesion_work_with_cutoff(FlatGapLaw{p.adhesion.beta_cell, p.adhesion.beta_substrate,
                                                            LennardJones{p.adhesion.epsilon, p.adhesion.sigma0}},
-                                                p.adhesion.cutoff_sigma0 * p.adhesion.sigma0, p.mesh.dim)
+                                                p.adhesion.cutoff_sigma0 * p.adhesion.sigma0, p.mesh.physical_dim())
                : 0.0;
   const double cosine = std::cos(p.interface.theta_young_deg * 3.14159265358979323846 / 180.0);
   const double gamma_ms = p.interface.gamma_cs + p.interface.gamma_cm * cosine - work;
@@ -504,6 +504,35 @@ std::string origin_of(const Study& study, const std::string& name) {
   return origin == "default" ? study.source + " (" + name + " default)" : origin;
 }
 
+/// What an axisymmetric scene (mesh.geometry = "axisymmetric") needs and what it does not have:
+/// a 2D mesh whose axis r = 0 runs along mesh lines (even core and column counts), and none of
+/// the ingredients that have no axisymmetric form in the toolkit (the director field, surface
+/// elasticity and viscosity).
+void check_axisymmetric_scene(const Study& study) {
+  const Parameters& p = study.parameters;
+  const std::string where = origin_of(study, "mesh.geometry");
+  const auto refuse = [&](const std::string& key, const std::string& why) {
+    throw InputError(origin_of(study, key) + ": " + key + " with mesh.geometry = \"axisymmetric\" (" + where + "): " + why);
+  };
+  if (p.mesh.dim != 2) refuse("mesh.dim", "the meridional mesh is 2D; set mesh.dim = 2");
+  if (p.mesh.cell_core_cells % 2 != 0) {
+    refuse("mesh.cell_core_cells", "needs an even count, " + std::to_string(p.mesh.cell_core_cells) +
+                                       " given, so that the axis r = 0 runs along a mesh line of the cell");
+  }
+  if (p.substrate.enabled && (p.mesh.substrate_core_cells + 2 * p.mesh.substrate_ring_layers) % 2 != 0) {
+    refuse("mesh.substrate_core_cells", "needs mesh.substrate_core_cells + 2 mesh.substrate_ring_layers even, so that "
+                                        "the axis r = 0 runs along a column line of the substrate");
+  }
+  if (p.nematic.enabled) refuse("nematic.enabled", "the director field has no axisymmetric form here; set it false");
+  if (p.substrate.surface_lame_lambda > 0.0 || p.substrate.surface_lame_mu > 0.0) {
+    refuse(p.substrate.surface_lame_lambda > 0.0 ? "substrate.surface_lame_lambda" : "substrate.surface_lame_mu",
+           "the surface elasticity has no axisymmetric form here; set both surface Lame constants to 0");
+  }
+  if (p.interface.surface_viscosity > 0.0) {
+    refuse("interface.surface_viscosity", "the surface viscosity has no axisymmetric form here; set it to 0");
+  }
+}
+
 /// Values each in range that cannot hold together.
 void check_contradictions(const Study& study) {
   const Parameters& p = study.parameters;
@@ -527,6 +556,7 @@ void check_contradictions(const Study& study) {
                      "lambda part is Newmark-corrected; " + origin_of(study, "substrate.material") + ", " +
                      origin_of(study, "substrate.poisson_ratio") + ")");
   }
+  if (p.mesh.axisymmetric()) check_axisymmetric_scene(study);
   if (p.time.implicit_preconditioner != "diagonal" && !scheme.implicit_viscosity) {
     throw InputError(origin_of(study, "time.implicit_preconditioner") + ": time.implicit_preconditioner = \"" +
                      p.time.implicit_preconditioner + "\" needs an imex time.scheme (" + origin_of(study, "time.scheme") +

@@ -68,6 +68,7 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
   const InterfaceParams& tension = p.interface;
   const bool actin = tension.gamma_actin > 0.0;
   const int dim = p.mesh.dim;
+  const int physical_dim = p.mesh.physical_dim();  // 3 in an axisymmetric scene
 
   // Adhesion between flat surfaces (Eq. 9-11).
   const FlatGapLaw law{p.adhesion.beta_cell, p.adhesion.beta_substrate,
@@ -77,7 +78,7 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
   d.peak_traction_Pa = flat_peak_traction(law);
   d.adhesion_stiffness_Pa_per_m = flat_stiffness_at_equilibrium(law);
   d.adhesion_work_cutoff_J_per_m2 =
-      flat_adhesion_work_with_cutoff(law, p.adhesion.cutoff_sigma0 * p.adhesion.sigma0, p.mesh.dim);
+      flat_adhesion_work_with_cutoff(law, p.adhesion.cutoff_sigma0 * p.adhesion.sigma0, physical_dim);
   const bool adhesion = p.substrate.enabled && p.adhesion.enabled;
   const double w = adhesion ? d.adhesion_work_cutoff_J_per_m2 : 0.0;
 
@@ -90,7 +91,7 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
 
   // Scales of the cell.
   const CellParams& cell = p.cell;
-  d.laplace_pressure_Pa = (dim - 1) * tension.gamma_cm / cell.radius;
+  d.laplace_pressure_Pa = (physical_dim - 1) * tension.gamma_cm / cell.radius;
   d.volumetric_strain = d.laplace_pressure_Pa / cell.bulk_modulus;
   d.ohnesorge = cell.viscosity / std::sqrt(cell.density * tension.gamma_cm * cell.radius);
   d.capillary_viscous_time_s = cell.radius * cell.viscosity / tension.gamma_cm;

@@ -65,8 +65,9 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
   // The contact line between the nodes needs the substrate below: each surface node's gap.
   const bool with_substrate = scene.tension && scene.state.bodies.size() > 1;
   const std::vector<double> gaps = with_substrate ? scene.tension->node_gaps(scene.state) : std::vector<double>{};
+  const SurfaceGeometry geometry = p.mesh.axisymmetric() ? SurfaceGeometry::revolved : SurfaceGeometry::planar;
   return {measure_contact_line<dim>(cell.x, faces, weights, 2.0 * p.adhesion.sigma0, gaps,
-                                    with_substrate ? scene.tension->half_weight_gap() : 0.0),
+                                    with_substrate ? scene.tension->half_weight_gap() : 0.0, geometry),
           worst};
 }
 
@@ -302,7 +303,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     BodyState<dim>& cell = scene.state.bodies[scene.fluid->body()];
     if (scene.nematic) positions_before_rezone = cell.x;
     if (!face_contact_weights.empty()) scene.tension->contact_weights(scene.state, face_contact_weights);
-    smoother->rezone(cell, scene.fluid->kernel(), scene.fluid->density(), face_contact_weights);
+    smoother->rezone(cell, *scene.fluid, face_contact_weights);
     if (scene.nematic) {
       remap_director_after_rezone<dim>(*scene.nematic, cell.reference, positions_before_rezone, cell.x);
     }

@@ -20,7 +20,9 @@ template <int dim>
 InitialBodies<dim> build_initial_bodies(const Parameters& p) {
   InitialBodies<dim> bodies;
   const double substrate_top = p.substrate.enabled ? p.substrate.thickness : 0.0;
-  const auto [horizontal, vertical] = initial_semi_axes<dim>(p.cell);
+  // An axisymmetric cell keeps the sphere's volume (a^2 c = r^3), a plane-strain one the disk's area.
+  const auto [horizontal, vertical] =
+      p.mesh.axisymmetric() ? initial_semi_axes<3>(p.cell) : initial_semi_axes<dim>(p.cell);
 
   BallSpec ball;
   ball.radius = p.cell.radius;
@@ -31,6 +33,9 @@ InitialBodies<dim> build_initial_bodies(const Parameters& p) {
   Vec<dim> center = Vec<dim>::Zero();
   center[dim - 1] = substrate_top + p.cell.initial_gap + vertical;
   bodies.cell = make_ball<dim>(ball, center);
+  if constexpr (dim == 2) {
+    if (p.mesh.axisymmetric()) bodies.cell = meridional_half(bodies.cell);
+  }
   if (p.cell.initial_aspect_ratio != 1.0) {
     // Stretch the sphere into the ellipsoid of the same volume about its centre.
     for (Vec<dim>& x : bodies.cell.nodes) {
@@ -51,6 +56,9 @@ InitialBodies<dim> build_initial_bodies(const Parameters& p) {
     slab.core_fraction = p.mesh.substrate_core_fraction;
     slab.ring_grading = p.mesh.substrate_ring_grading;
     bodies.substrate = make_substrate<dim>(slab);
+    if constexpr (dim == 2) {
+      if (p.mesh.axisymmetric()) bodies.substrate = meridional_half(*bodies.substrate);
+    }
   }
   return bodies;
 }

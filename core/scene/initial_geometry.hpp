@@ -2,7 +2,9 @@
 // The bodies of a scene at t = 0, built from the [mesh], [cell] and [substrate] parameters:
 // the cell (cube-sphere, or disk in 2D) placed cell.initial_gap above the substrate's top,
 // and the substrate (O-grid cylinder, or rectangle in 2D) with its bottom at height 0.
-// The vertical axis is the last coordinate (z in 3D, y in 2D).
+// The vertical axis is the last coordinate (z in 3D, y in 2D). An axisymmetric scene
+// (mesh.geometry) keeps the meridional halves r >= 0 of the 2D disk and rectangle
+// (mesh/generators.hpp, meridional_half), node set "axis" their nodes on r = 0.
 
 #include "mesh/mesh.hpp"
 #include "params/parameters.hpp"

@@ -2,12 +2,14 @@
 
 #include "adhesion/adhesion_term.hpp"
 #include "adhesion/local_gap_adhesion.hpp"
+#include "cell/axisymmetric_fluid_term.hpp"
 #include "cell/fluid_term.hpp"
 #include "cell/nematic_term.hpp"
 #include "fem/q1.hpp"
 #include "mesh/quality.hpp"
 #include "scene/initial_geometry.hpp"
 #include "solver/leapfrog_integrator.hpp"
+#include "substrate/axisymmetric_elastic_term.hpp"
 #include "substrate/elastic_term.hpp"
 #include "substrate/surface_elasticity_term.hpp"
 #include "substrate/substrate_laws.hpp"
@@ -71,6 +73,9 @@ struct SceneContext {
   int substrate_body;      ///< 1, or -1 without a substrate
   Faces cell_faces;        ///< the cell's "outer" faces
   Faces top_faces;         ///< the substrate's "top" faces (empty without a substrate)
+  /// planar, or revolved about r = 0 in an axisymmetric scene (mesh.geometry): the interface
+  /// terms' surfaces (fem/face.hpp); the bulk terms switch to their axisymmetric forms.
+  SurfaceGeometry geometry = SurfaceGeometry::planar;
 };
 
 /// One force term of a scene: its name, whether the study asks for it, and how it is made from
@@ -98,8 +103,18 @@ std::span<const TermRecipe<dim>> term_recipes() {
                           std::sin(std::numbers::pi * (cell.x[i][dim - 1] - c.cell_center[dim - 1]) /
                                    c.cell_vertical_semi_axis);
          }
-         auto fluid = std::make_unique<CellFluidTerm<dim>>(0, cell.reference, CellFluid{p.cell.bulk_modulus, p.cell.viscosity},
-                                                           p.cell.density, p.cell.hourglass_coefficient);
+         const CellFluid fluid_law{p.cell.bulk_modulus, p.cell.viscosity};
+         if constexpr (dim == 2) {
+           if (c.geometry == SurfaceGeometry::revolved) {
+             auto fluid = std::make_unique<AxisymmetricCellFluidTerm>(0, cell.reference, fluid_law, p.cell.density);
+             cell.mass = fluid->lumped_masses();
+             c.scene.fluid = fluid.get();
+             c.scene.terms.push_back(std::move(fluid));
+             return;
+           }
+         }
+         auto fluid = std::make_unique<CellFluidTerm<dim>>(0, cell.reference, fluid_law, p.cell.density,
+                                                           p.cell.hourglass_coefficient);
          cell.mass = fluid->lumped_masses();
          c.scene.fluid = fluid.get();
          c.scene.terms.push_back(std::move(fluid));
@@ -128,6 +143,16 @@ std::span<const TermRecipe<dim>> term_recipes() {
          for (Vec<dim>& x : substrate.x) x[dim - 1] *= 1.0 - p.substrate.initial_compression;
          SvkMaterial material = svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio);
          material.law = substrate_law_index(p.substrate.material);
+         if constexpr (dim == 2) {
+           // Axisymmetric: every law explicit (its bulk is not handed to an implicit kick).
+           if (c.geometry == SurfaceGeometry::revolved) {
+             auto elastic = std::make_unique<AxisymmetricSubstrateTerm>(c.substrate_body, substrate.reference, material,
+                                                                        p.substrate.density);
+             substrate.mass = elastic->lumped_masses();
+             c.scene.terms.push_back(std::move(elastic));
+             return;
+           }
+         }
          auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(c.substrate_body, substrate.reference, material,
                                                                     p.substrate.density);
          substrate.mass = elastic->lumped_masses();
@@ -150,7 +175,7 @@ std::span<const TermRecipe<dim>> term_recipes() {
          tension.quadrature_order = p.interface.quadrature_order;
          const double capillary_damping = p.time.switches().damped_capillary_limit ? p.cell.viscosity : 0.0;
          auto term = std::make_unique<TensionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, tension,
-                                                        p.cell.density, capillary_damping);
+                                                        p.cell.density, capillary_damping, c.geometry);
          c.scene.tension = term.get();
          c.scene.terms.push_back(std::move(term));
          // The director is held to the normal of the FREE surface only (cell/nematic_term.hpp):
@@ -190,7 +215,10 @@ std::span<const TermRecipe<dim>> term_recipes() {
          if (p.adhesion.local_gap) {
            c.scene.terms.push_back(std::make_unique<LocalGapAdhesionTerm<dim>>(
                0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
-               p.adhesion.quadrature_order));
+               p.adhesion.quadrature_order, c.geometry));
+         } else if (c.geometry == SurfaceGeometry::revolved) {
+           throw InputError("adhesion.local_gap = false with mesh.geometry = \"axisymmetric\": the surface-surface "
+                            "adhesion between surfaces of revolution is not available; set adhesion.local_gap = true");
          } else {
            c.scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(
                0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
@@ -212,8 +240,17 @@ Scene<dim> build_scene(const Parameters& p) {
   center /= static_cast<double>(bodies.cell.nodes.size());
   scene.state.bodies.push_back(make_body<dim>("cell", std::move(bodies.cell)));
   if (bodies.substrate) scene.state.bodies.push_back(make_body<dim>("substrate", std::move(*bodies.substrate)));
+  // An axisymmetric body's nodes on the axis stay there: held radially (their ring has no radius).
+  for (BodyState<dim>& body : scene.state.bodies) {
+    const auto axis = body.reference.node_sets.find("axis");
+    if (axis == body.reference.node_sets.end()) continue;
+    for (const int node : axis->second) body.fixed[node] |= 1u;
+  }
 
-  SceneContext<dim> context{p, scene, center, initial_semi_axes<dim>(p.cell).second, bodies.substrate ? 1 : -1, {}, {}};
+  const double vertical_semi_axis =
+      p.mesh.axisymmetric() ? initial_semi_axes<3>(p.cell).second : initial_semi_axes<dim>(p.cell).second;
+  SceneContext<dim> context{p, scene, center, vertical_semi_axis, bodies.substrate ? 1 : -1, {}, {}};
+  context.geometry = p.mesh.axisymmetric() ? SurfaceGeometry::revolved : SurfaceGeometry::planar;
   context.cell_faces = scene.state.bodies[0].reference.face_sets.at("outer");
   if (context.substrate_body >= 0) context.top_faces = scene.state.bodies[1].reference.face_sets.at("top");
   for (const TermRecipe<dim>& recipe : term_recipes<dim>()) {

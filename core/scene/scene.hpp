@@ -22,7 +22,7 @@ struct Scene {
   SystemState<dim> state;
   ForceTerms<dim> terms;
   const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
-  CellFluidTerm<dim>* fluid = nullptr;         ///< owned by terms: the cell's bulk term
+  RezonableFluid<dim>* fluid = nullptr;        ///< owned by terms: the cell's bulk term, as the rezone sees it
   NematicTerm<dim>* nematic = nullptr;         ///< owned by terms; null without the director
 };
 
