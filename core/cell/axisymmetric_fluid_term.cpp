@@ -4,6 +4,7 @@
 #include "mesh/quality.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -46,12 +47,30 @@ struct GaussPoint {
   double weighted_volume;  ///< m^3
 };
 
+/// The 2 x 2 rule's shape values and parent gradients, the same for every element: built once.
+struct ParentPoint {
+  Q1<2>::NodalValues shape;
+  Q1<2>::NodalGradients gradients;
+};
+
+const ParentPoint& parent_point(int q) {
+  static const std::array<ParentPoint, Q1<2>::gauss_point_count> points = [] {
+    std::array<ParentPoint, Q1<2>::gauss_point_count> table;
+    for (int p = 0; p < Q1<2>::gauss_point_count; ++p) {
+      const Q1<2>::Point xi = Q1<2>::gauss_point(p);
+      table[p] = {Q1<2>::shape_functions(xi), Q1<2>::reference_gradients(xi)};
+    }
+    return table;
+  }();
+  return points[q];
+}
+
 GaussPoint gauss_point(const Q1<2>::NodalVectors& corners, int q) {
-  const Q1<2>::Point xi = Q1<2>::gauss_point(q);
-  const Q1<2>::NodalGradients reference_gradients = Q1<2>::reference_gradients(xi);
+  const ParentPoint& parent = parent_point(q);
+  const Q1<2>::NodalGradients& reference_gradients = parent.gradients;
   const Q1<2>::Tensor jacobian = Q1<2>::jacobian(corners, reference_gradients);
   GaussPoint point;
-  point.shape = Q1<2>::shape_functions(xi);
+  point.shape = parent.shape;
   point.radius = corners.row(0).dot(point.shape.transpose());
   point.jacobian = jacobian(0, 0) * jacobian(1, 1) - jacobian(0, 1) * jacobian(1, 0);
   point.weighted_volume = 2.0 * std::numbers::pi * point.radius * point.jacobian * Q1<2>::gauss_weight;
@@ -230,8 +249,22 @@ AxisymmetricCellFluidTerm::ElementMatrix AxisymmetricCellFluidTerm::element_visc
   for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
     const GaussPoint point = gauss_point(corners, q);
     if (!(point.jacobian > 0.0) || !(point.radius > 0.0)) continue;  // inverted: refused by the check
-    const RateOperator rate = rate_operator(point);
-    viscosity.noalias() += point.weighted_volume * rate.transpose() * weights.asDiagonal() * rate;
+    // B^T W B written out (B = rate_operator, W = weights): with g_a = grad N_a and c_a = N_a / r,
+    //   C_(ar,br) = W_rr g_ar g_br + W_rz/4 g_az g_bz + W_thth c_a c_b,
+    //   C_(az,bz) = W_zz g_az g_bz + W_rz/4 g_ar g_br,   C_(ar,bz) = W_rz/4 g_az g_br,
+    // a tenth of the flops of the dense 8 x 4 x 8 product (which Eigen sends to its GEMM).
+    const double w = point.weighted_volume;
+    const double quarter_shear = 0.25 * weights[2];
+    for (int a = 0; a < 4; ++a) {
+      const double ar = point.gradients(0, a), az = point.gradients(1, a), ca = point.shape[a] / point.radius;
+      for (int b = 0; b < 4; ++b) {
+        const double br = point.gradients(0, b), bz = point.gradients(1, b), cb = point.shape[b] / point.radius;
+        viscosity(2 * a, 2 * b) += w * (weights[0] * ar * br + quarter_shear * az * bz + weights[3] * ca * cb);
+        viscosity(2 * a + 1, 2 * b + 1) += w * (weights[1] * az * bz + quarter_shear * ar * br);
+        viscosity(2 * a, 2 * b + 1) += w * (quarter_shear * az * br);
+        viscosity(2 * a + 1, 2 * b) += w * (quarter_shear * ar * bz);
+      }
+    }
   }
   return viscosity;
 }
@@ -428,7 +461,8 @@ void AxisymmetricCellFluidTerm::viscous_forces(std::span<const Vec<2>> w, std::s
     const ElementOperator& element = operators_[e];
     ElementVector velocity;
     for (int a = 0; a < Q1<2>::node_count; ++a) velocity.segment<2>(2 * a) = w[elements_[e][a]];
-    const ElementVector force = -(element.viscosity * velocity +
+    // lazyProduct: the 8 x 8 product inlined (Eigen sends the plain one to its GEMV).
+    const ElementVector force = -(element.viscosity.lazyProduct(velocity) +
                                   (element.bulk * element.volume_gradient.dot(velocity)) * element.volume_gradient);
     for (int a = 0; a < Q1<2>::node_count; ++a) f[elements_[e][a]] += force.segment<2>(2 * a);
   }

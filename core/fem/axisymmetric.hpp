@@ -21,7 +21,12 @@
 #include "fem/q1.hpp"
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace cellspread {
@@ -64,11 +69,31 @@ inline Eigen::Matrix3d axisymmetric_deformation_gradient(const AxisymmetricGauss
 template <class Law>
 double axisymmetric_element_forces(const Law& law, const Q1<2>::NodalVectors& reference,
                                    const Q1<2>::NodalVectors& current, Q1<2>::NodalVectors& forces) {
+  std::array<AxisymmetricGaussPoint, Q1<2>::gauss_point_count> points;
+  for (int q = 0; q < Q1<2>::gauss_point_count; ++q) points[q] = axisymmetric_gauss_point(reference, q);
+  double smallest_jacobian = 0.0;
+  return axisymmetric_element_forces(law, points, current, forces, smallest_jacobian);
+}
+
+/// The same from the element's Gauss points computed once (they are the reference's: total
+/// Lagrangian), and the smallest det F over the points into `smallest_jacobian` (an inversion
+/// check from the same pass).
+template <class Law>
+double axisymmetric_element_forces(const Law& law,
+                                   const std::array<AxisymmetricGaussPoint, Q1<2>::gauss_point_count>& points,
+                                   const Q1<2>::NodalVectors& current, Q1<2>::NodalVectors& forces,
+                                   double& smallest_jacobian) {
   forces.setZero();
   double energy = 0.0;
+  smallest_jacobian = std::numeric_limits<double>::infinity();
   for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
-    const AxisymmetricGaussPoint point = axisymmetric_gauss_point(reference, q);
+    const AxisymmetricGaussPoint& point = points[q];
     const Eigen::Matrix3d f = axisymmetric_deformation_gradient(point, current);
+    const double jacobian = f.determinant();
+    // NaN wins (a blown-up state must fail the check), then the smallest.
+    if (!std::isnan(smallest_jacobian) && (std::isnan(jacobian) || jacobian < smallest_jacobian)) {
+      smallest_jacobian = jacobian;
+    }
     double density = 0.0;
     const Eigen::Matrix3d stress = law.stress(f, density);
     energy += density * point.weighted_volume;

@@ -153,6 +153,10 @@ struct MeshParams {
   /// The dimension of the physics: 3 for an axisymmetric 2D mesh (its kernels, flat-gap law and
   /// Laplace pressure are those of 3D), else dim.
   int physical_dim() const { return axisymmetric() ? 3 : dim; }
+  /// k: every element count below multiplied by k (cell core cells and shell layers, substrate
+  /// core cells, ring layers and layers), each element cut into k^dim: the refinement series of
+  /// a mesh convergence study (h / k everywhere, the contact zone with it).
+  int refinement = 1;
   int cell_core_cells = 10;           ///< n: the cell's inner block is n^dim elements
   int cell_shell_layers = 5;          ///< L: shell layers from the inner block to the sphere
   double cell_core_fraction = 0.358;  ///< inner block half-width over the cell radius (0.358 maximises the smallest element)

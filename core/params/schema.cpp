@@ -271,6 +271,8 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(text("mesh.geometry", &MeshParams::geometry, &P::mesh, {"cartesian", "axisymmetric"},
                    "cartesian: the bodies as meshed (2D: plane strain per metre of depth); axisymmetric (mesh.dim = 2): "
                    "the 2D mesh is the meridional half-plane (r, z), r >= 0, revolved about r = 0"));
+  s.push_back(integer("mesh.refinement", &MeshParams::refinement, &P::mesh, Range::closed(1, 16),
+                      "k: every element count of [mesh] times k (each element cut into k^dim; h / k everywhere)"));
   s.push_back(integer("mesh.cell_core_cells", &MeshParams::cell_core_cells, &P::mesh,
                       Range::closed(1, 200), "n: the cell's inner block is n^dim elements (paper: 10)"));
   s.push_back(integer("mesh.cell_shell_layers", &MeshParams::cell_shell_layers, &P::mesh,

@@ -26,8 +26,9 @@ InitialBodies<dim> build_initial_bodies(const Parameters& p) {
 
   BallSpec ball;
   ball.radius = p.cell.radius;
-  ball.core_cells = p.mesh.cell_core_cells;
-  ball.shell_layers = p.mesh.cell_shell_layers;
+  const int k = p.mesh.refinement;  // every count times k (MeshParams::refinement)
+  ball.core_cells = k * p.mesh.cell_core_cells;
+  ball.shell_layers = k * p.mesh.cell_shell_layers;
   ball.core_fraction = p.mesh.cell_core_fraction;
   ball.shell_grading = p.mesh.cell_shell_grading;
   Vec<dim> center = Vec<dim>::Zero();
@@ -50,9 +51,9 @@ InitialBodies<dim> build_initial_bodies(const Parameters& p) {
     SlabSpec slab;
     slab.radius = p.substrate.radius;
     slab.thickness = p.substrate.thickness;
-    slab.core_cells = p.mesh.substrate_core_cells;
-    slab.ring_layers = p.mesh.substrate_ring_layers;
-    slab.layers = p.mesh.substrate_layers;
+    slab.core_cells = k * p.mesh.substrate_core_cells;
+    slab.ring_layers = k * p.mesh.substrate_ring_layers;
+    slab.layers = k * p.mesh.substrate_layers;
     slab.core_fraction = p.mesh.substrate_core_fraction;
     slab.ring_grading = p.mesh.substrate_ring_grading;
     bodies.substrate = make_substrate<dim>(slab);

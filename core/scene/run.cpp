@@ -92,12 +92,13 @@ struct MeshCounts {
 
 MeshCounts mesh_counts(const Parameters& p) {
   const double d = p.mesh.dim;
-  const double n = p.mesh.cell_core_cells, layers = p.mesh.cell_shell_layers;
-  const double m = p.mesh.substrate_core_cells, rings = p.mesh.substrate_ring_layers;
+  const double k = p.mesh.refinement;
+  const double n = k * p.mesh.cell_core_cells, layers = k * p.mesh.cell_shell_layers;
+  const double m = k * p.mesh.substrate_core_cells, rings = k * p.mesh.substrate_ring_layers;
   MeshCounts counts;
   counts.cell = std::pow(n, d) + 2.0 * d * std::pow(n, d - 1.0) * layers;
   if (p.substrate.enabled) {
-    counts.substrate = p.mesh.substrate_layers * (std::pow(m, d - 1.0) + 2.0 * (d - 1.0) * std::pow(m, d - 2.0) * rings);
+    counts.substrate = k * p.mesh.substrate_layers * (std::pow(m, d - 1.0) + 2.0 * (d - 1.0) * std::pow(m, d - 2.0) * rings);
   }
   return counts;
 }

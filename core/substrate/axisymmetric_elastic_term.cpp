@@ -30,15 +30,21 @@ AxisymmetricSubstrateTerm::AxisymmetricSubstrateTerm(int body, const Mesh<2>& re
     if (!(node[0] >= 0.0)) throw std::invalid_argument("AxisymmetricSubstrateTerm: a node at r < 0 (the axis is r = 0)");
   }
   (void)substrate_law_names().at(material_.law);  // std::out_of_range for a law the table lacks
+  points_.resize(reference_.elements.size());
+  for (int e = 0; e < reference_.element_count(); ++e) {
+    const Q1<2>::NodalVectors corners = corners_of(reference_.nodes, reference_.elements[e]);
+    for (int q = 0; q < Q1<2>::gauss_point_count; ++q) points_[e][q] = axisymmetric_gauss_point(corners, q);
+  }
 }
 
-double AxisymmetricSubstrateTerm::element(const std::vector<Vec<2>>& x, int e, BodyForces<2>* forces) const {
+double AxisymmetricSubstrateTerm::element(const std::vector<Vec<2>>& x, int e, BodyForces<2>* forces,
+                                          double& smallest_jacobian) const {
   const Mesh<2>::Element& nodes = reference_.elements[e];
-  const Q1<2>::NodalVectors reference = corners_of(reference_.nodes, nodes);
   const Q1<2>::NodalVectors current = corners_of(x, nodes);
   Q1<2>::NodalVectors element_forces;
   const double energy = visit_substrate_law(material_.law, [&]<class Law>() {
-    return axisymmetric_element_forces(AxisymmetricLawStress<Law>{material_}, reference, current, element_forces);
+    return axisymmetric_element_forces(AxisymmetricLawStress<Law>{material_}, points_[e], current, element_forces,
+                                       smallest_jacobian);
   });
   if (forces != nullptr) {
     for (int a = 0; a < Q1<2>::node_count; ++a) (*forces)[body_][nodes[a]] += element_forces.col(a);
@@ -46,16 +52,27 @@ double AxisymmetricSubstrateTerm::element(const std::vector<Vec<2>>& x, int e, B
   return energy;
 }
 
-void AxisymmetricSubstrateTerm::add_forces(const SystemState<2>& state, BodyForces<2>& forces) {
+TermEvaluation AxisymmetricSubstrateTerm::evaluate(const SystemState<2>& state, BodyForces<2>* forces) const {
   const std::vector<Vec<2>>& x = state.bodies[body_].x;
-  for (int e = 0; e < reference_.element_count(); ++e) element(x, e, &forces);
+  TermEvaluation evaluation;
+  for (int e = 0; e < reference_.element_count(); ++e) {
+    double smallest_jacobian = 0.0;
+    evaluation.energy.stored += element(x, e, forces, smallest_jacobian);
+    if (!evaluation.inverted && !(smallest_jacobian > 0.0)) evaluation.inverted = ElementFailure{body_, e, smallest_jacobian};
+  }
+  return evaluation;
+}
+
+void AxisymmetricSubstrateTerm::add_forces(const SystemState<2>& state, BodyForces<2>& forces) {
+  (void)evaluate(state, &forces);
+}
+
+TermEvaluation AxisymmetricSubstrateTerm::add_forces_and_evaluate(const SystemState<2>& state, BodyForces<2>& forces) {
+  return evaluate(state, &forces);
 }
 
 TermEnergy AxisymmetricSubstrateTerm::energy(const SystemState<2>& state) const {
-  const std::vector<Vec<2>>& x = state.bodies[body_].x;
-  double stored = 0.0;
-  for (int e = 0; e < reference_.element_count(); ++e) stored += element(x, e, nullptr);
-  return {stored, 0.0};
+  return evaluate(state, nullptr).energy;
 }
 
 std::vector<StepLimit> AxisymmetricSubstrateTerm::step_limits(const SystemState<2>& state) const {
@@ -77,11 +94,9 @@ std::vector<StepLimit> AxisymmetricSubstrateTerm::step_limits(const SystemState<
 std::optional<ElementFailure> AxisymmetricSubstrateTerm::inverted_element(const SystemState<2>& state) const {
   const std::vector<Vec<2>>& x = state.bodies[body_].x;
   for (int e = 0; e < reference_.element_count(); ++e) {
-    const Q1<2>::NodalVectors reference = corners_of(reference_.nodes, reference_.elements[e]);
     const Q1<2>::NodalVectors current = corners_of(x, reference_.elements[e]);
     for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
-      const Eigen::Matrix3d f = axisymmetric_deformation_gradient(axisymmetric_gauss_point(reference, q), current);
-      const double jacobian = f.determinant();
+      const double jacobian = axisymmetric_deformation_gradient(points_[e][q], current).determinant();
       if (!(jacobian > 0.0)) return ElementFailure{body_, e, jacobian};
     }
   }

@@ -7,9 +7,11 @@
 // in the limit; their rings have no radius). One element at a time, in element order: the
 // sums are the same on any thread count.
 
+#include "fem/axisymmetric.hpp"
 #include "solver/system.hpp"
 #include "substrate/svk_law.hpp"
 
+#include <array>
 #include <vector>
 
 namespace cellspread {
@@ -35,17 +37,24 @@ class AxisymmetricSubstrateTerm final : public ForceTerm<2> {
   std::vector<StepLimit> step_limits(const SystemState<2>& state) const override;
   TermEnergy energy(const SystemState<2>& state) const override;
   std::optional<ElementFailure> inverted_element(const SystemState<2>& state) const override;
+  /// The three calls above in one pass over the elements (the same element routine).
+  TermEvaluation add_forces_and_evaluate(const SystemState<2>& state, BodyForces<2>& forces) override;
   /// Lumped (row-sum) masses of the revolved rings, m_a = rho sum_q N_a 2 pi R det J0 w, kg.
   std::vector<double> lumped_masses() const;
 
  private:
-  /// The element's energy (J) and, with `forces`, its nodal forces added there.
-  double element(const std::vector<Vec<2>>& x, int e, BodyForces<2>* forces) const;
+  /// The element's energy (J) and, with `forces`, its nodal forces added there; the smallest
+  /// det F of its Gauss points into smallest_jacobian.
+  double element(const std::vector<Vec<2>>& x, int e, BodyForces<2>* forces, double& smallest_jacobian) const;
+  /// Forces (if non-null), energy and inversion check of one pass.
+  TermEvaluation evaluate(const SystemState<2>& state, BodyForces<2>* forces) const;
 
   int body_;
   Mesh<2> reference_;
   SvkMaterial material_;
   double density_;
+  /// Each element's Gauss points (total Lagrangian: the reference's, computed once).
+  std::vector<std::array<AxisymmetricGaussPoint, Q1<2>::gauss_point_count>> points_;
 };
 
 }  // namespace cellspread

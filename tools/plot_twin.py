@@ -1,0 +1,162 @@
+#!/usr/bin/python3
+"""The axisymmetric twin against the 3D scene: A(t) of Figs. 7-9 in (r, z) on a refinement series
+beside the 3D paper mesh, and a table of both at the nine Fig. 7 instants.
+
+    /usr/bin/python3 tools/plot_twin.py OUT TWIN_RUN/results.h5 ... [--three-d RUN3D/results.h5]
+
+The twin runs are results of studies/fig7_9_twin.toml (or its refinement series,
+studies/fig7_9_twin_convergence.toml: give the cases' results.h5 coarsest first, each mesh the
+last one's elements halved). Writes into OUT (created if needed):
+  twin_vs_3d.png   A/A0 against t/t0 on log-log axes (Fig. 9b style): every twin mesh (the contact
+                   line between the nodes, solid; the paper's node-ring measure, dotted) and the
+                   3D run (both measures, dashed), the actin switch-on marked;
+  twin_vs_3d.md    the table: at each Fig. 7 instant A/A0 of each twin mesh, the observed order
+                   p = log2(|A_2h - A_4h| / |A_h - A_2h|) of the last three meshes and the
+                   Richardson estimate A_h + (A_h - A_2h) / (2^p - 1) where p is in (0.5, 6)
+                   (else "-": the three meshes are not in their asymptotic range there), the 3D
+                   run's two measures and their difference from the finest twin, in percent.
+and prints the table. A/A0 with A0 = pi r^2 of the study's cell radius, t0 = 20 us (Sec. 3.1).
+
+What it cannot draw it refuses with one line on stderr and exit code 2, writing nothing: a file
+that is not a readable result, a twin run that is not axisymmetric, a 3D run that is not 3D.
+"""
+
+import argparse
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cellspread_results import ResultsError, load  # noqa: E402
+
+T0_S = 20e-6  # the paper's time unit t0 (Sec. 3.1)
+FIG7_INSTANTS = [0.04, 0.08, 0.24, 0.32, 0.40, 0.48, 0.64, 0.72, 0.80]  # t/t0 of Fig. 7
+
+
+def refuse(reason):
+    print(f"plot_twin: {reason}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read(path, want_axisymmetric):
+    """(label, t/t0, A/A0 between the nodes, A/A0 node rings, actin onset t/t0 or None)."""
+    try:
+        results = load(path, allow_running=True)
+    except ResultsError as error:
+        refuse(str(error))
+    parameters = results.parameters
+    geometry = parameters["mesh"].get("geometry", "cartesian")
+    if want_axisymmetric and geometry != "axisymmetric":
+        refuse(f"{path}: mesh.geometry is \"{geometry}\", not an axisymmetric twin run")
+    if not want_axisymmetric and results.dim != 3:
+        refuse(f"{path}: a {results.dim}D result; --three-d takes a 3D spreading run")
+    series = results.series
+    if series["time"].size < 2:
+        refuse(f"{path}: fewer than two series rows")
+    a0 = math.pi * float(parameters["cell"]["radius"]) ** 2
+    onset = float(parameters["interface"]["actin_on_time"]) / T0_S
+    if float(parameters["interface"]["gamma_actin"]) <= 0.0:
+        onset = None
+    mesh = parameters["mesh"]
+    k = int(mesh.get("refinement", 1))
+    label = (f"twin k = {k} (cell {k * int(mesh['cell_core_cells'])}/{k * int(mesh['cell_shell_layers'])})"
+             if want_axisymmetric else
+             f"3D (cell {mesh['cell_core_cells']}/{mesh['cell_shell_layers']})")
+    t = series["time"] / T0_S
+    return label, t, series["spreading_area_interpolated_m2"] / a0, series["spreading_area_m2"] / a0, onset
+
+
+def at(t, values, instant):
+    """The value at `instant` (t/t0) by linear interpolation; NaN outside the run."""
+    if instant < t[0] or instant > t[-1] * (1 + 1e-9):
+        return float("nan")
+    return float(np.interp(instant, t, values))
+
+
+def richardson(coarse, medium, fine):
+    """(observed order p, extrapolated value) from three meshes halving h; p None outside (0.5, 6)."""
+    d_coarse, d_fine = medium - coarse, fine - medium
+    if not (math.isfinite(d_coarse) and math.isfinite(d_fine)) or d_fine == 0.0 or d_coarse == 0.0 or d_coarse * d_fine < 0:
+        return None, None
+    order = math.log2(abs(d_coarse) / abs(d_fine))
+    if not 0.5 < order < 6.0:
+        return order, None
+    return order, fine + d_fine / (2.0**order - 1.0)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("out", help="folder for the chart and the table")
+    parser.add_argument("twin", nargs="+", help="results.h5 of twin runs, coarsest mesh first")
+    parser.add_argument("--three-d", default=None, help="results.h5 of the 3D run to compare with")
+    args = parser.parse_args()
+
+    twins = [read(path, True) for path in args.twin]
+    three_d = read(args.three_d, False) if args.three_d else None
+
+    rows = []
+    for instant in FIG7_INSTANTS:
+        values = [at(t, between, instant) for _, t, between, _, _ in twins]
+        order, extrapolated = richardson(*values[-3:]) if len(values) >= 3 else (None, None)
+        row = {"instant": instant, "twin": values, "order": order, "extrapolated": extrapolated}
+        if three_d:
+            _, t3, between3, rings3, _ = three_d
+            row["3d_between"], row["3d_rings"] = at(t3, between3, instant), at(t3, rings3, instant)
+        rows.append(row)
+
+    def number(value, digits=3):
+        return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+    header = ["t/t0"] + [label for label, *_ in twins] + ["observed order", "Richardson"]
+    if three_d:
+        header += ["3D between nodes", "3D node rings", "3D between - twin, %", "3D rings - twin, %"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        cells = [f"{row['instant']:.2f}"] + [number(v) for v in row["twin"]]
+        cells += [number(row["order"], 2), number(row["extrapolated"])]
+        if three_d:
+            finest = row["twin"][-1]
+            cells += [number(row["3d_between"]), number(row["3d_rings"]),
+                      number(100.0 * (row["3d_between"] / finest - 1.0), 1),
+                      number(100.0 * (row["3d_rings"] / finest - 1.0), 1)]
+        lines.append("| " + " | ".join(cells) + " |")
+    table = "\n".join(lines) + "\n"
+
+    os.makedirs(args.out, exist_ok=True)
+    figure, axes = plt.subplots(figsize=(7.0, 5.0))
+    colours = plt.cm.viridis(np.linspace(0.1, 0.85, len(twins)))
+    for colour, (label, t, between, rings, _) in zip(colours, twins):
+        keep = t > 0
+        axes.loglog(t[keep], between[keep], color=colour, lw=1.6, label=f"{label}, between the nodes")
+        axes.loglog(t[keep], rings[keep], color=colour, lw=0.9, ls=":", label=f"{label}, node rings")
+    if three_d:
+        label, t, between, rings, _ = three_d
+        keep = t > 0
+        axes.loglog(t[keep], between[keep], color="crimson", lw=1.6, ls="--", label=f"{label}, between the nodes")
+        axes.loglog(t[keep], rings[keep], color="crimson", lw=0.9, ls="-.", label=f"{label}, node rings")
+    onset = twins[-1][4]
+    if onset is not None:
+        axes.axvline(onset, color="grey", lw=0.8, ls="--")
+        axes.text(onset, axes.get_ylim()[0] * 1.05, " actin on", color="grey", fontsize=8)
+    axes.set_xlabel("t / t0  (t0 = 20 us)")
+    axes.set_ylabel("A / A0  (A0 = pi r^2)")
+    axes.set_title("Spreading area: the axisymmetric twin and the 3D mesh")
+    axes.grid(True, which="both", alpha=0.3)
+    axes.legend(fontsize=7, loc="lower right")
+    figure.tight_layout()
+    chart = os.path.join(args.out, "twin_vs_3d.png")
+    figure.savefig(chart, dpi=150)
+    with open(os.path.join(args.out, "twin_vs_3d.md"), "w", encoding="utf-8") as out:
+        out.write(table)
+    print(table, end="")
+    print(f"wrote {chart} and {os.path.join(args.out, 'twin_vs_3d.md')}")
+
+
+if __name__ == "__main__":
+    main()
