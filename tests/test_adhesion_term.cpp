@@ -6,6 +6,7 @@
 #include "adhesion/local_gap_adhesion.hpp"
 #include "adhesion/pair_search.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
+#include "helpers/adhesion_law.hpp"
 #include "helpers/bodies.hpp"
 #include "helpers/threads.hpp"
 #include "mesh/box.hpp"
@@ -32,13 +33,8 @@ using fixtures::zero_forces;
 constexpr double pi = std::numbers::pi;
 constexpr double s0 = 1.0e-6;  // m
 
-// beta = 1e18 /m^3 on both bodies and eps chosen so that the work of adhesion
-// w = (pi/8) 15^(1/3) b1 b2 eps s0^4 is 0.01 J/m^2.
-FlatGapLaw test_law() {
-  const double b = 1.0e18;
-  const double eps = 0.01 / (pi / 8.0 * std::cbrt(15.0) * b * b * std::pow(s0, 4.0));
-  return {b, b, {eps, s0}};
-}
+// The shared law (helpers/adhesion_law.hpp): w = 0.01 J/m^2 at sigma0 = s0.
+FlatGapLaw test_law() { return fixtures::adhesion_test_law(s0); }
 
 /// Every boundary face of a make_box mesh: the "outer" set of a box-shaped cell.
 template <int dim>

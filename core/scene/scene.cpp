@@ -1,6 +1,7 @@
 #include "scene/scene.hpp"
 
 #include "adhesion/adhesion_term.hpp"
+#include "adhesion/axisymmetric_adhesion_term.hpp"
 #include "adhesion/local_gap_adhesion.hpp"
 #include "cell/axisymmetric_fluid_term.hpp"
 #include "cell/fluid_term.hpp"
@@ -217,8 +218,12 @@ std::span<const TermRecipe<dim>> term_recipes() {
                0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
                p.adhesion.quadrature_order, c.geometry));
          } else if (c.geometry == SurfaceGeometry::revolved) {
-           throw InputError("adhesion.local_gap = false with mesh.geometry = \"axisymmetric\": the surface-surface "
-                            "adhesion between surfaces of revolution is not available; set adhesion.local_gap = true");
+           if constexpr (dim == 2) {
+             // Ring against ring: the surface-surface form reduced over the azimuth (no far field).
+             c.scene.terms.push_back(std::make_unique<AxisymmetricAdhesionTerm>(
+                 0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
+                 p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order));
+           }
          } else {
            c.scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(
                0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
