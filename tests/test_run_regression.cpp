@@ -73,6 +73,11 @@ const std::vector<RunCase>& run_cases() {
        "--set interface.actin_on_time=1.6e-6 --set time.scheme=imex_substrate_bulk --set output.series_every_steps=400",
        1e-6, "3D contact-band switching and conjugate-gradient stops amplify last-bit differences",
        {0.8e-6, 1.6e-6, 2.4e-6}},
+      // The axisymmetric twin at the paper's counts to 0.8 t0 (0.5 s): the (r, z) fluid, substrate,
+      // tensions and ring-ring adhesion under the fast scheme, with the rezone.
+      {"fig7_9_twin", "fig7_9_twin.toml", "", 1e-6,
+       "contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
+       {3.2e-6, 8.0e-6, 16.0e-6}},
   };
   return cases;
 }

@@ -39,6 +39,14 @@ void remap_director_after_rezone(NematicTerm<dim>& nematic, const Mesh<dim>& mes
   nematic.set_director(std::move(remapped));
 }
 
+template <int dim>
+void NematicTerm<dim>::remap_after_rezone(const Mesh<dim>& mesh, std::span<const Vec<dim>> x_old,
+                                          std::span<const Vec<dim>> x_new) {
+  remap_director_after_rezone<dim>(*this, mesh, x_old, x_new);
+}
+
+template void NematicTerm<2>::remap_after_rezone(const Mesh<2>&, std::span<const Vec<2>>, std::span<const Vec<2>>);
+template void NematicTerm<3>::remap_after_rezone(const Mesh<3>&, std::span<const Vec<3>>, std::span<const Vec<3>>);
 template void remap_director_after_rezone<2>(NematicTerm<2>&, const Mesh<2>&, std::span<const Vec<2>>,
                                               std::span<const Vec<2>>);
 template void remap_director_after_rezone<3>(NematicTerm<3>&, const Mesh<3>&, std::span<const Vec<3>>,

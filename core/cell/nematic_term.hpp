@@ -118,6 +118,7 @@
 // cell/dipole_fields.cpp (the output fields of Eq. 43-46); shared helpers cell/nematic_kernels.hpp.
 
 #include "cell/director.hpp"
+#include "cell/director_field.hpp"
 #include "fem/element_lanes.hpp"
 #include "fem/q1.hpp"
 #include "mesh/mesh.hpp"
@@ -132,36 +133,8 @@
 
 namespace cellspread {
 
-/// Which axis n the orientation order parameter of Eq. 46 projects on.
-enum class NematicAxis {
-  initial,  ///< n = R h(X, 0)/|h(X, 0)| of the element ("the original director field axis", Sec. 2.4)
-  current,  ///< n = h/|h| now (the "local nematic axis")
-};
-
-/// Per-element output fields at one instant (element means over the Gauss points).
-/// Objectivity of Eq. 44 and 46: m0 and the initial axis n0 are material quantities, so they
-/// are carried by the element's rotation R (polar decomposition F = R U of the deformation
-/// gradient at the element centre): p = m - R m0 and n = R n0. Eq. 44 read literally,
-/// m - m0 with m0 fixed in space, would create a dipole under a rigid rotation whenever
-/// m0 != 0 (the discrete radial state has a small m0); with R both vanish in a rigid motion.
-/// The paper's m0 = 0 makes the two readings agree.
 template <int dim>
-struct NematicElementFields {
-  std::vector<NematicTensor<dim>> stress;  ///< nematic part of sigma (Eq. 25 terms 3-5), Pa
-  std::vector<DipoleMoment<dim>> dipole;   ///< m = e_ijk sigma_jk (Eq. 43), Pa
-  std::vector<DipoleMoment<dim>> polarization;  ///< p = m - R m0 (Eq. 44), Pa
-  std::vector<double> orientation_order;   ///< cos(theta-bar) = p/|p| . n (Eq. 46), -; 0 where p = 0
-};
-
-/// Per-node output fields.
-template <int dim>
-struct NematicNodalFields {
-  std::vector<Vec<dim>> director;         ///< h, -
-  std::vector<Vec<dim>> molecular_field;  ///< s = -eta lap(h) (Eq. 25), Pa
-};
-
-template <int dim>
-class NematicTerm final : public ForceTerm<dim> {
+class NematicTerm final : public DirectorField<dim> {
  public:
   using Element = Q1<dim>;
   using Tensor = NematicTensor<dim>;
@@ -216,22 +189,22 @@ class NematicTerm final : public ForceTerm<dim> {
   std::vector<Vec<dim>> anchored_normals(std::span<const Vec<dim>> x) const;
 
   /// Output at a snapshot: element means of the nematic stress, m, p and cos(theta-bar).
-  NematicElementFields<dim> element_fields(const SystemState<dim>& state, NematicAxis axis = NematicAxis::initial);
+  NematicElementFields<dim> element_fields(const SystemState<dim>& state, NematicAxis axis = NematicAxis::initial) override;
   /// Output at a snapshot: nodal h and s.
   NematicNodalFields<dim> nodal_fields(const SystemState<dim>& state);
 
-  const std::vector<Vec<dim>>& director() const { return h_; }
+  const std::vector<Vec<dim>>& director() const override { return h_; }
   /// Replaces h (one per node); anchored nodes are not reset until the next advance().
   void set_director(std::vector<Vec<dim>> h);
   /// The candidate anchored nodes (the nodes of anchored_faces), sorted.
   const std::vector<int>& anchored_nodes() const { return anchored_nodes_; }
   /// Per face of anchored_faces, its contact weight in [0, 1] at a state (0 free, 1 in
   /// contact), written into the span (TensionTerm::contact_weights).
-  using ContactWeightSource = std::function<void(const SystemState<dim>&, std::span<double>)>;
+  using ContactWeightSource = typename DirectorField<dim>::ContactWeightSource;
   /// Anchors only the free surface (see the header comment): from the next advance() on, a
   /// face with contact weight >= kFreeFaceContactWeight holds no normal, and a node is held
   /// to the normal of its free faces while it has one. Without a source every face is free.
-  void anchor_free_surface_only(ContactWeightSource contact_weights);
+  void anchor_free_surface_only(ContactWeightSource contact_weights) override;
   /// A face counts as in contact from this mean contact weight on: the midpoint of the
   /// tension term's transition, where the face's energy is half cortex-medium, half
   /// cortex-substrate.
@@ -264,8 +237,8 @@ class NematicTerm final : public ForceTerm<dim> {
   /// Conjugate-gradient iterations of the last advance()'s diffusion solve (0 without it), and
   /// their total over the advances (solves) since construction.
   int last_diffusion_iterations() const { return last_diffusion_iterations_; }
-  long long diffusion_iterations_total() const { return diffusion_iterations_total_; }
-  long long diffusion_solves() const { return diffusion_solves_; }
+  long long diffusion_iterations_total() const override { return diffusion_iterations_total_; }
+  long long diffusion_solves() const override { return diffusion_solves_; }
   /// The diffusion solve stops at |r| <= kDiffusionTolerance |b| (Euclidean norms over the free
   /// nodes' components, b = M h*): far below the scheme's own O(dt) error. Measured on the paper
   /// scene (studies/fig7_9_paper.toml) to 0.1 t0: 1e-8 against 1e-10 moves h by
@@ -273,7 +246,9 @@ class NematicTerm final : public ForceTerm<dim> {
   static constexpr double kDiffusionTolerance = 1e-8;
   /// More iterations than this fail the run (SimulationFailure).
   static constexpr int kDiffusionMaxIterations = 1000;
-  int body() const { return body_; }
+  int body() const override { return body_; }
+  /// The rezone's remap (cell/director_remap.hpp), defined there.
+  void remap_after_rezone(const Mesh<dim>& mesh, std::span<const Vec<dim>> x_old, std::span<const Vec<dim>> x_new) override;
   int element_count() const { return static_cast<int>(elements_.size()); }
 
  private:

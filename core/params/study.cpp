@@ -506,8 +506,8 @@ std::string origin_of(const Study& study, const std::string& name) {
 
 /// What an axisymmetric scene (mesh.geometry = "axisymmetric") needs and what it does not have:
 /// a 2D mesh whose axis r = 0 runs along mesh lines (even core and column counts), and none of
-/// the ingredients that have no axisymmetric form in the toolkit (the director field, surface
-/// elasticity and viscosity).
+/// the ingredients that have no axisymmetric form in the toolkit (surface elasticity and
+/// viscosity).
 void check_axisymmetric_scene(const Study& study) {
   const Parameters& p = study.parameters;
   const std::string where = origin_of(study, "mesh.geometry");
@@ -523,7 +523,6 @@ void check_axisymmetric_scene(const Study& study) {
     refuse("mesh.substrate_core_cells", "needs mesh.substrate_core_cells + 2 mesh.substrate_ring_layers even, so that "
                                         "the axis r = 0 runs along a column line of the substrate");
   }
-  if (p.nematic.enabled) refuse("nematic.enabled", "the director field has no axisymmetric form here; set it false");
   if (p.substrate.surface_lame_lambda > 0.0 || p.substrate.surface_lame_mu > 0.0) {
     refuse(p.substrate.surface_lame_lambda > 0.0 ? "substrate.surface_lame_lambda" : "substrate.surface_lame_mu",
            "the surface elasticity has no axisymmetric form here; set both surface Lame constants to 0");

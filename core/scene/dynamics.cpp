@@ -305,7 +305,7 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
     if (!face_contact_weights.empty()) scene.tension->contact_weights(scene.state, face_contact_weights);
     smoother->rezone(cell, *scene.fluid, face_contact_weights);
     if (scene.nematic) {
-      remap_director_after_rezone<dim>(*scene.nematic, cell.reference, positions_before_rezone, cell.x);
+      scene.nematic->remap_after_rezone(cell.reference, positions_before_rezone, cell.x);
     }
   };
 

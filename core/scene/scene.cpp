@@ -4,6 +4,7 @@
 #include "adhesion/axisymmetric_adhesion_term.hpp"
 #include "adhesion/local_gap_adhesion.hpp"
 #include "cell/axisymmetric_fluid_term.hpp"
+#include "cell/axisymmetric_nematic_term.hpp"
 #include "cell/fluid_term.hpp"
 #include "cell/nematic_term.hpp"
 #include "fem/q1.hpp"
@@ -124,6 +125,18 @@ std::span<const TermRecipe<dim>> term_recipes() {
       {"nematic", [](const Context& c) { return c.p.nematic.enabled; },
        [](Context& c) {
          const BodyState<dim>& cell = c.scene.state.bodies[0];
+         if constexpr (dim == 2) {
+           if (c.geometry == SurfaceGeometry::revolved) {
+             // The hedgehog's core on the axis, at the cell's centre height (no swirl).
+             const Vec<2> on_axis(0.0, c.cell_center[1]);
+             auto nematic = std::make_unique<AxisymmetricNematicTerm>(
+                 0, cell.reference, cell.reference.face_sets.at("outer"), c.p.nematic,
+                 AxisymmetricNematicTerm::radial_director(cell.x, on_axis));
+             c.scene.nematic = nematic.get();
+             c.scene.terms.push_back(std::move(nematic));
+             return;
+           }
+         }
          auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
                                                            c.p.nematic,
                                                            NematicTerm<dim>::radial_director(cell.x, c.cell_center));

@@ -23,7 +23,7 @@ struct Scene {
   ForceTerms<dim> terms;
   const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
   RezonableFluid<dim>* fluid = nullptr;        ///< owned by terms: the cell's bulk term, as the rezone sees it
-  NematicTerm<dim>* nematic = nullptr;         ///< owned by terms; null without the director
+  DirectorField<dim>* nematic = nullptr;       ///< owned by terms; null without the director
 };
 
 template <int dim>
