@@ -13,6 +13,8 @@
 //      node-ring measure of the paper (faces with gap below g_half at their centre as contact,
 //      the MCL the nodes between contact and free faces) jumps by rings, its largest change
 //      staying when delta halves.
+//   3. Both again in (r, z): the meridian of the 2D disk revolved about the axis
+//      (SurfaceGeometry::revolved), the area pi r^2 of the disc the crossing encloses.
 
 #include "check.hpp"
 #include "mesh/generators.hpp"
@@ -35,20 +37,23 @@ struct Measured {
   double node_ring;     // m^2
 };
 
-/// The ball with its lowest point at height `bottom` above the plane z = 0.
-Measured measure(const Mesh<3>& ball, double bottom) {
+/// The ball (or, revolved, the meridian of one) with its lowest point at height `bottom` above
+/// the plane z = 0.
+template <int dim>
+Measured measure(const Mesh<dim>& ball, double bottom, SurfaceGeometry geometry = SurfaceGeometry::planar) {
+  constexpr int up = dim - 1;
   const auto& faces = ball.face_sets.at("outer");
-  std::vector<Vec<3>> x = ball.nodes;
-  for (Vec<3>& p : x) p[2] += kRadius + bottom;
+  std::vector<Vec<dim>> x = ball.nodes;
+  for (Vec<dim>& p : x) p[up] += kRadius + bottom;
   std::vector<double> gap(x.size());
-  for (std::size_t n = 0; n < x.size(); ++n) gap[n] = x[n][2];
+  for (std::size_t n = 0; n < x.size(); ++n) gap[n] = x[n][up];
   std::vector<double> weight(faces.size(), 0.0);
   for (std::size_t f = 0; f < faces.size(); ++f) {
     double centre = 0.0;
-    for (const int node : faces[f]) centre += 0.25 * x[node][2];
+    for (const int node : faces[f]) centre += x[node][up] / Mesh<dim>::nodes_per_face;
     weight[f] = centre <= kHalfGap ? 1.0 : 0.0;
   }
-  const ContactLineMeasures<3> m = measure_contact_line<3>(x, faces, weight, 0.0, gap, kHalfGap);
+  const ContactLineMeasures<dim> m = measure_contact_line<dim>(x, faces, weight, 0.0, gap, kHalfGap, geometry);
   return {m.spreading_area_interpolated_m2, m.spreading_area_m2};
 }
 
@@ -56,11 +61,13 @@ double cap_area(double depth) { return std::numbers::pi * (2.0 * kRadius * depth
 
 /// The largest change of the measures between consecutive positions, bottom moving from
 /// g_half - 0.1 R down to g_half - 0.5 R in steps of `delta`.
-std::pair<double, double> largest_steps(const Mesh<3>& ball, double delta) {
+template <int dim>
+std::pair<double, double> largest_steps(const Mesh<dim>& ball, double delta,
+                                        SurfaceGeometry geometry = SurfaceGeometry::planar) {
   double interpolated = 0.0, node_ring = 0.0;
-  Measured previous = measure(ball, kHalfGap - 0.1 * kRadius);
+  Measured previous = measure<dim>(ball, kHalfGap - 0.1 * kRadius, geometry);
   for (double depth = 0.1 * kRadius + delta; depth <= 0.5 * kRadius + 1e-18; depth += delta) {
-    const Measured now = measure(ball, kHalfGap - depth);
+    const Measured now = measure<dim>(ball, kHalfGap - depth, geometry);
     interpolated = std::max(interpolated, std::fabs(now.interpolated - previous.interpolated));
     node_ring = std::max(node_ring, std::fabs(now.node_ring - previous.node_ring));
     previous = now;
@@ -98,5 +105,44 @@ int main() {
                   "continuous in the motion: the steps halve with delta (a jump would not)");
   checks.at_least("node ring: largest step at delta/2 over at delta", node_ring_half / node_ring, 0.75,
                   "the paper's node-ring measure jumps by element rings: its largest step stays");
+
+  // 3. The same in (r, z): the meridian of the 2D disk mesh (core n, shell n / 2) revolved, the
+  //    area that of the disc the crossing encloses (the annuli the segments sweep). One crossing
+  //    (not a ring of them, as on the cube-sphere) sits wherever the depth puts it inside its
+  //    segment, and its error varies with that place: the error is taken over the depths
+  //    0.2 R ... 0.4 R in steps of 0.001 R, its worst and its mean (measured worst 9.4e-3, 2.8e-3,
+  //    6.5e-4, 1.7e-4 on n = 10, 20, 40, 80; the mean's order 1.85, 2.03, 2.00).
+  const auto meridian = [](int n) { return meridional_half(make_ball<2>(BallSpec{kRadius, n, n / 2, 0.358, 1.0}, Vec<2>::Zero())); };
+  const Mesh<2> coarse_meridian = meridian(10), fine_meridian = meridian(20);
+  constexpr SurfaceGeometry revolved = SurfaceGeometry::revolved;
+  const auto disc_errors = [&](const Mesh<2>& mesh) {
+    double worst = 0.0, sum = 0.0;
+    int count = 0;
+    for (int step = 0; step <= 200; ++step) {
+      const double d = (0.2 + 0.001 * step) * kRadius;
+      const double error = std::fabs(measure<2>(mesh, kHalfGap - d, revolved).interpolated / cap_area(d) - 1.0);
+      worst = std::max(worst, error);
+      sum += error;
+      ++count;
+    }
+    return std::pair{worst, sum / count};
+  };
+  const auto [coarse_worst, coarse_mean] = disc_errors(coarse_meridian);
+  const auto [fine_worst, fine_mean] = disc_errors(fine_meridian);
+  checks.absolute("revolved: worst relative area error over d = 0.2-0.4 R, n = 10", coarse_worst, 0.0, 3e-2,
+                  "the meridian's chords (40 on the circle at n = 10) as the cube-sphere's: second order, ~1 %");
+  checks.absolute("revolved: worst relative area error over d = 0.2-0.4 R, n = 20", fine_worst, 0.0, 1e-2,
+                  "a quarter of n = 10's");
+  const double revolved_order = std::log2(coarse_mean / fine_mean);
+  checks.absolute("revolved: observed order of the mean error, n = 10 and 20", revolved_order, 2.0, 0.35,
+                  "one pair of meshes: an order read from two is good to a few tenths");
+  const auto [revolved_step, revolved_ring] = largest_steps<2>(coarse_meridian, delta, revolved);
+  const auto [revolved_step_half, revolved_ring_half] = largest_steps<2>(coarse_meridian, 0.5 * delta, revolved);
+  checks.relative("revolved: largest step at delta over the cap's", revolved_step / cap_step, 1.0, 0.25,
+                  "follows the cap's slope within the chords' few-percent error of dA/dd (x 1.25 margin)");
+  checks.relative("revolved: largest step at delta/2 over at delta", revolved_step_half / revolved_step, 0.5, 0.05,
+                  "continuous in the motion: the steps halve with delta");
+  checks.at_least("revolved: node ring: largest step at delta/2 over at delta", revolved_ring_half / revolved_ring,
+                  0.75, "the node-ring measure jumps by rings in (r, z) too");
   return checks.exit_code();
 }

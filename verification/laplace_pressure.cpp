@@ -30,6 +30,7 @@
 #include "cell/fluid_law.hpp"
 #include "cell/fluid_term.hpp"
 #include "check.hpp"
+#include "settle.hpp"
 #include "interfaces/tension_term.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
@@ -115,31 +116,10 @@ void run_case(verification::Checks& checks, const char* element_name, const Ball
   // slow viscous creep of the surface nodes towards a more regular polygon/polyhedron, which
   // changes p by < 1e-4 of itself over tens of microseconds and is quasi-static: the virial
   // balance holds through it.
-  const double rest_band = 1e-5;
-  const double rest_hold = 1e-6;
-  const double max_time = 60e-6;
-  const int sample_every = 20;
-  double window_start = 0.0;
-  double window_low = 0.0;
-  double window_high = -1.0;  // empty window
-  double rest_time = -1.0;
+  const verification::RestCriterion rest{1e-5, 1e-6, 60e-6, 20};
   const auto begin = std::chrono::steady_clock::now();
-  while (state.time < max_time) {
-    integrator.step();
-    if (state.step % sample_every != 0) continue;
-    const double p_now = measure<dim>(b.reference, b.x, fluid.bulk_modulus).mean_pressure;
-    if (window_high < window_low || std::max(window_high, p_now) - std::min(window_low, p_now) > rest_band * p_now) {
-      window_start = state.time;
-      window_low = window_high = p_now;
-    } else {
-      window_low = std::min(window_low, p_now);
-      window_high = std::max(window_high, p_now);
-      if (state.time - window_start >= rest_hold) {
-        rest_time = window_start;
-        break;
-      }
-    }
-  }
+  const double rest_time =
+      verification::step_to_rest(integrator, state, rest, [&] { return measure<dim>(b.reference, b.x, fluid.bulk_modulus).mean_pressure; });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
 
   const Pressure<dim> p = measure<dim>(b.reference, b.x, fluid.bulk_modulus);
@@ -156,7 +136,7 @@ void run_case(verification::Checks& checks, const char* element_name, const Ball
               integrator.binding_limit().mechanism.c_str(), state.step, state.time, seconds);
   std::printf("%s: at rest (p within %.0e of itself for %.0e s) from t = %.4g s; kinetic energy then %.3e of the"
               " tension energy\n",
-              element_name, rest_band, rest_hold, rest_time, ledger.kinetic / surface_energy);
+              element_name, rest.band, rest.hold, rest_time, ledger.kinetic / surface_energy);
   std::printf("%s: R = %.6e m (r = %.1e m), V/V0 - 1 = %.4e; pressures: mean element %.6f Pa, from volume %.6f Pa,"
               " virial %.6f Pa, Laplace %.6f Pa\n",
               element_name, radius, spec.radius, p.volume / volume0 - 1.0, p.mean_pressure, volume_pressure, virial,
@@ -167,7 +147,7 @@ void run_case(verification::Checks& checks, const char* element_name, const Ball
               ledger.residual / ledger.scale);
 
   std::string what(element_name);
-  checks.absolute(what + " time to rest, s", rest_time > 0.0 ? rest_time : NAN, 0.0, max_time,
+  checks.absolute(what + " time to rest, s", rest_time > 0.0 ? rest_time : NAN, 0.0, rest.max_time,
                   "any time within the 60 us budget; NaN = never at rest");
   what = element_name;
   checks.relative(what + " mean element pressure vs (dim-1) gamma / R", p.mean_pressure, laplace, 1e-2,
