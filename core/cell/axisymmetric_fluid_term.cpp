@@ -65,6 +65,13 @@ const ParentPoint& parent_point(int q) {
   return points[q];
 }
 
+/// (x_(a+1) - x_a) x (x_(a+3) - x_a) at corner a of a counter-clockwise quad, m^2 (4 det(dx/dxi)).
+double corner_jacobian(const Q1<2>::NodalVectors& corners, int a) {
+  const Eigen::Vector2d next = corners.col((a + 1) % 4) - corners.col(a);
+  const Eigen::Vector2d previous = corners.col((a + 3) % 4) - corners.col(a);
+  return next[0] * previous[1] - next[1] * previous[0];
+}
+
 GaussPoint gauss_point(const Q1<2>::NodalVectors& corners, int q) {
   const ParentPoint& parent = parent_point(q);
   const Q1<2>::NodalGradients& reference_gradients = parent.gradients;
@@ -169,6 +176,7 @@ void AxisymmetricCellFluidTerm::set_reference(int e, const Q1<2>::NodalVectors& 
     element.point_radii[q] = point.radius;
     element.corner_masses += (density_ / jacobian) * point.weighted_volume * point.shape;
   }
+  for (int a = 0; a < Q1<2>::node_count; ++a) element.corner_jacobians[a] = corner_jacobian(corners, a) / jacobian;
 }
 
 void AxisymmetricCellFluidTerm::rezone(std::span<const Vec<2>> x_old, std::span<const Vec<2>> x_new) {
@@ -189,28 +197,30 @@ void AxisymmetricCellFluidTerm::lumped_masses_into(std::span<double> masses) con
 
 TermStateArrays AxisymmetricCellFluidTerm::internal_state() const {
   std::vector<double> flat;
-  flat.reserve(reference_.size() * 13);
+  flat.reserve(reference_.size() * 17);
   for (const ReferenceElement& element : reference_) {
     flat.push_back(element.volume);
     flat.insert(flat.end(), element.point_jacobians.begin(), element.point_jacobians.end());
     flat.insert(flat.end(), element.point_radii.begin(), element.point_radii.end());
     for (int a = 0; a < Q1<2>::node_count; ++a) flat.push_back(element.corner_masses[a]);
+    flat.insert(flat.end(), element.corner_jacobians.begin(), element.corner_jacobians.end());
   }
   return {{"axisymmetric_fluid_reference", std::move(flat)}};
 }
 
 void AxisymmetricCellFluidTerm::restore_internal_state(const TermStateArrays& arrays) {
   const std::vector<double>* flat = find_state_array(arrays, "axisymmetric_fluid_reference");
-  if (!flat || flat->size() != reference_.size() * 13) {
-    throw std::invalid_argument(std::string(kWho) + ": no axisymmetric_fluid_reference state of 13 values per element");
+  if (!flat || flat->size() != reference_.size() * 17) {
+    throw std::invalid_argument(std::string(kWho) + ": no axisymmetric_fluid_reference state of 17 values per element");
   }
   for (std::size_t e = 0; e < reference_.size(); ++e) {
-    const double* values = flat->data() + 13 * e;
+    const double* values = flat->data() + 17 * e;
     ReferenceElement& element = reference_[e];
     element.volume = values[0];
     std::copy(values + 1, values + 5, element.point_jacobians.begin());
     std::copy(values + 5, values + 9, element.point_radii.begin());
     for (int a = 0; a < Q1<2>::node_count; ++a) element.corner_masses[a] = values[9 + a];
+    std::copy(values + 13, values + 17, element.corner_jacobians.begin());
   }
   operators_ready_ = false;
 }
@@ -293,6 +303,9 @@ TermEvaluation AxisymmetricCellFluidTerm::evaluate(const BodyState<2>& body, std
     for (int a = 0; a < Q1<2>::node_count; ++a) velocities.col(a) = body.v[elements_[e][a]];
     const Eigen::Map<const ElementVector> velocity(velocities.data());
     Eigen::Map<ElementVector> force(element_forces.data());
+    for (int a = 0; a < Q1<2>::node_count; ++a) {  // a corner folded inside a sound element
+      worst_point.offer(corner_jacobian(corners, a) / reference.corner_jacobians[a], e);
+    }
     for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
       const GaussPoint point = gauss_point(corners, q);
       worst_point.offer(point.jacobian / reference.point_jacobians[q], e);  // folded in the meridian

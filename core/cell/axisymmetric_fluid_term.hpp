@@ -114,7 +114,8 @@ class AxisymmetricCellFluidTerm final : public ForceTerm<2>, public ImplicitVisc
   /// viscosity is implicit: the integrator books it).
   TermEnergy energy(const SystemState<2>& state) const override;
   /// The worst element whose J_bar, or at a Gauss point det(dx/dxi) / det(dX/dxi) or the hoop
-  /// stretch r / R, is <= 0 (folded, or crossed the axis); the smallest such value.
+  /// stretch r / R, or that ratio at a corner, is <= 0 (folded, or crossed the axis); the
+  /// smallest such value.
   std::optional<ElementFailure> inverted_element(const SystemState<2>& state) const override;
   /// The three calls above in one pass over the elements (the same element routine).
   TermEvaluation add_forces_and_evaluate(const SystemState<2>& state, BodyForces<2>& forces) override;
@@ -132,7 +133,8 @@ class AxisymmetricCellFluidTerm final : public ForceTerm<2>, public ImplicitVisc
   /// lumped_masses() of the current (rezoned) reference, written over `masses`.
   void lumped_masses_into(std::span<double> masses) const override;
   /// The reference elements a rezone changed, for a checkpoint ("axisymmetric_fluid_reference":
-  /// per element V0, the four point Jacobians, the four radii and the four corner masses).
+  /// per element V0, the four point Jacobians, the four radii, the four corner masses and the
+  /// four corner Jacobians).
   TermStateArrays internal_state() const override;
   void restore_internal_state(const TermStateArrays& arrays) override;
   double density() const { return density_; }
@@ -172,6 +174,9 @@ class AxisymmetricCellFluidTerm final : public ForceTerm<2>, public ImplicitVisc
     std::array<double, 4> point_jacobians;  ///< det(dX/dxi) at the Gauss points, m^2
     std::array<double, 4> point_radii;      ///< R at the Gauss points, m
     Q1<2>::NodalValues corner_masses;       ///< rho int_e N_a dV0, kg
+    /// (x_(a+1) - x_a) x (x_(a+3) - x_a) at each corner a, m^2: 4 det(dX/dxi) there. A corner
+    /// can fold while every Gauss point and J_bar stay positive (the plane kernel checks it too).
+    std::array<double, 4> corner_jacobians;
   };
   /// The implicit operator of one element at the prepared positions.
   struct ElementOperator {

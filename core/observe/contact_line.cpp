@@ -38,6 +38,29 @@ bool fit_sphere(const std::vector<Vec<dim>>& points, Vec<dim>& center, double& r
   return true;
 }
 
+bool fit_axis_circle(const std::vector<Vec<2>>& points, double& center_z, double& radius) {
+  if (points.size() < 2) return false;
+  // r^2 + z^2 = 2 z c_z + (R^2 - c_z^2): linear least squares in (c_z, k), z centred.
+  double mean_z = 0.0;
+  for (const Vec<2>& p : points) mean_z += p[1];
+  mean_z /= static_cast<double>(points.size());
+  Eigen::MatrixXd a(points.size(), 2);
+  Eigen::VectorXd b(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const double z = points[i][1] - mean_z;
+    a(i, 0) = 2.0 * z;
+    a(i, 1) = 1.0;
+    b[i] = points[i][0] * points[i][0] + z * z;
+  }
+  const Eigen::VectorXd solution = a.colPivHouseholderQr().solve(b);
+  if (!solution.allFinite()) return false;
+  const double r2 = solution[1] + solution[0] * solution[0];
+  if (!(r2 > 0.0)) return false;
+  center_z = solution[0] + mean_z;
+  radius = std::sqrt(r2);
+  return true;
+}
+
 namespace {
 
 /// The horizontal area of triangle (a, b, c): |z component of (b - a) x (c - a)| / 2.
@@ -316,11 +339,19 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
   const double cut = plane_height + std::min(std::max(fit_exclusion_m, 0.0), 0.5 * (upper[up] - plane_height));
   std::vector<Vec<dim>> free_points;
   for (std::size_t n = 0; n < x.size(); ++n) {
+    // In (r, z) the pole on the axis is left out: its discrete curvature differs from the
+    // surface's (it stands out by O(h^2)), and the circle's centre is held on the axis.
+    if (revolved && x[n][0] == 0.0) continue;
     if (node_on_free[n] && !node_in_contact[n] && x[n][up] > cut) free_points.push_back(x[n]);
   }
-  Vec<dim> center;
+  Vec<dim> center = Vec<dim>::Zero();
   double radius = 0.0;
-  if (fit_sphere<dim>(free_points, center, radius)) {
+  bool fitted = false;
+  if constexpr (dim == 2) {
+    if (revolved) fitted = fit_axis_circle(free_points, center[1], radius);
+  }
+  if (!revolved) fitted = fit_sphere<dim>(free_points, center, radius);
+  if (fitted) {
     const double cosine = std::clamp((plane_height - center[up]) / radius, -1.0, 1.0);
     m.contact_angle_deg = std::acos(cosine) * 180.0 / std::numbers::pi;
   }

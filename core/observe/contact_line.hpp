@@ -78,4 +78,8 @@ double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vecto
 template <int dim>
 bool fit_sphere(const std::vector<Vec<dim>>& points, Vec<dim>& center, double& radius);
 
+/// The same for a meridian in (r, z): the circle of a sphere centred on the axis, (0, center_z)
+/// (the contact angle's fit in an axisymmetric scene). False with fewer than 2 points or degenerate.
+bool fit_axis_circle(const std::vector<Vec<2>>& points, double& center_z, double& radius);
+
 }  // namespace cellspread
