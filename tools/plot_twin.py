@@ -143,7 +143,7 @@ def main():
     onset = twins[-1][4]
     if onset is not None:
         axes.axvline(onset, color="grey", lw=0.8, ls="--")
-        axes.text(onset, axes.get_ylim()[0] * 1.05, " actin on", color="grey", fontsize=8)
+        axes.text(onset, axes.get_ylim()[1] / 1.15, " actin on", color="grey", fontsize=8)
     axes.set_xlabel("t / t0  (t0 = 20 us)")
     axes.set_ylabel("A / A0  (A0 = pi r^2)")
     axes.set_title("Spreading area: the axisymmetric twin and the 3D mesh")
