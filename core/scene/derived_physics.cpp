@@ -168,6 +168,10 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
                       " s, before the actin tension switches on at interface.actin_on_time = " +
                       format("%.3g", tension.actin_on_time) + " s: the late stage (Eq. 2-3) is not reached");
   }
+  if (p.mesh.axisymmetric() && p.substrate.enabled && p.time.switches().implicit_substrate_bulk) {
+    d.notes.push_back("time.scheme = \"" + p.time.scheme + "\" takes the substrate's bulk implicitly, but the "
+                      "axisymmetric substrate has no implicit form: it stays explicit (its acoustic limit binds)");
+  }
   return d;
 }
 
