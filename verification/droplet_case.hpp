@@ -91,20 +91,20 @@ inline std::vector<std::string> with_mesh(std::vector<std::string> overrides, co
   return overrides;
 }
 
-/// Runs embedded:droplet2d.toml with the overrides and reads its contact angle. `late_stage`:
-/// compare with the effective angle of the late stage (gamma_actin on) instead.
-inline DropletResult run_droplet(const std::vector<std::string>& overrides, bool late_stage = false) {
+/// Runs `study` by the same code as `cellspread run` into a fresh temporary folder named with
+/// `tag`, fills the expected angle (the effective one; of the late stage with `late_stage`), the
+/// smallest element, the exit code and the wall time, and returns the folder.
+inline std::filesystem::path run_droplet_study(const cellspread::Study& study, bool late_stage, const std::string& tag,
+                                               DropletResult& result) {
   namespace fs = std::filesystem;
-  const cellspread::Study study = cellspread::load_study("embedded:droplet2d.toml", overrides);
   const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
-  DropletResult result;
   const auto& angle = late_stage ? derived.effective_modified : derived.effective;
-  if (!angle.degrees) throw std::runtime_error("run_droplet: the study's effective angle is undefined");
+  if (!angle.degrees) throw std::runtime_error(tag + ": the study's effective angle is undefined");
   result.expected_deg = *angle.degrees;
   result.smallest_element_m = derived.cell_mesh.quality.min_characteristic_length;
 
   const fs::path folder = fs::temp_directory_path() /
-                          ("cellspread-droplet-" + std::to_string(::getpid()) + "-" +
+                          ("cellspread-" + tag + "-" + std::to_string(::getpid()) + "-" +
                            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
   cellspread::RunOptions options;
   options.output_folder = folder.string();
@@ -112,15 +112,17 @@ inline DropletResult run_droplet(const std::vector<std::string>& overrides, bool
   const auto start = std::chrono::steady_clock::now();
   result.exit_code = cellspread::run_study(study, options);
   result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return folder;
+}
 
-  const auto file = cellspread::io::H5File::open_read_only((folder / "results.h5").string());
+/// From a run's series: the contact angle's mean over the last 1 us, its drift over the last
+/// 2 us, the last contact width (an area pi a^2 in (r, z)) and the worst scaled Jacobian.
+inline void read_droplet_series(const cellspread::io::H5File& file, DropletResult& result) {
   const auto time = file.read_dataset<double>("/series/time").data;
   const auto degrees = file.read_dataset<double>("/series/contact_angle_deg").data;
   const auto width = file.read_dataset<double>("/series/spreading_area_m2").data;
   const auto jacobian = file.read_dataset<double>("/series/min_scaled_jacobian").data;
-  fs::remove_all(folder);
-  if (time.empty()) throw std::runtime_error("run_droplet: empty series");
-
+  if (time.empty()) throw std::runtime_error("read_droplet_series: empty series");
   const double t_end = time.back();
   double sum = 0.0;
   int count = 0;
@@ -136,6 +138,19 @@ inline DropletResult run_droplet(const std::vector<std::string>& overrides, bool
   result.measured_deg = count > 0 ? sum / count : std::nan("");
   result.drift_deg = degrees.back() - earlier;
   result.contact_width_m = width.back();
+}
+
+/// Runs embedded:droplet2d.toml with the overrides and reads its contact angle. `late_stage`:
+/// compare with the effective angle of the late stage (gamma_actin on) instead.
+inline DropletResult run_droplet(const std::vector<std::string>& overrides, bool late_stage = false) {
+  const cellspread::Study study = cellspread::load_study("embedded:droplet2d.toml", overrides);
+  DropletResult result;
+  const std::filesystem::path folder = run_droplet_study(study, late_stage, "droplet", result);
+  {
+    const auto file = cellspread::io::H5File::open_read_only((folder / "results.h5").string());
+    read_droplet_series(file, result);
+  }
+  std::filesystem::remove_all(folder);
   return result;
 }
 
