@@ -524,12 +524,21 @@ TEST(AdhesionTerm, RejectsBadInput) {
 // Local-gap adhesion (core/adhesion/local_gap_adhesion.hpp)
 
 template <int dim>
-void expect_local_gap_forces_are_minus_energy_gradient(int order, unsigned seed) {
+void expect_local_gap_forces_are_minus_energy_gradient(int order, unsigned seed,
+                                                       SurfaceGeometry geometry = SurfaceGeometry::planar) {
   Scene<dim> scene = make_scene<dim>(3, 3.0 * s0, 1.5 * s0, 0.64 * s0);
   // Smaller tilt than the pair term's check (0.1 rad): every cell point keeps a substrate face
   // below it and its gap above the 0.3 s0 floor, where U is the flat law itself.
   perturb(scene, 0.1, 0.05 * s0, seed);
-  LocalGapAdhesionTerm<dim> term(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), 3.0 * s0, order);
+  const bool revolved = geometry == SurfaceGeometry::revolved;
+  if (revolved) {
+    // Off the axis (r = 0.5 ... 4.5 s0): an annular cell over an annular substrate, where every
+    // ring has a radius and the hoop parts of the area vectors' gradients are all exercised.
+    for (auto& body : scene.state.bodies) {
+      for (auto& x : body.x) x[0] += 2.0 * s0;
+    }
+  }
+  LocalGapAdhesionTerm<dim> term(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), 3.0 * s0, order, geometry);
   BodyForces<dim> forces = zero_forces(scene.state);
   term.add_forces(scene.state, forces);
   double largest = 0.0;
@@ -544,13 +553,15 @@ void expect_local_gap_forces_are_minus_energy_gradient(int order, unsigned seed)
   }
   ASSERT_GT(largest, 0.0);
   // Newton's third law holds point by point (the reaction is -N_b times the gap force and the
-  // area gradients sum to zero): round-off of the sum, ~1e-15 of the magnitudes.
-  EXPECT_LT(total.norm(), 1e-12 * magnitude) << dim;
+  // area gradients sum to zero): round-off of the sum, ~1e-15 of the magnitudes. Revolved, the
+  // axial forces alone: the radial ones of a ring pair are its hoop stress, not a reaction.
+  EXPECT_LT(revolved ? std::fabs(total[dim - 1]) : total.norm(), 1e-12 * magnitude) << dim;
   // Central differences with h = 1e-5 s0, as for the pair term above: truncation ~1e-8 and
   // round-off ~1e-9 of the largest force. A point whose foot crosses a substrate face edge
   // within h would see the kink of grad h; with the seeds here none does.
   const double worst = worst_central_difference_error(term, scene.state, forces, 1e-5 * s0);
-  std::printf("  local gap, dim %d order %d: max |F - F_fd| / max |F| = %.2e\n", dim, order, worst / largest);
+  std::printf("  local gap, dim %d order %d%s: max |F - F_fd| / max |F| = %.2e\n", dim, order,
+              revolved ? " revolved" : "", worst / largest);
   EXPECT_LT(worst, 1e-6 * largest) << "dim " << dim << " order " << order;
 }
 
@@ -560,6 +571,12 @@ TEST(LocalGapAdhesion, ForcesAreMinusEnergyGradient2D) {
 
 TEST(LocalGapAdhesion, ForcesAreMinusEnergyGradient3D) {
   for (const int order : {1, 2}) expect_local_gap_forces_are_minus_energy_gradient<3>(order, 60u + order);
+}
+
+TEST(LocalGapAdhesion, ForcesAreMinusEnergyGradientRevolved) {
+  for (const int order : {1, 2, 3}) {
+    expect_local_gap_forces_are_minus_energy_gradient<2>(order, 70u + order, SurfaceGeometry::revolved);
+  }
 }
 
 TEST(LocalGapAdhesion, FlatPairHoldsTheFlatLawsEnergy) {

@@ -12,7 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <functional>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -84,25 +86,29 @@ TensionTerm<dim> term_for(const SystemState<dim>& state, const TensionParams& pa
                           params, 1000.0);
 }
 
-/// Every nodal force component of every body against -dE/dx by central differences.
+/// Every nodal force component of every body against -dE/dx by central differences, but those
+/// `held` names (body, node, component); returns the worst |F - F_fd| / max |F|.
 template <int dim>
-void expect_forces_match_energy(TensionTerm<dim>& term, SystemState<dim> state) {
+double expect_forces_match_energy(TensionTerm<dim>& term, SystemState<dim> state,
+                                  const std::function<bool(std::size_t, std::size_t, int)>& held = nullptr) {
   BodyForces<dim> forces = zero_forces(state);
   term.add_forces(state, forces);
   double scale = 0.0;
   for (const auto& body_forces : forces) {
     for (const Vec<dim>& f : body_forces) scale = std::max(scale, f.cwiseAbs().maxCoeff());
   }
-  ASSERT_GT(scale, 0.0);
+  EXPECT_GT(scale, 0.0);
   // Step 1e-6 of the cell's face size (~1 um): truncation (eps/l)^2 ~ 1e-12 and round-off
   // 1e-16 E / eps ~ 1e-16 (faces) l / eps ~ 1e-8 of a nodal force, both far below the
   // 1e-6 tolerance; a quadrature point would have to lie within eps of a kink of w'' (the
   // smooth step is only C1) or of a top-face edge (h is C0 there) to spoil it.
   const double eps = 1e-6 * micron;
   int checked = 0;
+  double worst = 0.0;
   for (std::size_t b = 0; b < state.bodies.size(); ++b) {
     for (std::size_t i = 0; i < state.bodies[b].x.size(); ++i) {
       for (int d = 0; d < dim; ++d) {
+        if (held && held(b, i, d)) continue;
         const double saved = state.bodies[b].x[i][d];
         state.bodies[b].x[i][d] = saved + eps;
         const double plus = term.energy(state).stored;
@@ -110,12 +116,14 @@ void expect_forces_match_energy(TensionTerm<dim>& term, SystemState<dim> state) 
         const double minus = term.energy(state).stored;
         state.bodies[b].x[i][d] = saved;
         const double fd = -(plus - minus) / (2.0 * eps);
+        worst = std::max(worst, std::fabs(forces[b][i][d] - fd) / scale);
         EXPECT_NEAR(forces[b][i][d], fd, 1e-6 * scale) << "body " << b << " node " << i << " component " << d;
         ++checked;
       }
     }
   }
   EXPECT_GT(checked, 0);
+  return worst;
 }
 
 /// Faces fully in contact (mean w = 1), in the band (0 < w < 1) and free (w = 0).
@@ -157,6 +165,34 @@ void check_gradient(int core_cells, int shell_layers, unsigned seed) {
   EXPECT_NEAR(after - before, -test_params().gamma_actin * covered, 1e-10 * before);
 }
 
+/// resting_cell<2> in (r, z): the meridional half of the ball centred on the axis over the
+/// meridional half of the slab, flattened and jittered alike except that nodes on the axis keep
+/// r = 0 (the scene holds them radially).
+SystemState<2> resting_cell_meridian(int core_cells, int shell_layers, double jitter, unsigned seed) {
+  const double thickness = 3.0 * micron;
+  const Vec<2> center(0.0, thickness + radius - 0.6 * micron);
+  Mesh<2> cell = meridional_half(make_ball<2>(BallSpec{radius, core_cells, shell_layers, 0.4, 1.0}, center));
+  const double floor = thickness + 0.1 * micron;
+  for (Vec<2>& x : cell.nodes) {
+    if (x[1] < floor) x[1] = floor + 0.1 * (floor - x[1]);
+  }
+  Mesh<2> slab = meridional_half(make_substrate<2>(SlabSpec{15.0 * micron, thickness, 4, 2, 1, 0.4, 1.0}));
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> noise(-jitter, jitter);
+  for (Vec<2>& x : cell.nodes) {
+    if (x[0] != 0.0) x[0] += noise(rng);
+    x[1] += noise(rng);
+  }
+  for (const int node : slab.node_sets.at("top")) {
+    if (slab.nodes[node][0] != 0.0) slab.nodes[node][0] += noise(rng);
+    slab.nodes[node][1] += noise(rng);
+  }
+  SystemState<2> state;
+  state.bodies.push_back(body_at_rest<2>("cell", cell, 1.0));
+  state.bodies.push_back(body_at_rest<2>("substrate", slab, 1.0));
+  return state;
+}
+
 TEST(TensionContactWeight, SmoothStepIsC1) {
   const double gc = 0.3, t = 1.5;
   EXPECT_EQ(contact_weight(0.0, gc, t).w, 1.0);
@@ -183,6 +219,34 @@ TEST(TensionTerm, ForcesAreMinusEnergyGradient2D) {
 TEST(TensionTerm, ForcesAreMinusEnergyGradient3D) {
   check_gradient<3>(4, 2, 21);
   check_gradient<3>(3, 2, 22);
+}
+
+// The revolved surfaces (SurfaceGeometry::revolved): the frustum area vectors 2 pi r_q a_q,
+// the covered disc and the actin ring, each force against the revolved energy. The axis nodes'
+// radial components are left out: they are held (r = 0), and a move to r < 0 leaves the
+// half-plane.
+TEST(TensionTerm, ForcesAreMinusEnergyGradientRevolved) {
+  for (const unsigned seed : {31u, 32u}) {
+    SystemState<2> state = resting_cell_meridian(seed == 31u ? 8 : 6, seed == 31u ? 2 : 3, 0.05 * micron, seed);
+    TensionTerm<2> term(0, state.bodies[0].reference.face_sets.at("outer"), 1,
+                        state.bodies[1].reference.face_sets.at("top"), test_params(), 1000.0, 0.0,
+                        SurfaceGeometry::revolved);
+    const auto census = contact_census(term, state);
+    EXPECT_GT(census[0], 0) << "no face in contact";
+    EXPECT_GT(census[1], 0) << "no face in the transition band";
+    EXPECT_GT(census[2], 0) << "no free face";
+    for (const double time : {0.0, 2e-6}) {  // actin off, then on
+      state.time = time;
+      const double worst = expect_forces_match_energy<2>(
+          term, state, [&](std::size_t b, std::size_t i, int d) { return d == 0 && state.bodies[b].x[i][0] == 0.0; });
+      std::printf("  revolved tension, seed %u, t = %.0e s: max |F - F_fd| / max |F| = %.2e\n", seed, time, worst);
+    }
+    // Switching actin on lowers E by gamma_actin times the covered disc (dE/dgamma_line).
+    state.time = 0.0;
+    const double before = term.energy(state).stored;
+    state.time = 2e-6;
+    EXPECT_NEAR(term.energy(state).stored - before, -test_params().gamma_actin * term.covered_area(state), 1e-10 * before);
+  }
 }
 
 TEST(TensionTerm, ForcesAreMinusEnergyGradientQuadratureOrders) {
