@@ -65,6 +65,19 @@ template <class Value>
   slope = s * x6 * (kernel.d_low + kernel.d_high * x6) - kernel.dk_rc;
 }
 
+/// Adds one batch of nodes to the half-ring sums: the kernel-weighted f and its tangents by P
+/// and Q, plain and times cos(phi) (with the tangents of cos(phi)).
+[[gnu::always_inline]] inline void accumulate(const Lanes4& f, const Lanes4& f_p, const Lanes4& f_q,
+                                              const Lanes4& cosine, const Lanes4& cosine_p, const Lanes4& cosine_q,
+                                              HalfRingLanes& sums) {
+  sums.plain += f;
+  sums.plain_p += f_p;
+  sums.plain_q += f_q;
+  sums.cosine += f * cosine;
+  sums.cosine_p += f_p * cosine + f * cosine_p;
+  sums.cosine_q += f_q * cosine + f * cosine_q;
+}
+
 /// What part 1's nodes share: c = s_min sinh t for t in [0, t_end], and the tangents by P, Q.
 struct ChordPart {
   double s_min, s_min_q;          // s_min, d s_min / dQ
@@ -113,12 +126,7 @@ struct ChordPart {
   const Value slope_jacobian_omega = slope * jacobian * omega;
   const Value f_p = slope_jacobian_omega * s_p + f * log_jacobian_p + k_jacobian * (part.t_end_p * weight);
   const Value f_q = slope_jacobian_omega * s_q + f * log_jacobian_q + k_jacobian * (part.t_end_q * weight);
-  sums.plain += f;
-  sums.plain_p += f_p;
-  sums.plain_q += f_q;
-  sums.cosine += f * cosine;
-  sums.cosine_p += f_p * cosine + f * cosine_p;
-  sums.cosine_q += f_q * cosine + f * cosine_q;
+  accumulate(f, f_p, f_q, cosine, cosine_p, cosine_q, sums);
 }
 
 /// What part 2's nodes share: phi in [pi/3, pi/3 + span], and the tangents by P, Q.
@@ -148,12 +156,7 @@ struct AnglePart {
   const Value f = k * omega;
   const Value f_p = slope * omega * s_p + k * (part.span_p * weight);
   const Value f_q = slope * omega * s_q + k * (part.span_q * weight);
-  sums.plain += f;
-  sums.plain_p += f_p;
-  sums.plain_q += f_q;
-  sums.cosine += f * cosine;
-  sums.cosine_p += f_p * cosine + f * cosine_p;
-  sums.cosine_q += f_q * cosine + f * cosine_q;
+  accumulate(f, f_p, f_q, cosine, cosine_p, cosine_q, sums);
 }
 
 /// The lanes' sum, lane 0 first.
