@@ -368,3 +368,124 @@ TEST(CheckpointResumeImplicit, ExtrapolatedImplicitKicksResumeBitwise) {
 }
 
 }  // namespace
+
+namespace {
+
+// An axisymmetric run stores its (r, z) rows again as (r, 0, z) (coordinates_xyz, velocity_xyz,
+// director_xyz) and indexes those, so ParaView revolves the meridian without a Transform. The
+// twin of Figs. 7-9 with the director on (its small steps keep the run going long enough to be
+// stopped after a checkpoint: ~1,300 steps, about a second), 0.1 t0, a snapshot every 0.2 us.
+std::vector<std::string> twin_arguments(const fs::path& out) {
+  std::vector<std::string> arguments = {"run", std::string(CELLSPREAD_SOURCE_DIR) + "/studies/fig7_9_twin.toml",
+                                        "--quiet", "--out", out.string()};
+  for (const char* assignment : {"nematic.enabled=true", "time.t_end=2e-6", "output.snapshot_interval=2e-7",
+                                 "output.checkpoint_every_steps=100"}) {
+    arguments.push_back("--set");
+    arguments.push_back(assignment);
+  }
+  return arguments;
+}
+
+/// The rows of `xyz_path` are (r, 0, z) of the (r, z) rows of `rz_path`: exactly (a copy of the
+/// same doubles), with `unit`. Returns the number of rows.
+std::size_t expect_placed_in_space(const H5File& file, const std::string& rz_path, const std::string& xyz_path,
+                                   const std::string& unit) {
+  const auto rz = file.read_dataset<double>(rz_path);
+  const auto xyz = file.read_dataset<double>(xyz_path);
+  EXPECT_EQ(rz.dims.size(), 2u) << rz_path;
+  EXPECT_EQ(rz.dims.back(), 2u) << rz_path;  // the readers' (r, z) rows stay as they were
+  EXPECT_EQ(xyz.dims, (cellspread::io::Dims{rz.dims.front(), 3})) << xyz_path;
+  if (xyz.data.size() != rz.data.size() / 2 * 3) return 0;
+  std::size_t mismatches = 0;
+  for (std::size_t row = 0; row < rz.dims.front(); ++row) {
+    if (xyz.data[3 * row] != rz.data[2 * row] || xyz.data[3 * row + 1] != 0.0 ||
+        xyz.data[3 * row + 2] != rz.data[2 * row + 1]) {
+      ++mismatches;
+    }
+  }
+  EXPECT_EQ(mismatches, 0u) << xyz_path;
+  EXPECT_EQ(file.read_attribute<std::string>(xyz_path, "units"), unit) << xyz_path;
+  return rz.dims.front();
+}
+
+std::size_t occurrences(const std::string& text, const std::string& what) {
+  std::size_t count = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++count;
+  return count;
+}
+
+TEST(CheckpointResumeAxisymmetric, TheMeridianIsStoredAndIndexedIn3DSpaceAndResumesBitwise) {
+  const ScratchFolder scratch("checkpoint-axisymmetric");
+  const fs::path reference = scratch.path() / "reference";
+  const auto uninterrupted = run_cli(shell_arguments(twin_arguments(reference)), scratch.path());
+  ASSERT_EQ(uninterrupted.exit_code, 0) << uninterrupted.err;
+  const std::string index = cli_test::read_text(reference / "results.xdmf");
+  {
+    const H5File file = H5File::open_read_only(reference / "results.h5");
+    const std::vector<std::string> snapshots = file.children("/snapshots");
+    ASSERT_GE(snapshots.size(), 11u);  // t = 0 and every 0.2 us to 2 us
+    for (const std::string& snapshot : snapshots) {
+      const std::string group = "/snapshots/" + snapshot;
+      for (const char* body : {"cell", "substrate"}) {
+        const std::string at = group + "/" + body;
+        const std::size_t nodes = expect_placed_in_space(file, at + "/coordinates", at + "/coordinates_xyz", "m");
+        EXPECT_EQ(expect_placed_in_space(file, at + "/velocity", at + "/velocity_xyz", "m/s"), nodes);
+        EXPECT_EQ(occurrences(index, "Dimensions=\"" + std::to_string(nodes) + " 3\" NumberType=\"Float\" "
+                                     "Precision=\"8\" Format=\"HDF\">results.h5:" + at + "/coordinates_xyz<"),
+                  1u) << at;
+        EXPECT_EQ(occurrences(index, ">results.h5:" + at + "/velocity_xyz<"), 1u) << at;
+      }
+      expect_placed_in_space(file, group + "/cell/director", group + "/cell/director_xyz", "-");
+      // The dipole fields have one component (the hoop-plane one): no 3D copy, indexed as they are.
+      EXPECT_EQ(file.kind(group + "/cell/dipole_xyz"), ObjectKind::missing);
+      EXPECT_EQ(occurrences(index, ">results.h5:" + group + "/cell/dipole<"), 1u);
+      EXPECT_EQ(file.kind(group + "/substrate/director_xyz"), ObjectKind::missing);
+    }
+    // Every body of every snapshot in 3D space, every vector with three components; no (r, z)
+    // coordinates or vectors indexed.
+    EXPECT_EQ(occurrences(index, "GeometryType=\"XYZ\""), 2 * snapshots.size());
+    EXPECT_EQ(occurrences(index, "GeometryType=\"XY\""), 0u);
+    EXPECT_EQ(occurrences(index, "/coordinates<"), 0u);
+    EXPECT_EQ(occurrences(index, "/velocity<"), 0u);
+    EXPECT_EQ(occurrences(index, "/director<"), 0u);
+    EXPECT_EQ(occurrences(index, "TopologyType=\"Quadrilateral\""), 2 * snapshots.size());
+    for (std::size_t at = index.find("results.h5:"); at != std::string::npos; at = index.find("results.h5:", at + 1)) {
+      const std::size_t start = at + std::string("results.h5:").size();
+      const std::string dataset = index.substr(start, index.find('<', start) - start);
+      EXPECT_EQ(file.kind(dataset), ObjectKind::dataset) << dataset;
+    }
+  }
+
+  // Stopped after a checkpoint, its published results stripped of the 3D copies (what a version
+  // that wrote the (r, z) rows alone leaves), and resumed: the kept snapshots get their copies
+  // back from their own rows, so the file is bitwise the uninterrupted run's and so is its index.
+  const fs::path run = scratch.path() / "run";
+  const pid_t child = spawn_cli(twin_arguments(run), scratch.path());
+  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
+  ASSERT_EQ(::kill(child, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) GTEST_SKIP() << "the run finished before the signal";
+  int stripped = 0;
+  {
+    H5File file = H5File::open_read_write(run / "results.h5");
+    for (const std::string& snapshot : file.children("/snapshots")) {
+      for (const char* dataset : {"cell/coordinates_xyz", "cell/velocity_xyz", "cell/director_xyz",
+                                  "substrate/coordinates_xyz", "substrate/velocity_xyz"}) {
+        const std::string path = "/snapshots/" + snapshot + "/" + dataset;
+        if (file.kind(path) == ObjectKind::dataset) {
+          file.remove(path);
+          ++stripped;
+        }
+      }
+    }
+    file.close();
+  }
+  EXPECT_GE(stripped, 5);  // at least the t = 0 snapshot's, kept by every checkpoint
+  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(differences(reference / "results.h5", run / "results.h5"), std::vector<std::string>{});
+  EXPECT_EQ(cli_test::read_text(run / "results.xdmf"), index);
+}
+
+}  // namespace

@@ -156,6 +156,31 @@ TEST(Cli, RunOfATwoDimensionalSceneWritesQuadMeshes) {
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const auto file = cellspread::io::H5File::open_read_only(out / "results.h5");
   EXPECT_EQ(file.dataset_dims("/mesh/cell/topology"), (cellspread::io::Dims{100 + 4 * 10 * 5, 4}));
+  EXPECT_FALSE(file.exists("/mesh/cell/coordinates_xyz"));  // a plane is no meridian
+}
+
+TEST(Cli, InitialStateOfAnAxisymmetricSceneIsIndexedInSpace) {
+  const ScratchFolder scratch("cli-run-twin");
+  const auto out = scratch.path() / "twin";
+  const auto result = run_cli("run --quiet --set time.t_end=0 --set mesh.dim=2 --set mesh.geometry=axisymmetric "
+                              "--out '" + out.string() + "'",
+                              scratch.path());
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const auto file = cellspread::io::H5File::open_read_only(out / "results.h5");
+  for (const std::string body : {"cell", "substrate"}) {
+    const auto rz = file.read_dataset<double>("/mesh/" + body + "/coordinates").data;
+    const auto xyz = file.read_dataset<double>("/mesh/" + body + "/coordinates_xyz");
+    ASSERT_EQ(xyz.dims, (cellspread::io::Dims{rz.size() / 2, 3})) << body;
+    for (std::size_t n = 0; n < rz.size() / 2; ++n) {  // (r, 0, z) exactly: copies, no arithmetic
+      EXPECT_EQ(xyz.data[3 * n], rz[2 * n]);
+      EXPECT_EQ(xyz.data[3 * n + 1], 0.0);
+      EXPECT_EQ(xyz.data[3 * n + 2], rz[2 * n + 1]);
+    }
+  }
+  const std::string index = cli_test::read_text(out / "results.xdmf");
+  EXPECT_EQ(index.find("GeometryType=\"XY\""), std::string::npos);
+  EXPECT_NE(index.find("results.h5:/mesh/cell/coordinates_xyz"), std::string::npos);
+  EXPECT_NE(index.find("results.h5:/mesh/substrate/coordinates_xyz"), std::string::npos);
 }
 
 }  // namespace

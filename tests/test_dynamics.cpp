@@ -52,6 +52,13 @@ TEST(Dynamics, ShearDropRunWritesSeriesAndSnapshots) {
   EXPECT_LT(kinetic.data.back(), kinetic.data.front());
   EXPECT_TRUE(file.exists("/snapshots/000000/cell/coordinates"));
   EXPECT_TRUE(file.exists("/snapshots/000001/cell/velocity"));
+  // A planar 2D run is no meridian: no 3D copies, its index in the plane (XY, 2-component vectors).
+  EXPECT_FALSE(file.exists("/snapshots/000000/cell/coordinates_xyz"));
+  EXPECT_FALSE(file.exists("/snapshots/000001/cell/velocity_xyz"));
+  const std::string index = cli_test::read_text(out / "results.xdmf");
+  EXPECT_NE(index.find("<Geometry GeometryType=\"XY\">"), std::string::npos);
+  EXPECT_EQ(index.find("GeometryType=\"XYZ\""), std::string::npos);
+  EXPECT_EQ(index.find("_xyz"), std::string::npos);
   // The step series' last row (written at t_end) is the step count the provenance reports.
   const auto last_step = static_cast<std::int64_t>(file.read_dataset<double>("/series/step").data.back());
   expect_run_cost(file, last_step);

@@ -687,6 +687,46 @@ TEST(Xdmf, TwoSnapshotsReferenceTheirDatasetsAndAreWellFormed) {
   EXPECT_EQ(names, (std::vector<std::string>{"results.h5", "results.xdmf"}));
 }
 
+// A dim-2 body with space_dim 3 (an axisymmetric run's meridian as (r, 0, z) points): quads
+// in XYZ geometry of N x 3 coordinates; its vectors are whatever the fields say (3 components).
+TEST(Xdmf, QuadsPlacedIn3DSpaceTakeXyzGeometry) {
+  XdmfBody meridian{"cell", 2, 6, 2, "/s/cell/coordinates_xyz", "/mesh/cell/topology", {}, 3};
+  meridian.fields.push_back({"velocity", true, 3, "/s/cell/velocity_xyz"});
+  meridian.fields.push_back({"dipole", false, 1, "/s/cell/dipole"});
+  const std::string text = xdmf_document("results.h5", {{0.5, {meridian}}});
+  EXPECT_EQ(occurrences(text, "TopologyType=\"Quadrilateral\" NumberOfElements=\"2\""), 1u);
+  EXPECT_EQ(occurrences(text, "Dimensions=\"2 4\" NumberType=\"Int\""), 1u);
+  EXPECT_EQ(occurrences(text, "<Geometry GeometryType=\"XYZ\">"), 1u);
+  EXPECT_EQ(occurrences(text, "GeometryType=\"XY\""), 0u);
+  EXPECT_EQ(occurrences(text, "Dimensions=\"6 3\" NumberType=\"Float\" Precision=\"8\" "
+                              "Format=\"HDF\">results.h5:/s/cell/coordinates_xyz<"),
+            1u);
+  EXPECT_EQ(occurrences(text, "Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\""), 1u);
+  EXPECT_EQ(occurrences(text, "Dimensions=\"6 3\" NumberType=\"Float\" Precision=\"8\" "
+                              "Format=\"HDF\">results.h5:/s/cell/velocity_xyz<"),
+            1u);
+  EXPECT_EQ(occurrences(text, "Name=\"dipole\" AttributeType=\"Scalar\" Center=\"Cell\""), 1u);
+  // space_dim 0 and space_dim = dim are the planar index, character for character.
+  XdmfBody planar = meridian;
+  planar.space_dim = 0;
+  const std::string in_plane = xdmf_document("results.h5", {{0.5, {planar}}});
+  planar.space_dim = 2;
+  EXPECT_EQ(xdmf_document("results.h5", {{0.5, {planar}}}), in_plane);
+  EXPECT_EQ(occurrences(in_plane, "<Geometry GeometryType=\"XY\">"), 1u);
+  EXPECT_EQ(occurrences(in_plane, "Dimensions=\"6 2\" NumberType=\"Float\" Precision=\"8\" "
+                                  "Format=\"HDF\">results.h5:/s/cell/coordinates_xyz<"),
+            1u);
+  std::string problem;
+  EXPECT_TRUE(balanced_xml(text, problem)) << problem;
+  // A hexahedral body has no 2D placement, and no space has 4 or 1 coordinates.
+  XdmfBody hexes{"cell", 3, 8, 1, "/c", "/t", {}, 2};
+  EXPECT_THROW(xdmf_document("r.h5", {{0.0, {hexes}}}), std::runtime_error);
+  for (const int space_dim : {1, 4, -1}) {
+    meridian.space_dim = space_dim;
+    EXPECT_THROW(xdmf_document("r.h5", {{0.0, {meridian}}}), std::runtime_error) << space_dim;
+  }
+}
+
 TEST(Xdmf, RejectsInvalidDescriptionsWithoutTouchingTheTarget) {
   const TempDir dir;
   const fs::path xdmf_path = dir / "index.xdmf";

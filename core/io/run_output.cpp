@@ -56,12 +56,21 @@ std::span<const double> flat(const std::vector<Vec<dim>>& vectors) {
   return {vectors.empty() ? nullptr : vectors.front().data(), vectors.size() * dim};
 }
 
+/// The suffix of a revolved run's 3D copy of an (r, z) dataset: coordinates -> coordinates_xyz.
+constexpr const char* kSpaceSuffix = "_xyz";
+
+/// Whether a snapshot field of a revolved run is an (r, z) vector stored again as (r, 0, z): every
+/// two-component field (the director; the dipole fields have one, the azimuthal m_theta).
+bool meridional_vector(const SnapshotField& field) { return field.components == 2; }
+
 /// The XDMF entry of snapshot `index` at `time`: the bodies' names and sizes come from `state`
-/// (they do not change during a run).
+/// (they do not change during a run). `revolved`: the 3D copies of a revolved run's datasets.
 template <int dim>
 XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state,
-                        const std::vector<SnapshotField>& fields) {
+                        const std::vector<SnapshotField>& fields, bool revolved) {
   const std::string group = snapshot_group(index);
+  const std::string space = revolved ? kSpaceSuffix : "";
+  const int vector_components = revolved ? 3 : dim;
   XdmfSnapshot snapshot;
   snapshot.time = time;
   for (const BodyState<dim>& body : state.bodies) {
@@ -69,14 +78,17 @@ XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state,
     XdmfBody entry;
     entry.name = body.name;
     entry.dim = dim;
+    entry.space_dim = revolved ? 3 : 0;
     entry.node_count = static_cast<long>(body.x.size());
     entry.element_count = static_cast<long>(body.reference.elements.size());
-    entry.coordinates_dataset = body_group + "/coordinates";
+    entry.coordinates_dataset = body_group + "/coordinates" + space;
     entry.topology_dataset = "/mesh/" + body.name + "/topology";
-    entry.fields.push_back({"velocity", true, dim, body_group + "/velocity"});
+    entry.fields.push_back({"velocity", true, vector_components, body_group + "/velocity" + space});
     for (const SnapshotField& field : fields) {
       if (state.bodies[field.body].name != body.name) continue;
-      entry.fields.push_back({field.name, field.on_nodes, field.components, body_group + "/" + field.name});
+      const bool in_3d = revolved && meridional_vector(field);
+      entry.fields.push_back({field.name, field.on_nodes, in_3d ? 3 : field.components,
+                              body_group + "/" + field.name + (in_3d ? space : "")});
     }
     snapshot.bodies.push_back(entry);
   }
@@ -85,6 +97,24 @@ XdmfSnapshot xdmf_entry(int index, double time, const SystemState<dim>& state,
 
 }  // namespace
 
+/// Rows (r, z) as rows (r, 0, z): the meridian is the plane y = 0 of the revolved body, which
+/// ParaView's Rotational Extrusion turns about the z axis.
+std::vector<double> in_space(std::span<const double> rz) {
+  std::vector<double> xyz;
+  xyz.reserve(rz.size() / 2 * 3);
+  for (std::size_t i = 0; i + 1 < rz.size(); i += 2) xyz.insert(xyz.end(), {rz[i], 0.0, rz[i + 1]});
+  return xyz;
+}
+
+/// Writes `path` + "_xyz", the (r, 0, z) rows of the (r, z) rows `rz`, with `unit`.
+void write_in_space(H5File& file, const std::string& path, std::span<const double> rz, std::string_view unit) {
+  const std::vector<double> xyz = in_space(rz);
+  const std::string target = path + kSpaceSuffix;
+  file.write_dataset(target, std::span<const double>(xyz), {xyz.size() / 3, 3});
+  file.write_attribute(target, "units", unit);
+}
+
+
 template <int dim>
 RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& study,
                           const DerivedRecord& derived, const SystemState<dim>& state,
@@ -92,7 +122,8 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
     : folder_(folder),
       results_path_(folder / "results.h5"),
       working_path_(working_file(folder)),
-      snapshot_fields_(std::move(snapshot_fields)) {
+      snapshot_fields_(std::move(snapshot_fields)),
+      revolved_(dim == 2 && study.parameters.mesh.axisymmetric()) {
   guarded("create", [&] { file_ = H5File::create(working_path_); });
   guarded("write", [&] {
   write_study_metadata(file_, study, derived);
@@ -236,6 +267,10 @@ void RunOutput<dim>::write_snapshot(const SystemState<dim>& state, std::span<con
       const std::uint64_t nodes = body.x.size();
       file_.write_dataset(body_group + "/coordinates", flat(body.x), {nodes, static_cast<std::uint64_t>(dim)});
       file_.write_dataset(body_group + "/velocity", flat(body.v), {nodes, static_cast<std::uint64_t>(dim)});
+      if (revolved_) {
+        write_in_space(file_, body_group + "/coordinates", flat(body.x), "m");
+        write_in_space(file_, body_group + "/velocity", flat(body.v), "m/s");
+      }
     }
     for (std::size_t i = 0; i < snapshot_fields_.size(); ++i) {
       const SnapshotField& field = snapshot_fields_[i];
@@ -249,9 +284,12 @@ void RunOutput<dim>::write_snapshot(const SystemState<dim>& state, std::span<con
                             {rows, static_cast<std::uint64_t>(field.components)});
       }
       file_.write_attribute(dataset, "units", std::string_view(field.unit));
+      if (revolved_ && meridional_vector(field)) {
+        write_in_space(file_, dataset, std::span<const double>(field_values[i]), field.unit);
+      }
     }
   });
-  snapshots_.push_back(xdmf_entry(index, state.time, state, snapshot_fields_));
+  snapshots_.push_back(xdmf_entry(index, state.time, state, snapshot_fields_, revolved_));
 }
 
 template <int dim>
@@ -329,8 +367,28 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
       if (std::stoul(name) >= kept) file_.remove("/snapshots/" + name);
     }
   }
+  revolved_ = dim == 2 && read_study_metadata(file_).parameters.mesh.axisymmetric();
   for (std::size_t i = 0; i < kept; ++i) {
-    snapshots_.push_back(xdmf_entry(static_cast<int>(i), resume_from.snapshot_times[i], state, snapshot_fields_));
+    if (revolved_) add_missing_space_copies(static_cast<int>(i), state);
+    snapshots_.push_back(xdmf_entry(static_cast<int>(i), resume_from.snapshot_times[i], state, snapshot_fields_, revolved_));
+  }
+}
+
+template <int dim>
+void RunOutput<dim>::add_missing_space_copies(int index, const SystemState<dim>& state) {
+  // Results begun by a version that stored the (r, z) rows alone: the index of the continued
+  // run points every snapshot at its 3D copy, so the kept ones get theirs from their own rows.
+  const std::string group = snapshot_group(index);
+  const auto add = [&](const std::string& path, std::string_view unit) {
+    if (file_.kind(path + kSpaceSuffix) != ObjectKind::missing || file_.kind(path) != ObjectKind::dataset) return;
+    write_in_space(file_, path, std::span<const double>(file_.read_dataset<double>(path).data), unit);
+  };
+  for (const BodyState<dim>& body : state.bodies) {
+    add(group + "/" + body.name + "/coordinates", "m");
+    add(group + "/" + body.name + "/velocity", "m/s");
+  }
+  for (const SnapshotField& field : snapshot_fields_) {
+    if (meridional_vector(field)) add(group + "/" + state.bodies.at(field.body).name + "/" + field.name, field.unit);
   }
 }
 

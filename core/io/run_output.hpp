@@ -8,7 +8,12 @@
 // last published one. DIR/results.xdmf indexes the published snapshots and is replaced with it.
 //
 // Layout: the metadata (io/results.hpp), the reference meshes, the time series under /series,
-// snapshots under /snapshots/NNNNNN/<body>/{coordinates,velocity,...}. /provenance/status says
+// snapshots under /snapshots/NNNNNN/<body>/{coordinates,velocity,...}. An axisymmetric run
+// (mesh.geometry = "axisymmetric", dim 2) stores beside each of them, for ParaView, the same rows
+// placed in 3D space: coordinates_xyz, velocity_xyz and <field>_xyz for every two-component
+// snapshot field (the director), N x 3 with (r, 0, z) in the columns; its XDMF index points at
+// these (Geometry XYZ, 3-component vectors), so Rotational Extrusion about z revolves the
+// meridian as it is. The N x 2 datasets stay what every other reader loads. /provenance/status says
 // "running", "complete", "interrupted at step N" or "failed: <message>". Every write that fails
 // (a full disk, a quota) throws OutputFailure.
 
@@ -34,6 +39,10 @@ namespace cellspread::io {
 /// A field stored with every snapshot beside coordinates and velocity, e.g. the director:
 /// /snapshots/NNNNNN/<body>/<name>, rows = the body's nodes (on_nodes) or elements, listed in
 /// the XDMF index as an Attribute (Center Node or Cell) so ParaView shows it.
+/// An axisymmetric run's (r, z) rows placed in 3D space for ParaView (see the file comment):
+/// writes `path` + "_xyz", the rows (r, 0, z) of the rows `rz` (N x 2, row-major), with `unit`.
+void write_in_space(H5File& file, const std::string& path, std::span<const double> rz, std::string_view unit);
+
 struct SnapshotField {
   int body = 0;            ///< index in SystemState::bodies
   std::string name;        ///< dataset name, e.g. "director"
@@ -118,6 +127,8 @@ class RunOutput {
 
  private:
   void write_index() const;
+  /// A kept snapshot of a resumed revolved run without its 3D copies gets them (see the .cpp).
+  void add_missing_space_copies(int index, const SystemState<dim>& state);
   void open_series();
   void close_series() noexcept;
   /// Closes the working file (errors ignored) and removes it.
@@ -140,6 +151,8 @@ class RunOutput {
   std::unique_ptr<SeriesAppender> extent_;
   std::vector<XdmfSnapshot> snapshots_;
   std::vector<SnapshotField> snapshot_fields_;
+  /// An axisymmetric run's (r, z) meridian: snapshots also in 3D space (see the file comment).
+  bool revolved_ = false;
 };
 
 }  // namespace cellspread::io

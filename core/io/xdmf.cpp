@@ -61,6 +61,9 @@ void validate(const std::string& h5_file_name, const std::vector<XdmfSnapshot>& 
       const std::string at = where + " body '" + body.name + "'";
       if (body.name.empty()) invalid(where, "body without a name");
       if (body.dim != 2 && body.dim != 3) invalid(at, "dim must be 2 or 3");
+      if (body.space_dim != 0 && body.space_dim != body.dim && body.space_dim != 3) {
+        invalid(at, "space_dim must be 0, dim or 3");
+      }
       if (body.node_count < 0 || body.element_count < 0) invalid(at, "negative count");
       if (body.coordinates_dataset.empty()) invalid(at, "no coordinates dataset");
       if (body.topology_dataset.empty()) invalid(at, "no topology dataset");
@@ -112,9 +115,10 @@ std::string xdmf_document(const std::string& h5_file_name,
       data_item(out, "            ", elements + " " + std::to_string(per_element), "Int", 8,
                 h5_file_name, body.topology_dataset);
       out += "          </Topology>\n";
-      out += std::string("          <Geometry GeometryType=\"") + (body.dim == 2 ? "XY" : "XYZ") +
+      const int space_dim = body.space_dim == 0 ? body.dim : body.space_dim;
+      out += std::string("          <Geometry GeometryType=\"") + (space_dim == 2 ? "XY" : "XYZ") +
              "\">\n";
-      data_item(out, "            ", nodes + " " + std::to_string(body.dim), "Float", 8,
+      data_item(out, "            ", nodes + " " + std::to_string(space_dim), "Float", 8,
                 h5_file_name, body.coordinates_dataset);
       out += "          </Geometry>\n";
       for (const XdmfField& field : body.fields) {

@@ -6,7 +6,9 @@
 //     Grid "snapshot_<k>" (Collection, Spatial) with <Time Value=t>, one per snapshot
 //       Grid <body name> (Uniform), also carrying <Time Value=t>
 //         Topology Quadrilateral (dim 2) | Hexahedron (dim 3), DataItem E x 2^dim Int 8
-//         Geometry XY (dim 2) | XYZ (dim 3), DataItem N x dim Float 8
+//         Geometry XY (dim 2) | XYZ (dim 3, or a dim-2 body placed in 3D space: an axisymmetric
+//           run's meridian as points (r, 0, z), which ParaView's Rotational Extrusion revolves
+//           about its default z axis), DataItem N x space_dim Float 8
 //         Attribute per field, Center Node | Cell, DataItem N (or E) [x components]
 // Every DataItem is Format="HDF" with text "<h5_file_name>:<dataset>"; h5_file_name is resolved
 // by readers relative to the folder of the .xdmf file, so pass the bare file name when both sit
@@ -32,9 +34,13 @@ struct XdmfBody {
   int dim = 3;
   long node_count = 0;
   long element_count = 0;
-  std::string coordinates_dataset;  ///< N x dim double (see io::write_mesh)
+  std::string coordinates_dataset;  ///< N x space_dim double (see io::write_mesh)
   std::string topology_dataset;     ///< E x 2^dim int64
   std::vector<XdmfField> fields;
+  /// Columns of the coordinates: 0 means dim (XY or XYZ); 3 with dim 2 places the quads in 3D
+  /// space (XYZ), as an axisymmetric run's index does. Last, so brace lists without it keep
+  /// meaning what they did.
+  int space_dim = 0;
 };
 
 struct XdmfSnapshot {
@@ -43,8 +49,8 @@ struct XdmfSnapshot {
 };
 
 /// Renders the XDMF document (exposed for tests and tools). Throws std::runtime_error on an
-/// invalid description (dim not 2/3, negative counts, empty names or dataset paths, non-finite
-/// time, components < 1).
+/// invalid description (dim not 2/3, space_dim neither 0, dim nor 3, negative counts, empty
+/// names or dataset paths, non-finite time, components < 1).
 std::string xdmf_document(const std::string& h5_file_name,
                           const std::vector<XdmfSnapshot>& snapshots);
 

@@ -5,6 +5,7 @@
 #include "io/folder_lock.hpp"
 #include "io/hdf5.hpp"
 #include "io/results.hpp"
+#include "io/run_output.hpp"
 #include "io/xdmf.hpp"
 #include "scene/derived_physics.hpp"
 #include "params/schema.hpp"
@@ -145,6 +146,9 @@ template <int dim>
 void write_initial_state(const Study& study, const DerivedPhysics& derived, const fs::path& folder) {
   const InitialBodies<dim> bodies = build_initial_bodies<dim>(study.parameters);
   const fs::path results = folder / "results.h5";
+  const bool revolved = dim == 2 && study.parameters.mesh.axisymmetric();
+  std::vector<std::pair<std::string, const Mesh<dim>*>> named_meshes = {{"cell", &bodies.cell}};
+  if (bodies.substrate) named_meshes.emplace_back("substrate", &*bodies.substrate);
   try {
     io::AtomicOutput output(results);
     {
@@ -152,6 +156,13 @@ void write_initial_state(const Study& study, const DerivedPhysics& derived, cons
       io::write_study_metadata(file, study, derived_record(study, derived));
       io::write_mesh(file, "/mesh/cell", bodies.cell);
       if (bodies.substrate) io::write_mesh(file, "/mesh/substrate", *bodies.substrate);
+      if (revolved) {  // the meridian in 3D space for the index, as every snapshot of a run has it
+        for (const auto& [name, mesh] : named_meshes) {
+          std::vector<double> rz;
+          for (const Vec<dim>& x : mesh->nodes) rz.insert(rz.end(), x.data(), x.data() + dim);
+          io::write_in_space(file, "/mesh/" + name + "/coordinates", rz, "m");
+        }
+      }
       const double initial_time = 0.0;
       file.write_dataset("/series/time", std::span<const double>(&initial_time, 1), {1});
       file.close();
@@ -160,8 +171,14 @@ void write_initial_state(const Study& study, const DerivedPhysics& derived, cons
 
     io::XdmfSnapshot snapshot;
     snapshot.time = 0.0;
-    snapshot.bodies.push_back(xdmf_body("cell", bodies.cell));
-    if (bodies.substrate) snapshot.bodies.push_back(xdmf_body("substrate", *bodies.substrate));
+    for (const auto& [name, mesh] : named_meshes) {
+      io::XdmfBody body = xdmf_body(name, *mesh);
+      if (revolved) {
+        body.coordinates_dataset += "_xyz";
+        body.space_dim = 3;
+      }
+      snapshot.bodies.push_back(body);
+    }
     io::write_xdmf(folder / "results.xdmf", "results.h5", {snapshot});
   } catch (const InputError&) {
     throw;
