@@ -567,6 +567,66 @@ TEST(AxisymmetricNematic, ImplicitDiffusionAgreesAtSmallStepsAndIsStableAtLargeO
   EXPECT_THROW(implicit_term.set_max_substeps(4), std::invalid_argument);
 }
 
+// The implicit step rotates before it diffuses: y = h^(n+1) solves the backward-Euler system
+//   M_a (y_a - R_a h*_a) + dt gamma (K y)_a = 0   (h* = h^n + dt r_0, R_a the Cayley rotation)
+// at every free component, so the rotation's short-wavelength part is damped with the rest (the
+// header comment's "Implicit diffusion"). Spin from the shear v = (0, b r), l = [[0, 0], [b, 0]]
+// exactly on any mesh (l_zr zeroed on the axis, hoop rate 0), b dt = 0.5 rad, at 200 times the
+// explicit limit. The residual, from the public K y + M r(y) and M, is at most the conjugate
+// gradients' stop kDiffusionTolerance |M R h*| (Euclidean over the free components; measured
+// 4.9e-9 of |M R h*|); the 1 % above the stop is room for the round-off between the recurrence's
+// residual, which the solver stops on, and this recomputed one. The same residual with R h*
+// replaced by h* is 2.5e-1 of |M R h*|, and the former scheme (the rotation applied after the
+// solve) fails the first check at 8.7e-2 of it: the check sees the order of the two.
+TEST(AxisymmetricNematic, ImplicitStepRotatesBeforeTheDiffusionSolve) {
+  const Mesh<2> mesh = half_ball(4, 2);
+  NematicParams c;
+  c.implicit_diffusion = true;
+  SystemState<2> state = cell_state(mesh);
+  const auto h0 = jittered_field(AxisymmetricNematicTerm::radial_director(mesh.nodes, Vec<2>::Zero()), 0.2, 8u);
+  NematicParams explicit_constants = c;
+  explicit_constants.implicit_diffusion = false;
+  const double limit = AxisymmetricNematicTerm(0, mesh, mesh.face_sets.at("outer"), explicit_constants, h0)
+                           .step_limits(state)[0]
+                           .dt;
+  const double dt = 200.0 * limit;
+  const double shear = 0.5 / dt;  // 1/s: b dt = 0.5
+  for (int n = 0; n < mesh.node_count(); ++n) state.bodies[0].v[n] = Vec<2>(0.0, shear * mesh.nodes[n][0]);
+  AxisymmetricNematicTerm term(0, mesh, mesh.face_sets.at("outer"), c, h0);
+  BodyForces<2> forces = fixtures::zero_forces(state);
+  term.add_forces(state, forces);  // the operators of x^n = x: what advance() then uses
+  const std::vector<Vec<2>> start = term.director();
+  term.advance(state, dt);
+  const std::vector<Vec<2>> y = term.director();
+  const std::vector<double> masses = term.lumped_masses(state.bodies[0].x);
+  const std::vector<Vec<2>> gradient = term.director_free_energy_gradient(state.bodies[0].x, y);
+  const Eigen::Matrix2d l_off_axis{{0.0, 0.0}, {shear, 0.0}};
+  double residual = 0.0, unrotated_residual = 0.0, rhs = 0.0;
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    if (term.is_anchored(n)) continue;  // Dirichlet rows: the surface normal
+    const Eigen::Matrix2d l = on_axis(mesh, n) ? Eigen::Matrix2d::Zero() : l_off_axis;
+    const Eigen::Matrix2d rotation = cayley_rotation<2>(0.5 * (l - l.transpose()), dt);
+    const Vec<2> predicted =
+        start[n] + dt * axisymmetric_director_rate_without_spin(start[n], Vec<2>::Zero(), l, 0.0, c);
+    const Vec<2> stiffness = gradient[n] - masses[n] * landau_ginzburg_force<2>(y[n], c.epsilon);  // (K y)_n
+    const Vec<2> free = on_axis(mesh, n) ? Vec<2>(0.0, 1.0) : Vec<2>(1.0, 1.0);
+    const Vec<2> row = masses[n] * (y[n] - rotation * predicted) + dt * c.gamma * stiffness;
+    const Vec<2> unrotated_row = masses[n] * (y[n] - predicted) + dt * c.gamma * stiffness;
+    residual += row.cwiseProduct(free).squaredNorm();
+    unrotated_residual += unrotated_row.cwiseProduct(free).squaredNorm();
+    rhs += (masses[n] * (rotation * predicted)).cwiseProduct(free).squaredNorm();
+  }
+  residual = std::sqrt(residual);
+  unrotated_residual = std::sqrt(unrotated_residual);
+  rhs = std::sqrt(rhs);
+  EXPECT_GT(term.last_diffusion_iterations(), 0);
+  EXPECT_LE(residual, 1.01 * AxisymmetricNematicTerm::kDiffusionTolerance * rhs);
+  EXPECT_GT(unrotated_residual, 1e3 * AxisymmetricNematicTerm::kDiffusionTolerance * rhs);
+  record_measurement("backward_euler_residual_over_rhs", residual / rhs);
+  record_measurement("unrotated_residual_over_rhs", unrotated_residual / rhs);
+  for (const int node : term.axis_nodes()) EXPECT_EQ(term.director()[node][0], 0.0);
+}
+
 // internal_state() holds all the term needs: a fresh term restored from it continues bit for bit.
 TEST(AxisymmetricNematic, CheckpointRoundTripIsBitwise) {
   const Mesh<2> mesh = half_ball(4, 2);

@@ -146,7 +146,8 @@ def main():
         axes.text(onset, axes.get_ylim()[1] / 1.15, " actin on", color="grey", fontsize=8)
     axes.set_xlabel("t / t0  (t0 = 20 us)")
     axes.set_ylabel("A / A0  (A0 = pi r^2)")
-    axes.set_title("Spreading area: the axisymmetric twin and the 3D mesh")
+    axes.set_title("Spreading area: the axisymmetric twin and the 3D mesh" if three_d
+                   else "Spreading area: the axisymmetric twin, a refinement series")
     axes.grid(True, which="both", alpha=0.3)
     axes.legend(fontsize=7, loc="lower right")
     figure.tight_layout()

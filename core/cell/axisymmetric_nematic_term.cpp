@@ -536,7 +536,10 @@ void AxisymmetricNematicTerm::advance_implicit_diffusion(const SystemState<2>& s
       diffusion_diagonal_[elements_[e][a]] += weight * Vec<2>(op.gradient(a, a) + op.hoop(a, a), op.gradient(a, a));
     }
   }
-  // h* = h^n + dt r_0 (the start of the iterations), the step's rotation, the Dirichlet values.
+  // h* = R (h^n + dt r_0) (the start of the iterations) and the Dirichlet values. The rotation
+  // comes before the solve, so the diffusion damps its short-wavelength part as it damps the rest:
+  // applied after it, R's node-to-node differences reach s = eta K h / M undamped, a force that
+  // answers v^(n+1/2) with a stiffness growing like dt (the header comment's "Implicit diffusion").
   for (int n = 0; n < nodes; ++n) {
     if (is_anchored(n)) {
       diffusion_rhs_[n].setZero();  // a Dirichlet row (the held set may have changed since the last step)
@@ -544,8 +547,9 @@ void AxisymmetricNematicTerm::advance_implicit_diffusion(const SystemState<2>& s
     }
     const Eigen::Matrix2d& l = nodal_velocity_gradient_[n];
     nodal_rotation_[n] = cayley_rotation<2>(0.5 * (l - l.transpose()), dt);
-    next_h_[n] = h_[n] + dt * axisymmetric_director_rate_without_spin(h_[n], Vec<2>::Zero(), l, nodal_hoop_rate_[n],
-                                                                      constants_);
+    const Vec<2> predicted =
+        h_[n] + dt * axisymmetric_director_rate_without_spin(h_[n], Vec<2>::Zero(), l, nodal_hoop_rate_[n], constants_);
+    next_h_[n] = nodal_rotation_[n] * predicted;
     diffusion_rhs_[n] = free_components_[n].cwiseProduct(mass_[n] * next_h_[n]);
   }
   apply_anchoring(x, next_h_);
@@ -600,7 +604,7 @@ void AxisymmetricNematicTerm::advance_implicit_diffusion(const SystemState<2>& s
   last_diffusion_iterations_ = outcome.iterations;
   diffusion_iterations_total_ += outcome.iterations;
   ++diffusion_solves_;
-  for (int n = 0; n < nodes; ++n) h_[n] = is_anchored(n) ? next_h_[n] : Vec<2>(nodal_rotation_[n] * next_h_[n]);
+  std::swap(h_, next_h_);  // h^(n+1) = y: rotated already, the held nodes on the normals
   enforce_axis(h_);
 }
 

@@ -71,10 +71,25 @@
 // takes ceil(dt / (kSubstepFraction limit)) substeps with the step's l, anchoring set and the
 // element matrices of x^n (assembled once per step; every substep applies them, so K substeps of
 // dt / K equal K plain steps of dt / K at fixed positions bit for bit).
-// Implicit diffusion (nematic.implicit_diffusion): as the plane term, backward Euler in the
-// diffusion, h* = h^n + dt r_0(h^n, l), (M + dt gamma K) y = M h*, h^(n+1) = R y, K with its hoop
-// block, the held nodes and the axis nodes' r-components Dirichlet rows; conjugate gradients
-// (solver/conjugate_gradients.hpp) with the Jacobi preconditioner to kDiffusionTolerance, serial.
+// Implicit diffusion (nematic.implicit_diffusion): backward Euler in the diffusion with the
+// rotation inside it,
+//   h* = R (h^n + dt r_0(h^n, l)),   (M + dt gamma K) h^(n+1) = M h*,
+// K with its hoop block, the held nodes and the axis nodes' r-components Dirichlet rows; conjugate
+// gradients (solver/conjugate_gradients.hpp) with the Jacobi preconditioner to
+// kDiffusionTolerance, serial. Why R before the solve (the plane term, cell/director_update.cpp,
+// applies it after, h^(n+1) = R y): the Cayley rotation of each node's own spin differs from node
+// to node, and applied after the solve those differences reach s = eta K h / M undamped. The
+// stress of h^(n+1) then answers v^(n+1/2) through w dt: an explicit stiffness of the velocity,
+// growing like dt, which the leapfrog cannot hold at the twin's steps. Measured on
+// studies/fig7_9_twin_director.toml (k = 1, safety 0.95, dt = 1.35e-8 s, t = 0.105 t0): the
+// largest eigenvalue of -M^-1 df_nematic/dv^(n+1/2) was 1.67e9 1/s (dt times it 22; 1.5e7 at
+// 0.05 t0), the step map's (finite differences of one whole step) had a sign-flipping velocity
+// mode of |z| = 1.052 at the contact layer (r = 2.8 um), and the run inverted an element at
+// 0.125 t0. Rotated first, that eigenvalue is 2.3e6 1/s and saturates in dt (4.1e-8 s: 2.5e6),
+// the mode is gone, and the run goes to 0.8 t0 at the substrate's acoustic step. The splitting is
+// first order either way; at explicit steps (dt gamma lambda_max << 1) the two orders agree to
+// O(dt^2 gamma lambda |w|) (tests/test_axisymmetric_nematic.cpp checks the residual of the system
+// above).
 //
 // Stress and forces (Eq. 25 terms 3-5). At each Gauss point h_q = sum_a N_a h_a, s_q likewise,
 // sigma_q = nematic_stress<3>((h_r, h_z, 0), (s_r, s_z, 0)) (the full asymmetric tensor), and
