@@ -58,3 +58,16 @@ add_test(NAME install.find_package
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
 set_tests_properties(install.find_package PROPERTIES LABELS unit TIMEOUT 300
   ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")
+# The SLURM tests (label `slurm`, tests/test_slurm.sh, run as root): a one-node cluster of
+# Debian's packages started for the test (tools/slurm-cluster.sh) and stopped on every way out;
+# a sweep submitted as one job array, one case requeued mid-run, every case bitwise equal to a
+# local -j 2 run; a figures run whose drawing job waits for its run (afterok) and is cancelled
+# when the run fails. Skipped (exit 77) only where SLURM's programs are not installed. One at
+# a time (RESOURCE_LOCK): each starts its own cluster on the machine's cores.
+foreach(mode sweep figures)
+  add_test(NAME slurm.${mode}
+    COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.sh $<TARGET_FILE:cellspread> ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/slurm_scratch/${mode} ${mode})
+  set_tests_properties(slurm.${mode} PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300
+    RESOURCE_LOCK slurm_cluster ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")
+endforeach()

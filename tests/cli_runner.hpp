@@ -2,6 +2,9 @@
 // Runs the cellspread executable as a user would and captures exit code, stdout and stderr.
 
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 
 #include <cstdio>
 #include <cstdlib>
@@ -64,5 +67,28 @@ class ScratchFolder {
  private:
   std::filesystem::path path_;
 };
+
+/// The CLI through /bin/sh in a child process (stdout/stderr into `scratch`/<tag>.out/.err),
+/// `prefix` before its exec (an environment assignment, a ulimit); returns the child's pid.
+inline pid_t spawn_shell(const std::string& arguments, const std::filesystem::path& scratch, const std::string& tag,
+                         const std::string& prefix = "") {
+  const std::string command = prefix + "exec '" + std::string(CELLSPREAD_EXE) + "' " + arguments + " >'" +
+                              (scratch / (tag + ".out")).string() + "' 2>'" + (scratch / (tag + ".err")).string() + "'";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+/// Waits for `pid`: its exit code, or 128 + the signal that ended it.
+inline int wait_exit(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
 
 }  // namespace cli_test

@@ -35,6 +35,8 @@
 namespace {
 
 namespace fs = std::filesystem;
+using cli_test::spawn_shell;
+using cli_test::wait_exit;
 using cellspread::io::H5File;
 using cli_test::run_cli;
 using cli_test::ScratchFolder;
@@ -54,27 +56,6 @@ std::string long_run(const fs::path& out, const std::string& extra = "") {
 std::string short_run(const fs::path& out, const std::string& extra = "") {
   return "run '" + kStudies + "/demo_shear_drop2d.toml' -q --set time.t_end=2e-8 "
          "--set output.checkpoint_every_steps=5 " + extra + " --out '" + out.string() + "'";
-}
-
-/// The CLI through /bin/sh in a child process (stdout/stderr into `scratch`/<tag>.out/.err).
-pid_t spawn_shell(const std::string& arguments, const fs::path& scratch, const std::string& tag,
-                  const std::string& prefix = "") {
-  const std::string command = prefix + "exec '" + std::string(CELLSPREAD_EXE) + "' " + arguments + " >'" +
-                              (scratch / (tag + ".out")).string() + "' 2>'" + (scratch / (tag + ".err")).string() + "'";
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 /// Looks at least once, so a limit of 0 asks "is it there now?".

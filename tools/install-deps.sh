@@ -15,6 +15,7 @@ packages=(
   libbenchmark-dev     # kernel benchmarks
   libomp-dev clang     # OpenMP runtime for clang and the libFuzzer build
   python3-matplotlib python3-h5py python3-numpy   # plots, with Debian's /usr/bin/python3
+  slurmctld slurmd slurm-client munge   # the SLURM tests: a one-node cluster (tools/slurm-cluster.sh)
 )
 
 missing=()

@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <optional>
 #include <stdexcept>
 
@@ -30,6 +31,8 @@ struct RunTask {
   std::vector<std::string> arguments;
   fs::path log;
   bool failure_expected = false;  ///< exit 4 (the run failed, its results written) is a result, not a failure
+  std::size_t case_index = 0;     ///< the case's index in its study's [[sweep]] list (0 for a single run)
+  fs::path folder;                ///< where the run writes
 };
 
 std::vector<std::string> with_overrides(std::vector<std::string> arguments, const std::vector<std::string>& overrides) {
@@ -51,7 +54,8 @@ std::vector<RunTask> spreading_tasks(const FiguresOptions& options, const fs::pa
   } else {
     arguments.insert(arguments.end(), {study.string(), "--out", folder.string()});
   }
-  return {RunTask{"fig7_9", with_overrides(arguments, options.overrides), folder.string() + ".log"}};
+  RunTask task{"fig7_9", with_overrides(arguments, options.overrides), folder.string() + ".log", false, 0, folder};
+  return {task};
 }
 
 /// One sweep study the figures run case by case: the Fig. 10-12 sweep, the speed charts' studies.
@@ -72,7 +76,8 @@ std::vector<RunTask> sweep_study_tasks(const FiguresOptions& options, const Swee
   sweep.study_path = sweep_study.study.string();
   sweep.overrides = options.overrides;
   std::vector<RunTask> tasks;
-  for (const SweepCase& sweep_case : study.sweep) {
+  for (std::size_t case_index = 0; case_index < study.sweep.size(); ++case_index) {
+    const SweepCase& sweep_case = study.sweep[case_index];
     std::vector<std::string> overrides = options.overrides;
     overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
     try {
@@ -86,8 +91,7 @@ std::vector<RunTask> sweep_study_tasks(const FiguresOptions& options, const Swee
     std::printf("  %s: %s\n", label.c_str(), case_action_name(action));
     if (action == CaseAction::skip_complete || action == CaseAction::skip_failed) continue;
     RunTask task{label, sweep_case_arguments(sweep, sweep_case, case_folder, action),
-                 sweep_study.folder / (sweep_case.name + ".log")};
-    task.failure_expected = sweep_study.keep_failed;
+                 sweep_study.folder / (sweep_case.name + ".log"), sweep_study.keep_failed, case_index, case_folder};
     tasks.push_back(std::move(task));
   }
   return tasks;
@@ -132,6 +136,116 @@ int run_script(const std::vector<std::string>& arguments) {
     return 127;
   }
   return wait_for_exit(pid);
+}
+
+/// The --only name of a part, as parse_figures_part reads it.
+std::string part_name(FiguresPart part) {
+  switch (part) {
+    case FiguresPart::all: return "all";
+    case FiguresPart::paper: return "paper";
+    case FiguresPart::speed: return "speed";
+    case FiguresPart::fig7: return "fig7";
+    case FiguresPart::fig8: return "fig8";
+    case FiguresPart::fig9: return "fig9";
+    case FiguresPart::fig10: return "fig10";
+    case FiguresPart::fig11: return "fig11";
+    case FiguresPart::fig12: return "fig12";
+  }
+  return "all";
+}
+
+/// One study's runs for SLURM: its tasks (all of one study) and how each task runs.
+struct StudySubmission {
+  std::string label;          ///< "fig7_9", "fig10_12", "speed/stability_quick"
+  fs::path study;
+  fs::path out_folder;        ///< the --out of its tasks: the run's folder, or the sweep's
+  bool failure_expected = false;
+  std::vector<RunTask> tasks;
+};
+
+/// `figures --scheduler slurm`: every study's runs as one job array each, then the drawing as a
+/// job after all of them (afterok; cancelled when one fails). Returns 0 once submitted.
+int submit_figures_to_slurm(const FiguresOptions& options, const std::vector<StudySubmission>& submissions,
+                            const fs::path& out, const char* fidelity_name, const std::string& part_name) {
+  const SlurmOptions& slurm = *options.slurm;
+  const fs::path slurm_folder = out / kSlurmFolderName;
+  std::error_code error;
+  fs::create_directories(slurm_folder, error);
+  if (error) throw InputError(slurm_folder.string() + ": cannot create it (" + error.message() + ")");
+  std::vector<std::string> case_folders;
+  for (const StudySubmission& submission : submissions) {
+    for (const RunTask& task : submission.tasks) {
+      case_folders.push_back(fs::absolute(task.folder).lexically_normal().lexically_relative(out).generic_string());
+    }
+  }
+  refuse_cases_still_on_slurm(out, case_folders);
+  std::vector<std::string> run_jobs;
+  std::size_t submitted_runs = 0;
+  for (const StudySubmission& submission : submissions) {
+    if (submission.tasks.empty()) continue;
+    SweepOptions task_options;
+    task_options.executable = options.executable;
+    task_options.study_path = submission.study.string();
+    task_options.overrides = options.overrides;
+    std::string name = submission.label;
+    for (char& c : name) {
+      if (c == '/') c = '_';
+    }
+    const fs::path script = slurm_folder / (name + ".sbatch");
+    write_task_script(script, task_options, fs::absolute(submission.out_folder).lexically_normal().string(),
+                      submission.failure_expected);
+    std::vector<std::size_t> indices;
+    std::vector<std::pair<std::size_t, fs::path>> task_folders;
+    for (const RunTask& task : submission.tasks) {
+      indices.push_back(task.case_index);
+      task_folders.emplace_back(task.case_index, fs::absolute(task.folder).lexically_normal());
+    }
+    const std::string job = submit_job_array(slurm, script, indices, "cellspread-" + name, slurm_folder);
+    record_submitted_cases(out, job, task_folders);
+    std::printf("  %s: %zu run%s as SLURM job array %s\n", submission.label.c_str(), indices.size(),
+                indices.size() == 1 ? "" : "s", job.c_str());
+    run_jobs.push_back(job);
+    submitted_runs += indices.size();
+  }
+  const fs::path draw_script = slurm_folder / "draw.sbatch";
+  {
+    std::string text =
+        "#!/bin/bash\n"
+        "# Written by cellspread figures --scheduler slurm: draws the figures and the report once every run\n"
+        "# submitted with it ended well (sbatch --dependency=afterok).\n"
+        "export OMP_NUM_THREADS=1\n"
+        "exec " + shell_quoted(options.executable) + " figures --draw-only --fidelity " + fidelity_name + " --only " +
+        part_name + " --out " + shell_quoted(out.string()) + "\n";
+    const fs::path temporary = draw_script.string() + ".tmp";
+    std::ofstream(temporary, std::ios::binary | std::ios::trunc) << text;
+    fs::permissions(temporary, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read, error);
+    fs::rename(temporary, draw_script, error);
+    if (error) throw InputError(draw_script.string() + ": cannot write it (" + error.message() + ")");
+  }
+  // The drawing takes one core, whatever the runs asked for.
+  SlurmOptions draw_slurm = slurm;
+  draw_slurm.threads_per_task = 1;
+  draw_slurm.max_running = 0;
+  const std::string draw_job =
+      submit_job_array(draw_slurm, draw_script, {0}, "cellspread-figures-draw", slurm_folder, run_jobs);
+  std::string after, after_list;
+  for (const std::string& job : run_jobs) {
+    after += (after.empty() ? "" : ", ") + job;
+    after_list += "," + job;
+  }
+  if (run_jobs.empty()) {
+    std::printf("cellspread figures: every run is complete; submitted the drawing alone as job %s\n", draw_job.c_str());
+  } else {
+    std::printf("cellspread figures: submitted %zu run%s as job array%s %s, and the drawing as job %s after them "
+                "(afterok: cancelled if a run fails)\n",
+                submitted_runs, submitted_runs == 1 ? "" : "s", run_jobs.size() == 1 ? "" : "s", after.c_str(),
+                draw_job.c_str());
+  }
+  std::printf("  follow: cellspread status %s   (or squeue -j %s%s)\n"
+              "  figures and report in %s once job %s ends; its output: %s/%s_0.out\n",
+              shell_quoted(out.string()).c_str(), draw_job.c_str(), after_list.c_str(), out.string().c_str(),
+              draw_job.c_str(), slurm_folder.string().c_str(), draw_job.c_str());
+  return 0;
 }
 
 }  // namespace
@@ -241,6 +355,20 @@ int make_figures(const FiguresOptions& options) {
   std::printf("cellspread figures (%s): data in %s, figures in %s\n", fidelity_name, data.string().c_str(),
               figures.string().c_str());
   int failed = 0;
+  if (options.slurm) {
+    std::vector<StudySubmission> submissions;
+    if (spreading_part) {
+      submissions.push_back({"fig7_9", spreading_study, data / "fig7_9", false,
+                             spreading_tasks(options, spreading_study, data / "fig7_9")});
+    }
+    for (const SweepStudy& sweep_study : sweep_studies) {
+      submissions.push_back({sweep_study.label, sweep_study.study, sweep_study.folder, sweep_study.keep_failed,
+                             sweep_study_tasks(options, sweep_study)});
+      fs::create_directories(sweep_study.folder, error);
+    }
+    return submit_figures_to_slurm(options, submissions, fs::absolute(out).lexically_normal(), fidelity_name,
+                                   part_name(only));
+  }
   if (!options.draw_only) {
     std::vector<RunTask> tasks;
     if (spreading_part) tasks = spreading_tasks(options, spreading_study, data / "fig7_9");

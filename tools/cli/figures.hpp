@@ -10,7 +10,13 @@
 // drawn by tools/plot_speed.py into OUT/figures/speed_*.png and tables the report includes.
 // Their failed cases are results (kept, not rerun). --only speed / paper runs one part, --only fig9
 // one figure (the Figs. 7-9 run and its drawing; fig10 ... fig12 the stiffness sweep and its).
+// With a SLURM scheduler the runs are submitted instead (one job array per study, each task one
+// run, as `run --scheduler slurm` submits a sweep), then the drawing as a job that starts once
+// every one of them ended well (afterok) and is cancelled when one fails: `figures --draw-only`.
 
+#include "cli/sweep.hpp"
+
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +46,7 @@ struct FiguresOptions {
   FiguresPart only = FiguresPart::all;  ///< --only: one part of the figures
   std::string source_folder;            ///< empty: the source tree this program was built from
   std::string python = "/usr/bin/python3";  ///< the interpreter with h5py, numpy, matplotlib
+  std::optional<SlurmOptions> slurm;    ///< --scheduler slurm: submit the runs and the drawing
 };
 
 /// The study files of one fidelity, relative to the source tree's studies/.

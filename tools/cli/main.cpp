@@ -6,7 +6,12 @@
 //   cellspread run --resume DIR [STUDY [--set ...]] [--allow-version-change] [--quiet]
 //   cellspread run SWEEP_STUDY [-j N] [--out DIR]   (every [[sweep]] case into DIR/<case>)
 //   cellspread run SWEEP_STUDY --case NAME [...]    (one case, as the sweep runs it)
+//   cellspread run SWEEP_STUDY --scheduler slurm [--partition P] [--time T] [--sbatch-arg ARG]... [--threads-per-task N] [-j N]
+//                                                   (the cases as one SLURM job array)
+//   cellspread run STUDY --slurm-task --out DIR     (what each task of that array runs)
 //   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N] [--only all|paper|speed|fig7..fig12]   (Figs. 7-12, speed charts, REPORT.md)
+//   cellspread figures --scheduler slurm [...]      (every run submitted, then the drawing as a job after them)
+//   cellspread status DIR                           (each run of a folder: complete, running, checkpointed, failed)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
 // line on stderr naming file, line and key; also an output folder another process owns, or
 // one that holds a run and no --overwrite), 4 a run that failed (its last good state
@@ -34,6 +39,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstring>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -118,15 +124,123 @@ int print_stored_study(const StudyArguments& arguments, bool as_json) {
   return 0;
 }
 
+/// Whether an option was given on the command line with an empty value (`--out ''`).
+bool given_empty(const CLI::App& command, const std::string& option, const std::string& value) {
+  return command.count(option) > 0 && value.empty();
+}
+
+/// The SLURM options of `run` and `figures`, as the command line gives them.
+struct SchedulerArguments {
+  std::string scheduler = "local";
+  cellspread::SlurmOptions slurm;
+};
+
+void add_scheduler_arguments(CLI::App& command, SchedulerArguments& arguments) {
+  command.add_option("--scheduler", arguments.scheduler,
+                     "local: run here, -j N at once (default); slurm: submit to SLURM with sbatch (one job array, "
+                     "one task per run)")
+      ->type_name("local|slurm")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  command.add_option("--partition", arguments.slurm.partition, "with --scheduler slurm: sbatch --partition")
+      ->type_name("P");
+  command.add_option("--time", arguments.slurm.time_limit,
+                     "with --scheduler slurm: each task's time limit (sbatch --time, e.g. 4:00:00); a task is sent "
+                     "SIGTERM 60 s before it, checkpoints and requeues itself")
+      ->type_name("T");
+  command.add_option("--sbatch-arg", arguments.slurm.sbatch_arguments,
+                     "with --scheduler slurm: one more sbatch option, as --sbatch-arg=--qos=long (repeatable)")
+      ->type_name("ARG")
+      ->allow_extra_args(false);
+  command.add_option("--threads-per-task", arguments.slurm.threads_per_task,
+                     "with --scheduler slurm: threads of each run (sbatch --cpus-per-task; default 1)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1024));
+}
+
+/// Refuses SLURM options without --scheduler slurm, and --scheduler slurm without sbatch;
+/// fills in sbatch's path and the -j limit. Returns whether the runs go to SLURM.
+bool resolve_scheduler(const CLI::App& command, SchedulerArguments& arguments, int jobs) {
+  if (arguments.scheduler != "slurm") {
+    for (const char* option : {"--partition", "--time", "--sbatch-arg", "--threads-per-task"}) {
+      if (command.count(option) > 0) {
+        throw cellspread::InputError(std::string(option) + ": only with --scheduler slurm");
+      }
+    }
+    return false;
+  }
+  for (const auto& [option, value] : {std::pair<const char*, const std::string*>{"--partition", &arguments.slurm.partition},
+                                      {"--time", &arguments.slurm.time_limit}}) {
+    if (given_empty(command, option, *value)) throw cellspread::InputError(std::string(option) + " '': an empty value");
+  }
+  arguments.slurm.sbatch = cellspread::find_sbatch("--scheduler slurm");
+  // -j N given with SLURM: at most N tasks of an array run at once (sbatch --array=...%N).
+  arguments.slurm.max_running = command.count("--jobs") > 0 ? jobs : 0;
+  return true;
+}
+
+namespace fs = std::filesystem;
+
+/// `run STUDY --slurm-task --out OUT`: one task of a --scheduler slurm job array. Case
+/// $SLURM_ARRAY_TASK_ID of the study's [[sweep]] list (a study without cases: the study) into
+/// OUT/<case> (OUT), decided now as a local sweep decides when it launches a case: complete,
+/// nothing to do; a checkpoint, resume; else start. Its output goes to the case's log.
+int run_slurm_task(const StudyArguments& arguments, cellspread::RunOptions options) {
+  if (options.output_folder.empty()) throw cellspread::InputError("--slurm-task: needs --out DIR (the sweep's folder)");
+  const cellspread::Study study = load(arguments);
+  const fs::path out = options.output_folder;
+  fs::path case_folder = out;
+  std::string case_name;
+  if (!study.sweep.empty()) {
+    const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
+    const std::string text = task ? task : "";
+    if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos || text.size() > 9 ||
+        std::stoul(text) >= study.sweep.size()) {
+      throw cellspread::InputError("--slurm-task: SLURM_ARRAY_TASK_ID is '" + text + "', expected a case number 0 ... " +
+                                   std::to_string(study.sweep.size() - 1) +
+                                   " (what a task of a --scheduler slurm job array runs)");
+    }
+    case_name = study.sweep[std::stoul(text)].name;
+    case_folder = out / case_name;
+  }
+  // The case's log where a local sweep writes it; SLURM's own output keeps what came before.
+  const fs::path log = case_folder.string() + ".log";
+  const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log_fd < 0) throw cellspread::InputError(log.string() + ": cannot open the case's log (" + std::strerror(errno) + ")");
+  std::fflush(stdout);
+  std::fflush(stderr);
+  ::dup2(log_fd, STDOUT_FILENO);
+  ::dup2(log_fd, STDERR_FILENO);
+  ::close(log_fd);
+  const cellspread::CaseAction action = cellspread::sweep_case_action(case_folder.string());
+  const char* array_job = std::getenv("SLURM_ARRAY_JOB_ID");
+  const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
+  const char* restarts = std::getenv("SLURM_RESTART_COUNT");
+  std::printf("cellspread: SLURM job %s_%s (restart %s): %s\n", array_job ? array_job : "?", task ? task : "?",
+              restarts ? restarts : "0", cellspread::case_action_name(action));
+  std::fflush(stdout);
+  switch (action) {
+    case cellspread::CaseAction::skip_complete:
+      return 0;
+    case cellspread::CaseAction::resume: {
+      const cellspread::Study given = case_name.empty() ? study : load_case(arguments, case_name);
+      options.output_folder.clear();
+      return cellspread::resume_run(case_folder.string(), given, options);
+    }
+    case cellspread::CaseAction::skip_failed:
+    case cellspread::CaseAction::start:
+      break;
+  }
+  const cellspread::Study case_study = case_name.empty() ? study : load_case(arguments, case_name);
+  if (case_study.parameters.time.allow_unstable) cellspread::disable_fpe_traps();
+  options.output_folder = case_folder.string();
+  return cellspread::run_study(case_study, options);
+}
+
 /// One line on stderr, every control character escaped: what every refusal and failure prints.
 void print_error(const char* kind, const char* message) {
   std::fprintf(stderr, "cellspread: %s: %s\n", kind, cellspread::one_line(message).c_str());
 }
 
-/// Whether an option was given on the command line with an empty value (`--out ''`).
-bool given_empty(const CLI::App& command, const std::string& option, const std::string& value) {
-  return command.count(option) > 0 && value.empty();
-}
 
 }  // namespace
 
@@ -194,6 +308,12 @@ int main(int argc, char** argv) {
   run->add_option("--jobs,-j", jobs, "sweep cases running at once (a study with [[sweep]] cases)")
       ->type_name("N")
       ->check(CLI::Range(1, 256));
+  SchedulerArguments run_scheduler;
+  add_scheduler_arguments(*run, run_scheduler);
+  bool slurm_task = false;
+  run->add_flag("--slurm-task", slurm_task,
+                "what a task of a --scheduler slurm job array runs: case $SLURM_ARRAY_TASK_ID into --out DIR/<case>, "
+                "skipped when complete, resumed from its checkpoint, else started");
   std::string resume_folder;
   run->add_option("--resume", resume_folder,
                   "continue the run in DIR from DIR/checkpoint.h5 (a STUDY given too must match it)")
@@ -218,11 +338,19 @@ int main(int argc, char** argv) {
       ->type_name("KEY=VALUE")
       ->take_all();
   figures->add_flag("--draw-only", figures_options.draw_only, "no runs: draw and report from what DIR/data holds");
+  SchedulerArguments figures_scheduler;
+  add_scheduler_arguments(*figures, figures_scheduler);
   std::string figures_part = "all";
   figures->add_option("--only", figures_part,
                       "all (default); paper: Figs. 7-12 only; speed: the speed charts only (studies/speed/); "
                       "fig7 ... fig12: one figure, its runs and its drawing alone")
       ->type_name("PART");
+
+  std::string status_folder;
+  CLI::App* status = app.add_subcommand(
+      "status", "list each run of a folder (a run, a sweep, the figures' output): complete, running (t / t_end, "
+                "steps per second), checkpointed, failed (the reason), for local and SLURM runs alike");
+  status->add_option("folder", status_folder, "the run or sweep folder")->type_name("DIR")->required();
 
   try {
     app.parse(argc, argv);
@@ -281,7 +409,17 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
+    if (status->parsed()) {
+      if (status_folder.empty()) throw cellspread::InputError("'': an empty folder name");
+      return cellspread::print_status(status_folder);
+    }
     if (figures->parsed()) {
+      if (resolve_scheduler(*figures, figures_scheduler, figures_options.jobs)) {
+        if (figures_options.draw_only) {
+          throw cellspread::InputError("--scheduler slurm: --draw-only draws here and submits nothing; drop one of them");
+        }
+        figures_options.slurm = figures_scheduler.slurm;
+      }
       figures_options.fidelity = cellspread::parse_fidelity(fidelity);
       figures_options.only = cellspread::parse_figures_part(figures_part);
       std::error_code error;
@@ -294,6 +432,19 @@ int main(int argc, char** argv) {
     }
     if (run->parsed() && given_empty(*run, "--resume", resume_folder)) {
       throw cellspread::InputError("--resume '': an empty run folder name");
+    }
+    const bool to_slurm = run->parsed() && resolve_scheduler(*run, run_scheduler, jobs);
+    if (to_slurm && (slurm_task || !case_name.empty() || !resume_folder.empty())) {
+      throw cellspread::InputError(std::string("--scheduler slurm: submits a whole sweep; ") +
+                                   (slurm_task ? "--slurm-task is what its tasks run"
+                                    : !case_name.empty() ? "drop --case (a complete case is skipped anyway)"
+                                                         : "drop --resume (checkpointed cases are resumed anyway)"));
+    }
+    if (run->parsed() && slurm_task) {
+      if (!case_name.empty() || !resume_folder.empty()) {
+        throw cellspread::InputError("--slurm-task: takes the case from SLURM_ARRAY_TASK_ID; drop --case and --resume");
+      }
+      return run_slurm_task(run_arguments, run_options);
     }
     if (run->parsed() && !resume_folder.empty()) {
       if (!run_options.output_folder.empty()) {
@@ -320,7 +471,12 @@ int main(int argc, char** argv) {
         sweep.jobs = jobs;
         sweep.quiet = run_options.quiet;
         sweep.force = run_options.force;
+        if (to_slurm) return cellspread::submit_sweep_to_slurm(study, sweep, run_scheduler.slurm);
         return cellspread::run_sweep(study, sweep);
+      }
+      if (to_slurm) {
+        throw cellspread::InputError(study.source + ": --scheduler slurm submits a study's [[sweep]] cases and this " +
+                                     "study declares none; run it without --scheduler");
       }
       // A deliberately unstable run blows up into inf/NaN, which the integrator catches.
       if (study.parameters.time.allow_unstable) cellspread::disable_fpe_traps();

@@ -43,6 +43,16 @@ bool run_process_pool(std::size_t count, int jobs, const PoolCallbacks& callback
 /// opened, std::runtime_error when the program cannot start.
 pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log);
 
+/// What a program printed (stdout and stderr together) and how it ended.
+struct CapturedRun {
+  int exit_code = 0;   ///< as exit_code_of reports it; 127 when the program could not start
+  std::string output;
+};
+
+/// Runs arguments[0] with `arguments` as its argv (no shell), waits for it and returns its
+/// output: what the SLURM commands (sbatch, squeue) answer.
+CapturedRun run_capturing(const std::vector<std::string>& arguments);
+
 /// Waits for the child `pid` (through signals) and returns its exit code as exit_code_of does.
 int wait_for_exit(pid_t pid);
 
