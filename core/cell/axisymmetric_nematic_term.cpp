@@ -657,31 +657,11 @@ double AxisymmetricNematicTerm::element_diffusion_eigenvalue_bound(std::span<con
 std::vector<StepLimit> AxisymmetricNematicTerm::step_limits(const SystemState<2>& state) const {
   const std::vector<Vec<2>>& x = state.bodies[body_].x;
   check_nodal(x.size(), "positions");
-  double largest_squared = 0.0;
-  for (const Vec<2>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
-  const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
-  const StepLimit landau{"landau_ginzburg",
-                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1,
-                         "2 eps^2 / (gamma max(3 |h|^2 - 1, 2)), |h| the largest"};
-  constexpr const char* kDiffusionFormula =
+  return director_step_limits<2>(
+      h_, constants_, body_, element_count(), implicit_diffusion_, max_substeps_, kSubstepFraction,
       "min_e 2 / (gamma lambda_e), lambda_e = max(lambda_max(M_e^-1 K_e^grad), lambda_max(M_e^-1 (K_e^grad + "
-      "K_e^hoop)) off the axis corners), the revolved element's Laplacian with its hoop block and lumped mass";
-  StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1, kDiffusionFormula};
-  if (implicit_diffusion_) {
-    diffusion_limit_ = diffusion.dt;
-    return {landau};
-  }
-  for (int e = 0; e < element_count(); ++e) {
-    const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
-    if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e, kDiffusionFormula};
-  }
-  diffusion_limit_ = diffusion.dt;
-  if (max_substeps_ > 1) {
-    diffusion.mechanism = "director_diffusion_substepped";
-    diffusion.formula = "0.8 K x the director diffusion's, K = nematic.max_substeps";
-    diffusion.dt *= max_substeps_ * kSubstepFraction;
-  }
-  return {diffusion, landau};
+      "K_e^hoop)) off the axis corners), the revolved element's Laplacian with its hoop block and lumped mass",
+      [&](int e) { return element_diffusion_eigenvalue_bound(x, e); }, diffusion_limit_);
 }
 
 // ---- output fields (Eq. 43-46) ----

@@ -8,7 +8,9 @@
 #include "mesh/mesh.hpp"
 #include "solver/system.hpp"
 
+#include <algorithm>
 #include <functional>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -65,5 +67,42 @@ class DirectorField : public ForceTerm<dim> {
   virtual void remap_after_rezone(const Mesh<dim>& mesh, std::span<const Vec<dim>> x_old,
                                   std::span<const Vec<dim>> x_new) = 0;
 };
+
+/// The director's step limits, one rule for the plane, hex and (r, z) terms (Eq. 28-29):
+/// "landau_ginzburg", 2 eps^2 / (gamma max(3 |h|^2 - 1, 2)) with |h| the largest (the radial
+/// rate of -gamma r(h) linearised at |h|, taken at |h| = 1 below it), and unless the diffusion
+/// is implicit (backward Euler: no limit, no substeps to size) "director_diffusion",
+/// min_e 2 / (gamma element_bound(e)), element_bound(e) a bound on lambda_max(M_e^-1 K_e) as
+/// `diffusion_formula` states. `diffusion_limit` receives the diffusion limit itself (infinite
+/// when implicit): advance() sizes its substeps from it until the next evaluation. With
+/// max_substeps K > 1 the limit reported is K substep_fraction times it
+/// ("director_diffusion_substepped").
+template <int dim, class ElementBound>
+std::vector<StepLimit> director_step_limits(std::span<const Vec<dim>> h, const NematicParams& constants, int body,
+                                            int element_count, bool implicit_diffusion, int max_substeps,
+                                            double substep_fraction, const char* diffusion_formula,
+                                            ElementBound&& element_bound, double& diffusion_limit) {
+  double largest_squared = 0.0;
+  for (const Vec<dim>& value : h) largest_squared = std::max(largest_squared, value.squaredNorm());
+  const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
+  const StepLimit landau{"landau_ginzburg", 2.0 * constants.epsilon * constants.epsilon / (constants.gamma * rate_factor),
+                         body, -1, "2 eps^2 / (gamma max(3 |h|^2 - 1, 2)), |h| the largest"};
+  StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body, -1, diffusion_formula};
+  if (implicit_diffusion) {
+    diffusion_limit = diffusion.dt;
+    return {landau};
+  }
+  for (int e = 0; e < element_count; ++e) {
+    const double dt = 2.0 / (constants.gamma * element_bound(e));
+    if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body, e, diffusion_formula};
+  }
+  diffusion_limit = diffusion.dt;
+  if (max_substeps > 1) {
+    diffusion.mechanism = "director_diffusion_substepped";
+    diffusion.formula = "0.8 K x the director diffusion's, K = nematic.max_substeps";
+    diffusion.dt *= max_substeps * substep_fraction;
+  }
+  return {diffusion, landau};
+}
 
 }  // namespace cellspread

@@ -471,33 +471,10 @@ template <int dim>
 std::vector<StepLimit> NematicTerm<dim>::step_limits(const SystemState<dim>& state) const {
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
   check_nodal(x, "positions");
-  double largest_squared = 0.0;
-  for (const Vec<dim>& h : h_) largest_squared = std::max(largest_squared, h.squaredNorm());
-  // Radial rate of -gamma r(h) linearised at |h|: gamma (3 |h|^2 - 1) / eps^2; below |h| = 1
-  // it is taken at |h| = 1 (eps^2 / gamma).
-  const double rate_factor = std::max(3.0 * largest_squared - 1.0, 2.0);
-  const StepLimit landau{"landau_ginzburg",
-                         2.0 * constants_.epsilon * constants_.epsilon / (constants_.gamma * rate_factor), body_, -1,
-                         "2 eps^2 / (gamma max(3 |h|^2 - 1, 2)), |h| the largest"};
-  constexpr const char* kDiffusionFormula = "min_e 2 / (gamma lambda_max(M_e^-1 K_e)), K_e, M_e the element's Laplacian and lumped mass";
-  StepLimit diffusion{"director_diffusion", std::numeric_limits<double>::infinity(), body_, -1, kDiffusionFormula};
-  if (implicit_diffusion_) {  // backward Euler: no diffusion limit, no substeps to size
-    diffusion_limit_ = diffusion.dt;
-    return {landau};
-  }
-  for (int e = 0; e < element_count(); ++e) {
-    const double dt = 2.0 / (constants_.gamma * element_diffusion_eigenvalue_bound(x, e));
-    if (dt < diffusion.dt) diffusion = StepLimit{"director_diffusion", dt, body_, e, kDiffusionFormula};
-  }
-  // The substeps of advance() are sized from this value until the next evaluation (every
-  // limit_check_interval steps, and checkpointed, so a resumed run takes the same substeps).
-  diffusion_limit_ = diffusion.dt;
-  if (max_substeps_ > 1) {
-    diffusion.mechanism = "director_diffusion_substepped";
-    diffusion.formula = "0.8 K x the director diffusion's, K = nematic.max_substeps";
-    diffusion.dt *= max_substeps_ * kSubstepFraction;
-  }
-  return {diffusion, landau};
+  return director_step_limits<dim>(
+      h_, constants_, body_, element_count(), implicit_diffusion_, max_substeps_, kSubstepFraction,
+      "min_e 2 / (gamma lambda_max(M_e^-1 K_e)), K_e, M_e the element's Laplacian and lumped mass",
+      [&](int e) { return element_diffusion_eigenvalue_bound(x, e); }, diffusion_limit_);
 }
 
 template <int dim>
