@@ -39,6 +39,10 @@ add_test(NAME python.results_loader
           ${CMAKE_CURRENT_BINARY_DIR}/results_loader_scratch)
 set_tests_properties(python.results_loader PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 300
   ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=passive")
+# The grid convergence index and Richardson estimate of tools/convergence.py on series with a
+# known limit (pure Python, no run).
+add_test(NAME python.convergence COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_convergence.py)
+set_tests_properties(python.convergence PROPERTIES LABELS unit TIMEOUT 60)
 # The installed package: tests/install/check_install.cmake runs `cmake --install` of this build
 # into a scratch prefix, configures the outside project tests/install/ against it
 # (find_package(cellspread), cellspread::cellspread_core) with this build's compilers and

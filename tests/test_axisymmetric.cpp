@@ -3,10 +3,13 @@
 // interior forces (the patch test with the hoop terms), and a rigid axial shift stores nothing.
 
 #include "fem/axisymmetric.hpp"
+#include "fem/nodal_block.hpp"
+#include "helpers/operator_products.hpp"
 #include "interfaces/axisymmetric_surface.hpp"
 #include "mesh/box.hpp"
 #include "substrate/axisymmetric_elastic_term.hpp"
 #include "substrate/neo_hookean_law.hpp"
+#include "substrate/substrate_laws.hpp"
 #include "substrate/svk_law.hpp"
 
 #include <gtest/gtest.h>
@@ -250,3 +253,139 @@ TEST(AxisymmetricSurface, SphereMeridianGivesAreaVolumeAndLaplaceToSecondOrder) 
 }
 
 }  // namespace
+
+namespace {
+
+/// A disc from the axis, 6 x 3 quads of 0.5 um with the interior nodes moved by up to 0.1 of
+/// that (the axis column stays at r = 0), as one body's state at its reference positions.
+SystemState<2> distorted_disc_state(const Mesh<2>& mesh) {
+  SystemState<2> state;
+  BodyState<2> body;
+  body.reference = mesh;
+  body.x = mesh.nodes;
+  body.v.assign(mesh.nodes.size(), Vec<2>::Zero());
+  body.fixed.assign(mesh.nodes.size(), 0);
+  state.bodies.push_back(body);
+  return state;
+}
+
+Mesh<2> distorted_disc() {
+  Mesh<2> mesh = make_box<2>(Vec<2>(0.0, -1.5e-6), Vec<2>(3e-6, 0.0), {6, 3});
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> shift(-0.05e-6, 0.05e-6);
+  for (Vec<2>& node : mesh.nodes) {
+    const bool on_boundary = node[0] < 1e-12 || node[0] > 3e-6 - 1e-12 || node[1] < -1.5e-6 + 1e-12 || node[1] > -1e-12;
+    if (!on_boundary) node += Vec<2>(shift(random), shift(random));
+  }
+  return mesh;
+}
+
+/// The largest |(w_K K_lambda w) / w_K - d f_lambda / d eps (x + eps w)| over the largest
+/// derivative, f_lambda = f(lambda, mu) - f(0, mu), at positions x (central differences).
+double volumetric_tangent_error(const Mesh<2>& mesh, const std::vector<Vec<2>>& x, const std::vector<Vec<2>>& w) {
+  SvkMaterial shear_material = kMaterial;
+  shear_material.lambda = 0.0;
+  AxisymmetricSubstrateTerm term(0, mesh, kMaterial, 1000.0), shear_only(0, mesh, shear_material, 1000.0);
+  SystemState<2> state = distorted_disc_state(mesh);
+  state.bodies[0].x = x;
+  EXPECT_TRUE(term.take_stiffness_implicitly());
+  const std::size_t n = x.size();
+  const double weight = 1e-8;  // s: theta dt of a twin step
+  std::vector<Vec<2>> diagonal(n), k_w(n);
+  term.prepare_viscous_operator(state, weight, diagonal, {});
+  term.viscous_forces(w, k_w);
+  const double epsilon = 1e-4 * 0.5e-6;
+  std::vector<Vec<2>> derivative(n, Vec<2>::Zero());
+  for (const double sign : {1.0, -1.0}) {
+    SystemState<2> shifted = state;
+    for (std::size_t i = 0; i < n; ++i) shifted.bodies[0].x[i] = x[i] + sign * epsilon * w[i];
+    BodyForces<2> all(1, std::vector<Vec<2>>(n, Vec<2>::Zero())), shear(1, std::vector<Vec<2>>(n, Vec<2>::Zero()));
+    term.add_forces(shifted, all);
+    shear_only.add_forces(shifted, shear);
+    for (std::size_t i = 0; i < n; ++i) derivative[i] += sign * (all[0][i] - shear[0][i]) / (2.0 * epsilon);
+  }
+  double scale = 0.0, error = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    scale = std::max(scale, derivative[i].cwiseAbs().maxCoeff());
+    error = std::max(error, (k_w[i] / weight - derivative[i]).cwiseAbs().maxCoeff());
+  }
+  return error / scale;
+}
+
+std::vector<Vec<2>> random_velocities(std::size_t n, unsigned seed) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  std::vector<Vec<2>> w(n);
+  for (Vec<2>& v : w) v = Vec<2>(value(random), value(random));
+  return w;
+}
+
+}  // namespace
+
+TEST(AxisymmetricSubstrate, ImplicitVolumetricOperatorIsTheLambdaForcesDerivative) {
+  // The implicit lambda part (time.scheme with the substrate's bulk): -w_K K_lambda w is w_K times
+  // the derivative along w of the lambda tr(E) forces, without their geometric term lambda tr(E)
+  // grad_X N . grad_X N. On a distorted disc through the axis (the hoop term N_a / R largest
+  // beside it), shifted axially (E = 0, so the left-out term is exactly 0) the operator is the
+  // whole derivative: central differences with step 1e-4 of h err by ~1e-8 relative (the forces
+  // are cubic in x), round-off 1e-16 / 1e-4; 1e-6 bounds both.
+  const Mesh<2> mesh = distorted_disc();
+  std::vector<Vec<2>> shifted = mesh.nodes;
+  for (Vec<2>& x : shifted) x[1] += 0.3e-6;
+  const std::vector<Vec<2>> w = random_velocities(mesh.nodes.size(), 21u);
+  EXPECT_LT(volumetric_tangent_error(mesh, shifted, w), 1e-6);
+  // Deformed (a uniform stretch 1 + s of r and z, tr E ~ 3 s): the left-out term is of order
+  // tr E against the kept one of order 1, so the error halves with s (0.02 -> 0.01: ratio 2
+  // within 10 %, the next order's share).
+  const auto stretched = [&](double s) {
+    std::vector<Vec<2>> x = mesh.nodes;
+    for (Vec<2>& p : x) p *= 1.0 + s;
+    return x;
+  };
+  const double large = volumetric_tangent_error(mesh, stretched(0.02), w);
+  const double small = volumetric_tangent_error(mesh, stretched(0.01), w);
+  EXPECT_GT(large, 1e-3);  // the left-out term is there
+  EXPECT_NEAR(large / small, 2.0, 0.2);
+  // Symmetric, negative (f = -w_K K w), the diagonal and the nodal blocks those of its columns.
+  AxisymmetricSubstrateTerm term(0, mesh, kMaterial, 1000.0);
+  ASSERT_TRUE(term.take_stiffness_implicitly());
+  SystemState<2> state = distorted_disc_state(mesh);
+  state.bodies[0].x = stretched(0.01);
+  const std::size_t n = mesh.nodes.size();
+  std::vector<Vec<2>> diagonal(n), off_diagonal(n), k_w(n), k_u(n), column(n), unit(n, Vec<2>::Zero());
+  term.prepare_viscous_operator(state, 1e-8, diagonal, off_diagonal);
+  const std::vector<Vec<2>> u = random_velocities(n, 22u);
+  term.viscous_forces(w, k_w);
+  term.viscous_forces(u, k_u);
+  const fixtures::OperatorProducts products = fixtures::operator_products<2>(u, w, k_u, k_w);
+  EXPECT_NEAR(products.u_k_w, products.w_k_u, 1e-12 * products.magnitude);  // the same products in another order: round-off
+  EXPECT_LT(products.w_k_w, 0.0);
+  double largest = 0.0, worst = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Matrix2d block = SymmetricBlock<2>{diagonal[i], off_diagonal[i]}.matrix();
+    for (int d = 0; d < 2; ++d) {
+      unit[i][d] = 1.0;
+      term.viscous_forces(unit, column);
+      unit[i][d] = 0.0;
+      largest = std::max(largest, -column[i][d]);
+      worst = std::max(worst, (block.col(d) + column[i]).cwiseAbs().maxCoeff());
+    }
+  }
+  EXPECT_LT(worst, 1e-12 * largest);  // closed form against the operator's columns: round-off
+  // Its explicit limit is then the 2 mu E part's: h / sqrt(2 mu / rho) on the squares of a box.
+  const Mesh<2> box = make_box<2>(Vec<2>(0.0, -1e-6), Vec<2>(3e-6, 0.0), {6, 2});
+  AxisymmetricSubstrateTerm implicit_box(0, box, kMaterial, 1000.0);
+  ASSERT_TRUE(implicit_box.take_stiffness_implicitly());
+  const std::vector<StepLimit> limits = implicit_box.step_limits(distorted_disc_state(box));
+  ASSERT_EQ(limits.size(), 1u);
+  EXPECT_EQ(limits[0].mechanism, "substrate_shear");
+  EXPECT_TRUE(limits[0].additive);
+  EXPECT_NEAR(limits[0].dt, 0.5e-6 / std::sqrt(2.0 * kMaterial.mu / 1000.0), 1e-12 * limits[0].dt);
+}
+
+TEST(AxisymmetricSubstrate, ImplicitVolumetricPartNeedsSvk) {
+  SvkMaterial neo_hookean = kMaterial;
+  neo_hookean.law = substrate_law_index_of<NeoHookean>();
+  AxisymmetricSubstrateTerm term(0, distorted_disc(), neo_hookean, 1000.0);
+  EXPECT_THROW(term.take_stiffness_implicitly(), std::invalid_argument);
+}

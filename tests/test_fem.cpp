@@ -7,6 +7,7 @@
 #include "fem/nodal_block.hpp"
 #include "fem/q1.hpp"
 #include "helpers/jitter.hpp"
+#include "helpers/operator_products.hpp"
 #include "helpers/threads.hpp"
 #include "mesh/generators.hpp"
 #include "mesh/quality.hpp"
@@ -879,15 +880,9 @@ TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
   EXPECT_LT(tangent_error, 1e-6 * scale);
   record_measurement("volumetric_tangent_error", tangent_error / scale);
   // Symmetric and positive semidefinite: u . K w = w . K u, w . K w >= 0 (f = -w_K K w).
-  double u_k_w = 0.0, w_k_u = 0.0, w_k_w = 0.0, magnitude = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    u_k_w += u[i].dot(k_w[i]);
-    w_k_u += w[i].dot(k_u[i]);
-    w_k_w += w[i].dot(k_w[i]);
-    magnitude += std::abs(u[i].dot(k_w[i]));
-  }
-  EXPECT_NEAR(u_k_w, w_k_u, 1e-12 * magnitude);  // the same products summed in another order: round-off
-  EXPECT_LT(w_k_w, 0.0);                          // -w_K w . K w < 0 for a w that changes volumes
+  const fixtures::OperatorProducts products = fixtures::operator_products<dim>(u, w, k_u, k_w);
+  EXPECT_NEAR(products.u_k_w, products.w_k_u, 1e-12 * products.magnitude);  // the same products summed in another order: round-off
+  EXPECT_LT(products.w_k_w, 0.0);  // -w_K w . K w < 0 for a w that changes volumes
   // The nodal blocks of w_K K_lambda against the operator's columns; asking for the
   // off-diagonals leaves the diagonal bit for bit the same.
   std::vector<Vec<dim>> block_diagonal(n), off_diagonal(n);

@@ -524,5 +524,47 @@ TEST(TensionTerm, RejectsBadInput) {
   EXPECT_THROW(wrong_body.energy(state), std::invalid_argument);
 }
 
+
+TEST(SubstrateTensionStep, StringOfTheTopIsItsExactBoundAndAddsToTheElasticLimit) {
+  // The top of contact_line's substrate, 8 segments of h = 1 um, every node of mass m: gamma_ms
+  // |a| makes it a string, whose free-free modes are lambda_k = (2 gamma / (h m)) (1 - cos(k pi /
+  // 9)), k = 0..8. The term's Gershgorin bound 4 gamma / (h m) (an interior node's row) is
+  // their supremum: dt = sqrt(h m / gamma) to round-off, below the exact 2 / sqrt(lambda_8) by
+  // the factor sqrt((1 - cos(8 pi / 9)) / 2) = 0.985.
+  ContactLine line = contact_line(std::numbers::pi / 2.0);
+  const double mass = 1e-12;  // kg per metre of depth
+  line.state.bodies[1].mass.assign(line.state.bodies[1].x.size(), mass);
+  const TensionParams params = line_params();
+  TensionTerm<2> term(0, line.cell_faces, 1, line.top_faces, params, 1000.0);
+  const std::vector<StepLimit> limits = term.step_limits(line.state);
+  ASSERT_EQ(limits.size(), 2u);
+  const StepLimit& top = limits[1];
+  EXPECT_EQ(top.mechanism, "substrate_surface_tension");
+  EXPECT_EQ(top.body, 1);
+  EXPECT_TRUE(top.additive);
+  const double h = 1.0 * micron;
+  EXPECT_NEAR(top.dt, std::sqrt(h * mass / params.gamma_ms), 1e-12 * top.dt);
+  const double exact = 2.0 / std::sqrt(2.0 * params.gamma_ms / (h * mass) * (1.0 - std::cos(8.0 * std::numbers::pi / 9.0)));
+  EXPECT_LT(top.dt, exact);
+  EXPECT_NEAR(top.dt / exact, std::sqrt((1.0 - std::cos(8.0 * std::numbers::pi / 9.0)) / 2.0), 1e-12);
+  // With the substrate's elastic limit on the same body the two count as one, 1 / sqrt(1 / a^2 +
+  // 1 / b^2); another body's limit and a non-additive one stay apart.
+  const StepLimit elastic{"substrate_shear", 1.5 * top.dt, 1, 7, "", true};
+  const StepLimit capillary{"capillary_wave", 10.0 * top.dt, 0, -1, "", false};
+  const StepLimit binding = binding_limit({capillary, top, elastic});
+  EXPECT_EQ(binding.mechanism, "substrate_surface_tension+substrate_shear");
+  EXPECT_NEAR(binding.dt, 1.0 / std::sqrt(1.0 / (top.dt * top.dt) + 1.0 / (elastic.dt * elastic.dt)), 1e-15 * top.dt);
+  EXPECT_EQ(binding.body, 1);
+  const StepLimit alone = binding_limit({capillary, elastic});
+  EXPECT_EQ(alone.mechanism, "substrate_shear");
+  EXPECT_EQ(alone.dt, elastic.dt);
+  const StepLimit small_capillary{"capillary_wave", 0.1 * top.dt, 0, -1, "", false};
+  EXPECT_EQ(binding_limit({small_capillary, top, elastic}).mechanism, "capillary_wave");
+  // No gamma_ms: no limit of the top.
+  TensionParams no_tension = params;
+  no_tension.gamma_ms = 0.0;
+  EXPECT_EQ(TensionTerm<2>(0, line.cell_faces, 1, line.top_faces, no_tension, 1000.0).step_limits(line.state).size(), 1u);
+}
+
 }  // namespace
 }  // namespace cellspread

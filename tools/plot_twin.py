@@ -11,10 +11,14 @@ last one's elements halved). Writes into OUT (created if needed):
                    line between the nodes, solid; the paper's node-ring measure, dotted) and the
                    3D run (both measures, dashed), the actin switch-on marked;
   twin_vs_3d.md    the table: at each Fig. 7 instant A/A0 of each twin mesh, the observed order
-                   p = log2(|A_2h - A_4h| / |A_h - A_2h|) of the last three meshes and the
-                   Richardson estimate A_h + (A_h - A_2h) / (2^p - 1) where p is in (0.5, 6)
-                   (else "-": the three meshes are not in their asymptotic range there), the 3D
-                   run's two measures and their difference from the finest twin, in percent.
+                   p = log2(|A_2h - A_4h| / |A_h - A_2h|) of the last three meshes, the
+                   Richardson estimate A_h + (A_h - A_2h) / (2^p - 1) and the finest mesh's grid
+                   convergence index (Fs = 1.25; tools/convergence.py) where the series is
+                   monotone with p in (0.5, 6) (else "-" and the band 3 |A_h - A_2h|: not in the
+                   asymptotic range there), the finest mesh against the estimate, the 3D run's
+                   two measures and their difference from the finest twin, in percent; then the
+                   early and late exponents alpha (A ~ t^alpha fitted on log-log axes over
+                   0.015-0.12 t0 and from the actin onset + 0.08 t0 to the end) of each mesh.
 and prints the table. A/A0 with A0 = pi r^2 of the study's cell radius, t0 = 20 us (Sec. 3.1).
 
 What it cannot draw it refuses with one line on stderr and exit code 2, writing nothing: a file
@@ -33,7 +37,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import convergence  # noqa: E402
 from cellspread_results import ResultsError, load  # noqa: E402
+from plot_spreading import power_law_fit  # noqa: E402
 
 T0_S = 20e-6  # the paper's time unit t0 (Sec. 3.1)
 FIG7_INSTANTS = [0.04, 0.08, 0.24, 0.32, 0.40, 0.48, 0.64, 0.72, 0.80]  # t/t0 of Fig. 7
@@ -65,7 +71,9 @@ def read(path, want_axisymmetric):
         onset = None
     mesh = parameters["mesh"]
     k = int(mesh.get("refinement", 1))
-    label = (f"twin k = {k} (cell {k * int(mesh['cell_core_cells'])}/{k * int(mesh['cell_shell_layers'])})"
+    label = (f"twin k = {k} (cell {k * int(mesh['cell_core_cells'])}/{k * int(mesh['cell_shell_layers'])}, "
+             f"substrate {k * int(mesh['substrate_core_cells'])}/{k * int(mesh['substrate_ring_layers'])}/"
+             f"{k * int(mesh['substrate_layers'])})"
              if want_axisymmetric else
              f"3D (cell {mesh['cell_core_cells']}/{mesh['cell_shell_layers']})")
     t = series["time"] / T0_S
@@ -77,17 +85,6 @@ def at(t, values, instant):
     if instant < t[0] or instant > t[-1] * (1 + 1e-9):
         return float("nan")
     return float(np.interp(instant, t, values))
-
-
-def richardson(coarse, medium, fine):
-    """(observed order p, extrapolated value) from three meshes halving h; p None outside (0.5, 6)."""
-    d_coarse, d_fine = medium - coarse, fine - medium
-    if not (math.isfinite(d_coarse) and math.isfinite(d_fine)) or d_fine == 0.0 or d_coarse == 0.0 or d_coarse * d_fine < 0:
-        return None, None
-    order = math.log2(abs(d_coarse) / abs(d_fine))
-    if not 0.5 < order < 6.0:
-        return order, None
-    return order, fine + d_fine / (2.0**order - 1.0)
 
 
 def main():
@@ -103,8 +100,7 @@ def main():
     rows = []
     for instant in FIG7_INSTANTS:
         values = [at(t, between, instant) for _, t, between, _, _ in twins]
-        order, extrapolated = richardson(*values[-3:]) if len(values) >= 3 else (None, None)
-        row = {"instant": instant, "twin": values, "order": order, "extrapolated": extrapolated}
+        row = {"instant": instant, "twin": values, **convergence.series(values)}
         if three_d:
             _, t3, between3, rings3, _ = three_d
             row["3d_between"], row["3d_rings"] = at(t3, between3, instant), at(t3, rings3, instant)
@@ -113,19 +109,44 @@ def main():
     def number(value, digits=3):
         return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
 
-    header = ["t/t0"] + [label for label, *_ in twins] + ["observed order", "Richardson"]
+    def percent(value, digits=2):
+        return "-" if value is None or not math.isfinite(value) else f"{100.0 * value:.{digits}f}"
+
+    header = ["t/t0"] + [label for label, *_ in twins] + ["observed order", "Richardson", "GCI of the finest, %",
+                                                           "finest - Richardson, %"]
     if three_d:
         header += ["3D between nodes", "3D node rings", "3D between - twin, %", "3D rings - twin, %"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
         cells = [f"{row['instant']:.2f}"] + [number(v) for v in row["twin"]]
-        cells += [number(row["order"], 2), number(row["extrapolated"])]
+        gci = percent(row["gci_fine"])
+        if row["gci_fine"] is not None and not row["asymptotic"]:
+            gci += " (3 x last difference)"
+        offset = (None if row["extrapolated"] is None else row["twin"][-1] / row["extrapolated"] - 1.0)
+        cells += [number(row["order"], 2), number(row["extrapolated"]), gci, percent(offset)]
         if three_d:
             finest = row["twin"][-1]
             cells += [number(row["3d_between"]), number(row["3d_rings"]),
                       number(100.0 * (row["3d_between"] / finest - 1.0), 1),
                       number(100.0 * (row["3d_rings"] / finest - 1.0), 1)]
         lines.append("| " + " | ".join(cells) + " |")
+    within = [r for r in rows if r["fine_to_extrapolated"] is not None and r["fine_to_extrapolated"] <= 0.005]
+    lines.append("")
+    lines.append(f"Finest mesh within 0.5 % of the Richardson estimate at {len(within)} of {len(rows)} instants "
+                 f"(an estimate exists at {sum(r['extrapolated'] is not None for r in rows)}).")
+    # The exponents of Fig. 9b, each mesh: early 0.015-0.12 t0, late from the actin onset + 0.08 t0.
+    exponent_rows = []
+    for label, t, between, _, onset in twins:
+        early = power_law_fit(t, between, [0.015, 0.12])
+        late = power_law_fit(t, between, [onset + 0.08, t[-1]]) if onset is not None else None
+        exponent_rows.append((label, early, late))
+    lines += ["", "| mesh | early alpha (0.015-0.12 t0) | late alpha (onset + 0.08 t0 to the end) |", "|---|---|---|"]
+    for label, early, late in exponent_rows:
+        lines.append(f"| {label} | {number(early[0] if early else None)} | {number(late[0] if late else None)} |")
+    if len(exponent_rows) >= 2 and exponent_rows[-1][2] and exponent_rows[-2][2]:
+        lines.append("")
+        lines.append(f"Late alpha between the two finest meshes: {exponent_rows[-2][2][0]:.3f} -> "
+                     f"{exponent_rows[-1][2][0]:.3f} (change {abs(exponent_rows[-1][2][0] - exponent_rows[-2][2][0]):.3f}).")
     table = "\n".join(lines) + "\n"
 
     os.makedirs(args.out, exist_ok=True)
@@ -135,6 +156,11 @@ def main():
         keep = t > 0
         axes.loglog(t[keep], between[keep], color=colour, lw=1.6, label=f"{label}, between the nodes")
         axes.loglog(t[keep], rings[keep], color=colour, lw=0.9, ls=":", label=f"{label}, node rings")
+    banded = [r for r in rows if r["band"] is not None and math.isfinite(r["twin"][-1])]
+    if banded:
+        axes.errorbar([r["instant"] for r in banded], [r["twin"][-1] for r in banded],
+                      yerr=[r["band"] for r in banded], fmt="o", ms=3, color="black", capsize=3, lw=1.0,
+                      label="finest twin with its grid convergence band (Fs = 1.25)")
     if three_d:
         label, t, between, rings, _ = three_d
         keep = t > 0

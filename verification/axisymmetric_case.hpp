@@ -13,8 +13,8 @@
 //   beta against 0.01468 in plane strain; gamma_ms is derived with it.
 // - time.scheme = "imex_bulk" (the cell's viscosity and bulk implicit), time.implicit_tolerance
 //   = 1e-6: the cell's acoustic step, which shrinks with the contact line's flattened elements,
-//   no longer binds; the substrate's P wave does (3.2e-9 s; the axisymmetric substrate is
-//   explicit in every scheme). Measured at 90 deg on core 12 to 12 us: 3720 steps and 1.1 s
+//   no longer binds; the substrate's P wave does (3.2e-9 s; imex_bulk keeps the substrate
+//   explicit). Measured at 90 deg on core 12 to 12 us: 3720 steps and 1.1 s
 //   against 31932 steps and 5.2 s with "imex"; the angles agree to 0.004 deg; the study's
 //   tolerance 1e-9 moves neither angle in the fourth decimal (with imex: 6.1 s against 5.2 s).
 //

@@ -370,6 +370,7 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
   points_per_face_ = face_point_count<dim>(params_.quadrature_order);
   cell_adjacency_ = adjacency_of(cell_faces_);
   substrate_adjacency_ = adjacency_of(substrate_faces_);
+  top_row_sums_.assign(substrate_faces_.empty() ? 0 : static_cast<std::size_t>(max_substrate_node_) + 1, 0.0);
   cell_gradients_.resize(cell_faces_.size());
   top_gradients_.resize(substrate_faces_.size());
   links_.resize(cell_faces_.size() * static_cast<std::size_t>(points_per_face_));
@@ -523,8 +524,46 @@ std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& sta
                               "k = (2 pi)^(1/3) / l, l the shortest surface edge"
                             : "sqrt(rho_c l^3 / (2 pi gamma_max)), l the shortest surface edge, "
                               "gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin)";
-  return {StepLimit{"capillary_wave", capillary_wave_critical_step(cell_density_, shortest, gamma_max, implicit_viscosity_),
-                    cell_body_, -1, formula}};
+  std::vector<StepLimit> limits{StepLimit{
+      "capillary_wave", capillary_wave_critical_step(cell_density_, shortest, gamma_max, implicit_viscosity_),
+      cell_body_, -1, formula}};
+  if (substrate_body_ >= 0 && params_.gamma_ms > 0.0) limits.push_back(substrate_tension_limit(state));
+  return limits;
+}
+
+template <int dim>
+StepLimit TensionTerm<dim>::substrate_tension_limit(const SystemState<dim>& state) const {
+  // gamma_ms |a| on the top faces is an explicit stiffness on the substrate's top nodes: for a
+  // face of area |a_f| and shortest edge h_f, its normal stiffness gamma_ms int grad N_a . grad
+  // N_b has the row sums sum_b |K_ab| <= 2 gamma_ms |a_f| / h_f^2 (a segment's exactly, a
+  // rectangle's 4/3 of it), so by Gershgorin the largest eigenvalue of M^-1 K is at most
+  // max_a (sum_f 2 gamma_ms |a_f| / h_f^2) / m_a, m_a the lumped mass of node a (exact for
+  // a uniform string: 8 gamma / (rho h^2 h_z)). Additive: it adds to the substrate's own.
+  const BodyState<dim>& substrate = state.bodies[substrate_body_];
+  std::fill(top_row_sums_.begin(), top_row_sums_.end(), 0.0);
+  for (const Face& face : substrate_faces_) {
+    const FaceCorners<dim> corners = face_corners<dim>(substrate.x, face);
+    double area = 0.0;
+    for (int q = 0; q < points_per_face_; ++q) area += face_point<dim>(corners, params_.quadrature_order, q, geometry_).area.norm();
+    double shortest_edge = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < nodes_per_face; ++a) {
+      if (dim == 2 && a == 1) break;  // a segment has one edge
+      shortest_edge = std::min(shortest_edge, (substrate.x[face[(a + 1) % nodes_per_face]] - substrate.x[face[a]]).norm());
+    }
+    const double row_sum = 2.0 * params_.gamma_ms * area / (shortest_edge * shortest_edge);
+    for (int a = 0; a < nodes_per_face; ++a) top_row_sums_[face[a]] += row_sum;
+  }
+  double largest = 0.0;
+  for (const Face& face : substrate_faces_) {
+    for (const int node : face) {
+      if (substrate.mass[node] > 0.0) largest = std::max(largest, top_row_sums_[node] / substrate.mass[node]);
+    }
+  }
+  StepLimit limit{"substrate_surface_tension", largest > 0.0 ? 2.0 / std::sqrt(largest) : std::numeric_limits<double>::infinity(),
+                  substrate_body_, -1,
+                  "2 / sqrt(max_a sum_f 2 gamma_ms |a_f| / (h_f^2 m_a)) over the substrate's top nodes (Gershgorin)"};
+  limit.additive = true;
+  return limit;
 }
 
 template <int dim>

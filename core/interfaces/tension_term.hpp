@@ -58,7 +58,11 @@
 // they linearise to Eq. 37. Not implemented: the grad_S gamma (Marangoni) terms of Eq. 33/38,
 // which vanish for the uniform tensions here.
 //
-// Critical step: capillary waves on the cell's surface, dt = sqrt(rho h^3 / (2 pi gamma_max))
+// Critical steps. The substrate's top under gamma_ms: a string (a membrane in 3D) on the top
+// nodes' lumped masses, dt = 2 / sqrt(max_a sum_f 2 gamma_ms |a_f| / (h_f^2 m_a)), additive to the
+// substrate's elastic limit (StepLimit::additive): on a fine twin substrate (0.14 um top faces,
+// 0.2 um top layer) it is 7.4e-9 s against the shear limit's 9.8e-9 s of an implicit lambda part.
+// Capillary waves on the cell's surface, dt = sqrt(rho h^3 / (2 pi gamma_max))
 // with rho the cell density, h the smallest current edge of the cell's outer faces and
 // gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin) (gamma_actin whether on or
 // not, so the step does not jump when it switches on). With the cell's viscosity implicit
@@ -249,6 +253,9 @@ class TensionTerm final : public ForceTerm<dim> {
   /// {"capillary_wave", capillary_wave_critical_step(rho, shortest edge, gamma_max, mu), cell
   /// body, element -1}.
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;
+  /// "substrate_surface_tension": the explicit limit gamma_ms |a| of the top faces puts on the
+  /// substrate's top nodes (a Gershgorin bound, tension_term.cpp), additive to the substrate's own.
+  StepLimit substrate_tension_limit(const SystemState<dim>& state) const;
   /// stored = E at state.time (gamma_actin(t)), dissipation 0.
   TermEnergy energy(const SystemState<dim>& state) const override;
   /// add_forces and energy in one call: the energy reuses the face energies the force pass
@@ -338,6 +345,7 @@ class TensionTerm final : public ForceTerm<dim> {
   mutable TopSurfaceLocator<dim> locator_;        // work space: its bins follow the positions
   std::vector<FaceGradient<dim>> cell_gradients_;  // per cell face, work buffer
   std::vector<FaceGradient<dim>> top_gradients_;   // per top face, work buffer
+  mutable std::vector<double> top_row_sums_;      // per substrate node, substrate_tension_limit's work buffer
   std::vector<GapLink> links_;                     // per cell face and point, work buffer
   std::vector<double> face_energies_;              // per cell face, from the last add_forces
   // Height above locator_.highest_foot() beyond which a point's contact weight is exactly 0:

@@ -52,11 +52,20 @@ void summarise_scene(const Parameters& p, DerivedPhysics& d) {
     d.substrate_mesh = BodySummary{substrate.element_count(), substrate.node_count(), mesh_quality(substrate)};
   }
   const LeapfrogIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
+  std::vector<StepLimit> limits;
   for (const auto& term : scene.terms) {
     for (const StepLimit& limit : term->step_limits(scene.state)) {
       d.critical_steps.push_back({limit.mechanism, limit.dt, limit.formula});
+      limits.push_back(limit);
     }
   }
+  // A body's additive limits also as their sum, as the run counts them (binding_limit).
+  std::vector<StepLimit> additive;
+  for (const StepLimit& limit : limits) {
+    if (limit.additive) additive.push_back(limit);
+  }
+  const StepLimit sum = binding_limit(additive);
+  if (sum.mechanism.find('+') != std::string::npos) d.critical_steps.push_back({sum.mechanism, sum.dt, sum.formula});
 }
 
 }  // namespace
@@ -167,10 +176,6 @@ DerivedPhysics derive_physics_of(const Parameters& p) {
     d.notes.push_back("the run ends at time.t_end = " + format("%.3g", p.time.t_end) +
                       " s, before the actin tension switches on at interface.actin_on_time = " +
                       format("%.3g", tension.actin_on_time) + " s: the late stage (Eq. 2-3) is not reached");
-  }
-  if (p.mesh.axisymmetric() && p.substrate.enabled && p.time.switches().implicit_substrate_bulk) {
-    d.notes.push_back("time.scheme = \"" + p.time.scheme + "\" takes the substrate's bulk implicitly, but the "
-                      "axisymmetric substrate has no implicit form: it stays explicit (its acoustic limit binds)");
   }
   return d;
 }

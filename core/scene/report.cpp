@@ -2,6 +2,7 @@
 
 #include "params/schema.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -178,11 +179,13 @@ std::string study_report_text(const Study& study, const DerivedPhysics& d) {
   if (d.substrate_mesh) mesh_line("substrate  ", *d.substrate_mesh);
 
   out << "\ncritical time steps\n";
+  std::size_t name_width = 20;
+  for (const CriticalStep& step : d.critical_steps) name_width = std::max(name_width, step.mechanism.size());
   for (const CriticalStep& step : d.critical_steps) {
-    char line[200];
-    std::snprintf(line, sizeof line, "  %-20s %10.3e s   %s%s\n", step.mechanism.c_str(), step.dt,
-                  step.formula.c_str(), step.mechanism == d.binding_mechanism ? "   <- binding" : "");
-    out << line;
+    char value[32];
+    std::snprintf(value, sizeof value, " %10.3e s   ", step.dt);
+    out << "  " << step.mechanism << std::string(name_width - step.mechanism.size(), ' ') << value << step.formula
+        << (step.mechanism == d.binding_mechanism ? "   <- binding" : "") << "\n";
   }
   out << "  step used " << number(d.dt_used_s) << " s, " << number(d.steps_to_end, "%.0f")
       << " steps to t_end\n";

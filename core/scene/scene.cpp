@@ -158,7 +158,8 @@ std::span<const TermRecipe<dim>> term_recipes() {
          SvkMaterial material = svk_from_young_poisson(p.substrate.youngs_modulus, p.substrate.poisson_ratio);
          material.law = substrate_law_index(p.substrate.material);
          if constexpr (dim == 2) {
-           // Axisymmetric: every law explicit (its bulk is not handed to an implicit kick).
+           // Axisymmetric: the revolved element; with the substrate's bulk in the scheme its lambda
+           // part joins the implicit kick (St. Venant-Kirchhoff), as the plane and hex substrate's.
            if (c.geometry == SurfaceGeometry::revolved) {
              auto elastic = std::make_unique<AxisymmetricSubstrateTerm>(c.substrate_body, substrate.reference, material,
                                                                         p.substrate.density);

@@ -52,10 +52,7 @@ void LeapfrogIntegrator<dim>::evaluate_limits() {
   for (const auto& term : terms_) {
     for (const StepLimit& limit : term->step_limits(state_)) limits_.push_back(limit);
   }
-  binding_ = StepLimit{};
-  for (const StepLimit& limit : limits_) {
-    if (limit.dt < binding_.dt) binding_ = limit;
-  }
+  binding_ = cellspread::binding_limit(limits_);
   steps_since_limits_ = 0;
 }
 

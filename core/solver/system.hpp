@@ -19,6 +19,7 @@
 #include "mesh/mesh.hpp"
 #include "util/thread_partition.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -89,7 +90,47 @@ struct StepLimit {
   int element = -1;
   /// How the term computes it, for the report (`cellspread params`): a static string.
   const char* formula = "";
+  /// The limit of an explicit stiffness on `body` that adds to the body's other additive ones on
+  /// the same nodes (the substrate's elasticity and the tension of its top): binding_limit counts
+  /// them together.
+  bool additive = false;
 };
+
+/// The limit that binds: the smallest of `limits`, where a body's additive limits count as one,
+///   dt = 1 / sqrt(sum_i 1 / dt_i^2)
+/// (their stiffnesses K_i act on the same lumped masses M; the largest eigenvalue of M^-1 sum_i
+/// K_i is at most the sum of theirs, Weyl's inequality, so the sum's critical step is at least
+/// this), named by their mechanisms joined with "+", its element the smallest part's. A body
+/// with one additive limit keeps it as it is.
+inline StepLimit binding_limit(const std::vector<StepLimit>& limits) {
+  StepLimit binding;
+  for (const StepLimit& limit : limits) {
+    if (limit.dt < binding.dt) binding = limit;
+  }
+  std::vector<int> bodies_seen;
+  for (const StepLimit& first : limits) {
+    if (!first.additive || std::find(bodies_seen.begin(), bodies_seen.end(), first.body) != bodies_seen.end()) continue;
+    bodies_seen.push_back(first.body);
+    StepLimit combined = first;
+    double inverse_square = 0.0;
+    double smallest_part = first.dt;
+    int parts = 0;
+    for (const StepLimit& limit : limits) {
+      if (!limit.additive || limit.body != first.body) continue;
+      inverse_square += 1.0 / (limit.dt * limit.dt);
+      if (parts++ > 0) combined.mechanism += "+" + limit.mechanism;
+      if (limit.dt < smallest_part) {
+        smallest_part = limit.dt;
+        combined.element = limit.element;
+      }
+    }
+    if (parts < 2) continue;
+    combined.dt = 1.0 / std::sqrt(inverse_square);
+    combined.formula = "1 / sqrt(sum 1 / dt_i^2) of the parts (their stiffnesses add on the body's nodes)";
+    if (combined.dt < binding.dt) binding = combined;
+  }
+  return binding;
+}
 
 /// Critical step of the integrator's leapfrog (solver/leapfrog_integrator.hpp) for one linear
 /// mode of angular frequency omega (rad/s; its stiffness explicit) damped at the rate

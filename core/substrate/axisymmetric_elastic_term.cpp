@@ -1,6 +1,7 @@
 #include "substrate/axisymmetric_elastic_term.hpp"
 
 #include "fem/axisymmetric.hpp"
+#include "fem/nodal_block.hpp"
 #include "mesh/quality.hpp"
 #include "substrate/substrate_laws.hpp"
 
@@ -78,9 +79,15 @@ TermEnergy AxisymmetricSubstrateTerm::energy(const SystemState<2>& state) const 
 std::vector<StepLimit> AxisymmetricSubstrateTerm::step_limits(const SystemState<2>& state) const {
   Mesh<2> current = reference_;
   current.nodes = state.bodies[body_].x;
-  const double wave_speed = svk_wave_speed(material_, density_);
-  StepLimit limit{"substrate_acoustic", std::numeric_limits<double>::infinity(), body_, -1,
-                  "min_e l_e / sqrt((lambda + 2 mu) / rho_s), l_e in the meridional plane"};
+  // With the lambda part Newmark-corrected (beta >= 1/4, no limit) the 2 mu E part's wave binds.
+  const double wave_speed = implicit_volumetric_ ? std::sqrt(2.0 * material_.mu / density_)
+                                                 : svk_wave_speed(material_, density_);
+  StepLimit limit = implicit_volumetric_
+                        ? StepLimit{"substrate_shear", std::numeric_limits<double>::infinity(), body_, -1,
+                                    "min_e l_e / sqrt(2 mu / rho_s), l_e in the meridional plane"}
+                        : StepLimit{"substrate_acoustic", std::numeric_limits<double>::infinity(), body_, -1,
+                                    "min_e l_e / sqrt((lambda + 2 mu) / rho_s), l_e in the meridional plane"};
+  limit.additive = true;  // the top's tension adds its stiffness on the same nodes (binding_limit)
   for (int e = 0; e < current.element_count(); ++e) {
     const double dt = characteristic_length(current, e) / wave_speed;
     if (dt < limit.dt) {
@@ -89,6 +96,57 @@ std::vector<StepLimit> AxisymmetricSubstrateTerm::step_limits(const SystemState<
     }
   }
   return {limit};
+}
+
+bool AxisymmetricSubstrateTerm::take_stiffness_implicitly() {
+  if (material_.law != substrate_law_index_of<StVenantKirchhoff>() || !(material_.lambda > 0.0)) {
+    throw std::invalid_argument(
+        "AxisymmetricSubstrateTerm: the implicit volumetric part needs the St. Venant-Kirchhoff law with lambda > 0");
+  }
+  implicit_volumetric_ = true;
+  volumetric_rows_.resize(reference_.elements.size());
+  return true;
+}
+
+void AxisymmetricSubstrateTerm::prepare_viscous_operator(const SystemState<2>& state, double stiffness_weight,
+                                                         std::span<Vec<2>> diagonal, std::span<Vec<2>> off_diagonal) {
+  for (Vec<2>& value : diagonal) value.setZero();
+  for (Vec<2>& value : off_diagonal) value.setZero();
+  if (!implicit_volumetric_) return;
+  const double weight = stiffness_weight * material_.lambda;
+  const std::vector<Vec<2>>& x = state.bodies[body_].x;
+  for (int e = 0; e < reference_.element_count(); ++e) {
+    const Mesh<2>::Element& nodes = reference_.elements[e];
+    const Q1<2>::NodalVectors current = corners_of(x, nodes);
+    for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
+      const AxisymmetricGaussPoint& point = points_[e][q];
+      const Eigen::Matrix3d f = axisymmetric_deformation_gradient(point, current);
+      const double scale = std::sqrt(weight * point.weighted_volume);
+      Q1<2>::NodalVectors& rows = volumetric_rows_[e][q];
+      // b_qa = F_mer grad_X N_a + e_r F_thth N_a / R (the header's formula), scaled.
+      rows = scale * (f.topLeftCorner<2, 2>() * point.gradients);
+      rows.row(0) += scale * (f(2, 2) / point.radius) * point.shape.transpose();
+      for (int a = 0; a < Q1<2>::node_count; ++a) {
+        const Vec<2> b = rows.col(a);
+        diagonal[nodes[a]] += b.cwiseProduct(b);
+        if (!off_diagonal.empty()) off_diagonal[nodes[a]] += outer_off_diagonal<2>(b);
+      }
+    }
+  }
+}
+
+void AxisymmetricSubstrateTerm::viscous_forces(std::span<const Vec<2>> w, std::span<Vec<2>> f) {
+  for (Vec<2>& value : f) value.setZero();
+  if (!implicit_volumetric_) return;
+  for (int e = 0; e < reference_.element_count(); ++e) {
+    const Mesh<2>::Element& nodes = reference_.elements[e];
+    for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
+      const Q1<2>::NodalVectors& rows = volumetric_rows_[e][q];
+      double dilatation_rate = 0.0;  // sqrt(w_K lambda dV) F : grad_X w at the point
+      for (int a = 0; a < Q1<2>::node_count; ++a) dilatation_rate += rows.col(a).dot(w[nodes[a]]);
+      for (int a = 0; a < Q1<2>::node_count; ++a) f[nodes[a]] -= dilatation_rate * rows.col(a);
+    }
+  }
 }
 
 std::optional<ElementFailure> AxisymmetricSubstrateTerm::inverted_element(const SystemState<2>& state) const {

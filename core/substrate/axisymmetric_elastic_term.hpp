@@ -6,6 +6,16 @@
 // rings. The nodes on the axis are the scene's to hold radially (their hoop term vanishes only
 // in the limit; their rings have no radius). One element at a time, in element order: the
 // sums are the same on any thread count.
+//
+// The implicit volumetric part (a time.scheme with the substrate's bulk, St. Venant-Kirchhoff):
+// as the plane and hex substrate (substrate/elastic_kernel.hpp), the lambda tr(E) part of Eq. 31
+// is Newmark-corrected in the implicit kick with the tangent of its forces P = lambda tr(E) F
+// without the geometric term (the one of order the pressure, |tr E| ~ p / lambda):
+//   (K_lambda w)_a = lambda sum_q (F_q : grad_X w) b_qa weighted_volume_q,
+//   b_qa = (F_q : grad_X (N_a e_r), F_q : grad_X (N_a e_z))
+//        = (F_rr N_a,R + F_rz N_a,Z + F_thth N_a / R,  F_zr N_a,R + F_zz N_a,Z),
+// the hoop strain's N_a / R the one term the plane form lacks. The explicit limit is then the
+// 2 mu E part's, min_e l_e / sqrt(2 mu / rho_s): 6x the acoustic step at nu = 0.493.
 
 #include "fem/axisymmetric.hpp"
 #include "solver/system.hpp"
@@ -26,14 +36,16 @@ struct AxisymmetricLawStress {
   }
 };
 
-class AxisymmetricSubstrateTerm final : public ForceTerm<2> {
+class AxisymmetricSubstrateTerm final : public ForceTerm<2>, public ImplicitViscosity<2> {
  public:
   /// `reference`: the quads in (R, Z), R >= 0; density rho_s in kg/m^3.
   AxisymmetricSubstrateTerm(int body, const Mesh<2>& reference, const SvkMaterial& material, double density);
   std::string name() const override { return "substrate_elastic_axisymmetric"; }
   void add_forces(const SystemState<2>& state, BodyForces<2>& forces) override;
   /// "substrate_acoustic": min_e l_e / c_p, l_e the element's current characteristic length in
-  /// the meridional plane (the hoop direction adds no shorter wave: its ring is 2 pi r long).
+  /// the meridional plane (the hoop direction adds no shorter wave: its ring is 2 pi r long; on
+  /// a uniform mesh from the axis the hoop stiffness lowers the lumped system's exact limit by
+  /// 0.3 %). With the volumetric part implicit, "substrate_shear": l_e / sqrt(2 mu / rho_s).
   std::vector<StepLimit> step_limits(const SystemState<2>& state) const override;
   TermEnergy energy(const SystemState<2>& state) const override;
   std::optional<ElementFailure> inverted_element(const SystemState<2>& state) const override;
@@ -41,6 +53,21 @@ class AxisymmetricSubstrateTerm final : public ForceTerm<2> {
   TermEvaluation add_forces_and_evaluate(const SystemState<2>& state, BodyForces<2>& forces) override;
   /// Lumped (row-sum) masses of the revolved rings, m_a = rho sum_q N_a 2 pi R det J0 w, kg.
   std::vector<double> lumped_masses() const;
+
+  // ImplicitViscosity: a stiffness-only term (no viscosity), its lambda part taken implicitly
+  // when the scheme asks for the substrate's bulk (see the header comment).
+  int viscous_body() const override { return body_; }
+  bool has_viscosity() const override { return false; }
+  void take_viscosity_implicitly() override {}
+  /// Throws std::invalid_argument unless the law is St. Venant-Kirchhoff with lambda > 0.
+  bool take_stiffness_implicitly() override;
+  /// Caches w_K lambda's scaled b_qa at the current positions and writes the diagonal (and each
+  /// node's off-diagonal entry) of w_K K_lambda, N s/m per ring.
+  void prepare_viscous_operator(const SystemState<2>& state, double stiffness_weight, std::span<Vec<2>> diagonal,
+                                std::span<Vec<2>> off_diagonal) override;
+  /// -w_K K_lambda w at the positions of the last prepare_viscous_operator, N on the rings.
+  void viscous_forces(std::span<const Vec<2>> w, std::span<Vec<2>> f) override;
+  void stiffness_forces(std::span<const Vec<2>> w, std::span<Vec<2>> f) override { viscous_forces(w, f); }
 
  private:
   /// The element's energy (J) and, with `forces`, its nodal forces added there; the smallest
@@ -55,6 +82,11 @@ class AxisymmetricSubstrateTerm final : public ForceTerm<2> {
   double density_;
   /// Each element's Gauss points (total Lagrangian: the reference's, computed once).
   std::vector<std::array<AxisymmetricGaussPoint, Q1<2>::gauss_point_count>> points_;
+  /// The lambda part Newmark-corrected (take_stiffness_implicitly was accepted).
+  bool implicit_volumetric_ = false;
+  /// Per element and Gauss point, sqrt(w_K lambda weighted_volume) b_qa (columns a), from the
+  /// last prepare_viscous_operator.
+  std::vector<std::array<Q1<2>::NodalVectors, Q1<2>::gauss_point_count>> volumetric_rows_;
 };
 
 }  // namespace cellspread

@@ -26,11 +26,12 @@ std::vector<StepLimit> SubstrateElasticTerm<dim>::step_limits(const SystemState<
   if (implicit_volumetric_) {
     // The Newmark-corrected lambda part has no limit (beta >= 1/4); the 2 mu E part keeps its.
     const CriticalTimeStep limit = kernel_.critical_time_step_without_volumetric(state.bodies[body_].x, density_);
-    return {StepLimit{"substrate_shear", limit.time_step, body_, limit.element, "min_e l_e / sqrt(2 mu / rho_s)"}};
+    return {StepLimit{"substrate_shear", limit.time_step, body_, limit.element, "min_e l_e / sqrt(2 mu / rho_s)",
+                      true}};  // additive: the top's tension adds its stiffness (binding_limit)
   }
   const CriticalTimeStep limit = kernel_.critical_time_step(state.bodies[body_].x, density_);
   return {StepLimit{"substrate_acoustic", limit.time_step, body_, limit.element,
-                    "min_e l_e / sqrt((lambda + 2 mu) / rho_s)"}};
+                    "min_e l_e / sqrt((lambda + 2 mu) / rho_s)", true}};
 }
 
 template <int dim>
