@@ -111,3 +111,45 @@ TEST(ObserveContactLine, NoContactGivesNoLine) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace cellspread;
+
+/// A meridian (or a plane-strain bottom) running outward along the substrate at gap 0 to x = 2,
+/// out to (2.5, 0.5), back in to (2.3, 1.0) and on to (2.0, 2.0): the contact band's fold, where
+/// the surface turns through vertical below the threshold gap 1.2 and comes back inward. The
+/// crossing at g = 1.2 is 1/5 of the way along the last segment, at x = 2.24.
+std::vector<Vec<2>> folded_bottom() {
+  return {Vec<2>(0.0, 0.0), Vec<2>(1.0, 0.0), Vec<2>(2.0, 0.0), Vec<2>(2.5, 0.5), Vec<2>(2.3, 1.0), Vec<2>(2.0, 2.0)};
+}
+
+}  // namespace
+
+TEST(ObserveContactLine, FoldBelowTheThresholdCountsOnce) {
+  // Segments run with the outward normal (t_y, -t_x): down along the bottom, up on the fold's
+  // return; the projected sizes are signed by it, so the fold's way out and back cancel and the
+  // size is the one the crossing encloses (unsigned: 2.76 and pi 7.40).
+  const std::vector<Vec<2>> x = folded_bottom();
+  std::vector<Mesh<2>::Face> faces;
+  for (int i = 0; i + 1 < static_cast<int>(x.size()); ++i) faces.push_back({i, i + 1});
+  std::vector<double> gap;
+  for (const Vec<2>& p : x) gap.push_back(p[1]);
+  // Exact for linear gaps along straight segments: round-off.
+  EXPECT_NEAR(projected_size_below_gap<2>(x, faces, gap, 1.2), 2.24, 1e-14);
+  EXPECT_NEAR(projected_size_below_gap<2>(x, faces, gap, 1.2, SurfaceGeometry::revolved),
+              std::numbers::pi * 2.24 * 2.24, 1e-13);
+  // Below the fold's outermost point (g = 0.4 on the way out, at x = 2.4) nothing folds back.
+  EXPECT_NEAR(projected_size_below_gap<2>(x, faces, gap, 0.4), 2.4, 1e-14);
+  // 3D: a downward unit square at gap 0 and the fold's upward-facing top, a quarter of it over
+  // the square, both below the threshold: the area below is 1 - 0.25 + 0.25 of the fold's
+  // underside (facing down, beside it) = 1.
+  const std::vector<Vec<3>> y = {Vec<3>(0, 0, 0), Vec<3>(0, 1, 0), Vec<3>(1, 1, 0), Vec<3>(1, 0, 0),     // down
+                                 Vec<3>(0.5, 0.5, 0.2), Vec<3>(1, 0.5, 0.2), Vec<3>(1, 1, 0.2), Vec<3>(0.5, 1, 0.2),  // up
+                                 Vec<3>(0.5, 0.5, 0.1), Vec<3>(0.5, 1, 0.1), Vec<3>(1, 1, 0.1), Vec<3>(1, 0.5, 0.1)};  // down
+  const std::vector<Mesh<3>::Face> quads = {{0, 1, 2, 3}, {4, 5, 6, 7}, {8, 9, 10, 11}};
+  const std::vector<double> heights = {0, 0, 0, 0, 0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1, 0.1};
+  EXPECT_NEAR(projected_size_below_gap<3>(y, quads, heights, 0.5), 1.0, 1e-15);
+  // The upward quad alone is a negative area.
+  EXPECT_NEAR(projected_size_below_gap<3>(y, {quads[1]}, heights, 0.5), -0.25, 1e-15);
+}

@@ -173,7 +173,8 @@ inline BindingPotential binding_potential(const cellspread::Parameters& p, bool 
       cellspread::FlatGapLaw{p.adhesion.beta_cell, p.adhesion.beta_substrate,
                              cellspread::LennardJones{p.adhesion.epsilon, sigma0}},
       p.adhesion.cutoff_sigma0 * sigma0, p.interface.contact_gap_sigma0 * sigma0,
-      p.interface.contact_transition_sigma0 * sigma0, p.interface.gamma_ms + (actin ? p.interface.gamma_actin : 0.0)};
+      p.interface.contact_transition_sigma0 * sigma0, p.interface.gamma_ms + (actin ? p.interface.gamma_actin : 0.0),
+      p.interface.gamma_cs - p.interface.gamma_cm};
 }
 
 /// The exact profile's cap read as the FE drop's: at the FE fit's heights above the film (those

@@ -64,7 +64,18 @@ struct BindingPotential {
   double contact_gap_m = 0.0;  ///< g_c of the contact weight, m
   double transition_m = 0.0;   ///< T of the contact weight, m
   double pulled_tension_N_per_m = 0.0;  ///< Gamma = gamma_ms (+ gamma_actin), N/m
+  /// gamma_cs - gamma_cm, N/m: the cell's own tension is G(z) = gamma_cm + (gamma_cs - gamma_cm) w(z)
+  /// (the tension term's first bracket); 0 for gamma_cs = gamma_cm.
+  double contact_tension_change_N_per_m = 0.0;
 
+  /// G(z), N/m, for the free tension gamma (= gamma_cm).
+  double tension(double gamma, double z) const {
+    return gamma + contact_tension_change_N_per_m * cellspread::contact_weight(z, contact_gap_m, transition_m).w;
+  }
+  /// G'(z), N/m^2.
+  double tension_slope(double z) const {
+    return contact_tension_change_N_per_m * cellspread::contact_weight(z, contact_gap_m, transition_m).dw_dg;
+  }
   double value(double z) const {
     return cellspread::flat_energy_with_cutoff(law, z, cutoff_m, 3) -
            pulled_tension_N_per_m * cellspread::contact_weight(z, contact_gap_m, transition_m).w;
@@ -112,9 +123,13 @@ inline int meridian_rates(double /*t*/, const double y[], double dydt[], void* s
   const ShotSettings& shot = *static_cast<const ShotSettings*>(settings);
   const double r = y[0], phi = y[2];
   const double hoop = r > 0.0 ? std::sin(phi) / r : 0.0;
+  const double z = shot.film + shot.length * y[1];
   dydt[0] = shot.sign * std::cos(phi);
   dydt[1] = shot.sign * std::sin(phi);
-  dydt[2] = shot.sign * (shot.length * load(shot, shot.length * y[1]) / shot.gamma - hoop);
+  // G (phi' + sin phi / r) = p + V'(z) + G'(z) cos phi (the header's balance with the tension G(z)).
+  const double tension = shot.potential->tension(shot.gamma, z);
+  const double tension_force = shot.potential->tension_slope(z) * std::cos(phi);
+  dydt[2] = shot.sign * (shot.length * (load(shot, shot.length * y[1]) + tension_force) / tension - hoop);
   dydt[3] = shot.sign * std::numbers::pi * r * r * std::sin(phi);
   return GSL_SUCCESS;
 }
@@ -207,7 +222,8 @@ inline SessileProfile solve_sessile_profile(double gamma, const BindingPotential
     out.film_height_m = film_height(p);
     out.top_height_m = z_top;
     const double k = stiffness_at(out.film_height_m);
-    const double xi = std::sqrt(gamma / k);
+    const double film_tension = potential.tension(gamma, out.film_height_m);  // gamma_cs where w = 1
+    const double xi = std::sqrt(film_tension / k);
     out.healing_length_m = xi;
     const double radius = 2.0 * gamma / p;
     const double z_match = 0.5 * (out.film_height_m + z_top);
@@ -233,7 +249,7 @@ inline SessileProfile solve_sessile_profile(double gamma, const BindingPotential
     } else {
       // From the pole: curvature k delta_0 / (2 gamma); start a hair off the axis on the pole's series.
       const double delta0 = delta_s * std::exp(-q);
-      const double kappa = k * delta0 / (2.0 * gamma);
+      const double kappa = k * delta0 / (2.0 * film_tension);
       const double s = 1e-6 * xi;
       y = {s / L, (delta0 + 0.5 * kappa * s * s) / L, kappa * s, 0.0};
     }
@@ -244,7 +260,7 @@ inline SessileProfile solve_sessile_profile(double gamma, const BindingPotential
         detail::shoot_to(bottom, y, (z_match - out.film_height_m) / L, step, keep_trace ? &lower : nullptr);
     detail::ShotSettings top = bottom;
     top.sign = -1.0;
-    const double kappa_top = (p + potential.slope(z_top)) / (2.0 * gamma);
+    const double kappa_top = (p + potential.slope(z_top)) / (2.0 * potential.tension(gamma, z_top));
     const double s = 1e-6 * radius;
     // The top shot runs the meridian backwards (t = -s / L): its volume rate -pi r^2 sin phi
     // accumulates minus the cap above it (the pole's own cap, pi kappa s^4 / 4, to start).
@@ -279,7 +295,7 @@ inline SessileProfile solve_sessile_profile(double gamma, const BindingPotential
   const double radius0 = std::cbrt(3.0 * volume_m3 / (pi * (2.0 - 3.0 * c + c * c * c)));
   const double p0 = 2.0 * gamma / radius0;
   const double film0 = film_height(p0);
-  const double xi0 = std::sqrt(gamma / stiffness_at(film0));
+  const double xi0 = std::sqrt(potential.tension(gamma, film0) / stiffness_at(film0));
   // The film's edge where its linear growth from delta_s reaches 0.3 sigma0: r_1 = a - xi ln(..).
   const double r1_guess = radius0 * std::sin(initial_angle_rad) - xi0 * std::log(0.3 * sigma0 / delta_s);
   const double x_guess = r1_guess / xi0;

@@ -63,14 +63,18 @@ bool fit_axis_circle(const std::vector<Vec<2>>& points, double& center_z, double
 
 namespace {
 
-/// The horizontal area of triangle (a, b, c): |z component of (b - a) x (c - a)| / 2.
+/// The horizontal area of triangle (a, b, c), signed: minus the z component of (b - a) x (c - a)
+/// over 2, positive where the triangle, oriented outward, faces down (the cell's bottom) and
+/// negative where it faces up (the top of a fold or of the band's overhang), so that a surface
+/// patch's sum is the area its boundary encloses, each point below counted once.
 double projected_triangle_area(const Vec<3>& a, const Vec<3>& b, const Vec<3>& c) {
-  return 0.5 * std::fabs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
+  return -0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
 }
 
 /// The horizontal area of the part of triangle (p0, p1, p2) where the gap, linear on it with
 /// values g0, g1, g2 at its corners, is at most `threshold`: the triangle clipped by the
-/// iso-line (a polygon of at most four corners), its area by a fan from its first corner.
+/// iso-line (a polygon of at most four corners, the triangle's orientation kept), its signed
+/// area (projected_triangle_area) by a fan from its first corner.
 double projected_area_below(const std::array<Vec<3>, 3>& p, const std::array<double, 3>& g, double threshold) {
   std::array<Vec<3>, 4> kept;
   int count = 0;
@@ -163,7 +167,9 @@ double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vecto
   for (const auto& face : faces) {
     if constexpr (dim == 2) {
       const double ga = node_gap[face[0]], gb = node_gap[face[1]];
-      const double length = std::fabs(x[face[1]][0] - x[face[0]][0]);
+      // Signed by the outward normal (t_y, -t_x): + where the segment faces down, - where it
+      // faces up (an overhang's upper side), so the sum is the width the crossings enclose.
+      const double run = x[face[1]][0] - x[face[0]][0];
       const bool a_in = ga <= threshold, b_in = gb <= threshold;
       double inside = 0.0;  // the fraction of the segment, from its end in contact
       if (a_in && b_in) {
@@ -173,12 +179,13 @@ double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vecto
       }
       if (inside == 0.0) continue;
       if (geometry == SurfaceGeometry::planar) {
-        size += length * inside;
+        size += run * inside;
       } else {
-        // The annulus from the end in contact to the crossing: pi |r_end^2 - r_cross^2|.
-        const double r_from = x[face[a_in ? 0 : 1]][0], r_to = x[face[a_in ? 1 : 0]][0];
-        const double r_cross = r_from + inside * (r_to - r_from);
-        size += std::numbers::pi * std::fabs(r_cross * r_cross - r_from * r_from);
+        // The annulus from the end in contact to the crossing, signed as the segment runs:
+        // pi (r_cross^2 - r_a^2) from a, pi (r_b^2 - r_cross^2) to b.
+        const double r_a = x[face[0]][0], r_b = x[face[1]][0];
+        const double r_cross = a_in ? r_a + inside * (r_b - r_a) : r_b + inside * (r_a - r_b);
+        size += std::numbers::pi * (a_in ? r_cross * r_cross - r_a * r_a : r_b * r_b - r_cross * r_cross);
       }
     } else {
       for (const auto& [i, j, k] : {std::array<int, 3>{0, 1, 2}, std::array<int, 3>{0, 2, 3}}) {
@@ -235,10 +242,11 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
       // Projected (horizontal) area of the face: the flux of the vertical through it.
       if constexpr (dim == 2) {
         const double ra = x[face[0]][0], rb = x[face[1]][0];
-        m.contact_face_area_m2 += revolved ? std::numbers::pi * std::fabs(rb * rb - ra * ra) : std::fabs(rb - ra);
+        // Signed as the projected sizes above: a contact face that faces up subtracts.
+        m.contact_face_area_m2 += revolved ? std::numbers::pi * (rb * rb - ra * ra) : rb - ra;
       } else {
         const Vec<3> area = 0.5 * (x[face[2]] - x[face[0]]).cross(x[face[3]] - x[face[1]]);
-        m.contact_face_area_m2 += std::fabs(area[2]);
+        m.contact_face_area_m2 -= area[2];
       }
     }
     for (const int node : face) (contact ? node_in_contact : node_on_free)[node] = 1;

@@ -14,8 +14,14 @@
 // curve where g crosses the gap g_half at which the contact weight is 1/2, found by linear
 // interpolation of g along the faces: on each segment (2D) or on each of a quad's two triangles
 // (0,1,2) and (0,2,3) (3D), the part with g <= g_half is cut off exactly for a linear g, and its
-// projected (horizontal) size summed. That is the area (3D) or width (2D) enclosed by the
-// crossings, continuous as the cell moves; the radius is sqrt(A / pi) (3D) or the half width.
+// projected (horizontal) size summed, signed by the outward normal: + facing down, - facing up.
+// That is the area (3D) or width (2D) enclosed by the crossings, each point below counted once,
+// continuous as the cell moves; the radius is sqrt(A / pi) (3D) or the half width. The sign
+// matters where the surface folds back below g_half: the model's contact band bends the free
+// surface through vertical at a gap of about sigma0 and back inward before the line (the exact
+// sessile profile of the paper's calibrated parameters reaches r = 7.903 um at g = 0.99 sigma0
+// and crosses g_half = 1.55 sigma0 at 7.624 um), and unsigned sizes counted that fold twice
+// (A/A0 2.67 instead of 2.33 on the twin there).
 //
 // Axisymmetric (SurfaceGeometry::revolved, the meridional half (r, z) of a body of revolution):
 // the MCL is one node ring, its radius the node's r, the spreading area pi r^2; the projected
@@ -35,7 +41,7 @@ struct ContactLineMeasures {
   std::vector<int> mcl_nodes;          ///< nodes on the moving contact line, sorted
   double contact_radius_m = 0.0;       ///< mean horizontal distance of the MCL nodes from their centroid
   double spreading_area_m2 = 0.0;      ///< pi r^2 (3D); 2 r, the contact width per metre of depth (2D)
-  double contact_face_area_m2 = 0.0;   ///< projected area of the contact faces (m in 2D)
+  double contact_face_area_m2 = 0.0;   ///< projected area of the contact faces, signed as below (m in 2D)
   double contact_angle_deg = 0.0;      ///< fitted free surface against the contact plane; NaN if no contact or fit
   /// The angle where the free surface meets the contact line, deg (NaN: no contact): the MCL
   /// nodes and the two rings of free-surface nodes above them (by faces), as (rho, z) with rho
@@ -66,7 +72,8 @@ ContactLineMeasures<dim> measure_contact_line(const std::vector<Vec<dim>>& x,
 
 /// The projected (horizontal) size of the part of `faces` where the gap, linear along each
 /// segment (2D) or on each of a quad's triangles (0,1,2), (0,2,3) (3D), is at most `threshold`:
-/// an area in 3D (m^2), a width in 2D (m), the area of the swept annuli when revolved (m^2).
+/// an area in 3D (m^2), a width in 2D (m), the area of the swept annuli when revolved (m^2);
+/// signed by the faces' outward normals (+ facing down), so folds below the threshold count once.
 /// Gaps are per node of x; an infinite gap is free.
 template <int dim>
 double projected_size_below_gap(const std::vector<Vec<dim>>& x, const std::vector<typename Mesh<dim>::Face>& faces,
