@@ -193,6 +193,7 @@ struct AxisymmetricDropletResult {
   CapFit cap;            ///< the final state's cap, centre on the axis
   double cap_drift_deg = NAN;  ///< its angle minus the angle 2 us before the end
   double volume_m3 = NAN;      ///< the final cell's revolved volume
+  double area_between_nodes_m2 = NAN;  ///< the last /series/spreading_area_interpolated_m2 (the disc g_half encloses)
   long long steps = 0;
   cellspread::Parameters parameters;  ///< the run's resolved parameters
 };
@@ -210,6 +211,7 @@ inline AxisymmetricDropletResult run_axisymmetric_droplet(const std::vector<std:
     const auto file = cellspread::io::H5File::open_read_only((folder / "results.h5").string());
     read_droplet_series(file, result.series);
     result.steps = static_cast<long long>(file.read_dataset<double>("/series/step").data.back());
+    result.area_between_nodes_m2 = file.read_dataset<double>("/series/spreading_area_interpolated_m2").data.back();
 
     const cellspread::Mesh<2> mesh = cellspread::io::read_mesh<2>(file, "/mesh/cell");
     std::vector<std::string> snapshots = file.children("/snapshots");

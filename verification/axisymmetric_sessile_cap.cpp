@@ -25,6 +25,13 @@
 //    deg measured, against shifts of 0.03 to 0.5 deg on those drops).
 // 3. The same for the modified angle: theta = 90 deg with gamma_actin = 0.5 gamma_cm from t = 0,
 //    cos theta' = (gamma_ms + gamma_actin - gamma_cs + w) / gamma_cm = 0.5, theta' = 60 deg.
+// 4. The paper's calibrated tensions, gamma_cs = 0.0135 N/m (60 deg asked): the cell's own
+//    tension falls from gamma_cm to gamma_cs across the band, the exact equilibrium's cap is
+//    55.51 deg (4.49 deg below the asked angle at the film plane: the scenes' "plateau angle
+//    below the effective one" is the model's, not an error), and the band folds the free
+//    surface through vertical below g_half. Asserted: the cap within 0.5 deg, and the area
+//    between the nodes within 1 % of the disc the exact crossing of g_half encloses (measured
+//    +0.02 deg and 0.12 % on core 16).
 //
 // Both drops are read alike: the sphere with its centre on the axis fitted to the meridian
 // above 2 sigma0 over the film (fit_cap_on_axis), the exact profile at the FE nodes' heights.
@@ -206,6 +213,40 @@ int main() {
   checks.absolute("theta' (Eq. 2), cap on axis vs exact (core 16)", modified.cap.angle_deg, exact.cap.angle_deg, 0.5,
                   "deg, the requirement");
   check_straight_line_limit(checks, "theta' (Eq. 2)", modified, /*actin=*/true);
+
+  // The paper's calibrated tensions: gamma_cs = 0.0135 N/m against gamma_cm = 0.0728, theta = 60
+  // deg asked. The cell's own tension then falls from gamma_cm to gamma_cs across the band (G(z)
+  // in sessile_profile.hpp), and the equilibrium's cap sits about 4.5 deg below the asked angle
+  // at the film plane; the band folds the free surface through vertical below g_half, so the area
+  // between the nodes is checked too: the disc the crossing at g_half encloses, against the exact
+  // profile's radius there.
+  std::vector<std::string> calibrated =
+      verification::with_mesh(verification::axisymmetric_young_overrides(end_time(60.0)), meshes.back());
+  calibrated.push_back(angle_override(60.0));
+  calibrated.push_back("interface.gamma_cs=0.0135");
+  const AxisymmetricDropletResult paper_tensions = verification::run_axisymmetric_droplet(calibrated);
+  const ExactCap exact_paper = exact_cap_of(paper_tensions, /*actin=*/false);
+  print_run("gamma_cs 0.0135", meshes.back(), paper_tensions, exact_paper.cap.angle_deg);
+  total_wall += paper_tensions.series.wall_s;
+  const double sigma0 = paper_tensions.parameters.adhesion.sigma0;
+  const double half_weight = cellspread::half_contact_weight_gap(
+      paper_tensions.parameters.interface.contact_gap_sigma0 * sigma0,
+      paper_tensions.parameters.interface.contact_transition_sigma0 * sigma0);
+  const double exact_line = verification::profile_radius_at(exact_paper.profile, half_weight);
+  double widest = 0.0;  // the exact meridian's largest radius below g_half: the fold's outer edge
+  for (std::size_t i = 0; i < exact_paper.profile.r.size() && exact_paper.profile.z[i] <= half_weight; ++i) {
+    widest = std::max(widest, exact_paper.profile.r[i]);
+  }
+  std::printf("  gamma_cs 0.0135  exact equilibrium: cap %.4f deg (vs asked %+.4f), line at g_half r = %.4f um, the fold "
+              "out to %.4f um; twin area between the nodes %.5e m^2 (disc r = %.4f um)\n",
+              exact_paper.cap.angle_deg, exact_paper.cap.angle_deg - paper_tensions.series.expected_deg,
+              exact_line * 1e6, widest * 1e6, paper_tensions.area_between_nodes_m2,
+              std::sqrt(paper_tensions.area_between_nodes_m2 / std::numbers::pi) * 1e6);
+  checks.absolute("gamma_cs = 0.0135 N/m, cap on axis vs exact (core 16)", paper_tensions.cap.angle_deg,
+                  exact_paper.cap.angle_deg, 0.5, "deg, the requirement");
+  checks.relative("gamma_cs = 0.0135 N/m, area between the nodes vs the exact line's disc (core 16)",
+                  paper_tensions.area_between_nodes_m2, std::numbers::pi * exact_line * exact_line, 0.01,
+                  "the area a 0.5 deg cap error moves on this drop (about 1 %); the fold counted twice was +10 %");
   std::printf("total run time %.1f s\n", total_wall);
   return checks.exit_code();
 }
