@@ -71,9 +71,10 @@ def read(path, want_axisymmetric):
         onset = None
     mesh = parameters["mesh"]
     k = int(mesh.get("refinement", 1))
-    label = (f"twin k = {k} (cell {k * int(mesh['cell_core_cells'])}/{k * int(mesh['cell_shell_layers'])}, "
-             f"substrate {k * int(mesh['substrate_core_cells'])}/{k * int(mesh['substrate_ring_layers'])}/"
-             f"{k * int(mesh['substrate_layers'])})"
+    counts = (f"cell {k * int(mesh['cell_core_cells'])}/{k * int(mesh['cell_shell_layers'])}, "
+              f"substrate {k * int(mesh['substrate_core_cells'])}/{k * int(mesh['substrate_ring_layers'])}/"
+              f"{k * int(mesh['substrate_layers'])}")
+    label = ((f"twin k = {k} ({counts})" if k > 1 else f"twin ({counts})")
              if want_axisymmetric else
              f"3D (cell {mesh['cell_core_cells']}/{mesh['cell_shell_layers']})")
     t = series["time"] / T0_S
