@@ -18,7 +18,9 @@ last one's elements halved). Writes into OUT (created if needed):
                    asymptotic range there), the finest mesh against the estimate, the 3D run's
                    two measures and their difference from the finest twin, in percent; then the
                    early and late exponents alpha (A ~ t^alpha fitted on log-log axes over
-                   0.015-0.12 t0 and from the actin onset + 0.08 t0 to the end) of each mesh.
+                   0.015-0.12 t0 and from the actin onset + 0.08 t0 to the end) of each mesh,
+                   each with its range when either end of its window moves by up to 25 % of
+                   the window, and the late stage alone (A - A_on against t - t_on).
 and prints the table. A/A0 with A0 = pi r^2 of the study's cell radius, t0 = 20 us (Sec. 3.1).
 
 What it cannot draw it refuses with one line on stderr and exit code 2, writing nothing: a file
@@ -136,14 +138,52 @@ def main():
     lines.append(f"Finest mesh within 0.5 % of the Richardson estimate at {len(within)} of {len(rows)} instants "
                  f"(an estimate exists at {sum(r['extrapolated'] is not None for r in rows)}).")
     # The exponents of Fig. 9b, each mesh: early 0.015-0.12 t0, late from the actin onset + 0.08 t0.
+    # Each exponent also with its window's ends moved by -25 %, 0 or +25 % of the window (the range
+    # over the nine combinations; an end past the run stays at its end), and the late stage by
+    # itself: log (A - A_on) against log (t - t_on), A_on the area at the actin onset t_on, over the
+    # same window.
+    def window_range(t, area, window):
+        width = window[1] - window[0]
+        alphas = []
+        for lo_shift in (-0.25, 0.0, 0.25):
+            for hi_shift in (-0.25, 0.0, 0.25):
+                hi = min(window[1] + hi_shift * width, t[-1])
+                fit = power_law_fit(t, area, [window[0] + lo_shift * width, hi])
+                if fit:
+                    alphas.append(fit[0])
+        return (min(alphas), max(alphas)) if alphas else None
+
+    def band(fit, spread):
+        if not fit:
+            return "-"
+        return f"{fit[0]:.3f}" + (f" ({spread[0]:.3f} ... {spread[1]:.3f})" if spread else "")
+
     exponent_rows = []
     for label, t, between, _, onset in twins:
-        early = power_law_fit(t, between, [0.015, 0.12])
-        late = power_law_fit(t, between, [onset + 0.08, t[-1]]) if onset is not None else None
+        early_window = [0.015, 0.12]
+        early = power_law_fit(t, between, early_window)
+        late, late_spread, excess, excess_spread = None, None, None, None
+        if onset is not None:
+            late_window = [onset + 0.08, t[-1]]
+            late = power_law_fit(t, between, late_window)
+            late_spread = window_range(t, between, late_window)
+            after = t > onset
+            if np.count_nonzero(after) >= 3:
+                area_on = float(np.interp(onset, t, between))
+                shifted_t, shifted_a = t[after] - onset, between[after] - area_on
+                shifted_window = [late_window[0] - onset, late_window[1] - onset]
+                excess = power_law_fit(shifted_t, shifted_a, shifted_window)
+                excess_spread = window_range(shifted_t, shifted_a, shifted_window)
         exponent_rows.append((label, early, late))
-    lines += ["", "| mesh | early alpha (0.015-0.12 t0) | late alpha (onset + 0.08 t0 to the end) |", "|---|---|---|"]
-    for label, early, late in exponent_rows:
-        lines.append(f"| {label} | {number(early[0] if early else None)} | {number(late[0] if late else None)} |")
+        lines_exponents = (label, band(early, window_range(t, between, early_window)), band(late, late_spread),
+                           band(excess, excess_spread))
+        exponent_rows[-1] = (label, early, late, lines_exponents)
+    lines += ["", "Exponents alpha of A ~ t^alpha on log-log axes, each with the range when either end of its "
+              "window moves by up to 25 % of the window (in brackets):", "",
+              "| mesh | early alpha (0.015-0.12 t0) | late alpha (onset + 0.08 t0 to the end) | "
+              "late stage alone: A - A_on ~ (t - t_on)^alpha, same window |", "|---|---|---|---|"]
+    for *_, cells in exponent_rows:
+        lines.append("| " + " | ".join(cells) + " |")
     if len(exponent_rows) >= 2 and exponent_rows[-1][2] and exponent_rows[-2][2]:
         lines.append("")
         lines.append(f"Late alpha between the two finest meshes: {exponent_rows[-2][2][0]:.3f} -> "
