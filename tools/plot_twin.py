@@ -174,10 +174,9 @@ def main():
                 shifted_window = [late_window[0] - onset, late_window[1] - onset]
                 excess = power_law_fit(shifted_t, shifted_a, shifted_window)
                 excess_spread = window_range(shifted_t, shifted_a, shifted_window)
-        exponent_rows.append((label, early, late))
-        lines_exponents = (label, band(early, window_range(t, between, early_window)), band(late, late_spread),
-                           band(excess, excess_spread))
-        exponent_rows[-1] = (label, early, late, lines_exponents)
+        cells = (label, band(early, window_range(t, between, early_window)), band(late, late_spread),
+                 band(excess, excess_spread))
+        exponent_rows.append((label, early, late, cells))
     lines += ["", "Exponents alpha of A ~ t^alpha on log-log axes, each with the range when either end of its "
               "window moves by up to 25 % of the window (in brackets):", "",
               "| mesh | early alpha (0.015-0.12 t0) | late alpha (onset + 0.08 t0 to the end) | "

@@ -33,6 +33,17 @@ Vec<dim> up_vector() {
   return e;
 }
 
+/// The shortest edge of a face at positions x, m (a segment's length in 2D).
+template <int dim>
+double shortest_edge(const std::vector<Vec<dim>>& x, const typename Mesh<dim>::Face& face) {
+  constexpr int corners = Mesh<dim>::nodes_per_face;
+  double shortest = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < (dim == 2 ? 1 : corners); ++a) {  // a segment has one edge
+    shortest = std::min(shortest, (x[face[(a + 1) % corners]] - x[face[a]]).norm());
+  }
+  return shortest;
+}
+
 /// Takes a literal so that a check on every call allocates nothing unless it fails.
 void require(bool condition, const char* message) {
   if (!condition) throw std::invalid_argument(message);
@@ -508,15 +519,7 @@ std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& sta
   check_state(state);
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   double shortest = std::numeric_limits<double>::infinity();
-  for (const Face& face : cell_faces_) {
-    for (int a = 0; a < nodes_per_face; ++a) {
-      const int b = (a + 1) % nodes_per_face;
-      if constexpr (dim == 2) {
-        if (a == 1) break;  // a segment has one edge
-      }
-      shortest = std::min(shortest, (x[face[b]] - x[face[a]]).norm());
-    }
-  }
+  for (const Face& face : cell_faces_) shortest = std::min(shortest, shortest_edge<dim>(x, face));
   const double gamma_max =
       std::max({params_.gamma_cm, params_.gamma_cs, params_.gamma_ms + params_.gamma_actin});
   const char* formula = implicit_viscosity_ > 0.0
@@ -532,6 +535,14 @@ std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& sta
 }
 
 template <int dim>
+double TensionTerm<dim>::top_face_area(const std::vector<Vec<dim>>& y, std::size_t f) const {
+  const FaceCorners<dim> corners = face_corners<dim>(y, substrate_faces_[f]);
+  double area = 0.0;
+  for (int q = 0; q < points_per_face_; ++q) area += face_point<dim>(corners, params_.quadrature_order, q, geometry_).area.norm();
+  return area;
+}
+
+template <int dim>
 StepLimit TensionTerm<dim>::substrate_tension_limit(const SystemState<dim>& state) const {
   // gamma_ms |a| on the top faces is an explicit stiffness on the substrate's top nodes: for a
   // face of area |a_f| and shortest edge h_f, its normal stiffness gamma_ms int grad N_a . grad
@@ -541,16 +552,10 @@ StepLimit TensionTerm<dim>::substrate_tension_limit(const SystemState<dim>& stat
   // a uniform string: 8 gamma / (rho h^2 h_z)). Additive: it adds to the substrate's own.
   const BodyState<dim>& substrate = state.bodies[substrate_body_];
   std::fill(top_row_sums_.begin(), top_row_sums_.end(), 0.0);
-  for (const Face& face : substrate_faces_) {
-    const FaceCorners<dim> corners = face_corners<dim>(substrate.x, face);
-    double area = 0.0;
-    for (int q = 0; q < points_per_face_; ++q) area += face_point<dim>(corners, params_.quadrature_order, q, geometry_).area.norm();
-    double shortest_edge = std::numeric_limits<double>::infinity();
-    for (int a = 0; a < nodes_per_face; ++a) {
-      if (dim == 2 && a == 1) break;  // a segment has one edge
-      shortest_edge = std::min(shortest_edge, (substrate.x[face[(a + 1) % nodes_per_face]] - substrate.x[face[a]]).norm());
-    }
-    const double row_sum = 2.0 * params_.gamma_ms * area / (shortest_edge * shortest_edge);
+  for (std::size_t f = 0; f < substrate_faces_.size(); ++f) {
+    const Face& face = substrate_faces_[f];
+    const double edge = shortest_edge<dim>(substrate.x, face);
+    const double row_sum = 2.0 * params_.gamma_ms * top_face_area(substrate.x, f) / (edge * edge);
     for (int a = 0; a < nodes_per_face; ++a) top_row_sums_[face[a]] += row_sum;
   }
   double largest = 0.0;
@@ -586,14 +591,8 @@ TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const Fa
   double stored = deterministic_sum(cell_faces_.size(), face_energy);
   if (substrate_body_ >= 0) {
     const std::vector<Vec<dim>>& y = state.bodies[substrate_body_].x;
-    stored += params_.gamma_ms * deterministic_sum(substrate_faces_.size(), [&](std::size_t f) {
-      const FaceCorners<dim> corners = face_corners<dim>(y, substrate_faces_[f]);
-      double area = 0.0;
-      for (int q = 0; q < points_per_face_; ++q) {
-        area += face_point<dim>(corners, params_.quadrature_order, q, geometry_).area.norm();
-      }
-      return area;
-    });
+    stored += params_.gamma_ms *
+              deterministic_sum(substrate_faces_.size(), [&](std::size_t f) { return top_face_area(y, f); });
   }
   // The actin tension switching on lowers E by gamma_actin x covered area at fixed positions:
   // work done on the system by the switch, booked once at the first evaluation after it (the

@@ -256,6 +256,9 @@ class TensionTerm final : public ForceTerm<dim> {
   /// "substrate_surface_tension": the explicit limit gamma_ms |a| of the top faces puts on the
   /// substrate's top nodes (a Gershgorin bound, tension_term.cpp), additive to the substrate's own.
   StepLimit substrate_tension_limit(const SystemState<dim>& state) const;
+  /// sum_q |a_q| of top face f at the substrate's positions y, m^2 (m in 2D): its gamma_ms energy
+  /// over gamma_ms, and the area its tension limit weighs.
+  double top_face_area(const std::vector<Vec<dim>>& y, std::size_t f) const;
   /// stored = E at state.time (gamma_actin(t)), dissipation 0.
   TermEnergy energy(const SystemState<dim>& state) const override;
   /// add_forces and energy in one call: the energy reuses the face energies the force pass
