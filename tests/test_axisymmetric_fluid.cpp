@@ -4,6 +4,7 @@
 // the revolved masses, the implicit operator's diagonal and tangent, the implicit split, and the
 // viscous limit against the assembled operator's largest eigenvalue.
 
+#include "helpers/measurement.hpp"
 #include "cell/axisymmetric_fluid_term.hpp"
 #include "mesh/box.hpp"
 
@@ -21,6 +22,8 @@
 namespace cellspread {
 namespace {
 
+using fixtures::record_measurement;
+
 // The paper's cell (kappa = 2.2e8 Pa, mu = 1e-2 Pa s, rho = 1e3 kg/m^3) on a cell-sized rectangle.
 constexpr CellFluid kFluid{2.2e8, 1.0e-2};
 constexpr double kDensity = 1.0e3;
@@ -29,13 +32,6 @@ constexpr double kHeight = 2.0e-6;  // b, m: z in [0, b]
 constexpr int kCellsR = 4, kCellsZ = 3;
 constexpr double kSpacing = 0.6e-6;  // m, about the elements' size
 
-/// Keeps a measured error in the test's XML record (--gtest_output=xml), so the margins to the
-/// tolerances can be read off without editing the tests.
-void record_measurement(const std::string& name, double value) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3e", value);
-  ::testing::Test::RecordProperty(name, text);
-}
 
 /// Where a node of the box sits: on the axis r = 0, on the rest of the boundary, or inside.
 struct NodeKind {

@@ -6,6 +6,7 @@
 // the rezone's remap, the diffusion limit against the assembled operator, substeps, the implicit
 // diffusion and the checkpoint round trip.
 
+#include "helpers/measurement.hpp"
 #include "cell/axisymmetric_fluid_term.hpp"
 #include "cell/axisymmetric_nematic_term.hpp"
 #include "helpers/bodies.hpp"
@@ -28,15 +29,11 @@
 namespace cellspread {
 namespace {
 
+using fixtures::record_measurement;
+
 constexpr double micron = 1e-6;
 constexpr double kRadius = 5.0 * micron;
 
-/// Keeps a measured value in the test's XML record (--gtest_output=xml).
-void record_measurement(const std::string& name, double value) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3e", value);
-  ::testing::Test::RecordProperty(name, text);
-}
 
 /// The meridian of the paper's ball: make_ball<2> (core n even) cut at x = 0.
 Mesh<2> half_ball(int core_cells, int shell_layers) {

@@ -2,6 +2,7 @@
 // patch tests on distorted meshes, homogeneous finite deformation against the closed form,
 // forces against finite differences of the energies, thread-count determinism, masses,
 // rigid motions, hourglass control and the critical time steps.
+#include "helpers/measurement.hpp"
 #include "cell/fluid_kernel.hpp"
 #include "cell/fluid_law.hpp"
 #include "fem/nodal_block.hpp"
@@ -30,6 +31,8 @@
 namespace cellspread {
 namespace {
 
+using fixtures::record_measurement;
+
 using fixtures::jittered;
 using fixtures::random_field;
 using fixtures::with_threads;
@@ -54,13 +57,6 @@ constexpr double patch_side = 2.0e-6;  // m: the patches are cell-sized, not uni
 template <int dim>
 using Tensor = Eigen::Matrix<double, dim, dim>;
 
-/// Keeps a measured error in the test's XML record (--gtest_output=xml), so the margins to the
-/// tolerances can be read off without editing the tests.
-void record_measurement(const std::string& name, double value) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3e", value);
-  ::testing::Test::RecordProperty(name, text);
-}
 
 /// A structured patch of cells^dim Q1 elements on [0, side]^dim + offset, interior nodes moved
 /// at random by up to `distortion` element sizes per axis (boundary nodes stay on the grid, so

@@ -4,6 +4,7 @@
 // balance of the asymmetric assembly, surface anchoring, checkpoint round trip, thread-count
 // independence, and the term in the paper's calibrated 3D scene.
 
+#include "helpers/measurement.hpp"
 #include "cell/nematic_term.hpp"
 #include "helpers/bodies.hpp"
 #include "helpers/jitter.hpp"
@@ -25,6 +26,8 @@
 
 namespace cellspread {
 namespace {
+
+using fixtures::record_measurement;
 
 using fixtures::jittered;
 using fixtures::random_field;
@@ -590,6 +593,116 @@ TEST(Nematic, ImplicitDiffusionIsTheSameOnOneAndTwoThreads) {
       EXPECT_NEAR(one.director[n].norm(), 1.0, 1e-12) << "held node " << n;
     }
   }
+}
+
+// The implicit step's order on a jittered director in a box of cubes under the shear flow
+// v = (b z^2 / L, 0, 0) (a spin that differs from node to node: a uniform one commutes with K
+// and the two orders agree), at most 2 b dt = 0.5, at 200 times the explicit diffusion limit.
+// The nodal velocity gradient is the mean of the adjacent elements' centre values, here the
+// chord slopes of v_x over the layers below and above the node. The director after
+// advance() solves (M + dt gamma K) y = M R h*, h* = h^n + dt r_0(h^n, l), R the Cayley rotation
+// by the spin (the rotation inside the solve, as the twin's term; applied after it the
+// node-to-node differences of R reach s = eta K h / M undamped, reference/numerics.md). M and
+// K y from the public free-energy gradient: on a constant field K h = 0, so the gradient there
+// is M times the Landau-Ginzburg force. Tolerance: the residual is at most the conjugate
+// gradients' stop kDiffusionTolerance |M R h*|, 1 % above it for the round-off between the
+// solver's recurrence residual and this recomputed one; the same residual with R h* replaced by
+// h* must be far above the stop (1e3 times), so the check sees the order.
+TEST(Nematic, ImplicitStepRotatesBeforeTheDiffusionSolve) {
+  std::array<int, 3> cells;
+  cells.fill(4);
+  const double side = 2.0 * micron;
+  const Mesh<3> mesh = make_box<3>(Vec<3>::Zero(), Vec<3>::Constant(side), cells);
+  const NematicParams c = paper_constants();
+  SystemState<3> state = single_body(mesh);
+  const auto h0 = jittered<3>(std::vector<Vec<3>>(mesh.nodes.size(), Vec<3>(0.6, 0.0, 0.8)), 0.2, 11u);
+  NematicTerm<3> explicit_term(0, mesh, {}, c, h0);
+  const double limit = explicit_term.step_limits(state)[0].dt;
+  const double dt = 200.0 * limit;
+  const double shear = 0.25 / dt;  // 1/s: b
+  const auto flow = [&](double z) { return shear * z * z / side; };
+  for (int n = 0; n < mesh.node_count(); ++n) state.bodies[0].v[n] = Vec<3>(flow(mesh.nodes[n][2]), 0.0, 0.0);
+  const double layer = side / cells[2];
+  NematicTerm<3> term(0, mesh, {}, c, h0);
+  term.set_implicit_diffusion(true);
+  BodyForces<3> forces = fixtures::zero_forces(state);
+  term.add_forces(state, forces);  // the velocity gradient and the operators of x^n that advance() uses
+  term.advance(state, dt);
+  const std::vector<Vec<3>> y = term.director();
+  const std::vector<Vec<3>> half(mesh.nodes.size(), Vec<3>(0.5, 0.0, 0.0));
+  const std::vector<Vec<3>> mass_probe = term.director_free_energy_gradient(state.bodies[0].x, half);
+  const std::vector<Vec<3>> gradient = term.director_free_energy_gradient(state.bodies[0].x, y);
+  const double probe_force = landau_ginzburg_force<3>(half[0], c.epsilon)[0];
+  double residual = 0.0, unrotated_residual = 0.0, rhs = 0.0;
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    const double z = mesh.nodes[n][2];
+    const long k = std::lround(z / layer);
+    double slopes = 0.0;
+    int count = 0;
+    if (k > 0) slopes += (flow(z) - flow(z - layer)) / layer, ++count;
+    if (k < cells[2]) slopes += (flow(z + layer) - flow(z)) / layer, ++count;
+    Eigen::Matrix3d l = Eigen::Matrix3d::Zero();
+    l(0, 2) = slopes / count;  // dv_x / dz at the node
+    const Eigen::Matrix3d rotation = cayley_rotation<3>(0.5 * (l - l.transpose()), dt);
+    const double mass = mass_probe[n][0] / probe_force;
+    const Vec<3> predicted = h0[n] + dt * director_rate_without_spin<3>(h0[n], Vec<3>::Zero(), l, c);
+    const Vec<3> stiffness = gradient[n] - mass * landau_ginzburg_force<3>(y[n], c.epsilon);  // (K y)_n
+    residual += (mass * (y[n] - rotation * predicted) + dt * c.gamma * stiffness).squaredNorm();
+    unrotated_residual += (mass * (y[n] - predicted) + dt * c.gamma * stiffness).squaredNorm();
+    rhs += (mass * (rotation * predicted)).squaredNorm();
+  }
+  residual = std::sqrt(residual);
+  unrotated_residual = std::sqrt(unrotated_residual);
+  rhs = std::sqrt(rhs);
+  EXPECT_GT(term.last_diffusion_iterations(), 0);
+  EXPECT_LE(residual, 1.01 * NematicTerm<3>::kDiffusionTolerance * rhs);
+  EXPECT_GT(unrotated_residual, 1e3 * NematicTerm<3>::kDiffusionTolerance * rhs);
+}
+
+// Why the 3D cos(theta-bar) does not shrink with h (studies/fig12_mesh.toml): the molecular field
+// s = -eta lap(h) takes the lumped Laplacian -(K h)_a / M_a, consistent at the cube-sphere's
+// regular nodes (eight elements around them) and not at the irregular ones, the six-element nodes
+// on the rays of the core cube's twelve edges out through the shell. On h = (x^2, y z, 0) / R^2
+// (lap h = (2, 0, 0) / R^2) at the nodes inside r < 0.8 R (away from the surface's one-sided
+// rows), measured: regular nodes' largest relative error 0.169 (n = 10) -> 0.092 (n = 18), order
+// 1.0 in h; irregular nodes' 0.708 -> 0.705 at every n (0.70 at n = 6 and 26 too). The checks:
+// the regular error falls at least as h^0.8 between the meshes (h ratio 1.8), and the irregular
+// one stays above 0.6 on both. If a change makes the irregular rows consistent, this test fails
+// and paper/fig12_mesh/ should be measured again.
+TEST(Nematic, LumpedLaplacianIsConsistentOnlyAtTheCubeSpheresRegularNodes) {
+  const double radius = 5.0 * micron;
+  const auto errors = [&](int core_cells) {
+    const Mesh<3> mesh = make_ball<3>({radius, core_cells, core_cells / 2, 0.358, 1.0}, Vec<3>::Zero());
+    std::vector<Vec<3>> h(mesh.nodes.size());
+    for (std::size_t n = 0; n < h.size(); ++n) {
+      const Vec<3>& p = mesh.nodes[n];
+      h[n] = Vec<3>(p[0] * p[0], p[1] * p[2], 0.0) / (radius * radius);
+    }
+    NematicTerm<3> term(0, mesh, {}, paper_constants(), h);
+    const std::vector<Vec<3>> laplacian = term.nodal_laplacian(mesh.nodes, h);
+    std::vector<int> valence(mesh.nodes.size(), 0);
+    for (const auto& element : mesh.elements) {
+      for (const int node : element) ++valence[node];
+    }
+    const Vec<3> exact(2.0 / (radius * radius), 0.0, 0.0);
+    std::array<double, 2> worst{0.0, 0.0};  // regular, irregular
+    for (std::size_t n = 0; n < h.size(); ++n) {
+      if (mesh.nodes[n].norm() > 0.8 * radius) continue;
+      const double error = (laplacian[n] - exact).norm() / exact.norm();
+      double& slot = worst[valence[n] == 8 ? 0 : 1];
+      slot = std::max(slot, error);
+    }
+    return worst;
+  };
+  const auto coarse = errors(10);
+  const auto fine = errors(18);
+  EXPECT_GE(coarse[0] / fine[0], std::pow(1.8, 0.8));
+  EXPECT_GT(coarse[1], 0.6);
+  EXPECT_GT(fine[1], 0.6);
+  record_measurement("regular_nodes_error_n10", coarse[0]);
+  record_measurement("regular_nodes_error_n18", fine[0]);
+  record_measurement("irregular_nodes_error_n10", coarse[1]);
+  record_measurement("irregular_nodes_error_n18", fine[1]);
 }
 
 // The calibrated 3D scene (studies/presets/paper-calibrated.toml) builds the term; its

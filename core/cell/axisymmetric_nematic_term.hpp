@@ -76,8 +76,8 @@
 //   h* = R (h^n + dt r_0(h^n, l)),   (M + dt gamma K) h^(n+1) = M h*,
 // K with its hoop block, the held nodes and the axis nodes' r-components Dirichlet rows; conjugate
 // gradients (solver/conjugate_gradients.hpp) with the Jacobi preconditioner to
-// kDiffusionTolerance, serial. Why R before the solve (the plane term, cell/director_update.cpp,
-// applies it after, h^(n+1) = R y): the Cayley rotation of each node's own spin differs from node
+// kDiffusionTolerance, serial. Why R before the solve (the plane and hex term,
+// cell/director_update.cpp, does the same): applied after it, h^(n+1) = R y, the Cayley rotation of each node's own spin differs from node
 // to node, and applied after the solve those differences reach s = eta K h / M undamped. The
 // stress of h^(n+1) then answers v^(n+1/2) through w dt: an explicit stiffness of the velocity,
 // growing like dt, which the leapfrog cannot hold at the twin's steps. Measured on

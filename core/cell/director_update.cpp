@@ -603,14 +603,19 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
     }
     diffusion_diagonal_[n] = mass_[n] + weight * diagonal;
   }
-  // h* = h^n + dt r_0 at the free nodes (the start of the iterations), the rotation of the step,
-  // and the held nodes' values: the normals at x^(n+1).
+  // h* = R (h^n + dt r_0) at the free nodes (the start of the iterations), R the step's Cayley
+  // rotation by the spin, and the held nodes' values: the normals at x^(n+1). The rotation comes
+  // before the solve, so the diffusion damps its node-to-node differences as it damps the rest;
+  // applied after the solve (h^(n+1) = R y) they reach s = eta K h / M undamped, a force that
+  // answers v^(n+1/2) with a stiffness growing like dt (reference/numerics.md, "The twin's
+  // implicit director": the same loop inverted a contact-line element of the 3D scene at
+  // dt ~ 1e-8 s, 0.12 t0).
 #pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
   for (int n = 0; n < nodes; ++n) {
     if (is_anchored(n)) continue;
     const Tensor& l = nodal_velocity_gradient_[n];
     nodal_rotation_[n] = cayley_rotation<dim>(0.5 * (l - l.transpose()), dt);
-    next_h_[n] = h_[n] + dt * director_rate_without_spin<dim>(h_[n], Vec<dim>::Zero(), l, constants_);
+    next_h_[n] = nodal_rotation_[n] * (h_[n] + dt * director_rate_without_spin<dim>(h_[n], Vec<dim>::Zero(), l, constants_));
     diffusion_rhs_[n] = mass_[n] * next_h_[n];
   }
   apply_anchoring(x, next_h_);
@@ -670,9 +675,7 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
   last_diffusion_iterations_ = iterations;
   diffusion_iterations_total_ += iterations;
   ++diffusion_solves_;
-  // h^(n+1) = R y at the free nodes; the held ones are the normals already.
-#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
-  for (int n = 0; n < nodes; ++n) h_[n] = is_anchored(n) ? next_h_[n] : Vec<dim>(nodal_rotation_[n] * next_h_[n]);
+  std::swap(h_, next_h_);  // h^(n+1) = y: rotated already, the held nodes on the normals
 }
 
 template <int dim>

@@ -70,7 +70,7 @@
 //
 // Implicit diffusion (nematic.implicit_diffusion, off by default; excludes substeps). The
 // diffusion term of Eq. 26 backward Euler, the rest forward Euler, the spin by the rotation:
-//     h* = h^n + dt r_0(h^n, l),   (M + dt gamma K) y = M h*,   h^(n+1) = R y,
+//     h* = R (h^n + dt r_0(h^n, l)),   (M + dt gamma K) h^(n+1) = M h*,
 // r_0 the rate without spin and without gamma lap h (director_rate_without_spin with lap h = 0),
 // K and M those of x^n (the element matrices K_e, as the substeps use), the held nodes' y the
 // normals at x^(n+1) (Dirichlet rows). M + dt gamma K is symmetric positive definite on the
@@ -78,7 +78,11 @@
 // serially in node order (the result independent of the thread count), to kDiffusionTolerance.
 // Unconditionally stable for the diffusion (the mode of eigenvalue lambda of M^-1 K decays by
 // 1 / (1 + dt gamma lambda) per step), first order in dt like the substeps; the iterations grow
-// as sqrt(dt / limit) instead of the substeps' dt / limit.
+// as sqrt(dt / limit) instead of the substeps' dt / limit. R, the Cayley rotation by each node's
+// spin, comes before the solve, as in the twin (cell/axisymmetric_nematic_term.hpp has the
+// measured reason): applied after it, its node-to-node differences reach s = eta K h / M undamped
+// and the stress answers v^(n+1/2) with a stiffness growing like dt; the 3D scene under the fast
+// scheme (dt ~ 1e-8 s) then inverted a contact-line element at 0.12 t0.
 //
 // Stress and forces (add_forces, at x^(n+1) with h^(n+1)): at each Gauss point q,
 // h_q = sum_a N_a h_a, s_q = sum_a N_a s_a, sigma_q = nematic_stress(h_q, s_q) (Eq. 25 terms
