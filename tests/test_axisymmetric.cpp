@@ -282,10 +282,11 @@ Mesh<2> distorted_disc() {
 
 /// The largest |(w_K K_lambda w) / w_K - d f_lambda / d eps (x + eps w)| over the largest
 /// derivative, f_lambda = f(lambda, mu) - f(0, mu), at positions x (central differences).
-double volumetric_tangent_error(const Mesh<2>& mesh, const std::vector<Vec<2>>& x, const std::vector<Vec<2>>& w) {
-  SvkMaterial shear_material = kMaterial;
+double volumetric_tangent_error(const Mesh<2>& mesh, const std::vector<Vec<2>>& x, const std::vector<Vec<2>>& w,
+                                const SvkMaterial& material = kMaterial) {
+  SvkMaterial shear_material = material;
   shear_material.lambda = 0.0;
-  AxisymmetricSubstrateTerm term(0, mesh, kMaterial, 1000.0), shear_only(0, mesh, shear_material, 1000.0);
+  AxisymmetricSubstrateTerm term(0, mesh, material, 1000.0), shear_only(0, mesh, shear_material, 1000.0);
   SystemState<2> state = distorted_disc_state(mesh);
   state.bodies[0].x = x;
   EXPECT_TRUE(term.take_stiffness_implicitly());
@@ -383,9 +384,30 @@ TEST(AxisymmetricSubstrate, ImplicitVolumetricOperatorIsTheLambdaForcesDerivativ
   EXPECT_NEAR(limits[0].dt, 0.5e-6 / std::sqrt(2.0 * kMaterial.mu / 1000.0), 1e-12 * limits[0].dt);
 }
 
-TEST(AxisymmetricSubstrate, ImplicitVolumetricPartNeedsSvk) {
+// The neo-Hookean law's implicit lambda part: D = F^-T (P_lambda = lambda ln J F^-T, hoop entry
+// 1 / F_thth). Shifted axially (ln J = 0, the left-out term -lambda ln J F^-T dF^T F^-T exactly 0)
+// the operator is the whole derivative of the lambda forces: 1e-6 as for SVK (central differences
+// ~1e-8, round-off 1e-16 / 1e-4). Stretched by 1 + s, the left-out term is of order ln J ~ 3 s
+// against 1, so the error halves with s (ratio 2 within 10 %). lambda = 0 is refused.
+TEST(AxisymmetricSubstrate, ImplicitVolumetricOperatorOfTheNeoHookeanLaw) {
   SvkMaterial neo_hookean = kMaterial;
   neo_hookean.law = substrate_law_index_of<NeoHookean>();
-  AxisymmetricSubstrateTerm term(0, distorted_disc(), neo_hookean, 1000.0);
+  const Mesh<2> mesh = distorted_disc();
+  std::vector<Vec<2>> shifted = mesh.nodes;
+  for (Vec<2>& x : shifted) x[1] += 0.3e-6;
+  const std::vector<Vec<2>> w = random_velocities(mesh.nodes.size(), 23u);
+  EXPECT_LT(volumetric_tangent_error(mesh, shifted, w, neo_hookean), 1e-6);
+  const auto stretched = [&](double s) {
+    std::vector<Vec<2>> x = mesh.nodes;
+    for (Vec<2>& p : x) p *= 1.0 + s;
+    return x;
+  };
+  const double large = volumetric_tangent_error(mesh, stretched(0.02), w, neo_hookean);
+  const double small = volumetric_tangent_error(mesh, stretched(0.01), w, neo_hookean);
+  EXPECT_GT(large, 1e-3);  // the left-out term is there
+  EXPECT_NEAR(large / small, 2.0, 0.2);
+  SvkMaterial no_lambda = neo_hookean;
+  no_lambda.lambda = 0.0;
+  AxisymmetricSubstrateTerm term(0, mesh, no_lambda, 1000.0);
   EXPECT_THROW(term.take_stiffness_implicitly(), std::invalid_argument);
 }

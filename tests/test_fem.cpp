@@ -826,19 +826,24 @@ TYPED_TEST(FemEnergy, FluidBulkTangentIsTheVolumetricForcesDerivative) {
   record_measurement("bulk_block_error", block_error);
 }
 
-TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
-  // The implicit substrate bulk's operator (SvkKernel::prepare_volumetric_operator): -w_K K_lambda w
-  // must be w_K times the directional derivative along w of the lambda tr(E) part of the forces,
-  // f_lambda = f(lambda, mu) - f(0, mu) (both kernels on the same patch). At a rigidly rotated
-  // and shifted distorted patch E = 0, so the geometric part lambda tr(E) grad N . grad N that
-  // K_lambda leaves out is exactly zero and the operator is the whole derivative; F = R != I
-  // checks that the operator is formed in the current configuration. Then: K_lambda is
-  // symmetric, w . K_lambda w >= 0, and the diagonal is exact.
+TYPED_TEST(FemEnergy, VolumetricOperatorIsTheLambdaForcesDerivative) {
+  // The implicit substrate bulk's operator (SvkKernel::prepare_volumetric_operator), for each law:
+  // -w_K K_lambda w must be w_K times the directional derivative along w of the lambda part of the
+  // forces, f_lambda = f(lambda, mu) - f(0, mu) (both kernels on the same patch). At a rigidly
+  // rotated and shifted distorted patch E = 0 and ln J = 0, so the geometric part that K_lambda
+  // leaves out (lambda tr(E) grad N . grad N for SVK, -lambda ln J F^-T dF^T F^-T for
+  // neo-Hookean) is exactly zero and the operator is the whole derivative; F = R != I checks that
+  // the operator is formed in the current configuration. Then: K_lambda is symmetric,
+  // w . K_lambda w >= 0, and the diagonal is exact.
+  for (const std::string_view law : substrate_law_names()) {
+  SCOPED_TRACE(std::string(law));
   constexpr int dim = TypeParam::value;
   const auto patch = distorted_patch<dim>(2, 0.25, 71u);
-  SvkMaterial no_lambda = paper_substrate_material;
+  SvkMaterial material = paper_substrate_material;
+  material.law = substrate_law_index(law);
+  SvkMaterial no_lambda = material;
   no_lambda.lambda = 0.0;
-  SvkKernel<dim> kernel(patch.mesh, paper_substrate_material);
+  SvkKernel<dim> kernel(patch.mesh, material);
   SvkKernel<dim> shear_only(patch.mesh, no_lambda);
   Tensor<dim> rotation;
   if constexpr (dim == 2) {
@@ -871,10 +876,10 @@ TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
     tangent_error = std::max(tangent_error, (k_w[i] / weight - derivative[i]).cwiseAbs().maxCoeff());
   }
   ASSERT_GT(scale, 0.0);
-  // f_lambda is cubic in x: central differences err by (epsilon |w| / h)^2 ~ 1e-8 relative; the
+  // f_lambda is smooth in x (cubic for SVK): central differences err by (epsilon |w| / h)^2 ~ 1e-8 relative; the
   // difference of forces of size (lambda + 2 mu) h^(dim-1) over 2 epsilon loses 1e-16 / 1e-4 to round-off.
   EXPECT_LT(tangent_error, 1e-6 * scale);
-  record_measurement("volumetric_tangent_error", tangent_error / scale);
+  record_measurement("volumetric_tangent_error_" + std::string(law), tangent_error / scale);
   // Symmetric and positive semidefinite: u . K w = w . K u, w . K w >= 0 (f = -w_K K w).
   const fixtures::OperatorProducts products = fixtures::operator_products<dim>(u, w, k_u, k_w);
   EXPECT_NEAR(products.u_k_w, products.w_k_u, 1e-12 * products.magnitude);  // the same products summed in another order: round-off
@@ -889,12 +894,13 @@ TYPED_TEST(FemEnergy, SvkVolumetricOperatorIsTheLambdaForcesDerivative) {
         kernel.volumetric_forces_prepared(unit, column);
       });
   EXPECT_LT(block_error, 1e-12);  // closed form against the operator: round-off only
-  record_measurement("volumetric_block_error", block_error);
+  record_measurement("volumetric_block_error_" + std::string(law), block_error);
+  }
 }
 
-TEST(KernelInput, VolumetricOperatorNeedsTheSvkLawAndPositiveLambda) {
-  // The operator is the St. Venant-Kirchhoff lambda part's tangent: another law or lambda <= 0
-  // (nu <= 0) is refused, and applying it before it is prepared is a logic error.
+TEST(KernelInput, VolumetricOperatorNeedsPositiveLambda) {
+  // The operator is the lambda part's tangent: lambda <= 0 (nu <= 0) is refused, either law is
+  // taken, and applying it before it is prepared is a logic error.
   const auto patch = distorted_patch<3>(1, 0.0, 81u);
   std::vector<Vec<3>> diagonal(patch.mesh.nodes.size()), f(patch.mesh.nodes.size());
   SvkKernel<3> unprepared(patch.mesh, paper_substrate_material);
@@ -902,7 +908,7 @@ TEST(KernelInput, VolumetricOperatorNeedsTheSvkLawAndPositiveLambda) {
   SvkMaterial neo_hookean = paper_substrate_material;
   neo_hookean.law = substrate_law_index("neo_hookean");
   SvkKernel<3> other_law(patch.mesh, neo_hookean);
-  EXPECT_THROW(other_law.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal), std::invalid_argument);
+  EXPECT_NO_THROW(other_law.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal));
   SvkKernel<3> no_lambda(patch.mesh, svk_from_young_poisson(220e3, 0.0));
   EXPECT_THROW(no_lambda.prepare_volumetric_operator(patch.mesh.nodes, 1e-8, diagonal), std::invalid_argument);
   SvkKernel<3> kernel(patch.mesh, paper_substrate_material);

@@ -549,10 +549,9 @@ void check_contradictions(const Study& study) {
                      "mesh.cell_smoothing_every_steps (" + origin_of(study, "mesh.cell_smoothing_every_steps") +
                      ") both set: the rezones are counted in time or in steps, not both; set the other to 0");
   }
-  if (scheme.implicit_substrate_bulk && (p.substrate.material != "st_venant_kirchhoff" || !(p.substrate.poisson_ratio > 0.0))) {
+  if (scheme.implicit_substrate_bulk && !(p.substrate.poisson_ratio > 0.0)) {
     throw InputError(origin_of(study, "time.scheme") + ": time.scheme = \"" + p.time.scheme + "\" needs " +
-                     "substrate.material = \"st_venant_kirchhoff\" and substrate.poisson_ratio > 0 (the substrate's " +
-                     "lambda part is Newmark-corrected; " + origin_of(study, "substrate.material") + ", " +
+                     "substrate.poisson_ratio > 0 (the substrate's lambda part is Newmark-corrected; " +
                      origin_of(study, "substrate.poisson_ratio") + ")");
   }
   if (p.mesh.axisymmetric()) check_axisymmetric_scene(study);

@@ -19,8 +19,8 @@ struct TimeSchemeSwitches {
   /// The cell's bulk (Eq. 25, kappa ln J) Newmark-corrected in the same solve (beta = gamma = 1/2):
   /// the cell's acoustic limit no longer binds (the acoustic waves' periods lengthen instead).
   bool implicit_bulk = false;
-  /// The substrate's volumetric part (Eq. 31, lambda tr E) Newmark-corrected in a solve of its
-  /// own: its P-wave limit no longer binds, the shear waves' does. St. Venant-Kirchhoff, nu > 0.
+  /// The substrate's volumetric part (Eq. 31, lambda tr E; neo-Hookean lambda ln J) Newmark-corrected
+  /// in a solve of its own: its P-wave limit no longer binds, the shear waves' does. Either law, nu > 0.
   bool implicit_substrate_bulk = false;
   /// The kick's iterations start from the last kick's velocity change carried forward: the same
   /// solution to time.implicit_tolerance in fewer iterations (results move within it).

@@ -99,9 +99,8 @@ std::vector<StepLimit> AxisymmetricSubstrateTerm::step_limits(const SystemState<
 }
 
 bool AxisymmetricSubstrateTerm::take_stiffness_implicitly() {
-  if (material_.law != substrate_law_index_of<StVenantKirchhoff>() || !(material_.lambda > 0.0)) {
-    throw std::invalid_argument(
-        "AxisymmetricSubstrateTerm: the implicit volumetric part needs the St. Venant-Kirchhoff law with lambda > 0");
+  if (!(material_.lambda > 0.0)) {
+    throw std::invalid_argument("AxisymmetricSubstrateTerm: the implicit volumetric part needs lambda > 0");
   }
   implicit_volumetric_ = true;
   volumetric_rows_.resize(reference_.elements.size());
@@ -121,11 +120,13 @@ void AxisymmetricSubstrateTerm::prepare_viscous_operator(const SystemState<2>& s
     for (int q = 0; q < Q1<2>::gauss_point_count; ++q) {
       const AxisymmetricGaussPoint& point = points_[e][q];
       const Eigen::Matrix3d f = axisymmetric_deformation_gradient(point, current);
+      // F (SVK) or F^-T (neo-Hookean), block diagonal as F: (F^-T)_thth = 1 / F_thth.
+      const Eigen::Matrix3d direction = volumetric_rate_direction<3>(material_.law, f);
       const double scale = std::sqrt(weight * point.weighted_volume);
       Q1<2>::NodalVectors& rows = volumetric_rows_[e][q];
-      // b_qa = F_mer grad_X N_a + e_r F_thth N_a / R (the header's formula), scaled.
-      rows = scale * (f.topLeftCorner<2, 2>() * point.gradients);
-      rows.row(0) += scale * (f(2, 2) / point.radius) * point.shape.transpose();
+      // b_qa = D_mer grad_X N_a + e_r D_thth N_a / R (the header's formula), scaled.
+      rows = scale * (direction.topLeftCorner<2, 2>() * point.gradients);
+      rows.row(0) += scale * (direction(2, 2) / point.radius) * point.shape.transpose();
       for (int a = 0; a < Q1<2>::node_count; ++a) {
         const Vec<2> b = rows.col(a);
         diagonal[nodes[a]] += b.cwiseProduct(b);

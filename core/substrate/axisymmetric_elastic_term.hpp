@@ -7,13 +7,14 @@
 // in the limit; their rings have no radius). One element at a time, in element order: the
 // sums are the same on any thread count.
 //
-// The implicit volumetric part (a time.scheme with the substrate's bulk, St. Venant-Kirchhoff):
-// as the plane and hex substrate (substrate/elastic_kernel.hpp), the lambda tr(E) part of Eq. 31
-// is Newmark-corrected in the implicit kick with the tangent of its forces P = lambda tr(E) F
-// without the geometric term (the one of order the pressure, |tr E| ~ p / lambda):
-//   (K_lambda w)_a = lambda sum_q (F_q : grad_X w) b_qa weighted_volume_q,
-//   b_qa = (F_q : grad_X (N_a e_r), F_q : grad_X (N_a e_z))
-//        = (F_rr N_a,R + F_rz N_a,Z + F_thth N_a / R,  F_zr N_a,R + F_zz N_a,Z),
+// The implicit volumetric part (a time.scheme with the substrate's bulk, either law): as the
+// plane and hex substrate (substrate/elastic_kernel.hpp), the law's lambda part is
+// Newmark-corrected in the implicit kick with the tangent of its forces without the geometric
+// term of order the pressure, D the law's volumetric rate direction (F for St. Venant-Kirchhoff,
+// P = lambda tr(E) F; F^-T for neo-Hookean, P = lambda ln J F^-T; 3 x 3, hoop last):
+//   (K_lambda w)_a = lambda sum_q (D_q : grad_X w) b_qa weighted_volume_q,
+//   b_qa = (D_q : grad_X (N_a e_r), D_q : grad_X (N_a e_z))
+//        = (D_rr N_a,R + D_rz N_a,Z + D_thth N_a / R,  D_zr N_a,R + D_zz N_a,Z),
 // the hoop strain's N_a / R the one term the plane form lacks. The explicit limit is then the
 // 2 mu E part's, min_e l_e / sqrt(2 mu / rho_s): 6x the acoustic step at nu = 0.493.
 

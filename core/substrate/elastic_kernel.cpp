@@ -391,9 +391,8 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
   if (!(weight >= 0.0) || !std::isfinite(weight)) {
     throw std::invalid_argument("SvkKernel::prepare_volumetric_operator: weight must be finite and >= 0");
   }
-  if (material_.law != substrate_law_index_of<StVenantKirchhoff>() || !(material_.lambda > 0.0)) {
-    throw std::invalid_argument(
-        "SvkKernel::prepare_volumetric_operator: needs the St. Venant-Kirchhoff law with lambda > 0");
+  if (!(material_.lambda > 0.0)) {
+    throw std::invalid_argument("SvkKernel::prepare_volumetric_operator: needs lambda > 0 (a Poisson ratio > 0)");
   }
   constexpr int n = Element::node_count;
   constexpr int points = Element::gauss_point_count;
@@ -432,10 +431,11 @@ void SvkKernel<dim>::prepare_volumetric_operator(std::span<const Vec<dim>> x, do
       for (int q = 0; q < points; ++q) {
         const auto& geometry = gauss_geometry_[e * points + q];
         const Tensor F = Tensor::Identity() + modal_reference_gradient<dim>(modes, q) * geometry.inverse_jacobian;
+        const Tensor D = volumetric_rate_direction<dim>(material_.law, F);  // F (SVK) or F^-T (neo-Hookean)
         const Tensor S = std::sqrt(weight * material_.lambda * geometry.weighted_volume) *
-                         (F * geometry.inverse_jacobian.transpose());
+                         (D * geometry.inverse_jacobian.transpose());
         for (int a = 0; a < n; ++a) {
-          const Vec<dim> B = S * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) F grad_X N_a
+          const Vec<dim> B = S * shape_gradients[q].col(a);  // sqrt(w_K lambda w det J0) D grad_X N_a
           for (int i = 0; i < dim; ++i) batch.operator_rows[q][dim * a + i][lane] = B[i];
           slots[a] += B.cwiseProduct(B);
           if (with_blocks) off_slots[a] += outer_off_diagonal<dim>(B);

@@ -62,21 +62,24 @@ class SvkKernel {
   /// mesh/quality.hpp) and c_p = sqrt((lambda + 2 mu) / rho) (svk_wave_speed).
   CriticalTimeStep critical_time_step(std::span<const Vec<dim>> x, double density) const;
 
-  /// As critical_time_step without the volumetric part of Eq. 31, for a substrate whose
-  /// lambda tr(E) part is Newmark-corrected (a time.scheme with the substrate bulk): min_e l_e / c with
-  /// c = sqrt(2 mu / rho), the wave speed of the 2 mu E part alone (the law with lambda = 0).
+  /// As critical_time_step without the volumetric part, for a substrate whose lambda part is
+  /// Newmark-corrected (a time.scheme with the substrate bulk): min_e l_e / c with c = sqrt(2 mu /
+  /// rho), the small-strain wave speed of either law with lambda = 0.
   CriticalTimeStep critical_time_step_without_volumetric(std::span<const Vec<dim>> x, double density) const;
-  /// The implicit step's volumetric operator (a time.scheme with the substrate bulk; St. Venant-Kirchhoff
-  /// with lambda > 0 only): caches at positions x, per Gauss point, S_q = sqrt(w_K lambda w_q
-  /// det J0_q) F_q J0_q^-T, and writes the diagonal of w_K K_lambda per node and component over
-  /// `diagonal` (N s/m; N s/m^2 in 2D), where
-  ///   (K_lambda w)_a = lambda sum_q (F_q : grad_X w) F_q grad_X N_a w_q det J0_q
-  /// is the tangent of the forces of the lambda tr(E) part of Eq. 31 (P = lambda tr(E) F)
-  /// without their geometric term lambda tr(E) grad_X N_a . grad_X N_b: the term of order lambda
-  /// is kept, the one of order the pressure (|tr E| ~ p / lambda) dropped, so K_lambda is
-  /// symmetric positive semidefinite. weight w_K >= 0, s (theta dt: solver/implicit_kick.hpp).
-  /// A non-empty `off_diagonal` (sized node_count) also receives the off-diagonal entries of each
-  /// node's dim x dim block (fem/nodal_block.hpp: the nodal-block preconditioner).
+  /// The implicit step's volumetric operator (a time.scheme with the substrate bulk; lambda > 0):
+  /// caches at positions x, per Gauss point, S_q = sqrt(w_K lambda w_q det J0_q) D_q J0_q^-T, and
+  /// writes the diagonal of w_K K_lambda per node and component over `diagonal` (N s/m; N s/m^2 in
+  /// 2D), where
+  ///   (K_lambda w)_a = lambda sum_q (D_q : grad_X w) D_q grad_X N_a w_q det J0_q
+  /// is the tangent of the forces of the law's lambda part, D its volumetric rate direction
+  /// (volumetric_rate_direction in substrate/substrate_laws.hpp): St. Venant-Kirchhoff D = F
+  /// (P = lambda tr(E) F, Eq. 31), neo-Hookean D = F^-T (P = lambda ln J F^-T), each without the
+  /// geometric term of order the pressure (lambda tr(E) grad_X N_a . grad_X N_b, resp.
+  /// -lambda ln J F^-T dF^T F^-T; |tr E|, |ln J| ~ p / lambda): the term of order lambda is kept,
+  /// so K_lambda is symmetric positive semidefinite. weight w_K >= 0, s (theta dt:
+  /// solver/implicit_kick.hpp). A non-empty `off_diagonal` (sized node_count) also receives the
+  /// off-diagonal entries of each node's dim x dim block (fem/nodal_block.hpp: the nodal-block
+  /// preconditioner).
   void prepare_volumetric_operator(std::span<const Vec<dim>> x, double weight, std::span<Vec<dim>> diagonal,
                                    std::span<Vec<dim>> off_diagonal = {});
   /// -w_K K_lambda w at the positions of the last prepare_volumetric_operator, N (N/m in 2D),

@@ -36,10 +36,8 @@ std::vector<StepLimit> SubstrateElasticTerm<dim>::step_limits(const SystemState<
 
 template <int dim>
 bool SubstrateElasticTerm<dim>::take_stiffness_implicitly() {
-  const SvkMaterial& material = kernel_.material();
-  if (material.law != substrate_law_index_of<StVenantKirchhoff>() || !(material.lambda > 0.0)) {
-    throw std::invalid_argument(
-        "SubstrateElasticTerm: the implicit volumetric part needs the St. Venant-Kirchhoff law with lambda > 0");
+  if (!(kernel_.material().lambda > 0.0)) {
+    throw std::invalid_argument("SubstrateElasticTerm: the implicit volumetric part needs lambda > 0");
   }
   implicit_volumetric_ = true;
   return true;

@@ -10,7 +10,8 @@
 
 namespace cellspread {
 
-/// Its volumetric part (lambda tr(E) of Eq. 31) can be Newmark-corrected in the implicit kick
+/// Its volumetric part (lambda tr(E) of Eq. 31; lambda/2 (ln J)^2 of the neo-Hookean option) can be
+/// Newmark-corrected in the implicit kick
 /// (ImplicitViscosity without a viscosity; take_stiffness_implicitly): the P waves' limit then no
 /// longer binds, that of the 2 mu E part does (substrate_shear), and the shear waves stay explicit.
 template <int dim>

@@ -62,6 +62,14 @@ struct NeoHookean {
     if constexpr (with_energy) energy = neo_hookean_energy_density<dim>(material, F, log_j);
     return neo_hookean_first_piola<dim>(material, F, log_j);
   }
+  /// The direction D of the volumetric measure's rate, d(ln J) = D : dF with D = F^-T (the lambda
+  /// part is P_lambda = lambda ln J F^-T): the rows of the implicit volumetric operator,
+  /// (K_lambda w)_a = lambda sum_q (D : grad_X w) D grad_X N_a w_q det J0_q (substrate_laws.hpp);
+  /// the tangent's other term, -lambda ln J F^-T dF^T F^-T, is of the order of the pressure.
+  template <int dim>
+  static Eigen::Matrix<double, dim, dim> volumetric_rate_direction(const Eigen::Matrix<double, dim, dim>& F) {
+    return F.inverse().transpose();
+  }
 };
 
 }  // namespace cellspread

@@ -8,6 +8,8 @@
 //   template <int dim, bool with_energy>
 //   static Matrix<dim, dim> point(const SvkMaterial&, const Matrix<dim, dim>& H, double& energy);
 //     // first Piola-Kirchhoff stress P (Pa) at H = F - I; W (J per reference m^3) into energy
+//   template <int dim> static Matrix<dim, dim> volumetric_rate_direction(const Matrix<dim, dim>& F);
+//     // D with d(the volumetric measure) = D : dF: the implicit volumetric operator's rows
 // -- its tests (the stress against the energy's derivative, the small-strain limit), and one
 // entry in SubstrateLawList below.
 
@@ -79,6 +81,17 @@ decltype(auto) visit_substrate_law(std::size_t law, Visitor&& visitor) {
       return result;
     }
   }(std::make_index_sequence<kSubstrateLawCount>{});
+}
+
+/// The implicit volumetric operator's direction D at F for the law of index `law` (each law's
+/// volumetric_rate_direction): d(the volumetric measure) = D : dF, tr E for St. Venant-Kirchhoff
+/// (D = F), ln J for neo-Hookean (D = F^-T). The operator (a time.scheme with the substrate's
+/// bulk) keeps the tangent's part of order lambda, (K_lambda w)_a = lambda sum_q (D_q : grad_X w)
+/// D_q grad_X N_a w_q det J0_q, symmetric positive semidefinite, and drops the one of order the
+/// pressure. std::invalid_argument for an index past the table.
+template <int dim>
+Eigen::Matrix<double, dim, dim> volumetric_rate_direction(std::size_t law, const Eigen::Matrix<double, dim, dim>& F) {
+  return visit_substrate_law(law, [&]<class Law>() { return Law::template volumetric_rate_direction<dim>(F); });
 }
 
 }  // namespace cellspread

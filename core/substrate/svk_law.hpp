@@ -90,6 +90,13 @@ struct StVenantKirchhoff {
     const Eigen::Matrix<double, dim, dim> S = second_piola_kirchhoff<dim>(material, E);
     return S + H * S;  // F S with F = I + H
   }
+  /// The direction D of the volumetric measure's rate, d(tr E) = D : dF with D = F (the lambda
+  /// part of Eq. 31 is P_lambda = lambda tr(E) F): the rows of the implicit volumetric operator,
+  /// (K_lambda w)_a = lambda sum_q (D : grad_X w) D grad_X N_a w_q det J0_q (substrate_laws.hpp).
+  template <int dim>
+  static Eigen::Matrix<double, dim, dim> volumetric_rate_direction(const Eigen::Matrix<double, dim, dim>& F) {
+    return F;
+  }
 };
 
 }  // namespace cellspread
