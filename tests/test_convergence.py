@@ -59,6 +59,16 @@ class ThreeMesh(unittest.TestCase):
         self.assertIsNone(result["order"])
         self.assertAlmostEqual(result["band"], 3.0 * 0.09, delta=1e-12)
 
+    def test_crossing_near_the_finest_mesh_keeps_the_coarse_difference(self):
+        # 1.0, 1.5, 1.5001: p = 12 is no order of these schemes (two curves crossing); the band is
+        # 3 x the coarse difference over r = 3 x 0.25, not 3 x the last 0.0001.
+        result = convergence.three_mesh(1.0, 1.5, 1.5001)
+        self.assertIsNone(result["order"])
+        self.assertAlmostEqual(result["band"], 3.0 * 0.25, delta=1e-12)
+        # p = 4 (differences 0.16, 0.01) is above the range too: 3 x 0.08.
+        self.assertIsNone(convergence.three_mesh(1.0, 1.16, 1.17)["order"])
+        self.assertAlmostEqual(convergence.three_mesh(1.0, 1.16, 1.17)["band"], 3.0 * 0.08, delta=1e-12)
+
     def test_converged_and_missing_values(self):
         self.assertEqual(convergence.three_mesh(1.0, 1.0, 1.0)["band"], 0.0)
         self.assertIsNone(convergence.three_mesh(1.0, float("nan"), 1.0)["band"])

@@ -83,8 +83,8 @@ const std::vector<RunCase>& run_cases() {
       {"fig7_9_twin_director", "fig7_9_twin_director.toml", "", 1e-6,
        "contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
        {3.2e-6, 8.0e-6, 16.0e-6}},
-      // Fig. 10 on the twin, its case II to 0.4 t0 (1.5 s): the neo-Hookean substrate under imex,
-      // the study's one setting for all seven cases.
+      // Fig. 10 on the twin, its case II to 0.4 t0 (0.4 s): the neo-Hookean substrate's implicit
+      // lambda part under fast with the director, the study's one setting for all seven cases.
       {"fig10_12_twin_II", "fig10_12_twin.toml", "--case II --set time.t_end=8e-6", 1e-6,
        "contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
        {2.0e-6, 4.0e-6, 8.0e-6}},

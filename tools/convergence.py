@@ -12,9 +12,13 @@ and values f3 (coarse), f2, f1 (fine):
   GCI_32 = Fs |(f2 - f3) / f2| / (r^p - 1)
   R      = GCI_32 / (r^p GCI_21)                            1 in the asymptotic range
 with the safety factor Fs = 1.25 for a three-mesh study. Outside a monotone series (the two
-differences of opposite sign), or where p falls outside (0.5, 6), the three meshes are not in their
-asymptotic range: no order, no estimate, and the band falls back to Fs = 3 times the last
-difference (Roache's two-mesh rule with p unknown), flagged as such.
+differences of opposite sign), or where p falls outside (0.5, 3), the three meshes are not in their
+asymptotic range: no order, no estimate, and the band falls back to Fs = 3 times the larger of the
+last difference and the one before it over r (Roache's two-mesh rule with p unknown, and no smaller
+than first-order convergence from the coarse pair would leave), flagged as such. Why the upper 3:
+the schemes are at most second order, so an observed order above 3 is two curves crossing near the
+finest mesh, not convergence (measured: the Fig. 10 twin's case II at 0.1 t0, 1.714 / 1.737 / 1.737,
+gave p = 5.3 and a band of 0.0004 on the last difference alone).
 
 Pure functions of numbers: tests/test_convergence.py checks them on series with a known limit.
 """
@@ -23,7 +27,7 @@ import math
 
 SAFETY_FACTOR = 1.25  # Roache's Fs for a three-mesh study with an observed order
 FALLBACK_FACTOR = 3.0  # Roache's Fs when the order cannot be observed (two meshes, or not asymptotic)
-ORDER_RANGE = (0.5, 6.0)  # observed orders outside this are taken as out of the asymptotic range
+ORDER_RANGE = (0.5, 3.0)  # observed orders outside this are taken as out of the asymptotic range
 
 
 def three_mesh(coarse, medium, fine, ratio=2.0):
@@ -42,7 +46,7 @@ def three_mesh(coarse, medium, fine, ratio=2.0):
     if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values) or not ratio > 1.0:
         return result
     d_coarse, d_fine = medium - coarse, fine - medium
-    fallback = FALLBACK_FACTOR * abs(d_fine)
+    fallback = FALLBACK_FACTOR * max(abs(d_fine), abs(d_coarse) / ratio)
     if d_fine == 0.0 and d_coarse == 0.0:
         result.update(gci_fine=0.0, gci_medium=0.0, band=0.0, asymptotic=True, extrapolated=fine,
                       fine_to_extrapolated=0.0)

@@ -403,6 +403,40 @@ def equation_table(source, lines):
     lines += ["From [paper/README.md](README.md):", ""] + table + [""]
 
 
+ERROR_BAR_TABLES = [
+    ("Figs. 7-9: the twin's refinement series beside the 3D scene", "paper/twin/twin_vs_3d.md",
+     "cellspread run studies/fig7_9_twin_convergence.toml; tools/plot_twin.py"),
+    ("Figs. 7-9: the 3D scene with its substrate at 2x beside the twin", "paper/twin/3d_substrate2/twin_vs_3d.md",
+     "cellspread run studies/fig7_9_3d_vs_twin.toml; tools/plot_twin.py --three-d"),
+    ("Fig. 10: the seven substrates on the twin under one scheme, with bands, effects and the 3D sweep",
+     "paper/twin/fig10_twin.md",
+     "cellspread run studies/fig10_12_twin.toml --set mesh.refinement=K; studies/fig10_12_fast.toml; "
+     "tools/plot_twin_stiffness.py"),
+    ("Fig. 12: cos(theta-bar) against the cell mesh", "paper/fig12_mesh/fig12_mesh.md",
+     "cellspread run studies/fig12_mesh.toml; tools/plot_order_parameter_mesh.py"),
+]
+
+
+def error_bars_section(source, lines):
+    """The refinement series' tables (error bands, observed orders, effects with margins) as the
+    drawing tools wrote them beside their charts in the source tree; not rerun by the figures
+    command (paper/README.md has each command and its cost)."""
+    lines += ["## Error bars: refinement series", "",
+              "The tables below are the ones the series' drawing tools wrote from their runs (paper/README.md "
+              "gives each command and its cost; the figures command does not rerun them). Bands are the grid "
+              "convergence index (Fs = 1.25) where three meshes give an order, else 3 x the last change "
+              "(tools/convergence.py).", ""]
+    for title, relative, command in ERROR_BAR_TABLES:
+        path = os.path.join(source, relative)
+        lines += [f"### {title}", "", f"From `{relative}` ({command}).", ""]
+        if not os.path.isfile(path):
+            lines += ["(not there: run the command above)", ""]
+            continue
+        with open(path) as handle:
+            body = [line.rstrip("\n") for line in handle if not line.startswith("# ")]
+        lines += body + [""]
+
+
 def speed_section(data, lines):
     """The speed charts: the tables and captions tools/plot_speed.py wrote beside its charts."""
     lines += ["## Speed: work-precision, stability, scaling", ""]
@@ -447,6 +481,7 @@ def main(argv=None):
               "*Verification: contact-angle error (deg) of the 2D droplet against the smallest element (um) for 60, "
               "90, 120 deg, and against w/gamma_cm; the 2 deg tolerance shaded.*", ""]
     speed_section(data, lines)
+    error_bars_section(args.source, lines)
     calibration_section(args.source, lines)
     differences_section(fits, cases, args.fidelity, lines)
     equation_table(args.source, lines)
