@@ -124,7 +124,7 @@ def main():
         cells = [f"{row['instant']:.2f}"] + [number(v) for v in row["twin"]]
         gci = percent(row["gci_fine"])
         if row["gci_fine"] is not None and not row["asymptotic"]:
-            gci += " (3 x last difference)"
+            gci += " (not asymptotic: 3 x the larger of the last change and the one before over 2)"
         offset = (None if row["extrapolated"] is None else row["twin"][-1] / row["extrapolated"] - 1.0)
         cells += [number(row["order"], 2), number(row["extrapolated"]), gci, percent(offset)]
         if three_d:
