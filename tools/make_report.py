@@ -424,8 +424,8 @@ def error_bars_section(source, lines):
     lines += ["## Error bars: refinement series", "",
               "The tables below are the ones the series' drawing tools wrote from their runs (paper/README.md "
               "gives each command and its cost; the figures command does not rerun them). Bands are the grid "
-              "convergence index (Fs = 1.25) where three meshes give an order, else 3 x the last change "
-              "(tools/convergence.py).", ""]
+              "convergence index (Fs = 1.25) where three meshes give an order in (0.5, 3), else 3 x the larger "
+              "of the last change and the one before over 2 (tools/convergence.py).", ""]
     for title, relative, command in ERROR_BAR_TABLES:
         path = os.path.join(source, relative)
         lines += [f"### {title}", "", f"From `{relative}` ({command}).", ""]
