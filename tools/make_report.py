@@ -10,6 +10,7 @@ reported as missing, not guessed), links the figures of OUT/figures/ and writes 
 
 import argparse
 import datetime
+import json
 import os
 import sys
 
@@ -403,6 +404,73 @@ def equation_table(source, lines):
     lines += ["From [paper/README.md](README.md):", ""] + table + [""]
 
 
+def read_json(path):
+    if not os.path.isfile(path):
+        return None
+    with open(path) as handle:
+        return json.load(handle)
+
+
+def claims_section(source, lines):
+    """The paper's claims of Figs. 10 and 12 against the converged answers: each claim, the paper's
+    value, ours with its margin, and the verdict (resolved only where a difference exceeds twice
+    its margin), from the series' summaries (paper/twin/fig10_twin.json, paper/fig12_mesh/
+    fig12_mesh.json) that the drawing tools wrote."""
+    lines += ["## Claims against the converged answers", "",
+              "Each number below is read from the refinement series' summaries (the twin under one scheme for "
+              "Fig. 10; the 3D cell meshes n = 10, 14, 18 for Fig. 12). Margins: the sum of the two cases' bands "
+              "(tools/convergence.py); a difference is resolved where it exceeds twice its margin.", "",
+              "| claim (paper) | paper's value | ours, with margin | verdict |", "|---|---|---|---|"]
+    fig10 = read_json(os.path.join(source, "paper", "twin", "fig10_twin.json"))
+    if fig10 is None:
+        lines += ["| Fig. 10 claims | - | (no paper/twin/fig10_twin.json: run tools/plot_twin_stiffness.py) | - |"]
+    else:
+        effects = {e["b"] + "-" + e["a"]: e for e in fig10["effects"]}
+        meshes = "k = " + ", ".join(str(k) for k in fig10["refinements"])
+
+        def describe(effect):
+            rows = effect["instants"]
+            text = "; ".join(f"{r['t_over_t0']:.1f} t0: {r['difference']:+.3f} +- {r['margin']:.3f}" for r in rows)
+            resolved = [f"{r['t_over_t0']:.1f}" for r in rows if r["resolved"]]
+            return text, resolved
+
+        ordering = [effects.get("II-I"), effects.get("III-II")]
+        if all(ordering):
+            texts = [describe(e) for e in ordering]
+            both = sorted(set(texts[0][1]) & set(texts[1][1]))
+            positive = all(r["difference"] > 0 for e in ordering for r in e["instants"])
+            verdict = ("holds at every instant" if positive else "does not hold at every instant") + (
+                f"; both steps resolved at {', '.join(both)} t0" if both else "; both steps resolved at no instant")
+            lines.append(f"| at a fixed instant, the stiffer substrate (I -> II -> III) spreads more (Sec. 3.3) | "
+                         f"I < II < III | A/A0 differences II - I: {texts[0][0]}; III - II: {texts[1][0]} ({meshes}) | "
+                         f"{verdict} |")
+        stiffness, adhesion = effects.get("E_III_eps_II-E_I_eps_II"), effects.get("E_II_eps_III-E_II_eps_I")
+        if stiffness and adhesion:
+            s_text, s_resolved = describe(stiffness)
+            a_text, a_resolved = describe(adhesion)
+            verdict = (f"stiffness alone resolved at {', '.join(s_resolved) + ' t0' if s_resolved else 'no instant'}, "
+                       f"adhesion alone at {', '.join(a_resolved) + ' t0' if a_resolved else 'no instant'}: ")
+            verdict += ("the ordering comes from the adhesion that Eq. 49-51 tie to E" if len(a_resolved) > len(s_resolved)
+                        else "neither factor dominates within the margins")
+            lines.append(f"| the spread follows the stiffness (Sec. 3.3: \"the stiffer the substrate, the more the cell "
+                         f"spreads\"; eps raised with E by assumption, Eq. 49-51) | E the cause | stiffness alone "
+                         f"(E = 2 -> 10 E0 at eps_II): {s_text}; adhesion alone (eps_I -> eps_III at E_II): {a_text} | "
+                         f"{verdict} |")
+    fig12 = read_json(os.path.join(source, "paper", "fig12_mesh", "fig12_mesh.json"))
+    if fig12 is None:
+        lines += ["| Fig. 12 claims | - | (no paper/fig12_mesh/fig12_mesh.json: run tools/plot_order_parameter_mesh.py) | - |"]
+    else:
+        rms = ", ".join(f"n = {m['n']}: {m['rms_whole_cell']:.3f}" for m in fig12)
+        m4 = ", ".join(f"{(m['cuts'].get('1000') or {}).get('m4', float('nan')):.3f}" for m in fig12)
+        growing = all(b["rms_whole_cell"] > a["rms_whole_cell"] for a, b in zip(fig12, fig12[1:]))
+        verdict = ("a mesh pattern: cos(theta-bar) is 0 in the continuum (verification "
+                   "axisymmetric_order_parameter_vanishes) and " + ("grows" if growing else "does not shrink") +
+                   " with refinement in 3D")
+        lines.append(f"| the cos(theta-bar) pattern on the cuts shows the dipole field's torques on the centre (Fig. 12) | "
+                     f"a four-fold pattern | whole-cell rms {rms}; four-fold amplitude at 1000 nm {m4} | {verdict} |")
+    lines.append("")
+
+
 ERROR_BAR_TABLES = [
     ("Figs. 7-9: the twin's refinement series beside the 3D scene", "paper/twin/twin_vs_3d.md",
      "cellspread run studies/fig7_9_twin_convergence.toml; tools/plot_twin.py"),
@@ -481,6 +549,7 @@ def main(argv=None):
               "*Verification: contact-angle error (deg) of the 2D droplet against the smallest element (um) for 60, "
               "90, 120 deg, and against w/gamma_cm; the 2 deg tolerance shaded.*", ""]
     speed_section(data, lines)
+    claims_section(args.source, lines)
     error_bars_section(args.source, lines)
     calibration_section(args.source, lines)
     differences_section(fits, cases, args.fidelity, lines)

@@ -21,10 +21,12 @@ and over the whole cell the volume-weighted rms of cos(theta-bar) and the |m|-we
 mesh with its ratio and the observed order ln(a_coarse / a_fine) / ln(n_fine / n_coarse) (positive:
 shrinking with h). Writes OUT/fig12_mesh.png (the 1000 nm cut of every mesh on one scale, the
 amplitudes against n, the radial profiles of p.e_theta and |p|) and OUT/fig12_mesh.md (the table),
-and prints the table. Refuses with one line on stderr and exit code 2, writing nothing: a SWEEP that
+and OUT/fig12_mesh.json (the whole-cell and per-cut measures per mesh, for tools/make_report.py's
+claims table), and prints the table. Refuses with one line on stderr and exit code 2, writing nothing: a SWEEP that
 is not a folder, no 3D case with the director in it.
 """
 
+import json
 import math
 import os
 import sys
@@ -266,6 +268,12 @@ def main(argv):
                      "every value below is discretisation. Order: ln(a_coarse / a_fine) / ln(n_fine / n_coarse), "
                      "positive when the measure shrinks with h.\n\n")
         handle.write("\n".join(lines) + "\n")
+    with open(os.path.join(out, "fig12_mesh.json"), "w") as handle:
+        json.dump([{"n": case["n"], "t_over_t0": case["time"] / T0_S, "rms_whole_cell": whole["rms"],
+                    "cuts": {f"{round(h * 1e9)}": None if cut is None else
+                             {"rms": cut["rms"], "m4": cut["m4"], "mean_abs_p_Pa": cut["p"]}
+                             for h, cut in cuts.items()}}
+                   for case, (whole, cuts) in zip(cases, measures)], handle, indent=1)
     draw(cases, measures, out)
     print("\n".join(lines))
     return 0

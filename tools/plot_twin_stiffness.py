@@ -20,6 +20,8 @@ halved (--set mesh.refinement=2, 4, 8). Writes into OUT (created if needed):
                   alone at eps_II (E_III_eps_II - E_I_eps_II) and the adhesion alone at E_II
                   (E_II_eps_III - E_II_eps_I); then each case's status and cost (steps and wall
                   seconds from /provenance, one thread per case);
+  fig10_twin.json the effects as numbers (instant, difference, margin, resolved) and the finest
+                  mesh's values with their bands, for tools/make_report.py's claims table;
 and prints the tables. With --three-d, a 3D sweep of the same seven cases (studies/fig10_12_fast.toml)
 is set beside the finest twin mesh: its A/A0 at the instants, the difference in percent and whether
 it lies within the twin's band, and its curves dashed-dotted in the chart. A/A0 is the contact line between the nodes (series
@@ -31,6 +33,7 @@ draw it refuses with one line on stderr and exit code 2, writing nothing: a SWEE
 folder, a sweep without any case result, a case that is not an axisymmetric run.
 """
 
+import json
 import math
 import os
 import sys
@@ -159,6 +162,30 @@ EFFECTS = [
     ("stiffness alone at eps_II: E_III_eps_II - E_I_eps_II", "E_I_eps_II", "E_III_eps_II"),
     ("adhesion alone at E_II: E_II_eps_III - E_II_eps_I", "E_II_eps_I", "E_II_eps_III"),
 ]
+
+
+def summary(sweeps):
+    """The finest mesh's values with bands and the effects with margins, as plain numbers."""
+    finest = {}
+    for name, *_ in CASES:
+        rows = []
+        for instant in INSTANTS:
+            fine, band, order = finest_with_band(sweeps, name, instant)
+            rows.append({"t_over_t0": instant, "value": fine if math.isfinite(fine) else None, "band": band,
+                         "order": order})
+        finest[name] = rows
+    effects = []
+    for label, a, b in EFFECTS:
+        rows = []
+        for instant in INSTANTS:
+            fa, ba, _ = finest_with_band(sweeps, a, instant)
+            fb, bb, _ = finest_with_band(sweeps, b, instant)
+            if math.isfinite(fa) and math.isfinite(fb) and ba is not None and bb is not None:
+                rows.append({"t_over_t0": instant, "difference": fb - fa, "margin": ba + bb,
+                             "resolved": abs(fb - fa) > 2.0 * (ba + bb)})
+        effects.append({"effect": label, "a": a, "b": b, "instants": rows})
+    meshes = [sweep[next(iter(sweep))]["refinement"] for sweep in sweeps]
+    return {"refinements": meshes, "finest": finest, "effects": effects}
 
 
 def table(sweeps, three_d=None):
@@ -335,6 +362,8 @@ def main():
     chart(sweeps, png, three_d)
     with open(os.path.join(out, "fig10_twin.md"), "w", encoding="utf-8") as md:
         md.write(text)
+    with open(os.path.join(out, "fig10_twin.json"), "w", encoding="utf-8") as handle:
+        json.dump(summary(sweeps), handle, indent=1)
     print(text, end="")
     print(f"wrote {png} and {os.path.join(out, 'fig10_twin.md')}")
 
