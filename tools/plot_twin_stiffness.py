@@ -164,6 +164,18 @@ EFFECTS = [
 ]
 
 
+def effect_at(sweeps, a, b, instant):
+    """Case b minus case a at `instant` on the finest mesh with its margin (the two bands summed) and
+    whether it is resolved (|b - a| > 2 x margin); None where either value or band is missing."""
+    fa, ba, _ = finest_with_band(sweeps, a, instant)
+    fb, bb, _ = finest_with_band(sweeps, b, instant)
+    if not (math.isfinite(fa) and math.isfinite(fb)) or ba is None or bb is None:
+        return None
+    difference, margin = fb - fa, ba + bb
+    return {"t_over_t0": instant, "difference": difference, "margin": margin,
+            "resolved": abs(difference) > 2.0 * margin}
+
+
 def summary(sweeps):
     """The finest mesh's values with bands and the effects with margins, as plain numbers."""
     finest = {}
@@ -176,13 +188,7 @@ def summary(sweeps):
         finest[name] = rows
     effects = []
     for label, a, b in EFFECTS:
-        rows = []
-        for instant in INSTANTS:
-            fa, ba, _ = finest_with_band(sweeps, a, instant)
-            fb, bb, _ = finest_with_band(sweeps, b, instant)
-            if math.isfinite(fa) and math.isfinite(fb) and ba is not None and bb is not None:
-                rows.append({"t_over_t0": instant, "difference": fb - fa, "margin": ba + bb,
-                             "resolved": abs(fb - fa) > 2.0 * (ba + bb)})
+        rows = [effect for effect in (effect_at(sweeps, a, b, instant) for instant in INSTANTS) if effect is not None]
         effects.append({"effect": label, "a": a, "b": b, "instants": rows})
     meshes = [sweep[next(iter(sweep))]["refinement"] for sweep in sweeps]
     return {"refinements": meshes, "finest": finest, "effects": effects}
@@ -231,14 +237,12 @@ def table(sweeps, three_d=None):
         for label, a, b in EFFECTS:
             cells = [label]
             for instant in INSTANTS:
-                fa, ba, _ = finest_with_band(sweeps, a, instant)
-                fb, bb, _ = finest_with_band(sweeps, b, instant)
-                if not (math.isfinite(fa) and math.isfinite(fb)) or ba is None or bb is None:
+                effect = effect_at(sweeps, a, b, instant)
+                if effect is None:
                     cells.append("-")
                     continue
-                difference, margin = fb - fa, ba + bb
-                verdict = "resolved" if abs(difference) > 2.0 * margin else "not resolved"
-                cells.append(f"{difference:+.3f} +- {margin:.3f} ({verdict})")
+                verdict = "resolved" if effect["resolved"] else "not resolved"
+                cells.append(f"{effect['difference']:+.3f} +- {effect['margin']:.3f} ({verdict})")
             lines.append("| " + " | ".join(cells) + " |")
     if three_d:
         lines += ["", f"The 3D sweep beside the twin's finest mesh ({labels[-1]}): 3D A/A0, its difference from the "
