@@ -576,16 +576,20 @@ TEST(Nematic, ImplicitDiffusionDampsTheAlternatingModeAsBackwardEuler) {
 
 // The implicit diffusion on the paper's cell mesh (above the parallel thresholds), anchored on
 // its outer faces and moving, at dt = 1e-9 s (about 8 times the director's explicit limit on
-// it): the director bit for bit the same on 1 and 2 threads (the solve's dot products are
-// serial sums in node order), |h| bounded (diffusion and rotation do not amplify it) and the
-// held nodes on the unit normals.
-TEST(Nematic, ImplicitDiffusionIsTheSameOnOneAndTwoThreads) {
+// it): the director bit for bit the same on 1, 2 and 3 threads (the solve split by owner
+// computes, its dot products summed in fixed node blocks: the same on any team; 3 threads are
+// more parts than this machine's cores), |h| bounded (diffusion and rotation do not amplify
+// it) and the held nodes on the unit normals.
+TEST(Nematic, ImplicitDiffusionIsTheSameOnOneTwoAndThreeThreads) {
   const Mesh<3> mesh = make_ball<3>({5.0 * micron, 10, 5, 0.358, 1.0}, Vec<3>::Zero());
   const auto one = paper_cell_steps(mesh, 1, 1e-9, true);
-  const auto two = paper_cell_steps(mesh, 2, 1e-9, true);
   EXPECT_GT(one.diffusion_iterations, 0);
-  EXPECT_TRUE(bitwise_equal(one.director, two.director));
-  EXPECT_TRUE(bitwise_equal(one.forces, two.forces));
+  for (const int threads : {2, 3}) {
+    const auto many = paper_cell_steps(mesh, threads, 1e-9, true);
+    EXPECT_TRUE(bitwise_equal(one.director, many.director)) << threads << " threads";
+    EXPECT_TRUE(bitwise_equal(one.forces, many.forces)) << threads << " threads";
+    EXPECT_EQ(one.diffusion_iterations, many.diffusion_iterations) << threads << " threads";
+  }
   for (int n = 0; n < mesh.node_count(); ++n) {
     // The radial unit start: 1e-6 allows the Landau and flow terms over the 3 ns.
     EXPECT_LE(one.director[n].norm(), 1.0 + 1e-6) << "node " << n;

@@ -574,96 +574,168 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
 }
 
 template <int dim>
-void NematicTerm<dim>::diffusion_operator(std::span<const Vec<dim>> y, double weight, std::vector<Vec<dim>>& product) {
-  stiffness_pass_element_matrices(y);
-  const int nodes = static_cast<int>(h_.size());
-#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
-  for (int n = 0; n < nodes; ++n) {
-    product[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(mass_[n] * y[n] + weight * stiffness_h_[n]);
+void NematicTerm<dim>::refresh_diffusion_partition() {
+  const int threads = element_count() > kParallelElements ? omp_get_max_threads() : 1;
+  if (diffusion_partition_.threads == threads) return;
+  diffusion_partition_ = partition_mesh(elements_, static_cast<int>(h_.size()), threads);
+  constexpr int lanes = ElementBatch::lanes;
+  diffusion_parts_.assign(diffusion_partition_.parts.size(), DiffusionPart{});
+  for (std::size_t t = 0; t < diffusion_parts_.size(); ++t) {
+    const std::vector<int>& elements = diffusion_partition_.parts[t].elements;
+    const int count = static_cast<int>(elements.size());
+    DiffusionPart& part = diffusion_parts_[t];
+    part.batches.resize(static_cast<std::size_t>((count + lanes - 1) / lanes));
+    for (std::size_t b = 0; b < part.batches.size(); ++b) {
+      ElementBatch& batch = part.batches[b];
+      batch.first = static_cast<int>(b) * lanes;
+      batch.count = std::min(lanes, count - batch.first);
+      for (int l = 0; l < lanes; ++l) {
+        const auto& element = elements_[elements[batch.first + (l < batch.count ? l : 0)]];
+        for (int a = 0; a < corners<dim>; ++a) batch.nodes[l][a] = element[a];
+      }
+    }
+    part.stiffness.assign(part.batches.size(), ElementMatrixBatch{});
+    part.slots.assign(static_cast<std::size_t>(count) * corners<dim>, Vec<dim>::Zero());
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::copy_part_stiffness(int part) {
+  constexpr int lanes = ElementBatch::lanes;
+  const std::vector<int>& elements = diffusion_partition_.parts[static_cast<std::size_t>(part)].elements;
+  std::vector<ElementMatrixBatch>& stiffness = diffusion_parts_[static_cast<std::size_t>(part)].stiffness;
+  for (std::size_t k = 0; k < elements.size(); ++k) {
+    const ElementMatrixBatch& source = element_stiffness_[static_cast<std::size_t>(elements[k] / lanes)];
+    ElementMatrixBatch& target = stiffness[k / lanes];
+    const int from = elements[k] % lanes;
+    const int to = static_cast<int>(k % lanes);
+    for (int i = 0; i < ElementMatrixBatch::entries; ++i) target.upper[i][to] = source.upper[i][from];
+  }
+}
+
+template <int dim>
+void NematicTerm<dim>::diffusion_operator_part(int part, std::span<const Vec<dim>> y, double weight,
+                                               std::vector<Vec<dim>>& product) {
+  DiffusionPart& local = diffusion_parts_[static_cast<std::size_t>(part)];
+  for (std::size_t b = 0; b < local.batches.size(); ++b) {
+    director_element_matrices_apply<dim>(local.batches[b], local.stiffness[b], y, local.slots.data());
+  }
+  // Each owned node sums its slots in element order, as gather_slot_vectors does.
+  const ThreadPartition::Part& owned = diffusion_partition_.parts[static_cast<std::size_t>(part)];
+  const int first = diffusion_partition_.node_begin[static_cast<std::size_t>(part)];
+  const int count = diffusion_partition_.node_begin[static_cast<std::size_t>(part) + 1] - first;
+  for (int i = 0; i < count; ++i) {
+    const int n = first + i;
+    Vec<dim> stiffness = Vec<dim>::Zero();
+    for (int k = owned.slot_offsets[i]; k < owned.slot_offsets[i + 1]; ++k) stiffness += local.slots[owned.local_slots[k]];
+    product[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(mass_[n] * y[n] + weight * stiffness);
   }
 }
 
 template <int dim>
 void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state, double dt) {
   const std::vector<Vec<dim>>& x = state.bodies[body_].x;
-  const int nodes = static_cast<int>(h_.size());
+  const std::size_t nodes = h_.size();
   last_substeps_ = 1;
   // K_e and M of x^n: the Gauss geometry and M of the Laplacian pass at x^n are in the buffers
   // (advance() made sure), as for the substeps.
   assemble_element_stiffness_matrices();
+  refresh_diffusion_partition();
+  const ThreadPartition& partition = diffusion_partition_;
   const double weight = dt * constants_.gamma;  // m^2
-  // The Jacobi preconditioner: M_a + dt gamma K_aa, K_aa from the corners' diagonal entries.
   constexpr int n_corners = corners<dim>;
-  for (int n = 0; n < nodes; ++n) {
-    double diagonal = 0.0;
-    for (int k = adjacency_offsets_[n]; k < adjacency_offsets_[n + 1]; ++k) {
-      const int e = adjacency_slots_[k] / n_corners;
-      const int a = adjacency_slots_[k] % n_corners;
-      diagonal += element_stiffness_[e / ElementBatch::lanes].upper[a * (a + 1) / 2 + a][e % ElementBatch::lanes];
-    }
-    diffusion_diagonal_[n] = mass_[n] + weight * diagonal;
-  }
-  // h* = R (h^n + dt r_0) at the free nodes (the start of the iterations), R the step's Cayley
-  // rotation by the spin, and the held nodes' values: the normals at x^(n+1). The rotation comes
-  // before the solve, so the diffusion damps its node-to-node differences as it damps the rest;
-  // applied after the solve (h^(n+1) = R y) they reach s = eta K h / M undamped, a force that
-  // answers v^(n+1/2) with a stiffness growing like dt (reference/numerics.md, "The twin's
-  // implicit director": the same loop inverted a contact-line element of the 3D scene at
-  // dt ~ 1e-8 s, 0.12 t0).
-#pragma omp parallel for schedule(static) if (nodes > static_cast<int>(kParallelThreshold))
-  for (int n = 0; n < nodes; ++n) {
-    if (is_anchored(n)) continue;
-    const Tensor& l = nodal_velocity_gradient_[n];
-    nodal_rotation_[n] = cayley_rotation<dim>(0.5 * (l - l.transpose()), dt);
-    next_h_[n] = nodal_rotation_[n] * (h_[n] + dt * director_rate_without_spin<dim>(h_[n], Vec<dim>::Zero(), l, constants_));
-    diffusion_rhs_[n] = mass_[n] * next_h_[n];
-  }
-  apply_anchoring(x, next_h_);
-  // Preconditioned conjugate gradients on the free nodes (the held ones stay as set). Their sums
-  // run serially in node order (the same on any thread count): measured on two threads, sums
-  // over 16 fixed node chunks on the team, and the vector updates there, were slower (25.8
-  // against 24.5 s to 0.2 t0 on the paper scene; 8.1 against 7.9 s on one thread): a few
-  // microseconds of work per loop.
-  const auto dot = [&](const std::vector<Vec<dim>>& a, const std::vector<Vec<dim>>& b) {
-    double sum = 0.0;
-    for (int n = 0; n < nodes; ++n) sum += a[n].dot(b[n]);
-    return sum;
+  constexpr int lanes = ElementBatch::lanes;
+  const auto node_range = [&](int part) {
+    return std::pair{partition.node_begin[static_cast<std::size_t>(part)],
+                     partition.node_begin[static_cast<std::size_t>(part) + 1]};
   };
-  double rhs_squared = 0.0;
-  for (int n = 0; n < nodes; ++n) {
-    if (!is_anchored(n)) rhs_squared += diffusion_rhs_[n].squaredNorm();
-  }
+  // Per part: its copy of the element matrices; the Jacobi preconditioner M_a + dt gamma K_aa
+  // (K_aa from the corners' diagonal entries, in element order); h* = R (h^n + dt r_0) at the
+  // free nodes (the start of the iterations), R the step's Cayley rotation by the spin. The
+  // rotation comes before the solve, so the diffusion damps its node-to-node differences as it
+  // damps the rest; applied after the solve (h^(n+1) = R y) they reach s = eta K h / M undamped,
+  // a force that answers v^(n+1/2) with a stiffness growing like dt (reference/numerics.md, "The
+  // twin's implicit director": the same loop inverted a contact-line element of the 3D scene at
+  // dt ~ 1e-8 s, 0.12 t0).
+  for_each_part(partition, [&](int part) {
+    copy_part_stiffness(part);
+    const ThreadPartition::Part& owned = partition.parts[static_cast<std::size_t>(part)];
+    const std::vector<ElementMatrixBatch>& stiffness = diffusion_parts_[static_cast<std::size_t>(part)].stiffness;
+    const auto [first, end] = node_range(part);
+    for (int n = first; n < end; ++n) {
+      double diagonal = 0.0;
+      for (int k = owned.slot_offsets[n - first]; k < owned.slot_offsets[n - first + 1]; ++k) {
+        const int local = owned.local_slots[k] / n_corners;
+        const int a = owned.local_slots[k] % n_corners;
+        diagonal += stiffness[static_cast<std::size_t>(local / lanes)].upper[a * (a + 1) / 2 + a][local % lanes];
+      }
+      diffusion_diagonal_[n] = mass_[n] + weight * diagonal;
+      if (is_anchored(n)) continue;
+      const Tensor& l = nodal_velocity_gradient_[n];
+      nodal_rotation_[n] = cayley_rotation<dim>(0.5 * (l - l.transpose()), dt);
+      next_h_[n] = nodal_rotation_[n] * (h_[n] + dt * director_rate_without_spin<dim>(h_[n], Vec<dim>::Zero(), l, constants_));
+      diffusion_rhs_[n] = mass_[n] * next_h_[n];
+    }
+  });
+  apply_anchoring(x, next_h_);
+  // Preconditioned conjugate gradients on the free nodes (the held ones stay as set). Each
+  // operation is one parallel region: the part's node loop (and operator apply), a barrier, then
+  // its share of the dot products in fixed blocks (PartitionedSum): the same bits on any team size.
+  const auto free_rhs_squared = [&](std::size_t n) { return is_anchored(static_cast<int>(n)) ? 0.0 : diffusion_rhs_[n].squaredNorm(); };
+  const double rhs_squared = deterministic_sum(nodes, partition, free_rhs_squared);
   const double stop_squared = kDiffusionTolerance * kDiffusionTolerance * rhs_squared;
+  const auto residual_dot_preconditioned = [&](std::size_t n) {
+    return diffusion_residual_[n].squaredNorm() / diffusion_diagonal_[n];
+  };
+  const auto residual_squared = [&](std::size_t n) { return diffusion_residual_[n].squaredNorm(); };
+  const auto loop_then_norms = [&](auto&& loop) {
+    PartitionedSum preconditioned(nodes, partition);
+    PartitionedSum stopping(nodes, partition);
+    for_each_part_twice(
+        partition, loop,
+        [&](int part) {
+          preconditioned.add_part(part, residual_dot_preconditioned);
+          stopping.add_part(part, residual_squared);
+        });
+    return ConjugateGradientNorms{preconditioned.total(), stopping.total()};
+  };
   const ConjugateGradientOutcome outcome = solve_conjugate_gradients(
       ConjugateGradientSteps{
           [&] {
-            diffusion_operator(next_h_, weight, diffusion_product_);
-            for (int n = 0; n < nodes; ++n) {
-              diffusion_residual_[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(diffusion_rhs_[n] - diffusion_product_[n]);
-              diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n];
-            }
-            return ConjugateGradientNorms{dot(diffusion_residual_, diffusion_direction_),
-                                          dot(diffusion_residual_, diffusion_residual_)};
+            return loop_then_norms([&](int part) {
+              diffusion_operator_part(part, next_h_, weight, diffusion_product_);
+              const auto [first, end] = node_range(part);
+              for (int n = first; n < end; ++n) {
+                diffusion_residual_[n] = is_anchored(n) ? Vec<dim>::Zero() : Vec<dim>(diffusion_rhs_[n] - diffusion_product_[n]);
+                diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n];
+              }
+            });
           },
           [&] {
-            diffusion_operator(diffusion_direction_, weight, diffusion_product_);
-            return dot(diffusion_direction_, diffusion_product_);
+            PartitionedSum curvature(nodes, partition);
+            for_each_part_twice(
+                partition, [&](int part) { diffusion_operator_part(part, diffusion_direction_, weight, diffusion_product_); },
+                [&](int part) {
+                  curvature.add_part(part, [&](std::size_t n) { return diffusion_direction_[n].dot(diffusion_product_[n]); });
+                });
+            return curvature.total();
           },
           [&](double alpha) {
-            // Both residual sums in the update's pass, in node order as dot() would sum them.
-            ConjugateGradientNorms norms;
-            for (int n = 0; n < nodes; ++n) {
-              next_h_[n] += alpha * diffusion_direction_[n];
-              diffusion_residual_[n] -= alpha * diffusion_product_[n];
-              norms.residual_dot_preconditioned += diffusion_residual_[n].squaredNorm() / diffusion_diagonal_[n];
-              norms.stopping_measure += diffusion_residual_[n].dot(diffusion_residual_[n]);
-            }
-            return norms;
+            return loop_then_norms([&](int part) {
+              const auto [first, end] = node_range(part);
+              for (int n = first; n < end; ++n) {
+                next_h_[n] += alpha * diffusion_direction_[n];
+                diffusion_residual_[n] -= alpha * diffusion_product_[n];
+              }
+            });
           },
           [&](double beta) {
-            for (int n = 0; n < nodes; ++n) {
-              diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n] + beta * diffusion_direction_[n];
-            }
+            for_each_part(partition, [&](int part) {
+              const auto [first, end] = node_range(part);
+              for (int n = first; n < end; ++n) {
+                diffusion_direction_[n] = diffusion_residual_[n] / diffusion_diagonal_[n] + beta * diffusion_direction_[n];
+              }
+            });
           }},
       stop_squared, kDiffusionMaxIterations);
   if (!outcome.converged) {

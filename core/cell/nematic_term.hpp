@@ -74,8 +74,9 @@
 // r_0 the rate without spin and without gamma lap h (director_rate_without_spin with lap h = 0),
 // K and M those of x^n (the element matrices K_e, as the substeps use), the held nodes' y the
 // normals at x^(n+1) (Dirichlet rows). M + dt gamma K is symmetric positive definite on the
-// free nodes: conjugate gradients with the Jacobi preconditioner, the dot products summed
-// serially in node order (the result independent of the thread count), to kDiffusionTolerance.
+// free nodes: conjugate gradients with the Jacobi preconditioner to kDiffusionTolerance, split
+// over the team by owner computes (DiffusionPart below), the dot products summed in fixed node
+// blocks (solver/deterministic_sum.hpp: the result independent of the thread count).
 // Unconditionally stable for the diffusion (the mode of eigenvalue lambda of M^-1 K decays by
 // 1 / (1 + dt gamma lambda) per step), first order in dt like the substeps; the iterations grow
 // as sqrt(dt / limit) instead of the substeps' dt / limit. R, the Cayley rotation by each node's
@@ -106,8 +107,8 @@
 // the radial rate of r(h); eps^2 / gamma at |h| = 1).
 //
 // Determinism: element passes write per-element buffers (parallel over elements), nodal sums
-// gather them in element order (parallel over nodes): results do not depend on the thread
-// count, bit for bit.
+// gather them in element order (parallel over nodes; the implicit diffusion's over its
+// partition's parts): results do not depend on the thread count, bit for bit.
 //
 // Batches. The Laplacian, stress and element-matrix passes compute four consecutive elements
 // side by side (one SIMD lane each, util/simd.hpp, fem/element_lanes.hpp), each lane the
@@ -127,6 +128,7 @@
 #include "fem/q1.hpp"
 #include "mesh/mesh.hpp"
 #include "solver/system.hpp"
+#include "util/thread_partition.hpp"
 
 #include <array>
 #include <functional>
@@ -300,8 +302,13 @@ class NematicTerm final : public DirectorField<dim> {
   int substep_count(double dt) const;
   /// The implicit diffusion's update of h (advance() with implicit_diffusion_), positions x^(n+1).
   void advance_implicit_diffusion(const SystemState<dim>& state, double dt);
-  /// (M + w K) y into product at the free nodes, 0 at the held ones (K from element_stiffness_).
-  void diffusion_operator(std::span<const Vec<dim>> y, double weight, std::vector<Vec<dim>>& product);
+  /// (M + w K) y into product at the free nodes of `part`'s node range, 0 at the held ones (K
+  /// from the part's copy of the element matrices; see DiffusionPart).
+  void diffusion_operator_part(int part, std::span<const Vec<dim>> y, double weight, std::vector<Vec<dim>>& product);
+  /// The diffusion solve's partition and per-part batches for the current team size (built
+  /// once per team size), and the part's element matrices copied from element_stiffness_.
+  void refresh_diffusion_partition();
+  void copy_part_stiffness(int part);
   /// lambda_max(M_e^-1 K_e) of element e at positions x (lumped element masses), 1/m^2.
   double element_diffusion_eigenvalue_bound(std::span<const Vec<dim>> x, int element) const;
   /// R of the polar decomposition F = R U at the centre of element e (F from X to x).
@@ -371,7 +378,21 @@ class NematicTerm final : public DirectorField<dim> {
     Lanes4 weighted_volume[Element::gauss_point_count];            ///< w_q det J_q, m^3 (m^2 in 2D)
   };
   std::vector<BatchGeometry> batch_geometry_;
-  std::vector<ElementMatrixBatch> element_stiffness_;  ///< K_e per batch (max_substeps > 1 only)
+  std::vector<ElementMatrixBatch> element_stiffness_;  ///< K_e per batch (substeps or the implicit diffusion)
+  /// The implicit diffusion's conjugate gradients split over the team by owner computes
+  /// (util/thread_partition.hpp): part t applies K_e of every element touching its node range,
+  /// from its own copy of their matrices into its own slots, and gathers, updates and sums only
+  /// its own nodes. Within an iteration no cache line one core writes is then read by the other
+  /// but the border nodes' values. Split by element index with a serial gather, every apply's
+  /// slots and vectors crossed cores and two threads were slower than one (BENCHMARKS.md).
+  struct DiffusionPart {
+    std::vector<ElementBatch> batches;            ///< the part's elements four by four; first: local index
+    std::vector<int> elements;                    ///< global index of each local element
+    std::vector<ElementMatrixBatch> stiffness;    ///< K_e of the part's elements, per batch
+    std::vector<Vec<dim>> slots;                  ///< (K y) per local element * 2^dim + corner
+  };
+  ThreadPartition diffusion_partition_;
+  std::vector<DiffusionPart> diffusion_parts_;
   std::vector<Vec<dim>> anchored_normals_;  ///< work buffer of apply_anchoring
   /// Free-surface anchoring: the source of the faces' contact weights (empty: all free), per
   /// anchored face 1 while free, per candidate node 1 while anchored, and the weights' buffer.
