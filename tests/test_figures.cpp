@@ -11,6 +11,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 
 namespace {
 
@@ -49,6 +50,39 @@ TEST(Figures, FidelityNamesParse) {
   EXPECT_THROW(cellspread::parse_figures_part("fig13"), cellspread::InputError);
 }
 
+// The converged fidelity's series: every study in the source tree, loadable with the series' own
+// overrides, its folder named once; every case a table draws is a case of its series, and the
+// twin's series refine by halving (the tables' observed order assumes r = 2).
+TEST(Figures, ConvergedSeriesAndTheirTablesAgree) {
+  EXPECT_EQ(cellspread::parse_fidelity("converged"), cellspread::Fidelity::converged);
+  const std::string studies = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/";
+  std::map<std::string, cellspread::Study> series;
+  for (const cellspread::ConvergenceStudy& study : cellspread::convergence_studies()) {
+    EXPECT_EQ(series.count(study.label), 0u) << study.label << " twice";
+    ASSERT_TRUE(std::filesystem::is_regular_file(studies + study.study)) << study.study;
+    series.emplace(study.label, cellspread::load_study(studies + study.study, study.overrides));
+    EXPECT_FALSE(series.at(study.label).sweep.empty()) << study.study << ": the figures run a sweep's cases";
+  }
+  const auto has_case = [&](const std::string& label, const std::string& name) {
+    if (series.count(label) == 0) return false;
+    for (const cellspread::SweepCase& sweep_case : series.at(label).sweep) {
+      if (sweep_case.name == name) return true;
+    }
+    return false;
+  };
+  for (const cellspread::TwinTable& table : cellspread::twin_tables()) {
+    for (const std::string& name : table.cases) EXPECT_TRUE(has_case(table.series, name)) << table.folder << ": " << name;
+    if (!table.three_d.empty()) {
+      const std::size_t slash = table.three_d.rfind('/');
+      EXPECT_TRUE(has_case(table.three_d.substr(0, slash), table.three_d.substr(slash + 1))) << table.three_d;
+    }
+  }
+  for (const char* level : {"k1", "k2", "k4"}) {
+    EXPECT_EQ(series.count(std::string("fig10_twin/") + level), 1u) << level;
+  }
+  EXPECT_EQ(series.at("fig10_twin/k4").parameters.mesh.refinement, 4);
+}
+
 TEST(Figures, PaperSpreadingStudyIsTheFig79SceneUnderTheSweepsScheme) {
   const std::string studies = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/";
   const auto paper = cellspread::figure_studies(cellspread::Fidelity::paper);
@@ -77,7 +111,16 @@ TEST(Figures, BadArgumentsExitTwoBeforeAnythingRuns) {
   EXPECT_EQ(bad_part.exit_code, 2) << bad_part.err;
   const auto bad_override = run_cli("figures --set nosuch.key=1 --out '" + out.string() + "'", scratch.path());
   EXPECT_EQ(bad_override.exit_code, 2) << bad_override.err;
+  // The converged fidelity is one part: --only is refused before any series starts, and a bad
+  // --set is refused by every series' check before the first run.
+  const auto converged_part = run_cli("figures --fidelity converged --only fig9 --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(converged_part.exit_code, 2) << converged_part.err;
+  EXPECT_NE(converged_part.err.find("converged"), std::string::npos) << converged_part.err;
+  const auto converged_override =
+      run_cli("figures --fidelity converged --set nosuch.key=1 --out '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(converged_override.exit_code, 2) << converged_override.err;
   EXPECT_FALSE(std::filesystem::exists(out / "data" / "fig7_9" / "results.h5"));
+  EXPECT_FALSE(std::filesystem::exists(out / "data" / "convergence" / "twin" / "k1" / "results.h5"));
 }
 
 TEST(Figures, HelpNamesTheOptions) {

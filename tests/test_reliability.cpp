@@ -6,6 +6,7 @@
 // complete before is byte for byte the same after.
 
 #include "cli_runner.hpp"
+#include "cli/process_pool.hpp"
 #include "io/checkpoint.hpp"
 #include "io/hdf5.hpp"
 #include "io/results.hpp"
@@ -552,6 +553,31 @@ TEST(ReliabilitySweep, ACaseThatCannotStartStopsTheSweepAndItsSiblings) {
   EXPECT_LT(seconds, 30.0);
   // No case process outlives the sweep: the sibling's folder is free.
   EXPECT_FALSE(fs::exists(out / "slow" / ".cellspread.lock"));
+}
+
+// A stop that reaches a case while its process is still starting (SIGTERM right after the spawn,
+// before the program can have installed its handlers) is recorded, not fatal: the case starts
+// with SIGINT and SIGTERM held (cli/process_pool.hpp) and releases them once its handlers are in,
+// so it says it was interrupted before it started, writes nothing and exits 143 itself. Without
+// the hold the signal's default action killed it silently (a sweep's stopped sibling left an
+// empty log).
+TEST(ReliabilitySweep, AStopWhileACaseStartsIsRecordedNotFatal) {
+  const ScratchFolder scratch("reliability-stop-at-start");
+  const auto study = scratch.write("s.toml", sweep_text(""));
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const fs::path out = scratch.path() / ("out" + std::to_string(attempt));
+    const fs::path log = scratch.path() / ("run" + std::to_string(attempt) + ".log");
+    const pid_t child =
+        cellspread::spawn_logged({CELLSPREAD_EXE, "run", study.string(), "--out", out.string(), "--quiet"}, log, true);
+    ASSERT_EQ(::kill(child, SIGTERM), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    EXPECT_EQ(WEXITSTATUS(status), 143);
+    EXPECT_NE(cli_test::read_text(log).find("interrupted by signal 15 before the run started"), std::string::npos)
+        << cli_test::read_text(log);
+    EXPECT_FALSE(fs::exists(out / "results.h5"));
+  }
 }
 
 // Every case is checked before any starts: a fixed step above the critical one in the last case,

@@ -404,6 +404,14 @@ def equation_table(source, lines):
     lines += ["From [paper/README.md](README.md):", ""] + table + [""]
 
 
+def series_file(source, out_dir, relative):
+    """A refinement series' table or summary (`relative` to the source tree, under paper/): the
+    one beside this report (OUT/..., as `cellspread figures --fidelity converged` writes it) if
+    there is one, else the source tree's."""
+    beside = os.path.join(out_dir, os.path.relpath(relative, "paper"))
+    return beside if os.path.isfile(beside) else os.path.join(source, relative)
+
+
 def read_json(path):
     if not os.path.isfile(path):
         return None
@@ -411,17 +419,65 @@ def read_json(path):
         return json.load(handle)
 
 
-def claims_section(source, lines):
+def figs7_9_claims(series, lines):
+    """The claims of Figs. 7-9 against the twin's refinement series (paper/twin/twin_vs_3d.json,
+    tools/plot_twin.py): the two exponents on the finest mesh with their fit-window ranges and
+    the change from the next-finest mesh, and A/A0 with its band."""
+    if series is None:
+        lines.append("| Figs. 7-9 claims | - | (no paper/twin/twin_vs_3d.json: run tools/plot_twin.py) | - |")
+        return
+    meshes = [m for m in series["meshes"] if m["early"] and m["late"]]
+    if len(meshes) < 2:
+        lines.append("| Figs. 7-9 claims | - | (the twin's series has fewer than two meshes with both exponents) | - |")
+        return
+    finest, next_finest = meshes[-1], meshes[-2]
+
+    def exponent(which):
+        fit = finest[which]
+        window = (f" (fit window's ends +-25 %: {fit['window_low']:.3f} ... {fit['window_high']:.3f})"
+                  if fit["window_low"] is not None else "")
+        change = abs(fit["alpha"] - next_finest[which]["alpha"]) if next_finest[which] else float("nan")
+        return fit, f"{fit['alpha']:.3f}{window}; {change:.3f} from the next-finest mesh", change
+
+    early, early_text, _ = exponent("early")
+    inside = early["window_low"] is not None and early["window_low"] <= 1.0 <= early["window_high"]
+    lines.append(f"| the early stage follows A ~ t (Sec. 3.1, Fig. 9a; Cuvelier et al. 2007) | alpha = 1 | "
+                 f"{early_text} ({finest['label']}) | "
+                 + ("1 lies inside the fit window's range" if inside else
+                    "1 lies outside the fit window's range: " + ("faster" if early["alpha"] > 1 else "slower") +
+                    " than A ~ t") + " |")
+    late, late_text, late_change = exponent("late")
+    alone = finest.get("late_alone")
+    alone_text = f"; the late stage alone (A - A_on against t - t_on) {alone['alpha']:.3f}" if alone else ""
+    spread = (late["window_high"] - late["window_low"]) if late["window_low"] is not None else float("nan")
+    lines.append(f"| the late stage is a power law after the actin onset (Sec. 3.1, Fig. 9b) | a straight line on "
+                 f"log-log axes, value not printed | {late_text}{alone_text} | "
+                 + (f"converged in the mesh (change {late_change:.3f}) but not a single power law: the exponent "
+                    f"moves by {spread:.3f} with the fit window" if spread > 0.5 * max(late["alpha"], 1e-12) else
+                    f"a power law, alpha = {late['alpha']:.3f}") + " |")
+    instants = [i for i in series["instants"] if i["finest"] is not None]
+    if instants:
+        text = "; ".join(f"{i['t_over_t0']:.2f} t0: {i['finest']:.3f}"
+                         + (f" +- {i['band']:.3f}" if i["band"] is not None else "") for i in instants)
+        lines.append(f"| A/A0 at the Fig. 7 instants (Fig. 9a) | read from the figure only | {text} "
+                     f"({finest['label']}, band from the series) | the finest mesh within 0.5 % of its Richardson "
+                     f"estimate at {series['within_half_percent']} of {len(series['instants'])} instants "
+                     f"(an estimate at {series['estimates']}; elsewhere the series is not in its asymptotic range) |")
+
+
+def claims_section(source, out_dir, lines):
     """The paper's claims of Figs. 10 and 12 against the converged answers: each claim, the paper's
     value, ours with its margin, and the verdict (resolved only where a difference exceeds twice
     its margin), from the series' summaries (paper/twin/fig10_twin.json, paper/fig12_mesh/
     fig12_mesh.json) that the drawing tools wrote."""
     lines += ["## Claims against the converged answers", "",
-              "Each number below is read from the refinement series' summaries (the twin under one scheme for "
-              "Fig. 10; the 3D cell meshes n = 10, 14, 18 for Fig. 12). Margins: the sum of the two cases' bands "
+              "Each number below is read from the refinement series' summaries (the twin's series k = 1 ... 8 for "
+              "Figs. 7-9; the twin under one scheme for Fig. 10; the 3D cell meshes n = 10, 14, 18 for Fig. 12). "
+              "Margins: the sum of the two cases' bands "
               "(tools/convergence.py); a difference is resolved where it exceeds twice its margin.", "",
               "| claim (paper) | paper's value | ours, with margin | verdict |", "|---|---|---|---|"]
-    fig10 = read_json(os.path.join(source, "paper", "twin", "fig10_twin.json"))
+    figs7_9_claims(read_json(series_file(source, out_dir, "paper/twin/twin_vs_3d.json")), lines)
+    fig10 = read_json(series_file(source, out_dir, "paper/twin/fig10_twin.json"))
     if fig10 is None:
         lines += ["| Fig. 10 claims | - | (no paper/twin/fig10_twin.json: run tools/plot_twin_stiffness.py) | - |"]
     else:
@@ -456,7 +512,7 @@ def claims_section(source, lines):
                          f"spreads\"; eps raised with E by assumption, Eq. 49-51) | E the cause | stiffness alone "
                          f"(E = 2 -> 10 E0 at eps_II): {s_text}; adhesion alone (eps_I -> eps_III at E_II): {a_text} | "
                          f"{verdict} |")
-    fig12 = read_json(os.path.join(source, "paper", "fig12_mesh", "fig12_mesh.json"))
+    fig12 = read_json(series_file(source, out_dir, "paper/fig12_mesh/fig12_mesh.json"))
     if fig12 is None:
         lines += ["| Fig. 12 claims | - | (no paper/fig12_mesh/fig12_mesh.json: run tools/plot_order_parameter_mesh.py) | - |"]
     else:
@@ -485,17 +541,18 @@ ERROR_BAR_TABLES = [
 ]
 
 
-def error_bars_section(source, lines):
+def error_bars_section(source, out_dir, lines):
     """The refinement series' tables (error bands, observed orders, effects with margins) as the
-    drawing tools wrote them beside their charts in the source tree; not rerun by the figures
-    command (paper/README.md has each command and its cost)."""
+    drawing tools wrote them beside their charts (series_file: beside this report, else in the
+    source tree); `cellspread figures --fidelity converged` reruns every series and redraws them."""
     lines += ["## Error bars: refinement series", "",
-              "The tables below are the ones the series' drawing tools wrote from their runs (paper/README.md "
-              "gives each command and its cost; the figures command does not rerun them). Bands are the grid "
+              "The tables below are the ones the series' drawing tools wrote from their runs. "
+              "`cellspread figures --fidelity converged -j 2` reruns every series (37 min on two cores; "
+              "paper/README.md gives each study alone and its cost) and redraws them. Bands are the grid "
               "convergence index (Fs = 1.25) where three meshes give an order in (0.5, 3), else 3 x the larger "
               "of the last change and the one before over 2 (tools/convergence.py).", ""]
     for title, relative, command in ERROR_BAR_TABLES:
-        path = os.path.join(source, relative)
+        path = series_file(source, out_dir, relative)
         lines += [f"### {title}", "", f"From `{relative}` ({command}).", ""]
         if not os.path.isfile(path):
             lines += ["(not there: run the command above)", ""]
@@ -549,8 +606,8 @@ def main(argv=None):
               "*Verification: contact-angle error (deg) of the 2D droplet against the smallest element (um) for 60, "
               "90, 120 deg, and against w/gamma_cm; the 2 deg tolerance shaded.*", ""]
     speed_section(data, lines)
-    claims_section(args.source, lines)
-    error_bars_section(args.source, lines)
+    claims_section(args.source, args.out_dir, lines)
+    error_bars_section(args.source, args.out_dir, lines)
     calibration_section(args.source, lines)
     differences_section(fits, cases, args.fidelity, lines)
     equation_table(args.source, lines)

@@ -28,6 +28,7 @@ that is not a readable result, a twin run that is not axisymmetric, a 3D run tha
 """
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -158,7 +159,14 @@ def main():
             return "-"
         return f"{fit[0]:.3f}" + (f" ({spread[0]:.3f} ... {spread[1]:.3f})" if spread else "")
 
+    def exponent_summary(fit, spread):
+        if not fit:
+            return None
+        return {"alpha": float(fit[0]), "window_low": float(spread[0]) if spread else None,
+                "window_high": float(spread[1]) if spread else None}
+
     exponent_rows = []
+    summaries = []
     for label, t, between, _, onset in twins:
         early_window = [0.015, 0.12]
         early = power_law_fit(t, between, early_window)
@@ -177,6 +185,10 @@ def main():
         cells = (label, band(early, window_range(t, between, early_window)), band(late, late_spread),
                  band(excess, excess_spread))
         exponent_rows.append((label, early, late, cells))
+        summaries.append({"label": label,
+                          "early": exponent_summary(early, window_range(t, between, early_window)),
+                          "late": exponent_summary(late, late_spread),
+                          "late_alone": exponent_summary(excess, excess_spread)})
     lines += ["", "Exponents alpha of A ~ t^alpha on log-log axes, each with the range when either end of its "
               "window moves by up to 25 % of the window (in brackets):", "",
               "| mesh | early alpha (0.015-0.12 t0) | late alpha (onset + 0.08 t0 to the end) | "
@@ -219,10 +231,26 @@ def main():
     figure.tight_layout()
     chart = os.path.join(args.out, "twin_vs_3d.png")
     figure.savefig(chart, dpi=150)
-    with open(os.path.join(args.out, "twin_vs_3d.md"), "w", encoding="utf-8") as out:
-        out.write(table)
+    def finite(value):
+        return float(value) if value is not None and math.isfinite(value) else None
+
+    # The series' numbers for tools/make_report.py's claims table.
+    summary = {"meshes": summaries,
+               "instants": [{"t_over_t0": r["instant"], "finest": finite(r["twin"][-1]), "order": finite(r["order"]),
+                             "richardson": finite(r["extrapolated"]), "band": finite(r["band"]),
+                             "asymptotic": bool(r["asymptotic"]),
+                             "finest_to_richardson": finite(r["fine_to_extrapolated"])} for r in rows],
+               "within_half_percent": len(within),
+               "estimates": sum(r["extrapolated"] is not None for r in rows)}
+    # Each file replaced whole: a reader never sees half a table.
+    for name, text in (("twin_vs_3d.md", table), ("twin_vs_3d.json", json.dumps(summary, indent=1) + "\n")):
+        path = os.path.join(args.out, name)
+        partial = f"{path}.tmp.{os.getpid()}"
+        with open(partial, "w", encoding="utf-8") as out:
+            out.write(text)
+        os.replace(partial, path)
     print(table, end="")
-    print(f"wrote {chart} and {os.path.join(args.out, 'twin_vs_3d.md')}")
+    print(f"wrote {chart}, {os.path.join(args.out, 'twin_vs_3d.md')} and twin_vs_3d.json")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,14 @@ void install_interrupt_handlers_for_process() {
   install(SIGTERM);
 }
 
+void release_held_interrupts() {
+  sigset_t held;
+  sigemptyset(&held);
+  sigaddset(&held, SIGINT);
+  sigaddset(&held, SIGTERM);
+  pthread_sigmask(SIG_UNBLOCK, &held, nullptr);
+}
+
 int requested_interrupt() { return g_requested_signal; }
 
 int interrupted_exit_code(int signal_number) { return 128 + signal_number; }

@@ -11,6 +11,10 @@ namespace cellspread {
 /// that a signal arriving while the process exits cannot kill it with the default action.
 void install_interrupt_handlers_for_process();
 
+/// Unblocks SIGINT and SIGTERM (a parent may start a run with them blocked, cli/process_pool.hpp):
+/// one that came while they were blocked is delivered now, to the handlers if installed.
+void release_held_interrupts();
+
 /// The signal that asked the process to stop since the handlers were installed, or 0 (also
 /// when none are installed).
 int requested_interrupt();

@@ -64,21 +64,30 @@ struct SweepStudy {
   fs::path study;
   fs::path folder;       ///< the cases go to folder/<case>/
   bool keep_failed = false;  ///< a failed case is a measurement: kept, not rerun; its exit 4 is no failure
+  std::vector<std::string> overrides;  ///< the study's own --set (a refinement series' level), before the command line's
 };
+
+/// The --set of a sweep study's runs: its own, then the command line's.
+std::vector<std::string> study_overrides(const FiguresOptions& options, const SweepStudy& sweep_study) {
+  std::vector<std::string> overrides = sweep_study.overrides;
+  overrides.insert(overrides.end(), options.overrides.begin(), options.overrides.end());
+  return overrides;
+}
 
 /// A sweep study's cases, each as `run STUDY --case NAME` (the sweep's own command lines), so
 /// that every study shares the -j slots with the Fig. 7-9 run instead of nesting a scheduler.
 std::vector<RunTask> sweep_study_tasks(const FiguresOptions& options, const SweepStudy& sweep_study) {
-  const Study study = load_study(sweep_study.study.string(), options.overrides);
+  const std::vector<std::string> own_overrides = study_overrides(options, sweep_study);
+  const Study study = load_study(sweep_study.study.string(), own_overrides);
   if (study.sweep.empty()) throw InputError(sweep_study.study.string() + ": no [[sweep]] cases (the figures run its cases)");
   SweepOptions sweep;
   sweep.executable = options.executable;
   sweep.study_path = sweep_study.study.string();
-  sweep.overrides = options.overrides;
+  sweep.overrides = own_overrides;
   std::vector<RunTask> tasks;
   for (std::size_t case_index = 0; case_index < study.sweep.size(); ++case_index) {
     const SweepCase& sweep_case = study.sweep[case_index];
-    std::vector<std::string> overrides = options.overrides;
+    std::vector<std::string> overrides = own_overrides;
     overrides.insert(overrides.end(), sweep_case.overrides.begin(), sweep_case.overrides.end());
     try {
       (void)load_study(sweep_study.study.string(), overrides);  // a bad case fails here, before anything runs
@@ -161,6 +170,7 @@ struct StudySubmission {
   fs::path out_folder;        ///< the --out of its tasks: the run's folder, or the sweep's
   bool failure_expected = false;
   std::vector<RunTask> tasks;
+  std::vector<std::string> overrides;  ///< every task's --set (the study's own, then the command line's)
 };
 
 /// `figures --scheduler slurm`: every study's runs as one job array each, then the drawing as a
@@ -186,7 +196,7 @@ int submit_figures_to_slurm(const FiguresOptions& options, const std::vector<Stu
     SweepOptions task_options;
     task_options.executable = options.executable;
     task_options.study_path = submission.study.string();
-    task_options.overrides = options.overrides;
+    task_options.overrides = submission.overrides;
     std::string name = submission.label;
     for (char& c : name) {
       if (c == '/') c = '_';
@@ -253,7 +263,30 @@ int submit_figures_to_slurm(const FiguresOptions& options, const std::vector<Stu
 Fidelity parse_fidelity(const std::string& name) {
   if (name == "quick") return Fidelity::quick;
   if (name == "paper") return Fidelity::paper;
-  throw InputError("--fidelity " + name + ": expected quick or paper");
+  if (name == "converged") return Fidelity::converged;
+  throw InputError("--fidelity " + name + ": expected quick, paper or converged");
+}
+
+std::vector<ConvergenceStudy> convergence_studies() {
+  return {{"fig12_mesh", "fig12_mesh.toml", {}},
+          {"fig10_3d", "fig10_12_fast.toml", {}},
+          {"fig10_twin/k4", "fig10_12_twin.toml", {"mesh.refinement=4"}},
+          {"twin", "fig7_9_twin_convergence.toml", {}},
+          {"twin_split", "fig7_9_twin_mesh_split.toml", {}},
+          {"3d_vs_twin", "fig7_9_3d_vs_twin.toml", {}},
+          {"fig10_twin/k2", "fig10_12_twin.toml", {"mesh.refinement=2"}},
+          {"twin_director", "fig7_9_twin_director_convergence.toml", {}},
+          {"fig10_twin/k1", "fig10_12_twin.toml", {"mesh.refinement=1"}}};
+}
+
+std::vector<TwinTable> twin_tables() {
+  const std::vector<std::string> twin = {"k1", "k2", "k4", "k8"};
+  return {{"twin", "twin", twin, "3d_vs_twin/paper"},
+          {"twin/director", "twin_director", {"k1", "k2", "k4"}, ""},
+          {"twin/split_cell", "twin_split", {"cell_k1", "cell_k2", "cell_k4"}, ""},
+          {"twin/split_substrate", "twin_split", {"substrate_k2", "substrate_k4", "substrate_k8", "substrate_k16"}, ""},
+          {"twin/3d_substrate2", "twin", twin, "3d_vs_twin/substrate2"},
+          {"twin/3d_n14_substrate2", "twin", twin, "3d_vs_twin/n14_substrate2"}};
 }
 
 FigureStudies figure_studies(Fidelity fidelity) {
@@ -293,21 +326,33 @@ int make_figures(const FiguresOptions& options) {
   const fs::path spreading_study = source / "studies" / studies.spreading;
   const fs::path stiffness_study = source / "studies" / studies.stiffness;
   const FiguresPart only = options.only;
+  const bool converged = options.fidelity == Fidelity::converged;
+  if (converged && only != FiguresPart::all) {
+    throw InputError("--only " + part_name(only) + ": --fidelity converged runs its refinement series as one part (drop --only)");
+  }
   const bool one_figure = only != FiguresPart::all && only != FiguresPart::paper && only != FiguresPart::speed;
-  const bool spreading_part = !one_figure ? only != FiguresPart::speed
-                                          : only == FiguresPart::fig7 || only == FiguresPart::fig8 ||
-                                                only == FiguresPart::fig9;
-  const bool stiffness_part = !one_figure ? only != FiguresPart::speed : !spreading_part;
+  const bool spreading_part = !converged && (!one_figure ? only != FiguresPart::speed
+                                                         : only == FiguresPart::fig7 || only == FiguresPart::fig8 ||
+                                                               only == FiguresPart::fig9);
+  const bool stiffness_part = !converged && (!one_figure ? only != FiguresPart::speed : !spreading_part);
   const bool paper_part = spreading_part || stiffness_part;
-  const bool speed_part = only == FiguresPart::all || only == FiguresPart::speed;
-  // The sweep studies: Figs. 10-12, then the speed charts', each case one task.
+  const bool speed_part = !converged && (only == FiguresPart::all || only == FiguresPart::speed);
+  // The sweep studies: Figs. 10-12, then the speed charts', each case one task; or the
+  // refinement series.
   std::vector<SweepStudy> sweep_studies;
-  if (stiffness_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false});
+  const fs::path series_data = data / "convergence";
+  if (converged) {
+    for (const ConvergenceStudy& series : convergence_studies()) {
+      sweep_studies.push_back({"convergence/" + series.label, source / "studies" / series.study, series_data / series.label,
+                               false, series.overrides});
+    }
+  }
+  if (stiffness_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false, {}});
   if (speed_part) {
     for (const std::string& name : studies.speed) {
       const fs::path study = source / "studies" / name;
       const std::string label = "speed/" + study.stem().string();
-      sweep_studies.push_back({label, study, data / label, true});
+      sweep_studies.push_back({label, study, data / label, true, {}});
     }
   }
   std::vector<fs::path> needed;
@@ -351,7 +396,9 @@ int make_figures(const FiguresOptions& options) {
   // them. The scripts use the rows all series have.
   setenv("HDF5_USE_FILE_LOCKING", "FALSE", 0);
 
-  const char* fidelity_name = options.fidelity == Fidelity::paper ? "paper" : "quick";
+  const char* fidelity_name = options.fidelity == Fidelity::paper       ? "paper"
+                              : options.fidelity == Fidelity::converged ? "converged"
+                                                                        : "quick";
   std::printf("cellspread figures (%s): data in %s, figures in %s\n", fidelity_name, data.string().c_str(),
               figures.string().c_str());
   int failed = 0;
@@ -359,11 +406,11 @@ int make_figures(const FiguresOptions& options) {
     std::vector<StudySubmission> submissions;
     if (spreading_part) {
       submissions.push_back({"fig7_9", spreading_study, data / "fig7_9", false,
-                             spreading_tasks(options, spreading_study, data / "fig7_9")});
+                             spreading_tasks(options, spreading_study, data / "fig7_9"), options.overrides});
     }
     for (const SweepStudy& sweep_study : sweep_studies) {
       submissions.push_back({sweep_study.label, sweep_study.study, sweep_study.folder, sweep_study.keep_failed,
-                             sweep_study_tasks(options, sweep_study)});
+                             sweep_study_tasks(options, sweep_study), study_overrides(options, sweep_study)});
       fs::create_directories(sweep_study.folder, error);
     }
     return submit_figures_to_slurm(options, submissions, fs::absolute(out).lexically_normal(), fidelity_name,
@@ -418,8 +465,33 @@ int make_figures(const FiguresOptions& options) {
     scripts.push_back({python, (tools / "plot_speed.py").string(), (data / "speed").string(), figures.string(),
                        "--fidelity", fidelity_name});
   }
+  // The refinement series' tables and charts, where the report reads them (OUT/twin/,
+  // OUT/fig12_mesh/): each tool refuses a missing or unfinished run with exit 2 (a failure here).
+  if (converged) {
+    const fs::path twin_out = out / "twin";
+    for (const TwinTable& table : twin_tables()) {
+      std::vector<std::string> script = {python, (tools / "plot_twin.py").string(), (out / table.folder).string()};
+      for (const std::string& name : table.cases) script.push_back((series_data / table.series / name / "results.h5").string());
+      if (!table.three_d.empty()) script.insert(script.end(), {"--three-d", (series_data / table.three_d / "results.h5").string()});
+      scripts.push_back(std::move(script));
+    }
+    scripts.push_back({python, (tools / "plot_twin_stiffness.py").string(), twin_out.string(),
+                       (series_data / "fig10_twin" / "k1").string(), (series_data / "fig10_twin" / "k2").string(),
+                       (series_data / "fig10_twin" / "k4").string(), "--three-d", (series_data / "fig10_3d").string()});
+    scripts.push_back({python, (tools / "plot_order_parameter_mesh.py").string(), (out / "fig12_mesh").string(),
+                       (series_data / "fig12_mesh").string()});
+    // The report's claims and error bars read these tables: refreshed where the report's own
+    // runs (the quick figures') are in OUT.
+    if (fs::is_regular_file(spreading_results)) {
+      scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity", "quick",
+                         "--source", source.string(), "--spreading", spreading_results.string()});
+    } else {
+      std::printf("  no %s: REPORT.md is written by `cellspread figures` (quick), which reads these tables\n",
+                  spreading_results.string().c_str());
+    }
+  }
   // One figure alone gets no report: the report is of every figure of its part.
-  if (!one_figure) {
+  if (!one_figure && !converged) {
     scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
                        fidelity_name, "--source", source.string(), "--spreading", spreading_results.string()});
   }
@@ -432,8 +504,8 @@ int make_figures(const FiguresOptions& options) {
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   std::printf("cellspread figures: %s in %.1f s wall (%d failures); %s %s\n", failed ? "done with failures" : "done",
-              seconds, failed, one_figure ? "figures in" : "report",
-              (one_figure ? figures : out / "REPORT.md").string().c_str());
+              seconds, failed, one_figure ? "figures in" : converged ? "tables and charts in" : "report",
+              (one_figure ? figures : converged ? out / "twin" : out / "REPORT.md").string().c_str());
   return failed > 0 ? 4 : 0;
 }
 

@@ -10,6 +10,8 @@
 // drawn by tools/plot_speed.py into OUT/figures/speed_*.png and tables the report includes.
 // Their failed cases are results (kept, not rerun). --only speed / paper runs one part, --only fig9
 // one figure (the Figs. 7-9 run and its drawing; fig10 ... fig12 the stiffness sweep and its).
+// --fidelity converged runs the refinement series instead (convergence_studies()) and draws
+// their tables and charts beside the report (OUT/twin/, OUT/fig12_mesh/).
 // With a SLURM scheduler the runs are submitted instead (one job array per study, each task one
 // run, as `run --scheduler slurm` submits a sweep), then the drawing as a job that starts once
 // every one of them ended well (afterok) and is cancelled when one fails: `figures --draw-only`.
@@ -22,11 +24,12 @@
 
 namespace cellspread {
 
-/// How much of the paper to compute: the coarse-mesh studies (*_quick.toml, minutes) or the
-/// paper's meshes (hours; see the study headers).
-enum class Fidelity { quick, paper };
+/// How much of the paper to compute: the coarse-mesh studies (*_quick.toml, minutes), the
+/// paper's meshes (hours; see the study headers), or the refinement series behind the error bars
+/// (converged: convergence_studies(), 37 min at -j 2 on two cores).
+enum class Fidelity { quick, paper, converged };
 
-/// "quick" / "paper" -> Fidelity; anything else throws InputError.
+/// "quick" / "paper" / "converged" -> Fidelity; anything else throws InputError.
 Fidelity parse_fidelity(const std::string& name);
 
 /// Which part of the figures to make: everything, the paper's figures (Figs. 7-12), the speed
@@ -56,6 +59,32 @@ struct FigureStudies {
   std::vector<std::string> speed;  ///< the speed charts' sweeps (studies/speed/)
 };
 FigureStudies figure_studies(Fidelity fidelity);
+
+/// One refinement series of the converged fidelity: a sweep study run case by case into
+/// OUT/data/convergence/<label>/, with `overrides` (the series' own --set, e.g. the twin's mesh
+/// refinement) before the command line's and each case's.
+struct ConvergenceStudy {
+  std::string label;                   ///< the folder under OUT/data/convergence/
+  std::string study;                   ///< relative to the source tree's studies/
+  std::vector<std::string> overrides;
+};
+/// The converged fidelity's series, longest cases first (the -j slots fill in this order): Fig. 12
+/// on n = 10, 14, 18; the seven substrates in 3D and on the twin at k = 4, 2, 1; the Figs. 7-9
+/// twin (k = 1 ... 8, the director series, the cell and the substrate refined apart) and the 3D
+/// scene beside it. Their tables (tools/plot_twin.py, plot_twin_stiffness.py,
+/// plot_order_parameter_mesh.py) go to OUT/twin/ and OUT/fig12_mesh/, which the report embeds.
+std::vector<ConvergenceStudy> convergence_studies();
+
+/// One table of tools/plot_twin.py the converged fidelity draws: into OUT/<folder>, from the
+/// cases of the series `series` (coarsest first), beside the 3D run `three_d` ("series/case",
+/// empty for none).
+struct TwinTable {
+  std::string folder;
+  std::string series;
+  std::vector<std::string> cases;
+  std::string three_d;
+};
+std::vector<TwinTable> twin_tables();
 
 /// Runs, draws, reports. Returns 0 when everything was drawn, 4 when a run or a script failed
 /// (the rest still drawn from what exists), 128 + signal when interrupted.

@@ -9,7 +9,7 @@
 //   cellspread run SWEEP_STUDY --scheduler slurm [--partition P] [--time T] [--sbatch-arg ARG]... [--threads-per-task N] [-j N]
 //                                                   (the cases as one SLURM job array)
 //   cellspread run STUDY --slurm-task --out DIR     (what each task of that array runs)
-//   cellspread figures [--fidelity quick|paper] [--out DIR] [-j N] [--only all|paper|speed|fig7..fig12]   (Figs. 7-12, speed charts, REPORT.md)
+//   cellspread figures [--fidelity quick|paper|converged] [--out DIR] [-j N] [--only all|paper|speed|fig7..fig12]   (Figs. 7-12, speed charts, REPORT.md)
 //   cellspread figures --scheduler slurm [...]      (every run submitted, then the drawing as a job after them)
 //   cellspread status DIR                           (each run of a folder: complete, running, checkpointed, failed)
 // Exit codes: 0 success (also: resuming a run that is already complete), 2 bad input (one
@@ -264,6 +264,15 @@ int main(int argc, char** argv) {
   // A file-size limit (ulimit -f) then fails the write (EFBIG), which the run reports, instead
   // of killing the process mid-write.
   std::signal(SIGXFSZ, SIG_IGN);
+  // `run`: from here on SIGINT / SIGTERM only ask the run to stop; before its first output it
+  // leaves nothing, after it a checkpoint (scene/interrupt.hpp). Installed before the command line
+  // is read, and the signals a parent held while this process started (a sweep's case,
+  // cli/process_pool.hpp) released only then, so a stop that came during the start is recorded.
+  // Kept until the process exits: a late signal after the run has written its checkpoint must not
+  // kill it with the default action.
+  const bool run_command = argc > 1 && std::string(argv[1]) == "run";
+  if (run_command) cellspread::install_interrupt_handlers_for_process();
+  cellspread::release_held_interrupts();
   CLI::App app{"cellspread: explicit Lagrangian finite elements for cell spreading on elastic "
                "substrates (Fan & Li model). Units are SI."};
   app.set_version_flag("--version", cellspread::version_string());
@@ -324,8 +333,10 @@ int main(int argc, char** argv) {
   CLI::App* figures = app.add_subcommand(
       "figures", "run the Fig. 7-9 study and the Fig. 10-12 sweep (complete runs skipped), draw the figures "
                  "and write REPORT.md");
-  figures->add_option("--fidelity", fidelity, "quick: the coarse-mesh studies (minutes); paper: the paper's meshes (hours)")
-      ->check(CLI::IsMember({"quick", "paper"}))
+  figures->add_option("--fidelity", fidelity,
+                      "quick: the coarse-mesh studies (minutes); paper: the paper's meshes (hours); converged: the "
+                      "refinement series behind the error bars and their tables (37 min at -j 2)")
+      ->check(CLI::IsMember({"quick", "paper", "converged"}))
       ->capture_default_str();
   figures->add_option("--out,-o", figures_options.output_folder,
                       "folder for data/, figures/ and REPORT.md (default: paper/ of the source tree)")
@@ -364,11 +375,8 @@ int main(int argc, char** argv) {
     print_error("error", (std::string(e.what()) + " (see cellspread --help)").c_str());
     return 2;
   }
-  // From here on SIGINT / SIGTERM only ask a run to stop: before its first output it leaves
-  // nothing, after it a checkpoint (scene/interrupt.hpp).
-  // Kept until the process exits: a late signal after the run has written its checkpoint must
-  // not kill it with the default action.
-  if (run->parsed()) cellspread::install_interrupt_handlers_for_process();
+  // A run named elsewhere than as the first argument gets its handlers here.
+  if (run->parsed() && !run_command) cellspread::install_interrupt_handlers_for_process();
 
   try {
     for (CLI::App* command : {params, run}) {

@@ -21,7 +21,7 @@ namespace cellspread {
 
 namespace fs = std::filesystem;
 
-pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& log) {
+pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& log, bool interrupts_held) {
   // Opened here, not by the child: a log that cannot be written is named as such.
   const int log_fd = log.empty() ? -1 : ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (!log.empty() && log_fd < 0) {
@@ -36,8 +36,19 @@ pid_t spawn_logged(const std::vector<std::string>& arguments, const fs::path& lo
   std::vector<char*> argv;
   for (const std::string& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
   argv.push_back(nullptr);
+  posix_spawnattr_t attributes;
+  posix_spawnattr_init(&attributes);
+  if (interrupts_held) {
+    sigset_t held;
+    sigemptyset(&held);
+    sigaddset(&held, SIGINT);
+    sigaddset(&held, SIGTERM);
+    posix_spawnattr_setsigmask(&attributes, &held);
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGMASK);
+  }
   pid_t pid = 0;
-  const int error = posix_spawn(&pid, arguments[0].c_str(), &actions, nullptr, argv.data(), environ);
+  const int error = posix_spawn(&pid, arguments[0].c_str(), &actions, &attributes, argv.data(), environ);
+  posix_spawnattr_destroy(&attributes);
   posix_spawn_file_actions_destroy(&actions);
   if (log_fd >= 0) ::close(log_fd);
   if (error != 0) throw std::runtime_error("cannot start " + arguments[0] + ": " + std::strerror(error));
@@ -108,7 +119,7 @@ bool run_process_pool(std::size_t count, int jobs, const PoolCallbacks& callback
       const std::optional<ChildLaunch> launch = callbacks.launch(task);
       if (!launch) continue;
       try {
-        running[spawn_logged(launch->arguments, launch->log)] = {task, std::chrono::steady_clock::now()};
+        running[spawn_logged(launch->arguments, launch->log, true)] = {task, std::chrono::steady_clock::now()};
       } catch (const std::runtime_error& problem) {
         if (!callbacks.not_started) throw;
         if (callbacks.not_started(task, problem.what())) stop_the_others();

@@ -41,7 +41,11 @@ bool run_process_pool(std::size_t count, int jobs, const PoolCallbacks& callback
 /// Starts arguments[0] with `arguments` as its argv, stdout and stderr appended to `log` (an empty
 /// path: on this process's). Returns its pid; throws InputError naming the log when it cannot be
 /// opened, std::runtime_error when the program cannot start.
-pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log);
+/// With `interrupts_held` the child starts with SIGINT and SIGTERM blocked (the mask survives
+/// exec): a `cellspread run` child unblocks them once its handlers are in place
+/// (scene/interrupt.hpp), so a stop sent while it is still starting is recorded, not fatal.
+pid_t spawn_logged(const std::vector<std::string>& arguments, const std::filesystem::path& log,
+                   bool interrupts_held = false);
 
 /// What a program printed (stdout and stderr together) and how it ended.
 struct CapturedRun {
