@@ -456,6 +456,15 @@ def _resolve(path):
     raise MissingResults(f"{path}: no {RESULTS_FILE} in this folder")
 
 
+def write_whole(path, text):
+    """Writes text to path as one replacement (a temporary file renamed over it): a reader, or a
+    report that includes the file, never sees half of it."""
+    partial = f"{path}.tmp.{os.getpid()}"
+    with open(partial, "w", encoding="utf-8") as handle:
+        handle.write(text)
+    os.replace(partial, path)
+
+
 def load(path, allow_running=False):
     """Loads a result folder or results.h5. Raises ResultsError subclasses with a one-line message:
     MissingResults, NotAResult, StillBeingWritten (status "running"; allow_running=True reads the

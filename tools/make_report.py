@@ -18,6 +18,7 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cellspread_results import write_whole  # noqa: E402
 from plot_spreading import power_law_fit  # noqa: E402  (the same fit as Fig. 9b)
 from plot_stiffness import (CUT_HEIGHTS_M, cell_base, director_enabled, plane_sections,  # noqa: E402  (Fig. 12's cuts)
                             read_case, substrate_top)
@@ -612,11 +613,7 @@ def main(argv=None):
     differences_section(fits, cases, args.fidelity, lines)
     equation_table(args.source, lines)
     out = os.path.join(args.out_dir, "REPORT.md")
-    # Replaced whole: a reader (or a drawing beside it) never sees half a report.
-    partial = f"{out}.tmp.{os.getpid()}"
-    with open(partial, "w") as handle:
-        handle.write("\n".join(lines))
-    os.replace(partial, out)
+    write_whole(out, "\n".join(lines))
     print(f"make_report: wrote {out}")
     return 0
 

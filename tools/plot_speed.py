@@ -31,7 +31,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cellspread_results import ResultsError, load  # noqa: E402
+from cellspread_results import ResultsError, load, write_whole  # noqa: E402
 
 T0 = 20e-6  # s, the paper's time unit
 
@@ -451,11 +451,7 @@ def main(argv=None):
         chart(read_study(args.data, stem + suffix), args.figures, lines)
     os.makedirs(args.data, exist_ok=True)
     out = os.path.join(args.data, "speed_tables.md")
-    # Replaced whole: the report that includes it never reads half a table.
-    partial = f"{out}.tmp.{os.getpid()}"
-    with open(partial, "w") as handle:
-        handle.write("\n".join(lines) + "\n")
-    os.replace(partial, out)
+    write_whole(out, "\n".join(lines) + "\n")
     print(f"plot_speed: wrote {out}")
     return 0
 

@@ -41,7 +41,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import convergence  # noqa: E402
-from cellspread_results import ResultsError, load  # noqa: E402
+from cellspread_results import ResultsError, load, write_whole  # noqa: E402
 from plot_spreading import power_law_fit  # noqa: E402
 
 T0_S = 20e-6  # the paper's time unit t0 (Sec. 3.1)
@@ -242,13 +242,8 @@ def main():
                              "finest_to_richardson": finite(r["fine_to_extrapolated"])} for r in rows],
                "within_half_percent": len(within),
                "estimates": sum(r["extrapolated"] is not None for r in rows)}
-    # Each file replaced whole: a reader never sees half a table.
-    for name, text in (("twin_vs_3d.md", table), ("twin_vs_3d.json", json.dumps(summary, indent=1) + "\n")):
-        path = os.path.join(args.out, name)
-        partial = f"{path}.tmp.{os.getpid()}"
-        with open(partial, "w", encoding="utf-8") as out:
-            out.write(text)
-        os.replace(partial, path)
+    write_whole(os.path.join(args.out, "twin_vs_3d.md"), table)
+    write_whole(os.path.join(args.out, "twin_vs_3d.json"), json.dumps(summary, indent=1) + "\n")
     print(table, end="")
     print(f"wrote {chart}, {os.path.join(args.out, 'twin_vs_3d.md')} and twin_vs_3d.json")
 

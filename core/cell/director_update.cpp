@@ -240,17 +240,7 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
   midpoint_.assign(nodes, Vec<dim>::Zero());
   next_h_.assign(nodes, Vec<dim>::Zero());
   forces_.assign(nodes, Vec<dim>::Zero());
-  constexpr int lanes = ElementBatch::lanes;
-  batches_.resize((elements_.size() + lanes - 1) / lanes);
-  for (std::size_t b = 0; b < batches_.size(); ++b) {
-    ElementBatch& batch = batches_[b];
-    batch.first = static_cast<int>(b) * lanes;
-    batch.count = std::min(lanes, element_count() - batch.first);
-    for (int l = 0; l < lanes; ++l) {
-      const auto& element = elements_[batch.first + (l < batch.count ? l : 0)];
-      for (int a = 0; a < corners<dim>; ++a) batch.nodes[l][a] = element[a];
-    }
-  }
+  batches_ = element_batches(element_count(), [](int local) { return local; });
   batch_geometry_.resize(batches_.size());
   anchored_normals_.assign(anchored_nodes_.size(), Vec<dim>::Zero());
   face_is_free_.assign(anchored_faces_.size(), 1);
@@ -574,26 +564,34 @@ void NematicTerm<dim>::advance(const SystemState<dim>& state, double dt) {
 }
 
 template <int dim>
+template <class ElementOf>
+std::vector<typename NematicTerm<dim>::ElementBatch> NematicTerm<dim>::element_batches(int count,
+                                                                                      ElementOf element_of) const {
+  constexpr int lanes = ElementBatch::lanes;
+  std::vector<ElementBatch> batches(static_cast<std::size_t>((count + lanes - 1) / lanes));
+  for (std::size_t b = 0; b < batches.size(); ++b) {
+    ElementBatch& batch = batches[b];
+    batch.first = static_cast<int>(b) * lanes;
+    batch.count = std::min(lanes, count - batch.first);
+    for (int l = 0; l < lanes; ++l) {
+      const auto& element = elements_[static_cast<std::size_t>(element_of(batch.first + (l < batch.count ? l : 0)))];
+      for (int a = 0; a < corners<dim>; ++a) batch.nodes[l][a] = element[a];
+    }
+  }
+  return batches;
+}
+
+template <int dim>
 void NematicTerm<dim>::refresh_diffusion_partition() {
   const int threads = element_count() > kParallelElements ? omp_get_max_threads() : 1;
   if (diffusion_partition_.threads == threads) return;
   diffusion_partition_ = partition_mesh(elements_, static_cast<int>(h_.size()), threads);
-  constexpr int lanes = ElementBatch::lanes;
   diffusion_parts_.assign(diffusion_partition_.parts.size(), DiffusionPart{});
   for (std::size_t t = 0; t < diffusion_parts_.size(); ++t) {
     const std::vector<int>& elements = diffusion_partition_.parts[t].elements;
     const int count = static_cast<int>(elements.size());
     DiffusionPart& part = diffusion_parts_[t];
-    part.batches.resize(static_cast<std::size_t>((count + lanes - 1) / lanes));
-    for (std::size_t b = 0; b < part.batches.size(); ++b) {
-      ElementBatch& batch = part.batches[b];
-      batch.first = static_cast<int>(b) * lanes;
-      batch.count = std::min(lanes, count - batch.first);
-      for (int l = 0; l < lanes; ++l) {
-        const auto& element = elements_[elements[batch.first + (l < batch.count ? l : 0)]];
-        for (int a = 0; a < corners<dim>; ++a) batch.nodes[l][a] = element[a];
-      }
-    }
+    part.batches = element_batches(count, [&](int local) { return elements[static_cast<std::size_t>(local)]; });
     part.stiffness.assign(part.batches.size(), ElementMatrixBatch{});
     part.slots.assign(static_cast<std::size_t>(count) * corners<dim>, Vec<dim>::Zero());
   }
@@ -689,15 +687,8 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
   };
   const auto residual_squared = [&](std::size_t n) { return diffusion_residual_[n].squaredNorm(); };
   const auto loop_then_norms = [&](auto&& loop) {
-    PartitionedSum preconditioned(nodes, partition);
-    PartitionedSum stopping(nodes, partition);
-    for_each_part_twice(
-        partition, loop,
-        [&](int part) {
-          preconditioned.add_part(part, residual_dot_preconditioned);
-          stopping.add_part(part, residual_squared);
-        });
-    return ConjugateGradientNorms{preconditioned.total(), stopping.total()};
+    const auto [preconditioned, stopping] = loop_then_sums(nodes, partition, loop, residual_dot_preconditioned, residual_squared);
+    return ConjugateGradientNorms{preconditioned, stopping};
   };
   const ConjugateGradientOutcome outcome = solve_conjugate_gradients(
       ConjugateGradientSteps{
@@ -712,13 +703,9 @@ void NematicTerm<dim>::advance_implicit_diffusion(const SystemState<dim>& state,
             });
           },
           [&] {
-            PartitionedSum curvature(nodes, partition);
-            for_each_part_twice(
-                partition, [&](int part) { diffusion_operator_part(part, diffusion_direction_, weight, diffusion_product_); },
-                [&](int part) {
-                  curvature.add_part(part, [&](std::size_t n) { return diffusion_direction_[n].dot(diffusion_product_[n]); });
-                });
-            return curvature.total();
+            return loop_then_sums(
+                nodes, partition, [&](int part) { diffusion_operator_part(part, diffusion_direction_, weight, diffusion_product_); },
+                [&](std::size_t n) { return diffusion_direction_[n].dot(diffusion_product_[n]); })[0];
           },
           [&](double alpha) {
             return loop_then_norms([&](int part) {

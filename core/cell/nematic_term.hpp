@@ -369,6 +369,10 @@ class NematicTerm final : public DirectorField<dim> {
     int count;                              ///< lanes in use, 1 ... 4
   };
   std::vector<ElementBatch> batches_;
+  /// Batches of `count` elements four by four, lane l of batch b holding element element_of(4 b +
+  /// l) (first: 4 b, the local index); the last batch's unused lanes repeat lane 0's nodes.
+  template <class ElementOf>
+  std::vector<ElementBatch> element_batches(int count, ElementOf element_of) const;
   /// Per batch, from the last laplacian_pass: J^-1 and w det J at each Gauss point at its
   /// positions, reused by the stress pass of the same add_forces and by the director substeps of
   /// the next advance() (2.6 MB on the paper cell; it saves the Jacobian and its inverse at

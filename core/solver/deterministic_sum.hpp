@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <vector>
 
 namespace cellspread {
@@ -99,6 +100,25 @@ class PartitionedSum {
   std::vector<double> heap_partial_;
   double* partial_;
 };
+
+/// first(part) for every part of `partition`, then, once every part's first is done, the sum of
+/// each term over the `count` items, all in one parallel region (util/thread_partition.hpp,
+/// for_each_part_twice): for a node loop that writes what the sums read (the conjugate
+/// gradients' updates). Each sum equals deterministic_sum(count, term). The partition must cover
+/// exactly `count` items.
+template <class First, class... Terms>
+std::array<double, sizeof...(Terms)> loop_then_sums(std::size_t count, const ThreadPartition& partition, First&& first,
+                                                    Terms&&... terms) {
+  std::array<std::optional<PartitionedSum>, sizeof...(Terms)> sums;
+  for (auto& sum : sums) sum.emplace(count, partition);
+  for_each_part_twice(partition, first, [&](int part) {
+    std::size_t k = 0;
+    (sums[k++]->add_part(part, terms), ...);
+  });
+  std::array<double, sizeof...(Terms)> totals{};
+  for (std::size_t k = 0; k < sums.size(); ++k) totals[k] = sums[k]->total();
+  return totals;
+}
 
 /// deterministic_sum(count, term), each block summed by the part of `partition` whose node range
 /// holds the block's first item, so that a part reads the nodes it wrote: the same value. A

@@ -132,15 +132,13 @@ bool ImplicitKick<dim>::kick(std::size_t b, double k, double drift_dt, const std
   };
   // A loop over each part's nodes, then a dot product of what it wrote, in one parallel region.
   const auto loop_then_dot = [&](auto&& loop, auto&& term) {
-    PartitionedSum sum(nodes, *partition);
-    for_each_part_twice(
-        *partition,
+    return loop_then_sums(
+        nodes, *partition,
         [&](int part) {
           const auto [begin, end] = node_range(part);
           loop(begin, end);
         },
-        [&](int part) { sum.add_part(part, term); });
-    return sum.total();
+        term)[0];
   };
   const auto zero_fixed = [&](std::size_t i, Vec<dim>& value) {
     for (int d = 0; d < dim; ++d) {

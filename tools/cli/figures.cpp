@@ -480,20 +480,18 @@ int make_figures(const FiguresOptions& options) {
                        (series_data / "fig10_twin" / "k4").string(), "--three-d", (series_data / "fig10_3d").string()});
     scripts.push_back({python, (tools / "plot_order_parameter_mesh.py").string(), (out / "fig12_mesh").string(),
                        (series_data / "fig12_mesh").string()});
-    // The report's claims and error bars read these tables: refreshed where the report's own
-    // runs (the quick figures') are in OUT.
-    if (fs::is_regular_file(spreading_results)) {
-      scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity", "quick",
-                         "--source", source.string(), "--spreading", spreading_results.string()});
-    } else {
-      std::printf("  no %s: REPORT.md is written by `cellspread figures` (quick), which reads these tables\n",
-                  spreading_results.string().c_str());
-    }
   }
-  // One figure alone gets no report: the report is of every figure of its part.
-  if (!one_figure && !converged) {
+  // One figure alone gets no report: the report is of every figure of its part. The converged
+  // series refresh the claims and error bars of the (quick) report whose own runs are in OUT.
+  const bool report = converged ? fs::is_regular_file(spreading_results) : !one_figure;
+  if (converged && !report) {
+    std::printf("  no %s: REPORT.md is written by `cellspread figures` (quick), which reads these tables\n",
+                spreading_results.string().c_str());
+  }
+  if (report) {
     scripts.push_back({python, (tools / "make_report.py").string(), "--out-dir", out.string(), "--fidelity",
-                       fidelity_name, "--source", source.string(), "--spreading", spreading_results.string()});
+                       converged ? "quick" : fidelity_name, "--source", source.string(), "--spreading",
+                       spreading_results.string()});
   }
   for (const auto& script : scripts) {
     const int code = run_script(script);
