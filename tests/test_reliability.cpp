@@ -440,6 +440,29 @@ TEST(ReliabilityCheckpoint, AnotherCodeVersionResumesOnlyWhenAsked) {
   EXPECT_EQ(std::count(versions.begin(), versions.end(), '\n'), 1) << versions;
 }
 
+// A 3D checkpoint of a format before 4 numbered its bodies' nodes layer by layer (now along x,
+// scene/initial_geometry.cpp): resumed, its node arrays would land on other nodes. Refused, also
+// when a version change is allowed; format 1 (no digest) is the case the format check alone
+// would let through.
+TEST(ReliabilityCheckpoint, A3DCheckpointOfAnEarlierNodeNumberingIsRefused) {
+  const ScratchFolder scratch("reliability-numbering");
+  const fs::path out = scratch.path() / "run";
+  make_interrupted_run(out, scratch.path(), "--set mesh.dim=3");
+  {
+    H5File file = H5File::open_read_write(out / "checkpoint.h5");
+    ASSERT_GE(H5Adelete_by_name(file.id(), "/checkpoint", "format_version", H5P_DEFAULT), 0);
+    ASSERT_GE(H5Adelete_by_name(file.id(), "/checkpoint", "digest", H5P_DEFAULT), 0);
+    file.close();
+  }
+  const auto before = snapshot_of(out);
+  const auto refused = run_cli("run -q --allow-version-change --resume '" + out.string() + "'", scratch.path());
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("checkpoint format 1 numbers the 3D bodies' nodes differently"), std::string::npos)
+      << refused.err;
+  expect_one_line(refused.err);
+  EXPECT_EQ(changed_files(before, snapshot_of(out)), std::vector<std::string>{});
+}
+
 // --- runs that cannot end or fit -----------------------------------------------------------------------
 
 TEST(ReliabilityResources, RunsThatCannotEndOrFitAreRefusedBeforeAnythingIsBuilt) {

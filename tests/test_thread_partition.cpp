@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <vector>
 
 namespace cellspread {
@@ -82,6 +84,67 @@ TEST(ThreadPartition, BalancesTheElementsEachPartComputes) {
   const std::size_t largest = std::max(two.parts[0].elements.size(), two.parts[1].elements.size());
   EXPECT_LE(static_cast<double>(largest), 0.65 * cell.element_count());
   EXPECT_GE(static_cast<double>(largest), 0.5 * cell.element_count());
+}
+
+// Numbered along x (what the 3D scenes run on: scene/initial_geometry.cpp), a two-part cut is a
+// plane through the body. Elements computed by both parts, measured: the cell 342 of 4,000, the
+// substrate 144 of 2,916 (numbered layer by layer: 640 and 972, a whole shell and a whole element
+// layer). The bound, 10 % of each body's elements (each of two threads then computes at most 5 %
+// more than half): a plane crosses about one element in 20 of the cube-sphere (its diameter is
+// 20 elements) and one in 36 of the substrate, and the cut plane does not follow element faces.
+TEST(ThreadPartition, NumberedAlongXTheCutIsAPlane) {
+  const auto computed_twice = [](const Mesh<3>& mesh) {
+    const auto two = partition_mesh(mesh.elements, mesh.node_count(), 2);
+    return static_cast<int>(two.parts[0].elements.size() + two.parts[1].elements.size()) - mesh.element_count();
+  };
+  const Mesh<3> cell = paper_cell();
+  const Mesh<3> substrate = paper_substrate();
+  const Mesh<3> cell_along_x = numbered_along(cell, 0);
+  const Mesh<3> substrate_along_x = numbered_along(substrate, 0);
+  EXPECT_EQ(computed_twice(cell), 640);
+  EXPECT_EQ(computed_twice(substrate), 972);
+  EXPECT_LE(computed_twice(cell_along_x), cell.element_count() / 10);
+  EXPECT_LE(computed_twice(substrate_along_x), substrate.element_count() / 10);
+  for (const Mesh<3>* mesh : {&cell_along_x, &substrate_along_x}) {
+    for (int threads = 1; threads <= 4; ++threads) {
+      expect_valid(*mesh, partition_mesh(mesh->elements, mesh->node_count(), threads), threads);
+    }
+  }
+}
+
+// The renumbering is a relabelling: every element has the same corner positions, every face set
+// the same faces, every node set the same positions, and x never decreases with the index.
+TEST(ThreadPartition, NumberingAlongXRelabelsOnly) {
+  const Mesh<3> substrate = paper_substrate();
+  const Mesh<3> along_x = numbered_along(substrate, 0);
+  ASSERT_EQ(along_x.node_count(), substrate.node_count());
+  ASSERT_EQ(along_x.element_count(), substrate.element_count());
+  for (int n = 1; n < along_x.node_count(); ++n) {
+    ASSERT_LE(along_x.nodes[static_cast<std::size_t>(n) - 1].x(), along_x.nodes[static_cast<std::size_t>(n)].x());
+  }
+  for (std::size_t e = 0; e < substrate.elements.size(); ++e) {
+    for (std::size_t a = 0; a < 8; ++a) {
+      ASSERT_EQ(along_x.nodes[static_cast<std::size_t>(along_x.elements[e][a])],
+                substrate.nodes[static_cast<std::size_t>(substrate.elements[e][a])]);
+    }
+  }
+  for (const auto& [name, faces] : substrate.face_sets) {
+    const auto& renumbered = along_x.face_sets.at(name);
+    ASSERT_EQ(renumbered.size(), faces.size()) << name;
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+      for (std::size_t a = 0; a < 4; ++a) {
+        ASSERT_EQ(along_x.nodes[static_cast<std::size_t>(renumbered[f][a])],
+                  substrate.nodes[static_cast<std::size_t>(faces[f][a])]);
+      }
+    }
+  }
+  for (const auto& [name, nodes] : substrate.node_sets) {
+    const auto& renumbered = along_x.node_sets.at(name);
+    ASSERT_TRUE(std::is_sorted(renumbered.begin(), renumbered.end())) << name;
+    ASSERT_EQ(renumbered, face_set_nodes<3>(along_x.face_sets.at(name))) << name;
+    ASSERT_EQ(renumbered.size(), nodes.size()) << name;
+  }
+  EXPECT_THROW(numbered_along(substrate, 3), std::invalid_argument);
 }
 
 TEST(ThreadPartition, PartitionedSumIsBitwiseThePlainOne) {

@@ -60,8 +60,10 @@ struct OutputCounters {
 };
 
 /// The layout version write_checkpoint writes; 1 = written before the digest existed, 2 = before
-/// time.scheme replaced the time switches (the digest covers every parameter by name).
-inline constexpr int kCheckpointFormatVersion = 3;
+/// time.scheme replaced the time switches (the digest covers every parameter by name), 3 = before
+/// the 3D bodies' nodes were numbered along x (scene/initial_geometry.cpp): its node arrays would
+/// land on other nodes, so it is refused.
+inline constexpr int kCheckpointFormatVersion = 4;
 
 struct Checkpoint {
   int format_version = kCheckpointFormatVersion;  ///< as read: 1 for a checkpoint without a digest

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -389,9 +390,47 @@ Mesh<2> meridional_half(const Mesh<2>& full) {
   return half;
 }
 
+template <int dim>
+Mesh<dim> numbered_along(const Mesh<dim>& mesh, int axis) {
+  if (axis < 0 || axis >= dim) {
+    throw std::invalid_argument("numbered_along: axis " + std::to_string(axis) + " outside [0, " +
+                                std::to_string(dim) + ")");
+  }
+  const std::size_t count = mesh.nodes.size();
+  std::vector<int> old_of_new(count);
+  std::iota(old_of_new.begin(), old_of_new.end(), 0);
+  std::stable_sort(old_of_new.begin(), old_of_new.end(), [&](int a, int b) {
+    return mesh.nodes[static_cast<std::size_t>(a)][axis] < mesh.nodes[static_cast<std::size_t>(b)][axis];
+  });
+  std::vector<int> new_of_old(count);
+  for (std::size_t k = 0; k < count; ++k) new_of_old[static_cast<std::size_t>(old_of_new[k])] = static_cast<int>(k);
+  Mesh<dim> renumbered;
+  renumbered.nodes.reserve(count);
+  for (int old : old_of_new) renumbered.nodes.push_back(mesh.nodes[static_cast<std::size_t>(old)]);
+  const auto renumber = [&](auto corners) {
+    for (int& node : corners) node = new_of_old[static_cast<std::size_t>(node)];
+    return corners;
+  };
+  renumbered.elements.reserve(mesh.elements.size());
+  for (const auto& element : mesh.elements) renumbered.elements.push_back(renumber(element));
+  for (const auto& [name, faces] : mesh.face_sets) {
+    auto& into = renumbered.face_sets[name];
+    into.reserve(faces.size());
+    for (const auto& face : faces) into.push_back(renumber(face));
+  }
+  for (const auto& [name, nodes] : mesh.node_sets) {
+    std::vector<int> into = renumber(nodes);
+    std::sort(into.begin(), into.end());
+    renumbered.node_sets[name] = std::move(into);
+  }
+  return renumbered;
+}
+
 template Mesh<2> make_ball<2>(const BallSpec&, const Vec<2>&);
 template Mesh<3> make_ball<3>(const BallSpec&, const Vec<3>&);
 template Mesh<2> make_substrate<2>(const SlabSpec&);
 template Mesh<3> make_substrate<3>(const SlabSpec&);
+template Mesh<2> numbered_along<2>(const Mesh<2>&, int);
+template Mesh<3> numbered_along<3>(const Mesh<3>&, int);
 
 }  // namespace cellspread

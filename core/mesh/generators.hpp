@@ -80,4 +80,17 @@ Mesh<dim> make_substrate(const SlabSpec& spec);
 /// no node lies on it.
 Mesh<2> meridional_half(const Mesh<2>& full);
 
+/// The same mesh with its nodes renumbered in increasing coordinate along `axis` (0 = x), nodes
+/// of equal coordinate in their old order; elements and faces keep their order and corner order,
+/// node sets are renumbered and sorted. Why (the 3D scenes' bodies): the owner-computes split of
+/// a step's loops over threads (util/thread_partition.hpp) cuts a body into contiguous node
+/// ranges and computes the elements on each cut twice. The generators number layer by layer, so
+/// a cut of make_substrate<3>'s nodes is a whole element layer (33 % of the paper substrate's
+/// elements computed twice on two threads) and one of make_ball<3>'s a whole shell (16 %);
+/// numbered along x each cut is a plane through the body (4.9 % and 8.6 %).
+/// A node's sum over its elements runs in element order either way, so its forces are the same
+/// numbers, only at another index. Throws std::invalid_argument if axis is not in [0, dim).
+template <int dim>
+Mesh<dim> numbered_along(const Mesh<dim>& mesh, int axis);
+
 }  // namespace cellspread

@@ -36,6 +36,8 @@ InitialBodies<dim> build_initial_bodies(const Parameters& p) {
   bodies.cell = make_ball<dim>(ball, center);
   if constexpr (dim == 2) {
     if (p.mesh.axisymmetric()) bodies.cell = meridional_half(bodies.cell);
+  } else {
+    bodies.cell = numbered_along(bodies.cell, 0);  // the threads' cut a plane (numbered_along)
   }
   if (p.cell.initial_aspect_ratio != 1.0) {
     // Stretch the sphere into the ellipsoid of the same volume about its centre.
@@ -59,6 +61,8 @@ InitialBodies<dim> build_initial_bodies(const Parameters& p) {
     bodies.substrate = make_substrate<dim>(slab);
     if constexpr (dim == 2) {
       if (p.mesh.axisymmetric()) bodies.substrate = meridional_half(*bodies.substrate);
+    } else {
+      bodies.substrate = numbered_along(*bodies.substrate, 0);
     }
   }
   return bodies;

@@ -4,7 +4,9 @@
 // and the substrate (O-grid cylinder, or rectangle in 2D) with its bottom at height 0.
 // The vertical axis is the last coordinate (z in 3D, y in 2D). An axisymmetric scene
 // (mesh.geometry) keeps the meridional halves r >= 0 of the 2D disk and rectangle
-// (mesh/generators.hpp, meridional_half), node set "axis" their nodes on r = 0.
+// (mesh/generators.hpp, meridional_half), node set "axis" their nodes on r = 0. The 3D bodies'
+// nodes are numbered along x (numbered_along): two threads' owner-computes cut is then a plane
+// through each body, not a whole layer of its elements.
 
 #include "mesh/mesh.hpp"
 #include "params/parameters.hpp"

@@ -496,6 +496,13 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
   } catch (const std::runtime_error& problem) {
     throw InputError(results.string() + ": not readable results (" + problem.what() + ")");
   }
+  if (checkpoint.dim == 3 && checkpoint.format_version < 4) {
+    // Before format 4 the 3D bodies' nodes were numbered layer by layer (now along x): its node
+    // arrays would land on other nodes, also with --allow-version-change.
+    throw InputError(where + ": checkpoint format " + std::to_string(checkpoint.format_version) +
+                     " numbers the 3D bodies' nodes differently; resume it with the cellspread that wrote it (" +
+                     checkpoint_version + ")");
+  }
   const bool version_changed = checkpoint_version != running_code_version() || checkpoint.format_version != io::kCheckpointFormatVersion;
   if (version_changed && !options.allow_version_change) {
     throw InputError(where + ": written by cellspread " + checkpoint_version + " (checkpoint format " +

@@ -5,12 +5,8 @@
 #include "solver/deterministic_sum.hpp"
 #include "solver/leapfrog_integrator.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <exception>
 #include <stdexcept>
 #include <utility>
 
@@ -264,44 +260,15 @@ bool ImplicitKick<dim>::kick_bodies(double k, double drift_dt, const BodyForces<
   const std::size_t bodies = state_.bodies.size();
   v_dot_cw_.assign(bodies, 0.0);
   w_dot_cw_.assign(bodies, 0.0);
-  std::array<std::size_t, 2> pair{};
-  std::size_t implicit_bodies = 0;
+  // One body after the other, each with the whole team over its own partition. Not side by side
+  // (one thread per body): the cell's kick takes about 30 conjugate-gradient iterations to the
+  // substrate's 7, so the substrate's thread waited for most of the cell's solve (the
+  // paper-resolution implicit-director study: 159.8 s side by side, 119.7 s one after the other).
+  bool converged = true;
   for (std::size_t b = 0; b < bodies; ++b) {
-    if (!kicks_body(b)) continue;
-    if (implicit_bodies < pair.size()) pair[implicit_bodies] = b;
-    ++implicit_bodies;
+    if (kicks_body(b)) converged = kick(b, k, drift_dt, forces[b], state_.bodies[b].v, w[b], v_dot_cw_[b], w_dot_cw_[b]) && converged;
   }
-  const auto kick_body = [&](std::size_t b) {
-    return kick(b, k, drift_dt, forces[b], state_.bodies[b].v, w[b], v_dot_cw_[b], w_dot_cw_[b]);
-  };
-  // Side by side only where each kick's own parallel loops then run on its thread alone (nesting
-  // off): with nesting on they would each start a team of their own on the same two cores.
-  const bool side_by_side = implicit_bodies == 2 && omp_get_max_threads() >= 2 && !omp_in_parallel() &&
-                            omp_get_max_active_levels() <= 1;
-  if (!side_by_side) {
-    bool converged = true;
-    for (std::size_t b = 0; b < bodies; ++b) {
-      if (kicks_body(b)) converged = kick_body(b) && converged;
-    }
-    return converged;
-  }
-  std::array<bool, 2> converged{false, false};
-  std::array<std::exception_ptr, 2> errors{};
-#pragma omp parallel num_threads(2)
-  {
-    const int slot = omp_get_thread_num();
-    if (slot < 2) {
-      try {
-        converged[slot] = kick_body(pair[slot]);
-      } catch (...) {
-        errors[slot] = std::current_exception();
-      }
-    }
-  }
-  for (const std::exception_ptr& error : errors) {
-    if (error) std::rethrow_exception(error);
-  }
-  return converged[0] && converged[1];
+  return converged;
 }
 
 template <int dim>

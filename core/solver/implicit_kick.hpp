@@ -47,10 +47,7 @@ class ImplicitKick {
                   const std::vector<Vec<dim>>& v, std::vector<Vec<dim>>& w, double& w_dot_cw);
   /// The kicks of one step, one per body with implicit terms, from the bodies' v into w[b];
   /// returns whether all converged, and each body's -v.F and -w.F (W) are then v_dot_cw(b) and
-  /// w_dot_cw(b). Two such bodies (the cell, the substrate with implicit_substrate_bulk) kick
-  /// side by side, one thread each, when the team has two threads and nesting is off: the kicks
-  /// are independent solves, and each runs its own node loops in the same order on one thread as
-  /// on two (bitwise the same).
+  /// w_dot_cw(b). The bodies kick one after the other, each over the whole team.
   bool kick_bodies(double k, double drift_dt, const BodyForces<dim>& forces, std::vector<std::vector<Vec<dim>>>& w);
   /// Books the step's kicks (every body with implicit terms) in the counts and keeps k for the
   /// next kick's extrapolation; called every step, also when kick_bodies was not.
@@ -100,8 +97,7 @@ class ImplicitKick {
   const IntegratorOptions& options_;
   std::vector<std::vector<ImplicitViscosity<dim>*>> implicit_terms_;  ///< per body
   std::vector<char> stiffness_implicit_;  ///< per body: a term of it took its stiffness (w_K > 0)
-  /// One body's conjugate-gradient buffers: each body with implicit terms has its own, so two
-  /// bodies' kicks can run side by side (kick_bodies).
+  /// One body's conjugate-gradient buffers: each body with implicit terms has its own.
   struct KickBuffers {
     std::vector<Vec<dim>> implicit_force, implicit_part, residual, direction, preconditioned, product, diagonal,
         stiffness_force;
