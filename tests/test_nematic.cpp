@@ -182,6 +182,39 @@ TYPED_TEST(NematicDims, RadialMolecularFieldIsDimMinusOneEtaOverRSquared) {
   EXPECT_GT(checked, 0);
 }
 
+// nematic.core_radius: inside the core the initial director is the linear field x / r_c, whose Q1
+// Laplacian vanishes at every interior node (the element gradients' sums cancel for a linear
+// field), so there s0 = 0 instead of Eq. 45's (dim - 1) eta / r^2; outside it is the unit hedgehog.
+// The box lies inside the core (corners at 0.87 r_c in 3D). Tolerance: round-off of the nodal
+// sums, whose terms are ~ eta / (h_e r_c) = 4 x eta / r_c^2 here, 1e-9 of the core's bound.
+TYPED_TEST(NematicDims, CoreRadiusMakesTheInitialMolecularFieldVanishInTheCore) {
+  constexpr int dim = TypeParam::value;
+  const double core = 5.0 * micron;
+  const Mesh<dim> mesh = make_box<dim>(Vec<dim>::Constant(-0.5 * core), Vec<dim>::Constant(0.5 * core), [] {
+    std::array<int, dim> cells;
+    cells.fill(8);
+    return cells;
+  }());
+  const auto h = NematicTerm<dim>::radial_director(mesh.nodes, Vec<dim>::Zero(), core);
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    ASSERT_NEAR((h[n] - mesh.nodes[n] / core).norm(), 0.0, 1e-15) << "node " << n;
+  }
+  const auto unit = NematicTerm<dim>::radial_director(std::vector<Vec<dim>>{Vec<dim>::Constant(core)}, Vec<dim>::Zero(),
+                                                      core);
+  EXPECT_NEAR(unit[0].norm(), 1.0, 1e-15);  // outside the core: the unit hedgehog
+  const NematicParams c = paper_constants();
+  NematicTerm<dim> term(0, mesh, {}, c, h);
+  const auto s = term.nodal_molecular_field(mesh.nodes, h);
+  const double bound = (dim - 1) * c.eta / (core * core);
+  int checked = 0;
+  for (int n = 0; n < mesh.node_count(); ++n) {
+    if ((mesh.nodes[n].cwiseAbs().maxCoeff()) > 0.5 * core - 1e-3 * core) continue;  // interior only
+    EXPECT_LE(s[n].norm(), 1e-9 * bound) << "node " << n;
+    ++checked;
+  }
+  EXPECT_EQ(checked, dim == 2 ? 49 : 343);
+}
+
 // sum_a x_a (x) grad N_a = 1 and sum_a grad N_a = 0: the assembled forces have no net force,
 // and their net moment is the integral of the dipole moment m (Eq. 43), on a distorted mesh
 // with a random director. Round-off relative to sum |x| |f|.

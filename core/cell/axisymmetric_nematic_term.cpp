@@ -165,10 +165,11 @@ AxisymmetricNematicTerm::AxisymmetricNematicTerm(int body, const Mesh<2>& refere
   set_implicit_diffusion(params.implicit_diffusion);
 }
 
-std::vector<Vec<2>> AxisymmetricNematicTerm::radial_director(std::span<const Vec<2>> x, const Vec<2>& center) {
+std::vector<Vec<2>> AxisymmetricNematicTerm::radial_director(std::span<const Vec<2>> x, const Vec<2>& center,
+                                                             double core_radius) {
   require(center[0] == 0.0, "the radial director's centre must lie on the axis (r = 0), got r = " +
                                 std::to_string(center[0]) + " m");
-  return NematicTerm<2>::radial_director(x, center);
+  return NematicTerm<2>::radial_director(x, center, core_radius);
 }
 
 void AxisymmetricNematicTerm::check_nodal(std::size_t size, const char* what) const {

@@ -212,7 +212,8 @@ class AxisymmetricNematicTerm final : public DirectorField<2> {
   /// NematicTerm<2>::radial_director, h = (x - c) / |x - c|, for a centre ON the axis (c_r = 0:
   /// the hedgehog of a revolved cell; elsewhere the field would not be axisymmetric). Throws
   /// std::invalid_argument for c_r != 0.
-  static std::vector<Vec<2>> radial_director(std::span<const Vec<2>> x, const Vec<2>& center);
+  static std::vector<Vec<2>> radial_director(std::span<const Vec<2>> x, const Vec<2>& center,
+                                             double core_radius = 0.0);
 
   std::string name() const override { return "nematic_axisymmetric"; }
   void add_forces(const SystemState<2>& state, BodyForces<2>& forces) override;

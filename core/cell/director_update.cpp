@@ -265,11 +265,12 @@ NematicTerm<dim>::NematicTerm(int body, const Mesh<dim>& reference, std::vector<
 }
 
 template <int dim>
-std::vector<Vec<dim>> NematicTerm<dim>::radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center) {
+std::vector<Vec<dim>> NematicTerm<dim>::radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center,
+                                                         double core_radius) {
   std::vector<Vec<dim>> h(x.size());
   for (std::size_t i = 0; i < x.size(); ++i) {
     const Vec<dim> offset = x[i] - center;
-    const double length = offset.norm();
+    const double length = std::max(offset.norm(), core_radius);
     h[i] = length > 0.0 ? Vec<dim>(offset / length) : Vec<dim>::Zero();
   }
   return h;

@@ -6,7 +6,8 @@
 // advanced in advance() once per step. On the nodes of the anchored faces (the cell's "outer"
 // surface, Sec. 2.4: h = n) it is set every step to the outward unit normal of the CURRENT
 // surface, the area-weighted mean of the adjacent faces' normals. Initially h is radial
-// (Sec. 2.4, radial_director), h = 0 at the centre (the hedgehog's core).
+// (Sec. 2.4, radial_director), h = 0 at the centre (the hedgehog's core), optionally linear
+// inside a core of radius nematic.core_radius.
 //
 // Anchoring on the FREE surface only (anchor_free_surface_only, wired by scene/dynamics.cpp
 // to TensionTerm::contact_weights whenever the cell has a substrate). Each advance() re-reads
@@ -158,8 +159,10 @@ class NematicTerm final : public DirectorField<dim> {
   NematicTerm(int body, const Mesh<dim>& reference, std::vector<Face> anchored_faces,
               const NematicParams& constants, std::vector<Vec<dim>> initial_director);
 
-  /// h(x) = (x - center)/|x - center|, 0 at the centre itself (Sec. 2.4).
-  static std::vector<Vec<dim>> radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center);
+  /// h(x) = (x - center) / max(|x - center|, core_radius), 0 at the centre itself (Sec. 2.4;
+  /// core_radius > 0: a linear core, NematicParams::core_radius).
+  static std::vector<Vec<dim>> radial_director(std::span<const Vec<dim>> x, const Vec<dim>& center,
+                                               double core_radius = 0.0);
 
   std::string name() const override { return "nematic"; }
   void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;

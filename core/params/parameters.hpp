@@ -42,6 +42,13 @@ struct NematicParams {
   /// The director's diffusion backward Euler, one linear solve per step (nematic_term.hpp):
   /// no diffusion limit on dt and no substeps (needs max_substeps = 1). Off: explicit.
   bool implicit_diffusion = false;
+  /// r_c, m: the initial director h0 = (x - c) / max(|x - c|, r_c) about the cell's centre c, a
+  /// linear core of radius r_c inside the paper's unit hedgehog (Sec. 2.4). 0: the hedgehog as
+  /// printed, whose molecular field s0 = -(dim - 1) eta h0 / r^2 (Eq. 45) grows at the nodes
+  /// nearest the centre as the mesh is refined (~2e7 Pa at r = 0.07 um against the bulk modulus
+  /// 1.7e6 Pa); inside the core s0 = 0 (a linear field has no Laplacian), outside it is Eq. 45
+  /// unchanged, so |s0| <= (dim - 1) eta / r_c^2 on every mesh.
+  double core_radius = 0.0;
 };
 
 /// [substrate] The extracellular matrix: a St. Venant-Kirchhoff cylinder, bottom fixed.

@@ -137,6 +137,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(boolean("nematic.implicit_diffusion", &NematicParams::implicit_diffusion, &P::nematic,
                       "the director's diffusion backward Euler in one linear solve per step: no diffusion "
                       "limit on dt (needs nematic.max_substeps = 1)"));
+  s.push_back(real("nematic.core_radius", &NematicParams::core_radius, &P::nematic, "m", "Eq. 45", non_negative,
+                   "initial director (x - c) / max(|x - c|, r_c): a linear core of radius r_c in the radial "
+                   "hedgehog (0: the unit hedgehog as printed, s0 = -eta h0 / r^2 unbounded at the centre)"));
 
   // [substrate]
   s.push_back(boolean("substrate.enabled", &SubstrateParams::enabled, &P::substrate,

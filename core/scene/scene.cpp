@@ -131,7 +131,7 @@ std::span<const TermRecipe<dim>> term_recipes() {
              const Vec<2> on_axis(0.0, c.cell_center[1]);
              auto nematic = std::make_unique<AxisymmetricNematicTerm>(
                  0, cell.reference, cell.reference.face_sets.at("outer"), c.p.nematic,
-                 AxisymmetricNematicTerm::radial_director(cell.x, on_axis));
+                 AxisymmetricNematicTerm::radial_director(cell.x, on_axis, c.p.nematic.core_radius));
              c.scene.nematic = nematic.get();
              c.scene.terms.push_back(std::move(nematic));
              return;
@@ -139,7 +139,8 @@ std::span<const TermRecipe<dim>> term_recipes() {
          }
          auto nematic = std::make_unique<NematicTerm<dim>>(0, cell.reference, cell.reference.face_sets.at("outer"),
                                                            c.p.nematic,
-                                                           NematicTerm<dim>::radial_director(cell.x, c.cell_center));
+                                                           NematicTerm<dim>::radial_director(cell.x, c.cell_center,
+                                                                                             c.p.nematic.core_radius));
          c.scene.nematic = nematic.get();
          c.scene.terms.push_back(std::move(nematic));
        }},
