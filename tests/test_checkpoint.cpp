@@ -177,16 +177,21 @@ class CheckpointResume : public ::testing::Test {
 
 std::unique_ptr<ScratchFolder> CheckpointResume::reference_;
 
+/// Starts the study's run in `run`, sends it SIGTERM once its first checkpoint is on disk and
+/// returns its exit status (-1 when it did not exit normally or no checkpoint came in 20 s).
+int run_until_a_checkpoint_then_sigterm(const fs::path& run, const fs::path& scratch) {
+  const pid_t child = spawn_cli(run_arguments(run), scratch);
+  const bool checkpointed = wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20));
+  ::kill(child, SIGTERM);
+  int status = 0;
+  if (::waitpid(child, &status, 0) != child || !checkpointed || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status);
+}
+
 TEST_F(CheckpointResume, SigtermWritesACheckpointAndTheResumedRunIsBitwiseTheUninterruptedOne) {
   const ScratchFolder scratch("checkpoint-sigterm");
   const fs::path run = scratch.path() / "run";
-  const pid_t child = spawn_cli(run_arguments(run), scratch.path());
-  ASSERT_TRUE(wait_for_file(run / "checkpoint.h5", std::chrono::seconds(20)));
-  ASSERT_EQ(::kill(child, SIGTERM), 0);
-  int status = 0;
-  ASSERT_EQ(::waitpid(child, &status, 0), child);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 143);
+  EXPECT_EQ(run_until_a_checkpoint_then_sigterm(run, scratch.path()), 143);
   const std::string err = cli_test::read_text(scratch.path() / "child.stderr");
   EXPECT_NE(err.find("interrupted at step"), std::string::npos) << err;
   EXPECT_NE(err.find("resume with: cellspread run --resume " + run.string()), std::string::npos) << err;
@@ -245,6 +250,24 @@ TEST_F(CheckpointResume, SigkillLeavesReadableResultsAndTheResumedRunIsBitwiseTh
   const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   EXPECT_EQ(differences(reference_results(), run / "results.h5"), std::vector<std::string>{});
+}
+
+TEST_F(CheckpointResume, RefusesResultsBegunWithoutASnapshotFieldThisRunWrites) {
+  // Results begun by a version without the substrate's traction fields: continuing them would
+  // index snapshots whose fields are not there. Refused with the dataset named, exit 2, and the
+  // results left as they were.
+  const ScratchFolder scratch("checkpoint-missing-field");
+  const fs::path run = scratch.path() / "run";
+  ASSERT_EQ(run_until_a_checkpoint_then_sigterm(run, scratch.path()), 143);
+  {
+    H5File results = H5File::open_read_write(run / "results.h5");
+    results.remove("/snapshots/000000/substrate/traction");
+  }
+  const std::string before = cli_test::read_text(run / "results.h5");
+  const auto resumed = run_cli("run --quiet --resume '" + run.string() + "'", scratch.path());
+  EXPECT_EQ(resumed.exit_code, 2) << resumed.err;
+  EXPECT_NE(resumed.err.find("/snapshots/000000/substrate/traction is missing"), std::string::npos) << resumed.err;
+  EXPECT_EQ(cli_test::read_text(run / "results.h5"), before);
 }
 
 TEST_F(CheckpointResume, RefusesACheckpointFromADifferentStudyAndAFolderWithoutOne) {

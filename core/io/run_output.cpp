@@ -355,6 +355,16 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
                              std::to_string(kept) + " snapshots");
   }
 
+  for (std::size_t i = 0; i < kept; ++i) {
+    for (const SnapshotField& field : snapshot_fields_) {
+      const std::string dataset = snapshot_group(static_cast<int>(i)) + "/" + state.bodies.at(field.body).name + "/" + field.name;
+      if (file_.kind(dataset) != ObjectKind::dataset) {
+        throw std::runtime_error(dataset + " is missing: these results were begun without the snapshot field " +
+                                 field.name + ", which this run writes");
+      }
+    }
+  }
+
   file_.write_attribute("/provenance", "status", "running");
   for (SeriesAppender& series : scalar_series_) series.truncate(resume_from.series_rows);
   stored_by_term_->truncate(resume_from.series_rows);
@@ -408,6 +418,20 @@ void RunOutput<dim>::write_contact_line(const ContactLineMeasures<dim>& measures
   const std::string group = snapshot_group(static_cast<int>(snapshots_.size()) - 1) + "/cell";
   std::vector<std::int64_t> nodes(measures.mcl_nodes.begin(), measures.mcl_nodes.end());
   guarded("write", [&] { file_.write_dataset(group + "/mcl_nodes", std::span<const std::int64_t>(nodes), {nodes.size()}); });
+}
+
+template <int dim>
+void RunOutput<dim>::write_traction_summary(const SurfaceTraction<dim>& view) {
+  if (snapshots_.empty()) return;
+  const std::string group = snapshot_group(static_cast<int>(snapshots_.size()) - 1) + "/substrate";
+  const double energy = view.strain_energy;
+  guarded("write", [&] {
+    file_.write_dataset(group + "/traction_energy_J", std::span<const double>(&energy, 1), {1});
+    file_.write_attribute(group + "/traction_energy_J", "units", revolved_ || dim == 3 ? "J" : "J/m");
+    file_.write_dataset(group + "/net_traction_N", std::span<const double>(view.net_force.data(), dim),
+                        {static_cast<std::uint64_t>(dim)});
+    file_.write_attribute(group + "/net_traction_N", "units", revolved_ || dim == 3 ? "N" : "N/m");
+  });
 }
 
 template <int dim>

@@ -22,6 +22,7 @@
 #include "io/xdmf.hpp"
 #include "observe/contact_line.hpp"
 #include "observe/measures.hpp"
+#include "observe/traction.hpp"
 #include "io/results.hpp"
 #include "params/study.hpp"
 #include "solver/leapfrog_integrator.hpp"
@@ -82,6 +83,11 @@ class RunOutput {
   void write_snapshot(const SystemState<dim>& state, std::span<const std::vector<double>> field_values = {});
   /// The moving-contact-line nodes of the cell into the latest snapshot (/snapshots/N/cell/mcl_nodes).
   void write_contact_line(const ContactLineMeasures<dim>& measures);
+  /// The substrate top's traction summary (observe/traction.hpp) into the latest snapshot:
+  /// /snapshots/N/substrate/traction_energy_J (U, one value; J/m in plane strain) and
+  /// net_traction_N (F, dim values; N/m in plane strain). Its fields (displacement, traction)
+  /// are snapshot fields.
+  void write_traction_summary(const SurfaceTraction<dim>& view);
   /// Publishes the working file as DIR/results.h5 (a complete copy, renamed into place) with
   /// its XDMF index.
   void publish();

@@ -72,16 +72,24 @@ std::pair<ContactLineMeasures<dim>, double> measure_cell(const Scene<dim>& scene
 }
 
 /// The fields each snapshot stores beyond coordinates and velocity: with the director on, the
-/// cell's nodal h and the element fields of Eq. 43-46 (cell/nematic_term.hpp).
+/// cell's nodal h and the element fields of Eq. 43-46 (cell/nematic_term.hpp); with a substrate,
+/// its nodes' displacement and the traction on its top (observe/traction.hpp).
 template <int dim>
 std::vector<io::SnapshotField> snapshot_field_layout(const Scene<dim>& scene) {
-  if (!scene.nematic) return {};
-  const int cell = scene.nematic->body();
-  const int dipole_components = DipoleMoment<dim>::RowsAtCompileTime;  // 3 in 3D, the out-of-plane one in 2D
-  return {{cell, "director", true, dim, "-"},
-          {cell, "dipole", false, dipole_components, "Pa"},         // m = e_ijk sigma_jk (Eq. 43)
-          {cell, "dipole_change", false, dipole_components, "Pa"},  // p = m - R m0 (Eq. 44)
-          {cell, "order_parameter", false, 1, "-"}};                // cos theta-bar (Eq. 46)
+  std::vector<io::SnapshotField> fields;
+  if (scene.nematic) {
+    const int cell = scene.nematic->body();
+    const int dipole_components = DipoleMoment<dim>::RowsAtCompileTime;  // 3 in 3D, the out-of-plane one in 2D
+    fields.push_back({cell, "director", true, dim, "-"});
+    fields.push_back({cell, "dipole", false, dipole_components, "Pa"});         // m = e_ijk sigma_jk (Eq. 43)
+    fields.push_back({cell, "dipole_change", false, dipole_components, "Pa"});  // p = m - R m0 (Eq. 44)
+    fields.push_back({cell, "order_parameter", false, 1, "-"});                 // cos theta-bar (Eq. 46)
+  }
+  if (const int substrate = scene.state.body_index("substrate"); substrate >= 0) {
+    fields.push_back({substrate, "displacement", true, dim, "m"});  // u = x - X
+    fields.push_back({substrate, "traction", true, dim, "Pa"});     // t on the top, 0 elsewhere
+  }
+  return fields;
 }
 
 template <int n, typename Vectors>
@@ -92,33 +100,58 @@ std::vector<double> flatten_rows(const Vectors& rows) {
   return flat;
 }
 
-/// The values of snapshot_field_layout now, in its order. Output calls leave the nematic
-/// term's trajectory bitwise unchanged (its cached Laplacian is recomputed where needed).
+/// The substrate top's TFM view now, or none without a substrate.
 template <int dim>
-std::vector<std::vector<double>> snapshot_field_values(Scene<dim>& scene) {
-  if (!scene.nematic) return {};
-  constexpr int dipole_components = DipoleMoment<dim>::RowsAtCompileTime;
-  const NematicElementFields<dim> elements = scene.nematic->element_fields(scene.state);
-  return {flatten_rows<dim>(scene.nematic->director()), flatten_rows<dipole_components>(elements.dipole),
-          flatten_rows<dipole_components>(elements.polarization), elements.orientation_order};
+std::optional<SurfaceTraction<dim>> traction_now(Scene<dim>& scene) {
+  if (scene.state.body_index("substrate") < 0) return std::nullopt;
+  return substrate_traction(scene);
 }
 
-/// The same for the last good state of a failed run, where the element fields may not be
-/// computable (an inverted element): NaN then, so the snapshot keeps the layout.
+/// The values of snapshot_field_layout now, in its order (`traction`: traction_now). Output
+/// calls leave the nematic term's trajectory bitwise unchanged (its cached Laplacian is
+/// recomputed where needed), and the substrate's loads' too (scene.hpp, substrate_traction).
+/// A field group that cannot be computed (the last good state of a failed run: an inverted
+/// element, loads that no longer evaluate) is NaN when `nan_if_unavailable`, so the snapshot
+/// keeps the layout; otherwise the error propagates.
 template <int dim>
-std::vector<std::vector<double>> snapshot_field_values_or_nan(Scene<dim>& scene,
-                                                              const std::vector<io::SnapshotField>& layout) {
-  try {
-    return snapshot_field_values(scene);
-  } catch (const std::exception&) {
-    std::vector<std::vector<double>> values;
-    for (const io::SnapshotField& field : layout) {
-      const BodyState<dim>& body = scene.state.bodies[field.body];
-      const std::size_t rows = field.on_nodes ? body.x.size() : body.reference.elements.size();
-      values.emplace_back(rows * field.components, std::numeric_limits<double>::quiet_NaN());
+std::vector<std::vector<double>> snapshot_field_values(Scene<dim>& scene,
+                                                       const std::optional<SurfaceTraction<dim>>& traction,
+                                                       bool nan_if_unavailable = false) {
+  std::vector<std::vector<double>> values;
+  const auto nan_rows = [&](int body, bool on_nodes, int components) {
+    const BodyState<dim>& b = scene.state.bodies[static_cast<std::size_t>(body)];
+    const std::size_t rows = on_nodes ? b.x.size() : b.reference.elements.size();
+    values.emplace_back(rows * static_cast<std::size_t>(components), std::numeric_limits<double>::quiet_NaN());
+  };
+  if (scene.nematic) {
+    constexpr int dipole_components = DipoleMoment<dim>::RowsAtCompileTime;
+    try {
+      const NematicElementFields<dim> elements = scene.nematic->element_fields(scene.state);
+      values.push_back(flatten_rows<dim>(scene.nematic->director()));
+      values.push_back(flatten_rows<dipole_components>(elements.dipole));
+      values.push_back(flatten_rows<dipole_components>(elements.polarization));
+      values.push_back(elements.orientation_order);
+    } catch (const std::exception&) {
+      if (!nan_if_unavailable) throw;
+      const int cell = scene.nematic->body();
+      values.clear();
+      nan_rows(cell, true, dim);
+      nan_rows(cell, false, dipole_components);
+      nan_rows(cell, false, dipole_components);
+      nan_rows(cell, false, 1);
     }
-    return values;
   }
+  if (const int substrate = scene.state.body_index("substrate"); substrate >= 0) {
+    if (traction) {
+      values.push_back(flatten_rows<dim>(traction->displacement));
+      values.push_back(flatten_rows<dim>(traction->traction));
+    } else {
+      if (!nan_if_unavailable) throw std::logic_error("snapshot: the substrate's traction was not computed");
+      nan_rows(substrate, true, dim);
+      nan_rows(substrate, true, dim);
+    }
+  }
+  return values;
 }
 
 
@@ -221,7 +254,11 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
   LeapfrogIntegrator<dim> integrator(scene.state, scene.terms, integrator_options(p));
   std::optional<io::RunOutput<dim>> output;
   const std::vector<io::SnapshotField> field_layout = snapshot_field_layout(scene);
-  const auto write_snapshot = [&] { output->write_snapshot(scene.state, snapshot_field_values(scene)); };
+  const auto write_snapshot = [&] {
+    const std::optional<SurfaceTraction<dim>> traction = traction_now(scene);
+    output->write_snapshot(scene.state, snapshot_field_values(scene, traction));
+    if (traction) output->write_traction_summary(*traction);
+  };
   const auto record = [&](bool snapshot) {
     const auto [measures, worst] = measure_cell(scene, p);
     output->append_series(scene.state, integrator.energies(), integrator.binding_limit());
@@ -391,7 +428,14 @@ int run_scene(const Study& study, const DerivedPhysics& derived, const std::file
       }
     } catch (const SimulationFailure& failure) {
       progress.finish(scene.state.step, scene.state.time);
-      output->write_snapshot(scene.state, snapshot_field_values_or_nan(scene, field_layout));
+      std::optional<SurfaceTraction<dim>> traction;
+      try {
+        traction = traction_now(scene);
+      } catch (const std::exception&) {
+        // the last good state's loads cannot be evaluated: the fields go NaN, no summary
+      }
+      output->write_snapshot(scene.state, snapshot_field_values(scene, traction, true));
+      if (traction) output->write_traction_summary(*traction);
       write_run_cost();
       // A failed run does not replace a complete one: its results go beside it.
       const fs::path written = options.replaces_complete_run ? folder / "results.failed.h5" : output->results_path();

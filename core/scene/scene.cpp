@@ -193,6 +193,7 @@ std::span<const TermRecipe<dim>> term_recipes() {
          auto term = std::make_unique<TensionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, tension,
                                                         p.cell.density, capillary_damping, c.geometry);
          c.scene.tension = term.get();
+         if (c.substrate_body >= 0) c.scene.substrate_loads.push_back(term.get());
          c.scene.terms.push_back(std::move(term));
          // The director is held to the normal of the FREE surface only (cell/nematic_term.hpp):
          // the tension term's faces are the same "outer" set, in the same order, as the director's.
@@ -220,6 +221,7 @@ std::span<const TermRecipe<dim>> term_recipes() {
          c.scene.terms.push_back(std::make_unique<SurfaceElasticityTerm<dim>>(
              surface, c.substrate_body, c.substrate_body >= 0 ? c.scene.state.bodies[1].reference : Mesh<dim>{}, 0,
              c.cell_faces));
+         if (c.substrate_body >= 0) c.scene.substrate_loads.push_back(c.scene.terms.back().get());
        }},
       // The cell-substrate adhesion (Eq. 9-12), surface-surface or by the local gap.
       {"adhesion", [](const Context& c) { return c.substrate_body >= 0 && c.p.adhesion.enabled; },
@@ -244,6 +246,7 @@ std::span<const TermRecipe<dim>> term_recipes() {
                0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
                p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order, p.adhesion.far_field_sigma0 * sigma0));
          }
+         c.scene.substrate_loads.push_back(c.scene.terms.back().get());
        }},
   });
   return recipes;
@@ -271,12 +274,25 @@ Scene<dim> build_scene(const Parameters& p) {
       p.mesh.axisymmetric() ? initial_semi_axes<3>(p.cell).second : initial_semi_axes<dim>(p.cell).second;
   SceneContext<dim> context{p, scene, center, vertical_semi_axis, bodies.substrate ? 1 : -1, {}, {}};
   context.geometry = p.mesh.axisymmetric() ? SurfaceGeometry::revolved : SurfaceGeometry::planar;
+  scene.geometry = context.geometry;
   context.cell_faces = scene.state.bodies[0].reference.face_sets.at("outer");
   if (context.substrate_body >= 0) context.top_faces = scene.state.bodies[1].reference.face_sets.at("top");
   for (const TermRecipe<dim>& recipe : term_recipes<dim>()) {
     if (recipe.wanted(context)) recipe.make(context);
   }
   return scene;
+}
+
+template <int dim>
+SurfaceTraction<dim> substrate_traction(Scene<dim>& scene) {
+  const int substrate = scene.state.body_index("substrate");
+  if (substrate < 0) throw std::logic_error("substrate_traction: the scene has no substrate");
+  BodyForces<dim> forces(scene.state.bodies.size());
+  for (std::size_t b = 0; b < forces.size(); ++b) forces[b].assign(scene.state.bodies[b].x.size(), Vec<dim>::Zero());
+  for (ForceTerm<dim>* term : scene.substrate_loads) term->add_forces(scene.state, forces);
+  const BodyState<dim>& body = scene.state.bodies[static_cast<std::size_t>(substrate)];
+  return surface_traction<dim>(body, body.reference.face_sets.at("top"), forces[static_cast<std::size_t>(substrate)],
+                               scene.geometry);
 }
 
 void check_time_step(const Study& study) {
@@ -301,5 +317,7 @@ void check_time_step(const Study& study) {
 
 template Scene<2> build_scene<2>(const Parameters&);
 template Scene<3> build_scene<3>(const Parameters&);
+template SurfaceTraction<2> substrate_traction<2>(Scene<2>&);
+template SurfaceTraction<3> substrate_traction<3>(Scene<3>&);
 
 }  // namespace cellspread

@@ -8,6 +8,7 @@
 #include "cell/fluid_term.hpp"
 #include "cell/nematic_term.hpp"
 #include "interfaces/tension_term.hpp"
+#include "observe/traction.hpp"
 #include "params/study.hpp"
 #include "solver/leapfrog_integrator.hpp"
 #include "solver/system.hpp"
@@ -24,7 +25,18 @@ struct Scene {
   const TensionTerm<dim>* tension = nullptr;  ///< owned by terms; null without tensions
   RezonableFluid<dim>* fluid = nullptr;        ///< owned by terms: the cell's bulk term, as the rezone sees it
   DirectorField<dim>* nematic = nullptr;       ///< owned by terms; null without the director
+  /// Owned by terms: the terms other than the substrate's bulk whose forces reach the substrate
+  /// (the adhesion, the interface tensions, the surface elasticity), in the order of terms.
+  std::vector<ForceTerm<dim>*> substrate_loads;
+  SurfaceGeometry geometry = SurfaceGeometry::planar;  ///< revolved in an axisymmetric scene
 };
+
+/// The substrate's top as traction force microscopy sees it now (observe/traction.hpp): the
+/// forces of scene.substrate_loads on it. A term's forces at a state do not depend on its caches
+/// (pair lists, locator bins), so calling this between steps leaves the run's trajectory bitwise
+/// the same. Throws std::logic_error for a scene without a substrate.
+template <int dim>
+SurfaceTraction<dim> substrate_traction(Scene<dim>& scene);
 
 template <int dim>
 Scene<dim> build_scene(const Parameters& parameters);
