@@ -102,8 +102,10 @@ void perturb(Scene<dim>& scene, double angle, double amplitude, unsigned seed) {
 }
 
 template <int dim>
-AdhesionTerm<dim> make_term(const Scene<dim>& scene, double cutoff, double skin, int order, double far_field = 0.0) {
-  return AdhesionTerm<dim>(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), cutoff, skin, order, far_field);
+AdhesionTerm<dim> make_term(const Scene<dim>& scene, double cutoff, double skin, int order, double far_field = 0.0,
+                            std::vector<double> substrate_strength = {}) {
+  return AdhesionTerm<dim>(0, 1, scene.cell_faces, scene.substrate_faces, test_law(), cutoff, skin, order, far_field,
+                           std::move(substrate_strength));
 }
 
 /// Simpson's rule on [a, b] with n (even) intervals.
@@ -340,13 +342,19 @@ double worst_central_difference_error(const Term& term, SystemState<dim>& state,
   return worst;
 }
 
+/// graded: each substrate face's well depth scaled by its own factor in 0.5 ... 2 (the adhesion
+/// tied to a modulus profile), so that a force from the wrong face's strength shows.
 template <int dim>
-void expect_forces_are_minus_energy_gradient(int order, unsigned seed, double far_field = 0.0) {
+void expect_forces_are_minus_energy_gradient(int order, unsigned seed, double far_field = 0.0, bool graded = false) {
   Scene<dim> scene = make_scene<dim>(3, 3.0 * s0, 1.5 * s0, 0.64 * s0);
   // 0.25 rad and +-0.1 s0 per node: no two faces parallel, every gap stays above 0.3 s0. The
   // cutoff 3 s0 reaches the cell's top faces too (faces looking away from the substrate).
   perturb(scene, 0.25, 0.1 * s0, seed);
-  AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, 0.2 * s0, order, far_field);
+  std::vector<double> strength;
+  if (graded) {
+    for (std::size_t g = 0; g < scene.substrate_faces.size(); ++g) strength.push_back(0.5 + 1.5 * std::fabs(std::sin(1.3 * g + 0.4)));
+  }
+  AdhesionTerm<dim> term = make_term(scene, 3.0 * s0, 0.2 * s0, order, far_field, strength);
   BodyForces<dim> forces = zero_forces(scene.state);
   term.add_forces(scene.state, forces);
   ASSERT_GT(term.point_pairs_in_range(), 0);
@@ -383,6 +391,41 @@ TEST(AdhesionTerm, FarFieldForcesAreMinusEnergyGradient2D) {
 
 TEST(AdhesionTerm, FarFieldForcesAreMinusEnergyGradient3D) {
   expect_forces_are_minus_energy_gradient<3>(2, 70u, 1.2 * s0);
+}
+
+// Per-face well depths (adhesion.epsilon_follows_modulus): the scaled area vectors and the
+// scaled area-change force, at full quadrature (orders 1-3), in the four-lane pairs (order 2 in
+// 3D) and in the far field.
+TEST(AdhesionTerm, GradedStrengthForcesAreMinusEnergyGradient) {
+  for (const int order : {1, 2, 3}) expect_forces_are_minus_energy_gradient<2>(order, 80u + order, 0.0, true);
+  expect_forces_are_minus_energy_gradient<2>(2, 84u, 1.2 * s0, true);
+  for (const int order : {1, 2}) expect_forces_are_minus_energy_gradient<3>(order, 90u + order, 0.0, true);
+  expect_forces_are_minus_energy_gradient<3>(2, 94u, 1.2 * s0, true);
+}
+
+// A uniform strength s is the term of the well depth s epsilon: the same energy and forces to
+// round-off (s a_q against s in epsilon), and its step limit is that of s epsilon.
+TEST(AdhesionTerm, AUniformStrengthIsTheDeeperWell) {
+  Scene<3> scene = make_scene<3>(3, 3.0 * s0, 1.5 * s0, 0.64 * s0);
+  perturb(scene, 0.25, 0.1 * s0, 5u);
+  AdhesionTerm<3> graded = make_term(scene, 3.0 * s0, 0.2 * s0, 2, 0.0,
+                                     std::vector<double>(scene.substrate_faces.size(), 2.5));
+  FlatGapLaw deeper = test_law();
+  deeper.lj.epsilon *= 2.5;
+  AdhesionTerm<3> plain(0, 1, scene.cell_faces, scene.substrate_faces, deeper, 3.0 * s0, 0.2 * s0, 2);
+  BodyForces<3> f_graded = zero_forces(scene.state), f_plain = zero_forces(scene.state);
+  graded.add_forces(scene.state, f_graded);
+  plain.add_forces(scene.state, f_plain);
+  const double energy = plain.energy(scene.state).stored;
+  EXPECT_NEAR(graded.energy(scene.state).stored, energy, 1e-13 * std::fabs(energy));
+  double largest = 0.0;
+  for (const auto& body : f_plain) {
+    for (const auto& f : body) largest = std::max(largest, f.norm());
+  }
+  for (std::size_t b = 0; b < 2; ++b) {
+    for (std::size_t i = 0; i < f_plain[b].size(); ++i) EXPECT_NEAR((f_graded[b][i] - f_plain[b][i]).norm(), 0.0, 1e-13 * largest);
+  }
+  EXPECT_DOUBLE_EQ(graded.step_limits(scene.state)[0].dt, plain.step_limits(scene.state)[0].dt);
 }
 
 // On flat facing plates every pair adds energy of one sign (facing area vectors, K_c > 0 beyond

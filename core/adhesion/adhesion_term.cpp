@@ -151,7 +151,8 @@ template StepLimit adhesion_step_limit<3>(const SystemState<3>&, const FlatGapLa
 template <int dim>
 AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces,
                                 std::vector<Face> substrate_faces, const FlatGapLaw& law, double cutoff,
-                                double skin, int order, double far_field_distance)
+                                double skin, int order, double far_field_distance,
+                                std::vector<double> substrate_strength)
     : cell_body_(cell_body),
       substrate_body_(substrate_body),
       law_(law),
@@ -171,6 +172,19 @@ AdhesionTerm<dim>::AdhesionTerm(int cell_body, int substrate_body, std::vector<F
   }
   far_lo_ = far_field_distance;
   far_hi_ = 1.25 * far_field_distance;
+  if (!substrate_strength.empty()) {
+    if (substrate_strength.size() != search_.faces_b().size()) {
+      throw std::invalid_argument("AdhesionTerm: " + std::to_string(substrate_strength.size()) + " strengths for " +
+                                  std::to_string(search_.faces_b().size()) + " substrate faces");
+    }
+    for (const double strength : substrate_strength) {
+      if (!(strength > 0.0) || !std::isfinite(strength)) {
+        throw std::invalid_argument("AdhesionTerm: substrate strengths must be finite and > 0");
+      }
+      strongest_ = std::max(strongest_, strength);
+    }
+    strength2_ = std::move(substrate_strength);
+  }
   const FaceCorners<dim> any{};
   for (int q = 0; q < points_per_face_; ++q) shape_[q] = face_point<dim>(any, order_, q).shape;
   centre_shape_ = face_point<dim>(any, 1, 0).shape;
@@ -310,33 +324,40 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
 
   // Face points and bounding spheres at the current positions, for each side; the substrate's
   // points also into the four-lane layout of four_point_face_pair.
+  // A substrate face of strength s_g (eps_g = s_g eps) enters with its area vectors s_g a_q: the
+  // energy is bilinear in the two sides' area vectors, so every pair's energy and force scale
+  // with s_g, and the area change's force on its corners is s_g d(a_q . C_q)/dY (below).
   const auto face_points = [&](const auto& faces, const std::vector<Vec<dim>>& x, auto& spheres, auto& points,
-                               auto& areas, auto& centres, auto& centre_areas, auto* lanes) {
+                               auto& areas, auto& centres, auto& centre_areas, auto* lanes,
+                               const std::vector<double>& strength) {
     const int count = static_cast<int>(faces.size());
 #pragma omp parallel for schedule(static) if (faces.size() > kParallelFaces)
     for (int f = 0; f < count; ++f) {
       spheres[f] = face_bounding_sphere<dim>(faces[f], x);
       const FaceCorners<dim> corners = face_corners<dim>(x, faces[f]);
+      const double s = strength.empty() ? 1.0 : strength[f];
       for (int q = 0; q < nq; ++q) {
         const FacePoint<dim> point = face_point<dim>(corners, order_, q);
+        const Vec<dim> area = s * point.area;
         points[f * nq + q] = point.x;
-        areas[f * nq + q] = point.area;
+        areas[f * nq + q] = area;
         if (lanes != nullptr && four) {
           for (int c = 0; c < dim; ++c) {
             (*lanes)[f].x[c][q] = point.x[c];
-            (*lanes)[f].a[c][q] = point.area[c];
+            (*lanes)[f].a[c][q] = area[c];
           }
         }
       }
       if (far) {
         const FacePoint<dim> centre = face_point<dim>(corners, 1, 0);
         centres[f] = centre.x;
-        centre_areas[f] = centre.area;
+        centre_areas[f] = s * centre.area;
       }
     }
   };
-  face_points(faces1, xc, sphere1_, x1_, a1_, centre1_, area1_, static_cast<decltype(&points2_)>(nullptr));
-  face_points(faces2, xs, sphere2_, x2_, a2_, centre2_, area2_, &points2_);
+  face_points(faces1, xc, sphere1_, x1_, a1_, centre1_, area1_, static_cast<decltype(&points2_)>(nullptr),
+              std::vector<double>{});
+  face_points(faces2, xs, sphere2_, x2_, a2_, centre2_, area2_, &points2_, strength2_);
 
   if (search_.build_count() != chunk_build_) layout_chunks();
   const double b1b2 = law_.beta_1 * law_.beta_2;
@@ -588,12 +609,13 @@ double AdhesionTerm<dim>::evaluate(const SystemState<dim>& state) const {
       }
     }
     const FaceCorners<dim> corners = face_corners<dim>(xs, faces2[g]);
+    const double strength = strength2_.empty() ? 1.0 : strength2_[g];  // d(s a . C)/dY = s d(a . C)/dY
     for (int q = 0; q < nq; ++q) {
-      const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, flux[q]);
+      const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, order_, q, Vec<dim>(strength * flux[q]));
       for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (shape_[q][a] * force[q] - gradient[a]);
     }
     if (far) {
-      const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, 1, 0, centre_flux);
+      const FaceGradient<dim> gradient = area_flux_gradient<dim>(corners, 1, 0, Vec<dim>(strength * centre_flux));
       for (int a = 0; a < kCorners; ++a) corner[a] += b1b2 * (centre_shape_[a] * centre_force - gradient[a]);
     }
   }
@@ -634,7 +656,11 @@ TermEnergy AdhesionTerm<dim>::energy(const SystemState<dim>& state) const {
 
 template <int dim>
 std::vector<StepLimit> AdhesionTerm<dim>::step_limits(const SystemState<dim>& state) const {
-  return {adhesion_step_limit<dim>(state, law_, cell_body_, search_.faces_a(), substrate_body_, search_.faces_b(), order_)};
+  // The strongest substrate face's well: the flat-gap stiffness is linear in eps.
+  FlatGapLaw strongest = law_;
+  strongest.lj.epsilon *= strongest_;
+  return {adhesion_step_limit<dim>(state, strongest, cell_body_, search_.faces_a(), substrate_body_, search_.faces_b(),
+                                   order_)};
 }
 
 template <int dim>

@@ -118,8 +118,12 @@ class AdhesionTerm final : public ForceTerm<dim> {
   /// far_field_distance d (m, >= 0): face pairs whose centres are farther apart than 1.25 d
   /// interact through their centres alone, blended over [d, 1.25 d] (see the file comment);
   /// 0 = off (every listed pair at full quadrature: the results are then those without it).
+  /// substrate_strength: per substrate face s_g, its well depth s_g eps (the adhesion tied to a
+  /// modulus profile, substrate/modulus_profile.hpp; not in the paper); empty: s = 1 (bit for bit
+  /// the uniform term).
   AdhesionTerm(int cell_body, int substrate_body, std::vector<Face> cell_faces, std::vector<Face> substrate_faces,
-               const FlatGapLaw& law, double cutoff, double skin, int order = 2, double far_field_distance = 0.0);
+               const FlatGapLaw& law, double cutoff, double skin, int order = 2, double far_field_distance = 0.0,
+               std::vector<double> substrate_strength = {});
 
   std::string name() const override { return "adhesion"; }
   void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
@@ -170,6 +174,8 @@ class AdhesionTerm final : public ForceTerm<dim> {
   int cell_body_;
   int substrate_body_;
   FlatGapLaw law_;
+  std::vector<double> strength2_;  // per substrate face s_g (eps_g = s_g eps); empty: 1
+  double strongest_ = 1.0;         // max s_g, for the step limit
   CutoffSurfaceKernel<dim> kernel_;
   int order_;
   int points_per_face_;

@@ -72,6 +72,14 @@ struct SubstrateParams {
   /// (Eq. 35-37); not printed, so 0 (off). Non-zero adds substrate/surface_elasticity_term.hpp.
   double surface_lame_lambda = 0.0;
   double surface_lame_mu = 0.0;
+  /// Young's modulus as a field along one horizontal axis (substrate/modulus_profile.hpp; not in
+  /// the paper): "uniform" (E everywhere), "linear" (E + G (x_a - x_0)), "step" (E for x_a < x_0,
+  /// modulus_step_youngs beyond). nu stays uniform. Plane strain and 3D only.
+  std::string modulus_profile = "uniform";
+  double modulus_gradient = 0.0;     ///< G of the linear profile, Pa/m
+  double modulus_step_youngs = 0.0;  ///< E beyond the step, Pa (0: the step needs it set)
+  double modulus_origin = 0.0;       ///< x_0: where the linear profile is E and the step lies, m
+  std::string modulus_axis = "x";    ///< the profile's axis: "x", or "y" (3D)
 };
 
 /// [interface] Surface and interface tensions (Eq. 1-3, 13, 24, 32-42).
@@ -114,6 +122,11 @@ struct AdhesionParams {
   /// evaluation instead of order^4, blended smoothly from 1 x (core/adhesion/adhesion_term.hpp);
   /// 0 = off, -
   double far_field_sigma0 = 0.0;
+  /// The well depth follows the substrate's modulus profile, eps(x) = epsilon E(x) /
+  /// substrate.youngs_modulus per substrate face (the paper's assumption behind Eq. 49-51: eps
+  /// proportional to E, 2e-16 / 5e-16 / 1e-15 J on 40 / 100 / 200 kPa); false: uniform epsilon.
+  /// The surface-surface adhesion only.
+  bool epsilon_follows_modulus = false;
 };
 
 /// [time] Explicit time integration.

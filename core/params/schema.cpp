@@ -174,6 +174,19 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("substrate.surface_lame_mu", &SubstrateParams::surface_lame_mu, &P::substrate, "N/m",
                    "Eq. 35-37", non_negative,
                    "surface Lame constant mu^S of the top's Gurtin-Murdoch elasticity, N/m (not printed; 0 = off)"));
+  s.push_back(text("substrate.modulus_profile", &SubstrateParams::modulus_profile, &P::substrate,
+                   {"uniform", "linear", "step"},
+                   "Young's modulus along modulus_axis (not in the paper): uniform E; linear E + G (x - x_0); step E "
+                   "below x_0, modulus_step_youngs from it (nu uniform; plane strain and 3D)"));
+  s.push_back(real("substrate.modulus_gradient", &SubstrateParams::modulus_gradient, &P::substrate, "Pa/m", "",
+                   Range::any(), "G = dE/dx of the linear modulus profile (E must stay > 0 over the substrate)"));
+  s.push_back(real("substrate.modulus_step_youngs", &SubstrateParams::modulus_step_youngs, &P::substrate, "Pa", "",
+                   non_negative, "Young's modulus beyond the step of the step profile, x >= x_0 (> 0 with it)"));
+  s.push_back(real("substrate.modulus_origin", &SubstrateParams::modulus_origin, &P::substrate, "m", "",
+                   Range::closed(-1.0, 1.0), "x_0: where the linear profile equals youngs_modulus and where the step lies "
+                   "(the cell's axis is at 0)"));
+  s.push_back(text("substrate.modulus_axis", &SubstrateParams::modulus_axis, &P::substrate, {"x", "y"},
+                   "the modulus profile's horizontal axis (y: 3D only)"));
 
   // [interface]
   s.push_back(boolean("interface.enabled", &InterfaceParams::enabled, &P::interface,
@@ -224,6 +237,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("adhesion.far_field_sigma0", &AdhesionParams::far_field_sigma0, &P::adhesion, "-", "",
                    non_negative, "face pairs whose centres are farther apart than 1.25 x this (x sigma0) interact "
                    "through centres and total area vectors (blended from 1 x); 0 = off"));
+  s.push_back(boolean("adhesion.epsilon_follows_modulus", &AdhesionParams::epsilon_follows_modulus, &P::adhesion,
+                      "the well depth follows substrate.modulus_profile, eps(x) = epsilon E(x) / substrate.youngs_modulus "
+                      "per substrate face (Eq. 49-51's eps proportional to E; not in the paper as a field)"));
 
   // [time]
   s.push_back(real("time.dt", &TimeParams::dt, &P::time, "s", "Sec. 3.1", non_negative,

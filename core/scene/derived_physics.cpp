@@ -72,7 +72,39 @@ void summarise_scene(const Parameters& p, DerivedPhysics& d) {
 
 namespace {
 
+/// The substrate's modulus profile (substrate/modulus_profile.hpp) holds over the whole substrate
+/// and fits the scene; InputError naming the key otherwise.
+void check_modulus_profile(const Parameters& p) {
+  const SubstrateParams& s = p.substrate;
+  if (p.adhesion.epsilon_follows_modulus && p.adhesion.local_gap && s.modulus_profile != "uniform") {
+    throw InputError("adhesion.epsilon_follows_modulus: needs the surface-surface adhesion (adhesion.local_gap = false)");
+  }
+  if (!s.enabled || s.modulus_profile == "uniform") return;
+  if (p.mesh.axisymmetric()) {
+    throw InputError("substrate.modulus_profile = " + s.modulus_profile +
+                     ": a profile along x breaks the axisymmetric scene's symmetry; use mesh.dim = 2 plane strain or 3");
+  }
+  if (s.modulus_axis == "y" && p.mesh.dim != 3) {
+    throw InputError("substrate.modulus_axis = y: a plane-strain substrate has one horizontal axis, x");
+  }
+  if (s.modulus_profile == "step" && !(s.modulus_step_youngs > 0.0)) {
+    throw InputError("substrate.modulus_step_youngs must be > 0 Pa with substrate.modulus_profile = step");
+  }
+  if (s.modulus_profile == "linear") {
+    // The substrate reaches -R ... R along either horizontal axis (2D half-width, 3D radius).
+    for (const double edge : {-s.radius, s.radius}) {
+      const double modulus = s.youngs_modulus + s.modulus_gradient * (edge - s.modulus_origin);
+      if (!(modulus > 0.0)) {
+        throw InputError("substrate.modulus_gradient = " + format("%.4g", s.modulus_gradient) + " Pa/m makes E = " +
+                         format("%.4g", modulus) + " Pa at the substrate's edge " + format("%.4g", edge) +
+                         " m: E must stay > 0 over -substrate.radius ... substrate.radius");
+      }
+    }
+  }
+}
+
 DerivedPhysics derive_physics_of(const Parameters& p) {
+  check_modulus_profile(p);
   DerivedPhysics d;
   const InterfaceParams& tension = p.interface;
   const bool actin = tension.gamma_actin > 0.0;
@@ -190,6 +222,14 @@ DerivedPhysics derive_physics(const Parameters& p) {
   } catch (const std::runtime_error& error) {
     // Every value was in range, yet together they describe nothing that can be built or solved.
     throw InputError(std::string("the parameters describe no scene that can be built: ") + error.what());
+  }
+}
+
+DerivedPhysics derive_physics(const Study& study) {
+  try {
+    return derive_physics(study.parameters);
+  } catch (const InputError& error) {
+    throw InputError(study.source + ": " + error.what());
   }
 }
 

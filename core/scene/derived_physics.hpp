@@ -7,6 +7,7 @@
 
 #include "mesh/quality.hpp"
 #include "params/parameters.hpp"
+#include "params/study.hpp"
 
 #include <optional>
 #include <string>
@@ -81,7 +82,10 @@ struct DerivedPhysics {
   std::vector<std::string> notes;
 };
 
-/// Builds the meshes the parameters describe and derives the report.
+/// Builds the meshes the parameters describe and derives the report. Throws InputError for
+/// parameters that together describe no scene (a modulus profile reaching E <= 0, ...).
 DerivedPhysics derive_physics(const Parameters& parameters);
+/// The same for a study: its InputError messages begin with the study's source (file or embedded name).
+DerivedPhysics derive_physics(const Study& study);
 
 }  // namespace cellspread

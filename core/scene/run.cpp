@@ -382,7 +382,7 @@ int run_study(const Study& study, const RunOptions& options) {
   const fs::path folder = options.output_folder.empty() ? default_output_folder(study) : options.output_folder;
   check_output_folder(folder);
   check_mesh_memory(study, options.force);
-  const DerivedPhysics derived = derive_physics(p);
+  const DerivedPhysics derived = derive_physics(study);
   check_run_resources(study, derived, folder, options.force);
   if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder.c_str());
 
@@ -514,7 +514,7 @@ int resume_run(const std::string& folder_text, const std::optional<Study>& given
   check_mesh_memory(stored, options.force);
   // As in a fresh run: a deliberately unstable run blows up into inf/NaN, which the integrator catches.
   if (stored.parameters.time.allow_unstable) disable_fpe_traps();
-  const DerivedPhysics derived = derive_physics(stored.parameters);
+  const DerivedPhysics derived = derive_physics(stored);
   if (const int signal_number = requested_interrupt()) return interrupted_before_start(signal_number, folder.c_str());
   DynamicsOptions dynamics;
   dynamics.quiet = options.quiet;

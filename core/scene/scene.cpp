@@ -13,6 +13,7 @@
 #include "solver/leapfrog_integrator.hpp"
 #include "substrate/axisymmetric_elastic_term.hpp"
 #include "substrate/elastic_term.hpp"
+#include "substrate/modulus_profile.hpp"
 #include "substrate/surface_elasticity_term.hpp"
 #include "substrate/substrate_laws.hpp"
 #include "util/errors.hpp"
@@ -32,6 +33,12 @@
 namespace cellspread {
 
 namespace {
+
+/// The [substrate] modulus profile as the substrate's terms take it (substrate/modulus_profile.hpp).
+ModulusProfile modulus_profile_of(const SubstrateParams& s) {
+  return {modulus_profile_kind(s.modulus_profile), s.youngs_modulus, s.modulus_gradient, s.modulus_step_youngs,
+          s.modulus_origin, s.modulus_axis == "y" ? 1 : 0};
+}
 
 template <int dim>
 BodyState<dim> make_body(std::string name, Mesh<dim> mesh) {
@@ -169,8 +176,13 @@ std::span<const TermRecipe<dim>> term_recipes() {
              return;
            }
          }
+         // A modulus profile (checked to hold over the substrate by derive_physics): a scale per element.
+         const ModulusProfile profile = modulus_profile_of(p.substrate);
+         const std::vector<double> scales = profile.kind == ModulusProfile::Kind::uniform
+                                                ? std::vector<double>{}
+                                                : element_stiffness_scales<dim>(substrate.reference, profile);
          auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(c.substrate_body, substrate.reference, material,
-                                                                    p.substrate.density);
+                                                                    p.substrate.density, scales);
          substrate.mass = elastic->lumped_masses();
          c.scene.terms.push_back(std::move(elastic));
        }},
@@ -242,9 +254,22 @@ std::span<const TermRecipe<dim>> term_recipes() {
                  p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order));
            }
          } else {
+           // eps following the modulus (Eq. 49-51's eps ~ E): each top face's strength E(face) / E.
+           std::vector<double> strength;
+           const ModulusProfile profile = modulus_profile_of(p.substrate);
+           if (p.adhesion.epsilon_follows_modulus && profile.kind != ModulusProfile::Kind::uniform) {
+             const BodyState<dim>& substrate = c.scene.state.bodies[static_cast<std::size_t>(c.substrate_body)];
+             for (const auto& face : c.top_faces) {
+               double centroid = 0.0;
+               for (const int node : face) centroid += substrate.reference.nodes[node][profile.axis];
+               strength.push_back(youngs_modulus_at(profile, centroid / Mesh<dim>::nodes_per_face) /
+                                  profile.youngs_modulus);
+             }
+           }
            c.scene.terms.push_back(std::make_unique<AdhesionTerm<dim>>(
                0, c.substrate_body, c.cell_faces, c.top_faces, law, p.adhesion.cutoff_sigma0 * sigma0,
-               p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order, p.adhesion.far_field_sigma0 * sigma0));
+               p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order, p.adhesion.far_field_sigma0 * sigma0,
+               std::move(strength)));
          }
          c.scene.substrate_loads.push_back(c.scene.terms.back().get());
        }},

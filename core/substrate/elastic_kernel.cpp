@@ -183,7 +183,8 @@ CornerVectors<dim> displacement_modes(std::span<const Vec<dim>> x, const std::ve
 // SvkKernel
 
 template <int dim>
-SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material)
+SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material,
+                          std::span<const double> stiffness_scales)
     : material_(material), elements_(reference.elements), reference_positions_(reference.nodes) {
   constexpr const char* who = "SvkKernel";
   check_connectivity(reference, who);
@@ -191,12 +192,25 @@ SvkKernel<dim>::SvkKernel(const Mesh<dim>& reference, const SvkMaterial& materia
     throw std::invalid_argument("SvkKernel: need mu > 0 and lambda + 2 mu > 0");
   }
   const int element_count = reference.element_count();
+  if (!stiffness_scales.empty()) {
+    if (stiffness_scales.size() != static_cast<std::size_t>(element_count)) {
+      throw std::invalid_argument(describe_size_mismatch(who, "stiffness_scales", stiffness_scales.size(),
+                                                         static_cast<std::size_t>(element_count)));
+    }
+    for (const double scale : stiffness_scales) {
+      if (!(scale > 0.0) || !std::isfinite(scale)) throw std::invalid_argument("SvkKernel: stiffness scales must be finite and > 0");
+    }
+    stiffness_scales_.assign(stiffness_scales.begin(), stiffness_scales.end());
+  }
   gauss_geometry_.resize(static_cast<std::size_t>(element_count) * Element::gauss_point_count);
   reference_volumes_.assign(element_count, 0.0);
   for (int e = 0; e < element_count; ++e) {
+    // The element's modulus scale rides on its Gauss weights: its stresses, forces, energy and
+    // volumetric operator all scale with it (substrate/modulus_profile.hpp); its volume does not.
+    const double scale = stiffness_scales_.empty() ? 1.0 : stiffness_scales_[e];
     for (int q = 0; q < Element::gauss_point_count; ++q) {
       const auto point = reference_gauss_point(reference, e, q, who);
-      gauss_geometry_[e * Element::gauss_point_count + q] = {point.jacobian.inverse(), point.weighted_volume};
+      gauss_geometry_[e * Element::gauss_point_count + q] = {point.jacobian.inverse(), scale * point.weighted_volume};
       reference_volumes_[e] += point.weighted_volume;
     }
   }
@@ -231,7 +245,8 @@ typename SvkKernel<dim>::Tensor SvkKernel<dim>::second_piola_kirchhoff_stress(st
                                                                                int element, int gauss_point) const {
   check_positions(x);
   const Tensor H = displacement_gradient(x, element, gauss_point);
-  return visit_substrate_law(material_.law, [&]<class Law>() -> Tensor {
+  const double scale = stiffness_scales_.empty() ? 1.0 : stiffness_scales_[element];
+  return scale * visit_substrate_law(material_.law, [&]<class Law>() -> Tensor {
     if constexpr (std::is_same_v<Law, StVenantKirchhoff>) {
       return second_piola_kirchhoff<dim>(material_, green_lagrange_strain<dim>(H));
     } else {
@@ -375,8 +390,10 @@ CriticalTimeStep SvkKernel<dim>::critical_time_step_without_volumetric(std::span
 template <int dim>
 CriticalTimeStep SvkKernel<dim>::smallest_transit_time(std::span<const Vec<dim>> x, double wave_speed) const {
   check_positions(x);
+  // An element of modulus s_e E carries its waves sqrt(s_e) faster.
   const auto minimum = parallel_element_minimum(element_count(), [&](int e) {
-    return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / wave_speed;
+    const double speed = stiffness_scales_.empty() ? wave_speed : wave_speed * std::sqrt(stiffness_scales_[e]);
+    return characteristic_length_of<dim>(gather_vtk<dim>(x, elements_[e])) / speed;
   });
   return {minimum.value, minimum.element};
 }

@@ -38,9 +38,12 @@ class SvkKernel {
   /// Precomputes J0^-1 and w det J0 of every Gauss point (grad_X N_a = J0^-T grad_xi N_a, with
   /// grad_xi N_a the same for all elements: 10 doubles per point in 3D instead of the 25 of
   /// w det J0 grad_X N_a, so the substrate's 2916 elements need 1.9 MB, inside L2), element
-  /// reference volumes and nodal reference volumes (the threads' split is built on first use). Throws
-  /// std::invalid_argument for a node index out of range or a Gauss point with det J0 <= 0.
-  SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material);
+  /// reference volumes and nodal reference volumes (the threads' split is built on first use).
+  /// stiffness_scales: per element s_e = E_e / E (substrate/modulus_profile.hpp), its Lame
+  /// constants s_e lambda, s_e mu; empty = 1 everywhere (bit for bit the uniform kernel). Throws
+  /// std::invalid_argument for a node index out of range, a Gauss point with det J0 <= 0, or scales
+  /// not one finite positive value per element.
+  SvkKernel(const Mesh<dim>& reference, const SvkMaterial& material, std::span<const double> stiffness_scales = {});
 
   /// Nodal internal forces at positions x, N (N/m in 2D), written over f. x and f have one
   /// entry per node; throws std::invalid_argument otherwise.
@@ -59,7 +62,8 @@ class SvkKernel {
 
   /// min_e l_e / c_p with l_e the characteristic length of element e in the current
   /// configuration (volume / largest face area in 3D, area / longest edge in 2D, as
-  /// mesh/quality.hpp) and c_p = sqrt((lambda + 2 mu) / rho) (svk_wave_speed).
+  /// mesh/quality.hpp) and c_p = sqrt(s_e (lambda + 2 mu) / rho) (svk_wave_speed; s_e its
+  /// stiffness scale).
   CriticalTimeStep critical_time_step(std::span<const Vec<dim>> x, double density) const;
 
   /// As critical_time_step without the volumetric part, for a substrate whose lambda part is
@@ -93,6 +97,8 @@ class SvkKernel {
   Tensor second_piola_kirchhoff_stress(std::span<const Vec<dim>> x, int element, int gauss_point) const;
 
   const SvkMaterial& material() const { return material_; }
+  /// The per-element stiffness scales s_e (empty: 1 everywhere).
+  const std::vector<double>& stiffness_scales() const { return stiffness_scales_; }
   int node_count() const { return static_cast<int>(reference_positions_.size()); }
   int element_count() const { return static_cast<int>(elements_.size()); }
   /// Reference volume of element e, m^3 (m^2 in 2D).
@@ -126,6 +132,7 @@ class SvkKernel {
   void build_force_batches();
 
   SvkMaterial material_;
+  std::vector<double> stiffness_scales_;               ///< s_e per element; empty: 1
   std::vector<typename Mesh<dim>::Element> elements_;
   std::vector<Vec<dim>> reference_positions_;          ///< X, m
   std::vector<GaussPointGeometry> gauss_geometry_;     ///< element * gauss_point_count + q

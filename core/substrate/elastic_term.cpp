@@ -4,8 +4,9 @@ namespace cellspread {
 
 template <int dim>
 SubstrateElasticTerm<dim>::SubstrateElasticTerm(int body, const Mesh<dim>& reference,
-                                                const SvkMaterial& material, double density)
-    : body_(body), density_(density), kernel_(reference, material), scratch_(reference.nodes.size()) {}
+                                                const SvkMaterial& material, double density,
+                                                std::span<const double> stiffness_scales)
+    : body_(body), density_(density), kernel_(reference, material, stiffness_scales), scratch_(reference.nodes.size()) {}
 
 template <int dim>
 void SubstrateElasticTerm<dim>::add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) {

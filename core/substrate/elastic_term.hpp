@@ -17,7 +17,9 @@ namespace cellspread {
 template <int dim>
 class SubstrateElasticTerm final : public ForceTerm<dim>, public ImplicitViscosity<dim> {
  public:
-  SubstrateElasticTerm(int body, const Mesh<dim>& reference, const SvkMaterial& material, double density);
+  /// stiffness_scales: per element E_e / E (substrate/modulus_profile.hpp); empty: uniform.
+  SubstrateElasticTerm(int body, const Mesh<dim>& reference, const SvkMaterial& material, double density,
+                       std::span<const double> stiffness_scales = {});
   std::string name() const override { return "substrate_elastic"; }
   void add_forces(const SystemState<dim>& state, BodyForces<dim>& forces) override;
   std::vector<StepLimit> step_limits(const SystemState<dim>& state) const override;

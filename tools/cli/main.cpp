@@ -115,7 +115,7 @@ int print_stored_study(const StudyArguments& arguments, bool as_json) {
   // command build meshes the machine cannot hold.
   cellspread::check_stored_study(study, arguments.study);
   cellspread::check_mesh_memory(study, false);
-  const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
+  const cellspread::DerivedPhysics derived = cellspread::derive_physics(study);
   if (as_json) {
     std::cout << cellspread::study_report_json(study, derived).dump();
   } else {
@@ -408,7 +408,7 @@ int main(int argc, char** argv) {
       const cellspread::Study study =
           params_case_name.empty() ? load(params_arguments) : load_case(params_arguments, params_case_name);
       cellspread::check_mesh_memory(study, params_force);
-      const cellspread::DerivedPhysics derived = cellspread::derive_physics(study.parameters);
+      const cellspread::DerivedPhysics derived = cellspread::derive_physics(study);
       cellspread::check_run_resources(study, derived, {}, params_force);
       if (as_json) {
         std::cout << cellspread::study_report_json(study, derived).dump();

@@ -125,7 +125,7 @@ void check_sweep_cases(const Study& study, const fs::path& folder, bool force) {
       const std::string parameters = exact_key(case_study.parameters);
       if (sweep_case_action(case_folder.string()) == CaseAction::start && checked.insert(parameters).second) {
         check_mesh_memory(case_study, force);
-        const DerivedPhysics derived = derive_physics(case_study.parameters);
+        const DerivedPhysics derived = derive_physics(case_study);
         check_run_resources(case_study, derived, case_folder, force);
         check_time_step(case_study);
       }
