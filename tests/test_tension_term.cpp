@@ -3,6 +3,7 @@
 // straight contact line (Eq. 1 and 3) and thread-count independence.
 
 #include "helpers/bodies.hpp"
+#include "helpers/jitter.hpp"
 #include "interfaces/tension_term.hpp"
 #include "mesh/box.hpp"
 #include "mesh/generators.hpp"
@@ -142,10 +143,32 @@ std::array<int, 3> contact_census(const TensionTerm<dim>& term, const SystemStat
   return census;
 }
 
+/// test_params with the actin tension polarised (a = 0.6 towards phi_p), and its frame: about
+/// the cell's axis (resting_cell's x = 0.37 um) with R_p = 3 um, so that part of the contact band
+/// lies beyond it, where the tension is clamped.
+TensionParams polarised_params(double polarity) {
+  TensionParams p = test_params();
+  p.actin_asymmetry = 0.6;
+  p.actin_polarity = polarity;
+  return p;
+}
+
 template <int dim>
-void check_gradient(int core_cells, int shell_layers, unsigned seed) {
+ActinFrame<dim> test_frame() {
+  ActinFrame<dim> frame;
+  frame.centre[0] = 0.37 * micron;
+  frame.radius = 3.0 * micron;
+  return frame;
+}
+
+template <int dim>
+void check_gradient(int core_cells, int shell_layers, unsigned seed, const TensionParams& params = test_params()) {
   SystemState<dim> state = resting_cell<dim>(core_cells, shell_layers, 0.05 * micron, seed, true);
-  TensionTerm<dim> term = term_for(state, test_params());
+  // The substrate deformed away from its reference (x != X), so that its feet's reference
+  // positions move with M != I (a polarised actin tension reads them).
+  state.bodies[1].x = fixtures::jittered<dim>(state.bodies[1].x, 0.05 * micron, seed + 100u);
+  TensionTerm<dim> term = term_for(state, params);
+  term.set_actin_frame(test_frame<dim>());
   const auto census = contact_census(term, state);
   EXPECT_GT(census[0], 0) << "no face in contact";
   EXPECT_GT(census[1], 0) << "no face in the transition band";
@@ -154,15 +177,17 @@ void check_gradient(int core_cells, int shell_layers, unsigned seed) {
     state.time = time;
     expect_forces_match_energy(term, state);
   }
-  // Switching actin on lowers E by gamma_actin times the covered area (dE/dgamma_line).
-  const double covered = term.covered_area(state);
+  // Switching actin on lowers E by gamma_actin times the covered area (dE/dgamma_line), each
+  // point's area weighted by gamma_actin(X) / gamma_actin when the tension is polarised.
+  state.time = 2e-6;
+  const double covered = term.covered_area(state, params.actin_asymmetry > 0.0);
   EXPECT_GT(covered, 0.0);
   state.time = 0.0;
   const double before = term.energy(state).stored;
   state.time = 2e-6;
   const double after = term.energy(state).stored;
   // Round-off on E (~1e-16 x hundreds of faces) against a change of ~5 percent of E.
-  EXPECT_NEAR(after - before, -test_params().gamma_actin * covered, 1e-10 * before);
+  EXPECT_NEAR(after - before, -params.gamma_actin * covered, 1e-10 * before);
 }
 
 /// resting_cell<2> in (r, z): the meridional half of the ball centred on the axis over the
@@ -221,6 +246,84 @@ TEST(TensionTerm, ForcesAreMinusEnergyGradient3D) {
   check_gradient<3>(3, 2, 22);
 }
 
+// The polarised actin tension (a = 0.6), read at the feet's reference positions on a jittered
+// top (M != I): its forces on the cell and, through the feet, on the substrate's top nodes.
+TEST(TensionTerm, PolarisedActinForcesAreMinusEnergyGradient2D) {
+  check_gradient<2>(8, 2, 13, polarised_params(0.0));           // front at +x
+  check_gradient<2>(6, 3, 14, polarised_params(std::acos(-1.0)));  // front at -x
+}
+
+/// A block (4 x 3 um, or 4 um wide in 2D; 2 um high) resting 0.1 um above a flat, undeformed
+/// slab: its bottom fully in contact (w = 1), its sides vertical (no covered area), its top beyond
+/// the band. The polarised actin adds to the cell's net force int grad gamma dA over the bottom,
+/// which is the line integral of gamma(X) n along the contact line (divergence theorem; exact on
+/// straight edges for the linear gamma, each edge's integral its midpoint value times its length),
+/// and the substrate takes minus it.
+template <int dim>
+void expect_net_actin_force_is_the_line_integral(double polarity) {
+  const double thickness = 3.0 * micron;
+  Vec<dim> lower = Vec<dim>::Constant(-1.5 * micron), upper = Vec<dim>::Constant(1.5 * micron);
+  lower[0] = -2.0 * micron;
+  upper[0] = 2.0 * micron;
+  lower[dim - 1] = thickness + 0.1 * micron;
+  upper[dim - 1] = thickness + 2.1 * micron;
+  std::array<int, dim> cells;
+  cells.fill(4);
+  const Mesh<dim> block = make_box<dim>(lower, upper, cells);
+  std::vector<typename Mesh<dim>::Face> outer;
+  for (const auto& [name, faces] : block.face_sets) outer.insert(outer.end(), faces.begin(), faces.end());
+  SystemState<dim> state;
+  state.bodies.push_back(body_at_rest<dim>("cell", block, 1.0));
+  state.bodies.push_back(body_at_rest<dim>("substrate", make_substrate<dim>(SlabSpec{15.0 * micron, thickness, 4, 2, 1, 0.4, 1.0}), 1.0));
+  state.time = 2e-6;  // actin on
+  ActinFrame<dim> frame;
+  frame.centre[0] = 0.2 * micron;
+  if constexpr (dim == 3) frame.centre[1] = -0.3 * micron;
+  frame.radius = 5.0 * micron;  // |xi| < 1 over the whole bottom: no clamping
+  const auto net_forces = [&](const TensionParams& params) {
+    TensionTerm<dim> term(0, outer, 1, state.bodies[1].reference.face_sets.at("top"), params, 1000.0);
+    term.set_actin_frame(frame);
+    BodyForces<dim> forces = zero_forces(state);
+    term.add_forces(state, forces);
+    std::array<Vec<dim>, 2> net{Vec<dim>::Zero(), Vec<dim>::Zero()};
+    for (int b = 0; b < 2; ++b) {
+      for (const Vec<dim>& f : forces[b]) net[b] += f;
+    }
+    return net;
+  };
+  const TensionParams polarised = polarised_params(polarity);
+  const auto with = net_forces(polarised);
+  const auto without = net_forces(test_params());
+  // The line integral: the bottom's edges (2D: its two end points, n = -+e_x, "length" 1 m).
+  Vec<dim> expected = Vec<dim>::Zero();
+  const auto gamma = [&](const Vec<dim>& X) { return actin_tension<dim>(polarised, frame, X, state.time).value; };
+  if constexpr (dim == 2) {
+    expected[0] = gamma(Vec<2>(upper[0], 0.0)) - gamma(Vec<2>(lower[0], 0.0));
+  } else {
+    const double lx = upper[0] - lower[0], ly = upper[1] - lower[1];
+    expected += gamma(Vec<3>(upper[0], 0.0, 0.0)) * ly * Vec<3>::UnitX() - gamma(Vec<3>(lower[0], 0.0, 0.0)) * ly * Vec<3>::UnitX();
+    expected += gamma(Vec<3>(0.0, upper[1], 0.0)) * lx * Vec<3>::UnitY() - gamma(Vec<3>(0.0, lower[1], 0.0)) * lx * Vec<3>::UnitY();
+  }
+  const Vec<dim> on_cell = with[0] - without[0];
+  ASSERT_GT(expected.norm(), 0.0);
+  // Round-off of sums over a few hundred quadrature points: 1e-10 relative holds with room.
+  EXPECT_NEAR((on_cell - expected).norm(), 0.0, 1e-10 * expected.norm())
+      << "cell " << on_cell.transpose() << " line integral " << expected.transpose();
+  EXPECT_NEAR((with[1] - without[1] + expected).norm(), 0.0, 1e-10 * expected.norm());
+}
+
+TEST(TensionTerm, PolarisedActinNetForceIsTheLineIntegralOfItsTension) {
+  expect_net_actin_force_is_the_line_integral<2>(0.0);
+  expect_net_actin_force_is_the_line_integral<2>(std::acos(-1.0));
+  expect_net_actin_force_is_the_line_integral<3>(0.7);
+  expect_net_actin_force_is_the_line_integral<3>(2.5);
+}
+
+TEST(TensionTerm, PolarisedActinForcesAreMinusEnergyGradient3D) {
+  check_gradient<3>(4, 2, 23, polarised_params(0.7));
+  check_gradient<3>(3, 2, 24, polarised_params(-2.1));
+}
+
 // The revolved surfaces (SurfaceGeometry::revolved): the frustum area vectors 2 pi r_q a_q,
 // the covered disc and the actin ring, each force against the revolved energy. The axis nodes'
 // radial components are left out: they are held (r = 0), and a move to r < 0 leaves the
@@ -263,10 +366,11 @@ TEST(TensionTerm, ForcesAreMinusEnergyGradientQuadratureOrders) {
 }
 
 template <int dim>
-void check_translation_invariance(bool with_substrate) {
+void check_translation_invariance(bool with_substrate, const TensionParams& params = test_params()) {
   SystemState<dim> state = resting_cell<dim>(6, 2, 0.1 * micron, 41, with_substrate);
   state.time = 2e-6;  // actin on
-  TensionTerm<dim> term = term_for(state, test_params());
+  TensionTerm<dim> term = term_for(state, params);
+  term.set_actin_frame(test_frame<dim>());
   BodyForces<dim> forces = zero_forces(state);
   term.add_forces(state, forces);
   Vec<dim> total = Vec<dim>::Zero();
@@ -290,6 +394,10 @@ TEST(TensionTerm, FreeDropForcesSumToZero) {
 TEST(TensionTerm, CellAndSubstrateForcesSumToZero) {
   check_translation_invariance<2>(true);
   check_translation_invariance<3>(true);
+  // The polarised actin lives on the substrate's material: its pull on the cell has its reaction
+  // on the substrate (momentum), though its net force on the cell is not zero (below).
+  check_translation_invariance<2>(true, polarised_params(0.0));
+  check_translation_invariance<3>(true, polarised_params(0.7));
 }
 
 TEST(TensionTerm, FreeDropFeelsOnlyGammaCm) {
@@ -386,7 +494,7 @@ TEST(TensionContactLine, HorizontalForceIsYoungImbalance) {
       EXPECT_NEAR(term.covered_area(line.state), 2.0 * micron, 1e-15 * micron);  // the contact face A -> R
       BodyForces<2> forces = zero_forces(line.state);
       term.add_forces(line.state, forces);
-      const double gamma_line = params.gamma_ms + actin_tension<2>(params, Vec<2>::Zero(), time);
+      const double gamma_line = params.gamma_ms + actin_tension<2>(params, ActinFrame<2>{}, Vec<2>::Zero(), time).value;
       const double expected_x = gamma_line - params.gamma_cs - params.gamma_cm * std::cos(theta);
       const Vec<2> f = forces[0][1];
       // Straight segments: exact up to round-off on sums of tensions of order 0.1 N/m.

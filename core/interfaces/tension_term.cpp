@@ -61,6 +61,8 @@ void validate(const TensionParams& p) {
   require(std::isfinite(p.contact_transition) && p.contact_transition > 0.0,
           "tension: contact_transition must be finite and > 0 m");
   require(p.quadrature_order >= 1 && p.quadrature_order <= 4, "tension: quadrature_order must be 1 to 4");
+  require(p.actin_asymmetry >= 0.0 && p.actin_asymmetry <= 1.0, "tension: actin_asymmetry must lie in [0, 1]");
+  require(std::isfinite(p.actin_polarity), "tension: actin_polarity must be finite (rad)");
 }
 
 ContactWeight contact_weight(double gap, double contact_gap, double transition) {
@@ -126,6 +128,15 @@ void TopSurfaceLocator<dim>::update(std::span<const Vec<dim>> x) {
   }
   if (moved && !faces_.empty()) rebuild();
   built_ = true;
+}
+
+template <int dim>
+void TopSurfaceLocator<dim>::set_reference(std::span<const Vec<dim>> reference) {
+  reference_.resize(nodes_.size());
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    require(static_cast<std::size_t>(nodes_[i]) < reference.size(), "tension: a top face node beyond the reference");
+    reference_[i] = reference[nodes_[i]];
+  }
 }
 
 template <int dim>
@@ -230,6 +241,11 @@ bool TopSurfaceLocator<dim>::invert(int face, const Vec<dim>& point, Foot& foot)
     foot.shape = {1.0 - t, t};
     foot.height = y0[1] + t * (y1[1] - y0[1]);
     foot.gap_gradient = Vec<2>(-slope, 1.0);
+    if (!reference_.empty()) {
+      const double reference_dx = reference_[corner[1]][0] - reference_[corner[0]][0];
+      foot.material = Vec<2>(reference_[corner[0]][0] + t * reference_dx, 0.0);
+      foot.material_jacobian(0, 0) = reference_dx / dx;  // dt/dx = 1 / dx
+    }
     return true;
   } else {
     // Solve P X(xi, eta) = P point by Newton, X = sum_a N_a Y_a with the corners
@@ -279,6 +295,25 @@ bool TopSurfaceLocator<dim>::invert(int face, const Vec<dim>& point, Foot& foot)
     foot.height = 0.0;
     for (int a = 0; a < 4; ++a) foot.height += shape[a] * positions_[corner[a]][2];
     foot.gap_gradient = Vec<3>(-slope[0], -slope[1], 1.0);
+    if (!reference_.empty()) {
+      // M = (P dX_ref/dxi) J_h^-1 at the foot's (xi, eta).
+      Eigen::Matrix2d reference_jacobian = Eigen::Matrix2d::Zero();
+      foot.material.setZero();
+      for (int a = 0; a < 4; ++a) {
+        const Vec<3>& r = reference_[corner[a]];
+        foot.material[0] += shape[a] * r[0];
+        foot.material[1] += shape[a] * r[1];
+        reference_jacobian.col(0) += 0.25 * sx[a] * (1 + sy[a] * eta) * r.head<2>();
+        reference_jacobian.col(1) += 0.25 * sy[a] * (1 + sx[a] * xi) * r.head<2>();
+      }
+      Eigen::Matrix2d inverse;
+      inverse << jacobian(1, 1), -jacobian(0, 1), -jacobian(1, 0), jacobian(0, 0);
+      foot.material_jacobian.setZero();
+      const Eigen::Matrix2d m = reference_jacobian * (inverse / det);
+      for (int i = 0; i < 2; ++i) {
+        for (int j = 0; j < 2; ++j) foot.material_jacobian(i, j) = m(i, j);
+      }
+    }
     return true;
   }
 }
@@ -369,6 +404,8 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
   require((substrate_body_ >= 0) == !substrate_faces_.empty(),
           "tension: give the substrate's top faces exactly when a substrate body is given");
   require(substrate_body_ != cell_body_, "tension: the cell and the substrate must be different bodies");
+  require(params_.actin_asymmetry == 0.0 || geometry_ == SurfaceGeometry::planar,
+          "tension: a polarised actin tension breaks the revolved scene's symmetry");
   for (const Face& face : cell_faces_) {
     for (const int node : face) {
       require(node >= 0, "tension: negative node index in a cell face");
@@ -390,6 +427,8 @@ TensionTerm<dim>::TensionTerm(int cell_body, std::vector<Face> cell_faces, int s
 
 template <int dim>
 void TensionTerm<dim>::check_state(const SystemState<dim>& state) const {
+  require(params_.actin_asymmetry == 0.0 || actin_frame_.radius > 0.0,
+          "tension: a polarised actin tension needs its frame (set_actin_frame) before use");
   const int bodies = static_cast<int>(state.bodies.size());
   require(cell_body_ < bodies, "tension: the state has no body at the cell's index");
   require(max_cell_node_ < static_cast<int>(state.bodies[cell_body_].x.size()),
@@ -418,7 +457,20 @@ void TensionTerm<dim>::subtract_gathered(const SurfaceAdjacency& adjacency,
 
 template <int dim>
 void TensionTerm<dim>::update_locator(const SystemState<dim>& state) const {
-  if (substrate_body_ >= 0) locator_.update(state.bodies[substrate_body_].x);
+  if (substrate_body_ < 0) return;
+  // A polarised actin tension lives on the substrate's material: the feet carry reference positions.
+  if (params_.actin_asymmetry > 0.0 && !locator_.has_reference()) {
+    locator_.set_reference(state.bodies[substrate_body_].reference.nodes);
+  }
+  locator_.update(state.bodies[substrate_body_].x);
+}
+
+template <int dim>
+void TensionTerm<dim>::set_actin_frame(const ActinFrame<dim>& frame) {
+  require(params_.actin_asymmetry == 0.0 || (frame.radius > 0.0 && std::isfinite(frame.radius)),
+          "tension: a polarised actin tension needs a frame radius > 0 m");
+  require(frame.centre.allFinite(), "tension: the actin frame's centre must be finite");
+  actin_frame_ = frame;
 }
 
 template <int dim>
@@ -434,6 +486,7 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
   double covered = 0.0;
   double actin_covered = 0.0;
   if (gradient) gradient->fill(Vec<dim>::Zero());
+  const bool polarised = params_.actin_asymmetry > 0.0 && has_substrate;
   for (int q = 0; q < points_per_face_; ++q) {
     const FacePoint<dim> point = face_point<dim>(corners, order, q, geometry_);
     const double length = point.area.norm();
@@ -446,23 +499,32 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
       if (foot.face >= 0) contact = contact_weight(point.x[dim - 1] - foot.height, params_.contact_gap,
                                                    params_.contact_transition);
     }
-    const double actin = actin_tension<dim>(params_, point.x, time);
-    const PointTension t = cell_point_tension(params_, params_.gamma_ms + actin, length, point.area[dim - 1], contact);
+    // A polarised actin tension is read at the foot's reference position (a point with no foot has w = 0).
+    const ActinTension<dim> actin = actin_tension<dim>(params_, actin_frame_, polarised ? foot.material : point.x, time);
+    const PointTension t =
+        cell_point_tension(params_, params_.gamma_ms + actin.value, length, point.area[dim - 1], contact);
     energy += t.energy;
     weight_sum += contact.w;
     covered -= contact.w * point.area[dim - 1];
     if (out.actin_covered && params_.gamma_actin > 0.0) {
-      actin_covered -= (actin / params_.gamma_actin) * contact.w * point.area[dim - 1];
+      actin_covered -= (actin.value / params_.gamma_actin) * contact.w * point.area[dim - 1];
     }
     if (gradient) {
       // d|a| = (a/|a|) . da and d(a . e_up) = e_up . da: one flux gradient with their sum.
       const Vec<dim> flux = (length > 0.0 ? Vec<dim>((t.d_length / length) * point.area) : Vec<dim>::Zero()) +
                             t.d_up * up;
       const FaceGradient<dim> area_gradient = area_flux_gradient<dim>(corners, order, q, flux, geometry_);
-      const Vec<dim> gap_force = t.d_gap * foot.gap_gradient;  // dE/dg n; zero unless in the band
+      Vec<dim> gap_force = t.d_gap * foot.gap_gradient;  // dE/dg n; zero unless in the band
+      // The polarised actin: d(gamma(X) w (a . e_up))/dx = w (a . e_up) M^T grad gamma, and on the
+      // top face's nodes minus N_b(xi) times it (X moves by M (dx - sum_b N_b dY_b)).
+      bool linked = t.d_gap != 0.0;
+      if (polarised && contact.w > 0.0 && actin.gradient != Vec<dim>::Zero()) {
+        gap_force += (contact.w * point.area[dim - 1]) * (foot.material_jacobian.transpose() * actin.gradient);
+        linked = true;
+      }
       for (int a = 0; a < nodes_per_face; ++a) (*gradient)[a] += area_gradient[a] + point.shape[a] * gap_force;
       GapLink& link = out.links[q];
-      link.face = t.d_gap != 0.0 ? foot.face : -1;
+      link.face = linked ? foot.face : -1;
       link.shape = foot.shape;
       link.coefficient = gap_force;
     }
@@ -520,13 +582,13 @@ std::vector<StepLimit> TensionTerm<dim>::step_limits(const SystemState<dim>& sta
   const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
   double shortest = std::numeric_limits<double>::infinity();
   for (const Face& face : cell_faces_) shortest = std::min(shortest, shortest_edge<dim>(x, face));
-  const double gamma_max =
-      std::max({params_.gamma_cm, params_.gamma_cs, params_.gamma_ms + params_.gamma_actin});
+  const double gamma_max = std::max(
+      {params_.gamma_cm, params_.gamma_cs, params_.gamma_ms + (1.0 + params_.actin_asymmetry) * params_.gamma_actin});
   const char* formula = implicit_viscosity_ > 0.0
                             ? "damped: (r + sqrt(r^2 + 4 w^2)) / (2 w^2), w^2 = gamma_max k^3 / rho_c, r = mu k^2 / rho_c, "
                               "k = (2 pi)^(1/3) / l, l the shortest surface edge"
                             : "sqrt(rho_c l^3 / (2 pi gamma_max)), l the shortest surface edge, "
-                              "gamma_max = max(gamma_cm, gamma_cs, gamma_ms + gamma_actin)";
+                              "gamma_max = max(gamma_cm, gamma_cs, gamma_ms + (1 + a) gamma_actin)";
   std::vector<StepLimit> limits{StepLimit{
       "capillary_wave", capillary_wave_critical_step(cell_density_, shortest, gamma_max, implicit_viscosity_),
       cell_body_, -1, formula}};

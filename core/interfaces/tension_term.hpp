@@ -7,7 +7,7 @@
 // w_q dA, outward), e_up the vertical unit vector (the last coordinate), g_q the gap of the
 // quadrature point x_q above the substrate's top surface and w(g) the contact weight,
 //   E = sum_{cell outer faces} sum_q { [gamma_cm + (gamma_cs - gamma_cm) w(g_q)] |a_q|
-//                                      + (gamma_ms + gamma_actin(t)) w(g_q) (a_q . e_up) }
+//                                      + (gamma_ms + gamma_actin(X_q, t)) w(g_q) (a_q . e_up) }
 //     + gamma_ms sum_{substrate top faces} sum_q |a_q|.
 // A cell face carries +gamma_cs where it touches the substrate (w = 1) and +gamma_cm where it
 // is free (w = 0): the surface stresses gamma I_S of Eq. 32-33, 38 whose weak form is Eq. 24
@@ -52,6 +52,17 @@
 // E depends on time through gamma_actin(t) alone: at actin_on_time it drops by gamma_actin
 // covered_area() with no work done, which an energy ledger must book (see covered_area).
 //
+// A polarised actin tension (actin_asymmetry a > 0; not in the paper, a step towards a cell that
+// crawls) varies across the footprint: gamma_actin(X_q) of actin_tension, X_q the REFERENCE
+// position of the point's foot on the substrate's top (TopSurfaceLocator::Foot::material), so
+// that E depends on the cell's points relative to the substrate's material. Its gradient adds
+// w (a_q . e_up) M^T grad gamma to the point (M = dX_q/dx_q at fixed faces) and minus N_b(xi) times
+// that to the foot's face nodes: the forces on the two bodies sum to zero, and the net force on
+// the cell, int grad gamma dA over the covered area, is the line integral of gamma_actin n along
+// the contact line (TensionTerm.PolarisedActinNetForceIsTheLineIntegralOfItsTension). Its frame
+// (centre, radius) is set by set_actin_frame and held: nothing yet moves it with the cell, and no
+// contact friction yet limits the speed the net force gives, so the scenes do not offer it.
+//
 // Elsewhere: the surface Lame constants lambda^S, mu^S of Eq. 35-37 and the surface viscosity
 // mu_S of Eq. 33/38 (the paper prints no values; default 0, off) are SurfaceElasticityTerm in
 // substrate/surface_elasticity_term.hpp: with the gamma_ms |a_q| of the substrate loop here
@@ -81,7 +92,9 @@
 #include "fem/face.hpp"
 #include "solver/system.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <limits>
 #include <span>
 #include <string>
@@ -98,6 +111,11 @@ struct TensionParams {
   double gamma_actin = 0.0;  ///< actin tension added to gamma_ms at the line, N/m; >= 0 (Eq. 2-3)
   /// Time from which gamma_actin acts (the late stage), s; before it gamma_actin(t) = 0 (Eq. 3).
   double actin_on_time = std::numeric_limits<double>::infinity();
+  /// Front-rear asymmetry a of the actin tension, in [0, 1] (not in the paper; 0: uniform, Eq. 3):
+  /// gamma_actin (1 + a xi) with xi = e_p . (X - c) / R_p clamped to [-1, 1] (actin_tension).
+  double actin_asymmetry = 0.0;
+  /// Polarity angle phi_p of the front, rad, from +x toward +y (plane strain: cos phi_p alone counts).
+  double actin_polarity = 0.0;
   double contact_gap = 0.0;         ///< g_c: w = 1 for gaps g <= g_c, m
   double contact_transition = 0.0;  ///< T: w falls to 0 over g_c < g < g_c + T, m; > 0
   int quadrature_order = 2;         ///< Gauss points per direction on a face, 1..4
@@ -108,17 +126,57 @@ struct TensionParams {
 /// +inf) and quadrature_order in 1..4.
 void validate(const TensionParams& params);
 
-/// The actin tension gamma_actin(x, t) at point x (m) of the cell's surface at time t (s), N/m
-/// (Eq. 2-3): the one place its form is set. The paper's is uniform, gamma_actin from
-/// actin_on_time on. Another form (a front-rear asymmetric tension, a ring of a given radius)
-/// changes this function alone, keeping the two properties the term relies on: its value lies in
-/// [0, params.gamma_actin] (the capillary step limit takes gamma_actin as its bound) and it
-/// changes in time only at actin_on_time (the energy ledger books the switch's work there, as
-/// -int gamma_actin(x) w dA over the covered substrate).
+/// The frame of a polarised actin tension: its centre c and radius R_p (m), in the substrate's
+/// reference coordinates (horizontal components; the vertical one unused).
 template <int dim>
-inline double actin_tension(const TensionParams& params, const Vec<dim>& x, double time) {
-  (void)x;  // uniform (Eq. 3)
-  return time >= params.actin_on_time ? params.gamma_actin : 0.0;
+struct ActinFrame {
+  Vec<dim> centre = Vec<dim>::Zero();
+  double radius = 0.0;  ///< > 0 when the asymmetry is
+};
+
+/// The actin tension at a point and its gradient in the point's substrate coordinate X.
+template <int dim>
+struct ActinTension {
+  double value = 0.0;                    ///< N/m
+  Vec<dim> gradient = Vec<dim>::Zero();  ///< d value / dX, N/m^2 (horizontal)
+};
+
+/// The polarity direction e_p = (cos phi_p, sin phi_p[, 0]); in plane strain (cos phi_p, 0).
+template <int dim>
+inline Vec<dim> polarity_direction(double polarity) {
+  Vec<dim> e = Vec<dim>::Zero();
+  e[0] = std::cos(polarity);
+  if constexpr (dim == 3) e[1] = std::sin(polarity);
+  return e;
+}
+
+/// The actin tension gamma_actin(X, t) at time t (s) under a cell point whose foot on the
+/// substrate's top has the reference position X (m), N/m (Eq. 2-3): the one place its form is set.
+/// The paper's is uniform, gamma_actin from actin_on_time on. Polarised (asymmetry a > 0, not in
+/// the paper):
+///   gamma_actin(X) = gamma_actin (1 + a xi),   xi = clamp(e_p . (X - c) / R_p, -1, 1),
+/// linear across the cell's footprint and, on the circle of radius R_p about c, the
+/// gamma_actin (1 + a cos(phi - phi_p)) of a cell polarised towards phi_p (2D: gamma_actin (1 +- a)
+/// at its front and rear). Its value lies in [0, (1 + a) gamma_actin] (the capillary step limit's
+/// bound) and it changes in time only at actin_on_time (the energy ledger books the switch's work
+/// there, as -int gamma_actin(X) w dA over the covered substrate). It is a field on the
+/// substrate's material, so its energy depends on the cell's points relative to the substrate's
+/// and its forces on the two bodies sum to zero: the actin pulls the cell with its reaction on the
+/// substrate, as focal adhesions do.
+template <int dim>
+inline ActinTension<dim> actin_tension(const TensionParams& params, const ActinFrame<dim>& frame, const Vec<dim>& X,
+                                       double time) {
+  ActinTension<dim> t;
+  if (time < params.actin_on_time) return t;
+  if (params.actin_asymmetry == 0.0) {
+    t.value = params.gamma_actin;  // uniform (Eq. 3)
+    return t;
+  }
+  const Vec<dim> e = polarity_direction<dim>(params.actin_polarity);
+  const double xi = e.dot(X - frame.centre) / frame.radius;
+  t.value = params.gamma_actin * (1.0 + params.actin_asymmetry * std::clamp(xi, -1.0, 1.0));
+  if (xi > -1.0 && xi < 1.0) t.gradient = (params.gamma_actin * params.actin_asymmetry / frame.radius) * e;
+  return t;
 }
 
 /// The contact weight w(g) and its derivative dw/dg (1/m).
@@ -166,6 +224,12 @@ class TopSurfaceLocator {
     std::array<double, nodes_per_face> shape{};  ///< the face's shape functions N_a(xi) at the foot
     double height = 0.0;                         ///< h = e_up . X(xi), m
     Vec<dim> gap_gradient = Vec<dim>::Zero();    ///< n = dg/dx = e_up - grad h (dimensionless)
+    /// With a reference (set_reference): the foot's reference position P X_ref(xi) (vertical 0), m,
+    /// and M = d(P X_ref(xi)) / d(P x) at fixed faces, dim x dim with the vertical row and column 0
+    /// (P X(xi) = P x gives d xi = J_h^-1 P (dx - sum_a N_a dY_a), so the reference position
+    /// moves by M (dx - sum_a N_a dY_a)).
+    Vec<dim> material = Vec<dim>::Zero();
+    Eigen::Matrix<double, dim, dim> material_jacobian = Eigen::Matrix<double, dim, dim>::Zero();
   };
 
   /// faces: node indices of the substrate body, outward (upward) oriented.
@@ -174,6 +238,10 @@ class TopSurfaceLocator {
   /// Takes the current positions of the substrate body (all its nodes) and rebuilds the bins
   /// if any node of a face has moved since the last call.
   void update(std::span<const Vec<dim>> x);
+  /// The substrate body's reference positions (all its nodes): from then on every foot carries its
+  /// reference position and M (Foot::material).
+  void set_reference(std::span<const Vec<dim>> reference);
+  bool has_reference() const { return !reference_.empty(); }
 
   /// The first face, in increasing index order among the candidates of the point's bin, whose
   /// horizontal projection contains the point (within 1e-12 of its parametric square: a point
@@ -196,6 +264,7 @@ class TopSurfaceLocator {
   std::vector<std::array<int, nodes_per_face>> faces_;  ///< corners as indices into nodes_
   std::vector<int> nodes_;                              ///< body node of each local node
   std::vector<Vec<dim>> positions_;                     ///< positions at the last rebuild, m
+  std::vector<Vec<dim>> reference_;                     ///< reference positions (set_reference), m
   bool built_ = false;
   int bins_per_axis_ = 1;
   std::array<double, dim - 1> lower_{};  ///< horizontal bounding box, m
@@ -286,6 +355,11 @@ class TensionTerm final : public ForceTerm<dim> {
   /// The gap at which the contact weight is 1/2, m (half_contact_weight_gap of the band).
   double half_weight_gap() const { return half_contact_weight_gap(params_.contact_gap, params_.contact_transition); }
 
+  /// The polarised actin tension's frame (actin_tension), held until set again. Throws
+  /// std::invalid_argument for a radius not > 0 while params().actin_asymmetry > 0.
+  void set_actin_frame(const ActinFrame<dim>& frame);
+  const ActinFrame<dim>& actin_frame() const { return actin_frame_; }
+
   const TensionParams& params() const { return params_; }
   int cell_body() const { return cell_body_; }
   int substrate_body() const { return substrate_body_; }
@@ -356,6 +430,7 @@ class TensionTerm final : public ForceTerm<dim> {
   double no_contact_height_ = 0.0;
   // The actin switch's work (TermEnergy::external_work): whether energy() has been called,
   // whether actin was on at the last call, and the work booked when it came on, J.
+  ActinFrame<dim> actin_frame_;  // the polarised actin tension's frame (set_actin_frame)
   mutable bool switch_seen_ = false;
   mutable bool actin_was_on_ = false;
   mutable double switch_work_ = 0.0;
