@@ -3,6 +3,7 @@
 // straight contact line (Eq. 1 and 3) and thread-count independence.
 
 #include "helpers/bodies.hpp"
+#include "helpers/block_on_slab.hpp"
 #include "helpers/jitter.hpp"
 #include "interfaces/tension_term.hpp"
 #include "mesh/box.hpp"
@@ -261,20 +262,13 @@ TEST(TensionTerm, PolarisedActinForcesAreMinusEnergyGradient2D) {
 /// and the substrate takes minus it.
 template <int dim>
 void expect_net_actin_force_is_the_line_integral(double polarity) {
-  const double thickness = 3.0 * micron;
-  Vec<dim> lower = Vec<dim>::Constant(-1.5 * micron), upper = Vec<dim>::Constant(1.5 * micron);
-  lower[0] = -2.0 * micron;
-  upper[0] = 2.0 * micron;
-  lower[dim - 1] = thickness + 0.1 * micron;
-  upper[dim - 1] = thickness + 2.1 * micron;
-  std::array<int, dim> cells;
-  cells.fill(4);
-  const Mesh<dim> block = make_box<dim>(lower, upper, cells);
-  std::vector<typename Mesh<dim>::Face> outer;
-  for (const auto& [name, faces] : block.face_sets) outer.insert(outer.end(), faces.begin(), faces.end());
+  const fixtures::BlockOnSlab<dim> scene = fixtures::block_on_slab<dim>(0.1 * micron, 2.0 * micron);
+  const Vec<dim>& lower = scene.lower;
+  const Vec<dim>& upper = scene.upper;
+  const auto& outer = scene.block.face_sets.at("outer");
   SystemState<dim> state;
-  state.bodies.push_back(body_at_rest<dim>("cell", block, 1.0));
-  state.bodies.push_back(body_at_rest<dim>("substrate", make_substrate<dim>(SlabSpec{15.0 * micron, thickness, 4, 2, 1, 0.4, 1.0}), 1.0));
+  state.bodies.push_back(body_at_rest<dim>("cell", scene.block, 1.0));
+  state.bodies.push_back(body_at_rest<dim>("substrate", scene.slab, 1.0));
   state.time = 2e-6;  // actin on
   ActinFrame<dim> frame;
   frame.centre[0] = 0.2 * micron;

@@ -101,6 +101,10 @@ struct InterfaceParams {
   /// Surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (Eq. 33); not printed,
   /// so 0 (off). Non-zero adds substrate/surface_elasticity_term.hpp.
   double surface_viscosity = 0.0;
+  /// Tangential friction between the cell's contact faces and the substrate's top, Pa s/m
+  /// (interfaces/contact_friction_term.hpp; not in the paper, whose contact is frictionless);
+  /// 0 = off.
+  double contact_friction = 0.0;
 };
 
 /// [adhesion] Coarse-grained Lennard-Jones adhesion in surface-surface form (Eq. 6-12).

@@ -213,6 +213,9 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("interface.surface_viscosity", &InterfaceParams::surface_viscosity, &P::interface, "Pa s m",
                    "Eq. 33", non_negative,
                    "surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (not printed; 0 = off)"));
+  s.push_back(real("interface.contact_friction", &InterfaceParams::contact_friction, &P::interface, "Pa s/m", "",
+                   non_negative, "tangential friction zeta between the cell's contact faces and the substrate's top, "
+                   "traction -zeta w (v_cell - v_substrate) (not in the paper: frictionless; 0 = off)"));
 
   // [adhesion]
   s.push_back(real("adhesion.beta_cell", &AdhesionParams::beta_cell, &P::adhesion, "1/m^3",

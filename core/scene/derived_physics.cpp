@@ -72,12 +72,17 @@ void summarise_scene(const Parameters& p, DerivedPhysics& d) {
 
 namespace {
 
-/// The substrate's modulus profile (substrate/modulus_profile.hpp) holds over the whole substrate
-/// and fits the scene; InputError naming the key otherwise.
-void check_modulus_profile(const Parameters& p) {
+/// The options beyond the paper fit the scene: the substrate's modulus profile (substrate/
+/// modulus_profile.hpp) holds over the whole substrate, the contact friction is planar; InputError
+/// naming the key otherwise.
+void check_beyond_paper_options(const Parameters& p) {
   const SubstrateParams& s = p.substrate;
   if (p.adhesion.epsilon_follows_modulus && p.adhesion.local_gap && s.modulus_profile != "uniform") {
     throw InputError("adhesion.epsilon_follows_modulus: needs the surface-surface adhesion (adhesion.local_gap = false)");
+  }
+  if (p.interface.contact_friction > 0.0 && p.mesh.axisymmetric()) {
+    throw InputError("interface.contact_friction: not in the axisymmetric twin (the friction term's faces are planar, "
+                     "not rings); use mesh.dim = 2 plane strain or 3");
   }
   if (!s.enabled || s.modulus_profile == "uniform") return;
   if (p.mesh.axisymmetric()) {
@@ -104,7 +109,7 @@ void check_modulus_profile(const Parameters& p) {
 }
 
 DerivedPhysics derive_physics_of(const Parameters& p) {
-  check_modulus_profile(p);
+  check_beyond_paper_options(p);
   DerivedPhysics d;
   const InterfaceParams& tension = p.interface;
   const bool actin = tension.gamma_actin > 0.0;

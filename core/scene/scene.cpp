@@ -7,6 +7,7 @@
 #include "cell/axisymmetric_nematic_term.hpp"
 #include "cell/fluid_term.hpp"
 #include "cell/nematic_term.hpp"
+#include "interfaces/contact_friction_term.hpp"
 #include "fem/q1.hpp"
 #include "mesh/quality.hpp"
 #include "scene/initial_geometry.hpp"
@@ -271,6 +272,19 @@ std::span<const TermRecipe<dim>> term_recipes() {
                p.adhesion.skin_sigma0 * sigma0, p.adhesion.quadrature_order, p.adhesion.far_field_sigma0 * sigma0,
                std::move(strength)));
          }
+         c.scene.substrate_loads.push_back(c.scene.terms.back().get());
+       }},
+      // Tangential contact friction (not in the paper): with a substrate and the tensions' band.
+      {"contact_friction",
+       [](const Context& c) { return c.substrate_body >= 0 && c.p.interface.enabled && c.p.interface.contact_friction > 0.0; },
+       [](Context& c) {
+         const Parameters& p = c.p;
+         const ContactFrictionParams friction{p.interface.contact_friction,
+                                              p.interface.contact_gap_sigma0 * p.adhesion.sigma0,
+                                              p.interface.contact_transition_sigma0 * p.adhesion.sigma0,
+                                              p.interface.quadrature_order};
+         c.scene.terms.push_back(
+             std::make_unique<ContactFrictionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, friction));
          c.scene.substrate_loads.push_back(c.scene.terms.back().get());
        }},
   });
