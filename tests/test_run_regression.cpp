@@ -33,6 +33,7 @@ struct RunCase {
   double tolerance;     // relative
   std::string why;      // the tolerance's reason
   std::vector<double> area_instants = {};  // s: also the spreading area at these instants
+  bool centroid = false;                   // also the cell's centre of mass at the end (a crawling cell)
 };
 
 const std::vector<RunCase>& run_cases() {
@@ -88,12 +89,18 @@ const std::vector<RunCase>& run_cases() {
       {"fig10_12_twin_II", "fig10_12_twin.toml", "--case II --set time.t_end=8e-6", 1e-6,
        "contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
        {2.0e-6, 4.0e-6, 8.0e-6}},
+      // The crawling droplet's a = 0.5 case to 5 us (3 s): the polarised actin tension with its
+      // frame following the footprint, and the contact friction.
+      {"crawl2d_a050", "crawl2d.toml", "--case a050 --set time.t_end=5e-6", 1e-6,
+       "contact-band switching and rezones over 30,000 steps amplify last-bit differences",
+       {}, true},
   };
   return cases;
 }
 
 std::vector<std::pair<std::string, double>> headline_numbers(const fs::path& results,
-                                                             const std::vector<double>& area_instants) {
+                                                             const std::vector<double>& area_instants,
+                                                             bool centroid) {
   const H5File file = H5File::open_read_only(results);
   const auto last = [&](const std::string& series) { return file.read_dataset<double>("/series/" + series).data.back(); };
   std::vector<std::pair<std::string, double>> numbers = {{"time_s", last("time")}, {"steps", last("step")}};
@@ -123,6 +130,10 @@ std::vector<std::pair<std::string, double>> headline_numbers(const fs::path& res
     std::snprintf(name, sizeof name, "spreading_area_m2_at_%.3gs", instant);
     numbers.emplace_back(name, area[row]);
   }
+  if (centroid) {
+    const std::vector<double> track = file.read_dataset<double>("/series/cell_centroid_m").data;
+    numbers.emplace_back("cell_centroid_x_m", track[track.size() - file.dataset_dims("/series/cell_centroid_m")[1]]);
+  }
   return numbers;
 }
 
@@ -135,7 +146,7 @@ TEST(RunRegression, HeadlineNumbersOfEveryRunMatchReference) {
                                               " --out '" + out.string() + "'",
                                           scratch.path());
     ASSERT_EQ(result.exit_code, 0) << run.name << ": " << result.err;
-    measured[run.name] = headline_numbers(out / "results.h5", run.area_instants);
+    measured[run.name] = headline_numbers(out / "results.h5", run.area_instants, run.centroid);
   }
 
   if (std::getenv("CELLSPREAD_REGENERATE")) {

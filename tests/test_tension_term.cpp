@@ -306,6 +306,38 @@ void expect_net_actin_force_is_the_line_integral(double polarity) {
   EXPECT_NEAR((with[1] - without[1] + expected).norm(), 0.0, 1e-10 * expected.norm());
 }
 
+// After a drift the frame moves to the footprint (centroid, radius of a disc of its area) and the
+// energy's change at the same positions is booked as the active cell's work: stored and external
+// work move together, so the ledger stays closed. A checkpoint carries the frame.
+TEST(TensionTerm, PolarisedActinFrameFollowsTheFootprintAndBooksItsWork) {
+  SystemState<3> state = resting_cell<3>(4, 2, 0.05 * micron, 25, true);
+  state.bodies[1].x = fixtures::jittered<3>(state.bodies[1].x, 0.05 * micron, 125u);
+  state.time = 2e-6;  // actin on
+  TensionTerm<3> term = term_for(state, polarised_params(0.7));
+  ActinFrame<3> start;
+  start.centre = Vec<3>(-1.0 * micron, 0.5 * micron, 0.0);  // off the footprint
+  start.radius = 2.0 * micron;
+  term.set_actin_frame(start);
+  const TermEnergy before = term.energy(state);
+  term.advance(state, 1e-9);
+  const TermEnergy after = term.energy(state);
+  const ActinFrame<3>& frame = term.actin_frame();
+  // The footprint lies about the cell's axis (x = 0.37 um) within the jitter and the flattening's asymmetry.
+  EXPECT_NEAR(frame.centre[0], 0.37 * micron, 0.2 * micron);
+  EXPECT_NEAR(frame.centre[1], 0.0, 0.2 * micron);
+  // Its radius is that of a disc of the covered area (two summation orders: round-off).
+  EXPECT_NEAR(frame.radius, std::sqrt(term.covered_area(state) / std::numbers::pi), 1e-12 * frame.radius);
+  // The move changed E (the frame moved by ~1.4 um) and booked exactly that as work.
+  EXPECT_GT(std::fabs(after.stored - before.stored), 1e-6 * std::fabs(before.stored));
+  EXPECT_NEAR(after.external_work - before.external_work, after.stored - before.stored, 1e-12 * std::fabs(before.stored));
+  // A checkpoint's state restores the frame and its work.
+  TensionTerm<3> resumed = term_for(state, polarised_params(0.7));
+  resumed.restore_internal_state(term.internal_state());
+  EXPECT_EQ(resumed.actin_frame().centre, frame.centre);
+  EXPECT_EQ(resumed.actin_frame().radius, frame.radius);
+  EXPECT_EQ(resumed.energy(state).external_work, after.external_work);
+}
+
 TEST(TensionTerm, PolarisedActinNetForceIsTheLineIntegralOfItsTension) {
   expect_net_actin_force_is_the_line_integral<2>(0.0);
   expect_net_actin_force_is_the_line_integral<2>(std::acos(-1.0));

@@ -307,14 +307,14 @@ class Results:
         raise KeyError(f"series {name!r}: no unit stored")
 
     def columns(self, name):
-        """Column names of a 2-D series: energy_stored_by_term_J's terms, cell_extent_m's axes."""
+        """Column names of a 2-D series: energy_stored_by_term_J's terms, cell_extent_m's and cell_centroid_m's axes."""
         if name not in self.series:
             raise KeyError(f"no series {name!r}")
         stored = self._series_attributes[name].get("columns")
         if stored:
             return _text(stored).split(",")
         if self.series[name].ndim == 2:
-            return list("xyz"[: self.series[name].shape[1]]) if name == "cell_extent_m" else \
+            return list("xyz"[: self.series[name].shape[1]]) if name in ("cell_extent_m", "cell_centroid_m") else \
                 [str(i) for i in range(self.series[name].shape[1])]
         return []
 

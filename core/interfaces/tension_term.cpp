@@ -509,6 +509,15 @@ double TensionTerm<dim>::cell_face(const std::vector<Vec<dim>>& x, int f, double
     if (out.actin_covered && params_.gamma_actin > 0.0) {
       actin_covered -= (actin.value / params_.gamma_actin) * contact.w * point.area[dim - 1];
     }
+    if (out.footprint && polarised && foot.face >= 0 && contact.w > 0.0) {
+      const double projected = -contact.w * point.area[dim - 1];  // the area this point covers
+      out.footprint->area += projected;
+      out.footprint->moment += projected * foot.material;
+      if (out.next_frame) {
+        const double next = actin_tension<dim>(params_, *out.next_frame, foot.material, time).value;
+        out.footprint->frame_change += (next - actin.value) * contact.w * point.area[dim - 1];
+      }
+    }
     if (gradient) {
       // d|a| = (a/|a|) . da and d(a . e_up) = e_up . da: one flux gradient with their sum.
       const Vec<dim> flux = (length > 0.0 ? Vec<dim>((t.d_length / length) * point.area) : Vec<dim>::Zero()) +
@@ -667,7 +676,42 @@ TermEnergy TensionTerm<dim>::energy_from(const SystemState<dim>& state, const Fa
     actin_was_on_ = true;
     switch_work_ = -params_.gamma_actin * covered_area(state, true);
   }
-  return {stored, 0.0, switch_work_};
+  return {stored, 0.0, switch_work_ + frame_work_};
+}
+
+template <int dim>
+typename TensionTerm<dim>::Footprint TensionTerm<dim>::footprint(const SystemState<dim>& state,
+                                                                 const ActinFrame<dim>* next_frame) const {
+  const std::vector<Vec<dim>>& x = state.bodies[cell_body_].x;
+  Footprint total;
+  for (std::size_t f = 0; f < cell_faces_.size(); ++f) {  // serial, in face order: deterministic
+    FaceOutputs out;
+    Footprint face;
+    out.footprint = &face;
+    out.next_frame = next_frame;
+    cell_face(x, static_cast<int>(f), state.time, out);
+    total.area += face.area;
+    total.moment += face.moment;
+    total.frame_change += face.frame_change;
+  }
+  return total;
+}
+
+template <int dim>
+void TensionTerm<dim>::advance(const SystemState<dim>& state, double /*dt*/) {
+  if (!(params_.actin_asymmetry > 0.0) || substrate_body_ < 0) return;
+  check_state(state);
+  update_locator(state);
+  // The frame follows the footprint: its centroid and the radius of a disc (half-width in plane
+  // strain) of its area, in the substrate's reference coordinates. No contact: it stays.
+  const Footprint now = footprint(state, nullptr);
+  if (!(now.area > 0.0)) return;
+  ActinFrame<dim> next;
+  next.centre = now.moment / now.area;
+  next.radius = dim == 3 ? std::sqrt(now.area / std::numbers::pi) : 0.5 * now.area;
+  // E changes by this at fixed positions: the work of the active cell, booked as external work.
+  frame_work_ += footprint(state, &next).frame_change;
+  actin_frame_ = next;
 }
 
 template <int dim>
@@ -733,20 +777,31 @@ template class TopSurfaceLocator<2>;
 template class TopSurfaceLocator<3>;
 template <int dim>
 TermStateArrays TensionTerm<dim>::internal_state() const {
-  return {{"actin_switch", {switch_seen_ ? 1.0 : 0.0, actin_was_on_ ? 1.0 : 0.0, switch_work_}}};
+  TermStateArrays arrays{{"actin_switch", {switch_seen_ ? 1.0 : 0.0, actin_was_on_ ? 1.0 : 0.0, switch_work_}}};
+  if (params_.actin_asymmetry > 0.0) {
+    std::vector<double> frame(actin_frame_.centre.data(), actin_frame_.centre.data() + dim);
+    frame.push_back(actin_frame_.radius);
+    frame.push_back(frame_work_);
+    arrays.emplace_back("actin_frame", std::move(frame));
+  }
+  return arrays;
 }
 
 template <int dim>
 void TensionTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
-  for (const auto& [name, values] : arrays) {
-    if (name != "actin_switch") continue;
-    require(values.size() == 3, "tension: actin_switch state needs 3 values");
-    switch_seen_ = values[0] != 0.0;
-    actin_was_on_ = values[1] != 0.0;
-    switch_work_ = values[2];
-    return;
+  const std::vector<double>* values = find_state_array(arrays, "actin_switch");
+  require(values != nullptr, "tension: no actin_switch state to restore");
+  require(values->size() == 3, "tension: actin_switch state needs 3 values");
+  switch_seen_ = (*values)[0] != 0.0;
+  actin_was_on_ = (*values)[1] != 0.0;
+  switch_work_ = (*values)[2];
+  if (params_.actin_asymmetry > 0.0) {
+    const std::vector<double>* frame = find_state_array(arrays, "actin_frame");
+    require(frame != nullptr && frame->size() == dim + 2, "tension: a polarised actin tension needs its actin_frame state");
+    for (int d = 0; d < dim; ++d) actin_frame_.centre[d] = (*frame)[d];
+    actin_frame_.radius = (*frame)[dim];
+    frame_work_ = (*frame)[dim + 1];
   }
-  require(false, "tension: no actin_switch state to restore");
 }
 
 template class TensionTerm<2>;

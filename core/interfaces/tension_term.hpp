@@ -333,7 +333,14 @@ class TensionTerm final : public ForceTerm<dim> {
   /// add_forces and energy in one call: the energy reuses the face energies the force pass
   /// computed (each point's foot on the substrate found once, not twice), bit for bit.
   TermEvaluation add_forces_and_evaluate(const SystemState<dim>& state, BodyForces<dim>& forces) override;
-  /// {"actin_switch": {seen, was_on, work J}}: the switch's bookkeeping (its bins follow x).
+  /// With a polarised actin tension, after each drift: its frame moves to the footprint's
+  /// centroid, radius sqrt(A / pi) (3D; A / 2 in plane strain), A the covered area, in the
+  /// substrate's reference coordinates; E's change at these positions is the active cell's work,
+  /// booked as external work (a cell that keeps its front ahead of it keeps pulling: not a
+  /// potential force). No contact: the frame stays. Nothing otherwise.
+  void advance(const SystemState<dim>& state, double dt) override;
+  /// {"actin_switch": {seen, was_on, work J}}: the switch's bookkeeping (its bins follow x); with
+  /// a polarised actin tension also {"actin_frame": {centre (dim), radius m, its work J}}.
   TermStateArrays internal_state() const override;
   void restore_internal_state(const TermStateArrays& arrays) override;
 
@@ -391,6 +398,13 @@ class TensionTerm final : public ForceTerm<dim> {
                                 std::vector<Vec<dim>>& out);
   void check_state(const SystemState<dim>& state) const;
   void update_locator(const SystemState<dim>& state) const;
+  /// What the polarised actin's frame follows: the covered area -sum w (a . e_up) (m^2; m in 2D),
+  /// its moment of the feet's reference positions, and, for a next frame, the change of E to it.
+  struct Footprint {
+    double area = 0.0;
+    Vec<dim> moment = Vec<dim>::Zero();
+    double frame_change = 0.0;  ///< J (J/m in 2D)
+  };
   /// What cell_face computes beside the energy, each when its pointer is set: dE/dx of the
   /// face's corners and its gap links (links[q]), the mean contact weight, the covered area.
   struct FaceOutputs {
@@ -399,7 +413,10 @@ class TensionTerm final : public ForceTerm<dim> {
     double* weight = nullptr;
     double* covered = nullptr;
     double* actin_covered = nullptr;  ///< the covered area weighted by gamma_actin(x, t) / gamma_actin
+    Footprint* footprint = nullptr;                  ///< a polarised actin's footprint sums
+    const ActinFrame<dim>* next_frame = nullptr;     ///< with footprint: E's change to this frame
   };
+  Footprint footprint(const SystemState<dim>& state, const ActinFrame<dim>* next_frame) const;
   /// Energy of cell face f at time t: line tension gamma_ms + gamma_actin(x, t) at each point.
   double cell_face(const std::vector<Vec<dim>>& x, int f, double time, const FaceOutputs& out) const;
   /// energy() with cell face f's energy given by face_energy(f).
@@ -431,6 +448,7 @@ class TensionTerm final : public ForceTerm<dim> {
   // The actin switch's work (TermEnergy::external_work): whether energy() has been called,
   // whether actin was on at the last call, and the work booked when it came on, J.
   ActinFrame<dim> actin_frame_;  // the polarised actin tension's frame (set_actin_frame)
+  double frame_work_ = 0.0;      // J: the frame's moves' work so far (advance)
   mutable bool switch_seen_ = false;
   mutable bool actin_was_on_ = false;
   mutable double switch_work_ = 0.0;

@@ -152,6 +152,8 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const Study& stud
   }
   extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
   file_.write_attribute("/series/cell_extent_m", "units", "m");
+  centroid_ = std::make_unique<SeriesAppender>(file_, "/series/cell_centroid_m", dim);
+  file_.write_attribute("/series/cell_centroid_m", "units", "m");
   });
 }
 
@@ -198,6 +200,7 @@ void RunOutput<dim>::close_series() noexcept {
   binding_mechanism_.reset();
   measure_series_.clear();
   extent_.reset();
+  centroid_.reset();
 }
 
 template <int dim>
@@ -238,6 +241,16 @@ void RunOutput<dim>::append_measures(const CellObservation<dim>& observation) {
     const auto measures = cell_measures<dim>();
     for (std::size_t i = 0; i < measure_series_.size(); ++i) measure_series_[i].append(measures[i].compute(observation));
     extent_->append(std::span<const double>(observation.contact.extent_m.data(), dim));
+    // The cell's centre of mass (the lumped masses' mean position): how far a crawling cell went.
+    const BodyState<dim>& cell = observation.state.bodies[0];
+    Vec<dim> moment = Vec<dim>::Zero();
+    double mass = 0.0;
+    for (std::size_t i = 0; i < cell.x.size(); ++i) {
+      moment += cell.mass[i] * cell.x[i];
+      mass += cell.mass[i];
+    }
+    const Vec<dim> centroid = mass > 0.0 ? Vec<dim>(moment / mass) : Vec<dim>::Zero();
+    centroid_->append(std::span<const double>(centroid.data(), dim));
   });
 }
 
@@ -308,6 +321,7 @@ void RunOutput<dim>::open_series() {
     measure_series_.emplace_back(file_, "/series/" + std::string(measure.name));
   }
   extent_ = std::make_unique<SeriesAppender>(file_, "/series/cell_extent_m", dim);
+  centroid_ = std::make_unique<SeriesAppender>(file_, "/series/cell_centroid_m", dim);
 }
 
 template <int dim>
@@ -340,6 +354,7 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
   short_of(binding_mechanism_->rows(), resume_from.series_rows, binding_mechanism_->dataset_path());
   for (const SeriesAppender& series : measure_series_) short_of(series.rows(), resume_from.measure_rows, series.dataset_path());
   short_of(extent_->rows(), resume_from.measure_rows, extent_->dataset_path());
+  short_of(centroid_->rows(), resume_from.measure_rows, centroid_->dataset_path());
   const std::size_t kept = resume_from.snapshot_times.size();
   std::size_t present = 0;
   if (file_.kind("/snapshots") == ObjectKind::group) {
@@ -371,6 +386,7 @@ RunOutput<dim>::RunOutput(const std::filesystem::path& folder, const SystemState
   binding_mechanism_->truncate(resume_from.series_rows);
   for (SeriesAppender& series : measure_series_) series.truncate(resume_from.measure_rows);
   extent_->truncate(resume_from.measure_rows);
+  centroid_->truncate(resume_from.measure_rows);
   binding_names_ = resume_from.binding_names;
   if (file_.kind("/snapshots") == ObjectKind::group) {
     for (const std::string& name : file_.children("/snapshots")) {

@@ -74,7 +74,7 @@ class RunOutput {
   /// One row of every series: time, step, dt, energies, the binding limit.
   void append_series(const SystemState<dim>& state, const EnergyLedger& energies, const StepLimit& binding);
   /// One row of the cell's measures: every row of the table cell_measures() (observe/measures.hpp)
-  /// and /series/cell_extent_m (N x dim).
+  /// and /series/cell_extent_m and cell_centroid_m (N x dim; the centroid the cell's centre of mass).
   void append_measures(const CellObservation<dim>& observation);
   /// Coordinates and velocities of every body now, and the snapshot fields (field_values[i]
   /// row-major for snapshot_fields[i]; one entry per field, or none when there are no
@@ -155,6 +155,7 @@ class RunOutput {
   std::vector<std::string> binding_names_;
   std::vector<SeriesAppender> measure_series_;
   std::unique_ptr<SeriesAppender> extent_;
+  std::unique_ptr<SeriesAppender> centroid_;
   std::vector<XdmfSnapshot> snapshots_;
   std::vector<SnapshotField> snapshot_fields_;
   /// An axisymmetric run's (r, z) meridian: snapshots also in 3D space (see the file comment).

@@ -101,6 +101,11 @@ struct InterfaceParams {
   /// Surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (Eq. 33); not printed,
   /// so 0 (off). Non-zero adds substrate/surface_elasticity_term.hpp.
   double surface_viscosity = 0.0;
+  /// Front-rear asymmetry a of the actin tension, in [0, 1] (not in the paper; 0: uniform):
+  /// gamma_actin (1 + a cos(phi - phi_p)) on the contact line, a field on the substrate's material
+  /// whose frame follows the cell's footprint (interfaces/tension_term.hpp).
+  double actin_asymmetry = 0.0;
+  double actin_polarity_deg = 0.0;  ///< phi_p, the front's direction, deg from +x toward +y (2D: 0 or 180)
   /// Tangential friction between the cell's contact faces and the substrate's top, Pa s/m
   /// (interfaces/contact_friction_term.hpp; not in the paper, whose contact is frictionless);
   /// 0 = off.

@@ -213,6 +213,12 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("interface.surface_viscosity", &InterfaceParams::surface_viscosity, &P::interface, "Pa s m",
                    "Eq. 33", non_negative,
                    "surface viscosity mu_S of the cell's outer surface, Pa s m = N s/m (not printed; 0 = off)"));
+  s.push_back(real("interface.actin_asymmetry", &InterfaceParams::actin_asymmetry, &P::interface, "-", "Eq. 2-3",
+                   Range::closed(0.0, 1.0), "front-rear asymmetry a of the actin tension, gamma_actin (1 + a cos(phi - "
+                   "phi_p)) on the contact line, its frame following the cell's footprint (not in the paper; 0 = uniform)"));
+  s.push_back(real("interface.actin_polarity_deg", &InterfaceParams::actin_polarity_deg, &P::interface, "deg", "",
+                   Range::closed(-360.0, 360.0), "phi_p: the direction of the actin tension's front, from +x toward +y "
+                   "(plane strain: cos phi_p counts, 0 puts the front at +x)"));
   s.push_back(real("interface.contact_friction", &InterfaceParams::contact_friction, &P::interface, "Pa s/m", "",
                    non_negative, "tangential friction zeta between the cell's contact faces and the substrate's top, "
                    "traction -zeta w (v_cell - v_substrate) (not in the paper: frictionless; 0 = off)"));

@@ -80,6 +80,10 @@ void check_beyond_paper_options(const Parameters& p) {
   if (p.adhesion.epsilon_follows_modulus && p.adhesion.local_gap && s.modulus_profile != "uniform") {
     throw InputError("adhesion.epsilon_follows_modulus: needs the surface-surface adhesion (adhesion.local_gap = false)");
   }
+  if (p.interface.actin_asymmetry > 0.0 && p.mesh.axisymmetric()) {
+    throw InputError("interface.actin_asymmetry: a polarised cell breaks the axisymmetric twin's symmetry; use "
+                     "mesh.dim = 2 plane strain or 3");
+  }
   if (p.interface.contact_friction > 0.0 && p.mesh.axisymmetric()) {
     throw InputError("interface.contact_friction: not in the axisymmetric twin (the friction term's faces are planar, "
                      "not rings); use mesh.dim = 2 plane strain or 3");

@@ -202,9 +202,17 @@ std::span<const TermRecipe<dim>> term_recipes() {
          tension.contact_gap = p.interface.contact_gap_sigma0 * sigma0;
          tension.contact_transition = p.interface.contact_transition_sigma0 * sigma0;
          tension.quadrature_order = p.interface.quadrature_order;
+         tension.actin_asymmetry = p.interface.actin_asymmetry;
+         tension.actin_polarity = p.interface.actin_polarity_deg * std::numbers::pi / 180.0;
          const double capillary_damping = p.time.switches().damped_capillary_limit ? p.cell.viscosity : 0.0;
          auto term = std::make_unique<TensionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, tension,
                                                         p.cell.density, capillary_damping, c.geometry);
+         // The polarised actin's frame until the cell touches: about its axis, its radius.
+         ActinFrame<dim> frame;
+         frame.centre = c.cell_center;
+         frame.centre[dim - 1] = 0.0;
+         frame.radius = p.cell.radius;
+         term->set_actin_frame(frame);
          c.scene.tension = term.get();
          if (c.substrate_body >= 0) c.scene.substrate_loads.push_back(term.get());
          c.scene.terms.push_back(std::move(term));
