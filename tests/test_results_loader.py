@@ -12,7 +12,8 @@ units, meshes, snapshots) and against known facts of the run (2D, status complet
 parameters `cellspread params --json` resolves for the same study and overrides, the --set
 override and its origin, the snapshot instants, the code version); its one-line errors for a
 missing path, a non-HDF5 file, a foreign HDF5 file, a checkpoint and a run still being written;
-the command-line summary; and that tools/plot_spreading.py refuses a 2D result (exit 2).
+the command-line summary; that tools/plot_spreading.py refuses a 2D result (exit 2); and that
+tools/plot_traction.py draws the run's traction (U per snapshot as stored) and refuses a free drop.
 """
 
 import importlib.util
@@ -308,6 +309,37 @@ class CommandLine(unittest.TestCase):
         self.assertIn("2D result", lines[0])
         self.assertEqual(result.stdout, "")
         self.assertFalse(os.path.exists(os.path.join(out, "fig9a_area.png")))
+
+    def test_plot_traction_draws_the_top_and_its_energy(self):
+        if importlib.util.find_spec("matplotlib") is None:
+            self.skipTest("no matplotlib")
+        out = os.path.join(WORK, "traction")
+        result = self.run_tool(os.path.join(TOOLS, "plot_traction.py"), RUN, out)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        for name in ("traction_map.png", "traction_energy.png"):
+            self.assertGreater(os.path.getsize(os.path.join(out, name)), 1000, name)
+        rows = [line.split() for line in result.stdout.splitlines() if not line.startswith("#")]
+        self.assertEqual(len(rows), 6)  # one per snapshot: t, U, F_x, F_z
+        self.assertEqual(float(rows[0][1]), 0.0)  # nothing has moved at t = 0: U = 0
+        with h5py.File(os.path.join(RUN, "results.h5"), "r") as f:
+            last = f["snapshots"][sorted(f["snapshots"].keys())[-1]]["substrate"]
+            # printed to 6 significant digits: half a unit of the 6th
+            self.assertAlmostEqual(float(rows[-1][1]), float(last["traction_energy_J"][0]),
+                                   delta=5e-6 * abs(float(last["traction_energy_J"][0])))
+
+    def test_plot_traction_refuses_a_run_without_substrate(self):
+        if importlib.util.find_spec("matplotlib") is None:
+            self.skipTest("no matplotlib")
+        folder = os.path.join(WORK, "free")
+        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="passive")
+        run = subprocess.run([CELLSPREAD, "run", os.path.join(SOURCE, "studies", "free_drop2d.toml"), "--out", folder,
+                              "-q", "--set", "time.t_end=1e-8"], capture_output=True, text=True, env=env, timeout=120)
+        self.assertEqual(run.returncode, 0, run.stderr)
+        result = self.run_tool(os.path.join(TOOLS, "plot_traction.py"), folder, os.path.join(WORK, "free_traction"))
+        self.assertEqual(result.returncode, 2)
+        self.assertEqual(len(result.stderr.strip().splitlines()), 1, result.stderr)
+        self.assertIn("no substrate", result.stderr)
+        self.assertFalse(os.path.exists(os.path.join(WORK, "free_traction")))
 
 
 def main(argv):

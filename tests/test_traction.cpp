@@ -5,6 +5,7 @@
 // its Fourier solution is verification/traction_layer_pressure_patch.cpp.
 
 #include "cli_runner.hpp"
+#include "helpers/bodies.hpp"
 #include "io/hdf5.hpp"
 #include "mesh/box.hpp"
 #include "observe/traction.hpp"
@@ -40,6 +41,23 @@ TEST(TractionMeasure, TributaryAreasSumToTheTopsArea) {
   double disc = 0.0;
   for (const double a : tributary_areas<2>(strip, strip.face_sets.at("y+"), SurfaceGeometry::revolved)) disc += a;
   EXPECT_NEAR(disc, std::numbers::pi * 9e-12, 1e-25);
+}
+
+TEST(TractionMeasure, HeldComponentsCarryNoTraction) {
+  // A strip's top under a uniform load (1, -2) N/m per node, its first node held along x (a roller):
+  // that node's x load goes to the support, so it is no traction and not in the net force.
+  const Mesh<2> strip = make_box<2>(Vec<2>(0.0, -1e-6), Vec<2>(4e-6, 0.0), {4, 1});
+  BodyState<2> body = fixtures::body_at_rest<2>("substrate", strip, 1.0);
+  const auto& top = strip.face_sets.at("y+");
+  const std::vector<int> nodes = face_set_nodes<2>(top);
+  std::vector<Vec<2>> forces(strip.nodes.size(), Vec<2>::Zero());
+  for (const int node : nodes) forces[node] = Vec<2>(1.0, -2.0);
+  body.fixed[nodes.front()] = 0x1;
+  const SurfaceTraction<2> view = surface_traction<2>(body, top, forces);
+  EXPECT_EQ(view.traction[nodes.front()][0], 0.0);
+  EXPECT_LT(view.traction[nodes.front()][1], 0.0);
+  EXPECT_DOUBLE_EQ(view.net_force[0], static_cast<double>(nodes.size() - 1));
+  EXPECT_DOUBLE_EQ(view.net_force[1], -2.0 * static_cast<double>(nodes.size()));
 }
 
 /// The scene of `study_file` (with `overrides`) after `steps` steps of its integrator.

@@ -37,7 +37,12 @@ SurfaceTraction<dim> surface_traction(const BodyState<dim>& body, const std::vec
   for (std::size_t i = 0; i < body.x.size(); ++i) view.displacement[i] = body.x[i] - body.reference.nodes[i];
   const std::vector<double> area = tributary_areas<dim>(body.reference, faces, geometry);
   for (const int node : face_set_nodes<dim>(faces)) {
-    const Vec<dim>& f = forces[node];
+    // A held component's load goes to the support (the rollers of the substrate's side), not
+    // into the bulk: it is no traction.
+    Vec<dim> f = forces[node];
+    for (int d = 0; d < dim; ++d) {
+      if (!body.fixed.empty() && (body.fixed[node] & (1u << d))) f[d] = 0.0;
+    }
     if (area[node] > 0.0) view.traction[node] = f / area[node];
     view.net_force += f;
     view.strain_energy += 0.5 * f.dot(view.displacement[node]);

@@ -8,7 +8,8 @@
 // elasticity) puts on the top's nodes, per unit of the top's REFERENCE area (TFM measures on the
 // undeformed gel):
 //   t_a = f_a / A_a,   A_a = int N_a dA   (the node's tributary area; 2 pi r dl in a revolved scene),
-// in Pa. At rest f_a = -(the bulk's elastic force on a), so t is the traction a TFM inversion
+// in Pa, with the components a node holds (body.fixed: the side's rollers, the axis) left out:
+// their loads go to the supports. At rest f_a = -(the bulk's elastic force on a), so t is the traction a TFM inversion
 // of the measured u finds; it includes the gel's own surface tension gamma_ms, which the
 // inversion cannot tell from the cell's. With the lumped areas, a uniform pressure p on faces of
 // equal size gives t = -p n exactly at every node away from the load's edge.
