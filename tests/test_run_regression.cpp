@@ -94,6 +94,11 @@ const std::vector<RunCase>& run_cases() {
       {"crawl2d_a050", "crawl2d.toml", "--case a050 --set time.t_end=5e-6", 1e-6,
        "contact-band switching and rezones over 30,000 steps amplify last-bit differences",
        {}, true},
+      // The droplet on a stiffness gradient with the adhesion following it, to 5 us (2 s): the
+      // graded substrate kernel and adhesion strengths with the contact friction.
+      {"durotaxis2d_both", "durotaxis2d.toml", "--case both --set time.t_end=5e-6", 1e-6,
+       "contact-band switching and rezones over 30,000 steps amplify last-bit differences",
+       {}, true},
   };
   return cases;
 }
