@@ -46,6 +46,14 @@ TEST(Figures, FidelityNamesParse) {
   EXPECT_EQ(cellspread::parse_figures_part("speed"), cellspread::FiguresPart::speed);
   EXPECT_EQ(cellspread::parse_figures_part("fig9"), cellspread::FiguresPart::fig9);
   EXPECT_EQ(cellspread::parse_figures_part("fig12"), cellspread::FiguresPart::fig12);
+  EXPECT_EQ(cellspread::parse_figures_part("beyond"), cellspread::FiguresPart::beyond);
+  // The studies beyond the paper: each in the source tree, a sweep (the figures run its cases).
+  EXPECT_EQ(cellspread::beyond_studies().size(), 4u);
+  for (const std::string& study : cellspread::beyond_studies()) {
+    const std::string path = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/" + study;
+    ASSERT_TRUE(std::filesystem::is_regular_file(path)) << study;
+    EXPECT_FALSE(cellspread::load_study(path, {}).sweep.empty()) << study;
+  }
   EXPECT_THROW(cellspread::parse_figures_part("fast"), cellspread::InputError);
   EXPECT_THROW(cellspread::parse_figures_part("fig13"), cellspread::InputError);
 }
@@ -159,6 +167,9 @@ TEST(Figures, DrawsAndReportsFromASyntheticResultsSet) {
   // No speed runs in the synthetic set: the section says so (the charts are not drawn).
   EXPECT_NE(report.find("## Speed: work-precision, stability, scaling"), std::string::npos) << report;
   EXPECT_NE(report.find("no runs of studies/speed/stability"), std::string::npos) << report;
+  // Nor runs beyond the paper: its section says how to make them.
+  EXPECT_NE(report.find("## Beyond the paper"), std::string::npos) << report;
+  EXPECT_NE(report.find("`cellspread figures --only beyond`"), std::string::npos) << report;
 }
 
 // One figure alone: its drawing, none of the others, no report.

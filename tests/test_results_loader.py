@@ -13,7 +13,9 @@ parameters `cellspread params --json` resolves for the same study and overrides,
 override and its origin, the snapshot instants, the code version); its one-line errors for a
 missing path, a non-HDF5 file, a foreign HDF5 file, a checkpoint and a run still being written;
 the command-line summary; that tools/plot_spreading.py refuses a 2D result (exit 2); and that
-tools/plot_traction.py draws the run's traction (U per snapshot as stored) and refuses a free drop.
+tools/plot_traction.py draws the run's traction (U per snapshot as stored) and refuses a free drop;
+that tools/plot_beyond.py tables the run as a crawl2d case (its travel as the series has it) and
+refuses a folder without runs.
 """
 
 import importlib.util
@@ -340,6 +342,33 @@ class CommandLine(unittest.TestCase):
         self.assertEqual(len(result.stderr.strip().splitlines()), 1, result.stderr)
         self.assertIn("no substrate", result.stderr)
         self.assertFalse(os.path.exists(os.path.join(WORK, "free_traction")))
+
+    def test_plot_beyond_tables_a_case_and_refuses_an_empty_folder(self):
+        if importlib.util.find_spec("matplotlib") is None:
+            self.skipTest("no matplotlib")
+        data = os.path.join(WORK, "beyond_data")
+        os.makedirs(os.path.join(data, "crawl2d"), exist_ok=True)
+        shutil.copytree(RUN, os.path.join(data, "crawl2d", "a000"), dirs_exist_ok=True)
+        out = os.path.join(WORK, "beyond_figures")
+        result = self.run_tool(os.path.join(TOOLS, "plot_beyond.py"), data, out)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertGreater(os.path.getsize(os.path.join(out, "beyond_crawl.png")), 1000)
+        with open(os.path.join(out, "beyond.md")) as handle:
+            table = handle.read()
+        with h5py.File(os.path.join(RUN, "results.h5"), "r") as f:
+            x = f["series/cell_centroid_m"][:, 0]
+        rows = [line for line in table.splitlines() if line.startswith("| a000 |")]
+        self.assertEqual(len(rows), 1, table)
+        # the travel column, printed to 3 significant digits (um): half a unit of the 3rd
+        travel_um = float(rows[0].split("|")[3])
+        self.assertAlmostEqual(travel_um, (x[-1] - x[0]) * 1e6, delta=5e-3 * abs(x[-1] - x[0]) * 1e6 + 1e-12)
+        self.assertIn("durotaxis2d: no runs", table)
+        empty = os.path.join(WORK, "beyond_empty")
+        os.makedirs(empty, exist_ok=True)
+        refused = self.run_tool(os.path.join(TOOLS, "plot_beyond.py"), empty, os.path.join(WORK, "beyond_nothing"))
+        self.assertEqual(refused.returncode, 2)
+        self.assertEqual(len(refused.stderr.strip().splitlines()), 1, refused.stderr)
+        self.assertFalse(os.path.exists(os.path.join(WORK, "beyond_nothing")))
 
 
 def main(argv):

@@ -99,6 +99,17 @@ const std::vector<RunCase>& run_cases() {
       {"durotaxis2d_both", "durotaxis2d.toml", "--case both --set time.t_end=5e-6", 1e-6,
        "contact-band switching and rezones over 30,000 steps amplify last-bit differences",
        {}, true},
+      // The 3D cell crawling on the paper meshes under the fast scheme, 3 us after its polarised
+      // actin tension switched on (12 s): the tension's frame following the footprint, the contact
+      // friction and the contact patch's in-plane rezone in 3D.
+      {"crawl3d_a050", "crawl3d.toml", "--case a050 --set time.t_end=1.1e-5", 1e-6,
+       "3D contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
+       {}, true},
+      // The 3D cell on the stiffness gradient with eps following it, to 11 us (12 s): the graded
+      // hex8 substrate kernel and per-face well depths under the fast scheme.
+      {"durotaxis3d_both", "durotaxis3d.toml", "--case both --set time.t_end=1.1e-5", 1e-6,
+       "3D contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
+       {}, true},
   };
   return cases;
 }

@@ -576,6 +576,30 @@ def speed_section(data, lines):
     lines.append("")
 
 
+def beyond_section(out_dir, lines):
+    """Beyond the paper: the crawling and durotaxis tables tools/plot_beyond.py wrote beside its
+    charts (OUT/figures/beyond.md)."""
+    lines += ["## Beyond the paper: a cell that crawls, durotaxis", "",
+              "The paper ends at \"a specific asymmetrical actin tension effect ... might lead to the cell crawling "
+              "phenomenon\" (Sec. 3.1, 4); these studies run it, with a contact friction the paper does not have "
+              "(reference/running.md, \"Beyond the paper\").", ""]
+    tables = os.path.join(out_dir, "figures", "beyond.md")
+    if os.path.isfile(tables):
+        with open(tables) as handle:
+            lines += handle.read().rstrip("\n").split("\n")
+    else:
+        lines.append("(no figures/beyond.md: the crawling and durotaxis studies were not run; "
+                     "`cellspread figures --only beyond` runs and draws them)")
+    if os.path.isfile(os.path.join(out_dir, "figures", "beyond_traction", "traction_map.png")):
+        lines += ["", "### Traction maps of the crawling cell (crawl3d, a = 0.5, the last snapshot)", "",
+                  "What a traction force microscopy experiment would see under the cell: the substrate top's traction "
+                  "t (Pa) with arrows of its in-plane part, and the strain energy U and net traction F over the run "
+                  "(tools/plot_traction.py).", "",
+                  "![traction map](figures/beyond_traction/traction_map.png)", "",
+                  "![traction energy](figures/beyond_traction/traction_energy.png)"]
+    lines.append("")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out-dir", required=True, help="the figures command's folder (data/, figures/)")
@@ -607,6 +631,7 @@ def main(argv=None):
               "*Verification: contact-angle error (deg) of the 2D droplet against the smallest element (um) for 60, "
               "90, 120 deg, and against w/gamma_cm; the 2 deg tolerance shaded.*", ""]
     speed_section(data, lines)
+    beyond_section(args.out_dir, lines)
     claims_section(args.source, args.out_dir, lines)
     error_bars_section(args.source, args.out_dir, lines)
     calibration_section(args.source, lines)

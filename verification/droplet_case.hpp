@@ -91,6 +91,24 @@ inline std::vector<std::string> with_mesh(std::vector<std::string> overrides, co
   return overrides;
 }
 
+/// Runs `study` by the same code as `cellspread run` (quietly) into a fresh temporary folder named
+/// with `tag`; returns the folder (the caller reads and removes it) with the exit code and the wall
+/// time in seconds.
+inline std::filesystem::path run_in_temporary_folder(const cellspread::Study& study, const std::string& tag,
+                                                     int& exit_code, double& wall_s) {
+  namespace fs = std::filesystem;
+  const fs::path folder = fs::temp_directory_path() /
+                          ("cellspread-" + tag + "-" + std::to_string(::getpid()) + "-" +
+                           std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+  cellspread::RunOptions options;
+  options.output_folder = folder.string();
+  options.quiet = true;
+  const auto start = std::chrono::steady_clock::now();
+  exit_code = cellspread::run_study(study, options);
+  wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return folder;
+}
+
 /// Runs `study` by the same code as `cellspread run` into a fresh temporary folder named with
 /// `tag`, fills the expected angle (the effective one; of the late stage with `late_stage`), the
 /// smallest element, the exit code and the wall time, and returns the folder.
@@ -103,16 +121,7 @@ inline std::filesystem::path run_droplet_study(const cellspread::Study& study, b
   result.expected_deg = *angle.degrees;
   result.smallest_element_m = derived.cell_mesh.quality.min_characteristic_length;
 
-  const fs::path folder = fs::temp_directory_path() /
-                          ("cellspread-" + tag + "-" + std::to_string(::getpid()) + "-" +
-                           std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-  cellspread::RunOptions options;
-  options.output_folder = folder.string();
-  options.quiet = true;
-  const auto start = std::chrono::steady_clock::now();
-  result.exit_code = cellspread::run_study(study, options);
-  result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return folder;
+  return run_in_temporary_folder(study, tag, result.exit_code, result.wall_s);
 }
 
 /// From a run's series: the contact angle's mean over the last 1 us, its drift over the last

@@ -153,6 +153,7 @@ std::string part_name(FiguresPart part) {
     case FiguresPart::all: return "all";
     case FiguresPart::paper: return "paper";
     case FiguresPart::speed: return "speed";
+    case FiguresPart::beyond: return "beyond";
     case FiguresPart::fig7: return "fig7";
     case FiguresPart::fig8: return "fig8";
     case FiguresPart::fig9: return "fig9";
@@ -302,17 +303,22 @@ FigureStudies figure_studies(Fidelity fidelity) {
                     "speed/scaling_quick.toml"}};
 }
 
+std::vector<std::string> beyond_studies() {
+  return {"crawl3d.toml", "durotaxis3d.toml", "crawl2d.toml", "durotaxis2d.toml"};
+}
+
 FiguresPart parse_figures_part(const std::string& name) {
   if (name == "all") return FiguresPart::all;
   if (name == "paper") return FiguresPart::paper;
   if (name == "speed") return FiguresPart::speed;
+  if (name == "beyond") return FiguresPart::beyond;
   const std::pair<const char*, FiguresPart> figures[] = {{"fig7", FiguresPart::fig7},   {"fig8", FiguresPart::fig8},
                                                          {"fig9", FiguresPart::fig9},   {"fig10", FiguresPart::fig10},
                                                          {"fig11", FiguresPart::fig11}, {"fig12", FiguresPart::fig12}};
   for (const auto& [figure, part] : figures) {
     if (name == figure) return part;
   }
-  throw InputError("--only " + name + ": expected all, paper, speed or one of fig7 ... fig12");
+  throw InputError("--only " + name + ": expected all, paper, speed, beyond or one of fig7 ... fig12");
 }
 
 int make_figures(const FiguresOptions& options) {
@@ -330,11 +336,14 @@ int make_figures(const FiguresOptions& options) {
   if (converged && only != FiguresPart::all) {
     throw InputError("--only " + part_name(only) + ": --fidelity converged runs its refinement series as one part (drop --only)");
   }
-  const bool one_figure = only != FiguresPart::all && only != FiguresPart::paper && only != FiguresPart::speed;
-  const bool spreading_part = !converged && (!one_figure ? only != FiguresPart::speed
+  const bool one_figure = only != FiguresPart::all && only != FiguresPart::paper && only != FiguresPart::speed &&
+                          only != FiguresPart::beyond;
+  const bool beyond_part = !converged && (only == FiguresPart::all || only == FiguresPart::beyond);
+  const bool spreading_part = !converged && (!one_figure ? only != FiguresPart::speed && only != FiguresPart::beyond
                                                          : only == FiguresPart::fig7 || only == FiguresPart::fig8 ||
                                                                only == FiguresPart::fig9);
-  const bool stiffness_part = !converged && (!one_figure ? only != FiguresPart::speed : !spreading_part);
+  const bool stiffness_part =
+      !converged && (!one_figure ? only != FiguresPart::speed && only != FiguresPart::beyond : !spreading_part);
   const bool paper_part = spreading_part || stiffness_part;
   const bool speed_part = !converged && (only == FiguresPart::all || only == FiguresPart::speed);
   // The sweep studies: Figs. 10-12, then the speed charts', each case one task; or the
@@ -352,6 +361,15 @@ int make_figures(const FiguresOptions& options) {
     for (const std::string& name : studies.speed) {
       const fs::path study = source / "studies" / name;
       const std::string label = "speed/" + study.stem().string();
+      sweep_studies.push_back({label, study, data / label, true, {}});
+    }
+  }
+  // Beyond the paper: the crawling and durotaxis studies; a case that failed (an element that
+  // folded) is a result, kept and drawn to where it stopped.
+  if (beyond_part) {
+    for (const std::string& name : beyond_studies()) {
+      const fs::path study = source / "studies" / name;
+      const std::string label = "beyond/" + study.stem().string();
       sweep_studies.push_back({label, study, data / label, true, {}});
     }
   }
@@ -464,6 +482,21 @@ int make_figures(const FiguresOptions& options) {
   if (speed_part) {
     scripts.push_back({python, (tools / "plot_speed.py").string(), (data / "speed").string(), figures.string(),
                        "--fidelity", fidelity_name});
+  }
+  // Beyond the paper's charts and tables (OUT/figures/beyond.md, which the report includes);
+  // with no runs yet (a --draw-only of the paper's data) the report says so.
+  if (beyond_part) {
+    if (fs::is_directory(data / "beyond")) {
+      scripts.push_back({python, (tools / "plot_beyond.py").string(), (data / "beyond").string(), figures.string()});
+      // The TFM panels of the crawling cell that goes furthest.
+      const fs::path crawler = data / "beyond" / "crawl3d" / "a050" / "results.h5";
+      if (fs::is_regular_file(crawler)) {
+        scripts.push_back({python, (tools / "plot_traction.py").string(), crawler.string(),
+                           (figures / "beyond_traction").string()});
+      }
+    } else {
+      std::printf("  no %s: the studies beyond the paper not drawn\n", (data / "beyond").string().c_str());
+    }
   }
   // The refinement series' tables and charts, where the report reads them (OUT/twin/,
   // OUT/fig12_mesh/): each tool refuses a missing or unfinished run with exit 2 (a failure here).

@@ -33,10 +33,10 @@ enum class Fidelity { quick, paper, converged };
 Fidelity parse_fidelity(const std::string& name);
 
 /// Which part of the figures to make: everything, the paper's figures (Figs. 7-12), the speed
-/// charts, or one figure of the paper (its runs and its drawing alone, no report).
-enum class FiguresPart { all, paper, speed, fig7, fig8, fig9, fig10, fig11, fig12 };
+/// charts, the studies beyond the paper (beyond_studies()), or one figure of the paper (its runs and its drawing alone, no report).
+enum class FiguresPart { all, paper, speed, beyond, fig7, fig8, fig9, fig10, fig11, fig12 };
 
-/// "all" / "paper" / "speed" / "fig7" ... "fig12" -> FiguresPart; anything else throws InputError.
+/// "all" / "paper" / "speed" / "beyond" / "fig7" ... "fig12" -> FiguresPart; anything else throws InputError.
 FiguresPart parse_figures_part(const std::string& name);
 
 struct FiguresOptions {
@@ -59,6 +59,11 @@ struct FigureStudies {
   std::vector<std::string> speed;  ///< the speed charts' sweeps (studies/speed/)
 };
 FigureStudies figure_studies(Fidelity fidelity);
+
+/// The studies beyond the paper (crawling, durotaxis), run case by case into OUT/data/beyond/<stem>/
+/// at every fidelity but converged (they are short) and drawn by tools/plot_beyond.py into
+/// OUT/figures/beyond_*.png and OUT/figures/beyond.md, which the report includes.
+std::vector<std::string> beyond_studies();
 
 /// One refinement series of the converged fidelity: a sweep study run case by case into
 /// OUT/data/convergence/<label>/, with `overrides` (the series' own --set, e.g. the twin's mesh
