@@ -7,6 +7,8 @@
 #include "cli_runner.hpp"
 #include "helpers/jitter.hpp"
 #include "mesh/box.hpp"
+#include "params/study.hpp"
+#include "scene/scene.hpp"
 #include "substrate/elastic_kernel.hpp"
 #include "substrate/modulus_profile.hpp"
 #include "substrate/substrate_laws.hpp"
@@ -16,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -141,6 +144,48 @@ TEST(ModulusProfile, TheStiffestElementSetsTheCriticalStep) {
 
 const std::string kStudies = std::string(CELLSPREAD_SOURCE_DIR) + "/studies/";
 
+// substrate.modulus_profile_stiffness = false, the adhesion-alone factor: on the same deformed
+// state, the substrate bulk's forces are those of the uniform substrate and the adhesion's those of
+// the fully graded one, bitwise (the same code with the same scales).
+TEST(ModulusProfile, StiffnessOffLeavesTheBulkUniformAndTheAdhesionGraded) {
+  const auto scene_of = [](const std::vector<std::string>& overrides) {
+    return build_scene<2>(load_study(kStudies + "durotaxis2d.toml", overrides).parameters);
+  };
+  Scene<2> both = scene_of({});
+  Scene<2> adhesion_alone = scene_of({"substrate.modulus_profile_stiffness=false"});
+  Scene<2> uniform = scene_of({"substrate.modulus_profile=uniform"});
+  // A state with the cell on the substrate and the substrate's top moved, the same in all three.
+  SystemState<2> state = both.state;
+  const double lowest = [&] {
+    double z = std::numeric_limits<double>::infinity();
+    for (const Vec<2>& x : state.bodies[0].x) z = std::min(z, x[1]);
+    return z;
+  }();
+  for (Vec<2>& x : state.bodies[0].x) x[1] -= lowest - 0.1e-6;  // the cell's bottom 0.1 um above z = 0
+  for (Vec<2>& x : state.bodies[1].x) x += Vec<2>(1e-9 * std::sin(1e6 * x[0]), 2e-9 * std::cos(7e5 * x[0]) * (x[1] + 4.75e-6) / 4.75e-6);
+  const auto forces_of = [&](Scene<2>& scene, const std::string& name) {
+    BodyForces<2> forces;
+    for (const BodyState<2>& body : state.bodies) forces.emplace_back(body.x.size(), Vec<2>::Zero());
+    for (const auto& term : scene.terms) {
+      if (term->name() == name) term->add_forces(state, forces);
+    }
+    return forces;
+  };
+  std::vector<std::string> names;
+  for (const auto& term : both.terms) names.push_back(term->name());
+  for (const std::string name : {"substrate_elastic", "adhesion"}) {
+    ASSERT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+  }
+  const BodyForces<2> bulk_alone = forces_of(adhesion_alone, "substrate_elastic");
+  const BodyForces<2> bulk_uniform = forces_of(uniform, "substrate_elastic");
+  const BodyForces<2> bulk_graded = forces_of(both, "substrate_elastic");
+  EXPECT_EQ(bulk_alone, bulk_uniform);
+  EXPECT_NE(bulk_alone, bulk_graded);
+  const BodyForces<2> adhesion_alone_forces = forces_of(adhesion_alone, "adhesion");
+  EXPECT_EQ(adhesion_alone_forces, forces_of(both, "adhesion"));
+  EXPECT_NE(adhesion_alone_forces, forces_of(uniform, "adhesion"));
+}
+
 TEST(ModulusProfile, ProfilesThatCannotHoldAreRefusedNamingTheKey) {
   const cli_test::ScratchFolder scratch("modulus-refusals");
   struct Case {
@@ -154,6 +199,11 @@ TEST(ModulusProfile, ProfilesThatCannotHoldAreRefusedNamingTheKey) {
       {"droplet2d.toml", "--set substrate.modulus_profile=linear --set substrate.modulus_axis=y", "substrate.modulus_axis"},
       {"fig7_9_twin.toml", "--set substrate.modulus_profile=linear --set substrate.modulus_gradient=1e9",
        "substrate.modulus_profile"},
+      // The stiffness off and eps not following: the profile would change nothing.
+      {"durotaxis2d.toml", "--set substrate.modulus_profile_stiffness=false --set adhesion.epsilon_follows_modulus=false",
+       "substrate.modulus_profile_stiffness"},
+      // A turn of an unpolarised actin tension changes nothing.
+      {"droplet2d.toml", "--set interface.actin_turn_time=1e-6", "interface.actin_turn_time"},
   };
   for (const Case& c : cases) {
     const auto result = cli_test::run_cli("run '" + kStudies + c.study + "' -q " + c.overrides + " --out '" +

@@ -338,6 +338,51 @@ TEST(TensionTerm, PolarisedActinFrameFollowsTheFootprintAndBooksItsWork) {
   EXPECT_EQ(resumed.energy(state).external_work, after.external_work);
 }
 
+// A turning cell: the first frame update at or after actin_turn_time points the front along the
+// new polarity, the jump of E at fixed positions is booked as work, the forces are those of the new
+// polarity, and a checkpoint carries the turn.
+TEST(TensionTerm, PolarisedActinTurnsAtItsTimeAndBooksItsWork) {
+  SystemState<3> state = resting_cell<3>(4, 2, 0.05 * micron, 25, true);
+  state.bodies[1].x = fixtures::jittered<3>(state.bodies[1].x, 0.05 * micron, 125u);
+  state.time = 2e-6;  // actin on
+  TensionParams turning = polarised_params(0.7);
+  turning.actin_turn_time = 3e-6;
+  turning.actin_turn_polarity = 0.7 + 0.5 * std::numbers::pi;  // a quarter turn to the left
+  TensionTerm<3> term = term_for(state, turning);
+  ActinFrame<3> start;
+  start.radius = 2.0 * micron;
+  term.set_actin_frame(start);
+  term.advance(state, 1e-9);  // before the turn time: the frame follows the footprint only
+  EXPECT_FALSE(term.actin_frame().turned);
+  const TermEnergy before = term.energy(state);
+  state.time = 3e-6;
+  term.advance(state, 1e-9);
+  EXPECT_TRUE(term.actin_frame().turned);
+  const TermEnergy after = term.energy(state);
+  EXPECT_GT(std::fabs(after.stored - before.stored), 1e-6 * std::fabs(before.stored));
+  // The jump (the frame moved too, by round-off only: the same footprint) booked exactly as work.
+  EXPECT_NEAR(after.external_work - before.external_work, after.stored - before.stored, 1e-12 * std::fabs(before.stored));
+  // The forces now are those of a term polarised along the new direction with the same frame.
+  TensionTerm<3> turned = term_for(state, polarised_params(turning.actin_turn_polarity));
+  ActinFrame<3> same = term.actin_frame();
+  same.turned = false;
+  turned.set_actin_frame(same);
+  BodyForces<3> forces_turning = zero_forces(state);
+  BodyForces<3> forces_reference = zero_forces(state);
+  term.add_forces(state, forces_turning);
+  turned.add_forces(state, forces_reference);
+  for (std::size_t b = 0; b < 2; ++b) {
+    for (std::size_t i = 0; i < forces_turning[b].size(); ++i) EXPECT_EQ(forces_turning[b][i], forces_reference[b][i]);
+  }
+  // Later updates keep the turn; a checkpoint's state restores it.
+  state.time = 4e-6;
+  term.advance(state, 1e-9);
+  EXPECT_TRUE(term.actin_frame().turned);
+  TensionTerm<3> resumed = term_for(state, turning);
+  resumed.restore_internal_state(term.internal_state());
+  EXPECT_TRUE(resumed.actin_frame().turned);
+}
+
 TEST(TensionTerm, PolarisedActinNetForceIsTheLineIntegralOfItsTension) {
   expect_net_actin_force_is_the_line_integral<2>(0.0);
   expect_net_actin_force_is_the_line_integral<2>(std::acos(-1.0));

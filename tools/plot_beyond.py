@@ -40,8 +40,9 @@ from cellspread_results import ResultsError, load, write_whole  # noqa: E402
 
 CRAWL_STUDIES = ("crawl2d", "crawl3d")
 DUROTAXIS_STUDIES = ("durotaxis2d", "durotaxis3d")
-DUROTAXIS_CASES = ("both", "stiffness_alone", "uniform")
-DUROTAXIS_LABELS = {"both": "E and eps graded", "stiffness_alone": "stiffness alone", "uniform": "no gradient"}
+DUROTAXIS_CASES = ("both", "stiffness_alone", "adhesion_alone", "uniform")
+DUROTAXIS_LABELS = {"both": "E and eps graded", "stiffness_alone": "stiffness alone", "adhesion_alone": "adhesion alone",
+                    "uniform": "no gradient"}
 SPEED_WINDOW = 0.3  # of the time after the actin switched on
 
 
@@ -77,7 +78,13 @@ def read_case(folder):
             if "substrate" in last.bodies and "net_traction_N" in last.fields("substrate"):
                 net = float(np.asarray(last.field("substrate", "net_traction_N"), dtype=float)[:len(direction)]
                             @ direction)
+        try:
+            turn = float(results.parameter("interface.actin_turn_time"))
+        except KeyError:  # a result from before turning cells
+            turn = 0.0
         return {
+            "turn": turn,
+            "plane": (centroid[:, :2] - centroid[0, :2]) if results.dim == 3 else None,
             "t": t,
             "along": along,
             # in the substrate's plane, across the polarity (the vertical axis, the last, left out)
@@ -128,7 +135,9 @@ def crawl_tables(studies):
             lines.append(f"*{name}: no runs in the data folder.*\n")
             continue
         rows = sorted(cases.items(), key=lambda item: item[1]["a"])
-        polarised = [(c["a"], speed(c)) for _, c in rows if c["a"] > 0 and math.isfinite(speed(c))]
+        # The line through the origin: the polarised cases that keep their polarity.
+        polarised = [(c["a"], speed(c)) for _, c in rows
+                     if c["a"] > 0 and c["turn"] <= 0.0 and math.isfinite(speed(c))]
         k = None
         if polarised:
             a = np.array([p[0] for p in polarised])
@@ -142,7 +151,7 @@ def crawl_tables(studies):
         lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for case_name, c in rows:
             v = speed(c)
-            ratio = v / (k * c["a"]) if k and c["a"] > 0 else float("nan")
+            ratio = v / (k * c["a"]) if k and c["a"] > 0 and c["turn"] <= 0.0 else float("nan")
             net = "-" if c["net_traction"] is None else f"{c['net_traction']:.2g}"
             lines.append(f"| {case_name} | {c['a']:g} | {c['along'][-1] * 1e6:.3g} | {c['t'][-1] * 1e6:.3g} | {v:.3g} | "
                          f"{ratio:.3f} | {c['lateral'][-1] * 1e6:.2g} | "
@@ -177,8 +186,14 @@ def durotaxis_tables(studies):
         if "both" in cases and "stiffness_alone" in cases:
             both, stiff = cases["both"]["along"][-1], cases["stiffness_alone"]["along"][-1]
             control = abs(cases["uniform"]["along"][-1]) if "uniform" in cases else 0.0
-            lines.append(f"\nThe adhesion's gradient accounts for {both - stiff:+.3g} m of the {both:+.3g} m drift "
-                         f"(both minus stiffness alone); the control moves {control:.2g} m.\n")
+            lines.append(f"\nBoth minus the stiffness alone: {(both - stiff) * 1e6:+.3g} um of the {both * 1e6:+.3g} um "
+                         f"drift; the control moves {control * 1e6:.2g} um.")
+            if "adhesion_alone" in cases:
+                adhesion = cases["adhesion_alone"]["along"][-1]
+                lines.append(f"The two factors alone add to {(stiff + adhesion) * 1e6:+.3g} um against "
+                             f"{both * 1e6:+.3g} um together: additive to {abs(stiff + adhesion - both) / abs(both):.0%} "
+                             "of the drift.")
+            lines.append("")
     return "\n".join(lines)
 
 
@@ -186,18 +201,22 @@ def draw_crawl(studies, fits, out):
     shown = [name for name in CRAWL_STUDIES if studies.get(name)]
     if not shown:
         return False
-    fig, axes = plt.subplots(1, len(shown) + 1, figsize=(4.6 * (len(shown) + 1), 3.8))
+    paths = [(name, case_name, c) for name in shown for case_name, c in studies[name].items()
+             if c["turn"] > 0.0 and c["plane"] is not None]
+    panels = len(shown) + 1 + (1 if paths else 0)
+    fig, axes = plt.subplots(1, panels, figsize=(4.6 * panels, 3.8))
     for ax, name in zip(axes, shown):
         for case_name, c in sorted(studies[name].items(), key=lambda item: item[1]["a"]):
             style = "-" if c["complete"] else "--"
-            ax.plot(c["t"] * 1e6, c["along"] * 1e6, style, label=f"a = {c['a']:g}" + ("" if c["complete"] else " (stopped)"))
+            label = f"a = {c['a']:g}" + (f", turns at {c['turn'] * 1e6:.3g} us" if c["turn"] > 0.0 else "")
+            ax.plot(c["t"] * 1e6, c["along"] * 1e6, style, label=label + ("" if c["complete"] else " (stopped)"))
         if studies[name]:
             ax.axhline(next(iter(studies[name].values()))["radius"] * 1e6, color="0.6", lw=0.8, ls=":")
         ax.set_xlabel("t (us)")
         ax.set_ylabel("centre of mass along the polarity (um)")
         ax.set_title(f"{name}: trajectories (dotted: one radius)")
         ax.legend(fontsize=8)
-    ax = axes[-1]
+    ax = axes[len(shown)]
     for name in shown:
         if name not in fits:
             continue
@@ -211,6 +230,18 @@ def draw_crawl(studies, fits, out):
     ax.set_ylabel("speed (m/s)")
     ax.set_title("speed against a, line through the origin")
     ax.legend(fontsize=8)
+    # A turning cell's path in the substrate's plane (3D), with the instant of the turn marked.
+    if paths:
+        ax = axes[-1]
+        for name, case_name, c in paths:
+            ax.plot(c["plane"][:, 0] * 1e6, c["plane"][:, 1] * 1e6, "-", label=f"{name}/{case_name}")
+            i = int(np.argmin(np.abs(c["t"] - c["turn"])))
+            ax.plot(c["plane"][i, 0] * 1e6, c["plane"][i, 1] * 1e6, "o", color="tab:red", ms=5)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (um)")
+        ax.set_ylabel("y (um)")
+        ax.set_title("a turning cell's path (dot: the turn)")
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "beyond_crawl.png"), dpi=130)
     plt.close(fig)

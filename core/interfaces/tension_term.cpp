@@ -63,6 +63,8 @@ void validate(const TensionParams& p) {
   require(p.quadrature_order >= 1 && p.quadrature_order <= 4, "tension: quadrature_order must be 1 to 4");
   require(p.actin_asymmetry >= 0.0 && p.actin_asymmetry <= 1.0, "tension: actin_asymmetry must lie in [0, 1]");
   require(std::isfinite(p.actin_polarity), "tension: actin_polarity must be finite (rad)");
+  require(std::isfinite(p.actin_turn_polarity), "tension: actin_turn_polarity must be finite (rad)");
+  require(!(p.actin_turn_time < 0.0), "tension: actin_turn_time must be >= 0 s (+inf: never)");
 }
 
 ContactWeight contact_weight(double gap, double contact_gap, double transition) {
@@ -707,6 +709,7 @@ void TensionTerm<dim>::advance(const SystemState<dim>& state, double /*dt*/) {
   const Footprint now = footprint(state, nullptr);
   if (!(now.area > 0.0)) return;
   ActinFrame<dim> next;
+  next.turned = actin_frame_.turned || state.time >= params_.actin_turn_time;
   next.centre = now.moment / now.area;
   next.radius = dim == 3 ? std::sqrt(now.area / std::numbers::pi) : 0.5 * now.area;
   // E changes by this at fixed positions: the work of the active cell, booked as external work.
@@ -782,6 +785,7 @@ TermStateArrays TensionTerm<dim>::internal_state() const {
     std::vector<double> frame(actin_frame_.centre.data(), actin_frame_.centre.data() + dim);
     frame.push_back(actin_frame_.radius);
     frame.push_back(frame_work_);
+    frame.push_back(actin_frame_.turned ? 1.0 : 0.0);
     arrays.emplace_back("actin_frame", std::move(frame));
   }
   return arrays;
@@ -797,10 +801,13 @@ void TensionTerm<dim>::restore_internal_state(const TermStateArrays& arrays) {
   switch_work_ = (*values)[2];
   if (params_.actin_asymmetry > 0.0) {
     const std::vector<double>* frame = find_state_array(arrays, "actin_frame");
-    require(frame != nullptr && frame->size() == dim + 2, "tension: a polarised actin tension needs its actin_frame state");
+    // dim + 2 values: a checkpoint from before turning cells (never turned).
+    require(frame != nullptr && (frame->size() == dim + 2 || frame->size() == dim + 3),
+            "tension: a polarised actin tension needs its actin_frame state");
     for (int d = 0; d < dim; ++d) actin_frame_.centre[d] = (*frame)[d];
     actin_frame_.radius = (*frame)[dim];
     frame_work_ = (*frame)[dim + 1];
+    actin_frame_.turned = frame->size() == dim + 3 && (*frame)[dim + 2] != 0.0;
   }
 }
 

@@ -60,8 +60,9 @@
 // that to the foot's face nodes: the forces on the two bodies sum to zero, and the net force on
 // the cell, int grad gamma dA over the covered area, is the line integral of gamma_actin n along
 // the contact line (TensionTerm.PolarisedActinNetForceIsTheLineIntegralOfItsTension). Its frame
-// (centre, radius) is set by set_actin_frame and held: nothing yet moves it with the cell, and no
-// contact friction yet limits the speed the net force gives, so the scenes do not offer it.
+// (centre, radius) follows the cell's footprint (advance), and from actin_turn_time on its front
+// points along actin_turn_polarity (a turning cell); each change of E at fixed positions that
+// either makes is booked as the active cell's external work.
 //
 // Elsewhere: the surface Lame constants lambda^S, mu^S of Eq. 35-37 and the surface viscosity
 // mu_S of Eq. 33/38 (the paper prints no values; default 0, off) are SurfaceElasticityTerm in
@@ -116,6 +117,10 @@ struct TensionParams {
   double actin_asymmetry = 0.0;
   /// Polarity angle phi_p of the front, rad, from +x toward +y (plane strain: cos phi_p alone counts).
   double actin_polarity = 0.0;
+  /// A turning cell (not in the paper): from the first frame update at or after this time, s, the
+  /// front points along actin_turn_polarity instead (+inf: never).
+  double actin_turn_time = std::numeric_limits<double>::infinity();
+  double actin_turn_polarity = 0.0;  ///< rad, as actin_polarity
   double contact_gap = 0.0;         ///< g_c: w = 1 for gaps g <= g_c, m
   double contact_transition = 0.0;  ///< T: w falls to 0 over g_c < g < g_c + T, m; > 0
   int quadrature_order = 2;         ///< Gauss points per direction on a face, 1..4
@@ -132,6 +137,7 @@ template <int dim>
 struct ActinFrame {
   Vec<dim> centre = Vec<dim>::Zero();
   double radius = 0.0;  ///< > 0 when the asymmetry is
+  bool turned = false;  ///< the front along TensionParams::actin_turn_polarity (a turning cell)
 };
 
 /// The actin tension at a point and its gradient in the point's substrate coordinate X.
@@ -157,7 +163,7 @@ inline Vec<dim> polarity_direction(double polarity) {
 ///   gamma_actin(X) = gamma_actin (1 + a xi),   xi = clamp(e_p . (X - c) / R_p, -1, 1),
 /// linear across the cell's footprint and, on the circle of radius R_p about c, the
 /// gamma_actin (1 + a cos(phi - phi_p)) of a cell polarised towards phi_p (2D: gamma_actin (1 +- a)
-/// at its front and rear). Its value lies in [0, (1 + a) gamma_actin] (the capillary step limit's
+/// at its front and rear); phi_p is actin_turn_polarity once the frame has turned. Its value lies in [0, (1 + a) gamma_actin] (the capillary step limit's
 /// bound) and it changes in time only at actin_on_time (the energy ledger books the switch's work
 /// there, as -int gamma_actin(X) w dA over the covered substrate). It is a field on the
 /// substrate's material, so its energy depends on the cell's points relative to the substrate's
@@ -172,7 +178,7 @@ inline ActinTension<dim> actin_tension(const TensionParams& params, const ActinF
     t.value = params.gamma_actin;  // uniform (Eq. 3)
     return t;
   }
-  const Vec<dim> e = polarity_direction<dim>(params.actin_polarity);
+  const Vec<dim> e = polarity_direction<dim>(frame.turned ? params.actin_turn_polarity : params.actin_polarity);
   const double xi = e.dot(X - frame.centre) / frame.radius;
   t.value = params.gamma_actin * (1.0 + params.actin_asymmetry * std::clamp(xi, -1.0, 1.0));
   if (xi > -1.0 && xi < 1.0) t.gradient = (params.gamma_actin * params.actin_asymmetry / frame.radius) * e;

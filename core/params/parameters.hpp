@@ -80,6 +80,10 @@ struct SubstrateParams {
   double modulus_step_youngs = 0.0;  ///< E beyond the step, Pa (0: the step needs it set)
   double modulus_origin = 0.0;       ///< x_0: where the linear profile is E and the step lies, m
   std::string modulus_axis = "x";    ///< the profile's axis: "x", or "y" (3D)
+  /// The profile scales the bulk's stiffness (true). false: the bulk stays at youngs_modulus and
+  /// the profile shapes the adhesion's eps alone (adhesion.epsilon_follows_modulus): the
+  /// adhesion-alone factor of a durotaxis split.
+  bool modulus_profile_stiffness = true;
 };
 
 /// [interface] Surface and interface tensions (Eq. 1-3, 13, 24, 32-42).
@@ -106,6 +110,9 @@ struct InterfaceParams {
   /// whose frame follows the cell's footprint (interfaces/tension_term.hpp).
   double actin_asymmetry = 0.0;
   double actin_polarity_deg = 0.0;  ///< phi_p, the front's direction, deg from +x toward +y (2D: 0 or 180)
+  /// A turning cell: from this time, s, the front points along actin_turn_polarity_deg; 0 = never.
+  double actin_turn_time = 0.0;
+  double actin_turn_polarity_deg = 0.0;  ///< the front's direction after the turn, deg, as actin_polarity_deg
   /// Tangential friction between the cell's contact faces and the substrate's top, Pa s/m
   /// (interfaces/contact_friction_term.hpp; not in the paper, whose contact is frictionless);
   /// 0 = off.

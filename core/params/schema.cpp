@@ -187,6 +187,9 @@ std::vector<ParameterInfo> build_schema() {
                    "(the cell's axis is at 0)"));
   s.push_back(text("substrate.modulus_axis", &SubstrateParams::modulus_axis, &P::substrate, {"x", "y"},
                    "the modulus profile's horizontal axis (y: 3D only)"));
+  s.push_back(boolean("substrate.modulus_profile_stiffness", &SubstrateParams::modulus_profile_stiffness,
+                      &P::substrate, "the modulus profile scales the bulk's stiffness; false: the bulk stays at "
+                      "youngs_modulus and the profile shapes the adhesion's eps alone (adhesion.epsilon_follows_modulus)"));
 
   // [interface]
   s.push_back(boolean("interface.enabled", &InterfaceParams::enabled, &P::interface,
@@ -219,6 +222,12 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("interface.actin_polarity_deg", &InterfaceParams::actin_polarity_deg, &P::interface, "deg", "",
                    Range::closed(-360.0, 360.0), "phi_p: the direction of the actin tension's front, from +x toward +y "
                    "(plane strain: cos phi_p counts, 0 puts the front at +x)"));
+  s.push_back(real("interface.actin_turn_time", &InterfaceParams::actin_turn_time, &P::interface, "s", "",
+                   non_negative, "a turning cell: from this time the actin tension's front points along "
+                   "actin_turn_polarity_deg (not in the paper; 0 = never)"));
+  s.push_back(real("interface.actin_turn_polarity_deg", &InterfaceParams::actin_turn_polarity_deg, &P::interface,
+                   "deg", "", Range::closed(-360.0, 360.0),
+                   "the direction of the actin tension's front after actin_turn_time, from +x toward +y"));
   s.push_back(real("interface.contact_friction", &InterfaceParams::contact_friction, &P::interface, "Pa s/m", "",
                    non_negative, "tangential friction zeta between the cell's contact faces and the substrate's top, "
                    "traction -zeta w (v_cell - v_substrate) (not in the paper: frictionless; 0 = off)"));

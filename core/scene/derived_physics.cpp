@@ -84,11 +84,19 @@ void check_beyond_paper_options(const Parameters& p) {
     throw InputError("interface.actin_asymmetry: a polarised cell breaks the axisymmetric twin's symmetry; use "
                      "mesh.dim = 2 plane strain or 3");
   }
+  if (p.interface.actin_turn_time > 0.0 && !(p.interface.actin_asymmetry > 0.0)) {
+    throw InputError("interface.actin_turn_time: a turn changes the front of a polarised actin tension; set "
+                     "interface.actin_asymmetry > 0 (or the turn time to 0, never)");
+  }
   if (p.interface.contact_friction > 0.0 && p.mesh.axisymmetric()) {
     throw InputError("interface.contact_friction: not in the axisymmetric twin (the friction term's faces are planar, "
                      "not rings); use mesh.dim = 2 plane strain or 3");
   }
   if (!s.enabled || s.modulus_profile == "uniform") return;
+  if (!s.modulus_profile_stiffness && !p.adhesion.epsilon_follows_modulus) {
+    throw InputError("substrate.modulus_profile_stiffness = false: with adhesion.epsilon_follows_modulus = false too, "
+                     "the profile " + s.modulus_profile + " changes nothing");
+  }
   if (p.mesh.axisymmetric()) {
     throw InputError("substrate.modulus_profile = " + s.modulus_profile +
                      ": a profile along x breaks the axisymmetric scene's symmetry; use mesh.dim = 2 plane strain or 3");

@@ -179,7 +179,8 @@ std::span<const TermRecipe<dim>> term_recipes() {
          }
          // A modulus profile (checked to hold over the substrate by derive_physics): a scale per element.
          const ModulusProfile profile = modulus_profile_of(p.substrate);
-         const std::vector<double> scales = profile.kind == ModulusProfile::Kind::uniform
+         const std::vector<double> scales = profile.kind == ModulusProfile::Kind::uniform ||
+                                                    !p.substrate.modulus_profile_stiffness
                                                 ? std::vector<double>{}
                                                 : element_stiffness_scales<dim>(substrate.reference, profile);
          auto elastic = std::make_unique<SubstrateElasticTerm<dim>>(c.substrate_body, substrate.reference, material,
@@ -204,6 +205,8 @@ std::span<const TermRecipe<dim>> term_recipes() {
          tension.quadrature_order = p.interface.quadrature_order;
          tension.actin_asymmetry = p.interface.actin_asymmetry;
          tension.actin_polarity = p.interface.actin_polarity_deg * std::numbers::pi / 180.0;
+         if (p.interface.actin_turn_time > 0.0) tension.actin_turn_time = p.interface.actin_turn_time;
+         tension.actin_turn_polarity = p.interface.actin_turn_polarity_deg * std::numbers::pi / 180.0;
          const double capillary_damping = p.time.switches().damped_capillary_limit ? p.cell.viscosity : 0.0;
          auto term = std::make_unique<TensionTerm<dim>>(0, c.cell_faces, c.substrate_body, c.top_faces, tension,
                                                         p.cell.density, capillary_damping, c.geometry);
