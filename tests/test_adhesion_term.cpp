@@ -637,3 +637,55 @@ TEST(LocalGapAdhesion, FlatPairHoldsTheFlatLawsEnergy) {
 }
 
 }  // namespace
+
+namespace cellspread {
+namespace {
+
+// Sliding invariance, and how far the quadrature falls short of it: a flat block over a flat slab
+// that reaches beyond the cutoff on every side feels, in the continuum, no tangential force at any
+// offset (the double integral is invariant under the block's translation). The quadrature's points
+// on the two surfaces line up differently at each offset, so the discrete force has a tangential
+// part periodic in the slab's element; it is what pins a weakly driven crawling cell
+// (studies/crawl2d.toml). Measured over one slab element (h = s0) of sliding, the largest |F_x|
+// over the well's force scale |E| / s0: at the equilibrium gap 0.64 s0 it is 0.69 / 0.22 / 0.079 /
+// 0.016 for orders 1-4; at 0.9 s0, 0.12 / 6.9e-3 / 3.6e-4 / 9.0e-5. The pair integrand varies on
+// the scale of the gap, so an element wider than the gap resolves it poorly: the corrugation
+// shrinks with the order, and faster where the gap is wider.
+TEST(AdhesionTerm, SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation) {
+  for (const double gap : {0.64 * s0, 0.9 * s0}) {  // about the equilibrium gap g* = 0.637 s0, and beyond it
+    std::printf("  gap %.2f s0:", gap / s0);
+    double previous = std::numeric_limits<double>::infinity();
+    for (const int order : {1, 2, 3, 4}) {
+      Scene<2> scene = make_scene<2>(3, 3.0 * s0, 4.0 * s0, gap);
+      const std::vector<Vec<2>> resting = scene.state.bodies[0].x;
+      AdhesionTerm<2> term = make_term(scene, 3.0 * s0, 0.2 * s0, order);
+      const double element = s0;  // the slab's top element: 11 cells over 11 s0
+      double worst = 0.0, energy = 0.0;
+      for (int k = 0; k <= 20; ++k) {
+        for (std::size_t i = 0; i < resting.size(); ++i) scene.state.bodies[0].x[i] = resting[i] + Vec<2>(k * element / 20.0, 0.0);
+        BodyForces<2> forces = zero_forces(scene.state);
+        term.add_forces(scene.state, forces);
+        Vec<2> net = Vec<2>::Zero();
+        for (const Vec<2>& f : forces[0]) net += f;
+        worst = std::max(worst, std::fabs(net[0]));
+        energy = std::max(energy, std::fabs(term.energy(scene.state).stored));
+      }
+      // The force scale of the well: |E| / s0 (the block's whole adhesion energy over the range).
+      const double corrugation = worst / (energy / s0);
+      std::printf("  order %d: %.2e", order, corrugation);
+      // Gauss-Legendre of order n is exact to degree 2n - 1: every order added lowers the error
+      // on the smooth integrand.
+      EXPECT_LT(corrugation, previous) << "gap " << gap / s0 << " s0, order " << order;
+      previous = corrugation;
+      // Where the gap (0.9 s0) is near the element, order 4 resolves the integrand: the continuum's
+      // zero to 1e-3 of the force scale.
+      if (gap > 0.8 * s0 && order == 4) {
+        EXPECT_LT(corrugation, 1e-3);
+      }
+    }
+    std::printf("  (largest |F_x| over one slab element of sliding, over |E| / s0)\n");
+  }
+}
+
+}  // namespace
+}  // namespace cellspread
