@@ -69,7 +69,7 @@ int main() {
                 drift.largest_drift_m, drift.radius_m, drift.wall_s, drift.exit_code);
     checks.absolute(std::string(name) + ": the run reaches t_end", drift.exit_code, 0, 0, "exit code of the run");
     checks.absolute(std::string(name) + ": largest |x| of the centre of mass / radius", drift.largest_drift_m / drift.radius_m,
-                    0.0, 1e-3, "the issue's bound for no drift; exact symmetry gives round-off (~1e-12)");
+                    0.0, 1e-3, "the issue's bound for no drift; exact symmetry gives round-off (~1e-15)");
   }
   return checks.exit_code();
 }
