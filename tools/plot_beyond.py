@@ -159,7 +159,9 @@ def crawl_tables(studies):
         if k is not None:
             worst = max(abs(v / (k * a) - 1.0) for a, v in polarised)
             lines.append(f"\nLine through the origin: v = {k:.3g} m/s x a; its worst deviation over the polarised "
-                         f"cases {worst:.1%} (linear within 10 % is the aim).")
+                         f"cases {worst:.1%} (linear within 10 % is the aim). Weak pulls feel the adhesion "
+                         "quadrature's sliding corrugation, which the continuum does not have "
+                         "(AdhesionTerm.SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation; studies/crawl2d.toml).")
             radius = any_case["radius"]
             travelled = max(c["along"][-1] for _, c in rows)
             lines.append(f"Furthest travel {travelled * 1e6:.3g} um = {travelled / radius:.2f} cell radii.\n")
