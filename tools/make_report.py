@@ -563,16 +563,21 @@ def error_bars_section(source, out_dir, lines):
         lines += body + [""]
 
 
+def include_tables(path, missing, lines):
+    """The markdown a drawing script wrote beside its charts, or a line saying why it is not there."""
+    if os.path.isfile(path):
+        with open(path) as handle:
+            lines += handle.read().rstrip("\n").split("\n")
+    else:
+        lines.append(missing)
+
+
 def speed_section(data, lines):
     """The speed charts: the tables and captions tools/plot_speed.py wrote beside its charts."""
     lines += ["## Speed: work-precision, stability, scaling", ""]
-    tables = os.path.join(data, "speed", "speed_tables.md")
-    if os.path.isfile(tables):
-        with open(tables) as handle:
-            lines += handle.read().rstrip("\n").split("\n")
-    else:
-        lines.append("(no data/speed/speed_tables.md: the speed charts were not made; "
-                     "`cellspread figures --only speed` makes them)")
+    include_tables(os.path.join(data, "speed", "speed_tables.md"),
+                   "(no data/speed/speed_tables.md: the speed charts were not made; "
+                   "`cellspread figures --only speed` makes them)", lines)
     lines.append("")
 
 
@@ -583,13 +588,9 @@ def beyond_section(out_dir, lines):
               "The paper ends at \"a specific asymmetrical actin tension effect ... might lead to the cell crawling "
               "phenomenon\" (Sec. 3.1, 4); these studies run it, with a contact friction the paper does not have "
               "(reference/running.md, \"Beyond the paper\").", ""]
-    tables = os.path.join(out_dir, "figures", "beyond.md")
-    if os.path.isfile(tables):
-        with open(tables) as handle:
-            lines += handle.read().rstrip("\n").split("\n")
-    else:
-        lines.append("(no figures/beyond.md: the crawling and durotaxis studies were not run; "
-                     "`cellspread figures --only beyond` runs and draws them)")
+    include_tables(os.path.join(out_dir, "figures", "beyond.md"),
+                   "(no figures/beyond.md: the crawling and durotaxis studies were not run; "
+                   "`cellspread figures --only beyond` runs and draws them)", lines)
     if os.path.isfile(os.path.join(out_dir, "figures", "beyond_traction", "traction_map.png")):
         lines += ["", "### Traction maps of the crawling cell (crawl3d, a = 0.5, the last snapshot)", "",
                   "What a traction force microscopy experiment would see under the cell: the substrate top's traction "

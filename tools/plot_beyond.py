@@ -82,15 +82,15 @@ def read_case(folder):
             turn = float(results.parameter("interface.actin_turn_time"))
         except KeyError:  # a result from before turning cells
             turn = 0.0
-        return {
+        plane = (centroid[:, :2] - centroid[0, :2]) if results.dim == 3 else None
+        case = {
             "turn": turn,
-            "plane": (centroid[:, :2] - centroid[0, :2]) if results.dim == 3 else None,
+            "plane": plane,
             "t": t,
             "along": along,
             # in the substrate's plane, across the polarity (the vertical axis, the last, left out)
-            "lateral": np.abs((centroid[:, 1] - centroid[0, 1]) * math.cos(polarity)
-                              - (centroid[:, 0] - centroid[0, 0]) * math.sin(polarity))
-            if results.dim == 3 else np.zeros_like(along),
+            "lateral": np.abs(plane[:, 1] * math.cos(polarity) - plane[:, 0] * math.sin(polarity))
+            if plane is not None else np.zeros_like(along),
             "a": float(results.parameter("interface.actin_asymmetry")),
             "on": float(results.parameter("interface.actin_on_time")),
             "gamma_actin": float(results.parameter("interface.gamma_actin")),
@@ -101,6 +101,8 @@ def read_case(folder):
             "dim": results.dim,
             "net_traction": net,
         }
+        case["speed"] = speed(case)
+        return case
 
 
 def cases_of(folder):
@@ -136,8 +138,8 @@ def crawl_tables(studies):
             continue
         rows = sorted(cases.items(), key=lambda item: item[1]["a"])
         # The line through the origin: the polarised cases that keep their polarity.
-        polarised = [(c["a"], speed(c)) for _, c in rows
-                     if c["a"] > 0 and c["turn"] <= 0.0 and math.isfinite(speed(c))]
+        polarised = [(c["a"], c["speed"]) for _, c in rows
+                     if c["a"] > 0 and c["turn"] <= 0.0 and math.isfinite(c["speed"])]
         k = None
         if polarised:
             a = np.array([p[0] for p in polarised])
@@ -150,7 +152,7 @@ def crawl_tables(studies):
         lines.append("| case | a | travel (um) | at t (us) | speed (m/s) | speed / (k a) | lateral (um) | off the polarity (deg) | worst scaled Jacobian | net traction along the polarity at the end (N; N/m in 2D) | run |")
         lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for case_name, c in rows:
-            v = speed(c)
+            v = c["speed"]
             ratio = v / (k * c["a"]) if k and c["a"] > 0 and c["turn"] <= 0.0 else float("nan")
             net = "-" if c["net_traction"] is None else f"{c['net_traction']:.2g}"
             lines.append(f"| {case_name} | {c['a']:g} | {c['along'][-1] * 1e6:.3g} | {c['t'][-1] * 1e6:.3g} | {v:.3g} | "

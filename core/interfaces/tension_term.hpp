@@ -163,8 +163,9 @@ inline Vec<dim> polarity_direction(double polarity) {
 ///   gamma_actin(X) = gamma_actin (1 + a xi),   xi = clamp(e_p . (X - c) / R_p, -1, 1),
 /// linear across the cell's footprint and, on the circle of radius R_p about c, the
 /// gamma_actin (1 + a cos(phi - phi_p)) of a cell polarised towards phi_p (2D: gamma_actin (1 +- a)
-/// at its front and rear); phi_p is actin_turn_polarity once the frame has turned. Its value lies in [0, (1 + a) gamma_actin] (the capillary step limit's
-/// bound) and it changes in time only at actin_on_time (the energy ledger books the switch's work
+/// at its front and rear); phi_p is actin_turn_polarity once the frame has turned. Its value lies
+/// in [0, (1 + a) gamma_actin] (the capillary step limit's bound) and, at fixed frame, it changes
+/// in time only at actin_on_time (the energy ledger books the switch's work
 /// there, as -int gamma_actin(X) w dA over the covered substrate). It is a field on the
 /// substrate's material, so its energy depends on the cell's points relative to the substrate's
 /// and its forces on the two bodies sum to zero: the actin pulls the cell with its reaction on the

@@ -339,11 +339,11 @@ int make_figures(const FiguresOptions& options) {
   const bool one_figure = only != FiguresPart::all && only != FiguresPart::paper && only != FiguresPart::speed &&
                           only != FiguresPart::beyond;
   const bool beyond_part = !converged && (only == FiguresPart::all || only == FiguresPart::beyond);
-  const bool spreading_part = !converged && (!one_figure ? only != FiguresPart::speed && only != FiguresPart::beyond
+  const bool whole_paper = only == FiguresPart::all || only == FiguresPart::paper;
+  const bool spreading_part = !converged && (!one_figure ? whole_paper
                                                          : only == FiguresPart::fig7 || only == FiguresPart::fig8 ||
                                                                only == FiguresPart::fig9);
-  const bool stiffness_part =
-      !converged && (!one_figure ? only != FiguresPart::speed && only != FiguresPart::beyond : !spreading_part);
+  const bool stiffness_part = !converged && (!one_figure ? whole_paper : !spreading_part);
   const bool paper_part = spreading_part || stiffness_part;
   const bool speed_part = !converged && (only == FiguresPart::all || only == FiguresPart::speed);
   // The sweep studies: Figs. 10-12, then the speed charts', each case one task; or the
@@ -357,22 +357,18 @@ int make_figures(const FiguresOptions& options) {
     }
   }
   if (stiffness_part) sweep_studies.push_back({"fig10_12", stiffness_study, data / "fig10_12", false, {}});
-  if (speed_part) {
-    for (const std::string& name : studies.speed) {
+  // The speed charts' studies and those beyond the paper (crawling, durotaxis), each under
+  // OUT/data/<group>/<stem>: a case that failed (a stability limit, an element that folded) is a
+  // result, kept and drawn to where it stopped.
+  const auto add_kept_failures = [&](const std::string& group, const std::vector<std::string>& names) {
+    for (const std::string& name : names) {
       const fs::path study = source / "studies" / name;
-      const std::string label = "speed/" + study.stem().string();
+      const std::string label = group + "/" + study.stem().string();
       sweep_studies.push_back({label, study, data / label, true, {}});
     }
-  }
-  // Beyond the paper: the crawling and durotaxis studies; a case that failed (an element that
-  // folded) is a result, kept and drawn to where it stopped.
-  if (beyond_part) {
-    for (const std::string& name : beyond_studies()) {
-      const fs::path study = source / "studies" / name;
-      const std::string label = "beyond/" + study.stem().string();
-      sweep_studies.push_back({label, study, data / label, true, {}});
-    }
-  }
+  };
+  if (speed_part) add_kept_failures("speed", studies.speed);
+  if (beyond_part) add_kept_failures("beyond", beyond_studies());
   std::vector<fs::path> needed;
   if (spreading_part) needed.push_back(spreading_study);
   for (const SweepStudy& sweep_study : sweep_studies) needed.push_back(sweep_study.study);

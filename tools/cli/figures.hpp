@@ -33,7 +33,8 @@ enum class Fidelity { quick, paper, converged };
 Fidelity parse_fidelity(const std::string& name);
 
 /// Which part of the figures to make: everything, the paper's figures (Figs. 7-12), the speed
-/// charts, the studies beyond the paper (beyond_studies()), or one figure of the paper (its runs and its drawing alone, no report).
+/// charts, the studies beyond the paper (beyond_studies()), or one figure of the paper (its runs
+/// and its drawing alone, no report).
 enum class FiguresPart { all, paper, speed, beyond, fig7, fig8, fig9, fig10, fig11, fig12 };
 
 /// "all" / "paper" / "speed" / "beyond" / "fig7" ... "fig12" -> FiguresPart; anything else throws InputError.

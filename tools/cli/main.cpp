@@ -354,7 +354,8 @@ int main(int argc, char** argv) {
   std::string figures_part = "all";
   figures->add_option("--only", figures_part,
                       "all (default); paper: Figs. 7-12 only; speed: the speed charts only (studies/speed/); "
-                      "beyond: the crawling and durotaxis studies only (studies/crawl*.toml, durotaxis*.toml); fig7 ... fig12: one figure, its runs and its drawing alone")
+                      "beyond: the crawling and durotaxis studies only (studies/crawl*.toml, durotaxis*.toml); "
+                      "fig7 ... fig12: one figure, its runs and its drawing alone")
       ->type_name("PART");
 
   std::string status_folder;
