@@ -375,11 +375,11 @@ void expect_forces_are_minus_energy_gradient(int order, unsigned seed, double fa
 }
 
 TEST(AdhesionTerm, ForcesAreMinusEnergyGradient2D) {
-  for (const int order : {1, 2, 3}) expect_forces_are_minus_energy_gradient<2>(order, 20u + order);
+  for (const int order : {1, 2, 3, 5, kMaxFaceQuadratureOrder}) expect_forces_are_minus_energy_gradient<2>(order, 20u + order);
 }
 
 TEST(AdhesionTerm, ForcesAreMinusEnergyGradient3D) {
-  for (const int order : {1, 2}) expect_forces_are_minus_energy_gradient<3>(order, 30u + order);
+  for (const int order : {1, 2, 5}) expect_forces_are_minus_energy_gradient<3>(order, 30u + order);
 }
 
 // Far field at d = 1.2 s0 (faces of 1 s0, centre distances 0.5-4 s0): face pairs at full
@@ -555,7 +555,9 @@ TEST(AdhesionTerm, RejectsBadInput) {
   const Scene<2> scene = make_scene<2>(2, 3.0 * s0, 1.0 * s0, 0.64 * s0);
   const FlatGapLaw law = test_law();
   EXPECT_THROW(AdhesionTerm<2>(0, 0, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0), std::invalid_argument);
-  EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0, 5), std::invalid_argument);
+  EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0,
+                               kMaxFaceQuadratureOrder + 1),
+               std::invalid_argument);
   EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, -s0, 0.1 * s0), std::invalid_argument);
   EXPECT_THROW(AdhesionTerm<2>(0, 1, scene.cell_faces, scene.substrate_faces, law, s0, 0.1 * s0, 2, -s0),
                std::invalid_argument);
@@ -648,14 +650,16 @@ namespace {
 // part periodic in the slab's element; it is what pins a weakly driven crawling cell
 // (studies/crawl2d.toml). Measured over one slab element (h = s0) of sliding, the largest |F_x|
 // over the well's force scale |E| / s0: at the equilibrium gap 0.64 s0 it is 0.69 / 0.22 / 0.079 /
-// 0.016 for orders 1-4; at 0.9 s0, 0.12 / 6.9e-3 / 3.6e-4 / 9.0e-5. The pair integrand varies on
-// the scale of the gap, so an element wider than the gap resolves it poorly: the corrugation
-// shrinks with the order, and faster where the gap is wider.
+// 0.016 / 2.6e-3 / 4.2e-4 / 4.7e-5 / 1.2e-5 for orders 1-8; at 0.9 s0, 0.12 / 6.9e-3 / 3.6e-4 /
+// 9.0e-5 and then 4e-5 to 7e-5. The pair integrand varies on the scale of the gap, so an element
+// wider than the gap resolves it poorly: the corrugation shrinks with the order, and faster where
+// the gap is wider, until it meets the cut: the shifted-force kernel's K_c'' jumps at rc, where
+// the quadrature's error falls only algebraically (the floor is 1e-5 at rc = 4 s0).
 TEST(AdhesionTerm, SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation) {
   for (const double gap : {0.64 * s0, 0.9 * s0}) {  // about the equilibrium gap g* = 0.637 s0, and beyond it
     std::printf("  gap %.2f s0:", gap / s0);
     double previous = std::numeric_limits<double>::infinity();
-    for (const int order : {1, 2, 3, 4}) {
+    for (int order = 1; order <= kMaxFaceQuadratureOrder; ++order) {
       Scene<2> scene = make_scene<2>(3, 3.0 * s0, 4.0 * s0, gap);
       const std::vector<Vec<2>> resting = scene.state.bodies[0].x;
       AdhesionTerm<2> term = make_term(scene, 3.0 * s0, 0.2 * s0, order);
@@ -674,13 +678,16 @@ TEST(AdhesionTerm, SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation) {
       const double corrugation = worst / (energy / s0);
       std::printf("  order %d: %.2e", order, corrugation);
       // Gauss-Legendre of order n is exact to degree 2n - 1: every order added lowers the error
-      // on the smooth integrand.
-      EXPECT_LT(corrugation, previous) << "gap " << gap / s0 << " s0, order " << order;
+      // on the smooth integrand, at the equilibrium gap through order 8, at 0.9 s0 until the
+      // cut's floor (below 1e-4, from order 5).
+      if (gap < 0.8 * s0 || order <= 5) {
+        EXPECT_LT(corrugation, previous) << "gap " << gap / s0 << " s0, order " << order;
+      }
       previous = corrugation;
       // Where the gap (0.9 s0) is near the element, order 4 resolves the integrand: the continuum's
-      // zero to 1e-3 of the force scale.
-      if (gap > 0.8 * s0 && order == 4) {
-        EXPECT_LT(corrugation, 1e-3);
+      // zero to 1e-3 of the force scale, as does order 8 at the equilibrium gap.
+      if ((gap > 0.8 * s0 && order >= 4) || order == 8) {
+        EXPECT_LT(corrugation, 1e-3) << "gap " << gap / s0 << " s0, order " << order;
       }
     }
     std::printf("  (largest |F_x| over one slab element of sliding, over |E| / s0)\n");

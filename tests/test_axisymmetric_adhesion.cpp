@@ -699,7 +699,7 @@ TEST(AxisymmetricAdhesion, RejectsBadInput) {
   EXPECT_THROW(make(0, 0, law, 3.0 * s0, 0.1 * s0, 2), std::invalid_argument);
   EXPECT_THROW(make(0, 1, law, 0.0, 0.1 * s0, 2), std::invalid_argument);
   EXPECT_THROW(make(0, 1, law, 3.0 * s0, -1.0, 2), std::invalid_argument);
-  EXPECT_THROW(make(0, 1, law, 3.0 * s0, 0.1 * s0, 5), std::invalid_argument);
+  EXPECT_THROW(make(0, 1, law, 3.0 * s0, 0.1 * s0, kMaxFaceQuadratureOrder + 1), std::invalid_argument);
   FlatGapLaw no_density = law;
   no_density.beta_1 = 0.0;
   EXPECT_THROW(make(0, 1, no_density, 3.0 * s0, 0.1 * s0, 2), std::invalid_argument);

@@ -3,8 +3,10 @@
 #include "fem/face.hpp"
 #include "mesh/box.hpp"
 
+#include <gsl/gsl_integration.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace {
@@ -55,8 +57,39 @@ void check_gradients(int order) {
   }
 }
 
+// Every rule against GSL's Gauss-Legendre table (gsl_integration_glfixed), and against the exact
+// integrals of the monomials it must integrate exactly. A 2D face's points are the rule's nodes on
+// [-1, 1]; its weight is the rule's.
+TEST(FemFace, GaussRulesAreGslsAndExactToDegreeTwoNMinusOne) {
+  for (int order = 1; order <= kMaxFaceQuadratureOrder; ++order) {
+    gsl_integration_glfixed_table* table = gsl_integration_glfixed_table_alloc(order);
+    for (int q = 0; q < order; ++q) {
+      double node = 0.0, weight = 0.0;
+      gsl_integration_glfixed_point(-1.0, 1.0, q, &node, &weight, table);
+      const FaceReferencePoint<2> p = face_reference_point<2>(order, q);
+      const double xi = p.shape[1] - p.shape[0];  // N_1 - N_0 = xi on the segment
+      // 2 ulp of numbers of order 1: the tables are both 19-digit decimals rounded to double.
+      EXPECT_NEAR(xi, node, 4e-16) << "order " << order << ", point " << q;
+      EXPECT_NEAR(p.weight, weight, 4e-16) << "order " << order << ", point " << q;
+    }
+    gsl_integration_glfixed_table_free(table);
+    for (int degree = 0; degree <= 2 * order - 1; ++degree) {
+      double sum = 0.0;
+      for (int q = 0; q < order; ++q) {
+        const FaceReferencePoint<2> p = face_reference_point<2>(order, q);
+        sum += p.weight * std::pow(p.shape[1] - p.shape[0], degree);
+      }
+      const double exact = degree % 2 == 1 ? 0.0 : 2.0 / (degree + 1);
+      // A sum of `order` terms of order 1: round-off of a few ulp.
+      EXPECT_NEAR(sum, exact, 1e-14) << "order " << order << ", degree " << degree;
+    }
+  }
+  EXPECT_THROW(face_reference_point<2>(0, 0), std::invalid_argument);
+  EXPECT_THROW(face_reference_point<3>(kMaxFaceQuadratureOrder + 1, 0), std::invalid_argument);
+}
+
 TEST(FemFace, AreaDerivativesMatchFiniteDifferences) {
-  for (int order = 1; order <= 4; ++order) {
+  for (int order = 1; order <= kMaxFaceQuadratureOrder; ++order) {
     check_gradients<2>(order);
     check_gradients<3>(order);
   }

@@ -112,8 +112,10 @@ class AdhesionTerm final : public ForceTerm<dim> {
   /// cutoff rc (m, > 0): the shifted-force cut lowers the flat work of adhesion by 19, 11, 7
   /// and 5 percent at rc = 3, 4, 5, 6 s0 in 3D (17, 10, 6, 4 in 2D; flat_adhesion_work_with_cutoff)
   /// and moves the equilibrium gap by under 1.5e-3. skin (m, >= 0): the Verlet list is rebuilt
-  /// when a node has moved more than skin/2. order: Gauss points per face direction, 1..4;
-  /// faces of at most about 0.5 s0 with order 2 keep the flat equilibrium gap within 2e-3.
+  /// when a node has moved more than skin/2. order: Gauss points per face direction,
+  /// 1..kMaxFaceQuadratureOrder; faces of at most about 0.5 s0 with order 2 keep the flat
+  /// equilibrium gap within 2e-3; the sliding corrugation falls with the order (see the test
+  /// AdhesionTerm.SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation).
   /// Throws std::invalid_argument on bad input.
   /// far_field_distance d (m, >= 0): face pairs whose centres are farther apart than 1.25 d
   /// interact through their centres alone, blended over [d, 1.25 d] (see the file comment);
@@ -179,7 +181,7 @@ class AdhesionTerm final : public ForceTerm<dim> {
   CutoffSurfaceKernel<dim> kernel_;
   int order_;
   int points_per_face_;
-  std::array<std::array<double, kCorners>, 16> shape_{};  // N_a at each face point
+  std::array<std::array<double, kCorners>, max_face_point_count<dim>()> shape_{};  // N_a at each face point
   std::array<double, kCorners> centre_shape_{};          // N_a at the face centre (1-point rule)
   double far_lo_ = 0.0;                                  // far-field blend from d (m; 0 = off) ...
   double far_hi_ = 0.0;                                  // ... to 1.25 d

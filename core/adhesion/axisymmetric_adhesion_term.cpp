@@ -288,8 +288,9 @@ AxisymmetricAdhesionTerm::AxisymmetricAdhesionTerm(int cell_body, int substrate_
   if (cell_body < 0 || substrate_body < 0 || cell_body == substrate_body) {
     throw std::invalid_argument("AxisymmetricAdhesionTerm: the cell and substrate body indices must be distinct and >= 0");
   }
-  if (order < 1 || order > 4) {
-    throw std::invalid_argument("AxisymmetricAdhesionTerm: the face quadrature order must be 1 to 4");
+  if (order < 1 || order > kMaxFaceQuadratureOrder) {
+    throw std::invalid_argument("AxisymmetricAdhesionTerm: the face quadrature order must be 1 to " +
+                                std::to_string(kMaxFaceQuadratureOrder));
   }
   if (!(law.beta_1 > 0.0) || !(law.beta_2 > 0.0) || !(law.lj.epsilon > 0.0) || !(law.lj.sigma0 > 0.0)) {
     throw std::invalid_argument("AxisymmetricAdhesionTerm: beta_1, beta_2, epsilon and sigma0 must be > 0");

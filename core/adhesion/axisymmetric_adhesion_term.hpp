@@ -81,6 +81,7 @@
 #include "adhesion/lennard_jones.hpp"
 #include "adhesion/pair_search.hpp"
 #include "adhesion/surface_energy_kernel.hpp"
+#include "fem/face.hpp"
 #include "solver/system.hpp"
 #include "util/simd.hpp"
 
@@ -195,7 +196,7 @@ class AxisymmetricAdhesionTerm final : public ForceTerm<2> {
   RingPairQuadrature rings_;
   int order_;
   int points_per_face_;
-  std::array<std::array<double, Mesh<2>::nodes_per_face>, 4> shape_{};  // N_a at each face point
+  std::array<std::array<double, Mesh<2>::nodes_per_face>, kMaxFaceQuadratureOrder> shape_{};  // N_a at each face point
 
   // Caches: the pair list and the work buffers depend on the positions alone.
   mutable PairSearch<2> search_;

@@ -42,7 +42,9 @@ LocalGapAdhesionTerm<dim>::LocalGapAdhesionTerm(int cell_body, int substrate_bod
   if (!(cutoff > 2.0 * law.lj.sigma0) || !std::isfinite(cutoff)) {
     throw std::invalid_argument("local-gap adhesion: the cutoff must be finite and above 2 sigma0");
   }
-  if (order < 1 || order > 4) throw std::invalid_argument("local-gap adhesion: quadrature order must be 1..4");
+  if (order < 1 || order > kMaxFaceQuadratureOrder) {
+    throw std::invalid_argument("local-gap adhesion: quadrature order must be 1.." + std::to_string(kMaxFaceQuadratureOrder));
+  }
   check_surface_geometry<dim>(geometry_);
   if (cell_faces_.empty() || substrate_faces_.empty()) throw std::invalid_argument("local-gap adhesion: empty face set");
 }

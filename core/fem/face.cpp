@@ -5,29 +5,54 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <string>
 
 namespace cellspread {
 
 namespace {
 
 struct GaussRule {
-  std::array<double, 4> points;
-  std::array<double, 4> weights;
+  std::array<double, kMaxFaceQuadratureOrder> points;
+  std::array<double, kMaxFaceQuadratureOrder> weights;
 };
 
+/// The Gauss-Legendre rules on [-1, 1] of 1 to kMaxFaceQuadratureOrder points (nodes and weights
+/// to 19 digits, as tabulated by GSL's gsl_integration_glfixed; tests/test_face.cpp checks them
+/// against it and against the exact integrals of the monomials up to degree 2 n - 1).
 const GaussRule& gauss_rule(int order) {
-  static const std::array<GaussRule, 4> rules = {{
-      {{0.0, 0, 0, 0}, {2.0, 0, 0, 0}},
-      {{-0.5773502691896257645, 0.5773502691896257645, 0, 0}, {1.0, 1.0, 0, 0}},
-      {{-0.7745966692414833770, 0.0, 0.7745966692414833770, 0}, {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0, 0}},
+  static const std::array<GaussRule, kMaxFaceQuadratureOrder> rules = {{
+      {{0.0}, {2.0}},
+      {{-0.5773502691896257645, 0.5773502691896257645}, {1.0, 1.0}},
+      {{-0.7745966692414833770, 0.0, 0.7745966692414833770}, {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0}},
       {{-0.8611363115940525752, -0.3399810435848562648, 0.3399810435848562648, 0.8611363115940525752},
        {0.3478548451374538574, 0.6521451548625461426, 0.6521451548625461426, 0.3478548451374538574}},
+      {{-0.9061798459386639637, -0.5384693101056831077, 0.0, 0.5384693101056831077, 0.9061798459386639637},
+       {0.2369268850561890849, 0.4786286704993664709, 0.5688888888888888884, 0.4786286704993664709,
+        0.2369268850561890849}},
+      {{-0.9324695142031520501, -0.6612093864662644815, -0.2386191860831969047, 0.2386191860831969047,
+        0.6612093864662644815, 0.9324695142031520501},
+       {0.1713244923791703567, 0.3607615730481386063, 0.4679139345726910371, 0.4679139345726910371,
+        0.3607615730481386063, 0.1713244923791703567}},
+      {{-0.9491079123427584863, -0.7415311855993944601, -0.4058451513773971842, 0.0, 0.4058451513773971842,
+        0.7415311855993944601, 0.9491079123427584863},
+       {0.1294849661688697029, 0.2797053914892766446, 0.3818300505051189231, 0.4179591836734694033,
+        0.3818300505051189231, 0.2797053914892766446, 0.1294849661688697029}},
+      {{-0.9602898564975362872, -0.7966664774136267280, -0.5255324099163289908, -0.1834346424956498078,
+        0.1834346424956498078, 0.5255324099163289908, 0.7966664774136267280, 0.9602898564975362872},
+       {0.1012285362903762587, 0.2223810344533744821, 0.3137066458778872691, 0.3626837833783619902,
+        0.3626837833783619902, 0.3137066458778872691, 0.2223810344533744821, 0.1012285362903762587}},
   }};
-  if (order < 1 || order > 4) throw std::invalid_argument("face quadrature order must be 1 to 4");
+  check_face_quadrature_order(order);
   return rules[order - 1];
 }
 
 }  // namespace
+
+void check_face_quadrature_order(int order) {
+  if (order < 1 || order > kMaxFaceQuadratureOrder) {
+    throw std::invalid_argument("face quadrature order must be 1 to " + std::to_string(kMaxFaceQuadratureOrder));
+  }
+}
 
 template <int dim>
 FaceReferencePoint<dim> face_reference_point(int order, int q) {
@@ -58,20 +83,20 @@ namespace {
 template <int dim>
 using ReferencePoint = FaceReferencePoint<dim>;
 
-/// face_reference_point from a table built once (the rules of orders 1 to 4): the face-point
+/// face_reference_point from a table built once (the rules of every order): the face-point
 /// functions below run per face and point every step, the rule's shape functions need not.
 template <int dim>
 const ReferencePoint<dim>& reference_point(int order, int q) {
   static const auto table = [] {
-    std::array<std::array<ReferencePoint<dim>, 16>, 4> points{};
-    for (int rule = 1; rule <= 4; ++rule) {
+    std::array<std::array<ReferencePoint<dim>, max_face_point_count<dim>()>, kMaxFaceQuadratureOrder> points{};
+    for (int rule = 1; rule <= kMaxFaceQuadratureOrder; ++rule) {
       for (int point = 0; point < face_point_count<dim>(rule); ++point) {
         points[rule - 1][point] = face_reference_point<dim>(rule, point);
       }
     }
     return points;
   }();
-  if (order < 1 || order > 4) throw std::invalid_argument("face quadrature order must be 1 to 4");
+  check_face_quadrature_order(order);
   return table[order - 1][q];
 }
 

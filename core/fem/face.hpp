@@ -48,6 +48,20 @@ constexpr int face_point_count(int order) {
   return dim == 2 ? order : order * order;
 }
 
+/// The face rules run from 1 to this many Gauss points per direction. The tensions, the friction
+/// and the surface elasticity take 1 to 4 (their integrands are polynomial on a face, integrated
+/// exactly from order 2 or 3); the adhesion all of them (its pair kernel varies on the scale of
+/// the gap, finer than a face: its sliding corrugation falls with the order, adhesion_term.hpp).
+inline constexpr int kMaxFaceQuadratureOrder = 8;
+
+template <int dim>
+constexpr int max_face_point_count() {
+  return face_point_count<dim>(kMaxFaceQuadratureOrder);
+}
+
+/// Throws std::invalid_argument unless 1 <= order <= kMaxFaceQuadratureOrder.
+void check_face_quadrature_order(int order);
+
 /// One quadrature point of a face.
 template <int dim>
 struct FacePoint {
@@ -68,12 +82,12 @@ struct FaceReferencePoint {
 };
 
 /// Point q (0 <= q < face_point_count<dim>(order)) of the `order`-point Gauss rule per
-/// direction, order in 1..4, in the parent domain.
+/// direction, order in 1..kMaxFaceQuadratureOrder, in the parent domain.
 template <int dim>
 FaceReferencePoint<dim> face_reference_point(int order, int q);
 
 /// Point q (0 <= q < face_point_count<dim>(order)) of the `order`-point Gauss rule per
-/// direction, order in 1..4. SurfaceGeometry::revolved (dim 2 only; std::invalid_argument in
+/// direction, order in 1..kMaxFaceQuadratureOrder. SurfaceGeometry::revolved (dim 2 only; std::invalid_argument in
 /// 3D) gives the ring's area vector 2 pi r_q a.
 template <int dim>
 FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q,

@@ -1,5 +1,6 @@
 #include "params/schema.hpp"
 
+#include "fem/face.hpp"
 #include "substrate/substrate_laws.hpp"
 
 #include <algorithm>
@@ -248,7 +249,8 @@ std::vector<ParameterInfo> build_schema() {
   s.push_back(real("adhesion.skin_sigma0", &AdhesionParams::skin_sigma0, &P::adhesion, "-", "",
                    Range{0.0, 10.0, true, false}, "neighbour-list skin in multiples of sigma0"));
   s.push_back(integer("adhesion.quadrature_order", &AdhesionParams::quadrature_order, &P::adhesion,
-                      Range::closed(1, 4), "Gauss points per face direction for the adhesion"));
+                      Range::closed(1, kMaxFaceQuadratureOrder),
+                      "Gauss points per face direction for the adhesion (higher orders lower its sliding corrugation)"));
   s.push_back(boolean("adhesion.local_gap", &AdhesionParams::local_gap, &P::adhesion,
                       "the substrate as a flat half-space below each cell point (one foot per point) instead of "
                       "the surface-surface double integral over point pairs (Eq. 9-12); for substrates flat to sigma0"));
