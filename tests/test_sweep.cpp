@@ -2,12 +2,17 @@
 // OUT/<case>, a finished case is not rerun, a bad case is refused before anything runs.
 
 #include "cli_runner.hpp"
+#include "io/hdf5.hpp"
 #include "params/study.hpp"
 #include "cli/sweep.hpp"
 #include "util/errors.hpp"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
 #include <string>
 
 namespace {
@@ -52,6 +57,35 @@ TEST(Sweep, RunsEveryCaseThenSkipsFinishedOnes) {
   const auto single = run_cli("run '" + study.string() + "' --case tall --quiet --out '" + (scratch.path() / "one").string() + "'",
                               scratch.path());
   EXPECT_EQ(single.exit_code, 0) << single.err;
+}
+
+/// The OpenMP team of a finished case, as its provenance records it.
+std::int64_t case_threads(const std::filesystem::path& case_folder) {
+  return cellspread::io::H5File::open_read_only(case_folder / "results.h5")
+      .read_attribute<std::int64_t>("/provenance", "threads");
+}
+
+// Cases side by side share the cores (a team of all of them each would oversubscribe them, and
+// OpenMP teams on a shared core spin at every barrier): at -j 2 each case runs on half of this
+// process's cores, at least one; a caller's OMP_NUM_THREADS wins.
+TEST(Sweep, CasesRunningSideBySideShareTheCores) {
+  ScratchFolder scratch("sweep-threads");
+  const auto study = scratch.write("s.toml", sweep_study());
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(allowed), &allowed), 0);
+  const std::int64_t half = std::max(1, CPU_COUNT(&allowed) / 2);
+  unsetenv("OMP_NUM_THREADS");
+  const auto shared = scratch.path() / "shared";
+  const auto first = run_cli("run '" + study.string() + "' -j 2 --quiet --out '" + shared.string() + "'", scratch.path());
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  for (const char* name : {"round", "tall"}) EXPECT_EQ(case_threads(shared / name), half) << name;
+  setenv("OMP_NUM_THREADS", "3", 1);
+  const auto asked = scratch.path() / "asked";
+  const auto second = run_cli("run '" + study.string() + "' -j 2 --quiet --out '" + asked.string() + "'", scratch.path());
+  unsetenv("OMP_NUM_THREADS");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  for (const char* name : {"round", "tall"}) EXPECT_EQ(case_threads(asked / name), 3) << name;
 }
 
 TEST(Sweep, AFailedCaseIsRerunUnlessKeptAsAMeasurement) {

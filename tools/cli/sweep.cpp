@@ -13,6 +13,7 @@
 #include "scene/run.hpp"
 #include "util/errors.hpp"
 
+#include <sched.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -139,6 +140,23 @@ void check_sweep_cases(const Study& study, const fs::path& folder, bool force) {
   }
 }
 
+namespace {
+
+/// Gives each of `jobs` cases running at once its share of this process's cores, at least one, as
+/// OMP_NUM_THREADS of the processes it starts, unless the caller set it. Cases running side by side
+/// with a team each of all the cores oversubscribe them, and OpenMP teams on a shared core spin at
+/// every barrier: crawl2d.toml's three cases at -j 2 on two cores take 46 s with two threads each
+/// and 16 s with one. One case at a time keeps OpenMP's default (every core).
+void share_cores_between_cases(int jobs) {
+  if (jobs <= 1 || std::getenv("OMP_NUM_THREADS") != nullptr) return;
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  const int cores = sched_getaffinity(0, sizeof(allowed), &allowed) == 0 ? CPU_COUNT(&allowed) : 1;
+  setenv("OMP_NUM_THREADS", std::to_string(std::max(1, cores / jobs)).c_str(), 1);
+}
+
+}  // namespace
+
 int run_sweep(const Study& study, const SweepOptions& options) {
   if (study.sweep.empty()) throw InputError(study.source + ": no [[sweep]] cases to run");
   if (options.jobs < 1) throw InputError("-j " + std::to_string(options.jobs) + ": expected at least 1");
@@ -195,6 +213,7 @@ int run_sweep(const Study& study, const SweepOptions& options) {
     }
     return false;
   };
+  share_cores_between_cases(std::min<int>(options.jobs, static_cast<int>(study.sweep.size())));
   run_process_pool(study.sweep.size(), options.jobs, callbacks);
 
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
