@@ -94,6 +94,7 @@ def read_case(folder):
             "a": float(results.parameter("interface.actin_asymmetry")),
             "on": float(results.parameter("interface.actin_on_time")),
             "gamma_actin": float(results.parameter("interface.gamma_actin")),
+            "adhesion_order": int(results.parameter("adhesion.quadrature_order")),
             "radius": float(results.parameter("cell.radius")),
             "jacobian": float(np.nanmin(jacobian)) if jacobian.size else float("nan"),
             "complete": results.status == "complete",
@@ -160,10 +161,19 @@ def crawl_tables(studies):
                          f"{math.degrees(math.atan2(c['lateral'][-1], abs(c['along'][-1]))):.2f} | {c['jacobian']:.3f} | {net} | {c['status']} |")
         if k is not None:
             worst = max(abs(v / (k * a) - 1.0) for a, v in polarised)
+            order = any_case["adhesion_order"]
+            if order >= 5:
+                # Orders 5 and 8 move crawl2d's weakly pulled droplet alike to 2 % (studies/crawl2d.toml).
+                why = (f"The adhesion's quadrature (order {order}) has converged; on this substrate the ridges under "
+                       "the contact lines respond on a substrate mesh that is not converged (studies/crawl2d.toml), "
+                       "and on one 10x stiffer the speed is linear in a within 10 % "
+                       "(verification/crawl_linear_in_asymmetry2d).")
+            else:
+                why = (f"Weak pulls feel the sliding corrugation of the adhesion's quadrature (order {order}), which "
+                       "the continuum does not have (AdhesionTerm.SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation; "
+                       "studies/crawl2d.toml).")
             lines.append(f"\nLine through the origin: v = {k:.3g} m/s x a; its worst deviation over the polarised "
-                         f"cases {worst:.1%} (linear within 10 % is the aim). Weak pulls feel the adhesion "
-                         "quadrature's sliding corrugation, which the continuum does not have "
-                         "(AdhesionTerm.SlidingForceOfAFlatBlockIsTheQuadraturesCorrugation; studies/crawl2d.toml).")
+                         f"cases {worst:.1%} (linear within 10 % is the aim). {why}")
             radius = any_case["radius"]
             travelled = max(c["along"][-1] for _, c in rows)
             lines.append(f"Furthest travel {travelled * 1e6:.3g} um = {travelled / radius:.2f} cell radii.\n")
