@@ -49,9 +49,10 @@ constexpr int face_point_count(int order) {
 }
 
 /// The face rules run from 1 to this many Gauss points per direction. The tensions, the friction
-/// and the surface elasticity take 1 to 4 (their integrands are polynomial on a face, integrated
-/// exactly from order 2 or 3); the adhesion all of them (its pair kernel varies on the scale of
-/// the gap, finer than a face: its sliding corrugation falls with the order, adhesion_term.hpp).
+/// and the surface elasticity take 1 to 4 (their integrands vary on the scale of the face itself);
+/// the adhesion all of them (its pair kernel varies on the scale of the gap, finer than a face: its
+/// sliding corrugation falls with the order, AdhesionTerm.SlidingForceOfAFlatBlockIsTheQuadratures
+/// Corrugation).
 inline constexpr int kMaxFaceQuadratureOrder = 8;
 
 template <int dim>
@@ -87,8 +88,8 @@ template <int dim>
 FaceReferencePoint<dim> face_reference_point(int order, int q);
 
 /// Point q (0 <= q < face_point_count<dim>(order)) of the `order`-point Gauss rule per
-/// direction, order in 1..kMaxFaceQuadratureOrder. SurfaceGeometry::revolved (dim 2 only; std::invalid_argument in
-/// 3D) gives the ring's area vector 2 pi r_q a.
+/// direction, order in 1..kMaxFaceQuadratureOrder. SurfaceGeometry::revolved (dim 2 only;
+/// std::invalid_argument in 3D) gives the ring's area vector 2 pi r_q a.
 template <int dim>
 FacePoint<dim> face_point(const FaceCorners<dim>& corners, int order, int q,
                           SurfaceGeometry geometry = SurfaceGeometry::planar);
