@@ -105,6 +105,13 @@ const std::vector<RunCase>& run_cases() {
       {"crawl3d_a050", "crawl3d.toml", "--case a050 --set time.t_end=1.1e-5", 1e-6,
        "3D contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences",
        {}, true},
+      // The weakly pulled 3D cell of crawl3d_linear.toml on a reduced mesh (n = 4/2, substrate
+      // 8/5/2) to 1 us after the switch (3 s): the adhesion's quadrature of order 5 in 3D (25
+      // points a face) on the stiff substrate.
+      {"crawl3d_linear_a020", "crawl3d_linear.toml",
+       "--case a020 --set time.t_end=9e-6 --set mesh.cell_core_cells=4 --set mesh.cell_shell_layers=2 "
+       "--set mesh.substrate_core_cells=8 --set mesh.substrate_ring_layers=5 --set mesh.substrate_layers=2",
+       1e-6, "3D contact-band switching, rezones and conjugate-gradient stops amplify last-bit differences", {}, true},
       // The 3D cell on the stiffness gradient with eps following it, to 11 us (12 s): the graded
       // hex8 substrate kernel and per-face well depths under the fast scheme.
       {"durotaxis3d_both", "durotaxis3d.toml", "--case both --set time.t_end=1.1e-5", 1e-6,
