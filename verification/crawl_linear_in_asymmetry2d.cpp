@@ -16,13 +16,11 @@
 #include "check.hpp"
 #include "droplet_case.hpp"
 
-#include "io/hdf5.hpp"
 #include "params/study.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
@@ -40,37 +38,31 @@ struct Crawl {
 };
 
 /// x of the centre of mass at time t, linear between the series' rows.
-double centroid_x_at(const std::vector<double>& time, const std::vector<double>& centroid, std::size_t components,
-                     double t) {
+double centroid_x_at(const verification::CentroidTrack& track, double t) {
+  const std::vector<double>& time = track.time_s;
   const auto after = std::lower_bound(time.begin(), time.end(), t);
-  if (after == time.begin()) return centroid[0];
-  if (after == time.end()) return centroid[(time.size() - 1) * components];
+  if (after == time.begin()) return track.x_m.front();
+  if (after == time.end()) return track.x_m.back();
   const std::size_t i = static_cast<std::size_t>(after - time.begin());
   const double w = (t - time[i - 1]) / (time[i] - time[i - 1]);
-  return (1.0 - w) * centroid[(i - 1) * components] + w * centroid[i * components];
+  return (1.0 - w) * track.x_m[i - 1] + w * track.x_m[i];
 }
 
 Crawl run_and_measure(double asymmetry) {
-  namespace fs = std::filesystem;
   char value[64];
   std::snprintf(value, sizeof value, "%.17g", asymmetry);
   const cellspread::Study study = cellspread::load_study(
       "embedded:crawl2d.toml", {std::string("interface.actin_asymmetry=") + value, "interface.actin_on_time=1e-5",
                                 "substrate.youngs_modulus=2.2e6", "time.t_end=2.5e-5"});
+  const verification::CentroidTrack track = verification::run_and_track_centroid(study, "crawl-linear-" + std::string(value));
   Crawl crawl;
   crawl.asymmetry = asymmetry;
-  const fs::path folder =
-      verification::run_in_temporary_folder(study, "crawl-linear-" + std::string(value), crawl.exit_code, crawl.wall_s);
-  if (crawl.exit_code == 0) {
-    const auto file = cellspread::io::H5File::open_read_only((folder / "results.h5").string());
-    const auto time = file.read_dataset<double>("/series/time").data;
-    const auto centroid = file.read_dataset<double>("/series/cell_centroid_m");
-    const std::size_t components = centroid.dims.size() == 2 ? centroid.dims[1] : 1;
-    const double travelled = centroid_x_at(time, centroid.data, components, kWindowEnd) -
-                             centroid_x_at(time, centroid.data, components, kWindowStart);
-    crawl.speed_m_per_s = travelled / (kWindowEnd - kWindowStart);
+  crawl.exit_code = track.exit_code;
+  crawl.wall_s = track.wall_s;
+  if (track.exit_code == 0) {
+    crawl.speed_m_per_s =
+        (centroid_x_at(track, kWindowEnd) - centroid_x_at(track, kWindowStart)) / (kWindowEnd - kWindowStart);
   }
-  fs::remove_all(folder);
   return crawl;
 }
 

@@ -14,13 +14,11 @@
 #include "check.hpp"
 #include "droplet_case.hpp"
 
-#include "io/hdf5.hpp"
 #include "params/study.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -33,25 +31,19 @@ struct Drift {
   double wall_s = 0.0;
 };
 
-/// Runs the embedded study with the overrides into a temporary folder (removed after) and reads
-/// the largest |x| of /series/cell_centroid_m.
+/// Runs the embedded study with the overrides and takes the largest |x| of its centre of mass.
 Drift run_and_measure(const std::string& study_name, const std::vector<std::string>& overrides, const std::string& tag) {
-  namespace fs = std::filesystem;
   const cellspread::Study study = cellspread::load_study("embedded:" + study_name, overrides);
+  const verification::CentroidTrack track = verification::run_and_track_centroid(study, tag);
   Drift drift;
   drift.radius_m = study.parameters.cell.radius;
-  const fs::path folder = verification::run_in_temporary_folder(study, tag, drift.exit_code, drift.wall_s);
-  if (drift.exit_code == 0) {
-    const auto file = cellspread::io::H5File::open_read_only((folder / "results.h5").string());
-    const auto centroid = file.read_dataset<double>("/series/cell_centroid_m");
-    const std::size_t components = centroid.dims.size() == 2 ? centroid.dims[1] : 1;
+  drift.exit_code = track.exit_code;
+  drift.wall_s = track.wall_s;
+  if (track.exit_code == 0) {
     double largest = 0.0;
-    for (std::size_t row = 0; row * components < centroid.data.size(); ++row) {
-      largest = std::max(largest, std::abs(centroid.data[row * components]));
-    }
+    for (const double x : track.x_m) largest = std::max(largest, std::abs(x));
     drift.largest_drift_m = largest;
   }
-  fs::remove_all(folder);
   return drift;
 }
 

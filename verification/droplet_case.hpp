@@ -109,6 +109,33 @@ inline std::filesystem::path run_in_temporary_folder(const cellspread::Study& st
   return folder;
 }
 
+/// A run's centre of mass along x over time (/series/time, the first component of
+/// /series/cell_centroid_m), with how the run ended.
+struct CentroidTrack {
+  int exit_code = -1;
+  double wall_s = 0.0;
+  std::vector<double> time_s;
+  std::vector<double> x_m;
+};
+
+/// Runs `study` in a temporary folder (run_in_temporary_folder, removed after) and reads its
+/// centre of mass's x series; both stay empty when the run failed.
+inline CentroidTrack run_and_track_centroid(const cellspread::Study& study, const std::string& tag) {
+  CentroidTrack track;
+  const std::filesystem::path folder = run_in_temporary_folder(study, tag, track.exit_code, track.wall_s);
+  if (track.exit_code == 0) {
+    const auto file = cellspread::io::H5File::open_read_only((folder / "results.h5").string());
+    track.time_s = file.read_dataset<double>("/series/time").data;
+    const auto centroid = file.read_dataset<double>("/series/cell_centroid_m");
+    const std::size_t components = centroid.dims.size() == 2 ? centroid.dims[1] : 1;
+    for (std::size_t row = 0; row * components < centroid.data.size(); ++row) {
+      track.x_m.push_back(centroid.data[row * components]);
+    }
+  }
+  std::filesystem::remove_all(folder);
+  return track;
+}
+
 /// Runs `study` by the same code as `cellspread run` into a fresh temporary folder named with
 /// `tag`, fills the expected angle (the effective one; of the late stage with `late_stage`), the
 /// smallest element, the exit code and the wall time, and returns the folder.
